@@ -1,0 +1,1 @@
+"""Assemblies: module instances, xacro expansion, URDF, MJCF, Pinocchio and build outputs."""

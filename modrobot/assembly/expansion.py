@@ -1,0 +1,238 @@
+"""Expansion of module macros with xacro, cached by content hash.
+
+Each module's xacro file is parsed once per process (its includes resolved, its macros
+collected). An instance is expanded by evaluating one macro-call element, built through the
+DOM API, whose attributes are the parameter values formatted by
+:meth:`Parameter.to_xacro`; nothing from a spec is ever pasted into xacro text.
+
+Expansions are cached by a key hashing the module's files (the xacro file, its includes and
+the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
+``MODROBOT_NO_CACHE=1`` switches both caches off; ``modrobot cache clear`` empties the disk.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import tempfile
+import threading
+import xml.dom.minidom
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import xacro
+from lxml import etree as ET
+
+from ..errors import CatalogError, XacroError
+from ..modules.module_info import ModuleInfo
+from .fragment import Fragment, make_fragment
+
+XACRO_NS = "http://www.ros.org/wiki/xacro"
+FORMAT_VERSION = "1"
+"""Bumped whenever the fragment format changes, to invalidate old cache entries."""
+
+_LOCK = threading.RLock()  # xacro keeps its state in module globals
+_INCLUDE = re.compile(rb"""<xacro:include\s[^>]*filename\s*=\s*["']([^"']+)["']""")
+
+
+def cache_enabled() -> bool:
+    """Whether expansion caching is on (``MODROBOT_NO_CACHE`` unset, empty or ``0``)."""
+    return os.environ.get("MODROBOT_NO_CACHE", "") in ("", "0")
+
+
+def cache_dir() -> Path:
+    """Folder of the disk cache: ``$MODROBOT_CACHE_DIR`` or ``$XDG_CACHE_HOME/modrobot``."""
+    explicit = os.environ.get("MODROBOT_CACHE_DIR")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "modrobot" / "xacro"
+
+
+def clear_cache() -> int:
+    """Delete the disk cache; returns the number of entries removed."""
+    folder = cache_dir()
+    if not folder.is_dir():
+        return 0
+    count = sum(1 for _ in folder.rglob("*.urdf"))
+    shutil.rmtree(folder, ignore_errors=True)
+    return count
+
+
+@dataclass
+class _Library:
+    macros: Any
+    symbols: Any
+    digest: str
+
+
+class Expander:
+    """Expands module instances, memoizing libraries and expansions.
+
+    Args:
+        use_cache: Cache expansions in memory and on disk; ``None`` reads
+            ``MODROBOT_NO_CACHE``.
+    """
+
+    def __init__(self, use_cache: bool | None = None) -> None:
+        self.use_cache = cache_enabled() if use_cache is None else use_cache
+        self._libraries: dict[str, _Library] = {}
+        self._fragments: dict[str, Fragment] = {}
+        self.expansions = 0
+        """Number of xacro expansions actually run (cache misses)."""
+
+    def fragment(self, module: ModuleInfo, args: dict[str, str]) -> Fragment:
+        """The expansion of ``module``'s macro called with ``args`` (xacro argument text)."""
+        library = self._library(module)
+        key = hashlib.sha256(
+            json.dumps([FORMAT_VERSION, library.digest, sorted(args.items())]).encode()
+        ).hexdigest()
+        if self.use_cache:
+            hit = self._fragments.get(key)
+            if hit is not None:
+                return hit
+            text = _read_disk(key)
+            if text is not None:
+                try:
+                    frag = make_fragment(ET.fromstring(text.encode()), key, module)
+                except ET.XMLSyntaxError:
+                    frag = None
+                if frag is not None:
+                    self._fragments[key] = frag
+                    return frag
+        root = self._expand(module, library, args)
+        frag = make_fragment(root, key, module)
+        if self.use_cache:
+            self._fragments[key] = frag
+            _write_disk(key, ET.tostring(root, encoding="unicode"))
+        return frag
+
+    def _library(self, module: ModuleInfo) -> _Library:
+        lib = self._libraries.get(module.content_hash)
+        if lib is not None:
+            return lib
+        path = module.xacro_path
+        digest = hashlib.sha256(module.content_hash.encode())
+        for include in _includes(path, set()):
+            digest.update(include.read_bytes())
+        with _LOCK:
+            try:
+                xacro.init_stacks(str(path))
+                doc = xacro.parse(None, str(path))
+                macros = xacro.Table()
+                symbols = xacro.Table(xacro._global_symbols)
+                xacro.eval_all(doc.documentElement, macros, symbols)
+            except Exception as e:  # xacro raises many kinds
+                raise XacroError(module.name, str(path), _describe(e)) from None
+        for macro in macros.values():
+            if getattr(macro, "body", None) is not None:
+                _strip_blank(macro.body)
+        if module.macro not in macros:
+            raise CatalogError(
+                str(path), f"defines no macro named {module.macro!r} (found: {sorted(macros)})"
+            )
+        declared = set(xacro_params(macros[module.macro]))
+        expected = {p.name for p in module.parameters}
+        if declared != expected:
+            raise CatalogError(
+                str(path),
+                f"macro {module.macro!r} takes parameters {sorted(declared)}, but module.yaml "
+                f"declares {sorted(expected)}",
+            )
+        lib = _Library(macros, symbols, digest.hexdigest())
+        self._libraries[module.content_hash] = lib
+        return lib
+
+    def _expand(self, module: ModuleInfo, library: _Library, args: dict[str, str]) -> Any:
+        self.expansions += 1
+        doc = xml.dom.minidom.Document()
+        root = doc.createElement("robot")
+        root.setAttribute("xmlns:xacro", XACRO_NS)
+        doc.appendChild(root)
+        call = doc.createElement(f"xacro:{module.macro}")
+        for name, value in args.items():
+            call.setAttribute(name, value)
+        root.appendChild(call)
+        with _LOCK:
+            try:
+                xacro.init_stacks(str(module.xacro_path))
+                xacro.eval_all(root, library.macros, library.symbols)
+            except Exception as e:
+                raise XacroError(module.name, str(module.xacro_path), _describe(e)) from None
+        return _to_etree(root)
+
+
+def xacro_params(macro: Any) -> list[str]:
+    """Names of a xacro macro's parameters (block parameters excluded)."""
+    return [p for p in macro.params if not p.startswith("*")]
+
+
+def _describe(e: Exception) -> str:
+    text = " ".join(str(e).split())
+    return text or type(e).__name__
+
+
+def _includes(path: Path, seen: set[Path]) -> list[Path]:
+    """Files included (transitively) by a xacro file, found without evaluating it."""
+    out: list[Path] = []
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return out
+    for match in _INCLUDE.finditer(data):
+        name = match.group(1).decode("utf-8", "replace")
+        if "$" in name:
+            continue
+        target = (path.parent / name).resolve()
+        if target in seen or not target.is_file():
+            continue
+        seen.add(target)
+        out.append(target)
+        out.extend(_includes(target, seen))
+    return out
+
+
+def _strip_blank(node: xml.dom.minidom.Node) -> None:
+    """Drop comments and whitespace-only text below ``node`` (halves xacro's work)."""
+    for child in list(node.childNodes):
+        if child.nodeType == child.COMMENT_NODE or (
+            child.nodeType == child.TEXT_NODE and not child.data.strip()
+        ):
+            node.removeChild(child)
+        elif child.nodeType == child.ELEMENT_NODE:
+            _strip_blank(child)
+
+
+def _to_etree(node: xml.dom.minidom.Element) -> Any:
+    """The lxml copy of an expanded DOM element (comments and blank text dropped)."""
+    out = ET.Element(node.tagName, dict(node.attributes.items()))
+    for child in node.childNodes:
+        if child.nodeType == child.ELEMENT_NODE:
+            out.append(_to_etree(child))
+        elif child.nodeType == child.TEXT_NODE and child.data.strip():
+            out.text = (out.text or "") + child.data
+    return out
+
+
+def _read_disk(key: str) -> str | None:
+    path = cache_dir() / key[:2] / f"{key}.urdf"
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _write_disk(key: str, text: str) -> None:
+    folder = cache_dir() / key[:2]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, folder / f"{key}.urdf")
+    except OSError:
+        pass  # a cache that cannot be written is only slower

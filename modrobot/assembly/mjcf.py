@@ -1,0 +1,223 @@
+"""MuJoCo models built from the composed URDF: the robot (``robot.xml``) and its scene.
+
+MuJoCo's URDF import fuses fixed links away and adds no actuators, so this module adds, on
+the imported :class:`mujoco.MjSpec`: a site at every end-effector frame (it survives the
+fusion), one position actuator per joint (named after it, ``ctrlrange`` = joint range, the
+module's ``kp``), the joints' armature, colours and geom groups (visual 2, collision 3),
+the simulation options, and a ``home`` keyframe.
+
+MuJoCo's XML writer keeps 6 significant digits; :func:`full_precision` rewrites every
+number that matters in the written XML from the compiled model, so ``robot.xml`` loads
+into the same model to ~1e-15.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from lxml import etree as ET
+
+from ..errors import BuildError
+from ..modules.parameters import format_float
+from .urdf import UrdfModel
+
+TIMESTEP = 0.002
+"""Physics time step [s]."""
+
+COLLISION_RGBA = (0.6, 0.2, 0.9, 0.35)
+VISUAL_GROUP = 2
+COLLISION_GROUP = 3
+_IMPORT_OPTIONS = (
+    '<mujoco><compiler discardvisual="false" fusestatic="true" strippath="false"'
+    ' balanceinertia="false"/></mujoco>'
+)
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Simulation settings of the generated MuJoCo model.
+
+    Attributes:
+        timestep: Physics step [s].
+        integrator: MuJoCo integrator name.
+        self_collision: Whether the robot's links collide with each other (they always
+            collide with the floor and other scene objects).
+    """
+
+    timestep: float = TIMESTEP
+    integrator: str = "implicitfast"
+    self_collision: bool = False
+
+
+def robot_spec(urdf: UrdfModel, home: Sequence[float], options: SimOptions) -> mujoco.MjSpec:
+    """The robot as an :class:`mujoco.MjSpec`, ready to compile or write."""
+    text = urdf.text.replace("</robot>", _IMPORT_OPTIONS + "</robot>", 1)
+    try:
+        spec = mujoco.MjSpec.from_string(text)
+    except ValueError as e:
+        raise BuildError(f"MuJoCo rejected the generated URDF: {' '.join(str(e).split())}") from None
+    spec.option.timestep = options.timestep
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{options.integrator.upper()}")
+    for geom in spec.geoms:
+        rgba = urdf.colors.get(geom.name)
+        if rgba is not None:
+            geom.rgba = rgba
+            geom.group = VISUAL_GROUP
+            geom.contype = 0
+            geom.conaffinity = 0
+        else:
+            geom.rgba = COLLISION_RGBA
+            geom.group = COLLISION_GROUP
+            geom.contype = 1
+            geom.conaffinity = 1 if options.self_collision else 0
+    for rec in urdf.joints:
+        joint = spec.joint(rec.name)
+        joint.armature = rec.actuator.armature
+        damping = np.zeros_like(np.atleast_1d(joint.damping), dtype=float)
+        damping[0] = rec.actuator.damping
+        joint.damping = damping if np.ndim(joint.damping) else float(damping[0])
+        joint.frictionloss = rec.actuator.frictionloss
+        act = spec.add_actuator()
+        act.name = rec.name
+        act.target = rec.name
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.set_to_position(kp=rec.actuator.kp)
+        if rec.limits.lower is not None and rec.limits.upper is not None:
+            act.ctrlrange = (rec.limits.lower, rec.limits.upper)
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        else:
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    for frame in urdf.ee_frames:
+        body = spec.body(frame)
+        if body is None:
+            raise BuildError(f"end-effector link {frame!r} missing from the MuJoCo import")
+        site = body.add_site()
+        site.name = frame
+        site.size = (0.006, 0.006, 0.006)
+        site.rgba = (1.0, 0.45, 0.0, 1.0)
+        site.group = 4
+    key = spec.add_key()
+    key.name = "home"
+    key.qpos = list(home)
+    key.ctrl = list(home)
+    return spec
+
+
+def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile, re-raising MuJoCo's errors as :class:`BuildError`."""
+    try:
+        return spec.compile()
+    except ValueError as e:
+        raise BuildError(f"MuJoCo could not compile the model: {' '.join(str(e).split())}") from None
+
+
+def to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
+    """The MJCF text of a compiled spec, with every number at full precision."""
+    try:
+        text = spec.to_xml()
+    except ValueError as e:
+        raise BuildError(f"MuJoCo could not write the model: {' '.join(str(e).split())}") from None
+    return full_precision(text, model)
+
+
+def full_precision(text: str, model: mujoco.MjModel) -> str:
+    """Rewrite the poses, sizes, ranges and gains in MuJoCo-written XML from ``model``.
+
+    Every body, joint, geom, site and actuator must be named (the builder names them).
+    ``<frame>`` elements are dissolved: their children's poses are taken from the compiled
+    model, which expresses them in the body frame.
+    """
+    root = ET.fromstring(text.encode(), ET.XMLParser(remove_blank_text=True))
+    world = root.find("worldbody")
+    if world is not None:
+        _rewrite_body(world, model, 0)
+    actuators = root.find("actuator")
+    if actuators is not None:
+        for el in actuators:
+            name = el.get("name")
+            if not name:
+                continue
+            i = model.actuator(name).id
+            if el.get("ctrlrange") is not None:
+                el.set("ctrlrange", _fmt(model.actuator_ctrlrange[i]))
+            if el.get("kp") is not None:
+                el.set("kp", format_float(model.actuator_gainprm[i, 0]))
+            if el.get("forcerange") is not None:
+                el.set("forcerange", _fmt(model.actuator_forcerange[i]))
+    return str(ET.tostring(root, encoding="unicode", pretty_print=True))
+
+
+def _fmt(values: Sequence[float] | np.ndarray) -> str:
+    return " ".join(format_float(float(v)) for v in values)
+
+
+_SIZE_COUNT = {
+    mujoco.mjtGeom.mjGEOM_SPHERE: 1, mujoco.mjtGeom.mjGEOM_CAPSULE: 2,
+    mujoco.mjtGeom.mjGEOM_CYLINDER: 2, mujoco.mjtGeom.mjGEOM_ELLIPSOID: 3,
+    mujoco.mjtGeom.mjGEOM_BOX: 3, mujoco.mjtGeom.mjGEOM_PLANE: 3,
+}
+
+
+def _rewrite_body(el: Any, model: mujoco.MjModel, body_id: int) -> None:
+    _dissolve_frames(el)
+    if body_id > 0:
+        el.set("pos", _fmt(model.body_pos[body_id]))
+        el.set("quat", _fmt(model.body_quat[body_id]))
+        inertial = el.find("inertial")
+        if inertial is not None:
+            inertial.attrib.pop("fullinertia", None)
+            inertial.set("pos", _fmt(model.body_ipos[body_id]))
+            inertial.set("quat", _fmt(model.body_iquat[body_id]))
+            inertial.set("mass", format_float(model.body_mass[body_id]))
+            inertial.set("diaginertia", _fmt(model.body_inertia[body_id]))
+    for child in el:
+        name = child.get("name")
+        if child.tag == "body" and name:
+            _rewrite_body(child, model, model.body(name).id)
+        elif child.tag == "joint" and name:
+            j = model.joint(name).id
+            child.set("pos", _fmt(model.jnt_pos[j]))
+            child.set("axis", _fmt(model.jnt_axis[j]))
+            if child.get("range") is not None:
+                child.set("range", _fmt(model.jnt_range[j]))
+            dof = model.jnt_dofadr[j]
+            for attr, value in (
+                ("damping", model.dof_damping[dof]), ("armature", model.dof_armature[dof]),
+                ("frictionloss", model.dof_frictionloss[dof]),
+            ):
+                if child.get(attr) is not None:
+                    child.set(attr, format_float(float(value)))
+            if child.get("actuatorfrcrange") is not None:
+                child.set("actuatorfrcrange", _fmt(model.jnt_actfrcrange[j]))
+        elif child.tag == "geom" and name:
+            g = model.geom(name).id
+            gtype = model.geom_type[g]
+            if gtype == mujoco.mjtGeom.mjGEOM_MESH:
+                continue  # mesh geoms keep their authored pose (the compiler recentres meshes)
+            child.attrib.pop("fromto", None)
+            child.set("pos", _fmt(model.geom_pos[g]))
+            child.set("quat", _fmt(model.geom_quat[g]))
+            count = _SIZE_COUNT.get(gtype)
+            if count:
+                child.set("size", _fmt(model.geom_size[g][:count]))
+        elif child.tag == "site" and name:
+            s = model.site(name).id
+            child.set("pos", _fmt(model.site_pos[s]))
+            child.set("quat", _fmt(model.site_quat[s]))
+
+
+def _dissolve_frames(el: Any) -> None:
+    """Move the children of ``<frame>`` elements up into ``el`` (poses are rewritten after)."""
+    while True:
+        frames = [c for c in el if c.tag == "frame"]
+        if not frames:
+            return
+        for frame in frames:
+            index = list(el).index(frame)
+            el.remove(frame)
+            for offset, child in enumerate(list(frame)):
+                el.insert(index + offset, child)

@@ -1,0 +1,136 @@
+"""Composition of expanded module fragments into one URDF.
+
+Each instance's fragment is copied, every name in it prefixed with ``<id>_``, its joints
+given the limits and dynamics in effect, and its input link fixed to the parent's output
+connector link by a joint named ``<id>_mount``.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+from lxml import etree as ET
+
+from ..errors import AssemblyError
+from ..modules.module_info import ActuatorGains, JointLimits
+from ..modules.parameters import format_float
+from .expansion import Expander
+from .fragment import Fragment
+from .instance import Instance
+
+@dataclass(frozen=True)
+class JointRecord:
+    """An actuated joint of the assembled robot.
+
+    Attributes:
+        name: Assembly-wide joint name (``<id>_<local>``).
+        instance: Id of the instance that created it.
+        type: ``revolute``, ``continuous`` or ``prismatic``.
+        limits: Limits in effect.
+        actuator: Actuator gains in effect.
+    """
+
+    name: str
+    instance: str
+    type: str
+    limits: JointLimits
+    actuator: ActuatorGains
+
+
+@dataclass(frozen=True)
+class UrdfModel:
+    """A composed URDF and what the next stages need to know about it.
+
+    Attributes:
+        text: The URDF document.
+        joints: Actuated joints, in assembly order (the order of ``q``).
+        links: Every link name.
+        base_frame: Root link name.
+        ee_frames: End-effector link names, in assembly order.
+        colors: RGBA of every visual element, by its name.
+    """
+
+    text: str
+    joints: tuple[JointRecord, ...]
+    links: tuple[str, ...]
+    base_frame: str
+    ee_frames: tuple[str, ...]
+    colors: dict[str, tuple[float, ...]]
+
+
+def compose(name: str, instances: tuple[Instance, ...], expander: Expander) -> UrdfModel:
+    """Expand every instance and join the fragments into one URDF."""
+    robot = ET.Element("robot", {"name": name})
+    owner: dict[str, str] = {}
+    joints: list[JointRecord] = []
+    links: list[str] = []
+    colors: dict[str, tuple[float, ...]] = {}
+    expanded: dict[tuple[str, tuple[tuple[str, str], ...]], Fragment] = {}
+    by_id = {inst.id: inst for inst in instances}
+    for inst in instances:
+        args = inst.xacro_args()
+        memo = (inst.module.content_hash, tuple(args.items()))
+        frag = expanded.get(memo)
+        if frag is None:
+            frag = expanded[memo] = expander.fragment(inst.module, args)
+        p = inst.id + "_"
+        names = [p + ln.get("name") for ln in frag.links]
+        names += [p + jn.get("name") for jn in frag.joints]
+        if inst.parent is not None:
+            names.append(p + "mount")
+        for full in names:
+            other = owner.setdefault(full, inst.id)
+            if other != inst.id:
+                raise AssemblyError(
+                    f"name {full!r} of {inst.id!r} collides with one of {other!r}; choose "
+                    "instance ids that are not prefixes of each other"
+                )
+        element = copy.deepcopy(frag.element)
+        for sub in element.iter("link", "joint", "visual", "collision", "material"):
+            sub.set("name", p + sub.get("name", ""))
+        for sub in element.iter("parent", "child"):
+            sub.set("link", p + sub.get("link", ""))
+        links.extend(names[: len(frag.links)])
+        colors.update({p + k: v for k, v in frag.colors.items()})
+        for joint in element.iter("joint"):
+            local = joint.get("name")[len(p):]
+            if local in frag.joint_types:
+                info = next(j for j in inst.joints if j.name == local)
+                _set_limits(joint, frag.joint_types[local], info.limits, info.actuator)
+        robot.extend(list(element))
+        if inst.parent is not None:
+            parent = by_id[inst.parent]
+            conn = parent.module.connector(inst.connector or "")
+            child_in = inst.module.input
+            if conn is None or child_in is None:
+                raise AssemblyError(f"{inst.id!r}: unresolved mount")
+            mount = ET.SubElement(robot, "joint", {"name": p + "mount", "type": "fixed"})
+            ET.SubElement(mount, "parent", {"link": parent.name(conn.link)})
+            ET.SubElement(mount, "child", {"link": inst.name(child_in.link)})
+            ET.SubElement(mount, "origin", {"xyz": "0 0 0", "rpy": "0 0 0"})
+        joints.extend(
+            JointRecord(p + j.name, inst.id, frag.joint_types[j.name], j.limits, j.actuator)
+            for j in inst.joints
+        )
+    text = '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode", pretty_print=True)
+    root = instances[0]
+    frag0 = next(iter(expanded.values()))
+    ee_frames = tuple(inst.name(e) for inst in instances for e in inst.module.end_effectors)
+    return UrdfModel(text, tuple(joints), tuple(links), root.name(frag0.root), ee_frames, colors)
+
+
+def _set_limits(el: Any, jtype: str, lim: JointLimits, act: ActuatorGains) -> None:
+    for old in el.findall("limit") + el.findall("dynamics"):
+        el.remove(old)
+    attrs = {"velocity": format_float(lim.velocity), "effort": format_float(lim.effort)}
+    if jtype != "continuous":
+        if lim.lower is None or lim.upper is None:
+            raise AssemblyError(f"joint {el.get('name')!r} ({jtype}) needs lower and upper limits")
+        attrs = {"lower": format_float(lim.lower), "upper": format_float(lim.upper), **attrs}
+    ET.SubElement(el, "limit", attrs)
+    ET.SubElement(
+        el, "dynamics",
+        {"damping": format_float(act.damping), "friction": format_float(act.frictionloss)},
+    )

@@ -1,0 +1,141 @@
+"""Exceptions raised by modrobot.
+
+Every error a user can cause is a :class:`ModrobotError`. Each class carries the data that
+describes the problem and builds its one-line message from it, so that the CLI can print
+``error: <message>`` and exit with status 2, and Python callers can inspect the fields.
+Errors of the third-party libraries (xacro, MuJoCo, Pinocchio, PyYAML) are re-raised as
+one of these, never leaked.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+
+def nearest(name: str, candidates: Iterable[str], n: int = 1) -> list[str]:
+    """The candidates closest to ``name`` (difflib ratio), best first."""
+    return difflib.get_close_matches(name, list(candidates), n=n, cutoff=0.5)
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the nearest candidate, or ``""``."""
+    best = nearest(name, candidates)
+    return f"; did you mean {best[0]!r}?" if best else ""
+
+
+@dataclass(frozen=True)
+class Where:
+    """A place in a user's input: file, line (1-based) and key path, each optional."""
+
+    file: str | None = None
+    line: int | None = None
+    key: str | None = None
+
+    def __str__(self) -> str:
+        parts = []
+        if self.file is not None:
+            parts.append(self.file if self.line is None else f"{self.file}:{self.line}")
+        elif self.line is not None:
+            parts.append(f"line {self.line}")
+        if self.key:
+            parts.append(self.key)
+        return ": ".join(parts)
+
+    def at(self, key: str, line: int | None = None) -> Where:
+        """A place below this one: ``key`` appended to the key path."""
+        if self.key and not key.startswith("["):
+            key = f"{self.key}.{key}"
+        elif self.key:
+            key = f"{self.key}{key}"
+        return Where(self.file, line if line is not None else self.line, key)
+
+
+class ModrobotError(Exception):
+    """Base class of every error modrobot raises on bad input or a failed operation."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class SpecError(ModrobotError):
+    """A robot spec (YAML or Python) is malformed: the place and what is wrong there."""
+
+    def __init__(self, where: Where, problem: str) -> None:
+        self.where = where
+        self.problem = problem
+        text = str(where)
+        super().__init__(f"{text}: {problem}" if text else problem)
+
+
+class UnknownModuleError(SpecError):
+    """A spec names a module that no catalog holds."""
+
+    def __init__(self, name: str, available: Iterable[str], where: Where | None = None) -> None:
+        self.name = name
+        self.available = sorted(available)
+        super().__init__(
+            where or Where(), f"unknown module {name!r}{did_you_mean(name, self.available)}"
+        )
+
+
+class ParameterError(SpecError):
+    """A module parameter has the wrong type, is out of range, or does not exist."""
+
+
+class ConnectorError(SpecError):
+    """Two modules cannot be connected: their connectors do not fit."""
+
+
+class CatalogError(ModrobotError):
+    """A module folder in a catalog is malformed (metadata or xacro)."""
+
+    def __init__(self, path: str, problem: str, line: int | None = None) -> None:
+        self.path = path
+        self.problem = problem
+        self.line = line
+        place = path if line is None else f"{path}:{line}"
+        super().__init__(f"{place}: {problem}")
+
+
+class XacroError(ModrobotError):
+    """Expanding a module's xacro macro failed."""
+
+    def __init__(self, module: str, path: str, detail: str) -> None:
+        self.module = module
+        self.path = path
+        self.detail = detail
+        super().__init__(f"{path}: xacro expansion of module {module!r} failed: {detail}")
+
+
+class AssemblyError(ModrobotError):
+    """An assembly operation is invalid (bad index, missing base or end effector, ...)."""
+
+
+class FrameNotFound(ModrobotError):
+    """A frame name is not one of the assembly's frames."""
+
+    def __init__(self, name: str, frames: Iterable[str]) -> None:
+        self.name = name
+        self.frames = list(frames)
+        listed = ", ".join(self.frames[:12]) + (", ..." if len(self.frames) > 12 else "")
+        super().__init__(
+            f"unknown frame {name!r}{did_you_mean(name, self.frames)} (frames: {listed})"
+        )
+
+
+class ConfigurationError(ModrobotError):
+    """A joint configuration ``q`` has the wrong size or holds non-finite values."""
+
+
+class BuildError(ModrobotError):
+    """Writing build outputs failed, or a backend rejected the generated model."""
+
+
+class LearningError(ModrobotError):
+    """A learning task, task set or training run was configured wrongly."""

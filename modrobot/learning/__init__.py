@@ -1,0 +1,2 @@
+"""Learning on assemblies: reach tasks, task sets and the MLSH trainer (needs the
+``learning`` extra: torch and gymnasium)."""
