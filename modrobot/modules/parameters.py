@@ -27,9 +27,11 @@ def _is_number(value: Any) -> bool:
 
 
 def format_float(value: float) -> str:
-    """Shortest text that reads back as exactly ``value``."""
+    """Shortest text that reads back as exactly ``value`` (``1.5``, ``2``, ``1e-05``)."""
     text = repr(float(value))
-    return "0.0" if text == "-0.0" else text
+    if text.endswith(".0"):
+        text = text[:-2]
+    return "0" if text == "-0" else text
 
 
 def escape_xacro_text(text: str) -> str:
