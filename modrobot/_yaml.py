@@ -133,6 +133,9 @@ def load_yaml(data: bytes | str, source: str = "<string>") -> Any:
         loader.dispose()
 
 
+_PLAIN = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
+
+
 class _Converter:
     def __init__(self, loader: Any, source: str) -> None:
         self.loader = loader
@@ -147,6 +150,8 @@ class _Converter:
                 Where(self.source, line),
                 f"document expands to more than {MAX_NODES} YAML nodes (alias bomb?)",
             )
+        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and node.tag not in _PLAIN:
+            raise SpecError(Where(self.source, line), f"unsupported YAML tag {node.tag!r}")
         if isinstance(node, yaml.MappingNode):
             self.loader.flatten_mapping(node)
             out = YMap(line=line)

@@ -77,9 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frame", help="frame name (default: the end effector)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
-    p = sub.add_parser("catalog", help="list catalog modules, or show one")
-    p.add_argument("action", nargs="?", choices=["list", "show"], default="list")
-    p.add_argument("name", nargs="?", help="module name (for show)")
+    p = sub.add_parser("catalog", help="list catalog modules, show one, or check modules")
+    p.add_argument("action", nargs="?", choices=["list", "show", "check"], default="list")
+    p.add_argument("names", nargs="*", metavar="NAME",
+                   help="module name (show); modules to check (check; default: all)")
     p.add_argument("--json", action="store_true", help="print as JSON")
 
     p = sub.add_parser("cache", help="manage the xacro expansion cache")
@@ -283,10 +284,14 @@ def _catalog(args: argparse.Namespace) -> int:
     from .modules.catalog import Catalog
 
     catalog = Catalog.default().with_paths(args.catalog)
-    if args.action == "show" or args.name:
-        if not args.name:
-            raise UsageError("catalog show: give a module name")
-        return _show_module(catalog.get(args.name), args.json)
+    if args.action == "show":
+        if len(args.names) != 1:
+            raise UsageError("catalog show: give one module name")
+        return _show_module(catalog.get(args.names[0]), args.json)
+    if args.action == "check":
+        return _check_modules(catalog, args.names or catalog.names(), args.json)
+    if args.names:
+        raise UsageError("catalog list takes no names; did you mean 'catalog show NAME'?")
     if args.json:
         print(json.dumps([_module_json(m) for m in catalog], indent=2))
         return 0
@@ -297,6 +302,33 @@ def _catalog(args: argparse.Namespace) -> int:
         desc = m.description if len(m.description) < 70 else m.description[:67] + "..."
         table.add_row(m.name, m.kind, str(m.dof), m.family or "-", desc)
     console.print(table)
+    return 0
+
+
+def _check_modules(catalog: Any, names: Sequence[str], as_json: bool) -> int:
+    from .errors import ModrobotError
+    from .modules.lint import lint_module
+
+    results = []
+    for name in names:
+        catalog.get(name)  # unknown names are usage errors
+        try:
+            checks = lint_module(name, catalog)
+            results.append({"module": name, "ok": True, "checks": checks})
+        except ModrobotError as e:
+            results.append({"module": name, "ok": False, "error": str(e)})
+    if as_json:
+        print(json.dumps(results, indent=2))
+    else:
+        console = _console()
+        table = _table("module", "result", title="module checks")
+        for r in results:
+            detail = r["checks"][0]["result"] if r["ok"] else r["error"]
+            table.add_row(r["module"], ("ok: " if r["ok"] else "FAILED: ") + detail)
+        console.print(table)
+    failed = [r["module"] for r in results if not r["ok"]]
+    if failed:
+        raise ModrobotError(f"{len(failed)} module(s) failed their checks: {', '.join(failed)}")
     return 0
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ..errors import CatalogError
 from ..modules.module_info import ModuleInfo
 
@@ -87,6 +89,13 @@ def make_fragment(root_el: Any, key: str, module: ModuleInfo) -> Fragment:
     for link, name in zip(links, link_names, strict=True):
         if name in RESERVED_LOCAL:
             raise bad(f"link name {name!r} is reserved")
+        if len(link.findall("inertial")) > 1:
+            raise bad(f"link {name!r} has more than one <inertial>")
+        inertial = link.find("inertial")
+        if inertial is not None:
+            problem = _inertial_problem(inertial)
+            if problem:
+                raise bad(f"link {name!r}: {problem}")
         _name_geometry(link, name, colors)
 
     children: dict[str, str] = {}
@@ -136,6 +145,32 @@ def make_fragment(root_el: Any, key: str, module: ModuleInfo) -> Fragment:
     return Fragment(
         root_el, tuple(links), tuple(joints), tuple(materials), key, roots[0], types, colors
     )
+
+
+def _inertial_problem(inertial: Any) -> str | None:
+    """Why an ``<inertial>`` is not physical (mass <= 0, inertia not positive or violating
+    the triangle inequality), or ``None``."""
+    mass_el, inertia_el = inertial.find("mass"), inertial.find("inertia")
+    try:
+        mass = float(mass_el.get("value")) if mass_el is not None else 0.0
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        vals = {k: float(inertia_el.get(k, "0")) if inertia_el is not None else 0.0 for k in keys}
+    except (TypeError, ValueError):
+        return "mass and inertia must be numbers"
+    if not mass > 0:
+        return f"mass must be positive, got {mass:g}"
+    tensor = np.array([
+        [vals["ixx"], vals["ixy"], vals["ixz"]],
+        [vals["ixy"], vals["iyy"], vals["iyz"]],
+        [vals["ixz"], vals["iyz"], vals["izz"]],
+    ])
+    principal = np.linalg.eigvalsh(tensor)
+    if principal[0] <= 0:
+        return f"inertia must be positive definite, principal moments {principal.tolist()}"
+    a, b, c = principal
+    if a + b < c * (1 - 1e-9):
+        return f"principal moments {principal.tolist()} violate the triangle inequality"
+    return None
 
 
 def _name_geometry(link: Any, name: str, colors: dict[str, tuple[float, ...]]) -> None:

@@ -151,7 +151,12 @@ class Kinematics:
         return rng.uniform(low, high)
 
     def first_axis(self) -> tuple[np.ndarray, np.ndarray]:
-        """A point on, and the unit direction of, the first joint's axis (base frame)."""
+        """A point on, and the unit direction of, the first joint's axis (base frame).
+
+        Without joints: the base frame's origin and z axis.
+        """
+        if self.dof == 0:
+            return np.zeros(3), np.array([0.0, 0.0, 1.0])
         q = self.to_pinocchio(self.neutral())
         pin.forwardKinematics(self.model, self.data, q)
         jid = self.model.getJointId(self.joint_names[0])

@@ -1,0 +1,96 @@
+"""Checks of one catalog module, for module authors and the catalog-wide tests.
+
+A module cannot be built alone, so :func:`minimal_chain` finds the shortest chain of
+catalog modules that contains it (a base, the module, a tool), and :func:`lint_module`
+builds that chain and runs every end-to-end check on it: xacro expansion, yourdfpy, MuJoCo
+compilation, Pinocchio, agreement of the two, positive inertials, and one second of
+simulation under random controls without a MuJoCo warning.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+from ..errors import CatalogError
+from .catalog import Catalog
+from .module_info import ModuleInfo
+
+
+def _fits(parent: ModuleInfo, child: ModuleInfo) -> bool:
+    child_in = child.input
+    return child_in is not None and any(c.mismatch(child_in) is None for c in parent.outputs)
+
+
+def _shortest(catalog: Catalog, starts: list[ModuleInfo], goal: Any) -> list[ModuleInfo] | None:
+    modules = [m for m in catalog if m.kind != "base"]
+    queue: deque[list[ModuleInfo]] = deque([s] for s in starts)
+    seen = {s.name for s in starts}
+    while queue:
+        path = queue.popleft()
+        if goal(path[-1]):
+            return path
+        for m in modules:
+            if m.name not in seen and _fits(path[-1], m):
+                seen.add(m.name)
+                queue.append([*path, m])
+    return None
+
+
+def minimal_chain(name: str, catalog: Catalog) -> list[str]:
+    """Module names of the shortest valid chain base -> ... -> ``name`` -> ... -> tool.
+
+    Modules of ``name``'s family are preferred.
+
+    Raises:
+        CatalogError: No chain of catalog modules can hold the module.
+    """
+    module = catalog.get(name)
+
+    def family_first(ms: list[ModuleInfo]) -> list[ModuleInfo]:
+        return sorted(ms, key=lambda m: (m.family != module.family, m.name))
+
+    if module.kind == "base":
+        head = [module]
+    else:
+        bases = family_first([m for m in catalog if m.kind == "base"])
+        found = _shortest(catalog, bases, lambda m: m.name == name)
+        if found is None:
+            raise CatalogError(str(module.path), f"no base can carry module {name!r}")
+        head = found
+    if module.end_effectors and module.kind == "tool":
+        return [m.name for m in head]
+    tail = _shortest(catalog, [head[-1]], lambda m: m.kind == "tool" and m is not head[-1])
+    if tail is None:
+        raise CatalogError(str(module.path), f"no tool module fits after {name!r}")
+    return [m.name for m in head] + [m.name for m in tail[1:]]
+
+
+def lint_module(name: str, catalog: Catalog | None = None) -> list[dict[str, str]]:
+    """Build the minimal chain around ``name`` and check it end to end.
+
+    Returns:
+        The checks passed, as ``{"check": ..., "result": ...}`` rows.
+
+    Raises:
+        ModrobotError: The first check that fails (CatalogError, XacroError, BuildError).
+    """
+    from ..assembly.assembly import Assembly
+    from ..assembly.validate import validate_assembly
+
+    catalog = catalog or Catalog.default()
+    chain = minimal_chain(name, catalog)
+    asm = Assembly.from_modules(chain, name=f"lint_{name}", catalog=catalog)
+    checks = [{"check": "minimal chain", "result": " -> ".join(chain)}]
+    checks += validate_assembly(asm)
+    model = asm.compile().mj_model
+    inst = next(i for i in asm.instances if i.module.name == name)
+    prefix = inst.id + "_"
+    light = [
+        model.body(b).name for b in range(1, model.nbody)
+        if model.body(b).name.startswith(prefix) and model.body_mass[b] <= 0
+    ]
+    if light:
+        raise CatalogError(str(catalog.get(name).path), f"moving bodies without mass: {light}")
+    checks.append({"check": "moving bodies have mass", "result": "yes"})
+    return checks
