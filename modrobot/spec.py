@@ -74,7 +74,7 @@ class ModuleItem:
         if self.attach:
             parent, conn = self.attach
             out["attach"] = parent if conn is None else f"{parent}.{conn}"
-        out.update({k: list(v) if isinstance(v, tuple) else v for k, v in self.params.items()})
+        out.update({k: _plain(v) for k, v in self.params.items()})
         if self.limits:
             out["limits"] = _plain(self.limits)
         if self.actuator:
@@ -231,8 +231,9 @@ def _parse_attach(value: Any, where: Where) -> tuple[str, str | None]:
 
 
 def _plain(value: Any) -> Any:
+    """Plain dicts, lists and scalars (for YAML dumping), from any mapping or sequence."""
     if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
+        return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
     return value

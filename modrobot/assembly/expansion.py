@@ -28,12 +28,18 @@ import xacro
 from lxml import etree as ET
 
 from ..errors import CatalogError, XacroError
+from ..modules.catalog import builtin_catalog_path
 from ..modules.module_info import ModuleInfo
 from .fragment import Fragment, make_fragment
 
 XACRO_NS = "http://www.ros.org/wiki/xacro"
 FORMAT_VERSION = "1"
 """Bumped whenever the fragment format changes, to invalidate old cache entries."""
+
+SHARED_DIR = builtin_catalog_path() / "_shared"
+XACRO_ARGS = {"modrobot_shared": str(SHARED_DIR)}
+"""xacro arguments every module may use: ``$(arg modrobot_shared)`` is the folder of the
+shared macros (``primitives.xacro``: solid boxes, cylinders, rods and spheres)."""
 
 _LOCK = threading.RLock()  # xacro keeps its state in module globals
 _INCLUDE = re.compile(rb"""<xacro:include\s[^>]*filename\s*=\s*["']([^"']+)["']""")
@@ -122,12 +128,15 @@ class Expander:
         with _LOCK:
             try:
                 xacro.init_stacks(str(path))
+                xacro.substitution_args_context["arg"] = dict(XACRO_ARGS)
                 doc = xacro.parse(None, str(path))
                 macros = xacro.Table()
                 symbols = xacro.Table(xacro._global_symbols)
                 xacro.eval_all(doc.documentElement, macros, symbols)
             except Exception as e:  # xacro raises many kinds
                 raise XacroError(module.name, str(path), _describe(e)) from None
+            finally:
+                xacro.substitution_args_context["arg"] = {}
         for macro in macros.values():
             if getattr(macro, "body", None) is not None:
                 _strip_blank(macro.body)
@@ -185,6 +194,8 @@ def _includes(path: Path, seen: set[Path]) -> list[Path]:
         return out
     for match in _INCLUDE.finditer(data):
         name = match.group(1).decode("utf-8", "replace")
+        for arg, value in XACRO_ARGS.items():
+            name = name.replace(f"$(arg {arg})", value)
         if "$" in name:
             continue
         target = (path.parent / name).resolve()

@@ -2,8 +2,8 @@
 <!--
   Solid primitives shared by the catalog's modules: each macro emits the inertial, visual and
   collision elements of a solid of uniform density, to be placed inside a <link>.
-  Include it with <xacro:include filename="../_shared/primitives.xacro"/> (path relative to
-  the module's xacro file).
+  Any module, built-in or not, includes it with
+  <xacro:include filename="$(arg modrobot_shared)/primitives.xacro"/>.
 -->
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro">
 

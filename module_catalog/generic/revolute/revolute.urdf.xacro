@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro">
-  <xacro:include filename="../../_shared/primitives.xacro"/>
+  <xacro:include filename="$(arg modrobot_shared)/primitives.xacro"/>
 
   <xacro:macro name="revolute" params="axis offset out_offset radius mass color">
     <xacro:property name="o" value="${[float(v) for v in offset.split()]}"/>
