@@ -61,7 +61,11 @@ def check_mapping(
 
 
 def get_str(
-    mapping: dict[str, Any], key: str, where: Where, *, default: str | None = None,
+    mapping: dict[str, Any],
+    key: str,
+    where: Where,
+    *,
+    default: str | None = None,
     fail: Fail = spec_fail,
 ) -> str:
     """``mapping[key]`` as non-empty text."""
@@ -76,8 +80,14 @@ def get_str(
 
 
 def get_number(
-    mapping: dict[str, Any], key: str, where: Where, *, default: float | None = None,
-    low: float | None = None, high: float | None = None, fail: Fail = spec_fail,
+    mapping: dict[str, Any],
+    key: str,
+    where: Where,
+    *,
+    default: float | None = None,
+    low: float | None = None,
+    high: float | None = None,
+    fail: Fail = spec_fail,
 ) -> float:
     """``mapping[key]`` as a finite float within ``[low, high]``."""
     if key not in mapping:
@@ -100,4 +110,6 @@ def get_number(
 
 def is_identifier(name: str) -> bool:
     """Whether ``name`` is usable as an instance id or a local link/joint name."""
-    return bool(name) and name.replace("_", "a").isalnum() and name.isascii() and not name[0].isdigit()
+    return (
+        bool(name) and name.replace("_", "a").isalnum() and name.isascii() and not name[0].isdigit()
+    )

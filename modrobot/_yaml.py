@@ -105,7 +105,7 @@ def load_yaml(data: bytes | str, source: str = "<string>") -> Any:
         try:
             text = data.decode("utf-8")
         except UnicodeDecodeError as e:
-            line = data[: e.start].count(b"\n") + 1
+            line: int | None = data[: e.start].count(b"\n") + 1
             raise SpecError(
                 Where(source, line),
                 f"not valid UTF-8 text: byte 0x{data[e.start]:02x} at offset {e.start}",

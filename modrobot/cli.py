@@ -52,7 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"modrobot {__version__}")
     parser.add_argument(
-        "--catalog", action="append", default=[], metavar="DIR",
+        "--catalog",
+        action="append",
+        default=[],
+        metavar="DIR",
         help="extra module folder (repeatable; also $MODROBOT_CATALOG_PATH)",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -72,15 +75,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fk", help="end-effector pose at a joint configuration")
     p.add_argument("spec")
-    p.add_argument("--q", nargs="+", required=True, metavar="Q",
-                   help="joint values (rad or m), space- or comma-separated")
+    p.add_argument(
+        "--q",
+        nargs="+",
+        required=True,
+        metavar="Q",
+        help="joint values (rad or m), space- or comma-separated",
+    )
     p.add_argument("--frame", help="frame name (default: the end effector)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
     p = sub.add_parser("catalog", help="list catalog modules, show one, or check modules")
     p.add_argument("action", nargs="?", choices=["list", "show", "check"], default="list")
-    p.add_argument("names", nargs="*", metavar="NAME",
-                   help="module name (show); modules to check (check; default: all)")
+    p.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help="module name (show); modules to check (check; default: all)",
+    )
     p.add_argument("--json", action="store_true", help="print as JSON")
 
     p = sub.add_parser("cache", help="manage the xacro expansion cache")
@@ -216,29 +228,35 @@ def _info(args: argparse.Namespace) -> int:
         print(json.dumps(rep, indent=2))
         return 0
     console = _console()
-    console.print(f"[bold]{rep['name']}[/bold]: {rep['dof']} DoF, "
-                  f"{len(rep['modules'])} modules, mass {rep['mass']:.3f} kg")
+    console.print(
+        f"[bold]{rep['name']}[/bold]: {rep['dof']} DoF, "
+        f"{len(rep['modules'])} modules, mass {rep['mass']:.3f} kg"
+    )
     console.print(f"base frame {rep['base_frame']}, end effector {rep['ee_frame']}")
     console.print(f"reach from the first joint axis: {rep['reach']:.4f} m")
-    console.print(f"home pose q = {_vec(rep['home'], 4)}, end effector at "
-                  f"{_vec(rep['home_ee_position'])} m")
-    table = _table("joint", "type", "lower", "upper", "velocity", "effort", "kp", "damping",
-                   title="joints")
+    console.print(
+        f"home pose q = {_vec(rep['home'], 4)}, end effector at {_vec(rep['home_ee_position'])} m"
+    )
+    table = _table(
+        "joint", "type", "lower", "upper", "velocity", "effort", "kp", "damping", title="joints"
+    )
     for j in rep["joints"]:
         table.add_row(
-            j["name"], j["type"],
+            j["name"],
+            j["type"],
             "-" if j["lower"] is None else f"{j['lower']:.4g}",
             "-" if j["upper"] is None else f"{j['upper']:.4g}",
-            f"{j['velocity']:g}", f"{j['effort']:g}", f"{j['kp']:g}", f"{j['damping']:g}",
+            f"{j['velocity']:g}",
+            f"{j['effort']:g}",
+            f"{j['kp']:g}",
+            f"{j['damping']:g}",
         )
     console.print(table)
     table = _table("id", "module", "mounted on", "parameters (not default)", title="modules")
     for inst in asm.instances:
         mount = "-" if inst.parent is None else f"{inst.parent}.{inst.connector}"
         defaults = inst.module.defaults()
-        params = ", ".join(
-            f"{k}={_short(v)}" for k, v in inst.params if v != defaults[k]
-        ) or "-"
+        params = ", ".join(f"{k}={_short(v)}" for k, v in inst.params if v != defaults[k]) or "-"
         table.add_row(inst.id, inst.module.name, mount, params)
     console.print(table)
     return 0
@@ -257,10 +275,19 @@ def _fk(args: argparse.Namespace) -> int:
     rot = pose[:3, :3]
     rpy = _rpy(rot)
     if args.json:
-        print(json.dumps({
-            "frame": frame, "q": q, "position": pos.tolist(), "rotation": rot.tolist(),
-            "rpy": rpy, "pose": pose.tolist(),
-        }, indent=2))
+        print(
+            json.dumps(
+                {
+                    "frame": frame,
+                    "q": q,
+                    "position": pos.tolist(),
+                    "rotation": rot.tolist(),
+                    "rpy": rpy,
+                    "pose": pose.tolist(),
+                },
+                indent=2,
+            )
+        )
         return 0
     print(f"{frame} at q = {_vec(q, 4)}:")
     print(f"  position {_vec(pos)} m")
@@ -296,8 +323,9 @@ def _catalog(args: argparse.Namespace) -> int:
         print(json.dumps([_module_json(m) for m in catalog], indent=2))
         return 0
     console = _console()
-    table = _table("module", "kind", "DoF", "family", "description",
-                   title=f"{len(catalog)} modules")
+    table = _table(
+        "module", "kind", "DoF", "family", "description", title=f"{len(catalog)} modules"
+    )
     for m in catalog:
         desc = m.description if len(m.description) < 70 else m.description[:67] + "..."
         table.add_row(m.name, m.kind, str(m.dof), m.family or "-", desc)
@@ -309,7 +337,7 @@ def _check_modules(catalog: Any, names: Sequence[str], as_json: bool) -> int:
     from .errors import ModrobotError
     from .modules.lint import lint_module
 
-    results = []
+    results: list[dict[str, Any]] = []
     for name in names:
         catalog.get(name)  # unknown names are usage errors
         try:
@@ -343,11 +371,18 @@ def _module_json(m: Any) -> dict[str, Any]:
         "connectors": {c.name: c.to_json() for c in m.connectors},
         "joints": {
             j.name: {
-                "limits": {"lower": j.limits.lower, "upper": j.limits.upper,
-                           "velocity": j.limits.velocity, "effort": j.limits.effort},
-                "actuator": {"kp": j.actuator.kp, "damping": j.actuator.damping,
-                             "armature": j.actuator.armature,
-                             "frictionloss": j.actuator.frictionloss},
+                "limits": {
+                    "lower": j.limits.lower,
+                    "upper": j.limits.upper,
+                    "velocity": j.limits.velocity,
+                    "effort": j.limits.effort,
+                },
+                "actuator": {
+                    "kp": j.actuator.kp,
+                    "damping": j.actuator.damping,
+                    "armature": j.actuator.armature,
+                    "frictionloss": j.actuator.frictionloss,
+                },
             }
             for j in m.joints
         },
@@ -364,28 +399,44 @@ def _show_module(m: Any, as_json: bool) -> int:
     console.print(m.description)
     console.print(f"folder: {m.path}")
     if m.parameters:
-        table = _table("parameter", "type", "default", "range", "unit", "description",
-                       title="parameters")
+        table = _table(
+            "parameter", "type", "default", "range", "unit", "description", title="parameters"
+        )
         for p in m.parameters:
             rng = "-" if p.range is None else f"[{p.range[0]:g}, {p.range[1]:g}]"
             if p.choices:
                 rng = ", ".join(p.choices)
-            table.add_row(p.name, p.type, str(p.to_json()["default"]), rng, p.unit or "-",
-                          p.description)
+            table.add_row(
+                p.name, p.type, str(p.to_json()["default"]), rng, p.unit or "-", p.description
+            )
         console.print(table)
     table = _table("connector", "role", "link", "type", "size", "gender", title="connectors")
     for c in m.connectors:
         table.add_row(c.name, c.role, c.link, c.type, f"{c.size:g}", c.gender)
     console.print(table)
     if m.joints:
-        table = _table("joint", "lower", "upper", "velocity", "effort", "kp", "damping",
-                       "armature", title="joints")
+        table = _table(
+            "joint",
+            "lower",
+            "upper",
+            "velocity",
+            "effort",
+            "kp",
+            "damping",
+            "armature",
+            title="joints",
+        )
         for j in m.joints:
             lim, act = j.limits, j.actuator
             table.add_row(
-                j.name, "-" if lim.lower is None else f"{lim.lower:g}",
-                "-" if lim.upper is None else f"{lim.upper:g}", f"{lim.velocity:g}",
-                f"{lim.effort:g}", f"{act.kp:g}", f"{act.damping:g}", f"{act.armature:g}",
+                j.name,
+                "-" if lim.lower is None else f"{lim.lower:g}",
+                "-" if lim.upper is None else f"{lim.upper:g}",
+                f"{lim.velocity:g}",
+                f"{lim.effort:g}",
+                f"{act.kp:g}",
+                f"{act.damping:g}",
+                f"{act.armature:g}",
             )
         console.print(table)
     if m.end_effectors:

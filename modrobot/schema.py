@@ -44,7 +44,7 @@ def parameter_schema(p: Parameter) -> dict[str, Any]:
 
 
 def _limits_schema() -> dict[str, Any]:
-    fields = {k: {"type": "number"} for k in ("lower", "upper")}
+    fields: dict[str, Any] = {k: {"type": "number"} for k in ("lower", "upper")}
     fields.update({k: {"type": "number", "minimum": 0} for k in ("velocity", "effort")})
     flat = {"type": "object", "properties": fields, "additionalProperties": False}
     return {
@@ -55,8 +55,9 @@ def _limits_schema() -> dict[str, Any]:
 
 
 def _actuator_schema() -> dict[str, Any]:
-    fields = {k: {"type": "number", "minimum": 0}
-              for k in ("kp", "damping", "armature", "frictionloss")}
+    fields = {
+        k: {"type": "number", "minimum": 0} for k in ("kp", "damping", "armature", "frictionloss")
+    }
     flat = {"type": "object", "properties": fields, "additionalProperties": False}
     return {
         "description": "Actuator gains: {kp, damping, armature, frictionloss}, or a mapping "
@@ -78,11 +79,17 @@ def spec_schema(catalog: Catalog | None = None) -> dict[str, Any]:
     for m in modules:
         props: dict[str, Any] = {
             "module": {"const": m.name, "description": m.description},
-            "id": {"type": "string", "pattern": IDENTIFIER,
-                   "description": "Instance id: the prefix of its links, joints and frames."},
-            "attach": {"type": "string", "pattern": r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)?$",
-                       "description": "'<id>' or '<id>.<connector>' to mount on (default: "
-                       "the previous module, first free connector that fits)."},
+            "id": {
+                "type": "string",
+                "pattern": IDENTIFIER,
+                "description": "Instance id: the prefix of its links, joints and frames.",
+            },
+            "attach": {
+                "type": "string",
+                "pattern": r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)?$",
+                "description": "'<id>' or '<id>.<connector>' to mount on (default: "
+                "the previous module, first free connector that fits).",
+            },
         }
         if m.joints:
             props["limits"] = {"$ref": "#/$defs/limits"}
@@ -90,13 +97,17 @@ def spec_schema(catalog: Catalog | None = None) -> dict[str, Any]:
         for p in m.parameters:
             props[p.name] = parameter_schema(p)
         defs[f"module_{m.name}"] = {
-            "type": "object", "properties": props, "required": ["module"],
+            "type": "object",
+            "properties": props,
+            "required": ["module"],
             "additionalProperties": False,
         }
-        branches.append({
-            "if": {"properties": {"module": {"const": m.name}}, "required": ["module"]},
-            "then": {"$ref": f"#/$defs/module_{m.name}"},
-        })
+        branches.append(
+            {
+                "if": {"properties": {"module": {"const": m.name}}, "required": ["module"]},
+                "then": {"$ref": f"#/$defs/module_{m.name}"},
+            }
+        )
     defs["item"] = {
         "anyOf": [
             {"type": "string", "enum": names, "description": "A module with default values."},
@@ -117,11 +128,17 @@ def spec_schema(catalog: Catalog | None = None) -> dict[str, Any]:
         "required": ["modules"],
         "additionalProperties": False,
         "properties": {
-            "name": {"type": "string", "pattern": IDENTIFIER,
-                     "description": "Robot name (default: the file name)."},
+            "name": {
+                "type": "string",
+                "pattern": IDENTIFIER,
+                "description": "Robot name (default: the file name).",
+            },
             "description": {"type": "string"},
-            "catalogs": {"type": "array", "items": {"type": "string"},
-                         "description": "Extra module folders, relative to the spec file."},
+            "catalogs": {
+                "type": "array",
+                "items": {"type": "string"},
+                "description": "Extra module folders, relative to the spec file.",
+            },
             "modules": {"type": "array", "minItems": 1, "items": {"$ref": "#/$defs/item"}},
         },
         "$defs": defs,

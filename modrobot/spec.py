@@ -134,8 +134,10 @@ class Spec:
             )
         description = data.get("description", "")
         if not isinstance(description, str):
-            raise SpecError(top.at("description", line_of(data, "description")),
-                            f"expected text, got {kind_of(description)}")
+            raise SpecError(
+                top.at("description", line_of(data, "description")),
+                f"expected text, got {kind_of(description)}",
+            )
         catalogs = data.get("catalogs") or []
         where_cat = top.at("catalogs", line_of(data, "catalogs"))
         if not isinstance(catalogs, list) or not all(isinstance(c, str) for c in catalogs):
@@ -194,8 +196,10 @@ def parse_item(item: Any, where: Where) -> ModuleItem:
         raise SpecError(where, "missing required key 'module' (the catalog module name)")
     module = item["module"]
     if not isinstance(module, str) or not module:
-        raise SpecError(where.at("module", lines.get("module")),
-                        f"expected a module name, got {kind_of(module)}")
+        raise SpecError(
+            where.at("module", lines.get("module")),
+            f"expected a module name, got {kind_of(module)}",
+        )
     ident = item.get("id")
     if ident is not None and (not isinstance(ident, str) or not is_identifier(ident)):
         raise SpecError(
@@ -208,16 +212,25 @@ def parse_item(item: Any, where: Where) -> ModuleItem:
         attach = _parse_attach(item["attach"], where.at("attach", lines.get("attach")))
     limits = item.get("limits")
     if limits is not None and not isinstance(limits, Mapping):
-        raise SpecError(where.at("limits", lines.get("limits")),
-                        f"expected a mapping, got {kind_of(limits)}")
+        raise SpecError(
+            where.at("limits", lines.get("limits")), f"expected a mapping, got {kind_of(limits)}"
+        )
     actuator = item.get("actuator")
     if actuator is not None and not isinstance(actuator, Mapping):
-        raise SpecError(where.at("actuator", lines.get("actuator")),
-                        f"expected a mapping, got {kind_of(actuator)}")
+        raise SpecError(
+            where.at("actuator", lines.get("actuator")),
+            f"expected a mapping, got {kind_of(actuator)}",
+        )
     params = {k: v for k, v in item.items() if k not in ITEM_KEYS}
     return ModuleItem(
-        module=module, id=ident, params=params, attach=attach, limits=limits,
-        actuator=actuator, where=where, lines=lines,
+        module=module,
+        id=ident,
+        params=params,
+        attach=attach,
+        limits=limits,
+        actuator=actuator,
+        where=where,
+        lines=lines,
     )
 
 

@@ -17,7 +17,9 @@ ROBOT_EXAMPLES = sorted(
 """Every robot spec among the examples (training configs live beside them)."""
 
 settings.register_profile(
-    "modrobot", deadline=None, max_examples=25,
+    "modrobot",
+    deadline=None,
+    max_examples=25,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "modrobot"))

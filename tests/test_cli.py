@@ -24,60 +24,154 @@ modules:
 # (file name, content, text the one-line error must contain, line it must name or None)
 MALFORMED: list[tuple[str, str | bytes, str, int | None]] = [
     ("syntax.yaml", "name: x\nmodules: [scara_base,\n  scara_ee\n", "invalid YAML", None),
-    ("near_miss.yaml", "modules:\n  - scara_base\n  - scara_jiont\n  - scara_ee\n",
-     "did you mean 'scara_joint'", 3),
-    ("param_type.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, yaw: fast}\n"
-     "  - scara_ee\n", "expected a number in [-3.1416, 3.1416] rad, got text 'fast'", 3),
-    ("out_of_range.yaml", "modules:\n  - scara_base\n  - module: scara_joint\n    yaw: 9\n"
-     "  - scara_ee\n", "expected a number in [-3.1416, 3.1416] rad, got 9", 4),
-    ("connectors.yaml", "modules:\n  - scara_base\n  - revolute\n  - tool_flange\n",
-     "cannot connect 'j1' (revolute", 3),
-    ("duplicate_id.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, id: a}\n"
-     "  - {module: scara_joint, id: a}\n  - scara_ee\n", "duplicate instance id 'a'", 4),
-    ("no_base.yaml", "modules:\n  - scara_joint\n  - scara_ee\n",
-     "the first module must be a base", 2),
-    ("no_ee.yaml", "modules:\n  - scara_base\n  - scara_joint\n",
-     "no end-effector frame; end it with a tool module such as 'scara_ee'", 3),
+    (
+        "near_miss.yaml",
+        "modules:\n  - scara_base\n  - scara_jiont\n  - scara_ee\n",
+        "did you mean 'scara_joint'",
+        3,
+    ),
+    (
+        "param_type.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, yaw: fast}\n  - scara_ee\n",
+        "expected a number in [-3.1416, 3.1416] rad, got text 'fast'",
+        3,
+    ),
+    (
+        "out_of_range.yaml",
+        "modules:\n  - scara_base\n  - module: scara_joint\n    yaw: 9\n  - scara_ee\n",
+        "expected a number in [-3.1416, 3.1416] rad, got 9",
+        4,
+    ),
+    (
+        "connectors.yaml",
+        "modules:\n  - scara_base\n  - revolute\n  - tool_flange\n",
+        "cannot connect 'j1' (revolute",
+        3,
+    ),
+    (
+        "duplicate_id.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, id: a}\n"
+        "  - {module: scara_joint, id: a}\n  - scara_ee\n",
+        "duplicate instance id 'a'",
+        4,
+    ),
+    (
+        "no_base.yaml",
+        "modules:\n  - scara_joint\n  - scara_ee\n",
+        "the first module must be a base",
+        2,
+    ),
+    (
+        "no_ee.yaml",
+        "modules:\n  - scara_base\n  - scara_joint\n",
+        "no end-effector frame; end it with a tool module such as 'scara_ee'",
+        3,
+    ),
     ("empty_chain.yaml", "name: x\nmodules: []\n", "the module list is empty", 2),
-    ("inject_code.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, yaw: "
-     "\"${__import__('os').system('touch /tmp/modrobot_cli_pwned')}\"}\n  - scara_ee\n",
-     "expected a number", 3),
-    ("inject_markup.yaml", "modules:\n  - fixed_base\n  - {module: link, id: '\"/><link name=x'}"
-     "\n  - tool_flange\n", "expected an identifier", 3),
+    (
+        "inject_code.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, yaw: "
+        "\"${__import__('os').system('touch /tmp/modrobot_cli_pwned')}\"}\n  - scara_ee\n",
+        "expected a number",
+        3,
+    ),
+    (
+        "inject_markup.yaml",
+        "modules:\n  - fixed_base\n  - {module: link, id: '\"/><link name=x'}\n  - tool_flange\n",
+        "expected an identifier",
+        3,
+    ),
     ("not_utf8.yaml", b"name: x\nmodules:\n  - scara_base\xff\n", "not valid UTF-8", 3),
-    ("huge.yaml", "modules: [scara_base, scara_ee]\n" + "#" * 1_100_000 + "\n", "at most 1 MB",
-     None),
+    (
+        "huge.yaml",
+        "modules: [scara_base, scara_ee]\n" + "#" * 1_100_000 + "\n",
+        "at most 1 MB",
+        None,
+    ),
     ("unknown_top.yaml", "modulez:\n  - scara_base\n", "did you mean 'modules'", 1),
-    ("unknown_param.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, yaww: 1}\n"
-     "  - scara_ee\n", "has no parameter 'yaww'; did you mean 'yaw'", 3),
+    (
+        "unknown_param.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, yaww: 1}\n  - scara_ee\n",
+        "has no parameter 'yaww'; did you mean 'yaw'",
+        3,
+    ),
     ("modules_mapping.yaml", "modules:\n  base: scara_base\n", "expected a list of modules", 1),
     ("item_number.yaml", "modules:\n  - scara_base\n  - 42\n", "expected a module name", 3),
-    ("dup_key.yaml", "modules:\n  - scara_base\n  - scara_ee\nmodules: []\n",
-     "duplicate key 'modules'", 4),
-    ("unsafe_tag.yaml", "modules: !!python/object/apply:os.system ['true']\n",
-     "unsupported YAML tag", 1),
-    ("limits_beyond.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, limits: "
-     "{upper: 4.0}}\n  - scara_ee\n", "beyond the hardware limit", 3),
-    ("limits_order.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, limits: "
-     "{lower: 1.0, upper: 0.5}}\n  - scara_ee\n", "must be below upper", 3),
-    ("attach_unknown.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, attach: bsae}\n"
-     "  - scara_ee\n", "no instance 'bsae' before this item; did you mean 'base'", 3),
-    ("attach_connector.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, attach: "
-     "base.top}\n  - scara_ee\n", "has no output connector 'top'", 3),
-    ("second_base.yaml", "modules:\n  - scara_base\n  - scara_base\n  - scara_ee\n",
-     "only the first module can be a base", 3),
-    ("vector_size.yaml", "modules:\n  - fixed_base\n  - {module: revolute, axis: [0, 1]}\n"
-     "  - tool_flange\n", "expected a list of 3 numbers", 3),
-    ("zero_axis.yaml", "modules:\n  - fixed_base\n  - {module: revolute, axis: [0, 0, 0]}\n"
-     "  - tool_flange\n", "the zero vector", 3),
+    (
+        "dup_key.yaml",
+        "modules:\n  - scara_base\n  - scara_ee\nmodules: []\n",
+        "duplicate key 'modules'",
+        4,
+    ),
+    (
+        "unsafe_tag.yaml",
+        "modules: !!python/object/apply:os.system ['true']\n",
+        "unsupported YAML tag",
+        1,
+    ),
+    (
+        "limits_beyond.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, limits: {upper: 4.0}}\n  - scara_ee\n",
+        "beyond the hardware limit",
+        3,
+    ),
+    (
+        "limits_order.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, limits: "
+        "{lower: 1.0, upper: 0.5}}\n  - scara_ee\n",
+        "must be below upper",
+        3,
+    ),
+    (
+        "attach_unknown.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, attach: bsae}\n  - scara_ee\n",
+        "no instance 'bsae' before this item; did you mean 'base'",
+        3,
+    ),
+    (
+        "attach_connector.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, attach: base.top}\n  - scara_ee\n",
+        "has no output connector 'top'",
+        3,
+    ),
+    (
+        "second_base.yaml",
+        "modules:\n  - scara_base\n  - scara_base\n  - scara_ee\n",
+        "only the first module can be a base",
+        3,
+    ),
+    (
+        "vector_size.yaml",
+        "modules:\n  - fixed_base\n  - {module: revolute, axis: [0, 1]}\n  - tool_flange\n",
+        "expected a list of 3 numbers",
+        3,
+    ),
+    (
+        "zero_axis.yaml",
+        "modules:\n  - fixed_base\n  - {module: revolute, axis: [0, 0, 0]}\n  - tool_flange\n",
+        "the zero vector",
+        3,
+    ),
     ("top_list.yaml", "- scara_base\n- scara_ee\n", "expected a mapping", None),
     ("empty.yaml", "", "the spec is empty", None),
-    ("bad_name.yaml", "name: my robot\nmodules: [scara_base, scara_ee]\n",
-     "expected an identifier", 1),
-    ("rgba.yaml", "modules:\n  - fixed_base\n  - {module: link, color: [1, 0, 0, 2]}\n"
-     "  - tool_flange\n", "a list of 4 numbers in [0, 1]", 3),
-    ("bad_limits_key.yaml", "modules:\n  - scara_base\n  - {module: scara_joint, limits: "
-     "{uper: 1}}\n  - scara_ee\n", "did you mean 'upper'", 3),
+    (
+        "bad_name.yaml",
+        "name: my robot\nmodules: [scara_base, scara_ee]\n",
+        "expected an identifier",
+        1,
+    ),
+    (
+        "rgba.yaml",
+        "modules:\n  - fixed_base\n  - {module: link, color: [1, 0, 0, 2]}\n  - tool_flange\n",
+        "a list of 4 numbers in [0, 1]",
+        3,
+    ),
+    (
+        "bad_limits_key.yaml",
+        "modules:\n  - scara_base\n  - {module: scara_joint, limits: {uper: 1}}\n  - scara_ee\n",
+        "did you mean 'upper'",
+        3,
+    ),
 ]
 
 
@@ -87,17 +181,22 @@ def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]
     return code, out, err
 
 
-@pytest.mark.parametrize(("name", "content", "expected", "line"), MALFORMED,
-                         ids=[m[0] for m in MALFORMED])
+@pytest.mark.parametrize(
+    ("name", "content", "expected", "line"), MALFORMED, ids=[m[0] for m in MALFORMED]
+)
 def test_malformed_spec_exits_2_with_one_line(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str, content: str | bytes,
-    expected: str, line: int | None,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    name: str,
+    content: str | bytes,
+    expected: str,
+    line: int | None,
 ) -> None:
     """Each malformed spec exits 2 with one 'error:' line naming the file, the line where
     it applies, and what is wrong."""
     path = tmp_path / name
     path.write_bytes(content if isinstance(content, bytes) else content.encode())
-    code, out, err = _run(capsys, "build", str(path), "-o", str(tmp_path / "out"))
+    code, _, err = _run(capsys, "build", str(path), "-o", str(tmp_path / "out"))
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
@@ -115,8 +214,9 @@ def test_there_are_at_least_20_distinct_malformed_specs() -> None:
     assert len({m[2] for m in MALFORMED}) >= 20
 
 
-def test_failed_build_keeps_the_earlier_build(tmp_path: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_failed_build_keeps_the_earlier_build(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """Building a bad spec into a folder holding a good build changes nothing there."""
     out = tmp_path / "out"
     good = tmp_path / "good.yaml"
@@ -189,8 +289,7 @@ def test_build_does_not_import_learning_libraries(tmp_path: Path) -> None:
         "heavy = [m for m in ('torch', 'gymnasium') if m in sys.modules]\n"
         "print('HEAVY=' + ','.join(heavy))\n"
     )
-    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         check=True)
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
     assert run.stdout.strip().splitlines()[-1] == "HEAVY="
 
 
@@ -198,7 +297,12 @@ def test_cli_entry_point_never_prints_a_traceback(tmp_path: Path) -> None:
     """Run as a program, a bad spec gives exit 2 and no traceback."""
     bad = tmp_path / "bad.yaml"
     bad.write_text("modules: [scara_base, scara_joint]\n")
-    run = subprocess.run([sys.executable, "-m", "modrobot", "build", str(bad)],
-                         capture_output=True, text=True, cwd=tmp_path)
+    run = subprocess.run(
+        [sys.executable, "-m", "modrobot", "build", str(bad)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
+    )
     assert run.returncode == 2
     assert "Traceback" not in run.stderr and run.stderr.startswith("error: ")

@@ -24,10 +24,12 @@ def test_non_editable_install_builds_from_another_directory(tmp_path: Path) -> N
     env = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env)
     python = env / "bin" / "python"
-    site = Path(subprocess.check_output(
-        [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        text=True,
-    ).strip())
+    site = Path(
+        subprocess.check_output(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            text=True,
+        ).strip()
+    )
     borrowed = sysconfig.get_paths()["purelib"]
     # addsitedir also runs that folder's own .pth files (cmeel's, for Pinocchio)
     (site / "zz_borrowed_dependencies.pth").write_text(
@@ -35,20 +37,29 @@ def test_non_editable_install_builds_from_another_directory(tmp_path: Path) -> N
     )
     subprocess.run(
         [str(python), "-m", "pip", "install", "--quiet", "--no-deps", str(ROOT)],
-        check=True, capture_output=True, text=True,
+        check=True,
+        capture_output=True,
+        text=True,
     )
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     where = subprocess.check_output(
-        [str(python), "-c", "import modrobot; from modrobot.modules import "
-         "builtin_catalog_path as p; print(modrobot.__file__); print(p())"],
-        cwd=elsewhere, text=True,
+        [
+            str(python),
+            "-c",
+            "import modrobot; from modrobot.modules import "
+            "builtin_catalog_path as p; print(modrobot.__file__); print(p())",
+        ],
+        cwd=elsewhere,
+        text=True,
     ).split()
     assert all(str(site) in w for w in where), where
     run = subprocess.run(
-        [str(env / "bin" / "modrobot"), "build", str(EXAMPLES / "scara_4dof.yaml"),
-         "-o", "out"],
-        cwd=elsewhere, capture_output=True, text=True,
+        [str(env / "bin" / "modrobot"), "build", str(EXAMPLES / "scara_4dof.yaml"), "-o", "out"],
+        cwd=elsewhere,
+        check=False,
+        capture_output=True,
+        text=True,
     )
     assert run.returncode == 0, run.stderr
     assert (elsewhere / "out" / "robot.xml").is_file()

@@ -20,8 +20,9 @@ SCHEMA_FILE = ROOT / "docs" / "spec.schema.json"
 def test_item_forms_are_equivalent() -> None:
     """A name, a (name, params) pair and a mapping describe the same module."""
     a = Assembly.from_modules(["scara_base", ("scara_joint", {"yaw": 1.57}), "scara_ee"])
-    b = Assembly.from_modules(["scara_base", {"module": "scara_joint", "yaw": 1.57},
-                               {"module": "scara_ee"}])
+    b = Assembly.from_modules(
+        ["scara_base", {"module": "scara_joint", "yaw": 1.57}, {"module": "scara_ee"}]
+    )
     assert a == b
 
 
@@ -37,8 +38,7 @@ def test_spec_round_trips_through_yaml(tmp_path: Path) -> None:
 def test_python_errors_name_the_item_and_key() -> None:
     """Errors from the Python API point at modules[i].key."""
     with pytest.raises(SpecError, match=r"modules\[1\]\.yaw: expected a number"):
-        Assembly.from_modules(["scara_base", {"module": "scara_joint", "yaw": "x"},
-                               "scara_ee"])
+        Assembly.from_modules(["scara_base", {"module": "scara_joint", "yaw": "x"}, "scara_ee"])
 
 
 def test_catalogs_key_resolves_relative_to_the_spec(tmp_path: Path) -> None:

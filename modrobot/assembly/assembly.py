@@ -109,7 +109,10 @@ class Assembly:
         catalog = (catalog or Catalog.default()).with_paths(spec.catalogs)
         instances = resolve(spec.modules, catalog)
         return cls(
-            instances, name=spec.name, catalog=catalog, description=spec.description,
+            instances,
+            name=spec.name,
+            catalog=catalog,
+            description=spec.description,
             source=spec.source,
         )
 
@@ -121,14 +124,18 @@ class Assembly:
         for i, inst in enumerate(self.instances):
             prev = self.instances[i - 1].id if i else None
             attach = None
-            if inst.parent is not None and (inst.parent != prev or not _is_default_mount(
-                self, inst
-            )):
+            if inst.parent is not None and (
+                inst.parent != prev or not _is_default_mount(self, inst)
+            ):
                 attach = (inst.parent, inst.connector)
             items.append(
                 ModuleItem(
-                    module=inst.module.name, id=inst.id, params=dict(inst.item.params),
-                    attach=attach, limits=inst.item.limits, actuator=inst.item.actuator,
+                    module=inst.module.name,
+                    id=inst.id,
+                    params=dict(inst.item.params),
+                    attach=attach,
+                    limits=inst.item.limits,
+                    actuator=inst.item.actuator,
                 )
             )
         return Spec(name=self.name, modules=tuple(items), description=self.description)
@@ -168,9 +175,12 @@ class Assembly:
     def limits(self) -> np.ndarray:
         """Joint position limits, shape (dof, 2); ``-inf``/``inf`` for continuous joints."""
         rows = [
-            (-np.inf if j.limits.lower is None else j.limits.lower,
-             np.inf if j.limits.upper is None else j.limits.upper)
-            for inst in self.instances for j in inst.joints
+            (
+                -np.inf if j.limits.lower is None else j.limits.lower,
+                np.inf if j.limits.upper is None else j.limits.upper,
+            )
+            for inst in self.instances
+            for j in inst.joints
         ]
         return np.array(rows, dtype=float).reshape(-1, 2)
 
@@ -279,8 +289,9 @@ class Assembly:
         """
         from .build import write_build
 
-        return write_build(self, Path(out_dir) if out_dir else Path("build") / self.name,
-                           validate=validate)
+        return write_build(
+            self, Path(out_dir) if out_dir else Path("build") / self.name, validate=validate
+        )
 
     def report(self) -> dict[str, Any]:
         """The content of ``report.json`` (see ``docs/spec-format.md``)."""
@@ -342,7 +353,7 @@ class Assembly:
             moved = items[index]
             if self.instances[index].parent == items[index - 1].id:
                 moved = _with(moved, attach=None)
-            out += [moved, *items[index + 1:]]
+            out += [moved, *items[index + 1 :]]
         return self._rebuild(out)
 
     def remove(self, where: int | str) -> Assembly:
@@ -361,8 +372,10 @@ class Assembly:
                 continue
             if inst.parent == gone.id:
                 prev = out[-1].id if out else None
-                item = _with(item, attach=None if prev == gone.parent else (gone.parent, None))
-            out.append(item)
+                attach = None if prev == gone.parent else (gone.parent, None)
+                out.append(_with(item, attach=attach))
+            else:
+                out.append(item)
         return self._rebuild(out)
 
     def replace(self, where: int | str, module: Any) -> Assembly:
@@ -395,8 +408,13 @@ def _is_default_mount(asm: Assembly, inst: Instance) -> bool:
     child_in = inst.module.input
     if child_in is None:
         return False
-    used = {i.connector for i in asm.instances if i.parent == parent.id and i is not inst
-            and asm.instances.index(i) < asm.instances.index(inst)}
+    used = {
+        i.connector
+        for i in asm.instances
+        if i.parent == parent.id
+        and i is not inst
+        and asm.instances.index(i) < asm.instances.index(inst)
+    }
     for conn in parent.module.outputs:
         if conn.name in used:
             continue

@@ -87,8 +87,11 @@ def validate_urdf(text: str) -> None:
     logger.addHandler(handler)
     try:
         robot = yourdfpy.URDF.load(
-            io.StringIO(text), build_scene_graph=False, load_meshes=False,
-            build_collision_scene_graph=False, load_collision_meshes=False,
+            io.StringIO(text),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
         )
         valid = robot.validate()
     except Exception as e:  # yourdfpy raises many kinds

@@ -207,7 +207,7 @@ def _includes(path: Path, seen: set[Path]) -> list[Path]:
     return out
 
 
-def _strip_blank(node: xml.dom.minidom.Node) -> None:
+def _strip_blank(node: Any) -> None:
     """Drop comments and whitespace-only text below ``node`` (halves xacro's work)."""
     for child in list(node.childNodes):
         if child.nodeType == child.COMMENT_NODE or (

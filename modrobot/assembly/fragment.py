@@ -159,11 +159,13 @@ def _inertial_problem(inertial: Any) -> str | None:
         return "mass and inertia must be numbers"
     if not mass > 0:
         return f"mass must be positive, got {mass:g}"
-    tensor = np.array([
-        [vals["ixx"], vals["ixy"], vals["ixz"]],
-        [vals["ixy"], vals["iyy"], vals["iyz"]],
-        [vals["ixz"], vals["iyz"], vals["izz"]],
-    ])
+    tensor = np.array(
+        [
+            [vals["ixx"], vals["ixy"], vals["ixz"]],
+            [vals["ixy"], vals["iyy"], vals["iyz"]],
+            [vals["ixz"], vals["iyz"], vals["izz"]],
+        ]
+    )
     principal = np.linalg.eigvalsh(tensor)
     if principal[0] <= 0:
         return f"inertia must be positive definite, principal moments {principal.tolist()}"

@@ -51,8 +51,13 @@ class Instance:
     def key(self) -> tuple[Any, ...]:
         """A hashable value that identifies this instance's content."""
         return (
-            self.id, self.module.name, self.module.content_hash, self.params,
-            self.parent, self.connector, self.joints,
+            self.id,
+            self.module.name,
+            self.module.content_hash,
+            self.params,
+            self.parent,
+            self.connector,
+            self.joints,
         )
 
 
@@ -104,13 +109,16 @@ def _per_joint(module: ModuleInfo, item: ModuleItem, key: str) -> dict[str, Mapp
     names = [j.name for j in module.joints]
     if not names:
         raise SpecError(where, f"module {module.name!r} has no joints to set {key} on")
-    fields = ("lower", "upper", "velocity", "effort") if key == "limits" else (
-        "kp", "damping", "armature", "frictionloss"
+    fields = (
+        ("lower", "upper", "velocity", "effort")
+        if key == "limits"
+        else ("kp", "damping", "armature", "frictionloss")
     )
     if all(k in fields for k in raw):
         if len(names) > 1:
             raise SpecError(
-                where, f"module {module.name!r} has joints {names}; give {key} per joint, "
+                where,
+                f"module {module.name!r} has joints {names}; give {key} per joint, "
                 f"e.g. {key}: {{{names[0]}: {{...}}}}",
             )
         return {names[0]: raw}

@@ -29,11 +29,8 @@ class Kinematics:
     """
 
     def __init__(self, urdf: UrdfModel, model: pin.Model | None = None) -> None:
-        if model is None:
-            model = build_model(urdf.text)
-        else:
-            model = pin.Model(model)
-        self.model: pin.Model = model
+        self.model: pin.Model = build_model(urdf.text) if model is None else pin.Model(model)
+        model = self.model
         self.data: pin.Data = model.createData()
         self._urdf = urdf
         self.joint_names: tuple[str, ...] = tuple(j.name for j in urdf.joints)
@@ -55,8 +52,10 @@ class Kinematics:
             idx_v.append(model.joints[jid].idx_v)
         self._idx_v = np.array(idx_v, dtype=int)
         self._identity = (
-            model.nq == self.dof and model.nv == self.dof
-            and idx_q == list(range(self.dof)) and idx_v == list(range(self.dof))
+            model.nq == self.dof
+            and model.nv == self.dof
+            and idx_q == list(range(self.dof))
+            and idx_v == list(range(self.dof))
         )
         self._neutral = pin.neutral(model)
         self._frame_ids: dict[str, int] = {}
@@ -95,7 +94,7 @@ class Kinematics:
         if type(q) is not np.ndarray or q.dtype != _F64 or q.shape != (self.dof,):
             q = self._check(q)
         if self._identity:
-            return q
+            return q  # type: ignore[no-any-return]
         v = np.zeros(self.model.nv)
         v[self._idx_v] = q
         return np.asarray(pin.integrate(self.model, self._neutral, v))
@@ -137,7 +136,8 @@ class Kinematics:
         jac = pin.computeFrameJacobian(
             self.model, self.data, self.to_pinocchio(q), fid, pin.LOCAL_WORLD_ALIGNED
         )
-        return jac if self._identity else jac[:, self._idx_v]
+        out: np.ndarray = jac if self._identity else jac[:, self._idx_v]
+        return out
 
     def neutral(self) -> np.ndarray:
         """The home configuration: zero, moved into the limits where zero is outside."""
@@ -182,8 +182,11 @@ def build_model(urdf_text: str) -> pin.Model:
 def _joint_axis(jmodel: Any) -> np.ndarray:
     short = jmodel.shortname()
     for letter, axis in (("X", (1.0, 0, 0)), ("Y", (0, 1.0, 0)), ("Z", (0, 0, 1.0))):
-        if short.endswith(letter) and ("RevoluteUnbounded" in short or "Revolute" in short
-                                        or "Prismatic" in short) and "Unaligned" not in short:
+        if (
+            short.endswith(letter)
+            and ("RevoluteUnbounded" in short or "Revolute" in short or "Prismatic" in short)
+            and "Unaligned" not in short
+        ):
             return np.array(axis)
     axis_attr = getattr(jmodel, "axis", None)
     if axis_attr is not None:

@@ -14,8 +14,8 @@ into the same model to ~1e-15.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -53,13 +53,17 @@ class SimOptions:
     self_collision: bool = False
 
 
-def robot_spec(urdf: UrdfModel, home: Sequence[float], options: SimOptions) -> mujoco.MjSpec:
+def robot_spec(
+    urdf: UrdfModel, home: Sequence[float] | np.ndarray, options: SimOptions
+) -> mujoco.MjSpec:
     """The robot as an :class:`mujoco.MjSpec`, ready to compile or write."""
     text = urdf.text.replace("</robot>", _IMPORT_OPTIONS + "</robot>", 1)
     try:
         spec = mujoco.MjSpec.from_string(text)
     except ValueError as e:
-        raise BuildError(f"MuJoCo rejected the generated URDF: {' '.join(str(e).split())}") from None
+        raise BuildError(
+            f"MuJoCo rejected the generated URDF: {' '.join(str(e).split())}"
+        ) from None
     spec.option.timestep = options.timestep
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{options.integrator.upper()}")
     for geom in spec.geoms:
@@ -112,7 +116,9 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
     try:
         return spec.compile()
     except ValueError as e:
-        raise BuildError(f"MuJoCo could not compile the model: {' '.join(str(e).split())}") from None
+        raise BuildError(
+            f"MuJoCo could not compile the model: {' '.join(str(e).split())}"
+        ) from None
 
 
 def to_xml(spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
@@ -156,9 +162,12 @@ def _fmt(values: Sequence[float] | np.ndarray) -> str:
 
 
 _SIZE_COUNT = {
-    mujoco.mjtGeom.mjGEOM_SPHERE: 1, mujoco.mjtGeom.mjGEOM_CAPSULE: 2,
-    mujoco.mjtGeom.mjGEOM_CYLINDER: 2, mujoco.mjtGeom.mjGEOM_ELLIPSOID: 3,
-    mujoco.mjtGeom.mjGEOM_BOX: 3, mujoco.mjtGeom.mjGEOM_PLANE: 3,
+    mujoco.mjtGeom.mjGEOM_SPHERE: 1,
+    mujoco.mjtGeom.mjGEOM_CAPSULE: 2,
+    mujoco.mjtGeom.mjGEOM_CYLINDER: 2,
+    mujoco.mjtGeom.mjGEOM_ELLIPSOID: 3,
+    mujoco.mjtGeom.mjGEOM_BOX: 3,
+    mujoco.mjtGeom.mjGEOM_PLANE: 3,
 }
 
 
@@ -186,7 +195,8 @@ def _rewrite_body(el: Any, model: mujoco.MjModel, body_id: int) -> None:
                 child.set("range", _fmt(model.jnt_range[j]))
             dof = model.jnt_dofadr[j]
             for attr, value in (
-                ("damping", model.dof_damping[dof]), ("armature", model.dof_armature[dof]),
+                ("damping", model.dof_damping[dof]),
+                ("armature", model.dof_armature[dof]),
                 ("frictionloss", model.dof_frictionloss[dof]),
             ):
                 if child.get(attr) is not None:

@@ -137,8 +137,13 @@ def report_markdown(report: dict[str, Any]) -> str:
             f"| `{j['name']}` | {j['type']} | {lo} | {hi} | {j['velocity']:g} | "
             f"{j['effort']:g} | {j['kp']:g} | {j['damping']:g} |"
         )
-    lines += ["", "## Modules", "", "| id | module | mounted on | parameters |",
-              "| --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "## Modules",
+        "",
+        "| id | module | mounted on | parameters |",
+        "| --- | --- | --- | --- |",
+    ]
     for m in report["modules"]:
         mount = "-" if m["parent"] is None else f"`{m['parent']}.{m['connector']}`"
         params = ", ".join(f"{k}={_short(v)}" for k, v in m["params"].items()) or "-"

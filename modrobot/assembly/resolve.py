@@ -165,7 +165,9 @@ def _mount(
             )
         why = conn.mismatch(child_in)
         if why:
-            raise ConnectorError(item.at("module"), _mismatch_text(parent, conn, ident, module, why))
+            raise ConnectorError(
+                item.at("module"), _mismatch_text(parent, conn, ident, module, why)
+            )
         return parent.id, conn.name
     free = [c for c in outputs if c.name not in used[parent.id]]
     for conn in free:

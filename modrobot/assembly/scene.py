@@ -6,6 +6,8 @@ import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 
+import numpy as np
+
 from ..modules.parameters import format_float
 
 ROBOT_FILE = "robot.xml"
@@ -13,7 +15,7 @@ TARGET = "target"
 """Name of the target's mocap body, geom and site in the scene."""
 
 
-def _fmt(values: Sequence[float]) -> str:
+def _fmt(values: Sequence[float] | np.ndarray) -> str:
     return " ".join(format_float(float(v)) for v in values)
 
 
@@ -21,7 +23,7 @@ def scene_xml(
     name: str,
     center: Sequence[float],
     extent: float,
-    target: Sequence[float],
+    target: Sequence[float] | np.ndarray,
     robot_file: str = ROBOT_FILE,
 ) -> str:
     """The scene document, including ``robot_file``.
@@ -38,38 +40,95 @@ def scene_xml(
     ET.SubElement(root, "include", {"file": robot_file})
     ET.SubElement(root, "statistic", {"center": _fmt(center), "extent": format_float(extent)})
     visual = ET.SubElement(root, "visual")
-    ET.SubElement(visual, "headlight",
-                  {"diffuse": "0.6 0.6 0.6", "ambient": "0.35 0.35 0.35", "specular": "0 0 0"})
+    ET.SubElement(
+        visual,
+        "headlight",
+        {"diffuse": "0.6 0.6 0.6", "ambient": "0.35 0.35 0.35", "specular": "0 0 0"},
+    )
     ET.SubElement(visual, "rgba", {"haze": "0.15 0.25 0.35 1"})
-    ET.SubElement(visual, "global", {"azimuth": "135", "elevation": "-25", "offwidth": "1280",
-                                     "offheight": "960"})
+    ET.SubElement(
+        visual,
+        "global",
+        {"azimuth": "135", "elevation": "-25", "offwidth": "1280", "offheight": "960"},
+    )
     asset = ET.SubElement(root, "asset")
-    ET.SubElement(asset, "texture", {
-        "type": "skybox", "builtin": "gradient", "rgb1": "0.3 0.5 0.7", "rgb2": "0 0 0",
-        "width": "512", "height": "3072",
-    })
-    ET.SubElement(asset, "texture", {
-        "type": "2d", "name": "groundplane", "builtin": "checker", "mark": "edge",
-        "rgb1": "0.2 0.3 0.4", "rgb2": "0.1 0.2 0.3", "markrgb": "0.8 0.8 0.8",
-        "width": "300", "height": "300",
-    })
-    ET.SubElement(asset, "material", {
-        "name": "groundplane", "texture": "groundplane", "texuniform": "true",
-        "texrepeat": "5 5", "reflectance": "0.2",
-    })
+    ET.SubElement(
+        asset,
+        "texture",
+        {
+            "type": "skybox",
+            "builtin": "gradient",
+            "rgb1": "0.3 0.5 0.7",
+            "rgb2": "0 0 0",
+            "width": "512",
+            "height": "3072",
+        },
+    )
+    ET.SubElement(
+        asset,
+        "texture",
+        {
+            "type": "2d",
+            "name": "groundplane",
+            "builtin": "checker",
+            "mark": "edge",
+            "rgb1": "0.2 0.3 0.4",
+            "rgb2": "0.1 0.2 0.3",
+            "markrgb": "0.8 0.8 0.8",
+            "width": "300",
+            "height": "300",
+        },
+    )
+    ET.SubElement(
+        asset,
+        "material",
+        {
+            "name": "groundplane",
+            "texture": "groundplane",
+            "texuniform": "true",
+            "texrepeat": "5 5",
+            "reflectance": "0.2",
+        },
+    )
     world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", {"name": "sun", "pos": _fmt((0, 0, 4 * extent + 1)),
-                                   "dir": "0 0 -1", "directional": "true"})
-    ET.SubElement(world, "geom", {
-        "name": "floor", "type": "plane", "size": "0 0 0.05", "material": "groundplane",
-        "contype": "1", "conaffinity": "1", "group": "0",
-    })
+    ET.SubElement(
+        world,
+        "light",
+        {
+            "name": "sun",
+            "pos": _fmt((0, 0, 4 * extent + 1)),
+            "dir": "0 0 -1",
+            "directional": "true",
+        },
+    )
+    ET.SubElement(
+        world,
+        "geom",
+        {
+            "name": "floor",
+            "type": "plane",
+            "size": "0 0 0.05",
+            "material": "groundplane",
+            "contype": "1",
+            "conaffinity": "1",
+            "group": "0",
+        },
+    )
     ET.SubElement(world, "camera", camera_attributes(center, extent))
     body = ET.SubElement(world, "body", {"name": TARGET, "mocap": "true", "pos": _fmt(target)})
-    ET.SubElement(body, "geom", {
-        "name": TARGET, "type": "sphere", "size": "0.012", "rgba": "0.1 0.85 0.25 0.55",
-        "contype": "0", "conaffinity": "0", "group": "1",
-    })
+    ET.SubElement(
+        body,
+        "geom",
+        {
+            "name": TARGET,
+            "type": "sphere",
+            "size": "0.012",
+            "rgba": "0.1 0.85 0.25 0.55",
+            "contype": "0",
+            "conaffinity": "0",
+            "group": "1",
+        },
+    )
     ET.SubElement(body, "site", {"name": TARGET, "size": "0.004", "rgba": "0.1 0.85 0.25 1"})
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
@@ -93,5 +152,9 @@ def camera_attributes(center: Sequence[float], extent: float) -> dict[str, str]:
         x_axis[2] * fwd[0] - x_axis[0] * fwd[2],
         x_axis[0] * fwd[1] - x_axis[1] * fwd[0],
     )
-    return {"name": "overview", "mode": "fixed", "pos": _fmt(pos),
-            "xyaxes": _fmt((*x_axis, *y_axis))}
+    return {
+        "name": "overview",
+        "mode": "fixed",
+        "pos": _fmt(pos),
+        "xyaxes": _fmt((*x_axis, *y_axis)),
+    }

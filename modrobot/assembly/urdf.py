@@ -20,6 +20,7 @@ from .expansion import Expander
 from .fragment import Fragment
 from .instance import Instance
 
+
 @dataclass(frozen=True)
 class JointRecord:
     """An actuated joint of the assembled robot.
@@ -95,7 +96,7 @@ def compose(name: str, instances: tuple[Instance, ...], expander: Expander) -> U
         links.extend(names[: len(frag.links)])
         colors.update({p + k: v for k, v in frag.colors.items()})
         for joint in element.iter("joint"):
-            local = joint.get("name")[len(p):]
+            local = joint.get("name")[len(p) :]
             if local in frag.joint_types:
                 info = next(j for j in inst.joints if j.name == local)
                 _set_limits(joint, frag.joint_types[local], info.limits, info.actuator)
@@ -131,6 +132,7 @@ def _set_limits(el: Any, jtype: str, lim: JointLimits, act: ActuatorGains) -> No
         attrs = {"lower": format_float(lim.lower), "upper": format_float(lim.upper), **attrs}
     ET.SubElement(el, "limit", attrs)
     ET.SubElement(
-        el, "dynamics",
+        el,
+        "dynamics",
         {"damping": format_float(act.damping), "friction": format_float(act.frictionloss)},
     )

@@ -87,7 +87,8 @@ def lint_module(name: str, catalog: Catalog | None = None) -> list[dict[str, str
     inst = next(i for i in asm.instances if i.module.name == name)
     prefix = inst.id + "_"
     light = [
-        model.body(b).name for b in range(1, model.nbody)
+        model.body(b).name
+        for b in range(1, model.nbody)
         if model.body(b).name.startswith(prefix) and model.body_mass[b] <= 0
     ]
     if light:

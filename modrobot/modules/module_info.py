@@ -52,8 +52,11 @@ class Connector:
     def to_json(self) -> dict[str, Any]:
         """This connector as plain data."""
         return {
-            "role": self.role, "link": self.link, "type": self.type,
-            "size": self.size, "gender": self.gender,
+            "role": self.role,
+            "link": self.link,
+            "type": self.type,
+            "size": self.size,
+            "gender": self.gender,
         }
 
 
@@ -175,8 +178,16 @@ def _fail(path: Path) -> Any:
 
 
 _TOP = (
-    "name", "kind", "family", "description", "macro", "id_prefix", "connectors",
-    "parameters", "joints", "end_effectors",
+    "name",
+    "kind",
+    "family",
+    "description",
+    "macro",
+    "id_prefix",
+    "connectors",
+    "parameters",
+    "joints",
+    "end_effectors",
 )
 
 
@@ -237,7 +248,10 @@ def _parse_parameters(raw: Any, where: Where, fail: Any) -> tuple[Parameter, ...
         if not is_identifier(pname) or pname in RESERVED_KEYS or pname.startswith("_"):
             raise fail(here, f"invalid parameter name {pname!r} (reserved: {RESERVED_KEYS})")
         check_mapping(
-            decl, here, fail=fail, required=("type", "default"),
+            decl,
+            here,
+            fail=fail,
+            required=("type", "default"),
             allowed=("type", "default", "range", "unit", "description", "choices", "nonzero"),
         )
         ptype = get_str(decl, "type", here, fail=fail)
@@ -246,8 +260,10 @@ def _parse_parameters(raw: Any, where: Where, fail: Any) -> tuple[Parameter, ...
         rng = decl.get("range")
         if rng is not None:
             if (
-                not isinstance(rng, list) or len(rng) != 2
-                or not all(isinstance(v, (int, float)) for v in rng) or rng[0] > rng[1]
+                not isinstance(rng, list)
+                or len(rng) != 2
+                or not all(isinstance(v, (int, float)) for v in rng)
+                or rng[0] > rng[1]
             ):
                 raise fail(here.at("range"), "expected [low, high] with low <= high")
             rng = (float(rng[0]), float(rng[1]))
@@ -261,15 +277,26 @@ def _parse_parameters(raw: Any, where: Where, fail: Any) -> tuple[Parameter, ...
         elif choices is not None:
             raise fail(here.at("choices"), "only a choice parameter takes choices")
         proto = Parameter(
-            name=pname, type=ptype, default=None, range=rng, unit=decl.get("unit"),
+            name=pname,
+            type=ptype,
+            default=None,
+            range=rng,
+            unit=decl.get("unit"),
             description=" ".join(str(decl.get("description", "")).split()),
-            choices=choices, nonzero=bool(decl.get("nonzero", False)),
+            choices=choices,
+            nonzero=bool(decl.get("nonzero", False)),
         )
         default = proto.coerce(decl["default"], here.at("default", line_of(decl, "default")))
         out.append(
             Parameter(
-                name=pname, type=ptype, default=default, range=rng, unit=proto.unit,
-                description=proto.description, choices=choices, nonzero=proto.nonzero,
+                name=pname,
+                type=ptype,
+                default=default,
+                range=rng,
+                unit=proto.unit,
+                description=proto.description,
+                choices=choices,
+                nonzero=proto.nonzero,
             )
         )
     return tuple(out)
@@ -284,7 +311,10 @@ def _parse_connectors(raw: Any, where: Where, fail: Any) -> tuple[Connector, ...
         if not is_identifier(cname):
             raise fail(here, f"connector name must be an identifier, got {cname!r}")
         check_mapping(
-            decl, here, fail=fail, required=("role", "link", "type", "size", "gender"),
+            decl,
+            here,
+            fail=fail,
+            required=("role", "link", "type", "size", "gender"),
             allowed=("role", "link", "type", "size", "gender", "description"),
         )
         role = get_str(decl, "role", here, fail=fail)
@@ -295,9 +325,12 @@ def _parse_connectors(raw: Any, where: Where, fail: Any) -> tuple[Connector, ...
             raise fail(here.at("gender"), f"expected one of {GENDERS}, got {gender!r}")
         out.append(
             Connector(
-                name=cname, role=role, link=get_str(decl, "link", here, fail=fail),
+                name=cname,
+                role=role,
+                link=get_str(decl, "link", here, fail=fail),
                 type=get_str(decl, "type", here, fail=fail),
-                size=get_number(decl, "size", here, low=0.0, fail=fail), gender=gender,
+                size=get_number(decl, "size", here, low=0.0, fail=fail),
+                gender=gender,
                 description=str(decl.get("description", "")),
             )
         )
@@ -312,8 +345,9 @@ def _parse_joints(raw: Any, where: Where, fail: Any) -> tuple[JointInfo, ...]:
         here = where.at(jname, line_of(raw, jname))
         if not is_identifier(jname):
             raise fail(here, f"joint name must be an identifier, got {jname!r}")
-        check_mapping(decl, here, fail=fail, required=("limits", "actuator"),
-                      allowed=("limits", "actuator"))
+        check_mapping(
+            decl, here, fail=fail, required=("limits", "actuator"), allowed=("limits", "actuator")
+        )
         out.append(
             JointInfo(
                 name=jname,
@@ -339,7 +373,11 @@ def parse_limits(raw: Any, where: Where, base: JointLimits | None, fail: Any) ->
     if lower is not None and upper is not None and lower >= upper:
         raise fail(where, f"lower ({lower:g}) must be below upper ({upper:g})")
     velocity = get_number(
-        raw, "velocity", where, low=0.0, fail=fail,
+        raw,
+        "velocity",
+        where,
+        low=0.0,
+        fail=fail,
         default=base.velocity if base else None,
     )
     effort = get_number(
@@ -348,9 +386,7 @@ def parse_limits(raw: Any, where: Where, base: JointLimits | None, fail: Any) ->
     return JointLimits(lower, upper, velocity, effort)
 
 
-def parse_actuator(
-    raw: Any, where: Where, base: ActuatorGains | None, fail: Any
-) -> ActuatorGains:
+def parse_actuator(raw: Any, where: Where, base: ActuatorGains | None, fail: Any) -> ActuatorGains:
     """Actuator gains from a mapping; keys missing from ``raw`` are taken from ``base``."""
     check_mapping(raw, where, allowed=("kp", "damping", "armature", "frictionloss"), fail=fail)
 

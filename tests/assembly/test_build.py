@@ -11,8 +11,18 @@ import pytest
 from modrobot import Assembly, BuildError, ModrobotError
 from modrobot.assembly.build import FILES
 
-REPORT_KEYS = {"name", "dof", "joints", "base_frame", "ee_frame", "ee_site", "modules",
-               "home_ee_position", "reach", "mass"}
+REPORT_KEYS = {
+    "name",
+    "dof",
+    "joints",
+    "base_frame",
+    "ee_frame",
+    "ee_site",
+    "modules",
+    "home_ee_position",
+    "reach",
+    "mass",
+}
 
 
 def test_build_writes_the_contract_files(scara4: Assembly, tmp_path: Path) -> None:
@@ -20,11 +30,12 @@ def test_build_writes_the_contract_files(scara4: Assembly, tmp_path: Path) -> No
     result = scara4.build(tmp_path / "out")
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(FILES)
     report = json.loads((tmp_path / "out" / "report.json").read_text())
-    assert REPORT_KEYS <= set(report)
+    assert set(report) >= REPORT_KEYS
     assert report == result.report
     assert report["dof"] == 4 and report["ee_frame"] == "ee_link"
-    assert report["home_ee_position"] == pytest.approx([0.635265571, -0.035150311, 0.4868],
-                                                       abs=1e-9)
+    assert report["home_ee_position"] == pytest.approx(
+        [0.635265571, -0.035150311, 0.4868], abs=1e-9
+    )
     assert report["reach"] == pytest.approx(3 * 0.2251 + 0.245, abs=1e-4)
     assert [j["name"] for j in report["joints"]] == list(scara4.joint_names)
 
@@ -38,15 +49,16 @@ def test_robot_xml_has_actuators_and_the_ee_site(scara4: Assembly, tmp_path: Pat
     for i, name in enumerate(scara4.joint_names):
         assert model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
         assert model.joint(model.actuator_trnid[i, 0]).name == name
-        assert model.actuator_ctrlrange[i].tolist() == model.jnt_range[model.joint(name).id].tolist()
+        assert (
+            model.actuator_ctrlrange[i].tolist() == model.jnt_range[model.joint(name).id].tolist()
+        )
         assert model.actuator_gainprm[i, 0] == 50.0
     assert model.site("ee_link").id >= 0
     scene = mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "scene.xml"))
     assert scene.body("target").mocapid[0] == 0 and scene.geom("floor").id >= 0
 
 
-def test_failed_build_leaves_the_earlier_build_untouched(scara4: Assembly,
-                                                         tmp_path: Path) -> None:
+def test_failed_build_leaves_the_earlier_build_untouched(scara4: Assembly, tmp_path: Path) -> None:
     """A build that fails during generation (here: a module with a negative mass, which
     MuJoCo would accept once fused) writes nothing over a good earlier build."""
     out = tmp_path / "out"
@@ -55,26 +67,32 @@ def test_failed_build_leaves_the_earlier_build_untouched(scara4: Assembly,
     broken = tmp_path / "cat" / "bad_joint"
     broken.mkdir(parents=True)
     (broken / "module.yaml").write_text(
-        (Path(scara4.catalog.get("scara_joint").path) / "module.yaml").read_text()
+        (Path(scara4.catalog.get("scara_joint").path) / "module.yaml")
+        .read_text()
         .replace("name: scara_joint", "name: bad_joint")
     )
     (broken / "bad_joint.urdf.xacro").write_text(
-        scara4.catalog.get("scara_joint").xacro_path.read_text()
+        scara4.catalog.get("scara_joint")
+        .xacro_path.read_text()
         .replace('name="scara_joint"', 'name="bad_joint"')
         .replace('<mass value="0.22652"/>', '<mass value="-1"/>')
     )
     from modrobot import Catalog
 
-    bad = Assembly.from_modules(["scara_base", "bad_joint", "scara_ee"],
-                                catalog=Catalog([tmp_path / "cat"]), name="scara_4dof")
+    bad = Assembly.from_modules(
+        ["scara_base", "bad_joint", "scara_ee"],
+        catalog=Catalog([tmp_path / "cat"]),
+        name="scara_4dof",
+    )
     with pytest.raises(ModrobotError, match="mass must be positive"):
         bad.build(out)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-def test_build_refuses_to_replace_a_folder_that_is_not_a_build(scara4: Assembly,
-                                                               tmp_path: Path) -> None:
+def test_build_refuses_to_replace_a_folder_that_is_not_a_build(
+    scara4: Assembly, tmp_path: Path
+) -> None:
     """A non-empty folder without report.json is not overwritten."""
     (tmp_path / "notes.txt").write_text("keep me")
     with pytest.raises(BuildError, match="not a modrobot build folder"):
@@ -82,8 +100,9 @@ def test_build_refuses_to_replace_a_folder_that_is_not_a_build(scara4: Assembly,
     assert (tmp_path / "notes.txt").read_text() == "keep me"
 
 
-def test_rebuild_replaces_the_folder_as_a_whole(scara3: Assembly, scara4: Assembly,
-                                                tmp_path: Path) -> None:
+def test_rebuild_replaces_the_folder_as_a_whole(
+    scara3: Assembly, scara4: Assembly, tmp_path: Path
+) -> None:
     """Building another robot into the same folder leaves only the new files."""
     out = tmp_path / "out"
     scara4.build(out)

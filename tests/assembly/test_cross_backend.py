@@ -33,20 +33,35 @@ def generic_arm(draw: st.DrawFn) -> list:
     modules: list = [{"module": "fixed_base", "height": draw(st.floats(0.02, 0.5))}]
     for _ in range(dof):
         if draw(st.integers(0, 4)) == 0:
-            modules.append({"module": "elbow", "angle": draw(st.floats(-3.1, 3.1)),
-                            "length": draw(st.floats(0.0, 0.1))})
+            modules.append(
+                {
+                    "module": "elbow",
+                    "angle": draw(st.floats(-3.1, 3.1)),
+                    "length": draw(st.floats(0.0, 0.1)),
+                }
+            )
         if draw(st.integers(0, 3)) == 0:
             modules.append({"module": "link", "length": draw(st.floats(0.02, 0.4))})
         axis = [draw(unit) for _ in range(3)]
         if max(abs(a) for a in axis) < 0.1:
             axis = [0.0, 0.0, 1.0]
         if draw(st.integers(0, 5)) == 0:
-            modules.append({"module": "prismatic", "axis": axis,
-                            "limits": {"lower": 0.0, "upper": draw(st.floats(0.05, 0.25))}})
+            modules.append(
+                {
+                    "module": "prismatic",
+                    "axis": axis,
+                    "limits": {"lower": 0.0, "upper": draw(st.floats(0.05, 0.25))},
+                }
+            )
         else:
-            modules.append({"module": "revolute", "axis": axis,
-                            "offset": [draw(small), draw(small), draw(st.floats(0.0, 0.1))],
-                            "out_offset": [draw(small), draw(small), draw(st.floats(0.0, 0.1))]})
+            modules.append(
+                {
+                    "module": "revolute",
+                    "axis": axis,
+                    "offset": [draw(small), draw(small), draw(st.floats(0.0, 0.1))],
+                    "out_offset": [draw(small), draw(small), draw(st.floats(0.0, 0.1))],
+                }
+            )
     modules.append({"module": "tool_flange", "length": draw(st.floats(0.0, 0.2))})
     return modules
 
@@ -55,8 +70,9 @@ def generic_arm(draw: st.DrawFn) -> list:
 def scara_arm(draw: st.DrawFn) -> list:
     """A SCARA with 1 to 12 joint modules of random yaws."""
     dof = draw(st.integers(1, 12))
-    joints = [{"module": "scara_joint", "yaw": draw(st.floats(-3.1416, 3.1416))}
-              for _ in range(dof)]
+    joints = [
+        {"module": "scara_joint", "yaw": draw(st.floats(-3.1416, 3.1416))} for _ in range(dof)
+    ]
     return ["scara_base", *joints, "scara_ee"]
 
 

@@ -26,7 +26,10 @@ LABEL_XACRO = """<?xml version="1.0"?>
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:macro name="labelled" params="label length">
     <link name="tube">
-      <inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
+      <inertial>
+        <mass value="0.1"/>
+        <inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/>
+      </inertial>
       <visual><geometry><cylinder radius="0.02" length="${length}"/></geometry>
         <material name="${label}"><color rgba="1 0 0 1"/></material></visual>
     </link>
@@ -76,7 +79,7 @@ def test_text_values_reach_the_urdf_literally(labelled: Catalog, text: str) -> N
 
 def test_code_in_a_number_parameter_is_refused_before_xacro(labelled: Catalog) -> None:
     """A float parameter given text (an expression) is a type error, not an expression."""
-    with pytest.raises(ParameterError, match="expected a number in .* got text"):
+    with pytest.raises(ParameterError, match=r"expected a number in .* got text"):
         Assembly.from_modules(
             ["fixed_base", {"module": "labelled", "length": "${1/0}"}, "tool_flange"],
             catalog=labelled,
@@ -86,8 +89,9 @@ def test_code_in_a_number_parameter_is_refused_before_xacro(labelled: Catalog) -
 def test_an_id_cannot_carry_markup() -> None:
     """Instance ids are identifiers, so names in the URDF cannot break out of attributes."""
     with pytest.raises(SpecError, match="expected an identifier"):
-        Assembly.from_modules(["fixed_base", {"module": "link", "id": 'x"/><link name="y'},
-                               "tool_flange"])
+        Assembly.from_modules(
+            ["fixed_base", {"module": "link", "id": 'x"/><link name="y'}, "tool_flange"]
+        )
 
 
 def test_expansions_are_cached_by_content(catalog: Catalog) -> None:
@@ -129,13 +133,19 @@ def test_no_cache_switch(catalog: Catalog, monkeypatch: pytest.MonkeyPatch) -> N
 
 def test_changed_module_files_change_the_key(tmp_path: Path, labelled: Catalog) -> None:
     """Editing a module's xacro gives new cache keys: no stale expansion is served."""
-    before = Expander(use_cache=True).fragment(labelled.get("labelled"),
-                                               {"label": "a", "length": "0.1"}).key
+    before = (
+        Expander(use_cache=True)
+        .fragment(labelled.get("labelled"), {"label": "a", "length": "0.1"})
+        .key
+    )
     xacro_file = labelled.get("labelled").xacro_path
     xacro_file.write_text(LABEL_XACRO.replace('radius="0.02"', 'radius="0.03"'))
     edited = Catalog([xacro_file.parent.parent])
-    after = Expander(use_cache=True).fragment(edited.get("labelled"),
-                                              {"label": "a", "length": "0.1"}).key
+    after = (
+        Expander(use_cache=True)
+        .fragment(edited.get("labelled"), {"label": "a", "length": "0.1"})
+        .key
+    )
     assert before != after
 
 
@@ -148,8 +158,9 @@ def test_xacro_errors_name_the_module_file(tmp_path: Path) -> None:
         LABEL_XACRO.replace("labelled", "broken").replace("${length}", "${length / undefined}")
     )
     with pytest.raises(XacroError, match=r"broken.urdf.xacro: xacro expansion of module 'broken'"):
-        Assembly.from_modules(["fixed_base", "broken", "tool_flange"],
-                              catalog=Catalog([tmp_path])).to_urdf()
+        Assembly.from_modules(
+            ["fixed_base", "broken", "tool_flange"], catalog=Catalog([tmp_path])
+        ).to_urdf()
 
 
 def test_macro_parameters_must_match_the_metadata(tmp_path: Path) -> None:
@@ -160,12 +171,14 @@ def test_macro_parameters_must_match_the_metadata(tmp_path: Path) -> None:
     folder.mkdir()
     (folder / "module.yaml").write_text(LABEL_MODULE.replace("labelled", "mismatch"))
     (folder / "mismatch.urdf.xacro").write_text(
-        LABEL_XACRO.replace("labelled", "mismatch").replace('params="label length"',
-                                                            'params="label length width:=1"')
+        LABEL_XACRO.replace("labelled", "mismatch").replace(
+            'params="label length"', 'params="label length width:=1"'
+        )
     )
     with pytest.raises(CatalogError, match="takes parameters"):
-        Assembly.from_modules(["fixed_base", "mismatch", "tool_flange"],
-                              catalog=Catalog([tmp_path])).to_urdf()
+        Assembly.from_modules(
+            ["fixed_base", "mismatch", "tool_flange"], catalog=Catalog([tmp_path])
+        ).to_urdf()
 
 
 def test_parameter_declarations_format_every_type() -> None:

@@ -14,8 +14,9 @@ VECTORS = json.loads((REFERENCE / "scara_e1_fk_vectors.json").read_text())["vect
 
 
 @pytest.mark.parametrize("vec", VECTORS, ids=lambda v: f"{v['dof']}dof-{v['q']}")
-def test_scara_matches_the_original_fk_vectors(vec: dict, scara3: Assembly,
-                                               scara4: Assembly) -> None:
+def test_scara_matches_the_original_fk_vectors(
+    vec: dict, scara3: Assembly, scara4: Assembly
+) -> None:
     """The SCARA rebuilt from catalog modules puts ee_link where the original did (1e-9 m)."""
     asm = scara3 if vec["dof"] == 3 else scara4
     pos = asm.kinematics().position(vec["q"])
@@ -23,8 +24,9 @@ def test_scara_matches_the_original_fk_vectors(vec: dict, scara3: Assembly,
 
 
 @pytest.mark.parametrize(("fixture", "height"), [("scara3", 0.3746), ("scara4", 0.4868)])
-def test_scara_end_effector_height_is_constant(fixture: str, height: float,
-                                               request: pytest.FixtureRequest) -> None:
+def test_scara_end_effector_height_is_constant(
+    fixture: str, height: float, request: pytest.FixtureRequest
+) -> None:
     """All SCARA joints turn about z, so the end effector's height never changes."""
     asm: Assembly = request.getfixturevalue(fixture)
     kin = asm.kinematics()
@@ -66,7 +68,7 @@ def test_jacobian_matches_finite_differences(example: str) -> None:
 def test_wrong_configurations_are_clear_errors(scara4: Assembly) -> None:
     """A q of the wrong size or with NaN is refused with what was expected."""
     kin = scara4.kinematics()
-    with pytest.raises(ConfigurationError, match="expected 4 values .* got 3"):
+    with pytest.raises(ConfigurationError, match=r"expected 4 values .* got 3"):
         kin.fk([0, 0, 0])
     with pytest.raises(ConfigurationError, match="finite"):
         kin.fk([0, np.nan, 0, 0])

@@ -8,8 +8,9 @@ import pytest
 from modrobot import Assembly, AssemblyError, ConnectorError
 
 
-def test_append_lengthens_the_arm_and_keeps_the_original(scara3: Assembly,
-                                                          scara4: Assembly) -> None:
+def test_append_lengthens_the_arm_and_keeps_the_original(
+    scara3: Assembly, scara4: Assembly
+) -> None:
     """Appending a joint to the 3 DoF SCARA gives the 4 DoF one; the 3 DoF is unchanged."""
     longer = scara3.append("scara_joint")
     assert scara3.dof == 3 and longer.dof == 4
@@ -17,8 +18,9 @@ def test_append_lengthens_the_arm_and_keeps_the_original(scara3: Assembly,
     rng = np.random.default_rng(0)
     for _ in range(10):
         q = scara4.kinematics().random_configuration(rng)
-        np.testing.assert_allclose(longer.kinematics().position(q),
-                                   scara4.kinematics().position(q), atol=1e-12)
+        np.testing.assert_allclose(
+            longer.kinematics().position(q), scara4.kinematics().position(q), atol=1e-12
+        )
 
 
 def test_insert_keeps_existing_ids(scara3: Assembly) -> None:
@@ -34,8 +36,9 @@ def test_remove_reattaches_the_children(scara4: Assembly, scara3: Assembly) -> N
     shorter = scara4.remove("j4")
     assert shorter.dof == 3 and shorter.instance("ee").parent == "j3"
     q = [0.3, -0.4, 1.0]
-    np.testing.assert_allclose(shorter.kinematics().position(q),
-                               scara3.kinematics().position(q), atol=1e-12)
+    np.testing.assert_allclose(
+        shorter.kinematics().position(q), scara3.kinematics().position(q), atol=1e-12
+    )
 
 
 def test_replace_swaps_a_module_and_keeps_its_id(scara4: Assembly) -> None:
@@ -43,8 +46,9 @@ def test_replace_swaps_a_module_and_keeps_its_id(scara4: Assembly) -> None:
     turned = scara4.replace("j1", {"module": "scara_joint", "yaw": 0.0})
     assert turned.ids == scara4.ids
     assert turned.instance("j1").params == (("yaw", 0.0),)
-    assert not np.allclose(turned.kinematics().position(np.zeros(4)),
-                           scara4.kinematics().position(np.zeros(4)))
+    assert not np.allclose(
+        turned.kinematics().position(np.zeros(4)), scara4.kinematics().position(np.zeros(4))
+    )
 
 
 def test_invalid_reconfigurations_are_errors(scara4: Assembly) -> None:

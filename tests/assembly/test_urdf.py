@@ -34,12 +34,17 @@ def test_modules_are_joined_by_mount_joints(scara4: Assembly) -> None:
 
 def test_limits_and_dynamics_come_from_metadata_and_spec() -> None:
     """Joint limits and damping are written from module.yaml, narrowed by the spec."""
-    asm = Assembly.from_modules([
-        "scara_base",
-        {"module": "scara_joint", "limits": {"lower": -1.0, "upper": 1.5},
-         "actuator": {"damping": 4.0}},
-        "scara_ee",
-    ])
+    asm = Assembly.from_modules(
+        [
+            "scara_base",
+            {
+                "module": "scara_joint",
+                "limits": {"lower": -1.0, "upper": 1.5},
+                "actuator": {"damping": 4.0},
+            },
+            "scara_ee",
+        ]
+    )
     joint = _root(asm).find("joint[@name='j1_joint']")
     limit = joint.find("limit")
     assert (float(limit.get("lower")), float(limit.get("upper"))) == (-1.0, 1.5)
@@ -61,7 +66,11 @@ def test_ids_that_collide_after_prefixing_are_refused() -> None:
     from modrobot import AssemblyError
 
     with pytest.raises(AssemblyError, match="'a_flange_mount' of 'a_flange' collides"):
-        Assembly.from_modules([
-            "fixed_base", {"module": "link", "id": "a"},
-            {"module": "link", "id": "a_flange"}, "tool_flange",
-        ]).to_urdf()
+        Assembly.from_modules(
+            [
+                "fixed_base",
+                {"module": "link", "id": "a"},
+                {"module": "link", "id": "a_flange"},
+                "tool_flange",
+            ]
+        ).to_urdf()

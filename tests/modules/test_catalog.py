@@ -16,7 +16,7 @@ SCARA = {"scara_base", "scara_joint", "scara_ee"}
 
 def test_builtin_catalog_holds_the_scara_and_generic_families(catalog: Catalog) -> None:
     """The seed SCARA family and the generic arm modules are all there."""
-    assert SCARA | GENERIC <= set(catalog.names())
+    assert set(catalog.names()) >= SCARA | GENERIC
     assert {m.family for m in catalog if m.name in SCARA} == {"scara"}
 
 
@@ -32,10 +32,12 @@ def test_connectors_fit_on_type_size_and_gender() -> None:
     female = Connector("in", "input", "l", "iso_flange", 63, "female")
     assert male.mismatch(female) is None
     assert "type" in (male.mismatch(Connector("in", "input", "l", "scara", 63, "female")) or "")
-    assert "size" in (male.mismatch(Connector("in", "input", "l", "iso_flange", 50, "female"))
-                      or "")
-    assert "gender" in (male.mismatch(Connector("in", "input", "l", "iso_flange", 63, "male"))
-                        or "")
+    assert "size" in (
+        male.mismatch(Connector("in", "input", "l", "iso_flange", 50, "female")) or ""
+    )
+    assert "gender" in (
+        male.mismatch(Connector("in", "input", "l", "iso_flange", 63, "male")) or ""
+    )
     neutral = Connector("x", "output", "l", "t", 1, "neutral")
     assert neutral.mismatch(Connector("y", "input", "l", "t", 1, "neutral")) is None
 
@@ -44,16 +46,20 @@ def _module(folder: Path, meta: str, xacro: str = "") -> None:
     folder.mkdir(parents=True)
     (folder / "module.yaml").write_text(meta)
     (folder / f"{folder.name}.urdf.xacro").write_text(
-        xacro or '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">'
+        xacro
+        or '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">'
         f'<xacro:macro name="{folder.name}" params=""><link name="link"/></xacro:macro></robot>'
     )
 
 
 def test_user_folders_extend_the_catalog(tmp_path: Path) -> None:
     """Modules in extra folders (nested in family folders too) join the built-in ones."""
-    _module(tmp_path / "fam" / "my_tool", "name: my_tool\nkind: tool\ndescription: d\n"
-            "connectors:\n  in: {role: input, link: link, type: iso_flange, size: 63, "
-            "gender: female}\nend_effectors: [link]\n")
+    _module(
+        tmp_path / "fam" / "my_tool",
+        "name: my_tool\nkind: tool\ndescription: d\n"
+        "connectors:\n  in: {role: input, link: link, type: iso_flange, size: 63, "
+        "gender: female}\nend_effectors: [link]\n",
+    )
     cat = Catalog([tmp_path])
     assert "my_tool" in cat and "scara_joint" in cat
     assert cat["my_tool"].end_effectors == ("link",)
@@ -72,13 +78,21 @@ def test_a_name_defined_twice_is_an_error(tmp_path: Path) -> None:
         ("name: other\nkind: link\ndescription: d\n", "differs from its folder"),
         ("name: m\nkind: gizmo\ndescription: d\n", "expected one of"),
         ("name: m\nkind: link\ndescription: d\ncolour: red\n", "unknown key 'colour'"),
-        ("name: m\nkind: link\ndescription: d\nparameters:\n  id: {type: float, default: 0}\n",
-         "reserved"),
-        ("name: m\nkind: link\ndescription: d\nparameters:\n  l: {type: float, default: 5, "
-         "range: [0, 1]}\n", "expected a number in"),
+        (
+            "name: m\nkind: link\ndescription: d\nparameters:\n  id: {type: float, default: 0}\n",
+            "reserved",
+        ),
+        (
+            "name: m\nkind: link\ndescription: d\nparameters:\n  l: {type: float, default: 5, "
+            "range: [0, 1]}\n",
+            "expected a number in",
+        ),
         ("name: m\nkind: link\ndescription: d\n", "exactly one input connector"),
-        ("name: m\nkind: tool\ndescription: d\nconnectors:\n  in: {role: input, link: link, "
-         "type: t, size: 1, gender: female}\n", "end_effectors"),
+        (
+            "name: m\nkind: tool\ndescription: d\nconnectors:\n  in: {role: input, link: link, "
+            "type: t, size: 1, gender: female}\n",
+            "end_effectors",
+        ),
     ],
 )
 def test_malformed_metadata_names_file_and_problem(tmp_path: Path, meta: str, problem: str) -> None:

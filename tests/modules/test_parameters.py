@@ -16,8 +16,11 @@ def test_float_accepts_ints_and_checks_the_range() -> None:
     """Integers are numbers; values outside the range are refused with the range."""
     p = Parameter("yaw", "float", 0.0, range=(-1.0, 1.0), unit="rad")
     assert p.coerce(1, HERE) == 1.0
-    with pytest.raises(ParameterError, match=r"spec.yaml:7: modules\[1\].yaw: expected a number "
-                                             r"in \[-1, 1\] rad, got 2"):
+    with pytest.raises(
+        ParameterError,
+        match=r"spec.yaml:7: modules\[1\].yaw: expected a number "
+        r"in \[-1, 1\] rad, got 2",
+    ):
         p.coerce(2, HERE)
 
 
