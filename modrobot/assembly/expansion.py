@@ -73,7 +73,6 @@ def clear_cache() -> int:
 class _Library:
     macros: Any
     symbols: Any
-    digest: str
 
 
 class Expander:
@@ -87,15 +86,15 @@ class Expander:
     def __init__(self, use_cache: bool | None = None) -> None:
         self.use_cache = cache_enabled() if use_cache is None else use_cache
         self._libraries: dict[str, _Library] = {}
+        self._digests: dict[str, str] = {}
         self._fragments: dict[str, Fragment] = {}
         self.expansions = 0
         """Number of xacro expansions actually run (cache misses)."""
 
     def fragment(self, module: ModuleInfo, args: dict[str, str]) -> Fragment:
         """The expansion of ``module``'s macro called with ``args`` (xacro argument text)."""
-        library = self._library(module)
         key = hashlib.sha256(
-            json.dumps([FORMAT_VERSION, library.digest, sorted(args.items())]).encode()
+            json.dumps([FORMAT_VERSION, self._digest(module), sorted(args.items())]).encode()
         ).hexdigest()
         if self.use_cache:
             hit = self._fragments.get(key)
@@ -110,21 +109,29 @@ class Expander:
                 if frag is not None:
                     self._fragments[key] = frag
                     return frag
-        root = self._expand(module, library, args)
+        root = self._expand(module, self._library(module), args)
         frag = make_fragment(root, key, module)
         if self.use_cache:
             self._fragments[key] = frag
             _write_disk(key, ET.tostring(root, encoding="unicode"))
         return frag
 
+    def _digest(self, module: ModuleInfo) -> str:
+        """Hash of the module's metadata, xacro file and every file it includes."""
+        digest = self._digests.get(module.content_hash)
+        if digest is None:
+            h = hashlib.sha256(module.content_hash.encode())
+            for include in _includes(module.xacro_path, set()):
+                h.update(include.read_bytes())
+            digest = self._digests[module.content_hash] = h.hexdigest()
+        return digest
+
     def _library(self, module: ModuleInfo) -> _Library:
+        """The module's xacro file, parsed and evaluated once (its macros collected)."""
         lib = self._libraries.get(module.content_hash)
         if lib is not None:
             return lib
         path = module.xacro_path
-        digest = hashlib.sha256(module.content_hash.encode())
-        for include in _includes(path, set()):
-            digest.update(include.read_bytes())
         with _LOCK:
             try:
                 xacro.init_stacks(str(path))
@@ -152,7 +159,7 @@ class Expander:
                 f"macro {module.macro!r} takes parameters {sorted(declared)}, but module.yaml "
                 f"declares {sorted(expected)}",
             )
-        lib = _Library(macros, symbols, digest.hexdigest())
+        lib = _Library(macros, symbols)
         self._libraries[module.content_hash] = lib
         return lib
 
