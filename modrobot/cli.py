@@ -101,12 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("schema", help="print the JSON Schema of the spec format")
     p.add_argument("-o", "--out", metavar="FILE", help="write to FILE instead of stdout")
 
-    for extra in _EXTRA_PARSERS:
-        extra(sub)
+    from . import cli_kinematics, cli_learning
+
+    for extension in (cli_kinematics, cli_learning):
+        extension.register(sub)
     return parser
-
-
-_EXTRA_PARSERS: list[Callable[[Any], None]] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:
