@@ -46,11 +46,14 @@ class SimOptions:
         integrator: MuJoCo integrator name.
         self_collision: Whether the robot's links collide with each other (they always
             collide with the floor and other scene objects).
+        gravity_compensation: Cancel gravity on every link (MuJoCo's ``gravcomp``), as a
+            real arm's controller does, so position servos hold their targets.
     """
 
     timestep: float = TIMESTEP
     integrator: str = "implicitfast"
     self_collision: bool = False
+    gravity_compensation: bool = True
 
 
 def robot_spec(
@@ -78,6 +81,10 @@ def robot_spec(
             geom.group = COLLISION_GROUP
             geom.contype = 1
             geom.conaffinity = 1 if options.self_collision else 0
+    if options.gravity_compensation:
+        for body in spec.bodies:
+            if body.name != "world":
+                body.gravcomp = 1.0
     for rec in urdf.joints:
         joint = spec.joint(rec.name)
         joint.armature = rec.actuator.armature
