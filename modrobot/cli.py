@@ -237,7 +237,16 @@ def _info(args: argparse.Namespace) -> int:
         f"home pose q = {_vec(rep['home'], 4)}, end effector at {_vec(rep['home_ee_position'])} m"
     )
     table = _table(
-        "joint", "type", "lower", "upper", "velocity", "effort", "kp", "damping", title="joints"
+        "joint",
+        "type",
+        "lower",
+        "upper",
+        "velocity",
+        "effort",
+        "kp",
+        "kv",
+        "damping",
+        title="joints",
     )
     for j in rep["joints"]:
         table.add_row(
@@ -248,6 +257,7 @@ def _info(args: argparse.Namespace) -> int:
             f"{j['velocity']:g}",
             f"{j['effort']:g}",
             f"{j['kp']:g}",
+            f"{j['kv']:g}",
             f"{j['damping']:g}",
         )
     console.print(table)
@@ -378,6 +388,7 @@ def _module_json(m: Any) -> dict[str, Any]:
                 },
                 "actuator": {
                     "kp": j.actuator.kp,
+                    "kv": j.actuator.kv,
                     "damping": j.actuator.damping,
                     "armature": j.actuator.armature,
                     "frictionloss": j.actuator.frictionloss,
@@ -421,6 +432,7 @@ def _show_module(m: Any, as_json: bool) -> int:
             "velocity",
             "effort",
             "kp",
+            "kv",
             "damping",
             "armature",
             title="joints",
@@ -434,6 +446,7 @@ def _show_module(m: Any, as_json: bool) -> int:
                 f"{lim.velocity:g}",
                 f"{lim.effort:g}",
                 f"{act.kp:g}",
+                f"{act.kv:g}",
                 f"{act.damping:g}",
                 f"{act.armature:g}",
             )

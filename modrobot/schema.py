@@ -56,11 +56,12 @@ def _limits_schema() -> dict[str, Any]:
 
 def _actuator_schema() -> dict[str, Any]:
     fields = {
-        k: {"type": "number", "minimum": 0} for k in ("kp", "damping", "armature", "frictionloss")
+        k: {"type": "number", "minimum": 0}
+        for k in ("kp", "kv", "damping", "armature", "frictionloss")
     }
     flat = {"type": "object", "properties": fields, "additionalProperties": False}
     return {
-        "description": "Actuator gains: {kp, damping, armature, frictionloss}, or a mapping "
+        "description": "Actuator gains: {kp, kv, damping, armature, frictionloss}, or a mapping "
         "from the module's joint names to such mappings.",
         "anyOf": [flat, {"type": "object", "additionalProperties": flat}],
     }

@@ -112,7 +112,7 @@ def _per_joint(module: ModuleInfo, item: ModuleItem, key: str) -> dict[str, Mapp
     fields = (
         ("lower", "upper", "velocity", "effort")
         if key == "limits"
-        else ("kp", "damping", "armature", "frictionloss")
+        else ("kp", "kv", "damping", "armature", "frictionloss")
     )
     if all(k in fields for k in raw):
         if len(names) > 1:

@@ -96,7 +96,7 @@ def robot_spec(
         act.name = rec.name
         act.target = rec.name
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.set_to_position(kp=rec.actuator.kp)
+        act.set_to_position(kp=rec.actuator.kp, kv=rec.actuator.kv)
         if rec.limits.lower is not None and rec.limits.upper is not None:
             act.ctrlrange = (rec.limits.lower, rec.limits.upper)
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE

@@ -75,6 +75,7 @@ def make_report(asm: Assembly) -> dict[str, Any]:
                 "velocity": j.limits.velocity,
                 "effort": j.limits.effort,
                 "kp": j.actuator.kp,
+                "kv": j.actuator.kv,
                 "damping": j.actuator.damping,
                 "armature": j.actuator.armature,
                 "instance": j.instance,
@@ -127,15 +128,15 @@ def report_markdown(report: dict[str, Any]) -> str:
         "",
         "## Joints",
         "",
-        "| joint | type | lower | upper | velocity | effort | kp | damping |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| joint | type | lower | upper | velocity | effort | kp | kv | damping |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for j in report["joints"]:
         lo = "-" if j["lower"] is None else f"{j['lower']:.4g}"
         hi = "-" if j["upper"] is None else f"{j['upper']:.4g}"
         lines.append(
             f"| `{j['name']}` | {j['type']} | {lo} | {hi} | {j['velocity']:g} | "
-            f"{j['effort']:g} | {j['kp']:g} | {j['damping']:g} |"
+            f"{j['effort']:g} | {j['kp']:g} | {j['kv']:g} | {j['damping']:g} |"
         )
     lines += [
         "",

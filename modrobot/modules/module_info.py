@@ -83,15 +83,18 @@ class ActuatorGains:
 
     Attributes:
         kp: Position gain [N·m/rad or N/m].
-        damping: Joint viscous damping [N·m·s/rad or N·s/m].
+        damping: Joint viscous damping, passive [N·m·s/rad or N·s/m].
         armature: Reflected rotor inertia [kg·m² or kg].
         frictionloss: Dry friction [N·m or N].
+        kv: Velocity gain of the servo [N·m·s/rad or N·s/m]; unlike ``damping`` it acts
+            through the actuator, within its effort limit.
     """
 
     kp: float
     damping: float
     armature: float = 0.0
     frictionloss: float = 0.0
+    kv: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -388,7 +391,9 @@ def parse_limits(raw: Any, where: Where, base: JointLimits | None, fail: Any) ->
 
 def parse_actuator(raw: Any, where: Where, base: ActuatorGains | None, fail: Any) -> ActuatorGains:
     """Actuator gains from a mapping; keys missing from ``raw`` are taken from ``base``."""
-    check_mapping(raw, where, allowed=("kp", "damping", "armature", "frictionloss"), fail=fail)
+    check_mapping(
+        raw, where, allowed=("kp", "kv", "damping", "armature", "frictionloss"), fail=fail
+    )
 
     def num(key: str, default: float | None) -> float:
         return get_number(raw, key, where, low=0.0, default=default, fail=fail)
@@ -398,4 +403,5 @@ def parse_actuator(raw: Any, where: Where, base: ActuatorGains | None, fail: Any
         damping=num("damping", base.damping if base else None),
         armature=num("armature", base.armature if base else 0.0),
         frictionloss=num("frictionloss", base.frictionloss if base else 0.0),
+        kv=num("kv", base.kv if base else 0.0),
     )

@@ -38,4 +38,4 @@ parameters:
 joints:
   joint:
     limits: {lower: -3.14, upper: 3.14, velocity: 10.0, effort: 10.0}
-    actuator: {kp: 50.0, damping: 6.0, armature: 0.01}
+    actuator: {kp: 50.0, kv: 14.0, damping: 1.0, armature: 0.01}

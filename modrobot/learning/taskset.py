@@ -1,0 +1,338 @@
+"""``TaskSet``: several reach tasks over different assemblies behind common spaces.
+
+Switching the active task between episodes is the runtime kinematic reconfiguration of
+the paper. Observations and actions are padded to the largest DoF; masks tell which
+entries are real, so a policy can ignore the padding, and an optional configuration
+descriptor (the joint-slot mask) tells configurations apart beyond it.
+
+Padded observation: ``q``, ``qdot``, ``ctrl`` (``max_dof`` each, zeros past the active
+task's DoF), ``ee_error`` (3), ``ee_velocity`` (3), then ``descriptor`` (``max_dof``: 1 for
+each joint slot the active configuration has, 0 otherwise) when enabled.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .._yaml import load_yaml, read_source
+from ..errors import LearningError, did_you_mean
+from .config import ReachConfig
+from .layout import ObservationLayout
+from .perturb import Perturbation
+from .reach import ReachTask
+
+SCHEDULES = ("random", "cycle", "fixed")
+TASKSET_KEYS = ("name", "description", "env", "tasks", "schedule", "descriptor", "perturbation")
+TASK_KEYS = ("name", "robot", "target", "family", "n", "seed", "targets_per_robot")
+
+
+class TaskSet(gym.Env[np.ndarray, np.ndarray]):
+    """Reach tasks over several assemblies, with common padded spaces and masks.
+
+    Args:
+        tasks: The tasks (any assemblies, any DoF).
+        descriptor: Append the configuration descriptor to observations.
+        schedule: How :meth:`reset` picks the next task: ``"random"`` (uniform, or
+            ``weights``; seeded by ``reset(seed=...)``), ``"cycle"``, or ``"fixed"``
+            (stay on the task set by :meth:`set_task` or ``reset(options={"task": i})``).
+        weights: Relative probabilities of the tasks for the ``random`` schedule.
+        name: Name of the task set.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}  # noqa: RUF012
+
+    def __init__(
+        self,
+        tasks: Sequence[ReachTask],
+        *,
+        descriptor: bool = True,
+        schedule: str = "random",
+        weights: Sequence[float] | None = None,
+        name: str = "taskset",
+    ) -> None:
+        if not tasks:
+            raise LearningError("a task set needs at least one task")
+        if schedule not in SCHEDULES:
+            raise LearningError(f"schedule: expected one of {SCHEDULES}, got {schedule!r}")
+        names = [t.name for t in tasks]
+        if len(set(names)) != len(names):
+            dupes = sorted({n for n in names if names.count(n) > 1})
+            raise LearningError(f"task names must be unique; repeated: {', '.join(dupes)}")
+        self.tasks = list(tasks)
+        self.name = name
+        self.schedule = schedule
+        self.descriptor = descriptor
+        self.max_dof = max(t.dof for t in tasks)
+        w = np.ones(len(tasks)) if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != (len(tasks),) or np.any(w < 0) or w.sum() <= 0:
+            raise LearningError(f"weights: expected {len(tasks)} non-negative numbers")
+        self.weights = w / w.sum()
+        self.layout = self._layout()
+        low = np.full(self.layout.size, -1.0, dtype=np.float32)
+        high = np.ones(self.layout.size, dtype=np.float32)
+        for t in tasks:
+            padded_low, padded_high = (
+                self._pad_raw(t, t.observation_space.low),
+                self._pad_raw(t, t.observation_space.high),
+            )
+            low, high = np.minimum(low, padded_low), np.maximum(high, padded_high)
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.max_dof,), dtype=np.float32)
+        self.active = 0
+        self._next: int | None = None
+        self._cycle = -1
+        self.render_mode = tasks[0].render_mode
+
+    def _layout(self) -> ObservationLayout:
+        n = self.max_dof
+        slots = [f"slot{i}" for i in range(n)]
+        parts: list[tuple[str, list[str], str, str]] = [
+            ("q", [f"q[{s}]" for s in slots], "rad or m", "joint positions (padded)"),
+            ("qdot", [f"qdot[{s}]" for s in slots], "rad/s or m/s", "joint velocities"),
+            ("ctrl", [f"ctrl[{s}]" for s in slots], "rad or m", "position servo targets"),
+            (
+                "ee_error",
+                ["ee_error[x]", "ee_error[y]", "ee_error[z]"],
+                "m",
+                "end effector minus target",
+            ),
+            (
+                "ee_velocity",
+                ["ee_velocity[x]", "ee_velocity[y]", "ee_velocity[z]"],
+                "m/s",
+                "end-effector linear velocity",
+            ),
+        ]
+        if self.descriptor:
+            parts.append(
+                (
+                    "descriptor",
+                    [f"has[{s}]" for s in slots],
+                    "1",
+                    "1 where the configuration has a joint in that slot",
+                )
+            )
+        return ObservationLayout.build(parts)
+
+    # ------------------------------------------------------------------ masks
+    def action_mask(self, index: int | None = None) -> np.ndarray:
+        """True for the action entries the task uses (its joints), shape (max_dof,)."""
+        dof = self.tasks[self.active if index is None else index].dof
+        return np.arange(self.max_dof) < dof
+
+    def obs_mask(self, index: int | None = None) -> np.ndarray:
+        """True for the observation entries that carry data (padding is False)."""
+        joints = self.action_mask(index)
+        parts = [joints, joints, joints, np.ones(6, dtype=bool)]
+        if self.descriptor:
+            parts.append(np.ones(self.max_dof, dtype=bool))
+        return np.concatenate(parts)
+
+    def descriptor_of(self, index: int) -> np.ndarray:
+        """The configuration descriptor of task ``index``."""
+        return self.action_mask(index).astype(np.float32)
+
+    @property
+    def task(self) -> ReachTask:
+        """The active task."""
+        return self.tasks[self.active]
+
+    @property
+    def task_names(self) -> list[str]:
+        """Names of the tasks, in order."""
+        return [t.name for t in self.tasks]
+
+    def index(self, name: str) -> int:
+        """Index of the task called ``name``."""
+        names = self.task_names
+        if name not in names:
+            raise LearningError(f"no task {name!r}{did_you_mean(name, names)}")
+        return names.index(name)
+
+    def set_task(self, index: int) -> None:
+        """Make task ``index`` the one the next :meth:`reset` starts."""
+        if not 0 <= index < len(self.tasks):
+            raise LearningError(f"task index {index} out of range 0..{len(self.tasks) - 1}")
+        self._next = index
+
+    def fingerprint(self) -> str:
+        """A hash of the tasks (assemblies, targets, settings): equal sets, equal hashes."""
+        data = [[t.name, t.assembly.key, repr(t.target_fn), t.config.to_dict()] for t in self.tasks]
+        data.append([self.descriptor, self.max_dof])
+        return hashlib.sha256(json.dumps(data, default=str).encode()).hexdigest()[:16]
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode on the next task.
+
+        Options:
+            ``task``: index (or name) of the task to run (for the ``fixed`` schedule it
+            stays); ``carry_over``: start the joints that the previous configuration
+            shares (same instance id and joint) where they are now; ``q``/``target``: as
+            for :meth:`ReachTask.reset`.
+        """
+        super().reset(seed=seed)
+        options = dict(options or {})
+        previous = self.tasks[self.active]
+        carry = bool(options.pop("carry_over", False))
+        if "task" in options:
+            chosen = options.pop("task")
+            self.active = self.index(chosen) if isinstance(chosen, str) else int(chosen)
+            if not 0 <= self.active < len(self.tasks):
+                raise LearningError(f"task index {self.active} out of range")
+            if self.schedule == "fixed":
+                self._next = self.active
+        elif self._next is not None:
+            self.active = self._next
+            if self.schedule != "fixed":
+                self._next = None
+        elif self.schedule == "random":
+            self.active = int(self.np_random.choice(len(self.tasks), p=self.weights))
+        elif self.schedule == "cycle":
+            self._cycle = (self._cycle + 1) % len(self.tasks)
+            self.active = self._cycle
+        task = self.tasks[self.active]
+        task_seed = int(self.np_random.integers(2**31))
+        if carry and "q" not in options:
+            state = previous.joint_state()
+            q0 = self.np_random.uniform(task.lower, task.upper)
+            for i, jname in enumerate(task.assembly.joint_names):
+                if jname in state:
+                    q0[i] = state[jname][0]
+            options["q"] = q0
+        obs, info = task.reset(seed=task_seed, options=options)
+        return self._pad(obs), self._info(info)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Step the active task with the first ``dof`` entries of ``action``."""
+        task = self.tasks[self.active]
+        a = np.asarray(action, dtype=np.float64).reshape(self.max_dof)[: task.dof]
+        obs, reward, terminated, truncated, info = task.step(a)
+        return self._pad(obs), reward, terminated, truncated, self._info(info)
+
+    def _pad(self, obs: np.ndarray) -> np.ndarray:
+        out = self._pad_raw(self.tasks[self.active], obs)
+        if self.descriptor:
+            out[3 * self.max_dof + 6 :] = self.descriptor_of(self.active)
+        return out
+
+    def _pad_raw(self, task: ReachTask, obs: np.ndarray) -> np.ndarray:
+        dof, n = task.dof, self.max_dof
+        out = np.zeros(self.layout.size, dtype=np.float32)
+        out[0:dof] = obs[0:dof]
+        out[n : n + dof] = obs[dof : 2 * dof]
+        out[2 * n : 2 * n + dof] = obs[2 * dof : 3 * dof]
+        out[3 * n : 3 * n + 6] = obs[3 * dof : 3 * dof + 6]
+        return out
+
+    def _info(self, info: dict[str, Any]) -> dict[str, Any]:
+        info["task_index"] = self.active
+        info["action_mask"] = self.action_mask()
+        return info
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """The active task's image."""
+        return self.task.render()
+
+    def close(self) -> None:
+        """Close every task."""
+        for task in self.tasks:
+            task.close()
+
+    # ------------------------------------------------------------------ files
+    @classmethod
+    def from_yaml(cls, path: str | Path, **overrides: Any) -> TaskSet:
+        """A task set from a YAML file (see ``examples/tasks/scara_paper.yaml``).
+
+        ``overrides`` replace top-level keys (e.g. ``env={"max_steps": 100}`` is merged
+        into the file's ``env``).
+        """
+        source = str(path)
+        data = load_yaml(read_source(path), source)
+        return cls.from_data(data, base_dir=Path(path).parent, source=source, **overrides)
+
+    @classmethod
+    def from_data(
+        cls, data: Any, *, base_dir: Path = Path(), source: str = "<taskset>", **overrides: Any
+    ) -> TaskSet:
+        """A task set from plain data."""
+        if not isinstance(data, dict):
+            raise LearningError(f"{source}: expected a mapping with 'tasks'")
+        for key in data:
+            if key not in TASKSET_KEYS:
+                raise LearningError(
+                    f"{source}: unknown key {key!r}{did_you_mean(key, TASKSET_KEYS)}"
+                )
+        env = dict(data.get("env") or {})
+        env.update(overrides.pop("env", None) or {})
+        perturbation = overrides.pop("perturbation", data.get("perturbation"))
+        if isinstance(perturbation, dict):
+            perturbation = Perturbation.from_dict(perturbation)
+        elif perturbation is True:
+            perturbation = Perturbation()
+        elif perturbation in (None, False):
+            perturbation = None
+        config = ReachConfig.from_dict(env, where=f"{source}: env")
+        items = data.get("tasks")
+        if not isinstance(items, list) or not items:
+            raise LearningError(f"{source}: 'tasks' must be a non-empty list")
+        tasks: list[ReachTask] = []
+        for i, item in enumerate(items):
+            tasks.extend(_tasks_of(item, i, base_dir, source, config, perturbation))
+        kwargs = {
+            "descriptor": bool(data.get("descriptor", True)),
+            "schedule": str(data.get("schedule", "random")),
+            "name": str(data.get("name", Path(source).stem)),
+        }
+        kwargs.update(overrides)
+        return cls(tasks, **kwargs)
+
+
+def _tasks_of(
+    item: Any,
+    index: int,
+    base_dir: Path,
+    source: str,
+    config: ReachConfig,
+    perturbation: Perturbation | None,
+) -> list[ReachTask]:
+    where = f"{source}: tasks[{index}]"
+    if not isinstance(item, dict):
+        raise LearningError(f"{where}: expected a mapping with 'robot' or 'family'")
+    for key in item:
+        if key not in TASK_KEYS:
+            raise LearningError(f"{where}: unknown key {key!r}{did_you_mean(key, TASK_KEYS)}")
+    target = item.get("target", "random")
+    if "family" in item:
+        from .family import Family
+
+        family = Family.from_yaml(base_dir / str(item["family"]))
+        n = int(item.get("n", 4))
+        seed = int(item.get("seed", 0))
+        out = []
+        for k, asm in enumerate(family.sample(n, seed)):
+            out.append(
+                ReachTask(
+                    asm,
+                    target,
+                    config=config,
+                    perturbation=perturbation,
+                    name=f"{item.get('name', family.name)}_{k}",
+                )
+            )
+        return out
+    if "robot" not in item:
+        raise LearningError(f"{where}: needs 'robot' (a spec file) or 'family'")
+    robot = base_dir / str(item["robot"])
+    return [
+        ReachTask(robot, target, config=config, perturbation=perturbation, name=item.get("name"))
+    ]
