@@ -7,7 +7,7 @@ registers the gymnasium environment ``modrobot/Reach-v0``::
     import gymnasium as gym
     import modrobot.learning
 
-    env = gym.make("modrobot/Reach-v0", spec="examples/scara_4dof.yaml", target=[0.33, 0.07, 0.4868])
+    env = gym.make("modrobot/Reach-v0", spec="examples/scara_4dof.yaml", target="random")
 """
 
 from __future__ import annotations

@@ -332,11 +332,10 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
     def joint_state(self) -> dict[str, tuple[float, float, float]]:
         """Position, velocity and servo target of each joint, by joint name."""
         d = self.data
+        q, qd = d.qpos[self._qadr], d.qvel[self._vadr]
         return {
-            name: (float(d.qpos[qa]), float(d.qvel[va]), float(c))
-            for name, qa, va, c in zip(
-                self.assembly.joint_names, self._qadr, self._vadr, self._ctrl, strict=True
-            )
+            name: (float(q[i]), float(qd[i]), float(self._ctrl[i]))
+            for i, name in enumerate(self.assembly.joint_names)
         }
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]

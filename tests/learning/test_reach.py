@@ -1,0 +1,175 @@
+"""ReachTask: spaces derived from the assembly, real velocities, rewards, determinism."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import modrobot.learning as ml
+from modrobot import Assembly
+from modrobot.errors import LearningError
+from modrobot.learning import Perturbation, ReachConfig, ReachTask, RewardConfig
+from modrobot.learning.reach import reward_of
+from tests.conftest import EXAMPLES, ROBOT_EXAMPLES
+
+O_4DOF = [0.3325683, 0.0657366, 0.4868]
+
+
+@pytest.mark.parametrize("path", ROBOT_EXAMPLES, ids=lambda p: p.stem)
+def test_every_example_passes_check_env(path) -> None:
+    """gymnasium's env checker accepts the task of every example."""
+    env = ReachTask(path)
+    check_env(env, skip_render_check=True)
+    assert env.action_space.shape == (env.assembly.dof,)
+
+
+def test_layout_names_every_slice(scara4: Assembly) -> None:
+    """The observation holds q, qdot, servo targets, ee error and ee velocity, labelled."""
+    env = ReachTask(scara4, target=O_4DOF)
+    lay = env.layout
+    assert [f.name for f in lay.fields] == ["q", "qdot", "ctrl", "ee_error", "ee_velocity"]
+    assert lay.size == 3 * 4 + 6 == env.observation_space.shape[0]
+    assert lay.labels[5] == "qdot[j2_joint]"
+    obs, info = env.reset(seed=0)
+    parts = lay.split(obs)
+    np.testing.assert_allclose(parts["ee_error"], info["ee_position"] - O_4DOF, atol=1e-6)
+    np.testing.assert_allclose(parts["q"], env.q, atol=1e-6)
+
+
+def test_end_effector_velocity_is_real(scara4: Assembly) -> None:
+    """ee_velocity is the end effector's velocity (it matches the finite difference of
+    its position over a physics step), not J times q as in the original environment."""
+    env = ReachTask(scara4, target=O_4DOF, config={"substeps": 1})
+    env.reset(seed=1)
+    for _ in range(5):
+        env.step(np.ones(4))
+    obs0, _, _, _, info0 = env.step(np.ones(4))
+    obs1, _, _, _, info1 = env.step(np.ones(4))
+    dt = env.model.opt.timestep
+    fd = (info1["ee_position"] - info0["ee_position"]) / dt
+    vel = env.layout.split(obs1)["ee_velocity"]
+    np.testing.assert_allclose(vel, fd, atol=0.02 * np.abs(fd).max() + 1e-4)
+    jq = env.kinematics.jacobian(env.q)[:3] @ env.q
+    assert np.linalg.norm(vel - jq) > 0.1 * np.linalg.norm(vel)
+
+
+def test_delta_actions_are_bounded_increments(scara4: Assembly) -> None:
+    """In delta mode an action of 1 raises each joint target by max_delta, clipped to the
+    limits; in absolute mode -1 and 1 are the joint limits."""
+    env = ReachTask(scara4, target=O_4DOF, config={"max_delta": 0.05})
+    obs, _ = env.reset(seed=2, options={"q": [0, 0, 0, 3.13]})
+    obs, *_ = env.step(np.ones(4))
+    ctrl = env.layout.split(obs)["ctrl"]
+    np.testing.assert_allclose(ctrl, [0.05, 0.05, 0.05, 3.14], atol=1e-6)
+    absolute = ReachTask(scara4, target=O_4DOF, config={"action_mode": "absolute"})
+    absolute.reset(seed=2)
+    obs, *_ = absolute.step(np.array([-1, 1, 0, 0.5]))
+    np.testing.assert_allclose(
+        absolute.layout.split(obs)["ctrl"], [-3.14, 3.14, 0, 1.57], atol=1e-6
+    )
+
+
+def test_rewards_have_the_documented_shapes() -> None:
+    """Precision reward: -d - 0.1 log(d + 1e-4); seed reward: -rmse + 1 inside 5 mm rmse."""
+    cfg = ReachConfig()
+    err = np.array([0.003, -0.004, 0.0])
+    d = float(np.linalg.norm(err))
+    a = np.zeros(3)
+    assert reward_of(d, a, err, cfg) == pytest.approx(-d - 0.1 * np.log(d + 1e-4))
+    seed = ReachConfig(reward=RewardConfig(shape="seed"))
+    rmse = float(np.sqrt(np.mean(err**2)))
+    assert reward_of(d, a, err, seed) == pytest.approx(-rmse + 1.0)
+    far = err * 10
+    assert reward_of(float(np.linalg.norm(far)), a, far, seed) == pytest.approx(
+        -float(np.sqrt(np.mean(far**2)))
+    )
+    assert reward_of(0.001, a, err, cfg) > reward_of(0.002, a, err, cfg)
+
+
+def test_step_reward_matches_reward_of(scara3: Assembly) -> None:
+    """The reward a step returns is reward_of its distance."""
+    env = ReachTask(scara3, target=[0.3325683, 0.0657366, 0.3746])
+    env.reset(seed=3)
+    a = np.array([0.3, -0.2, 0.1])
+    _, r, _, _, info = env.step(a)
+    err = info["ee_position"] - info["target"]
+    assert r == pytest.approx(reward_of(info["distance"], a, err, env.config))
+
+
+def test_same_seed_same_trajectory(scara4: Assembly) -> None:
+    """Two tasks reset with the same seed and given the same actions agree exactly."""
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(30, 4))
+    runs = []
+    for _ in range(2):
+        env = ReachTask(scara4, target="random")
+        obs, _ = env.reset(seed=42)
+        trace = [obs]
+        for a in actions:
+            trace.append(env.step(a)[0])
+        runs.append(np.array(trace))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    other = ReachTask(scara4, target="random")
+    assert not np.array_equal(other.reset(seed=43)[0], runs[0][0])
+
+
+def test_random_targets_are_reachable(scara4: Assembly) -> None:
+    """Random targets are end-effector positions at random joint values: the SCARA's height."""
+    env = ReachTask(scara4, target="random")
+    for seed in range(5):
+        _, info = env.reset(seed=seed)
+        assert info["target"][2] == pytest.approx(0.4868, abs=1e-9)
+        assert np.linalg.norm(info["target"][:2]) < 1.0
+
+
+def test_truncation_and_optional_termination(scara3: Assembly) -> None:
+    """Episodes truncate at max_steps; they terminate on success only when asked to."""
+    env = ReachTask(scara3, target=[0.3325683, 0.0657366, 0.3746], config={"max_steps": 3})
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(3))[3] for _ in range(3)]
+    assert flags == [False, False, True]
+    done = ReachTask(
+        scara3, target="random", config={"terminate_on_success": True, "success_threshold": 10.0}
+    )
+    done.reset(seed=0)
+    assert done.step(np.zeros(3))[2] is True
+
+
+def test_perturbation_changes_dynamics_reproducibly(scara4: Assembly) -> None:
+    """A perturbed task differs from the nominal one, and equally for the same seed."""
+    actions = np.full((20, 4), 0.7)
+
+    def run(perturbation):
+        env = ReachTask(scara4, target=O_4DOF, perturbation=perturbation)
+        obs, _ = env.reset(seed=5)
+        for a in actions:
+            obs = env.step(a)[0]
+        return obs
+
+    p = Perturbation(obs_noise=0.0, action_latency=2)
+    assert not np.allclose(run(None), run(p))
+    np.testing.assert_array_equal(run(p), run(p))
+    noisy = Perturbation(
+        kp_scale=(1, 1), damping_scale=(1, 1), mass_scale=(1, 1), obs_noise=1e-3, action_latency=0
+    )
+    assert np.abs(run(noisy) - run(None)).max() > 1e-4
+
+
+def test_gymnasium_registration() -> None:
+    """gymnasium.make builds the task from a spec path."""
+    env = gym.make(ml.ENV_ID, spec=str(EXAMPLES / "scara_3dof.yaml"), target="random")
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (15,)
+    env.close()
+
+
+def test_bad_settings_are_clear_errors(scara3: Assembly) -> None:
+    """Unknown settings and bad values name the setting."""
+    with pytest.raises(LearningError, match="did you mean 'max_steps'"):
+        ReachTask(scara3, config={"max_step": 10})
+    with pytest.raises(LearningError, match="action_mode"):
+        ReachTask(scara3, config={"action_mode": "torque"})
+    with pytest.raises(LearningError, match="target"):
+        ReachTask(scara3, target=[1, 2])

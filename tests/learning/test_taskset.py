@@ -1,0 +1,130 @@
+"""TaskSet: common padded spaces, masks, switching, carry-over, vector envs."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from modrobot.errors import LearningError
+from modrobot.learning import ReachTask, TaskSet
+from tests.conftest import EXAMPLES
+
+PAPER = EXAMPLES / "tasks" / "scara_paper.yaml"
+
+
+@pytest.fixture(scope="module")
+def paper() -> TaskSet:
+    return TaskSet.from_yaml(PAPER)
+
+
+def test_paper_tasks_share_padded_spaces(paper: TaskSet) -> None:
+    """Four tasks (3 and 4 DoF, H and O), spaces padded to 4 joints plus a descriptor."""
+    assert paper.task_names == ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]
+    assert paper.max_dof == 4
+    assert paper.action_space.shape == (4,)
+    assert paper.observation_space.shape == (3 * 4 + 6 + 4,)
+    check_env(paper, skip_render_check=True)
+
+
+def test_masks_and_padding(paper: TaskSet) -> None:
+    """For the 3 DoF tasks the fourth joint slot is padding: zero, masked, ignored."""
+    obs, info = paper.reset(seed=0, options={"task": "3dof_O"})
+    lay = paper.layout
+    assert paper.action_mask().tolist() == [True, True, True, False]
+    assert info["action_mask"].tolist() == [True, True, True, False]
+    parts = lay.split(obs)
+    assert parts["q"][3] == 0 and parts["qdot"][3] == 0 and parts["ctrl"][3] == 0
+    assert parts["descriptor"].tolist() == [1, 1, 1, 0]
+    mask = paper.obs_mask()
+    assert mask.sum() == 3 * 3 + 6 + 4 and not mask[lay["q"].slice][3]
+    a = np.array([0.5, 0.5, 0.5, 0.0])
+    b = np.array([0.5, 0.5, 0.5, 1.0])
+    paper.reset(seed=1, options={"task": 0})
+    out_a = paper.step(a)[0]
+    paper.reset(seed=1, options={"task": 0})
+    out_b = paper.step(b)[0]
+    np.testing.assert_array_equal(out_a, out_b)
+
+
+def test_random_schedule_visits_every_task_reproducibly() -> None:
+    """The random schedule is seeded: the same seed gives the same task sequence."""
+
+    def sequence(seed: int) -> list[int]:
+        ts = TaskSet.from_yaml(PAPER)
+        ts.reset(seed=seed)
+        out = [ts.active]
+        for _ in range(30):
+            ts.reset()
+            out.append(ts.active)
+        return out
+
+    assert sequence(3) == sequence(3)
+    assert set(sequence(3)) == {0, 1, 2, 3}
+
+
+def test_fixed_and_cycle_schedules() -> None:
+    """'fixed' stays on the chosen task; 'cycle' goes round."""
+    fixed = TaskSet.from_yaml(PAPER, schedule="fixed")
+    fixed.set_task(2)
+    for _ in range(3):
+        fixed.reset()
+        assert fixed.active == 2
+    cycle = TaskSet.from_yaml(PAPER, schedule="cycle")
+    seen = []
+    for _ in range(5):
+        cycle.reset()
+        seen.append(cycle.active)
+    assert seen == [0, 1, 2, 3, 0]
+
+
+def test_joint_states_carry_over_by_instance_id(paper: TaskSet) -> None:
+    """Switching 4 DoF -> 3 DoF with carry_over keeps j1..j3 where they were."""
+    paper.reset(seed=0, options={"task": "4dof_O"})
+    for _ in range(10):
+        paper.step(np.array([0.8, -0.6, 0.4, 1.0]))
+    before = paper.task.joint_state()
+    paper.reset(options={"task": "3dof_O", "carry_over": True})
+    after = paper.task.joint_state()
+    for name in ("j1_joint", "j2_joint", "j3_joint"):
+        assert after[name][0] == pytest.approx(before[name][0], abs=1e-9)
+
+
+@pytest.mark.parametrize("vector", ["sync", "async"])
+def test_works_in_vector_envs(vector: str) -> None:
+    """Sync and async vector envs step task sets, and all can be sent to one task."""
+    make = [lambda: TaskSet.from_yaml(PAPER) for _ in range(2)]
+    venv = (
+        gym.vector.SyncVectorEnv(make)
+        if vector == "sync"
+        else gym.vector.AsyncVectorEnv(make, context="spawn")
+    )
+    try:
+        obs, infos = venv.reset(seed=0, options={"task": 1})
+        assert obs.shape == (2, 22)
+        assert list(infos["task_index"]) == [1, 1]
+        obs, rew, term, trunc, infos = venv.step(np.zeros((2, 4), dtype=np.float32))
+        assert rew.shape == (2,) and np.all(np.isfinite(rew))
+    finally:
+        venv.close()
+
+
+def test_taskset_from_a_family() -> None:
+    """A task set can be built over generated robots."""
+    ts = TaskSet.from_data(
+        {"tasks": [{"family": "families/scara.yaml", "n": 3, "seed": 1}]}, base_dir=EXAMPLES
+    )
+    assert len(ts.tasks) == 3 and ts.max_dof == max(t.dof for t in ts.tasks)
+    assert ts.task_names == ["scara_0", "scara_1", "scara_2"]
+
+
+def test_bad_task_sets_are_clear_errors() -> None:
+    """Unknown keys, empty sets and duplicate names are refused with the reason."""
+    with pytest.raises(LearningError, match="did you mean 'tasks'"):
+        TaskSet.from_data({"taks": []})
+    with pytest.raises(LearningError, match="non-empty"):
+        TaskSet.from_data({"tasks": []})
+    task = ReachTask(EXAMPLES / "scara_3dof.yaml", name="same")
+    with pytest.raises(LearningError, match="repeated: same"):
+        TaskSet([task, task])
