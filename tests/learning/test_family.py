@@ -55,7 +55,7 @@ def test_a_family_that_cannot_assemble_is_reported(tmp_path: Path) -> None:
         "name: bad\nmodules:\n  - scara_base\n  - repeat: [1, 2]\n    choose: "
         "[revolute]\n  - scara_ee\n"
     )
-    with pytest.raises(LearningError, match="sample 0 does not assemble: .*cannot connect"):
+    with pytest.raises(LearningError, match=r"sample 0 does not assemble: .*cannot connect"):
         Family.from_yaml(bad).sample(1)
     with pytest.raises(LearningError, match="did you mean 'choose'"):
         Family.from_data({"modules": ["scara_base", {"repeat": 1, "chose": ["scara_ee"]}]})

@@ -45,7 +45,7 @@ def test_end_effector_velocity_is_real(scara4: Assembly) -> None:
     env.reset(seed=1)
     for _ in range(5):
         env.step(np.ones(4))
-    obs0, _, _, _, info0 = env.step(np.ones(4))
+    _, _, _, _, info0 = env.step(np.ones(4))
     obs1, _, _, _, info1 = env.step(np.ones(4))
     dt = env.model.opt.timestep
     fd = (info1["ee_position"] - info0["ee_position"]) / dt

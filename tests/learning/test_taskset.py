@@ -104,7 +104,7 @@ def test_works_in_vector_envs(vector: str) -> None:
         obs, infos = venv.reset(seed=0, options={"task": 1})
         assert obs.shape == (2, 22)
         assert list(infos["task_index"]) == [1, 1]
-        obs, rew, term, trunc, infos = venv.step(np.zeros((2, 4), dtype=np.float32))
+        obs, rew, _, _, infos = venv.step(np.zeros((2, 4), dtype=np.float32))
         assert rew.shape == (2,) and np.all(np.isfinite(rew))
     finally:
         venv.close()
