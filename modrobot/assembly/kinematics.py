@@ -7,13 +7,16 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import BuildError, ConfigurationError, FrameNotFound
 from .urdf import UrdfModel
+
+if TYPE_CHECKING:
+    from .ik import IKResult
 
 _F64 = np.dtype(np.float64)
 
@@ -60,6 +63,7 @@ class Kinematics:
         self._neutral = pin.neutral(model)
         self._frame_ids: dict[str, int] = {}
         self._ee_id = self.frame_id(self.ee_frames[0]) if self.ee_frames else -1
+        self._ik_cache: dict[str, Any] = {}  # sampled seeds per frame (ik.py)
 
     def copy(self) -> Kinematics:
         """An independent copy (own Pinocchio data)."""
@@ -136,8 +140,52 @@ class Kinematics:
         jac = pin.computeFrameJacobian(
             self.model, self.data, self.to_pinocchio(q), fid, pin.LOCAL_WORLD_ALIGNED
         )
+        if jac.ndim == 1:  # Pinocchio returns a vector for a one-joint model
+            jac = jac.reshape(6, 1)
         out: np.ndarray = jac if self._identity else jac[:, self._idx_v]
         return out
+
+    def ik(
+        self,
+        target_position: Any,
+        q0: Any = None,
+        *,
+        rotation: Any = None,
+        frame: str | None = None,
+        posture: Any = None,
+        tol: float = 1e-9,
+        rot_tol: float = 1e-9,
+        max_iterations: int = 60,
+        restarts: int = 24,
+        seed: int | np.random.Generator | None = 0,
+    ) -> IKResult:
+        """Joint values that put ``frame`` at a target position (and orientation).
+
+        Damped least squares on the frame Jacobian, within the joint limits, restarted from
+        other seeds when stuck; never raises on an unreachable target (``success`` is then
+        ``False`` and ``position`` is the closest point found). See
+        :func:`modrobot.assembly.ik.solve_ik` for every argument.
+
+        Example::
+
+            result = kin.ik([0.4, 0.2, 0.4868])
+            result.success, result.q, result.residual  # residual in m
+        """
+        from .ik import solve_ik
+
+        return solve_ik(
+            self,
+            target_position,
+            q0,
+            rotation=rotation,
+            frame=frame,
+            posture=posture,
+            tol=tol,
+            rot_tol=rot_tol,
+            max_iterations=max_iterations,
+            restarts=restarts,
+            seed=seed,
+        )
 
     def neutral(self) -> np.ndarray:
         """The home configuration: zero, moved into the limits where zero is outside."""
