@@ -3,8 +3,9 @@ kind: joint
 family: generic
 id_prefix: p
 description: >
-  A linear axis: a rail of `length` along `axis` from the input flange, and a carriage
-  sliding on it. The output flange sits at `out_offset` from the carriage.
+  A linear axis: a rail of `length` along `axis` from the joint, and a carriage sliding on
+  it. The joint sits at `offset` from the input flange, its frame turned by `rpy`; the
+  output flange sits at `out_offset` from the carriage.
 connectors:
   in:
     role: input
@@ -26,7 +27,19 @@ parameters:
     default: [0.0, 0.0, 1.0]
     range: [-1.0, 1.0]
     nonzero: true
-    description: Direction of travel in the input flange's frame (normalized).
+    description: Direction of travel in the joint frame (the input flange's frame turned by rpy; normalized).
+  offset:
+    type: vector3
+    default: [0.0, 0.0, 0.0]
+    range: [-0.5, 0.5]
+    unit: m
+    description: Position of the joint (the rail's start) relative to the input flange.
+  rpy:
+    type: vector3
+    default: [0.0, 0.0, 0.0]
+    range: [-6.2832, 6.2832]
+    unit: rad
+    description: Orientation of the joint frame relative to the input flange (roll, pitch, yaw about the fixed x, y, z axes, as a URDF origin).
   length:
     type: float
     default: 0.3

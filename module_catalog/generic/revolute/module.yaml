@@ -4,8 +4,8 @@ family: generic
 id_prefix: j
 description: >
   A revolute actuator between two ISO flanges. The joint sits at `offset` from the input
-  flange and turns about `axis`; the output flange sits at `out_offset` from the joint,
-  in the rotating frame.
+  flange, its frame turned by `rpy`, and turns about `axis`; the output flange sits at
+  `out_offset` from the joint, in the rotating frame.
 connectors:
   in:
     role: input
@@ -27,13 +27,19 @@ parameters:
     default: [0.0, 0.0, 1.0]
     range: [-1.0, 1.0]
     nonzero: true
-    description: Joint axis in the input flange's frame (normalized).
+    description: Joint axis in the joint frame (the input flange's frame turned by rpy; normalized).
   offset:
     type: vector3
     default: [0.0, 0.0, 0.06]
     range: [-0.5, 0.5]
     unit: m
     description: Position of the joint relative to the input flange.
+  rpy:
+    type: vector3
+    default: [0.0, 0.0, 0.0]
+    range: [-6.2832, 6.2832]
+    unit: rad
+    description: Orientation of the joint frame relative to the input flange (roll, pitch, yaw about the fixed x, y, z axes, as a URDF origin); the axis and the output flange are in that frame.
   out_offset:
     type: vector3
     default: [0.0, 0.0, 0.04]

@@ -2,7 +2,7 @@
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:include filename="$(arg modrobot_shared)/primitives.xacro"/>
 
-  <xacro:macro name="revolute" params="axis offset out_offset radius mass color">
+  <xacro:macro name="revolute" params="axis offset rpy out_offset radius mass color">
     <xacro:property name="o" value="${[float(v) for v in offset.split()]}"/>
     <xacro:property name="w" value="${[float(v) for v in out_offset.split()]}"/>
     <link name="housing">
@@ -16,7 +16,7 @@
     <joint name="joint" type="revolute">
       <parent link="housing"/>
       <child link="rotor"/>
-      <origin xyz="${offset}"/>
+      <origin xyz="${offset}" rpy="${rpy}"/>
       <axis xyz="${axis}"/>
     </joint>
     <link name="output">
