@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import __version__
+from .workspace import workspace_summary
 
 if TYPE_CHECKING:
     from .assembly import Assembly
@@ -29,12 +30,14 @@ def estimate_reach(kin: Kinematics, samples: int = 1024, seed: int = 0) -> float
         d = p - origin
         return float(np.linalg.norm(d - d.dot(axis) * axis))
 
-    qs = [kin.random_configuration(rng) for _ in range(samples)]
-    qs.append(kin.neutral())
-    scores = np.array([dist(kin.position(q)) for q in qs])
-    best = float(scores.max())
     low = np.where(np.isfinite(kin.lower), kin.lower, -np.pi)
     high = np.where(np.isfinite(kin.upper), kin.upper, np.pi)
+    # one draw of every sample: the same numbers as one random_configuration per sample
+    qs = [*rng.uniform(low, high, size=(samples, kin.dof)), kin.neutral()]
+    points = np.array([kin.position(q) for q in qs]) - origin
+    radial = points - np.outer(points @ axis, axis)
+    scores = np.sqrt(np.einsum("ij,ij->i", radial, radial))
+    best = float(scores.max())
     for i in np.argsort(scores)[-4:]:
         q = qs[int(i)].copy()
         step = 0.2
@@ -105,6 +108,7 @@ def make_report(asm: Assembly) -> dict[str, Any]:
         "home": home.tolist(),
         "home_ee_position": [round(float(v), 12) for v in kin.position(home)],
         "reach": round(estimate_reach(kin), 9),
+        "workspace": workspace_summary(kin),
         "mass": round(kin.mass(), 9),
         "assembly_key": asm.key,
     }
@@ -123,6 +127,7 @@ def report_markdown(report: dict[str, Any]) -> str:
         f"| end-effector frame | `{report['ee_frame']}` (MJCF site `{report['ee_site']}`) |",
         f"| end effector at home | ({x:.6f}, {y:.6f}, {z:.6f}) m |",
         f"| reach from the first axis | {report['reach']:.4f} m |",
+        *_workspace_rows(report.get("workspace")),
         f"| mass | {report['mass']:.4f} kg |",
         f"| modrobot | {report['modrobot_version']} |",
         "",
@@ -150,6 +155,23 @@ def report_markdown(report: dict[str, Any]) -> str:
         params = ", ".join(f"{k}={_short(v)}" for k, v in m["params"].items()) or "-"
         lines.append(f"| `{m['id']}` | {m['module']} | {mount} | {params} |")
     return "\n".join(lines) + "\n"
+
+
+def _workspace_rows(ws: dict[str, Any] | None) -> list[str]:
+    """Rows of the property table that summarize the sampled workspace."""
+    if not ws:
+        return []
+    lo, hi = ws["bbox_min"], ws["bbox_max"]
+    box = ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in zip(lo, hi, strict=True))
+    size = {3: f"volume {ws['volume']:.4f} m³", 2: f"area {ws['area']:.4f} m²"}
+    manip = ws["manipulability"]
+    return [
+        f"| workspace ({ws['samples']} samples) | {ws['dimension']}-dimensional, "
+        f"{size.get(ws['dimension'], 'no volume')} |",
+        f"| workspace bounding box (x, y, z) | {box} m |",
+        f"| manipulability (min / median / max) | {manip['min']:.3g} / {manip['median']:.3g} / "
+        f"{manip['max']:.3g} {manip['unit']} |",
+    ]
 
 
 def _short(value: Any) -> str:
