@@ -102,14 +102,76 @@ def validate_urdf(text: str) -> None:
         raise BuildError("yourdfpy finds the URDF invalid: " + "; ".join(records or ["invalid"]))
 
 
+ASSETS = "assets"
+"""Folder of a build that holds the mesh files its URDF and MJCF refer to."""
+
+
+def relocate_assets(asm: Assembly, outputs: dict[str, str]) -> dict[str, Path]:
+    """Point the mesh files of ``robot.urdf`` and ``robot.xml`` into the build's
+    :data:`ASSETS` folder (``assets/<module>/<path in the module folder>``), in place, and
+    check that the relocated MJCF loads; returns the source of each asset by build path.
+
+    Raises:
+        BuildError: A mesh file is missing, or the relocated MJCF does not load.
+    """
+    from lxml import etree
+
+    from .urdf import mesh_files
+
+    sources = [Path(f) for f in mesh_files(outputs["robot.urdf"])]
+    if not sources:
+        return {}
+    folders = {inst.module.name: inst.module.path.resolve() for inst in asm.instances}
+    placed: dict[str, str] = {}
+    assets: dict[str, Path] = {}
+    for src in sources:
+        if not src.is_file():
+            raise BuildError(f"mesh file {src} does not exist")
+        name = next(
+            (
+                f"{ASSETS}/{m}/{src.relative_to(d).as_posix()}"
+                for m, d in folders.items()
+                if src.is_relative_to(d)
+            ),
+            f"{ASSETS}/{src.name}",
+        )
+        stem, n = name, 1
+        while name in assets and assets[name] != src:
+            n += 1
+            name = f"{Path(stem).with_suffix('')}_{n}{src.suffix}"
+        placed[str(src)] = name
+        assets[name] = src
+    for key, tag, attr in (("robot.urdf", "mesh", "filename"), ("robot.xml", "mesh", "file")):
+        root = etree.fromstring(outputs[key].encode())
+        for el in root.iter(tag):
+            if el.get(attr) in placed:
+                el.set(attr, placed[el.get(attr)])
+        head = '<?xml version="1.0"?>\n' if key == "robot.urdf" else ""
+        outputs[key] = head + etree.tostring(root, encoding="unicode", pretty_print=True)
+    files = {name: src.read_bytes() for name, src in assets.items()}
+    try:
+        mujoco.MjModel.from_xml_string(outputs["robot.xml"], assets=files)
+        mujoco.MjModel.from_xml_string(
+            outputs["scene.xml"], assets={**files, ROBOT_FILE: outputs["robot.xml"].encode()}
+        )
+    except ValueError as e:
+        raise BuildError(
+            f"the MJCF with relocated meshes does not load: {' '.join(str(e).split())}"
+        ) from None
+    return assets
+
+
 def write_build(asm: Assembly, out_dir: Path, validate: bool = False) -> BuildResult:
     """Generate every output of ``asm`` and put them in ``out_dir`` atomically.
+
+    Mesh files are copied into ``out_dir/assets`` (the folder is self-contained).
 
     Raises:
         BuildError: Generation failed (nothing is written), or ``out_dir`` exists and is
             neither empty nor an earlier build.
     """
     outputs = render_outputs(asm, validate)
+    assets = relocate_assets(asm, outputs)
     out_dir = Path(out_dir)
     if out_dir.exists() and not _replaceable(out_dir):
         raise BuildError(
@@ -125,13 +187,19 @@ def write_build(asm: Assembly, out_dir: Path, validate: bool = False) -> BuildRe
     try:
         for name, text in outputs.items():
             (tmp / name).write_text(text, encoding="utf-8")
+        for name, src in assets.items():
+            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, tmp / name)
         os.chmod(tmp, 0o755)
         _swap(tmp, out_dir)
     except OSError as e:
         shutil.rmtree(tmp, ignore_errors=True)
         raise BuildError(f"cannot write {out_dir}: {e.strerror or e}") from None
     report = json.loads(outputs["report.json"])
-    return BuildResult(out_dir, {name: out_dir / name for name in outputs}, report)
+    files = {name: out_dir / name for name in outputs}
+    if assets:
+        files[ASSETS] = out_dir / ASSETS
+    return BuildResult(out_dir, files, report)
 
 
 def _replaceable(folder: Path) -> bool:

@@ -142,9 +142,11 @@ def full_precision(text: str, model: mujoco.MjModel) -> str:
 
     Every body, joint, geom, site and actuator must be named (the builder names them).
     ``<frame>`` elements are dissolved: their children's poses are taken from the compiled
-    model, which expresses them in the body frame.
+    model, which expresses them in the body frame (for mesh geoms, with the compiler's
+    recentring of the mesh undone).
     """
     root = ET.fromstring(text.encode(), ET.XMLParser(remove_blank_text=True))
+    _rewrite_meshes(root, model)
     world = root.find("worldbody")
     if world is not None:
         _rewrite_body(world, model, 0)
@@ -213,9 +215,12 @@ def _rewrite_body(el: Any, model: mujoco.MjModel, body_id: int) -> None:
         elif child.tag == "geom" and name:
             g = model.geom(name).id
             gtype = model.geom_type[g]
-            if gtype == mujoco.mjtGeom.mjGEOM_MESH:
-                continue  # mesh geoms keep their authored pose (the compiler recentres meshes)
             child.attrib.pop("fromto", None)
+            if gtype == mujoco.mjtGeom.mjGEOM_MESH:
+                pos, quat = _authored_mesh_pose(model, g)
+                child.set("pos", _fmt(pos))
+                child.set("quat", _fmt(quat))
+                continue
             child.set("pos", _fmt(model.geom_pos[g]))
             child.set("quat", _fmt(model.geom_quat[g]))
             count = _SIZE_COUNT.get(gtype)
@@ -225,6 +230,32 @@ def _rewrite_body(el: Any, model: mujoco.MjModel, body_id: int) -> None:
             s = model.site(name).id
             child.set("pos", _fmt(model.site_pos[s]))
             child.set("quat", _fmt(model.site_quat[s]))
+
+
+def _authored_mesh_pose(model: mujoco.MjModel, g: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pose to write for mesh geom ``g`` (in its body's frame) so that compiling it
+    again gives the compiled pose: the compiler moves a mesh to its centroid and principal
+    axes and composes the geom's pose with that offset (compiled = authored * offset)."""
+    mesh = model.geom_dataid[g]
+    offset_pos, offset_quat = model.mesh_pos[mesh], model.mesh_quat[mesh]
+    inverse = np.zeros(4)
+    mujoco.mju_negQuat(inverse, offset_quat)
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, model.geom_quat[g], inverse)
+    shift = np.zeros(3)
+    mujoco.mju_rotVecQuat(shift, offset_pos, quat)
+    return model.geom_pos[g] - shift, quat
+
+
+def _rewrite_meshes(root: Any, model: mujoco.MjModel) -> None:
+    """Mesh assets' scales at full precision."""
+    asset = root.find("asset")
+    if asset is None:
+        return
+    for mesh in asset.iter("mesh"):
+        name = mesh.get("name")
+        if name and mesh.get("scale") is not None:
+            mesh.set("scale", _fmt(model.mesh_scale[model.mesh(name).id]))
 
 
 def _dissolve_frames(el: Any) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from lxml import etree as ET
@@ -89,6 +90,7 @@ def compose(name: str, instances: tuple[Instance, ...], expander: Expander) -> U
                     "instance ids that are not prefixes of each other"
                 )
         element = copy.deepcopy(frag.element)
+        _resolve_meshes(element, inst.module.path)
         for sub in element.iter("link", "joint", "visual", "collision", "material"):
             sub.set("name", p + sub.get("name", ""))
         for sub in element.iter("parent", "child"):
@@ -120,6 +122,23 @@ def compose(name: str, instances: tuple[Instance, ...], expander: Expander) -> U
     frag0 = next(iter(expanded.values()))
     ee_frames = tuple(inst.name(e) for inst in instances for e in inst.module.end_effectors)
     return UrdfModel(text, tuple(joints), tuple(links), root.name(frag0.root), ee_frames, colors)
+
+
+def _resolve_meshes(element: Any, folder: Path) -> None:
+    """Make the relative mesh file names of a module's expansion absolute: a module's
+    meshes lie in its own folder (``meshes/arm.stl`` is ``<module folder>/meshes/arm.stl``)."""
+    for mesh in element.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name and "://" not in name and not Path(name).is_absolute():
+            mesh.set("filename", str((folder / name).resolve()))
+
+
+def mesh_files(text: str) -> list[str]:
+    """The distinct mesh file names a URDF document refers to, in document order."""
+    root = ET.fromstring(text.encode())
+    return list(
+        dict.fromkeys(m.get("filename", "") for m in root.iter("mesh") if m.get("filename"))
+    )
 
 
 def _set_limits(el: Any, jtype: str, lim: JointLimits, act: ActuatorGains) -> None:
