@@ -242,7 +242,8 @@ class Assembly:
         from .mjcf import SimOptions, compile_spec, robot_spec
 
         options = options or SimOptions()
-        key = f"{self.key}:{options}"
+        folders = "|".join(str(i.module.path) for i in self.instances)  # meshes live there
+        key = f"{self.key}:{options}:{folders}"
         hit = _COMPILED.get(key) if cache_enabled() else None
         if hit is None:
             urdf = self.urdf

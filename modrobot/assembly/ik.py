@@ -269,20 +269,25 @@ class _Task:
     def towards(self, x: np.ndarray, posture: np.ndarray) -> tuple[np.ndarray, int]:
         """Move ``x`` towards ``posture`` within the task's null space, keeping the task:
         null-space steps, each corrected back onto the task, halved until one brings ``x``
-        closer to ``posture``."""
+        closer to ``posture``; the step shrinks when the pull stops shrinking (the steps
+        zig-zag across a curved solution set)."""
         c = self.chain
         e, jac = self.error(x)
         solved = self.converged(e)
         used = 0
-        for _ in range(50):
+        scale, last = 1.0, np.inf
+        for _ in range(100):
             pull = posture - x
             held = ((x <= c.lower) & (pull < 0)) | ((x >= c.upper) & (pull > 0))
             free = np.where(held, 0.0, pull)  # joints at a limit are not pulled beyond it
             null = free - np.linalg.pinv(jac, rcond=1e-9) @ (jac @ free)
-            if float(np.sqrt(null @ null)) < 1e-9:
+            size = float(np.sqrt(null @ null))
+            if size < 1e-9:
                 break
-            alpha, moved = 1.0, False
-            while alpha > 1e-3 and not moved:
+            scale = max(scale * 0.5, 1 / 64) if size > 0.9 * last else min(1.0, scale * 1.5)
+            last = size
+            alpha, moved = scale, False
+            while alpha > 1e-4 and not moved:
                 trial, cost, ok, _, more = self.descend(c.limit(x + alpha * null), 10)
                 used += more + 1
                 closer = float((posture - trial) @ (posture - trial)) < float(pull @ pull)
@@ -290,10 +295,7 @@ class _Task:
                 alpha *= 0.5
             if not moved:
                 break
-            gain = float(pull @ pull) - float((posture - trial) @ (posture - trial))
             x = trial
-            if gain <= 1e-12 * float(pull @ pull):
-                break
             e, jac = self.error(x)
         return x, used
 
