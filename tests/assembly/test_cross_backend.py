@@ -86,3 +86,78 @@ def test_random_assemblies_agree(modules: list, seed: int) -> None:
     written = mujoco.MjModel.from_xml_string(asm.to_mjcf())
     assert cross_check(asm, written, samples=10, seed=seed) < 1e-9
     assert np.all(np.isfinite(asm.kinematics().jacobian(asm.home)))
+
+
+@st.composite
+def arm_branch(draw: st.DrawFn, side: str) -> list:
+    """An arm of 1-4 generic joints (an adapter sometimes), a tool flange, and sometimes a
+    gripper on it; its ids start with ``side``."""
+    modules: list = []
+    for k in range(draw(st.integers(1, 4))):
+        if draw(st.integers(0, 4)) == 0:
+            modules.append(
+                {
+                    "module": "adapter",
+                    "id": f"{side}_a{k}",
+                    "xyz": [draw(small), draw(small), draw(st.floats(0.0, 0.1))],
+                    "rpy": [draw(st.floats(-3.1, 3.1)) for _ in range(3)],
+                }
+            )
+        axis = [draw(unit) for _ in range(3)]
+        if max(abs(a) for a in axis) < 0.1:
+            axis = [1.0, 0.0, 0.0]
+        if draw(st.integers(0, 5)) == 0:
+            modules.append({"module": "prismatic", "id": f"{side}_p{k}", "axis": axis})
+        else:
+            modules.append(
+                {
+                    "module": "revolute",
+                    "id": f"{side}_j{k}",
+                    "axis": axis,
+                    "rpy": [draw(st.floats(-3.1, 3.1)) for _ in range(3)],
+                    "out_offset": [draw(small), draw(small), draw(st.floats(0.0, 0.1))],
+                }
+            )
+    modules.append({"module": "tool_flange", "id": f"{side}_tool"})
+    if draw(st.booleans()):
+        modules.append(
+            {"module": "gripper", "id": f"{side}_grip", "finger_length": draw(st.floats(0.01, 0.1))}
+        )
+    return modules
+
+
+@st.composite
+def generic_tree(draw: st.DrawFn) -> list:
+    """A random tree: a torso (on a pedestal, or on a waist joint) carrying one to three
+    arms on its named connectors, each perhaps ending in a two-finger gripper."""
+    modules: list = [{"module": "fixed_base", "height": draw(st.floats(0.05, 0.8))}]
+    if draw(st.booleans()):
+        modules.append({"module": "revolute", "id": "waist", "axis": [0.0, 0.0, 1.0]})
+    modules.append(
+        {
+            "module": "torso",
+            "id": "torso",
+            "width": draw(st.floats(0.1, 0.6)),
+            "shoulder_angle": draw(st.floats(0.0, 3.1)),
+        }
+    )
+    sides = draw(
+        st.lists(st.sampled_from(["left", "right", "top"]), min_size=1, max_size=3, unique=True)
+    )
+    for side in sides:
+        arm = draw(arm_branch(side))
+        arm[0]["attach"] = f"torso.{side}"
+        modules.extend(arm)
+    return modules
+
+
+@given(modules=generic_tree(), seed=st.integers(0, 2**16))
+def test_random_trees_agree(modules: list, seed: int) -> None:
+    """For random trees (a torso with one to three arms, grippers with two fingertip frames),
+    the compiled MuJoCo model and robot.xml put every end-effector frame where Pinocchio
+    does (1e-9 m), at random q."""
+    asm = Assembly.from_modules(modules, name="tree")
+    assert len(asm.ee_frames) >= 1 and asm.dof >= 1
+    assert cross_check(asm, asm.compile().mj_model, samples=6, seed=seed) < 1e-9
+    written = mujoco.MjModel.from_xml_string(asm.to_mjcf())
+    assert cross_check(asm, written, samples=6, seed=seed) < 1e-9
