@@ -206,13 +206,15 @@ class Kinematics:
         if self.dof == 0:
             return np.zeros(3), np.array([0.0, 0.0, 1.0])
         q = self.to_pinocchio(self.neutral())
-        pin.forwardKinematics(self.model, self.data, q)
         jid = self.model.getJointId(self.joint_names[0])
-        placement = self.data.oMi[jid]
-        jmodel = self.model.joints[jid]
-        axis_local = _joint_axis(jmodel)
-        axis = placement.rotation @ axis_local
-        return np.array(placement.translation), axis / np.linalg.norm(axis)
+        pin.forwardKinematics(self.model, self.data, q)
+        # the joint's column of its local Jacobian: (linear, angular) velocity per unit
+        # speed; a revolute joint's axis is the angular part, a prismatic one's the linear
+        column = pin.computeJointJacobian(self.model, self.data, q, jid).reshape(6, -1)
+        rotation = self.data.oMi[jid].rotation
+        local = column[:, self.model.joints[jid].idx_v]
+        axis = rotation @ (local[3:] if np.linalg.norm(local[3:]) > 1e-12 else local[:3])
+        return np.array(self.data.oMi[jid].translation), axis / np.linalg.norm(axis)
 
     def mass(self) -> float:
         """Total mass of the moving and fixed links [kg]."""
@@ -225,18 +227,3 @@ def build_model(urdf_text: str) -> pin.Model:
         return pin.buildModelFromXML(urdf_text)
     except (RuntimeError, ValueError) as e:
         raise BuildError(f"Pinocchio rejected the generated URDF: {e}") from None
-
-
-def _joint_axis(jmodel: Any) -> np.ndarray:
-    short = jmodel.shortname()
-    for letter, axis in (("X", (1.0, 0, 0)), ("Y", (0, 1.0, 0)), ("Z", (0, 0, 1.0))):
-        if (
-            short.endswith(letter)
-            and ("RevoluteUnbounded" in short or "Revolute" in short or "Prismatic" in short)
-            and "Unaligned" not in short
-        ):
-            return np.array(axis)
-    axis_attr = getattr(jmodel, "axis", None)
-    if axis_attr is not None:
-        return np.asarray(axis_attr, dtype=float)
-    return np.array([0.0, 0.0, 1.0])
