@@ -186,6 +186,25 @@ class RobotRenderer:
             elevation: Camera elevation [deg] (negative: from above).
             robot: Draw the robot (``False``: the scene alone, same camera).
         """
+        return self._render(q, azimuth, elevation, robot, segment=False)
+
+    def geom_ids(
+        self, q: Any = None, *, azimuth: float = 135.0, elevation: float = -25.0
+    ) -> np.ndarray:
+        """Which geom each pixel of the picture at ``q`` shows: an (height, width) array of
+        MuJoCo geom ids, -1 where none (the sky)."""
+        rgb = self._render(q, azimuth, elevation, True, segment=True).astype(np.int64)
+        seg = rgb[..., 0] + rgb[..., 1] * 256 + rgb[..., 2] * 65536 - 1
+        out = np.full(seg.shape, -1, dtype=np.int64)
+        for k in np.unique(seg[seg >= 0]):
+            geom = self._scene.geoms[int(k)]
+            if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                out[seg == k] = geom.objid
+        return out
+
+    def _render(
+        self, q: Any, azimuth: float, elevation: float, robot: bool, segment: bool
+    ) -> np.ndarray:
         self.pose(q)
         cam = self.camera(azimuth, elevation)
         opt = mujoco.MjvOption()
@@ -197,11 +216,18 @@ class RobotRenderer:
         mujoco.mjv_updateScene(
             self.model, self.data, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene
         )
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
         rect = mujoco.MjrRect(0, 0, self.width, self.height)
         mujoco.mjr_render(rect, self._scene, self._context)
         rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
         mujoco.mjr_readPixels(rgb, None, rect, self._context)
         return np.ascontiguousarray(rgb[::-1])
+
+    @property
+    def robot_geoms(self) -> np.ndarray:
+        """Ids of the geoms drawn for the robot."""
+        return np.flatnonzero(self._robot_geoms)
 
     def close(self) -> None:
         """Free the MuJoCo render context (the OpenGL context is shared and kept)."""
