@@ -125,9 +125,7 @@ class RobotRenderer:
         self._context = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         self._scene = mujoco.MjvScene(self.model, maxgeom=10000)
-        self._robot_geoms = np.isin(self.model.geom_group, ROBOT_GROUPS) & (
-            self.model.geom_bodyid > 0
-        )
+        self._robot_geoms = np.isin(self.model.geom_group, ROBOT_GROUPS)
 
     def pose(self, q: Any = None) -> None:
         """Put the robot at ``q`` (default: home) and update the kinematics."""
