@@ -19,6 +19,7 @@ def register(sub: Any) -> None:
     p.add_argument("-n", type=int, default=8, help="number of robots (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="output folder")
+    register_training(sub)
 
 
 @command("generate")
@@ -37,4 +38,149 @@ def _generate(args: argparse.Namespace) -> int:
     )
     for r in rows:
         print(f"  {r['spec']:<24} {r['dof']} DoF  reach {r['reach']:.3f} m")
+    return 0
+
+
+def register_training(sub: Any) -> None:
+    """``train`` and ``evaluate``: their options are parsed by the handlers, so that the
+    learning libraries load only when these commands run."""
+    p = sub.add_parser("train", help="train MLSH (or flat PPO) on a task set", add_help=False)
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p = sub.add_parser(
+        "evaluate", help="evaluate a trained run; table beside the paper's", add_help=False
+    )
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p = sub.add_parser("export", help="export a trained hierarchy to TorchScript", add_help=False)
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+
+
+def _train_parser() -> argparse.ArgumentParser:
+    from .cli import _Parser
+    from .learning.cli_train import add_config_flags
+
+    p = _Parser(
+        prog="modrobot train",
+        description="Train MLSH (or flat PPO) on a task set. Every setting of the "
+        "config file can be overridden by a flag below or by --set KEY=VALUE.",
+    )
+    p.add_argument("config", help="training config (YAML), e.g. examples/mlsh_scara.yaml")
+    p.add_argument("--out", metavar="RUN_DIR", help="run folder (default runs/<config name>)")
+    p.add_argument(
+        "--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint"
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting (YAML value), e.g. --set env.max_steps=100",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_config_flags(p)
+    return p
+
+
+@command("train")
+def _train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    parser = _train_parser()
+    opts = parser.parse_args(args.rest)
+    from .learning.cli_train import overrides_from
+    from .learning.train_config import TrainConfig
+
+    cfg = TrainConfig.from_yaml(opts.config)
+    cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides_from(opts)}, where="flags")
+    cfg = cfg.with_overrides(opts.set)
+    run_dir = Path(opts.resume or opts.out or Path("runs") / Path(opts.config).stem)
+    from .learning.trainer import Trainer
+
+    trainer = Trainer(cfg, run_dir, resume=bool(opts.resume), progress=not opts.quiet)
+    summary = trainer.train()
+    final = summary.get("final") or {}
+    per_task = final.get("per_task_mm", {})
+    print(
+        f"trained {summary['iterations']} iterations, {summary['env_steps']:,} env steps in "
+        f"{summary['wall_s']:.0f} s; run folder {run_dir}"
+    )
+    if per_task:
+        print("final distance (mm): " + ", ".join(f"{k} {v:.3f}" for k, v in per_task.items()))
+        print(
+            f"best evaluated worst-task distance: {summary['best_worst_task_mm']:.3f} mm "
+            f"(kept as {run_dir / 'best.pt'})"
+        )
+    return 0
+
+
+def _evaluate_parser() -> argparse.ArgumentParser:
+    from .cli import _Parser
+
+    p = _Parser(
+        prog="modrobot evaluate",
+        description="Evaluate a trained run: final distance per configuration and "
+        "target (mean of the last 10 end-effector points), success rates, the "
+        "masters' sub-policy sequences; a table beside the paper's, JSON, plots.",
+    )
+    p.add_argument("run_dir", help="run folder (from modrobot train)")
+    p.add_argument("--episodes", type=int, default=20, help="episodes per task (default 20)")
+    p.add_argument(
+        "--checkpoint",
+        default="best",
+        choices=["best", "last"],
+        help="best evaluated policy (default) or the last checkpoint",
+    )
+    p.add_argument(
+        "--perturbed",
+        action="store_true",
+        help="also evaluate under the reality-gap perturbation model",
+    )
+    p.add_argument("--seed", type=int, default=12345, help="seed of the evaluation episodes")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    return p
+
+
+@command("evaluate")
+def _evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    opts = _evaluate_parser().parse_args(args.rest)
+    from .learning.report import evaluate_run
+
+    results = evaluate_run(
+        opts.run_dir,
+        episodes=opts.episodes,
+        checkpoint=opts.checkpoint,
+        perturbed=opts.perturbed,
+        seed=opts.seed,
+        plots=not opts.no_plots,
+    )
+    if opts.json:
+        print(json.dumps(results["json"], indent=2))
+    else:
+        print(results["markdown"])
+    return 0
+
+
+@command("export")
+def _export(args: argparse.Namespace) -> int:
+    from .cli import _Parser
+
+    p = _Parser(
+        prog="modrobot export",
+        description="Export a trained hierarchy (masters, "
+        "sub-policies, observation normalization) to TorchScript.",
+    )
+    p.add_argument("run_dir")
+    p.add_argument("-o", "--out", help="output file (default RUN_DIR/policy.ts)")
+    p.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    opts = p.parse_args(args.rest)
+    from pathlib import Path
+
+    from .learning.export import export_run
+
+    out = export_run(
+        opts.run_dir, opts.out or Path(opts.run_dir) / "policy.ts", checkpoint=opts.checkpoint
+    )
+    print(f"wrote {out}")
     return 0

@@ -10,8 +10,21 @@ env:
   init: random          # episodes start from random joint states
 schedule: random
 descriptor: true
+# reference: the paper's final distances [mm] in simulation and on the real robot.
 tasks:
-  - {name: 3dof_O, robot: ../scara_3dof.yaml, target: [0.3325683, 0.0657366, 0.3746]}
-  - {name: 3dof_H, robot: ../scara_3dof.yaml, target: [0.3305805, -0.1326121, 0.3746]}
-  - {name: 4dof_O, robot: ../scara_4dof.yaml, target: [0.3325683, 0.0657366, 0.4868]}
-  - {name: 4dof_H, robot: ../scara_4dof.yaml, target: [0.3305805, -0.1326121, 0.4868]}
+  - name: 3dof_O
+    robot: ../scara_3dof.yaml
+    target: [0.3325683, 0.0657366, 0.3746]
+    reference: {paper_sim_mm: 33.69, paper_real_mm: 31.06}
+  - name: 3dof_H
+    robot: ../scara_3dof.yaml
+    target: [0.3305805, -0.1326121, 0.3746]
+    reference: {paper_sim_mm: 60.07, paper_real_mm: 60.36}
+  - name: 4dof_O
+    robot: ../scara_4dof.yaml
+    target: [0.3325683, 0.0657366, 0.4868]
+    reference: {paper_sim_mm: 58.39, paper_real_mm: 37.02}
+  - name: 4dof_H
+    robot: ../scara_4dof.yaml
+    target: [0.3305805, -0.1326121, 0.4868]
+    reference: {paper_sim_mm: 46.83, paper_real_mm: 48.82}

@@ -75,8 +75,12 @@ class ReachConfig:
         success_threshold: Distance counted as reached [m] (``info["is_success"]``).
         terminate_on_success: End the episode when the target is reached. Off by default:
             with a precision reward, reaching should not end the reward stream.
-        init: Initial joint state of an episode: ``"random"`` (uniform within the
-            limits, the paper's evaluation protocol) or ``"home"``.
+        init: Initial joint state of an episode: ``"random"`` (uniform, see
+            ``init_range``) or ``"home"``.
+        init_range: For random starts: half-width of the uniform range around the home
+            pose [rad or m], clipped to the limits; ``None``: the whole joint range.
+        action_curve: ``"linear"``: increment = ``max_delta * a``; ``"square"``:
+            ``max_delta * a * |a|``, finer near zero for the same exploration noise.
         ee_frame: End-effector frame to steer (default: the assembly's first).
         reward: The reward.
     """
@@ -89,6 +93,8 @@ class ReachConfig:
     success_threshold: float = 0.005
     terminate_on_success: bool = False
     init: str = "random"
+    init_range: float | None = None
+    action_curve: str = "linear"
     ee_frame: str | None = None
     reward: RewardConfig = field(default_factory=RewardConfig)
 
@@ -99,6 +105,12 @@ class ReachConfig:
             )
         if self.init not in ("random", "home"):
             raise LearningError(f"init: expected 'random' or 'home', got {self.init!r}")
+        if self.action_curve not in ("linear", "square"):
+            raise LearningError(
+                f"action_curve: expected 'linear' or 'square', got {self.action_curve!r}"
+            )
+        if self.init_range is not None and not self.init_range > 0:
+            raise LearningError(f"init_range: expected a positive number, got {self.init_range}")
         for name in ("substeps", "max_steps"):
             if int(getattr(self, name)) < 1:
                 raise LearningError(

@@ -142,6 +142,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         linear = np.array([j.type == "prismatic" for j in asm.joints])
         self._step_size = np.where(linear, cfg.max_delta_linear, cfg.max_delta)
         self._delta = cfg.action_mode == "delta"
+        self._square = cfg.action_curve == "square"
         rc = cfg.reward
         self._precision = rc.shape == "precision" and rc.action_penalty == 0.0
         self._w_dist, self._w_log = rc.distance_weight, rc.log_weight
@@ -153,6 +154,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
         )
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.dof,), dtype=np.float32)
+        self.reference: dict[str, float] = {}
+        """Published results for this task, by source (e.g. the paper's, in mm)."""
         self.perturbation = perturbation
         self._perturber = Perturber(m, perturbation) if perturbation else None
         self._latency: deque[np.ndarray] = deque()
@@ -227,6 +230,11 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
                 raise LearningError(f"reset: q must have {self.dof} values, got {q0.size}")
         elif self.config.init == "home":
             q0 = self.assembly.home.copy()
+        elif self.config.init_range is not None:
+            home = self.assembly.home
+            low = np.maximum(self.lower, home - self.config.init_range)
+            high = np.minimum(self.upper, home + self.config.init_range)
+            q0 = rng.uniform(low, high)
         else:
             q0 = rng.uniform(self.lower, self.upper)
         self._target = (
@@ -253,7 +261,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         if a.shape != (self.dof,):
             a = a.reshape(self.dof)
         if self._delta:
-            ctrl = self._ctrl + a * self._step_size
+            ctrl = self._ctrl + (a * np.abs(a) if self._square else a) * self._step_size
             self._ctrl = np.minimum(np.maximum(ctrl, self.lower), self.upper)
         else:
             self._ctrl = self.lower + (a + 1.0) * self._half_range

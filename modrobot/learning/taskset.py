@@ -30,7 +30,7 @@ from .reach import ReachTask
 
 SCHEDULES = ("random", "cycle", "fixed")
 TASKSET_KEYS = ("name", "description", "env", "tasks", "schedule", "descriptor", "perturbation")
-TASK_KEYS = ("name", "robot", "target", "family", "n", "seed", "targets_per_robot")
+TASK_KEYS = ("name", "robot", "target", "family", "n", "seed", "reference")
 
 
 class TaskSet(gym.Env[np.ndarray, np.ndarray]):
@@ -85,6 +85,8 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
             low, high = np.minimum(low, padded_low), np.maximum(high, padded_high)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.max_dof,), dtype=np.float32)
+        self._action_masks = [np.arange(self.max_dof) < t.dof for t in tasks]
+        self._obs_masks = [self._make_obs_mask(m) for m in self._action_masks]
         self.active = 0
         self._next: int | None = None
         self._cycle = -1
@@ -124,12 +126,13 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
     # ------------------------------------------------------------------ masks
     def action_mask(self, index: int | None = None) -> np.ndarray:
         """True for the action entries the task uses (its joints), shape (max_dof,)."""
-        dof = self.tasks[self.active if index is None else index].dof
-        return np.arange(self.max_dof) < dof
+        return self._action_masks[self.active if index is None else index].copy()
 
     def obs_mask(self, index: int | None = None) -> np.ndarray:
         """True for the observation entries that carry data (padding is False)."""
-        joints = self.action_mask(index)
+        return self._obs_masks[self.active if index is None else index].copy()
+
+    def _make_obs_mask(self, joints: np.ndarray) -> np.ndarray:
         parts = [joints, joints, joints, np.ones(6, dtype=bool)]
         if self.descriptor:
             parts.append(np.ones(self.max_dof, dtype=bool))
@@ -161,6 +164,18 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         if not 0 <= index < len(self.tasks):
             raise LearningError(f"task index {index} out of range 0..{len(self.tasks) - 1}")
         self._next = index
+
+    @property
+    def next_task(self) -> int | None:
+        """The task the next :meth:`reset` starts (settable; ``None``: by schedule)."""
+        return self._next
+
+    @next_task.setter
+    def next_task(self, index: int | None) -> None:
+        if index is None:
+            self._next = None
+        else:
+            self.set_task(int(index))
 
     def fingerprint(self) -> str:
         """A hash of the tasks (assemblies, targets, settings): equal sets, equal hashes."""
@@ -235,8 +250,10 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         return out
 
     def _info(self, info: dict[str, Any]) -> dict[str, Any]:
+        del info["task"]
         info["task_index"] = self.active
-        info["action_mask"] = self.action_mask()
+        info["action_mask"] = self._action_masks[self.active].copy()
+        info["obs_mask"] = self._obs_masks[self.active].copy()
         return info
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
@@ -333,6 +350,12 @@ def _tasks_of(
     if "robot" not in item:
         raise LearningError(f"{where}: needs 'robot' (a spec file) or 'family'")
     robot = base_dir / str(item["robot"])
-    return [
-        ReachTask(robot, target, config=config, perturbation=perturbation, name=item.get("name"))
-    ]
+    task = ReachTask(robot, target, config=config, perturbation=perturbation, name=item.get("name"))
+    reference = item.get("reference")
+    if reference is not None:
+        if not isinstance(reference, dict) or not all(
+            isinstance(v, (int, float)) for v in reference.values()
+        ):
+            raise LearningError(f"{where}: reference must map names to numbers (mm)")
+        task.reference = {str(k): float(v) for k, v in reference.items()}
+    return [task]

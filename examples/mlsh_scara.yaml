@@ -1,0 +1,15 @@
+# MLSH on the paper's four tasks: the modular SCARA with 3 and 4 joint modules, reaching
+# the centres of the H and the O. Settings of Kojcev et al. (after Frans et al. 2017):
+# K=4 sub-policies, macro duration N=5, warm-up W=20, joint updates U=200.
+# Run: modrobot train examples/mlsh_scara.yaml --out runs/mlsh_scara
+algorithm: mlsh
+tasks: tasks/scara_paper.yaml
+subpolicies: 4        # K
+macro_duration: 5     # N
+warmup: 20            # W: master-only iterations per task
+joint_updates: 200    # U: joint iterations per task
+num_envs: 8
+envs_per_task: 2      # 4 workers, each with its own task and master
+total_steps: 1600000
+max_minutes: 10
+seed: 0

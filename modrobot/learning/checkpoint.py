@@ -1,0 +1,96 @@
+"""Checkpoints: atomic, versioned, checked against the run they continue."""
+
+from __future__ import annotations
+
+import io
+import platform
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from .. import __version__
+from .._files import write_atomic
+from ..errors import LearningError
+
+FORMAT = 1
+"""Version of the checkpoint layout."""
+
+RESUMABLE_CHANGES = (
+    "total_steps",
+    "max_minutes",
+    "eval_every",
+    "eval_episodes",
+    "checkpoint_every",
+    "threads",
+)
+"""Settings that may differ when a run is resumed (they do not change what was learnt)."""
+
+
+def versions() -> dict[str, str]:
+    """Versions of the software a checkpoint was made with."""
+    import mujoco
+    import numpy
+
+    return {
+        "modrobot": __version__,
+        "torch": str(torch.__version__),
+        "numpy": numpy.__version__,
+        "mujoco": mujoco.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
+    """Write ``state`` (plain data and tensors only) to ``path`` atomically."""
+    payload = {"format": FORMAT, "versions": versions(), **state}
+    buf = io.BytesIO()
+    torch.save(payload, buf)
+    write_atomic(Path(path), buf.getvalue())
+
+
+def load_checkpoint(
+    path: Path,
+    *,
+    expect_fingerprint: str | None = None,
+    expect_config: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Read a checkpoint (safely: tensors and plain data only) and check it fits.
+
+    Raises:
+        LearningError: Missing, corrupt, not a modrobot checkpoint, of another format, made
+            on another task set, or with other settings than ``expect_config`` (besides
+            :data:`RESUMABLE_CHANGES`).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LearningError(f"{path}: no checkpoint there (train first, or check the path)")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # corrupt zip, truncated file, foreign pickle
+        reason = " ".join(str(e).split())[:160]
+        raise LearningError(f"{path}: corrupt or not a modrobot checkpoint ({reason})") from None
+    if not isinstance(state, dict) or "format" not in state or "policy" not in state:
+        raise LearningError(f"{path}: not a modrobot checkpoint")
+    if state["format"] != FORMAT:
+        raise LearningError(
+            f"{path}: checkpoint format {state['format']}, this modrobot reads format {FORMAT}"
+        )
+    if expect_fingerprint is not None and state.get("fingerprint") != expect_fingerprint:
+        raise LearningError(
+            f"{path}: made on another task set (hash {state.get('fingerprint')}, now "
+            f"{expect_fingerprint}); resume with the same tasks and env settings"
+        )
+    if expect_config is not None:
+        saved = state.get("config", {})
+        changed = sorted(
+            k
+            for k in set(saved) | set(expect_config)
+            if k not in RESUMABLE_CHANGES and saved.get(k) != expect_config.get(k)
+        )
+        if changed:
+            detail = ", ".join(
+                f"{k}: {saved.get(k)!r} -> {expect_config.get(k)!r}" for k in changed[:4]
+            )
+            raise LearningError(f"{path}: settings differ from the checkpoint's ({detail})")
+    return dict(state)

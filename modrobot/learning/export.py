@@ -1,0 +1,114 @@
+"""Export of a trained hierarchy to TorchScript, for deployment without modrobot.
+
+The exported module holds the observation normalization, the sub-policies and one master
+per task, and acts deterministically::
+
+    policy = torch.jit.load("policy.ts")
+    action, current = policy(obs, obs_mask, action_mask, task, step, current)
+
+``step`` is the control step within the episode (the master chooses when
+``step % macro == 0``) and ``current`` the sub-policy in use (feed back what it returns).
+Task names, in index order, and the observation layout are stored in the file's extra
+file ``modrobot.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from .._files import write_atomic
+from .policy import Hierarchy
+
+
+class ExportedPolicy(nn.Module):
+    """TorchScript-friendly copy of a :class:`Hierarchy` (all weights as buffers)."""
+
+    def __init__(self, policy: Hierarchy, task_names: list[str]) -> None:
+        super().__init__()
+        subs = policy.subs
+        norm = policy.normalizer
+        self.macro = int(policy.macro)
+        self.k = int(policy.k)
+        self.shared = bool(subs.shared_trunk)
+        self.register_buffer("mean", torch.as_tensor(norm.mean, dtype=torch.float32))
+        self.register_buffer(
+            "std", torch.sqrt(torch.as_tensor(norm.var + 1e-8, dtype=torch.float32))
+        )
+        self.clip = float(norm.clip)
+        for name in ("w1", "b1", "w2", "b2"):
+            self.register_buffer(name, getattr(subs, name).detach().clone())
+        w3, b3 = subs.heads()
+        self.register_buffer("w3", w3.detach().clone())
+        self.register_buffer("b3", b3.detach().clone())
+        masters = [policy.masters.get(t) for t in task_names]
+        template = policy.new_master()
+        stacks: dict[str, list[torch.Tensor]] = {
+            n: [] for n in ("mw1", "mb1", "mw2", "mb2", "mw3", "mb3")
+        }
+        for stored in masters:
+            m = stored if stored is not None else template
+            for i, layer in enumerate((0, 2, 4)):
+                stacks[f"mw{i + 1}"].append(m.pi[layer].weight.detach().T.clone())
+                stacks[f"mb{i + 1}"].append(m.pi[layer].bias.detach().clone())
+        for name, tensors in stacks.items():
+            self.register_buffer(name, torch.stack(tensors))
+
+    def forward(
+        self,
+        obs: torch.Tensor,
+        obs_mask: torch.Tensor,
+        action_mask: torch.Tensor,
+        task: int,
+        step: int,
+        current: int,
+    ) -> tuple[torch.Tensor, int]:
+        """The deterministic action at one control step, and the sub-policy in use."""
+        x = torch.clamp((obs - self.mean) / self.std, -self.clip, self.clip) * obs_mask
+        if self.k > 1 and step % self.macro == 0:
+            h = torch.tanh(x @ self.mw1[task] + self.mb1[task])
+            h = torch.tanh(h @ self.mw2[task] + self.mb2[task])
+            current = int(torch.argmax(h @ self.mw3[task] + self.mb3[task]))
+        t = 0 if self.shared else current
+        h = torch.tanh(x @ self.w1[t] + self.b1[t])
+        h = torch.tanh(h @ self.w2[t] + self.b2[t])
+        return (h @ self.w3[current] + self.b3[current]) * action_mask, current
+
+
+def export_policy(
+    policy: Hierarchy,
+    task_names: list[str],
+    path: str | Path,
+    metadata: dict[str, object] | None = None,
+) -> Path:
+    """Script ``policy`` and save it (atomically) to ``path``."""
+    module = torch.jit.script(ExportedPolicy(policy, task_names))
+    import io
+
+    buf = io.BytesIO()
+    extra = {
+        "modrobot.json": json.dumps(
+            {
+                "tasks": task_names,
+                "macro": policy.macro,
+                "subpolicies": policy.k,
+                **(metadata or {}),
+            }
+        )
+    }
+    torch.jit.save(module, buf, _extra_files=extra)
+    write_atomic(Path(path), buf.getvalue())
+    return Path(path)
+
+
+def export_run(run_dir: str | Path, out: str | Path, checkpoint: str = "best") -> Path:
+    """Export the policy of a training run."""
+    from .report import load_run, taskset_of
+
+    cfg, policy, _ = load_run(run_dir, checkpoint)
+    taskset = taskset_of(cfg)
+    meta = {"observation": list(taskset.layout.labels), "algorithm": cfg.algorithm}
+    return export_policy(policy, taskset.task_names, out, meta)

@@ -1,0 +1,134 @@
+"""Plots of training runs and evaluations (matplotlib, written as PNG atomically)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._files import write_atomic
+from .evaluate import EvalResult
+
+COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf")
+
+
+def _figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(*args, **kwargs)
+
+
+def _save(fig: Any, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    write_atomic(Path(path), buf.getvalue())
+
+
+def _float(v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def plot_learning_curves(
+    runs: Mapping[str, Sequence[Mapping[str, Any]]], path: Path, title: str = "Learning curves"
+) -> None:
+    """Evaluated worst-task and mean final distance [mm, log scale] against env steps.
+
+    Args:
+        runs: Metrics rows (``metrics.csv``) by run label.
+        path: PNG to write.
+    """
+    fig, ax = _figure(figsize=(7.5, 4.2))
+    for i, (label, rows) in enumerate(runs.items()):
+        steps = np.array([_float(r["env_steps"]) for r in rows])
+        worst = np.array([_float(r["eval_worst_mm"]) for r in rows])
+        mean = np.array([_float(r["eval_mean_mm"]) for r in rows])
+        ok = np.isfinite(worst)
+        color = COLORS[i % len(COLORS)]
+        ax.plot(steps[ok], worst[ok], color=color, lw=1.8, label=f"{label}: worst task")
+        ax.plot(steps[ok], mean[ok], color=color, lw=1.0, ls="--", label=f"{label}: mean")
+    ax.set_yscale("log")
+    ax.axhline(1.0, color="grey", lw=0.8, ls=":")
+    ax.axhline(5.0, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("final distance to target [mm]")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def plot_trajectories(
+    result: EvalResult,
+    path: Path,
+    logo: Mapping[str, tuple[float, float]],
+    box: tuple[tuple[float, float], tuple[float, float]] | None = None,
+    episodes: int = 4,
+) -> None:
+    """End-effector paths seen from above, one panel per configuration, logo points marked."""
+    configs: dict[str, list[str]] = {}
+    for task in result.episodes:
+        configs.setdefault(task.split("_")[0], []).append(task)
+    fig, axes = _figure(1, len(configs), figsize=(5.2 * len(configs), 4.8), squeeze=False)
+    for ax, (config, tasks) in zip(axes[0], configs.items(), strict=True):
+        if box is not None:
+            (x0, x1), (y0, y1) = box
+            ax.add_patch(_rectangle((x0, y0), x1 - x0, y1 - y0))
+        for name, (x, y) in logo.items():
+            ax.plot(x, y, marker="+", color="black", ms=9)
+            ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, 4), fontsize=8)
+        for j, task in enumerate(tasks):
+            color = COLORS[j % len(COLORS)]
+            for k, ep in enumerate(result.episodes[task][:episodes]):
+                ax.plot(
+                    ep.ee[:, 0],
+                    ep.ee[:, 1],
+                    color=color,
+                    lw=0.9,
+                    alpha=0.8,
+                    label=task if k == 0 else None,
+                )
+                ax.plot(ep.ee[-1, 0], ep.ee[-1, 1], "o", color=color, ms=3)
+            target = result.episodes[task][0].target
+            ax.plot(target[0], target[1], marker="x", color=color, ms=10, mew=2)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title(f"{config}: end-effector paths (top view)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    _save(fig, path)
+
+
+def _rectangle(xy: tuple[float, float], w: float, h: float) -> Any:
+    from matplotlib.patches import Rectangle
+
+    return Rectangle(xy, w, h, fill=False, ls="--", lw=0.8, color="grey")
+
+
+def plot_subpolicies(result: EvalResult, path: Path, episodes: int = 6) -> None:
+    """The sub-policy in use over each episode's steps, one row per episode and task."""
+    tasks = list(result.episodes)
+    fig, axes = _figure(len(tasks), 1, figsize=(8, 1.1 * len(tasks) + 0.8), squeeze=False)
+    k = max(int(ep.subpolicies.max()) for eps in result.episodes.values() for ep in eps) + 1
+    for ax, task in zip(axes[:, 0], tasks, strict=True):
+        rows = np.stack([ep.subpolicies for ep in result.episodes[task][:episodes]])
+        ax.imshow(
+            rows, aspect="auto", interpolation="nearest", vmin=0, vmax=max(k - 1, 1), cmap="tab10"
+        )
+        ax.set_yticks([])
+        ax.set_ylabel(task, rotation=0, ha="right", va="center", fontsize=8)
+    axes[-1, 0].set_xlabel("control step")
+    axes[0, 0].set_title("sub-policy chosen by the master (colour = index), per episode")
+    _save(fig, path)

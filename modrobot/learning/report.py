@@ -1,0 +1,203 @@
+"""``modrobot evaluate``: a trained run's results as a table beside the paper's, JSON and
+plots (learning curves, end-effector trajectories over the logo, sub-policy timelines)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._files import write_atomic
+from ..errors import LearningError
+from .checkpoint import load_checkpoint
+from .evaluate import EvalResult, evaluate
+from .perturb import Perturbation
+from .policy import Hierarchy
+from .taskset import TaskSet
+from .train_config import TrainConfig
+
+LOGO_POINTS = {
+    "H": (0.3305805, -0.1326121),
+    "O": (0.3325683, 0.0657366),
+    "H-right": (0.3305805, -0.0985179),
+    "O-left": (0.3355224, 0.0344309),
+    "S": (0.3013209, 0.1647450),
+}
+"""Points of the printed H-ROS logo (base frame, m), as in the original environment."""
+
+LOGO_BOX = ((0.2852485, 0.3883636), (-0.1746508, 0.1701576))
+
+
+def load_run(
+    run_dir: str | Path, checkpoint: str = "best"
+) -> tuple[TrainConfig, Hierarchy, dict[str, Any]]:
+    """The config, policy and raw state of a run's checkpoint (``best`` or ``last``)."""
+    run = Path(run_dir)
+    if not run.is_dir():
+        raise LearningError(f"{run}: no such run folder")
+    path = run / ("best.pt" if checkpoint == "best" else "checkpoint.pt")
+    if checkpoint == "best" and not path.exists():
+        path = run / "checkpoint.pt"
+    state = load_checkpoint(path)
+    cfg = TrainConfig.from_dict(state["config"], where=str(path))
+    return cfg, Hierarchy.from_state(state["policy"]), state
+
+
+def taskset_of(cfg: TrainConfig, perturbed: bool = False) -> TaskSet:
+    """The run's task set, nominal or under the default perturbation model."""
+    return TaskSet.from_yaml(
+        cfg.tasks,
+        env=dict(cfg.env),
+        schedule="fixed",
+        perturbation=Perturbation() if perturbed else None,
+    )
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    *,
+    episodes: int = 20,
+    checkpoint: str = "best",
+    perturbed: bool = False,
+    seed: int = 12345,
+    plots: bool = True,
+) -> dict[str, Any]:
+    """Evaluate a run; writes ``results.json``, ``results.md`` and plots into it.
+
+    Returns:
+        ``{"json": ..., "markdown": ...}``.
+    """
+    if episodes < 1:
+        raise LearningError(f"--episodes: expected a positive number, got {episodes}")
+    run = Path(run_dir)
+    cfg, policy, state = load_run(run, checkpoint)
+    nominal_set = taskset_of(cfg)
+    nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed)
+    pert = None
+    if perturbed:
+        pert = evaluate(policy, taskset_of(cfg, perturbed=True), episodes=episodes, seed=seed)
+        pert.perturbed = True
+    data = results_json(nominal, pert, nominal_set, cfg, state)
+    md = results_markdown(data)
+    write_atomic(run / "results.json", json.dumps(data, indent=2) + "\n")
+    write_atomic(run / "results.md", md)
+    if plots:
+        from .plots import plot_learning_curves, plot_subpolicies, plot_trajectories
+
+        rows = _read_metrics(run / "metrics.csv")
+        if rows:
+            plot_learning_curves({cfg.algorithm: rows}, run / "learning_curve.png")
+        plot_trajectories(nominal, run / "trajectories.png", logo=LOGO_POINTS, box=LOGO_BOX)
+        if policy.k > 1:
+            plot_subpolicies(nominal, run / "subpolicies.png")
+    return {"json": data, "markdown": md}
+
+
+def results_json(
+    nominal: EvalResult,
+    pert: EvalResult | None,
+    taskset: TaskSet,
+    cfg: TrainConfig,
+    state: dict[str, Any],
+) -> dict[str, Any]:
+    """Per task: configuration, target, distances (mm), success rates, sequences."""
+    tasks = []
+    pert_rows = {r["task"]: r for r in pert.task_table()} if pert else {}
+    for row in nominal.task_table():
+        task = taskset.tasks[taskset.index(row["task"])]
+        entry = {
+            "task": row["task"],
+            "configuration": task.assembly.name,
+            "dof": task.dof,
+            "target": row["target"],
+            "episodes": row["episodes"],
+            "distance_mm_mean": round(row["distance_mm_mean"], 4),
+            "distance_mm_std": round(row["distance_mm_std"], 4),
+            "distance_mm_max": round(row["distance_mm_max"], 4),
+            "success_5mm": row["success_5mm"],
+            "success_1mm": row["success_1mm"],
+            "subpolicy_sequence": row["sequence"],
+            "sequence_consistency": round(row["sequence_consistency"], 4),
+            "reference": task.reference,
+        }
+        if row["task"] in pert_rows:
+            p = pert_rows[row["task"]]
+            entry["perturbed"] = {
+                k: round(p[k], 4) if isinstance(p[k], float) else p[k]
+                for k in (
+                    "distance_mm_mean",
+                    "distance_mm_std",
+                    "distance_mm_max",
+                    "success_5mm",
+                    "success_1mm",
+                )
+            }
+        tasks.append(entry)
+    return {
+        "algorithm": cfg.algorithm,
+        "iteration": int(state.get("iteration", 0)),
+        "env_steps": int(state.get("env_steps", 0)),
+        "train_wall_s": round(float(state.get("wall", 0.0)), 1),
+        "seed": cfg.seed,
+        "tasks": tasks,
+    }
+
+
+def results_markdown(data: dict[str, Any]) -> str:
+    """The results table (beside the reference numbers when the task set has them)."""
+    tasks = data["tasks"]
+    refs = sorted({k for t in tasks for k in t["reference"]})
+    has_pert = any("perturbed" in t for t in tasks)
+    head = ["configuration", "target", "final distance [mm]", "worst [mm]", "<= 5 mm", "<= 1 mm"]
+    if has_pert:
+        head += ["perturbed [mm]"]
+    head += [r.replace("_mm", " [mm]").replace("_", " ") for r in refs]
+    if data["algorithm"] == "mlsh":
+        head += ["sub-policies (first macro steps)", "consistency"]
+    lines = [
+        f"# Results: {data['algorithm']}, {data['env_steps']:,} env steps "
+        f"({data['train_wall_s'] / 60:.1f} min), seed {data['seed']}",
+        "",
+        "Final distance: distance from the target of the mean of the last 10 end-effector "
+        "positions, mean ± std over episodes starting from random joint states.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "| " + " | ".join(["---"] * 2 + ["---:"] * (len(head) - 2)) + " |",
+    ]
+    for t in tasks:
+        cells = [
+            f"{t['configuration']} ({t['dof']} DoF)",
+            t["task"],
+            f"{t['distance_mm_mean']:.3f} ± {t['distance_mm_std']:.3f}",
+            f"{t['distance_mm_max']:.3f}",
+            f"{100 * t['success_5mm']:.0f} %",
+            f"{100 * t['success_1mm']:.0f} %",
+        ]
+        if has_pert:
+            p = t.get("perturbed", {})
+            cells.append(
+                f"{p.get('distance_mm_mean', float('nan')):.3f} ± "
+                f"{p.get('distance_mm_std', float('nan')):.3f}"
+            )
+        cells += [f"{t['reference'][r]:.2f}" if r in t["reference"] else "-" for r in refs]
+        if data["algorithm"] == "mlsh":
+            seq = "".join(str(k) for k in t["subpolicy_sequence"][:12])
+            cells += [f"`{seq}`", f"{100 * t['sequence_consistency']:.0f} %"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _read_metrics(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def consistent(values: list[float]) -> float:
+    """Mean of finite values (NaN when there are none)."""
+    arr = np.array([v for v in values if np.isfinite(v)])
+    return float(arr.mean()) if arr.size else float("nan")

@@ -1,0 +1,151 @@
+"""Fast rollouts: task sets stepped in lockstep, and the policy evaluated in NumPy.
+
+gymnasium's vector environments work with task sets (see the tests), but for training
+the per-step cost matters more than generality: ``TaskVector`` steps its task sets
+directly (no info merging), and ``NumpyActor`` runs the small networks in NumPy from a
+snapshot of their weights, which is several times faster than torch for batches of a
+few observations. Randomness comes from one NumPy generator, saved with checkpoints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import torch
+
+from .networks import LOG_2PI, Critic, Master, SubPolicies
+from .taskset import TaskSet
+
+
+class TaskVector:
+    """``n`` task sets stepped in lockstep; an episode that ends restarts on the same task.
+
+    Args:
+        factory: Builds one task set.
+        n: Number of task sets.
+    """
+
+    def __init__(self, factory: Callable[[], TaskSet], n: int) -> None:
+        self.sets = [factory() for _ in range(n)]
+        self.n = n
+        first = self.sets[0]
+        self.obs_dim = first.observation_space.shape[0]
+        self.act_dim = first.action_space.shape[0]
+        self.tasks = [0] * n
+
+    def obs_masks(self) -> np.ndarray:
+        """Observation mask of each set's task, (n, obs_dim)."""
+        return np.stack([s.obs_mask(t) for s, t in zip(self.sets, self.tasks, strict=True)])
+
+    def action_masks(self) -> np.ndarray:
+        """Action mask of each set's task, (n, act_dim)."""
+        return np.stack([s.action_mask(t) for s, t in zip(self.sets, self.tasks, strict=True)])
+
+    def reset(self, tasks: Sequence[int], seed: int) -> np.ndarray:
+        """Start an episode of task ``tasks[i]`` in set ``i`` (seeded ``seed + i``)."""
+        self.tasks = [int(t) for t in tasks]
+        obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
+        for i, (s, t) in enumerate(zip(self.sets, self.tasks, strict=True)):
+            obs[i], _ = s.reset(seed=seed + i, options={"task": t})
+        return obs
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One control step of every set.
+
+        Returns:
+            ``(obs, reward, terminated, truncated, distance, final_obs)``: where an
+            episode ended, ``obs`` is the next episode's first observation and
+            ``final_obs`` the last one of the ended episode (elsewhere equal to ``obs``).
+        """
+        n = self.n
+        obs = np.empty((n, self.obs_dim), dtype=np.float32)
+        reward = np.empty(n)
+        term = np.zeros(n, dtype=bool)
+        trunc = np.zeros(n, dtype=bool)
+        dist = np.empty(n)
+        for i, s in enumerate(self.sets):
+            o, r, te, tr, info = s.step(actions[i])
+            obs[i], reward[i], term[i], trunc[i], dist[i] = o, r, te, tr, info["distance"]
+        final = obs.copy()
+        for i in np.flatnonzero(term | trunc):
+            obs[i], _ = self.sets[i].reset(options={"task": self.tasks[i]})
+        return obs, reward, term, trunc, dist, final
+
+
+def _np(t: torch.Tensor) -> np.ndarray:
+    return t.detach().cpu().numpy().astype(np.float64)
+
+
+def _mlp(net: torch.nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(_np(net[i].weight).T, _np(net[i].bias)) for i in (0, 2, 4)]
+
+
+def _forward(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
+    (w1, b1), (w2, b2), (w3, b3) = layers
+    h = np.tanh(x @ w1 + b1)
+    h = np.tanh(h @ w2 + b2)
+    out: np.ndarray = h @ w3 + b3
+    return out
+
+
+class NumpyActor:
+    """A NumPy snapshot of the sub-policies and critic (refresh after each update)."""
+
+    def __init__(self, subs: SubPolicies, critic: Critic) -> None:
+        self.w1, self.b1 = _np(subs.w1), _np(subs.b1)
+        self.w2, self.b2 = _np(subs.w2), _np(subs.b2)
+        w3, b3 = subs.heads()
+        self.w3, self.b3 = _np(w3), _np(b3)
+        self.log_std = _np(subs.log_std)
+        self.critic = _mlp(critic.v)
+
+    def mean(self, x: np.ndarray, which: np.ndarray) -> np.ndarray:
+        """Mean action of sub-policy ``which[i]`` at ``x[i]``."""
+        if self.w1.shape[0] == 1:  # shared trunk
+            h = np.tanh(x @ self.w1[0] + self.b1[0])
+            h = np.tanh(h @ self.w2[0] + self.b2[0])
+        else:
+            h = np.tanh(np.einsum("bi,bih->bh", x, self.w1[which]) + self.b1[which])
+            h = np.tanh(np.einsum("bi,bih->bh", h, self.w2[which]) + self.b2[which])
+        out: np.ndarray = np.einsum("bi,bih->bh", h, self.w3[which]) + self.b3[which]
+        return out
+
+    def sample(
+        self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled actions (zero where masked) and their log-probabilities."""
+        mu = self.mean(x, which)
+        log_std = self.log_std[which]
+        noise = rng.standard_normal(mu.shape)
+        action = (mu + np.exp(log_std) * noise) * mask
+        logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
+        return action.astype(np.float32), logp
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """Low-level critic's values."""
+        return _forward(self.critic, x)[:, 0]
+
+
+class NumpyMaster:
+    """A NumPy snapshot of one master."""
+
+    def __init__(self, master: Master) -> None:
+        self.pi = _mlp(master.pi)
+        self.v = _mlp(master.v)
+
+    def choose(self, x: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled sub-policy indices and their log-probabilities."""
+        logits = _forward(self.pi, x)
+        logits = logits - logits.max(-1, keepdims=True)
+        logp_all = logits - np.log(np.exp(logits).sum(-1, keepdims=True))
+        p = np.exp(logp_all)
+        u = rng.random(len(x))[:, None]
+        k = np.minimum((np.cumsum(p, -1) < u).sum(-1), p.shape[1] - 1)
+        return k, logp_all
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """The master critic's values."""
+        return _forward(self.v, x)[:, 0]

@@ -1,0 +1,608 @@
+"""MLSH (Frans et al. 2017) and flat PPO on a task set, read top to bottom.
+
+The run is a sequence of iterations. Workers (groups of ``envs_per_task`` environments)
+each hold a task and a master; every ``W + U`` iterations each worker draws a new task
+and a freshly initialised master. An iteration:
+
+1. rollout: every environment runs one episode; masters pick a sub-policy every N steps
+   (during training with probability ``random_subpolicy`` a random one), the chosen
+   sub-policy acts at every step;
+2. master update: each worker's master learns by PPO on its macro steps (rewards summed
+   over each macro step, discount gamma ** N);
+3. sub-policy update (after the W warm-up iterations of a task): PPO on every step, each
+   sample training the sub-policy that produced it; the low-level critic learns always;
+4. evaluation every ``eval_every`` iterations (deterministic, each task, random initial
+   joint states); the best evaluated policy is kept as ``best.pt``;
+5. checkpoint every ``checkpoint_every`` iterations (``checkpoint.pt``, atomic).
+
+Flat PPO is the same loop with one sub-policy and no master.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from .checkpoint import load_checkpoint, save_checkpoint
+from .evaluate import EvalResult, evaluate
+from .networks import Master, RunningMeanStd
+from .policy import Hierarchy
+from .ppo import clipped_surrogate, gae, normalize
+from .rollout import NumpyActor, NumpyMaster, TaskVector
+from .taskset import TaskSet
+from .train_config import TrainConfig
+
+METRIC_FIELDS = (
+    "iteration",
+    "env_steps",
+    "wall_s",
+    "steps_per_s",
+    "phase",
+    "sub_lr",
+    "train_distance_mm",
+    "policy_loss",
+    "value_loss",
+    "master_loss",
+    "clip_fraction",
+    "log_std",
+    "eval_worst_mm",
+    "eval_mean_mm",
+)
+
+
+def make_taskset(cfg: TrainConfig) -> TaskSet:
+    """The run's task set (each environment holds one; workers choose the task)."""
+    return TaskSet.from_yaml(cfg.tasks, env=dict(cfg.env), schedule="fixed")
+
+
+@dataclass
+class Worker:
+    """One MLSH worker: a task, its master and the master's optimizer."""
+
+    task: int
+    master: Master | None
+    optimizer: torch.optim.Optimizer | None
+
+
+class Trainer:
+    """Runs (or resumes) training into a run directory.
+
+    Args:
+        cfg: The settings.
+        run_dir: Folder for config, checkpoints, metrics and TensorBoard logs.
+        resume: Continue from ``run_dir/checkpoint.pt``.
+        progress: Show a progress bar with live metrics.
+        on_iteration: Called after each iteration with its metrics row (for tests).
+    """
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        run_dir: str | Path,
+        *,
+        resume: bool = False,
+        progress: bool = True,
+        on_iteration: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:
+        torch.set_num_threads(cfg.threads)
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.progress = progress
+        self.on_iteration = on_iteration
+        proto = make_taskset(cfg)
+        self.fingerprint = proto.fingerprint()
+        self.task_names = proto.task_names
+        self.horizon = proto.tasks[0].config.max_steps
+        self.obs_dim = proto.observation_space.shape[0]
+        self.act_dim = proto.action_space.shape[0]
+        self.envs = TaskVector(lambda: make_taskset(cfg), cfg.num_envs)
+        torch.manual_seed(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.policy = Hierarchy.create(
+            self.obs_dim,
+            self.act_dim,
+            cfg.k,
+            cfg.macro_duration,
+            cfg.hidden,
+            cfg.master_hidden,
+            cfg.log_std_init,
+            cfg.sharing,
+        )
+        self.sub_opt = torch.optim.Adam(self.policy.subs.parameters(), lr=cfg.sub_lr, eps=1e-5)
+        self.critic_opt = torch.optim.Adam(self.policy.critic.parameters(), lr=cfg.sub_lr, eps=1e-5)
+        self.workers = [Worker(0, None, None) for _ in range(cfg.workers)]
+        self.ret_rms = RunningMeanStd()
+        self.returns = np.zeros(cfg.num_envs)
+        self.iteration = 0
+        self.steps = 0
+        self.wall = 0.0
+        self.best = math.inf
+        self.last_eval: EvalResult | None = None
+        if resume:
+            self._restore()
+        else:
+            (self.run_dir / "config.yaml").write_text(cfg.to_yaml(), encoding="utf-8")
+            self._csv_rows: list[dict[str, Any]] = []
+            _write_csv(self.run_dir / "metrics.csv", [])
+
+    # ------------------------------------------------------------------ the loop
+    def train(self) -> dict[str, Any]:
+        """Train until ``total_steps`` environment steps (or ``max_minutes``) are done."""
+        from torch.utils.tensorboard import SummaryWriter
+
+        cfg = self.cfg
+        writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
+        per_iter = cfg.num_envs * self.horizon
+        total_iters = max(1, math.ceil(cfg.total_steps / per_iter))
+        bar = _Progress(total_iters, self.iteration, enabled=self.progress)
+        start_wall = time.perf_counter() - self.wall
+        try:
+            while self.iteration < total_iters:
+                if cfg.max_minutes and self.wall >= cfg.max_minutes * 60:
+                    break
+                t0 = time.perf_counter()
+                row = self._iteration()
+                self.wall = time.perf_counter() - start_wall
+                row["wall_s"] = round(self.wall, 2)
+                row["steps_per_s"] = round(per_iter / (time.perf_counter() - t0), 1)
+                self._csv_rows.append(row)
+                _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+                for key, value in row.items():
+                    if isinstance(value, (int, float)) and key != "iteration":
+                        writer.add_scalar(key, value, self.iteration)
+                if self.iteration % cfg.checkpoint_every == 0 or self.iteration == total_iters:
+                    self._save("checkpoint.pt")
+                bar.update(row, self.last_eval)
+                if self.on_iteration:
+                    self.on_iteration(row)
+        finally:
+            bar.close()
+            writer.close()
+        if self.last_eval is None or self.last_eval.iteration != self.iteration:
+            self._evaluate()
+        self._save("checkpoint.pt")
+        summary = {
+            "iterations": self.iteration,
+            "env_steps": self.steps,
+            "wall_s": round(self.wall, 1),
+            "best_worst_task_mm": self.best,
+            "final": self.last_eval.summary() if self.last_eval else None,
+        }
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        return summary
+
+    def _iteration(self) -> dict[str, Any]:
+        cfg = self.cfg
+        phase = self.iteration % cfg.period
+        if phase == 0:
+            self._new_period()
+        mlsh = cfg.algorithm == "mlsh"
+        warm = mlsh and phase < cfg.warmup
+        lr = cfg.sub_lr_final + (cfg.sub_lr - cfg.sub_lr_final) * max(
+            0.0, 1.0 - self.steps / max(cfg.total_steps, 1)
+        )
+        for opt in (self.sub_opt, self.critic_opt):
+            for group in opt.param_groups:
+                group["lr"] = lr
+
+        # ---------------------------------------------------------------- rollout
+        batch = self._rollout()
+        self.steps += cfg.num_envs * self.horizon
+        self.iteration += 1
+
+        # ---------------------------------------------------------------- master update
+        master_loss = self._update_masters(batch) if mlsh else 0.0
+
+        # ---------------------------------------------------------------- sub-policy update
+        losses = self._update_subpolicies(batch, train_policy=not warm)
+
+        row: dict[str, Any] = {
+            "iteration": self.iteration,
+            "env_steps": self.steps,
+            "phase": "warmup" if warm else "joint",
+            "sub_lr": lr,
+            "train_distance_mm": round(1000 * float(np.mean(batch["final_distance"])), 4),
+            "master_loss": round(master_loss, 6),
+            **losses,
+            "log_std": round(float(self.policy.subs.log_std.detach().mean()), 4),
+            "eval_worst_mm": "",
+            "eval_mean_mm": "",
+        }
+
+        # ---------------------------------------------------------------- evaluation
+        if self.iteration % cfg.eval_every == 0:
+            result = self._evaluate()
+            row["eval_worst_mm"] = round(result.worst_mm, 4)
+            row["eval_mean_mm"] = round(result.mean_mm, 4)
+        return row
+
+    # ------------------------------------------------------------------ pieces
+    def _new_period(self) -> None:
+        """Each worker draws a task; MLSH workers get a fresh master."""
+        cfg, n = self.cfg, len(self.task_names)
+        for w in self.workers:  # keep what each master learnt, for evaluation
+            if w.master is not None:
+                self.policy.masters[self.task_names[w.task]] = self.policy.clone_master(w.master)
+        if cfg.task_sampling == "stratified":
+            order = np.concatenate(
+                [self.rng.permutation(n) for _ in range(math.ceil(len(self.workers) / n))]
+            )
+            tasks = order[: len(self.workers)]
+        else:
+            tasks = self.rng.integers(n, size=len(self.workers))
+        for w, task in zip(self.workers, tasks, strict=True):
+            w.task = int(task)
+            if cfg.algorithm == "mlsh":
+                w.master = self.policy.new_master()
+                w.optimizer = torch.optim.Adam(w.master.parameters(), lr=cfg.master_lr, eps=1e-5)
+
+    def _env_tasks(self) -> list[int]:
+        return [w.task for w in self.workers for _ in range(self.cfg.envs_per_task)]
+
+    def _rollout(self) -> dict[str, Any]:
+        cfg, pol = self.cfg, self.policy
+        n_env, horizon, macro = cfg.num_envs, self.horizon, cfg.macro_duration
+        n_macro = math.ceil(horizon / macro)
+        env_tasks = self._env_tasks()
+        seed = int(np.random.default_rng([cfg.seed, self.iteration]).integers(2**31 - n_env))
+        obs = self.envs.reset(env_tasks, seed)
+        omask = self.envs.obs_masks().astype(np.float32)
+        amask = self.envs.action_masks().astype(np.float32)
+        actor = NumpyActor(pol.subs, pol.critic)
+        masters = [NumpyMaster(w.master) if w.master is not None else None for w in self.workers]
+        raw = np.zeros((horizon, n_env, self.obs_dim))
+        x_all = np.zeros((horizon, n_env, self.obs_dim), dtype=np.float32)
+        acts = np.zeros((horizon, n_env, self.act_dim), dtype=np.float32)
+        logps = np.zeros((horizon, n_env))
+        values = np.zeros((horizon, n_env))
+        rewards = np.zeros((horizon, n_env))
+        dones = np.zeros((horizon, n_env))
+        which = np.zeros((horizon, n_env), dtype=np.int64)
+        m_x = np.zeros((n_macro, n_env, self.obs_dim), dtype=np.float32)
+        m_k = np.zeros((n_macro, n_env), dtype=np.int64)
+        m_logp = np.zeros((n_macro, n_env))
+        m_val = np.zeros((n_macro, n_env))
+        m_rew = np.zeros((n_macro, n_env))
+        m_done = np.zeros((n_macro, n_env))
+        current = np.zeros(n_env, dtype=np.int64)
+        recent: list[np.ndarray] = []
+        per = cfg.envs_per_task
+        x = pol.normalizer(obs, omask)
+        final = obs
+        for t in range(horizon):
+            if t % macro == 0:
+                m = t // macro
+                m_x[m] = x
+                for w_i, nm in enumerate(masters):
+                    if nm is None:
+                        continue
+                    cols = slice(w_i * per, (w_i + 1) * per)
+                    k, logp_all = nm.choose(x[cols], self.rng)
+                    swap = self.rng.random(per) < cfg.random_subpolicy
+                    k = np.where(swap, self.rng.integers(cfg.k, size=per), k)
+                    m_k[m, cols] = k
+                    m_logp[m, cols] = logp_all[np.arange(per), k]
+                    m_val[m, cols] = nm.value(x[cols])
+                current = m_k[m].copy()
+            action, logp = actor.sample(x, current, amask, self.rng)
+            raw[t] = obs
+            x_all[t] = x
+            acts[t] = action
+            logps[t] = logp
+            values[t] = actor.value(x)
+            which[t] = current
+            obs, reward, term, trunc, dist, final = self.envs.step(action)
+            scaled = self._scale(reward, term | trunc)
+            rewards[t] = scaled
+            dones[t] = term
+            m_rew[t // macro] += scaled
+            m_done[t // macro] = np.maximum(m_done[t // macro], term)
+            if t >= horizon - 10:
+                recent.append(dist)
+            x = pol.normalizer(obs, omask)
+        xf = pol.normalizer(final, omask)
+        last_value = actor.value(xf)
+        last_mvalue = np.zeros(n_env)
+        for w_i, nm in enumerate(masters):
+            if nm is not None:
+                cols = slice(w_i * per, (w_i + 1) * per)
+                last_mvalue[cols] = nm.value(xf[cols])
+        if cfg.normalize_obs:
+            masks = np.broadcast_to(omask, raw.shape).reshape(-1, self.obs_dim)
+            pol.normalizer.update(raw.reshape(-1, self.obs_dim), masks)
+        return {
+            "x": x_all,
+            "act": acts,
+            "logp": logps,
+            "value": values,
+            "reward": rewards,
+            "done": dones,
+            "which": which,
+            "amask": amask,
+            "last_value": last_value,
+            "m_x": m_x,
+            "m_k": m_k,
+            "m_logp": m_logp,
+            "m_val": m_val,
+            "m_rew": m_rew,
+            "m_done": m_done,
+            "last_mvalue": last_mvalue,
+            "final_distance": np.mean(recent, axis=0) if recent else np.zeros(n_env),
+        }
+
+    def _scale(self, reward: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """Rewards divided by the running std of the discounted return."""
+        if not self.cfg.scale_rewards:
+            return np.asarray(reward, dtype=np.float64)
+        self.returns = self.returns * self.cfg.gamma + reward
+        self.ret_rms.update(self.returns)
+        self.returns[done] = 0.0
+        return np.asarray(reward) / math.sqrt(float(self.ret_rms.var) + 1e-8)
+
+    def _update_masters(self, b: dict[str, Any]) -> float:
+        """PPO for every worker's master on its macro steps (one backward pass for all)."""
+        cfg = self.cfg
+        adv, ret = gae(
+            b["m_rew"],
+            b["m_val"],
+            b["m_done"],
+            b["last_mvalue"],
+            cfg.gamma**cfg.macro_duration,
+            cfg.master_gae_lambda,
+        )
+        per = cfg.envs_per_task
+        data = []
+        for w_i, w in enumerate(self.workers):
+            if w.master is None or w.optimizer is None:
+                continue
+            cols = slice(w_i * per, (w_i + 1) * per)
+            data.append(
+                (
+                    w,
+                    torch.as_tensor(b["m_x"][:, cols].reshape(-1, self.obs_dim)),
+                    torch.as_tensor(b["m_k"][:, cols].reshape(-1)),
+                    torch.as_tensor(b["m_logp"][:, cols].reshape(-1), dtype=torch.float32),
+                    normalize(torch.as_tensor(adv[:, cols].reshape(-1), dtype=torch.float32)),
+                    torch.as_tensor(ret[:, cols].reshape(-1), dtype=torch.float32),
+                )
+            )
+        if not data:
+            return 0.0
+        total = torch.zeros(())
+        for _ in range(cfg.master_epochs):
+            total = torch.zeros(())
+            for w, x, k, old, a, r in data:
+                dist = torch.distributions.Categorical(logits=w.master.logits(x))
+                pg, _ = clipped_surrogate(dist.log_prob(k), old, a, cfg.clip)
+                vloss = 0.5 * ((w.master.value(x) - r) ** 2).mean()
+                total = total + pg + vloss - cfg.master_ent_coef * dist.entropy().mean()
+                w.optimizer.zero_grad()
+            total.backward()
+            for w, *_ in data:
+                nn.utils.clip_grad_norm_(w.master.parameters(), cfg.max_grad_norm)
+                w.optimizer.step()
+        return float(total.detach()) / len(data)
+
+    def _update_subpolicies(self, b: dict[str, Any], train_policy: bool) -> dict[str, Any]:
+        cfg, pol = self.cfg, self.policy
+        adv, ret = gae(
+            b["reward"], b["value"], b["done"], b["last_value"], cfg.gamma, cfg.gae_lambda
+        )
+        n = adv.size
+        x = torch.as_tensor(b["x"].reshape(n, -1))
+        act = torch.as_tensor(b["act"].reshape(n, -1))
+        old = torch.as_tensor(b["logp"].reshape(n), dtype=torch.float32)
+        which = torch.as_tensor(b["which"].reshape(n))
+        mask = torch.as_tensor(np.broadcast_to(b["amask"], b["act"].shape).reshape(n, -1).copy())
+        advantages = torch.as_tensor(adv.reshape(n), dtype=torch.float32)
+        returns = torch.as_tensor(ret.reshape(n), dtype=torch.float32)
+        gen = torch.Generator().manual_seed(cfg.seed * 100_003 + self.iteration)
+        pg_losses, v_losses, clips = [], [], []
+        for _ in range(cfg.epochs):
+            order = torch.randperm(n, generator=gen)
+            for start in range(0, n, cfg.minibatch_size):
+                idx = order[start : start + cfg.minibatch_size]
+                vloss = 0.5 * ((pol.critic(x[idx]) - returns[idx]) ** 2).mean()
+                loss = vloss
+                if train_policy:
+                    logp, entropy = pol.subs.log_prob(x[idx], which[idx], act[idx], mask[idx])
+                    pg, frac = clipped_surrogate(
+                        logp, old[idx], normalize(advantages[idx]), cfg.clip
+                    )
+                    loss = loss + pg - cfg.ent_coef * entropy.mean()
+                    pg_losses.append(float(pg.detach()))
+                    clips.append(float(frac))
+                    self.sub_opt.zero_grad()
+                self.critic_opt.zero_grad()
+                loss.backward()
+                nn.utils.clip_grad_norm_(pol.critic.parameters(), cfg.max_grad_norm)
+                self.critic_opt.step()
+                if train_policy:
+                    nn.utils.clip_grad_norm_(pol.subs.parameters(), cfg.max_grad_norm)
+                    self.sub_opt.step()
+                v_losses.append(float(vloss.detach()))
+        return {
+            "policy_loss": round(float(np.mean(pg_losses)), 6) if pg_losses else 0.0,
+            "value_loss": round(float(np.mean(v_losses)), 6),
+            "clip_fraction": round(float(np.mean(clips)), 4) if clips else 0.0,
+        }
+
+    def _current_masters(self) -> dict[str, Master]:
+        """For each task: the master of a worker on it now, else the stored one."""
+        out = dict(self.policy.masters)
+        for w in self.workers:
+            if w.master is not None:
+                out[self.task_names[w.task]] = w.master
+        return out
+
+    def _evaluate(self) -> EvalResult:
+        result = evaluate(
+            self.policy,
+            make_taskset(self.cfg),
+            episodes=self.cfg.eval_episodes,
+            seed=10_000 + self.cfg.seed,
+            masters=self._current_masters(),
+        )
+        result.iteration = self.iteration
+        self.last_eval = result
+        if result.worst_mm < self.best:
+            self.best = result.worst_mm
+            self._save("best.pt")
+        return result
+
+    # ------------------------------------------------------------------ checkpoints
+    def _state(self) -> dict[str, Any]:
+        pol = self.policy
+        saved_masters = dict(pol.masters)
+        pol.masters = self._current_masters()
+        policy_state = pol.state()
+        pol.masters = saved_masters
+        return {
+            "config": self.cfg.to_dict(),
+            "fingerprint": self.fingerprint,
+            "task_names": self.task_names,
+            "iteration": self.iteration,
+            "env_steps": self.steps,
+            "wall": self.wall,
+            "best": self.best,
+            "policy": policy_state,
+            "stored_masters": {k: m.state_dict() for k, m in pol.masters.items()},
+            "sub_opt": self.sub_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "workers": [
+                {
+                    "task": w.task,
+                    "master": w.master.state_dict() if w.master is not None else None,
+                    "optimizer": w.optimizer.state_dict() if w.optimizer is not None else None,
+                }
+                for w in self.workers
+            ],
+            "ret_rms": {
+                "mean": float(self.ret_rms.mean),
+                "var": float(self.ret_rms.var),
+                "count": float(self.ret_rms.count),
+            },
+            "returns": self.returns.tolist(),
+            "torch_rng": torch.get_rng_state(),
+            "numpy_rng": self.rng.bit_generator.state,
+            "eval": self.last_eval.to_dict() if self.last_eval else None,
+        }
+
+    def _save(self, name: str) -> None:
+        save_checkpoint(self.run_dir / name, self._state())
+
+    def _restore(self) -> None:
+        path = self.run_dir / "checkpoint.pt"
+        state = load_checkpoint(
+            path, expect_fingerprint=self.fingerprint, expect_config=self.cfg.to_dict()
+        )
+        pol = self.policy
+        restored = Hierarchy.from_state(state["policy"])
+        pol.subs.load_state_dict(restored.subs.state_dict())
+        pol.critic.load_state_dict(restored.critic.state_dict())
+        pol.normalizer = restored.normalizer
+        pol.masters = {}
+        for name, sd in state["stored_masters"].items():
+            m = pol.new_master()
+            m.load_state_dict(sd)
+            pol.masters[name] = m
+        self.sub_opt.load_state_dict(state["sub_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        for w, ws in zip(self.workers, state["workers"], strict=True):
+            w.task = ws["task"]
+            if ws["master"] is not None:
+                w.master = pol.new_master()
+                w.master.load_state_dict(ws["master"])
+                w.optimizer = torch.optim.Adam(
+                    w.master.parameters(), lr=self.cfg.master_lr, eps=1e-5
+                )
+                w.optimizer.load_state_dict(ws["optimizer"])
+        self.ret_rms.mean = np.asarray(state["ret_rms"]["mean"])
+        self.ret_rms.var = np.asarray(state["ret_rms"]["var"])
+        self.ret_rms.count = float(state["ret_rms"]["count"])
+        self.returns = np.asarray(state["returns"]).copy()
+        torch.set_rng_state(state["torch_rng"])
+        self.rng.bit_generator.state = state["numpy_rng"]
+        self.iteration = int(state["iteration"])
+        self.steps = int(state["env_steps"])
+        self.wall = float(state["wall"])
+        self.best = float(state["best"])
+        if state.get("eval"):
+            self.last_eval = EvalResult.from_dict(state["eval"])
+        rows = _read_csv(self.run_dir / "metrics.csv")
+        self._csv_rows = [r for r in rows if int(r["iteration"]) <= self.iteration]
+        _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    import io
+
+    from .._files import write_atomic
+
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=METRIC_FIELDS, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomic(path, buf.getvalue())
+
+
+def _read_csv(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+class _Progress:
+    """A rich progress bar with live metrics (off when ``enabled`` is false)."""
+
+    def __init__(self, total: int, done: int, enabled: bool) -> None:
+        self.enabled = enabled
+        if not enabled:
+            return
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(
+            TextColumn("[bold]train"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            TextColumn("{task.fields[info]}"),
+            refresh_per_second=2,
+        )
+        self.task = self.bar.add_task("train", total=total, completed=done, info="")
+        self.bar.start()
+
+    def update(self, row: dict[str, Any], ev: EvalResult | None) -> None:
+        if not self.enabled:
+            return
+        info = (
+            f"{row['steps_per_s']:,.0f} steps/s  {row['phase']}  "
+            f"train {row['train_distance_mm']:.2f} mm"
+        )
+        if ev is not None:
+            info += "  eval " + " ".join(f"{n}:{d:.2f}" for n, d in ev.per_task_mm().items())
+        self.bar.update(self.task, completed=row["iteration"], info=info)
+
+    def close(self) -> None:
+        if self.enabled:
+            self.bar.stop()

@@ -1,0 +1,128 @@
+"""PPO pieces against hand-computed cases; masked Gaussian sub-policies."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from modrobot.learning.networks import LOG_2PI, ObsNormalizer, SubPolicies
+from modrobot.learning.ppo import clipped_surrogate, gae
+from modrobot.learning.rollout import NumpyActor
+
+
+def test_gae_matches_a_hand_computation() -> None:
+    """Two steps, one env: deltas and their discounted sums, with a bootstrap at the end."""
+    rewards = np.array([[1.0], [2.0]])
+    values = np.array([[0.5], [1.0]])
+    dones = np.zeros((2, 1))
+    last = np.array([3.0])
+    g, lam = 0.9, 0.8
+    d1 = 2.0 + g * 3.0 - 1.0
+    d0 = 1.0 + g * 1.0 - 0.5
+    adv, ret = gae(rewards, values, dones, last, g, lam)
+    assert adv[1, 0] == pytest.approx(d1)
+    assert adv[0, 0] == pytest.approx(d0 + g * lam * d1)
+    np.testing.assert_allclose(ret, adv + values)
+
+
+def test_gae_does_not_bootstrap_through_a_termination() -> None:
+    """After a terminal step, the next state's value and advantages do not leak back."""
+    rewards = np.array([[1.0], [5.0]])
+    values = np.array([[0.0], [0.0]])
+    dones = np.array([[1.0], [0.0]])
+    adv, _ = gae(rewards, values, dones, np.array([100.0]), 0.99, 0.95)
+    assert adv[0, 0] == pytest.approx(1.0)
+
+
+def test_clipped_surrogate_clips_both_ways() -> None:
+    """Ratios beyond 1 +- clip stop counting in the direction of the advantage."""
+    old = torch.zeros(2)
+    new = torch.log(torch.tensor([1.5, 0.5]))
+    adv = torch.tensor([1.0, -1.0])
+    loss, frac = clipped_surrogate(new, old, adv, clip=0.2)
+    # min(1.5*1, 1.2*1) = 1.2 ; min(0.5*-1, 0.8*-1) = -0.8 ; loss = -(1.2 - 0.8) / 2
+    assert float(loss) == pytest.approx(-(1.2 - 0.8) / 2)
+    assert float(frac) == 1.0
+    loss_in, frac_in = clipped_surrogate(
+        torch.log(torch.tensor([1.1])), torch.zeros(1), torch.tensor([2.0]), 0.2
+    )
+    assert float(loss_in) == pytest.approx(-2.2) and float(frac_in) == 0.0
+
+
+@pytest.mark.parametrize("sharing", ["none", "trunk", "residual"])
+def test_padded_dimensions_add_nothing(sharing: str) -> None:
+    """Masked action dimensions change neither the log-probability nor the entropy."""
+    torch.manual_seed(0)
+    subs = SubPolicies(6, 4, k=3, hidden=8, sharing=sharing)
+    obs = torch.randn(5, 6)
+    which = torch.tensor([0, 1, 2, 1, 0])
+    mask = torch.tensor([[1, 1, 1, 0]] * 5, dtype=torch.float32)
+    a = torch.randn(5, 4)
+    b = a.clone()
+    b[:, 3] = 100.0
+    lp_a, ent_a = subs.log_prob(obs, which, a, mask)
+    lp_b, ent_b = subs.log_prob(obs, which, b, mask)
+    torch.testing.assert_close(lp_a, lp_b)
+    torch.testing.assert_close(ent_a, ent_b)
+    with torch.no_grad():
+        subs.log_std[:, 3] = 5.0
+    lp_c, ent_c = subs.log_prob(obs, which, a, mask)
+    torch.testing.assert_close(lp_a, lp_c)
+    torch.testing.assert_close(ent_a, ent_c)
+    full = torch.ones(5, 4)
+    assert not torch.allclose(subs.log_prob(obs, which, b, full)[0], lp_b)
+
+
+def test_log_prob_is_the_gaussian_density() -> None:
+    """For one dimension the log-probability is that of N(mu, std)."""
+    torch.manual_seed(1)
+    subs = SubPolicies(3, 1, k=2, hidden=4)
+    obs = torch.randn(1, 3)
+    which = torch.tensor([1])
+    a = torch.tensor([[0.3]])
+    mu = subs.mean(obs, which)
+    std = torch.exp(subs.log_std[1])
+    expected = -0.5 * ((a - mu) / std) ** 2 - torch.log(std) - 0.5 * LOG_2PI
+    lp, _ = subs.log_prob(obs, which, a, torch.ones(1, 1))
+    torch.testing.assert_close(lp, expected.sum(-1))
+
+
+@pytest.mark.parametrize("sharing", ["none", "trunk", "residual"])
+def test_numpy_actor_matches_torch(sharing: str) -> None:
+    """The NumPy snapshot used in rollouts computes the same means and log-probabilities."""
+    torch.manual_seed(2)
+    subs = SubPolicies(7, 3, k=4, hidden=16, sharing=sharing)
+    with torch.no_grad():
+        subs.w3.normal_()
+    from modrobot.learning.networks import Critic
+
+    critic = Critic(7, 16)
+    actor = NumpyActor(subs, critic)
+    x = np.random.default_rng(0).normal(size=(6, 7)).astype(np.float32)
+    which = np.array([0, 1, 2, 3, 1, 0])
+    mask = np.ones((6, 3), dtype=np.float32)
+    np.testing.assert_allclose(
+        actor.mean(x, which),
+        subs.mean(torch.as_tensor(x), torch.as_tensor(which)).detach(),
+        atol=1e-5,
+    )
+    a, lp = actor.sample(x, which, mask, np.random.default_rng(3))
+    lp_t, _ = subs.log_prob(
+        torch.as_tensor(x), torch.as_tensor(which), torch.as_tensor(a), torch.as_tensor(mask)
+    )
+    np.testing.assert_allclose(lp, lp_t.detach().numpy(), atol=1e-4)
+    np.testing.assert_allclose(actor.value(x), critic(torch.as_tensor(x)).detach(), atol=1e-5)
+
+
+def test_normalizer_ignores_padding() -> None:
+    """Statistics of an entry come only from samples where it is real; padding stays 0."""
+    norm = ObsNormalizer(2)
+    obs = np.array([[10.0, 0.0], [12.0, 0.0], [11.0, 5.0], [13.0, 7.0]])
+    mask = np.array([[1, 0], [1, 0], [1, 1], [1, 1]], dtype=float)
+    for _ in range(50):
+        norm.update(obs, mask)
+    assert norm.mean[1] == pytest.approx(6.0, abs=1e-3)
+    assert norm.mean[0] == pytest.approx(11.5, abs=1e-3)
+    out = norm(obs, mask)
+    assert out[0, 1] == 0.0 and out[2, 1] == pytest.approx(-1.0, abs=1e-2)

@@ -1,0 +1,220 @@
+"""Training: tiny real runs of `modrobot train`/`evaluate`/`export`; determinism; resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from modrobot.cli import main
+from modrobot.errors import LearningError
+from modrobot.learning.checkpoint import load_checkpoint
+from modrobot.learning.export import export_run
+from modrobot.learning.report import load_run, taskset_of
+from modrobot.learning.train_config import TrainConfig
+from modrobot.learning.trainer import Trainer
+from tests.conftest import EXAMPLES
+
+TINY = [
+    "--set",
+    "env.max_steps=10",
+    "--num-envs",
+    "2",
+    "--envs-per-task",
+    "1",
+    "--warmup",
+    "1",
+    "--joint-updates",
+    "2",
+    "--total-steps",
+    "120",
+    "--epochs",
+    "2",
+    "--minibatch-size",
+    "10",
+    "--master-epochs",
+    "2",
+    "--eval-every",
+    "2",
+    "--eval-episodes",
+    "2",
+    "--checkpoint-every",
+    "1",
+    "--hidden",
+    "16",
+    "--master-hidden",
+    "8",
+    "--quiet",
+]
+
+
+def tiny_config(**changes: object) -> TrainConfig:
+    cfg = TrainConfig.from_yaml(EXAMPLES / "mlsh_scara.yaml")
+    data = {
+        **cfg.to_dict(),
+        "env": {"max_steps": 10},
+        "num_envs": 2,
+        "envs_per_task": 1,
+        "warmup": 1,
+        "joint_updates": 2,
+        "total_steps": 120,
+        "epochs": 2,
+        "minibatch_size": 10,
+        "master_epochs": 2,
+        "eval_every": 2,
+        "eval_episodes": 2,
+        "checkpoint_every": 1,
+        "hidden": 16,
+        "master_hidden": 8,
+        "max_minutes": 0.0,
+    }
+    data.update(changes)
+    return TrainConfig.from_dict(data)
+
+
+def weights(run: Path, name: str = "checkpoint.pt") -> dict[str, torch.Tensor]:
+    return load_checkpoint(run / name)["policy"]["subs"]
+
+
+def test_train_evaluate_export_smoke(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The CLI trains a tiny MLSH run, evaluates it (table, JSON, plots) and exports it."""
+    run = tmp_path / "run"
+    assert main(["train", str(EXAMPLES / "mlsh_scara.yaml"), "--out", str(run), *TINY]) == 0
+    for name in ("config.yaml", "metrics.csv", "checkpoint.pt", "best.pt", "summary.json"):
+        assert (run / name).is_file(), name
+    assert any((run / "tb").iterdir())
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--episodes", "2", "--json", "--perturbed"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [t["task"] for t in data["tasks"]] == ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]
+    for t in data["tasks"]:
+        for key in (
+            "configuration",
+            "target",
+            "distance_mm_mean",
+            "distance_mm_std",
+            "distance_mm_max",
+            "success_5mm",
+            "success_1mm",
+        ):
+            assert key in t
+        assert t["distance_mm_max"] >= t["distance_mm_mean"] >= 0
+        assert "perturbed" in t and t["reference"]["paper_sim_mm"] > 0
+    for name in (
+        "results.md",
+        "results.json",
+        "learning_curve.png",
+        "trajectories.png",
+        "subpolicies.png",
+    ):
+        assert (run / name).stat().st_size > 0, name
+    assert "paper sim [mm]" in (run / "results.md").read_text()
+    assert main(["export", str(run)]) == 0
+    assert (run / "policy.ts").is_file()
+
+
+def test_same_seed_same_result(tmp_path: Path) -> None:
+    """Two runs with the same seed end with identical weights; another seed differs."""
+    a = Trainer(tiny_config(), tmp_path / "a", progress=False)
+    a.train()
+    b = Trainer(tiny_config(), tmp_path / "b", progress=False)
+    b.train()
+    c = Trainer(tiny_config(seed=1), tmp_path / "c", progress=False)
+    c.train()
+    wa, wb, wc = weights(tmp_path / "a"), weights(tmp_path / "b"), weights(tmp_path / "c")
+    for key in wa:
+        torch.testing.assert_close(wa[key], wb[key], rtol=0, atol=0)
+    assert any(not torch.equal(wa[k], wc[k]) for k in wa)
+
+
+def test_resume_continues_as_if_uninterrupted(tmp_path: Path) -> None:
+    """A run killed after 3 iterations and resumed ends exactly as an uninterrupted one,
+    metrics included."""
+    whole = Trainer(tiny_config(total_steps=120), tmp_path / "whole", progress=False)
+    whole.train()
+
+    def kill(row: dict) -> None:
+        if row["iteration"] == 3:
+            raise KeyboardInterrupt
+
+    part = Trainer(
+        tiny_config(total_steps=120), tmp_path / "part", progress=False, on_iteration=kill
+    )
+    with pytest.raises(KeyboardInterrupt):
+        part.train()
+    resumed = Trainer(tiny_config(total_steps=120), tmp_path / "part", resume=True, progress=False)
+    resumed.train()
+    ww, wp = weights(tmp_path / "whole"), weights(tmp_path / "part")
+    for key in ww:
+        torch.testing.assert_close(ww[key], wp[key], rtol=0, atol=0)
+    rows_w = (tmp_path / "whole" / "metrics.csv").read_text().splitlines()
+    rows_p = (tmp_path / "part" / "metrics.csv").read_text().splitlines()
+    assert len(rows_w) == len(rows_p)
+    col = rows_w[0].split(",").index("train_distance_mm")
+    assert [r.split(",")[col] for r in rows_w] == [r.split(",")[col] for r in rows_p]
+
+
+def test_corrupt_and_mismatched_checkpoints_are_clear_errors(tmp_path: Path) -> None:
+    """A truncated checkpoint, another task set, and changed settings are refused."""
+    run = tmp_path / "run"
+    Trainer(tiny_config(total_steps=20), run, progress=False).train()
+    with pytest.raises(LearningError, match="settings differ"):
+        Trainer(tiny_config(hidden=32), run, resume=True, progress=False)
+    with pytest.raises(LearningError, match="another task set"):
+        Trainer(tiny_config(env={"max_steps": 12}), run, resume=True, progress=False)
+    data = (run / "checkpoint.pt").read_bytes()
+    (run / "checkpoint.pt").write_bytes(data[: len(data) // 2])
+    with pytest.raises(LearningError, match="corrupt"):
+        Trainer(tiny_config(), run, resume=True, progress=False)
+    with pytest.raises(LearningError, match="no checkpoint"):
+        Trainer(tiny_config(), tmp_path / "empty", resume=True, progress=False)
+
+
+def test_flat_ppo_baseline_runs_from_the_same_code(tmp_path: Path) -> None:
+    """algorithm=ppo trains one policy without masters."""
+    Trainer(tiny_config(algorithm="ppo"), tmp_path / "ppo", progress=False).train()
+    state = load_checkpoint(tmp_path / "ppo" / "checkpoint.pt")
+    assert state["policy"]["k"] == 1 and not state["policy"]["masters"]
+
+
+def test_export_gives_the_same_actions(tmp_path: Path) -> None:
+    """The TorchScript export acts exactly as the trained hierarchy, master included."""
+    run = tmp_path / "run"
+    Trainer(tiny_config(total_steps=60), run, progress=False).train()
+    cfg, policy, _ = load_run(run, "last")
+    path = export_run(run, tmp_path / "policy.ts", checkpoint="last")
+    scripted = torch.jit.load(str(path))
+    ts = taskset_of(cfg)
+    for task in range(len(ts.tasks)):
+        obs, info = ts.reset(seed=task, options={"task": task})
+        current = np.zeros(1, dtype=np.int64)
+        cur_s = 0
+        master = [policy.masters.get(ts.task_names[task])]
+        for step in range(12):
+            om = info["obs_mask"][None].astype(np.float32)
+            am = info["action_mask"][None].astype(np.float32)
+            a, current = policy.act(obs[None], om, am, master, current, step)
+            a_s, cur_s = scripted(
+                torch.as_tensor(obs),
+                torch.as_tensor(om[0]),
+                torch.as_tensor(am[0]),
+                task,
+                step,
+                cur_s,
+            )
+            np.testing.assert_allclose(a_s.numpy(), a[0], atol=1e-5)
+            assert cur_s == int(current[0])
+            obs, _, _, _, info = ts.step(a[0])
+
+
+def test_config_rejects_unknown_and_bad_settings() -> None:
+    """Unknown settings suggest the nearest; bad values say what was expected."""
+    with pytest.raises(LearningError, match="did you mean 'warmup'"):
+        TrainConfig.from_dict({"warmpu": 3})
+    with pytest.raises(LearningError, match=r"num_envs .* multiple"):
+        TrainConfig(num_envs=5, envs_per_task=2)
+    with pytest.raises(LearningError, match="KEY=VALUE"):
+        TrainConfig().with_overrides(["seed"])
