@@ -16,8 +16,11 @@ __version__ = "0.1.0"
 
 from .assembly.assembly import Assembly, Compiled
 from .assembly.build import BuildResult
+from .assembly.ik import IKResult
 from .assembly.kinematics import Kinematics
 from .assembly.mjcf import SimOptions
+from .assembly.render import RenderError
+from .assembly.workspace import TargetCheck, Workspace, check_targets, sample_workspace
 from .errors import (
     AssemblyError,
     BuildError,
@@ -31,6 +34,7 @@ from .errors import (
     UnknownModuleError,
     XacroError,
 )
+from .importer import ImportResult, UrdfImportError, import_urdf
 from .modules.catalog import Catalog
 from .modules.module_info import ModuleInfo
 from .spec import ModuleItem, Spec
@@ -46,15 +50,24 @@ __all__ = [
     "ConfigurationError",
     "ConnectorError",
     "FrameNotFound",
+    "IKResult",
+    "ImportResult",
     "Kinematics",
     "ModrobotError",
     "ModuleInfo",
     "ModuleItem",
     "ParameterError",
+    "RenderError",
     "SimOptions",
     "Spec",
     "SpecError",
+    "TargetCheck",
     "UnknownModuleError",
+    "UrdfImportError",
+    "Workspace",
     "XacroError",
     "__version__",
+    "check_targets",
+    "import_urdf",
+    "sample_workspace",
 ]

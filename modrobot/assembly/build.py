@@ -108,7 +108,7 @@ ASSETS = "assets"
 
 def relocate_assets(asm: Assembly, outputs: dict[str, str]) -> dict[str, Path]:
     """Point the mesh files of ``robot.urdf`` and ``robot.xml`` into the build's
-    :data:`ASSETS` folder (``assets/<module>/<path in the module folder>``), in place, and
+    :data:`ASSETS` folder (``assets/<module>_<file name>``, names unique), in place, and
     check that the relocated MJCF loads; returns the source of each asset by build path.
 
     Raises:
@@ -127,18 +127,12 @@ def relocate_assets(asm: Assembly, outputs: dict[str, str]) -> dict[str, Path]:
     for src in sources:
         if not src.is_file():
             raise BuildError(f"mesh file {src} does not exist")
-        name = next(
-            (
-                f"{ASSETS}/{m}/{src.relative_to(d).as_posix()}"
-                for m, d in folders.items()
-                if src.is_relative_to(d)
-            ),
-            f"{ASSETS}/{src.name}",
-        )
-        stem, n = name, 1
-        while name in assets and assets[name] != src:
+        owner = next((m for m, d in folders.items() if src.is_relative_to(d)), None)
+        flat = src.name if owner is None else f"{owner}_{src.stem}{src.suffix}"
+        name, n = f"{ASSETS}/{flat}", 1
+        while name in assets:  # file names must be unique (MuJoCo's asset names)
             n += 1
-            name = f"{Path(stem).with_suffix('')}_{n}{src.suffix}"
+            name = f"{ASSETS}/{Path(flat).stem}_{n}{src.suffix}"
         placed[str(src)] = name
         assets[name] = src
     for key, tag, attr in (("robot.urdf", "mesh", "filename"), ("robot.xml", "mesh", "file")):
