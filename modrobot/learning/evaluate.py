@@ -178,9 +178,7 @@ def evaluate(
         ee = np.zeros((episodes, horizon, 3))
         which = np.zeros((episodes, horizon), dtype=int)
         current = np.zeros(episodes, dtype=np.int64)
-        master = masters.get(name) if policy.k > 1 else None
-        if policy.k > 1 and master is None:
-            master = policy.new_master()
+        master = masters.get(name) if policy.k > 1 else None  # None: sub-policy 0
         m_list = [master] * episodes
         o_arr = np.stack(obs)
         om, am = np.stack(masks).astype(np.float32), np.stack(amasks).astype(np.float32)

@@ -56,6 +56,8 @@ class ExportedPolicy(nn.Module):
                 stacks[f"mb{i + 1}"].append(m.pi[layer].bias.detach().clone())
         for name, tensors in stacks.items():
             self.register_buffer(name, torch.stack(tensors))
+        # a task never trained has no master: it runs sub-policy 0, as in evaluation
+        self.register_buffer("has_master", torch.tensor([m is not None for m in masters]))
 
     def forward(
         self,
@@ -68,7 +70,9 @@ class ExportedPolicy(nn.Module):
     ) -> tuple[torch.Tensor, int]:
         """The deterministic action at one control step, and the sub-policy in use."""
         x = torch.clamp((obs - self.mean) / self.std, -self.clip, self.clip) * obs_mask
-        if self.k > 1 and step % self.macro == 0:
+        if self.k > 1 and step % self.macro == 0 and not bool(self.has_master[task]):
+            current = 0
+        elif self.k > 1 and step % self.macro == 0:
             h = torch.tanh(x @ self.mw1[task] + self.mb1[task])
             h = torch.tanh(h @ self.mw2[task] + self.mb2[task])
             current = int(torch.argmax(h @ self.mw3[task] + self.mb3[task]))

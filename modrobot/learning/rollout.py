@@ -10,6 +10,7 @@ few observations. Randomness comes from one NumPy generator, saved with checkpoi
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -117,9 +118,15 @@ class NumpyActor:
         self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, rng: np.random.Generator
     ) -> tuple[np.ndarray, np.ndarray]:
         """Sampled actions (zero where masked) and their log-probabilities."""
+        noise = rng.standard_normal((len(x), self.w3.shape[2]))
+        return self.act_with_noise(x, which, mask, noise)
+
+    def act_with_noise(
+        self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, noise: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Actions ``mu + std * noise`` (zero where masked) and their log-probabilities."""
         mu = self.mean(x, which)
         log_std = self.log_std[which]
-        noise = rng.standard_normal(mu.shape)
         action = (mu + np.exp(log_std) * noise) * mask
         logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
         return action.astype(np.float32), logp
@@ -149,3 +156,120 @@ class NumpyMaster:
     def value(self, x: np.ndarray) -> np.ndarray:
         """The master critic's values."""
         return _forward(self.v, x)[:, 0]
+
+
+def env_generators(seed: int, iteration: int, envs: Sequence[int]) -> list[np.random.Generator]:
+    """One random generator per environment and iteration: the same numbers whichever
+    process steps that environment."""
+    return [np.random.default_rng([seed, iteration, e]) for e in envs]
+
+
+def collect(
+    envs: TaskVector,
+    tasks: Sequence[int],
+    env_ids: Sequence[int],
+    actor: NumpyActor,
+    masters: Sequence[NumpyMaster | None],
+    normalizer: Any,
+    *,
+    seed: int,
+    iteration: int,
+    horizon: int,
+    macro: int,
+    k: int,
+    random_subpolicy: float,
+) -> dict[str, np.ndarray]:
+    """One episode in each of ``envs``: the raw material of an iteration.
+
+    Everything random comes from per-environment generators (:func:`env_generators`), so
+    splitting the environments among processes gives the same data.
+
+    Args:
+        envs: The environments (a slice of the run's).
+        tasks: Task of each environment.
+        env_ids: Global index of each environment (for seeding).
+        actor: Sub-policies and critic.
+        masters: Master of each environment (``None``: always sub-policy 0).
+        normalizer: The observation normalizer (read only).
+        seed: The run's seed.
+        iteration: The iteration (for seeding).
+        horizon: Control steps per episode.
+        macro: Steps between master decisions.
+        k: Number of sub-policies.
+        random_subpolicy: Probability of replacing a master's choice by a random one.
+
+    Returns:
+        Arrays indexed ``[step, env]`` (``[macro step, env]`` for the ``m_*`` ones):
+        raw and normalized observations, actions, log-probabilities, values, rewards
+        (unscaled), terminations, sub-policies; master decisions; bootstrap values; the
+        mean distance over the last 10 steps.
+    """
+    n = envs.n
+    gens = env_generators(seed, iteration, env_ids)
+    reset_seed = int(np.random.default_rng([seed, iteration]).integers(2**31 - 10_000))
+    obs = np.empty((n, envs.obs_dim), dtype=np.float32)
+    envs.tasks = [int(t) for t in tasks]
+    for i, (s, t) in enumerate(zip(envs.sets, envs.tasks, strict=True)):
+        obs[i], _ = s.reset(seed=reset_seed + int(env_ids[i]), options={"task": t})
+    omask = envs.obs_masks().astype(np.float32)
+    amask = envs.action_masks().astype(np.float32)
+    n_macro = -(-horizon // macro)
+    out = {
+        "raw": np.zeros((horizon, n, envs.obs_dim)),
+        "x": np.zeros((horizon, n, envs.obs_dim), dtype=np.float32),
+        "act": np.zeros((horizon, n, envs.act_dim), dtype=np.float32),
+        "logp": np.zeros((horizon, n)),
+        "value": np.zeros((horizon, n)),
+        "reward": np.zeros((horizon, n)),
+        "term": np.zeros((horizon, n), dtype=bool),
+        "done": np.zeros((horizon, n), dtype=bool),
+        "which": np.zeros((horizon, n), dtype=np.int64),
+        "m_x": np.zeros((n_macro, n, envs.obs_dim), dtype=np.float32),
+        "m_k": np.zeros((n_macro, n), dtype=np.int64),
+        "m_logp": np.zeros((n_macro, n)),
+        "m_val": np.zeros((n_macro, n)),
+        "omask": omask,
+        "amask": amask,
+    }
+    current = np.zeros(n, dtype=np.int64)
+    recent = []
+    x = normalizer(obs, omask)
+    final = obs
+    for t in range(horizon):
+        if t % macro == 0:
+            m = t // macro
+            out["m_x"][m] = x
+            for i, nm in enumerate(masters):
+                if nm is None:
+                    continue
+                g = gens[i]
+                ki, logp_all = nm.choose(x[i : i + 1], g)
+                choice = int(ki[0])
+                if g.random() < random_subpolicy:
+                    choice = int(g.integers(k))
+                out["m_k"][m, i] = choice
+                out["m_logp"][m, i] = logp_all[0, choice]
+                out["m_val"][m, i] = nm.value(x[i : i + 1])[0]
+            current = out["m_k"][m].copy()
+        noise = np.stack([g.standard_normal(envs.act_dim) for g in gens])
+        action, logp = actor.act_with_noise(x, current, amask, noise)
+        out["raw"][t] = obs
+        out["x"][t] = x
+        out["act"][t] = action
+        out["logp"][t] = logp
+        out["value"][t] = actor.value(x)
+        out["which"][t] = current
+        obs, reward, term, trunc, dist, final = envs.step(action)
+        out["reward"][t] = reward
+        out["term"][t] = term
+        out["done"][t] = term | trunc
+        if t >= horizon - 10:
+            recent.append(dist)
+        x = normalizer(obs, omask)
+    xf = normalizer(final, omask)
+    out["last_value"] = actor.value(xf)
+    out["last_mvalue"] = np.array(
+        [nm.value(xf[i : i + 1])[0] if nm is not None else 0.0 for i, nm in enumerate(masters)]
+    )
+    out["final_distance"] = np.mean(recent, axis=0) if recent else np.zeros(n)
+    return out

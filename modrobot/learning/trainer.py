@@ -38,7 +38,8 @@ from .evaluate import EvalResult, evaluate
 from .networks import Master, RunningMeanStd
 from .policy import Hierarchy
 from .ppo import clipped_surrogate, gae, normalize
-from .rollout import NumpyActor, NumpyMaster, TaskVector
+from .collectors import Collector, LocalCollector
+from .rollout import NumpyActor, NumpyMaster
 from .taskset import TaskSet
 from .train_config import TrainConfig
 
@@ -106,7 +107,7 @@ class Trainer:
         self.horizon = proto.tasks[0].config.max_steps
         self.obs_dim = proto.observation_space.shape[0]
         self.act_dim = proto.action_space.shape[0]
-        self.envs = TaskVector(lambda: make_taskset(cfg), cfg.num_envs)
+        self.collector: Collector = LocalCollector(cfg, self.horizon)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.policy = Hierarchy.create(
@@ -252,93 +253,47 @@ class Trainer:
 
     def _rollout(self) -> dict[str, Any]:
         cfg, pol = self.cfg, self.policy
-        n_env, horizon, macro = cfg.num_envs, self.horizon, cfg.macro_duration
-        n_macro = math.ceil(horizon / macro)
-        env_tasks = self._env_tasks()
-        seed = int(np.random.default_rng([cfg.seed, self.iteration]).integers(2**31 - n_env))
-        obs = self.envs.reset(env_tasks, seed)
-        omask = self.envs.obs_masks().astype(np.float32)
-        amask = self.envs.action_masks().astype(np.float32)
-        actor = NumpyActor(pol.subs, pol.critic)
-        masters = [NumpyMaster(w.master) if w.master is not None else None for w in self.workers]
-        raw = np.zeros((horizon, n_env, self.obs_dim))
-        x_all = np.zeros((horizon, n_env, self.obs_dim), dtype=np.float32)
-        acts = np.zeros((horizon, n_env, self.act_dim), dtype=np.float32)
-        logps = np.zeros((horizon, n_env))
-        values = np.zeros((horizon, n_env))
-        rewards = np.zeros((horizon, n_env))
-        dones = np.zeros((horizon, n_env))
-        which = np.zeros((horizon, n_env), dtype=np.int64)
-        m_x = np.zeros((n_macro, n_env, self.obs_dim), dtype=np.float32)
-        m_k = np.zeros((n_macro, n_env), dtype=np.int64)
-        m_logp = np.zeros((n_macro, n_env))
-        m_val = np.zeros((n_macro, n_env))
-        m_rew = np.zeros((n_macro, n_env))
-        m_done = np.zeros((n_macro, n_env))
-        current = np.zeros(n_env, dtype=np.int64)
-        recent: list[np.ndarray] = []
         per = cfg.envs_per_task
-        x = pol.normalizer(obs, omask)
-        final = obs
+        actor = NumpyActor(pol.subs, pol.critic)
+        masters = [
+            NumpyMaster(w.master) if w.master is not None else None
+            for w in self.workers
+            for _ in range(per)
+        ]
+        raw = self.collector.collect(
+            self._env_tasks(), actor, masters, pol.normalizer, self.iteration
+        )
+        horizon, macro = self.horizon, cfg.macro_duration
+        # rewards are scaled here, in step order, so that every backend scales alike
+        scaled = np.empty_like(raw["reward"])
         for t in range(horizon):
-            if t % macro == 0:
-                m = t // macro
-                m_x[m] = x
-                for w_i, nm in enumerate(masters):
-                    if nm is None:
-                        continue
-                    cols = slice(w_i * per, (w_i + 1) * per)
-                    k, logp_all = nm.choose(x[cols], self.rng)
-                    swap = self.rng.random(per) < cfg.random_subpolicy
-                    k = np.where(swap, self.rng.integers(cfg.k, size=per), k)
-                    m_k[m, cols] = k
-                    m_logp[m, cols] = logp_all[np.arange(per), k]
-                    m_val[m, cols] = nm.value(x[cols])
-                current = m_k[m].copy()
-            action, logp = actor.sample(x, current, amask, self.rng)
-            raw[t] = obs
-            x_all[t] = x
-            acts[t] = action
-            logps[t] = logp
-            values[t] = actor.value(x)
-            which[t] = current
-            obs, reward, term, trunc, dist, final = self.envs.step(action)
-            scaled = self._scale(reward, term | trunc)
-            rewards[t] = scaled
-            dones[t] = term
-            m_rew[t // macro] += scaled
-            m_done[t // macro] = np.maximum(m_done[t // macro], term)
-            if t >= horizon - 10:
-                recent.append(dist)
-            x = pol.normalizer(obs, omask)
-        xf = pol.normalizer(final, omask)
-        last_value = actor.value(xf)
-        last_mvalue = np.zeros(n_env)
-        for w_i, nm in enumerate(masters):
-            if nm is not None:
-                cols = slice(w_i * per, (w_i + 1) * per)
-                last_mvalue[cols] = nm.value(xf[cols])
+            scaled[t] = self._scale(raw["reward"][t], raw["done"][t])
+        n_macro = raw["m_k"].shape[0]
+        m_rew = np.stack([scaled[m * macro : (m + 1) * macro].sum(0) for m in range(n_macro)])
+        m_done = np.stack(
+            [raw["term"][m * macro : (m + 1) * macro].any(0) for m in range(n_macro)]
+        ).astype(np.float64)
         if cfg.normalize_obs:
-            masks = np.broadcast_to(omask, raw.shape).reshape(-1, self.obs_dim)
-            pol.normalizer.update(raw.reshape(-1, self.obs_dim), masks)
+            masks = np.broadcast_to(raw["omask"], raw["raw"].shape).reshape(-1, self.obs_dim)
+            pol.normalizer.update(raw["raw"].reshape(-1, self.obs_dim), masks)
         return {
-            "x": x_all,
-            "act": acts,
-            "logp": logps,
-            "value": values,
-            "reward": rewards,
-            "done": dones,
-            "which": which,
-            "amask": amask,
-            "last_value": last_value,
-            "m_x": m_x,
-            "m_k": m_k,
-            "m_logp": m_logp,
-            "m_val": m_val,
+            "x": raw["x"],
+            "act": raw["act"],
+            "logp": raw["logp"],
+            "value": raw["value"],
+            "reward": scaled,
+            "done": raw["term"].astype(np.float64),
+            "which": raw["which"],
+            "amask": raw["amask"],
+            "last_value": raw["last_value"],
+            "m_x": raw["m_x"],
+            "m_k": raw["m_k"],
+            "m_logp": raw["m_logp"],
+            "m_val": raw["m_val"],
             "m_rew": m_rew,
             "m_done": m_done,
-            "last_mvalue": last_mvalue,
-            "final_distance": np.mean(recent, axis=0) if recent else np.zeros(n_env),
+            "last_mvalue": raw["last_mvalue"],
+            "final_distance": raw["final_distance"],
         }
 
     def _scale(self, reward: np.ndarray, done: np.ndarray) -> np.ndarray:
