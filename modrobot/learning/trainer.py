@@ -34,11 +34,11 @@ import torch
 from torch import nn
 
 from .checkpoint import load_checkpoint, save_checkpoint
+from .collectors import Collector, LocalCollector
 from .evaluate import EvalResult, evaluate
 from .networks import Master, RunningMeanStd
 from .policy import Hierarchy
 from .ppo import clipped_surrogate, gae, normalize
-from .collectors import Collector, LocalCollector
 from .rollout import NumpyActor, NumpyMaster
 from .taskset import TaskSet
 from .train_config import TrainConfig
