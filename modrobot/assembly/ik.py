@@ -58,6 +58,12 @@ _AGREE = 2
 """Earlier attempts that must agree with one (at least one of them from a random start) to
 declare a target out of reach."""
 
+_NEAR_MISS = 0.1
+"""A best error below this fraction of the frame's range of motion is a near miss, often a
+local minimum by a reachable target: it takes :data:`_AGREE_NEAR` agreeing attempts."""
+
+_AGREE_NEAR = 6
+
 _SETTLE = 1.0 - 1e-9
 """Progress required of an attempt that settles into its minimum (the closest point, when
 the target is unreachable)."""
@@ -130,6 +136,7 @@ class _Chain:
         self.low = np.where(np.isfinite(self.lower), self.lower, -np.pi)
         self.high = np.where(np.isfinite(self.upper), self.upper, np.pi)
         self._samples: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.extent = 0.0  # largest distance of a sampled position from their mean [m]
 
     def full(self, base: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The whole configuration: ``base`` with the active joints set to ``x``."""
@@ -164,6 +171,7 @@ class _Chain:
                 ps[i] = placement.translation
                 rs[i] = placement.rotation
             self._samples = (xs, ps, rs)
+            self.extent = float(np.sqrt(((ps - ps.mean(axis=0)) ** 2).sum(axis=1).max()))
         return self._samples
 
 
@@ -377,7 +385,9 @@ def solve_ik(
         # attempts from different kinds of start settling at the best error: the target
         # is out of reach (nearest-sample seeds alone are too alike to tell)
         agree = [r for c, r in ends if _same(cost, c)]
-        if _same(cost, best_cost) and len(agree) >= _AGREE and (random or any(agree)):
+        near = best_cost < (_NEAR_MISS * chain.extent) ** 2
+        needed = _AGREE_NEAR if near else _AGREE
+        if _same(cost, best_cost) and len(agree) >= needed and (random or any(agree)):
             break
         ends.append((cost, random))
     if want is not None:
