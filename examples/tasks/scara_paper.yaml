@@ -7,9 +7,11 @@ env:
   action_mode: delta    # bounded increments of the joint targets
   max_delta: 0.05       # rad per control step
   max_steps: 200
-  init: random          # episodes start from random joint states
+  init: random          # episodes start from random joint states,
+  init_range: 0.5       # uniform within 0.5 rad of the home pose
 schedule: random
 descriptor: true
+max_dof: 6              # pad to 6 joints, so that the policy can later drive 5-6 DoF arms
 # reference: the paper's final distances [mm] in simulation and on the real robot.
 tasks:
   - name: 3dof_O

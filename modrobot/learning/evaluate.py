@@ -155,15 +155,19 @@ def evaluate(
     masters: dict[str, Master] | None = None,
     make_taskset: Callable[[], TaskSet] | None = None,
     tasks: list[str] | None = None,
+    copies: list[TaskSet] | None = None,
 ) -> EvalResult:
     """Run ``episodes`` deterministic episodes of each task, from random joint states.
 
     Episodes of a task run side by side (one task-set copy each) so the networks act on
-    batches. Masters come from ``masters`` by task name (none for flat PPO).
+    batches. Masters come from ``masters`` by task name (none for flat PPO). ``copies``
+    (``episodes - 1`` copies of ``taskset``, reused between calls) saves building them.
     """
     masters = masters if masters is not None else policy.masters
-    factory = make_taskset or (lambda: _copy(taskset))
-    sets = [taskset] + [factory() for _ in range(episodes - 1)]
+    factory = make_taskset or (lambda: copy_taskset(taskset))
+    if copies is None or len(copies) != episodes - 1:
+        copies = [factory() for _ in range(episodes - 1)]
+    sets = [taskset, *copies]
     names = tasks or taskset.task_names
     out: dict[str, list[Episode]] = {}
     for name in names:
@@ -203,7 +207,7 @@ def evaluate(
     return EvalResult(out, macro=policy.macro)
 
 
-def _copy(taskset: TaskSet) -> TaskSet:
+def copy_taskset(taskset: TaskSet) -> TaskSet:
     from .reach import ReachTask
 
     tasks = [
@@ -212,4 +216,10 @@ def _copy(taskset: TaskSet) -> TaskSet:
         )
         for t in taskset.tasks
     ]
-    return TaskSet(tasks, descriptor=taskset.descriptor, schedule="fixed", name=taskset.name)
+    return TaskSet(
+        tasks,
+        descriptor=taskset.descriptor,
+        schedule="fixed",
+        name=taskset.name,
+        max_dof=taskset.max_dof,
+    )

@@ -29,7 +29,16 @@ from .perturb import Perturbation
 from .reach import ReachTask
 
 SCHEDULES = ("random", "cycle", "fixed")
-TASKSET_KEYS = ("name", "description", "env", "tasks", "schedule", "descriptor", "perturbation")
+TASKSET_KEYS = (
+    "name",
+    "description",
+    "env",
+    "tasks",
+    "schedule",
+    "descriptor",
+    "perturbation",
+    "max_dof",
+)
 TASK_KEYS = ("name", "robot", "target", "family", "n", "seed", "reference")
 
 
@@ -44,6 +53,8 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
             (stay on the task set by :meth:`set_task` or ``reset(options={"task": i})``).
         weights: Relative probabilities of the tasks for the ``random`` schedule.
         name: Name of the task set.
+        max_dof: Pad to this many joints (default: the largest task's DoF); a larger value
+            lets a policy trained here act on arms with more joints later.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}  # noqa: RUF012
@@ -56,6 +67,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         schedule: str = "random",
         weights: Sequence[float] | None = None,
         name: str = "taskset",
+        max_dof: int | None = None,
     ) -> None:
         if not tasks:
             raise LearningError("a task set needs at least one task")
@@ -69,7 +81,10 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         self.name = name
         self.schedule = schedule
         self.descriptor = descriptor
-        self.max_dof = max(t.dof for t in tasks)
+        largest = max(t.dof for t in tasks)
+        if max_dof is not None and max_dof < largest:
+            raise LearningError(f"max_dof: {max_dof} is below the largest task's DoF ({largest})")
+        self.max_dof = max_dof or largest
         w = np.ones(len(tasks)) if weights is None else np.asarray(weights, dtype=float)
         if w.shape != (len(tasks),) or np.any(w < 0) or w.sum() <= 0:
             raise LearningError(f"weights: expected {len(tasks)} non-negative numbers")
@@ -307,6 +322,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
             tasks.extend(_tasks_of(item, i, base_dir, source, config, perturbation))
         kwargs = {
             "descriptor": bool(data.get("descriptor", True)),
+            "max_dof": int(data["max_dof"]) if data.get("max_dof") is not None else None,
             "schedule": str(data.get("schedule", "random")),
             "name": str(data.get("name", Path(source).stem)),
         }

@@ -102,6 +102,12 @@ class TrainConfig:
     """Iterations between checkpoints."""
     seed: int = 0
     """Seed of everything (same seed, same run on CPU)."""
+    init_from: str = ""
+    """A run folder (or checkpoint file) whose sub-policies, critic and observation
+    normalization start this run (relative to the config file); empty: fresh networks."""
+    freeze_subpolicies: bool = False
+    """Keep the sub-policies and the normalization fixed (only masters and the critic
+    learn): MLSH's fast adaptation to new tasks."""
     threads: int = 1
     """torch threads (small networks: 1 is fastest and deterministic)."""
 
@@ -198,6 +204,8 @@ class TrainConfig:
         data = dict(data)
         if "tasks" in data:
             data["tasks"] = str((Path(path).parent / str(data["tasks"])).resolve())
+        if data.get("init_from"):
+            data["init_from"] = str((Path(path).parent / str(data["init_from"])).resolve())
         return cls.from_dict(data, where=str(path))
 
     def with_overrides(self, overrides: Sequence[str]) -> TrainConfig:

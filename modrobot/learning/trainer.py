@@ -33,9 +33,10 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..errors import LearningError
 from .checkpoint import load_checkpoint, save_checkpoint
 from .collectors import Collector, LocalCollector
-from .evaluate import EvalResult, evaluate
+from .evaluate import EvalResult, copy_taskset, evaluate
 from .networks import Master, RunningMeanStd
 from .policy import Hierarchy
 from .ppo import clipped_surrogate, gae, normalize
@@ -122,6 +123,8 @@ class Trainer:
         )
         self.sub_opt = torch.optim.Adam(self.policy.subs.parameters(), lr=cfg.sub_lr, eps=1e-5)
         self.critic_opt = torch.optim.Adam(self.policy.critic.parameters(), lr=cfg.sub_lr, eps=1e-5)
+        if cfg.init_from:
+            self._init_from(cfg.init_from)
         self.workers = [Worker(0, None, None) for _ in range(cfg.workers)]
         self.ret_rms = RunningMeanStd()
         self.returns = np.zeros(cfg.num_envs)
@@ -130,6 +133,7 @@ class Trainer:
         self.wall = 0.0
         self.best = math.inf
         self.last_eval: EvalResult | None = None
+        self._eval_sets: list[TaskSet] | None = None
         if resume:
             self._restore()
         else:
@@ -206,7 +210,9 @@ class Trainer:
         master_loss = self._update_masters(batch) if mlsh else 0.0
 
         # ---------------------------------------------------------------- sub-policy update
-        losses = self._update_subpolicies(batch, train_policy=not warm)
+        losses = self._update_subpolicies(
+            batch, train_policy=not warm and not cfg.freeze_subpolicies
+        )
 
         row: dict[str, Any] = {
             "iteration": self.iteration,
@@ -273,7 +279,7 @@ class Trainer:
         m_done = np.stack(
             [raw["term"][m * macro : (m + 1) * macro].any(0) for m in range(n_macro)]
         ).astype(np.float64)
-        if cfg.normalize_obs:
+        if cfg.normalize_obs and not cfg.freeze_subpolicies:
             masks = np.broadcast_to(raw["omask"], raw["raw"].shape).reshape(-1, self.obs_dim)
             pol.normalizer.update(raw["raw"].reshape(-1, self.obs_dim), masks)
         return {
@@ -402,12 +408,18 @@ class Trainer:
         return out
 
     def _evaluate(self) -> EvalResult:
+        if self._eval_sets is None:  # built once: the task file is read at start only
+            first = make_taskset(self.cfg)
+            self._eval_sets = [first] + [
+                copy_taskset(first) for _ in range(self.cfg.eval_episodes - 1)
+            ]
         result = evaluate(
             self.policy,
-            make_taskset(self.cfg),
+            self._eval_sets[0],
             episodes=self.cfg.eval_episodes,
             seed=10_000 + self.cfg.seed,
             masters=self._current_masters(),
+            copies=self._eval_sets[1:],
         )
         result.iteration = self.iteration
         self.last_eval = result
@@ -415,6 +427,28 @@ class Trainer:
             self.best = result.worst_mm
             self._save("best.pt")
         return result
+
+    def _init_from(self, source: str) -> None:
+        """Start from another run's sub-policies, critic and normalization."""
+        path = Path(source)
+        if path.is_dir():
+            path = path / "best.pt" if (path / "best.pt").exists() else path / "checkpoint.pt"
+        state = load_checkpoint(path)
+        trained = Hierarchy.from_state(state["policy"])
+        if (trained.obs_dim, trained.act_dim, trained.k) != (
+            self.obs_dim,
+            self.act_dim,
+            self.cfg.k,
+        ):
+            raise LearningError(
+                f"init_from {path}: its policy takes {trained.obs_dim} observations and "
+                f"{trained.act_dim} actions with {trained.k} sub-policies; this task set needs "
+                f"{self.obs_dim} and {self.act_dim} with {self.cfg.k} (pad both task sets to "
+                "the same max_dof)"
+            )
+        self.policy.subs.load_state_dict(trained.subs.state_dict())
+        self.policy.critic.load_state_dict(trained.critic.state_dict())
+        self.policy.normalizer = trained.normalizer
 
     # ------------------------------------------------------------------ checkpoints
     def _state(self) -> dict[str, Any]:

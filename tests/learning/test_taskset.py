@@ -20,11 +20,11 @@ def paper() -> TaskSet:
 
 
 def test_paper_tasks_share_padded_spaces(paper: TaskSet) -> None:
-    """Four tasks (3 and 4 DoF, H and O), spaces padded to 4 joints plus a descriptor."""
+    """Four tasks (3 and 4 DoF, H and O), spaces padded to 6 joints plus a descriptor."""
     assert paper.task_names == ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]
-    assert paper.max_dof == 4
-    assert paper.action_space.shape == (4,)
-    assert paper.observation_space.shape == (3 * 4 + 6 + 4,)
+    assert paper.max_dof == 6
+    assert paper.action_space.shape == (6,)
+    assert paper.observation_space.shape == (3 * 6 + 6 + 6,)
     check_env(paper, skip_render_check=True)
 
 
@@ -32,15 +32,15 @@ def test_masks_and_padding(paper: TaskSet) -> None:
     """For the 3 DoF tasks the fourth joint slot is padding: zero, masked, ignored."""
     obs, info = paper.reset(seed=0, options={"task": "3dof_O"})
     lay = paper.layout
-    assert paper.action_mask().tolist() == [True, True, True, False]
-    assert info["action_mask"].tolist() == [True, True, True, False]
+    assert paper.action_mask().tolist() == [True, True, True, False, False, False]
+    assert info["action_mask"].tolist() == [True, True, True, False, False, False]
     parts = lay.split(obs)
     assert parts["q"][3] == 0 and parts["qdot"][3] == 0 and parts["ctrl"][3] == 0
-    assert parts["descriptor"].tolist() == [1, 1, 1, 0]
+    assert parts["descriptor"].tolist() == [1, 1, 1, 0, 0, 0]
     mask = paper.obs_mask()
-    assert mask.sum() == 3 * 3 + 6 + 4 and not mask[lay["q"].slice][3]
-    a = np.array([0.5, 0.5, 0.5, 0.0])
-    b = np.array([0.5, 0.5, 0.5, 1.0])
+    assert mask.sum() == 3 * 3 + 6 + 6 and not mask[lay["q"].slice][3]
+    a = np.array([0.5, 0.5, 0.5, 0.0, 0.0, 0.0])
+    b = np.array([0.5, 0.5, 0.5, 1.0, -1.0, 1.0])
     paper.reset(seed=1, options={"task": 0})
     out_a = paper.step(a)[0]
     paper.reset(seed=1, options={"task": 0})
@@ -83,7 +83,7 @@ def test_joint_states_carry_over_by_instance_id(paper: TaskSet) -> None:
     """Switching 4 DoF -> 3 DoF with carry_over keeps j1..j3 where they were."""
     paper.reset(seed=0, options={"task": "4dof_O"})
     for _ in range(10):
-        paper.step(np.array([0.8, -0.6, 0.4, 1.0]))
+        paper.step(np.array([0.8, -0.6, 0.4, 1.0, 0.0, 0.0]))
     before = paper.task.joint_state()
     paper.reset(options={"task": "3dof_O", "carry_over": True})
     after = paper.task.joint_state()
@@ -102,9 +102,9 @@ def test_works_in_vector_envs(vector: str) -> None:
     )
     try:
         obs, infos = venv.reset(seed=0, options={"task": 1})
-        assert obs.shape == (2, 22)
+        assert obs.shape == (2, 30)
         assert list(infos["task_index"]) == [1, 1]
-        obs, rew, _, _, infos = venv.step(np.zeros((2, 4), dtype=np.float32))
+        obs, rew, _, _, infos = venv.step(np.zeros((2, 6), dtype=np.float32))
         assert rew.shape == (2,) and np.all(np.isfinite(rew))
     finally:
         venv.close()
