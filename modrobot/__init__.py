@@ -12,15 +12,14 @@ The public API::
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 __version__ = "0.1.0"
 
 from .assembly.assembly import Assembly, Compiled
 from .assembly.build import BuildResult
-from .assembly.ik import IKResult
 from .assembly.kinematics import Kinematics
 from .assembly.mjcf import SimOptions
-from .assembly.render import RenderError
-from .assembly.workspace import TargetCheck, Workspace, check_targets, sample_workspace
 from .errors import (
     AssemblyError,
     BuildError,
@@ -34,10 +33,40 @@ from .errors import (
     UnknownModuleError,
     XacroError,
 )
-from .importer import ImportResult, UrdfImportError, import_urdf
 from .modules.catalog import Catalog
 from .modules.module_info import ModuleInfo
 from .spec import ModuleItem, Spec
+
+if TYPE_CHECKING:
+    from .assembly.ik import IKResult
+    from .assembly.render import RenderError
+    from .assembly.workspace import TargetCheck, Workspace, check_targets, sample_workspace
+    from .importer import ImportResult, UrdfImportError, import_urdf
+
+_LAZY = {
+    "IKResult": ".assembly.ik",
+    "ImportResult": ".importer",
+    "RenderError": ".assembly.render",
+    "TargetCheck": ".assembly.workspace",
+    "UrdfImportError": ".importer",
+    "Workspace": ".assembly.workspace",
+    "check_targets": ".assembly.workspace",
+    "import_urdf": ".importer",
+    "sample_workspace": ".assembly.workspace",
+}
+"""Names imported on first use, so that ``modrobot build`` does not load them."""
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'modrobot' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "Assembly",
