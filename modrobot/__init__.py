@@ -41,7 +41,8 @@ if TYPE_CHECKING:
     from .assembly.ik import IKResult
     from .assembly.render import RenderError
     from .assembly.workspace import TargetCheck, Workspace, check_targets, sample_workspace
-    from .importer import ImportResult, UrdfImportError, import_urdf
+    from .importer.import_urdf import ImportResult, import_urdf
+    from .importer.urdf_model import UrdfImportError
 
 _LAZY = {
     "IKResult": ".assembly.ik",
