@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import AssemblyError, SpecError, Where
-from ..modules.catalog import Catalog
+from ..modules.catalog import Catalog, builtin_catalog_path
 from ..spec import ModuleItem, Spec, items_from, parse_item
 from .expansion import Expander, cache_enabled
 from .instance import Instance
@@ -138,7 +138,13 @@ class Assembly:
                     actuator=inst.item.actuator,
                 )
             )
-        return Spec(name=self.name, modules=tuple(items), description=self.description)
+        builtin = builtin_catalog_path().resolve()
+        return Spec(
+            name=self.name,
+            modules=tuple(items),
+            description=self.description,
+            catalogs=tuple(r for r in self.catalog.roots if r != builtin),  # user modules
+        )
 
     def to_yaml(self) -> str:
         """The spec of this assembly as YAML."""

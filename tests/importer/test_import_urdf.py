@@ -108,13 +108,17 @@ def test_robot_xml_of_an_imported_arm_agrees_with_pinocchio(
     assert scene.nmesh == 14
 
 
-def test_an_imported_arm_reconfigures(ur5: ImportResult) -> None:
+def test_an_imported_arm_reconfigures(ur5: ImportResult, tmp_path: Path) -> None:
     """Dropping a joint, appending a gripper on the last link and swapping a link for a
-    generic tube all give valid robots; frames before the swapped link keep their poses."""
+    generic tube all give valid robots; frames before the swapped link keep their poses;
+    a reconfigured robot saved as YAML (with its module folder) reads back the same."""
     asm = ur5.assembly()
     fewer = asm.remove("wrist_2")
     assert fewer.dof == 5 and "wrist_2_joint" not in fewer.joint_names
     fewer.compile()
+    saved = tmp_path / "ur5_5dof.yaml"
+    saved.write_text(fewer.to_yaml())
+    assert Assembly.from_yaml(saved) == fewer
     gripped = asm.insert(len(asm.instances), "gripper")
     assert gripped.instance("grip").parent == "tool0"
     assert "grip_tcp" in gripped.ee_frames and gripped.dof == 8
