@@ -42,7 +42,11 @@ def load_run(
     if checkpoint == "best" and not path.exists():
         path = run / "checkpoint.pt"
     state = load_checkpoint(path)
-    cfg = TrainConfig.from_dict(state["config"], where=str(path))
+    config = dict(state["config"])
+    tasks = Path(config["tasks"])
+    if not tasks.is_absolute():  # the run folder's own copy of the task set
+        config["tasks"] = str((run / tasks).resolve())
+    cfg = TrainConfig.from_dict(config, where=str(path))
     return cfg, Hierarchy.from_state(state["policy"]), state
 
 

@@ -375,3 +375,41 @@ def _tasks_of(
             raise LearningError(f"{where}: reference must map names to numbers (mm)")
         task.reference = {str(k): float(v) for k, v in reference.items()}
     return [task]
+
+
+def snapshot_taskset(source: str | Path, folder: str | Path) -> Path:
+    """Copy a task-set file and the robot and family files it names into ``folder``
+    (rewriting their paths), so that a run folder stays usable wherever it is moved.
+
+    Returns:
+        The copied task-set file (``folder/<name>.yaml``).
+    """
+    import shutil
+
+    import yaml
+
+    from .._files import write_atomic
+
+    source = Path(source)
+    folder = Path(folder)
+    (folder / "files").mkdir(parents=True, exist_ok=True)
+    data = load_yaml(read_source(source), str(source))
+    if not isinstance(data, dict) or not isinstance(data.get("tasks"), list):
+        raise LearningError(f"{source}: expected a mapping with a list of 'tasks'")
+    plain = json.loads(json.dumps(data))
+    copied: dict[Path, str] = {}
+    for item in plain["tasks"]:
+        for key in ("robot", "family"):
+            if isinstance(item, dict) and key in item:
+                src = (source.parent / str(item[key])).resolve()
+                if src not in copied:
+                    name = f"{len(copied):02d}_{src.name}"
+                    shutil.copyfile(src, folder / "files" / name)
+                    copied[src] = f"files/{name}"
+                item[key] = copied[src]
+    target = folder / source.name
+    write_atomic(
+        target,
+        f"# Copied from {source} when the run started.\n" + yaml.safe_dump(plain, sort_keys=False),
+    )
+    return target

@@ -41,7 +41,7 @@ from .networks import Master, RunningMeanStd
 from .policy import Hierarchy
 from .ppo import clipped_surrogate, gae, normalize
 from .rollout import NumpyActor, NumpyMaster
-from .taskset import TaskSet
+from .taskset import TaskSet, snapshot_taskset
 from .train_config import TrainConfig
 
 METRIC_FIELDS = (
@@ -84,7 +84,8 @@ class Trainer:
         run_dir: Folder for config, checkpoints, metrics and TensorBoard logs.
         resume: Continue from ``run_dir/checkpoint.pt``.
         progress: Show a progress bar with live metrics.
-        on_iteration: Called after each iteration with its metrics row (for tests).
+        on_iteration: Called after each iteration with its metrics row; returning true
+            stops the run (after that iteration's checkpoint).
     """
 
     def __init__(
@@ -94,7 +95,7 @@ class Trainer:
         *,
         resume: bool = False,
         progress: bool = True,
-        on_iteration: Callable[[dict[str, Any]], None] | None = None,
+        on_iteration: Callable[[dict[str, Any]], bool | None] | None = None,
     ) -> None:
         torch.set_num_threads(cfg.threads)
         self.cfg = cfg
@@ -102,6 +103,9 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.progress = progress
         self.on_iteration = on_iteration
+        if not resume:  # the run folder keeps its own copy of the tasks
+            snapshot_taskset(cfg.tasks, self.run_dir / "tasks")
+        self._tasks_rel = f"tasks/{Path(cfg.tasks).name}"
         proto = make_taskset(cfg)
         self.fingerprint = proto.fingerprint()
         self.task_names = proto.task_names
@@ -169,8 +173,8 @@ class Trainer:
                 if self.iteration % cfg.checkpoint_every == 0 or self.iteration == total_iters:
                     self._save("checkpoint.pt")
                 bar.update(row, self.last_eval)
-                if self.on_iteration:
-                    self.on_iteration(row)
+                if self.on_iteration and self.on_iteration(row):
+                    break  # the caller asked to stop
         finally:
             bar.close()
             writer.close()
@@ -458,7 +462,7 @@ class Trainer:
         policy_state = pol.state()
         pol.masters = saved_masters
         return {
-            "config": self.cfg.to_dict(),
+            "config": self._saved_config(),
             "fingerprint": self.fingerprint,
             "task_names": self.task_names,
             "iteration": self.iteration,
@@ -488,13 +492,17 @@ class Trainer:
             "eval": self.last_eval.to_dict() if self.last_eval else None,
         }
 
+    def _saved_config(self) -> dict[str, Any]:
+        """The config as stored in checkpoints: tasks point at the run folder's copy."""
+        return {**self.cfg.to_dict(), "tasks": self._tasks_rel}
+
     def _save(self, name: str) -> None:
         save_checkpoint(self.run_dir / name, self._state())
 
     def _restore(self) -> None:
         path = self.run_dir / "checkpoint.pt"
         state = load_checkpoint(
-            path, expect_fingerprint=self.fingerprint, expect_config=self.cfg.to_dict()
+            path, expect_fingerprint=self.fingerprint, expect_config=self._saved_config()
         )
         pol = self.policy
         restored = Hierarchy.from_state(state["policy"])
