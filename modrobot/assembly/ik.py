@@ -10,10 +10,13 @@ are wrapped instead of clipped. Only the joints that move the frame take part: t
 branches of a tree keep their values.
 
 An attempt that stalls (a local minimum, a joint limit, or an unreachable target) is
-restarted from other seeds: ``q0`` if given, the two nearest of a cached set of sampled
-configurations, then uniformly random ones. Restarts stop early once two attempts end at
-the same error: the target is then taken as unreachable, and the best configuration found
-is returned with ``success=False``. Unreachable targets never raise.
+restarted from other seeds: ``q0`` if given, then in turn the sampled configurations
+nearest to the target (from a cached set, in different basins) and uniformly random ones.
+Restarts stop early once three attempts, random ones among them, settle at the same error
+(seven when that error is small, a near miss being often a local minimum by a reachable
+target): the target is then taken as unreachable, and the best configuration found is
+returned with ``success=False``, its frame position the closest point. Unreachable targets
+never raise.
 
 Redundant arms (more joints than constrained coordinates, like the 4 DoF SCARA for a
 planar position) are handled by the damped pseudo-inverse; an optional ``posture`` pulls
@@ -63,6 +66,7 @@ _NEAR_MISS = 0.1
 local minimum by a reachable target: it takes :data:`_AGREE_NEAR` agreeing attempts."""
 
 _AGREE_NEAR = 6
+"""Earlier attempts that must agree with a near miss to declare it out of reach."""
 
 _SETTLE = 1.0 - 1e-9
 """Progress required of an attempt that settles into its minimum (the closest point, when
@@ -344,10 +348,17 @@ def solve_ik(
 
     Raises:
         ConfigurationError: A target, ``q0`` or ``posture`` of the wrong shape or with
-            non-finite values.
+            non-finite values, or a tolerance or iteration budget out of range.
         FrameNotFound: No such frame.
     """
     target_p, target_r = _parse_target(target_position, rotation)
+    for what, value, low in (("tol", tol, 0.0), ("rot_tol", rot_tol, 0.0)):
+        if not value > low:
+            raise ConfigurationError(f"{what}: expected a positive tolerance, got {value!r}")
+    if max_iterations < 1 or restarts < 0:
+        raise ConfigurationError(
+            f"expected max_iterations >= 1 and restarts >= 0, got {max_iterations}, {restarts}"
+        )
     name = frame if frame is not None else kin.ee_frames[0]
     chain: _Chain | None = kin._ik_cache.get(name)
     if chain is None:

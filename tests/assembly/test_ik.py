@@ -219,6 +219,8 @@ def test_bad_targets_are_clear_errors(scara4: Assembly) -> None:
         kin.ik([0.1, 0.2, 0.3], frame="ee_lnk")
     with pytest.raises(ConfigurationError, match="expected 4 values"):
         kin.ik([0.1, 0.2, 0.3], q0=[0.0, 0.0])
+    with pytest.raises(ConfigurationError, match="tol: expected a positive tolerance"):
+        kin.ik([0.1, 0.2, 0.3], tol=0.0)
 
 
 def test_cli_ik(capsys: pytest.CaptureFixture[str]) -> None:
