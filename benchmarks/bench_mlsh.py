@@ -242,6 +242,10 @@ def best_worst(rows: list[dict[str, Any]]) -> float:
     return min(values) if values else float("nan")
 
 
+def _steps_text(steps: int | None, best: float, budget: int) -> str:
+    return f"{steps:,}" if steps is not None else f"not within {budget:,} (best {best:.1f} mm)"
+
+
 def write_markdown(
     args: argparse.Namespace,
     table: dict[str, Any],
@@ -343,23 +347,14 @@ def write_markdown(
             "| --- | --- | ---: | ---: | ---: |",
         ]
         for a in adaptation:
-
-            def fmt(v: int | None, best: float) -> str:
-                return (
-                    f"{v:,}"
-                    if v is not None
-                    else f"not within {a['budget']:,} (best {best:.1f} mm)"
-                )
-
             ratio = (
                 f"{a['ppo_steps'] / a['mlsh_steps']:.1f}x"
                 if a["mlsh_steps"] and a["ppo_steps"]
                 else "-"
             )
-            lines.append(
-                f"| {a['label']} | `{a['tasks']}` | {fmt(a['mlsh_steps'], a['mlsh_best'])}"
-                f" | {fmt(a['ppo_steps'], a['ppo_best'])} | {ratio} |"
-            )
+            mlsh = _steps_text(a["mlsh_steps"], a["mlsh_best"], a["budget"])
+            ppo = _steps_text(a["ppo_steps"], a["ppo_best"], a["budget"])
+            lines.append(f"| {a['label']} | `{a['tasks']}` | {mlsh} | {ppo} | {ratio} |")
     lines += [
         "",
         "## How this differs from the paper's setup",

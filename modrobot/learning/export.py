@@ -15,7 +15,9 @@ file ``modrobot.json``.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import torch
 from torch import nn
@@ -26,6 +28,22 @@ from .policy import Hierarchy
 
 class ExportedPolicy(nn.Module):
     """TorchScript-friendly copy of a :class:`Hierarchy` (all weights as buffers)."""
+
+    mean: torch.Tensor
+    std: torch.Tensor
+    w1: torch.Tensor
+    b1: torch.Tensor
+    w2: torch.Tensor
+    b2: torch.Tensor
+    w3: torch.Tensor
+    b3: torch.Tensor
+    mw1: torch.Tensor
+    mb1: torch.Tensor
+    mw2: torch.Tensor
+    mb2: torch.Tensor
+    mw3: torch.Tensor
+    mb3: torch.Tensor
+    has_master: torch.Tensor
 
     def __init__(self, policy: Hierarchy, task_names: list[str]) -> None:
         super().__init__()
@@ -51,9 +69,10 @@ class ExportedPolicy(nn.Module):
         }
         for stored in masters:
             m = stored if stored is not None else template
-            for i, layer in enumerate((0, 2, 4)):
-                stacks[f"mw{i + 1}"].append(m.pi[layer].weight.detach().T.clone())
-                stacks[f"mb{i + 1}"].append(m.pi[layer].bias.detach().clone())
+            layers: list[Any] = [m.pi[0], m.pi[2], m.pi[4]]
+            for i, layer in enumerate(layers):
+                stacks[f"mw{i + 1}"].append(layer.weight.detach().T.clone())
+                stacks[f"mb{i + 1}"].append(layer.bias.detach().clone())
         for name, tensors in stacks.items():
             self.register_buffer(name, torch.stack(tensors))
         # a task never trained has no master: it runs sub-policy 0, as in evaluation
@@ -86,7 +105,7 @@ def export_policy(
     policy: Hierarchy,
     task_names: list[str],
     path: str | Path,
-    metadata: dict[str, object] | None = None,
+    metadata: Mapping[str, object] | None = None,
 ) -> Path:
     """Script ``policy`` and save it (atomically) to ``path``."""
     module = torch.jit.script(ExportedPolicy(policy, task_names))

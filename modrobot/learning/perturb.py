@@ -57,7 +57,9 @@ class Perturbation:
                 raise LearningError(
                     f"perturbation.{key}: unknown setting{did_you_mean(key, names)}"
                 )
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        values: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in data.items()
+        }
         return cls(**values)
 
 

@@ -328,6 +328,11 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
 
     # ------------------------------------------------------------------ extras
     @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the observation."""
+        return self._obs_low, self._obs_high
+
+    @property
     def target(self) -> np.ndarray:
         """The current episode's target [m]."""
         return self._target.copy()
@@ -346,7 +351,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             for i, name in enumerate(self.assembly.joint_names)
         }
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         """An RGB image of the scene from the ``overview`` camera (``rgb_array`` mode)."""
         if self.render_mode != "rgb_array":
             return None

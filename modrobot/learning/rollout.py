@@ -31,8 +31,8 @@ class TaskVector:
         self.sets = [factory() for _ in range(n)]
         self.n = n
         first = self.sets[0]
-        self.obs_dim = first.observation_space.shape[0]
-        self.act_dim = first.action_space.shape[0]
+        self.obs_dim = int(first.layout.size)
+        self.act_dim = int(first.max_dof)
         self.tasks = [0] * n
 
     def obs_masks(self) -> np.ndarray:
@@ -71,7 +71,7 @@ class TaskVector:
             o, r, te, tr, info = s.step(actions[i])
             obs[i], reward[i], term[i], trunc[i], dist[i] = o, r, te, tr, info["distance"]
         final = obs.copy()
-        for i in np.flatnonzero(term | trunc):
+        for i in np.flatnonzero(term | trunc).tolist():
             obs[i], _ = self.sets[i].reset(options={"task": self.tasks[i]})
         return obs, reward, term, trunc, dist, final
 
@@ -81,7 +81,8 @@ def _np(t: torch.Tensor) -> np.ndarray:
 
 
 def _mlp(net: torch.nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
-    return [(_np(net[i].weight).T, _np(net[i].bias)) for i in (0, 2, 4)]
+    layers: list[Any] = [net[i] for i in (0, 2, 4)]
+    return [(_np(layer.weight).T, _np(layer.bias)) for layer in layers]
 
 
 def _forward(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
@@ -214,7 +215,7 @@ def collect(
     omask = envs.obs_masks().astype(np.float32)
     amask = envs.action_masks().astype(np.float32)
     n_macro = -(-horizon // macro)
-    out = {
+    out: dict[str, np.ndarray] = {
         "raw": np.zeros((horizon, n, envs.obs_dim)),
         "x": np.zeros((horizon, n, envs.obs_dim), dtype=np.float32),
         "act": np.zeros((horizon, n, envs.act_dim), dtype=np.float32),

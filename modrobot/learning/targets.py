@@ -66,7 +66,7 @@ def make_target(target: Any, kin: Kinematics, frame: str | None = None) -> Targe
     if target is None or (isinstance(target, str) and target == "random"):
         return ReachableTarget(kin, frame)
     if callable(target):
-        return target  # type: ignore[no-any-return]
+        return target
     if isinstance(target, (Sequence, np.ndarray)) and not isinstance(target, str):
         values = np.asarray(target, dtype=float).reshape(-1)
         if values.shape == (3,) and np.all(np.isfinite(values)):

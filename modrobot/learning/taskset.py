@@ -94,8 +94,8 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         high = np.ones(self.layout.size, dtype=np.float32)
         for t in tasks:
             padded_low, padded_high = (
-                self._pad_raw(t, t.observation_space.low),
-                self._pad_raw(t, t.observation_space.high),
+                self._pad_raw(t, t.bounds[0]),
+                self._pad_raw(t, t.bounds[1]),
             )
             low, high = np.minimum(low, padded_low), np.maximum(high, padded_high)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
@@ -194,7 +194,9 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
 
     def fingerprint(self) -> str:
         """A hash of the tasks (assemblies, targets, settings): equal sets, equal hashes."""
-        data = [[t.name, t.assembly.key, repr(t.target_fn), t.config.to_dict()] for t in self.tasks]
+        data: list[Any] = [
+            [t.name, t.assembly.key, repr(t.target_fn), t.config.to_dict()] for t in self.tasks
+        ]
         data.append([self.descriptor, self.max_dof])
         return hashlib.sha256(json.dumps(data, default=str).encode()).hexdigest()[:16]
 
@@ -271,7 +273,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         info["obs_mask"] = self._obs_masks[self.active].copy()
         return info
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         """The active task's image."""
         return self.task.render()
 
@@ -320,7 +322,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         tasks: list[ReachTask] = []
         for i, item in enumerate(items):
             tasks.extend(_tasks_of(item, i, base_dir, source, config, perturbation))
-        kwargs = {
+        kwargs: dict[str, Any] = {
             "descriptor": bool(data.get("descriptor", True)),
             "max_dof": int(data["max_dof"]) if data.get("max_dof") is not None else None,
             "schedule": str(data.get("schedule", "random")),

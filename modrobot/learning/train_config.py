@@ -193,7 +193,7 @@ class TrainConfig:
             if isinstance(default, bool) and not isinstance(value, bool):
                 raise LearningError(f"{where}: {key}: expected true or false, got {value!r}")
             values[key] = dict(value) if key == "env" else value
-        return cls(**values)
+        return cls(**values)  # type: ignore[arg-type]
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> TrainConfig:

@@ -110,8 +110,8 @@ class Trainer:
         self.fingerprint = proto.fingerprint()
         self.task_names = proto.task_names
         self.horizon = proto.tasks[0].config.max_steps
-        self.obs_dim = proto.observation_space.shape[0]
-        self.act_dim = proto.action_space.shape[0]
+        self.obs_dim = int(proto.layout.size)
+        self.act_dim = int(proto.max_dof)
         self.collector: Collector = LocalCollector(cfg, self.horizon)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
@@ -327,14 +327,25 @@ class Trainer:
             cfg.master_gae_lambda,
         )
         per = cfg.envs_per_task
-        data = []
+        data: list[
+            tuple[
+                Master,
+                torch.optim.Optimizer,
+                torch.Tensor,
+                torch.Tensor,
+                torch.Tensor,
+                torch.Tensor,
+                torch.Tensor,
+            ]
+        ] = []
         for w_i, w in enumerate(self.workers):
             if w.master is None or w.optimizer is None:
                 continue
             cols = slice(w_i * per, (w_i + 1) * per)
             data.append(
                 (
-                    w,
+                    w.master,
+                    w.optimizer,
                     torch.as_tensor(b["m_x"][:, cols].reshape(-1, self.obs_dim)),
                     torch.as_tensor(b["m_k"][:, cols].reshape(-1)),
                     torch.as_tensor(b["m_logp"][:, cols].reshape(-1), dtype=torch.float32),
@@ -347,16 +358,16 @@ class Trainer:
         total = torch.zeros(())
         for _ in range(cfg.master_epochs):
             total = torch.zeros(())
-            for w, x, k, old, a, r in data:
-                dist = torch.distributions.Categorical(logits=w.master.logits(x))
+            for master, opt, x, k, old, a, r in data:
+                dist = torch.distributions.Categorical(logits=master.logits(x))
                 pg, _ = clipped_surrogate(dist.log_prob(k), old, a, cfg.clip)
-                vloss = 0.5 * ((w.master.value(x) - r) ** 2).mean()
+                vloss = 0.5 * ((master.value(x) - r) ** 2).mean()
                 total = total + pg + vloss - cfg.master_ent_coef * dist.entropy().mean()
-                w.optimizer.zero_grad()
+                opt.zero_grad()
             total.backward()
-            for w, *_ in data:
-                nn.utils.clip_grad_norm_(w.master.parameters(), cfg.max_grad_norm)
-                w.optimizer.step()
+            for master, opt, *_ in data:
+                nn.utils.clip_grad_norm_(master.parameters(), cfg.max_grad_norm)
+                opt.step()
         return float(total.detach()) / len(data)
 
     def _update_subpolicies(self, b: dict[str, Any], train_policy: bool) -> dict[str, Any]:
