@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import nn
@@ -29,21 +29,22 @@ from .policy import Hierarchy
 class ExportedPolicy(nn.Module):
     """TorchScript-friendly copy of a :class:`Hierarchy` (all weights as buffers)."""
 
-    mean: torch.Tensor
-    std: torch.Tensor
-    w1: torch.Tensor
-    b1: torch.Tensor
-    w2: torch.Tensor
-    b2: torch.Tensor
-    w3: torch.Tensor
-    b3: torch.Tensor
-    mw1: torch.Tensor
-    mb1: torch.Tensor
-    mw2: torch.Tensor
-    mb2: torch.Tensor
-    mw3: torch.Tensor
-    mb3: torch.Tensor
-    has_master: torch.Tensor
+    if TYPE_CHECKING:  # buffers, for type checkers (TorchScript must not see these)
+        mean: torch.Tensor
+        std: torch.Tensor
+        w1: torch.Tensor
+        b1: torch.Tensor
+        w2: torch.Tensor
+        b2: torch.Tensor
+        w3: torch.Tensor
+        b3: torch.Tensor
+        mw1: torch.Tensor
+        mb1: torch.Tensor
+        mw2: torch.Tensor
+        mb2: torch.Tensor
+        mw3: torch.Tensor
+        mb3: torch.Tensor
+        has_master: torch.Tensor
 
     def __init__(self, policy: Hierarchy, task_names: list[str]) -> None:
         super().__init__()
