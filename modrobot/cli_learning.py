@@ -137,6 +137,7 @@ def _evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=12345, help="seed of the evaluation episodes")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--out", metavar="DIR", help="write results and plots here (default: RUN_DIR)")
     return p
 
 
@@ -154,6 +155,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         perturbed=opts.perturbed,
         seed=opts.seed,
         plots=not opts.no_plots,
+        out_dir=opts.out,
     )
     if opts.json:
         print(json.dumps(results["json"], indent=2))

@@ -68,8 +68,10 @@ def evaluate_run(
     perturbed: bool = False,
     seed: int = 12345,
     plots: bool = True,
+    out_dir: str | Path | None = None,
 ) -> dict[str, Any]:
-    """Evaluate a run; writes ``results.json``, ``results.md`` and plots into it.
+    """Evaluate a run; writes ``results.json``, ``results.md`` and plots into ``out_dir``
+    (default: the run folder).
 
     Returns:
         ``{"json": ..., "markdown": ...}``.
@@ -86,17 +88,19 @@ def evaluate_run(
         pert.perturbed = True
     data = results_json(nominal, pert, nominal_set, cfg, state)
     md = results_markdown(data)
-    write_atomic(run / "results.json", json.dumps(data, indent=2) + "\n")
-    write_atomic(run / "results.md", md)
+    out = Path(out_dir) if out_dir is not None else run
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "results.json", json.dumps(data, indent=2) + "\n")
+    write_atomic(out / "results.md", md)
     if plots:
         from .plots import plot_learning_curves, plot_subpolicies, plot_trajectories
 
         rows = _read_metrics(run / "metrics.csv")
         if rows:
-            plot_learning_curves({cfg.algorithm: rows}, run / "learning_curve.png")
-        plot_trajectories(nominal, run / "trajectories.png", logo=LOGO_POINTS, box=LOGO_BOX)
+            plot_learning_curves({cfg.algorithm: rows}, out / "learning_curve.png")
+        plot_trajectories(nominal, out / "trajectories.png", logo=LOGO_POINTS, box=LOGO_BOX)
         if policy.k > 1:
-            plot_subpolicies(nominal, run / "subpolicies.png")
+            plot_subpolicies(nominal, out / "subpolicies.png")
     return {"json": data, "markdown": md}
 
 
