@@ -86,6 +86,8 @@ class Trainer:
         progress: Show a progress bar with live metrics.
         on_iteration: Called after each iteration with its metrics row; returning true
             stops the run (after that iteration's checkpoint).
+        collector: Where rollouts run (default: a :class:`LocalCollector`); the caller
+            closes it.
     """
 
     def __init__(
@@ -96,6 +98,7 @@ class Trainer:
         resume: bool = False,
         progress: bool = True,
         on_iteration: Callable[[dict[str, Any]], bool | None] | None = None,
+        collector: Collector | None = None,
     ) -> None:
         torch.set_num_threads(cfg.threads)
         self.cfg = cfg
@@ -112,7 +115,9 @@ class Trainer:
         self.horizon = proto.tasks[0].config.max_steps
         self.obs_dim = int(proto.layout.size)
         self.act_dim = int(proto.max_dof)
-        self.collector: Collector = LocalCollector(cfg, self.horizon)
+        self.collector: Collector = (
+            collector if collector is not None else LocalCollector(cfg, self.horizon)
+        )
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.policy = Hierarchy.create(
