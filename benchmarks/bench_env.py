@@ -85,8 +85,10 @@ def main() -> int:
     for name in ("scara_3dof", "scara_4dof", "arm_6dof"):
         raw, env = step_ratio(ROOT / "examples" / f"{name}.yaml")
         print(f"{name}: raw {raw * 1e6:.1f} µs, env {env * 1e6:.1f} µs, ratio {raw / env:.2f}")
-        lines.append(f"| {name} | {raw * 1e6:.1f} µs | {env * 1e6:.1f} µs | {1 / env:,.0f} | "
-                     f"{raw / env:.2f} |")
+        lines.append(
+            f"| {name} | {raw * 1e6:.1f} µs | {env * 1e6:.1f} µs | {1 / env:,.0f} | "
+            f"{raw / env:.2f} |"
+        )
     same, other = switching()
     print(f"TaskSet reset: same task {same * 1e6:.0f} µs, switching {other * 1e6:.0f} µs")
     one, two = vector(1), vector(2)
