@@ -76,6 +76,26 @@ def _train_parser() -> argparse.ArgumentParser:
         help="override a setting (YAML value), e.g. --set env.max_steps=100",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    run = p.add_argument_group("where rollouts run (not settings: a run resumes on either)")
+    run.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local: every environment in this process (default); ray: rollout workers as "
+        "Ray actors (needs the ray extra, see docs/scaling.md)",
+    )
+    run.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="Ray rollout workers, one CPU each (default: the CPUs Ray reports, at most num_envs)",
+    )
+    run.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="Ray cluster to join: HOST:PORT of its head, auto, or ray://HOST:PORT "
+        "(default: start a local Ray instance)",
+    )
     add_config_flags(p)
     return p
 
@@ -93,10 +113,29 @@ def _train(args: argparse.Namespace) -> int:
     cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides_from(opts)}, where="flags")
     cfg = cfg.with_overrides(opts.set)
     run_dir = Path(opts.resume or opts.out or Path("runs") / Path(opts.config).stem)
+    from .cli import UsageError
+    from .learning.collectors import Collector
     from .learning.trainer import Trainer
 
-    trainer = Trainer(cfg, run_dir, resume=bool(opts.resume), progress=not opts.quiet)
-    summary = trainer.train()
+    if opts.backend == "local" and (opts.workers is not None or opts.address is not None):
+        raise UsageError("--workers and --address need --backend ray")
+    collector: Collector | None = None
+    if opts.backend == "ray":
+        from .learning.ray_backend import RayCollector
+
+        collector = RayCollector(cfg, workers=opts.workers, address=opts.address)
+    try:
+        trainer = Trainer(
+            cfg,
+            run_dir,
+            resume=bool(opts.resume),
+            progress=not opts.quiet,
+            collector=collector,
+        )
+        summary = trainer.train()
+    finally:
+        if collector is not None:
+            collector.close()
     final = summary.get("final") or {}
     per_task = final.get("per_task_mm", {})
     print(

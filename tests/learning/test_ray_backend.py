@@ -1,0 +1,318 @@
+"""Ray backend: the same numbers as the local backend, replaced workers, resume across
+backends, the CLI options and their errors. One local Ray instance (2 CPUs) for the file."""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import ray
+import torch
+
+from modrobot.cli import main
+from modrobot.errors import LearningError
+from modrobot.learning.checkpoint import load_checkpoint
+from modrobot.learning.collectors import LocalCollector
+from modrobot.learning.policy import Hierarchy
+from modrobot.learning.ray_backend import RayCollector, split_envs
+from modrobot.learning.rollout import NumpyActor, NumpyMaster
+from modrobot.learning.train_config import TrainConfig
+from modrobot.learning.trainer import Trainer
+from tests.conftest import EXAMPLES, ROOT
+from tests.learning.test_trainer import TINY, tiny_config
+
+ITERATIONS = 5
+"""Iterations of the runs here: 3 environments x 10 steps each, 150 steps."""
+LEARNT = ("policy", "stored_masters", "workers", "sub_opt", "critic_opt", "ret_rms", "returns")
+"""The parts of a checkpoint that training produces (not wall times or versions)."""
+
+
+def config() -> TrainConfig:
+    """3 environments, so that 2 workers get uneven slices (2 + 1)."""
+    return tiny_config(num_envs=3, envs_per_task=1, total_steps=30 * ITERATIONS)
+
+
+@pytest.fixture(scope="module")
+def ray_instance() -> Iterator[Any]:
+    """A local Ray instance with 2 CPUs, no dashboard, no usage reports."""
+    saved = os.environ.get("RAY_USAGE_STATS_ENABLED")
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    ray.init(
+        num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING
+    )
+    yield ray
+    ray.shutdown()
+    if saved is None:
+        os.environ.pop("RAY_USAGE_STATS_ENABLED", None)
+    else:
+        os.environ["RAY_USAGE_STATS_ENABLED"] = saved
+
+
+@pytest.fixture(scope="class")
+def collector(ray_instance: Any) -> Iterator[RayCollector]:
+    """Two Ray workers for :func:`config` (environments 0-1 and 2), shared by the tests of
+    a class (every iteration resets the environments, so a collector serves any number of
+    runs), and closed after them, which frees the 2 CPUs for the CLI's own workers."""
+    c = RayCollector(config(), workers=2)
+    yield c
+    c.close()
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The reference: the local backend, with a copy of each iteration's checkpoint."""
+    run = tmp_path_factory.mktemp("local")
+
+    def keep(row: dict[str, Any]) -> None:
+        shutil.copy(run / "checkpoint.pt", run / f"iteration{row['iteration']}.pt")
+
+    Trainer(config(), run, progress=False, on_iteration=keep).train()
+    return run
+
+
+def assert_same(a: Any, b: Any, where: str = "") -> None:
+    """Equal to the bit: tensors, arrays, numbers, and containers of them."""
+    if isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), where
+    elif isinstance(a, np.ndarray):
+        assert np.array_equal(a, b), where
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for key in a:
+            assert_same(a[key], b[key], f"{where}.{key}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{where}[{i}]")
+    else:
+        assert a == b, where
+
+
+def assert_same_training(run: Path, reference: Path, name: str = "checkpoint.pt") -> None:
+    """The two checkpoints hold the same learnt state, to the bit."""
+    got, want = load_checkpoint(run / name), load_checkpoint(reference / name)
+    assert got["iteration"] == want["iteration"]
+    for key in LEARNT:
+        assert_same(got[key], want[key], key)
+
+
+def metrics_column(run: Path, column: str) -> list[str]:
+    lines = (run / "metrics.csv").read_text().splitlines()
+    index = lines[0].split(",").index(column)
+    return [line.split(",")[index] for line in lines[1:]]
+
+
+def test_split_envs_is_contiguous_ordered_and_even() -> None:
+    """Slices cover the environments in order, their sizes differing by at most one."""
+    for n in range(1, 13):
+        for w in range(1, n + 1):
+            slices = split_envs(n, w)
+            assert [e for s in slices for e in s] == list(range(n))
+            sizes = [len(s) for s in slices]
+            assert len(sizes) == w and max(sizes) - min(sizes) <= 1
+    for bad in (0, 4):
+        with pytest.raises(LearningError, match=r"--workers: expected 1 to num_envs \(3\)"):
+            split_envs(3, bad)
+
+
+class TestTwoWorkers:
+    """Runs on two Ray workers, beside the local backend's reference run."""
+
+    def test_collect_gives_the_local_collectors_arrays_to_the_bit(
+        self, collector: RayCollector
+    ) -> None:
+        """Every array of a Ray collection equals LocalCollector's (values, dtypes, shapes),
+        with uneven slices, over two iterations."""
+        cfg = config()
+        local = LocalCollector(cfg, collector.horizon)
+        policy = Hierarchy.create(
+            local.envs.obs_dim,
+            local.envs.act_dim,
+            cfg.k,
+            cfg.macro_duration,
+            16,
+            8,
+            -0.5,
+            "residual",
+        )
+        obs = np.random.default_rng(0).normal(size=(50, local.envs.obs_dim))
+        policy.normalizer.update(obs, np.ones_like(obs))  # not the identity
+        actor = NumpyActor(policy.subs, policy.critic)
+        masters: list[NumpyMaster | None] = [
+            NumpyMaster(policy.new_master()),
+            None,
+            NumpyMaster(policy.new_master()),
+        ]
+        assert collector.slices == [range(0, 2), range(2, 3)]
+        for iteration in (0, 7):
+            want = local.collect([0, 3, 1], actor, masters, policy.normalizer, iteration)
+            got = collector.collect([0, 3, 1], actor, masters, policy.normalizer, iteration)
+            assert got.keys() == want.keys()
+            for key in want:
+                assert got[key].dtype == want[key].dtype, key
+                assert np.array_equal(got[key], want[key]), key
+
+    def test_a_ray_run_ends_with_the_local_runs_weights(
+        self, collector: RayCollector, local_run: Path, tmp_path: Path
+    ) -> None:
+        """Same seed, same config: a run on 2 Ray workers ends exactly as the local run
+        (every learnt tensor at atol=0, and the same training metrics)."""
+        Trainer(config(), tmp_path, progress=False, collector=collector).train()
+        assert_same_training(tmp_path, local_run)
+        for column in ("train_distance_mm", "policy_loss", "value_loss", "eval_worst_mm"):
+            assert metrics_column(tmp_path, column) == metrics_column(local_run, column), column
+
+    def test_dead_workers_are_replaced_and_the_run_is_unchanged(
+        self,
+        collector: RayCollector,
+        local_run: Path,
+        tmp_path: Path,
+        caplog: pytest.LogCaptureFixture,
+    ) -> None:
+        """A worker killed by Ray after iteration 2 and one whose process is SIGKILLed after
+        iteration 3 are replaced; the run ends with the uninterrupted run's weights, every
+        iteration has its metrics row, and the checkpoint written before the kill is intact."""
+        killed: list[Any] = []
+
+        def kill(row: dict[str, Any]) -> None:
+            if row["iteration"] == 2:
+                shutil.copy(tmp_path / "checkpoint.pt", tmp_path / "before_kill.pt")
+                killed.append(collector.actors[0])
+                ray.kill(collector.actors[0])
+            if row["iteration"] == 3:
+                pid = ray.get(collector.actors[1].ready.remote())["pid"]
+                killed.append(collector.actors[1])
+                os.kill(pid, signal.SIGKILL)
+
+        with caplog.at_level(logging.WARNING, logger="modrobot.learning.ray_backend"):
+            Trainer(
+                config(), tmp_path, progress=False, on_iteration=kill, collector=collector
+            ).train()
+        died = [r.getMessage() for r in caplog.records if "died in iteration" in r.getMessage()]
+        assert len(died) == 2, died
+        assert "ray worker 0 (environments 0-1) died in iteration 2" in died[0]
+        assert "ray worker 1 (environments 2-2) died in iteration 3" in died[1]
+        assert all(a is not k for a, k in zip(collector.actors, killed, strict=True))
+        assert_same_training(tmp_path, local_run)
+        assert metrics_column(tmp_path, "iteration") == [str(i) for i in range(1, ITERATIONS + 1)]
+        before = load_checkpoint(tmp_path / "before_kill.pt")
+        want = load_checkpoint(local_run / "iteration2.pt")
+        assert before["iteration"] == 2
+        for key in LEARNT:
+            assert_same(before[key], want[key], key)
+
+    def test_a_worker_dying_too_often_stops_the_run_with_its_checkpoint_intact(
+        self, collector: RayCollector, local_run: Path, tmp_path: Path
+    ) -> None:
+        """With no retries left, a dead worker stops the run with a clear error; the run
+        resumes from the checkpoint before it and ends as the uninterrupted run."""
+
+        def kill(row: dict[str, Any]) -> None:
+            if row["iteration"] == 2:
+                ray.kill(collector.actors[1])
+
+        collector.max_retries = 0
+        try:
+            trainer = Trainer(
+                config(), tmp_path, progress=False, on_iteration=kill, collector=collector
+            )
+            with pytest.raises(LearningError, match=r"ray worker 1 .* died 1 times in iteration 2"):
+                trainer.train()
+        finally:
+            collector.max_retries = 3
+        assert load_checkpoint(tmp_path / "checkpoint.pt")["iteration"] == 2
+        Trainer(config(), tmp_path, resume=True, progress=False, collector=collector).train()
+        assert_same_training(tmp_path, local_run)
+
+    @pytest.mark.parametrize("first", ["local", "ray"])
+    def test_a_run_resumes_on_the_other_backend(
+        self, first: str, collector: RayCollector, local_run: Path, tmp_path: Path
+    ) -> None:
+        """A run stopped after 2 iterations on one backend and resumed on the other ends as
+        the uninterrupted run: the backend is no setting of the checkpoint."""
+        backends = {"local": None, "ray": collector}
+        second = backends["ray" if first == "local" else "local"]
+
+        def stop(row: dict[str, Any]) -> None:
+            if row["iteration"] == 2:
+                raise KeyboardInterrupt
+
+        part = Trainer(
+            config(), tmp_path, progress=False, on_iteration=stop, collector=backends[first]
+        )
+        with pytest.raises(KeyboardInterrupt):
+            part.train()
+        Trainer(config(), tmp_path, resume=True, progress=False, collector=second).train()
+        assert_same_training(tmp_path, local_run)
+
+
+def test_cli_trains_on_ray_as_it_trains_locally(ray_instance: Any, tmp_path: Path) -> None:
+    """`modrobot train --backend ray --workers 2` ends with the weights of the local run,
+    and leaves a Ray instance it did not start running."""
+    config_file = str(EXAMPLES / "mlsh_scara.yaml")
+    assert main(["train", config_file, "--out", str(tmp_path / "local"), *TINY]) == 0
+    args = ["--backend", "ray", "--workers", "2"]
+    assert main(["train", config_file, "--out", str(tmp_path / "ray"), *TINY, *args]) == 0
+    assert_same_training(tmp_path / "ray", tmp_path / "local")
+    assert ray.is_initialized()
+
+
+def closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--workers", "2"], "--workers and --address need --backend ray"),
+        (["--backend", "ray", "--workers", "3"], "the Ray cluster has 2 CPUs"),
+        (["--backend", "ray", "--workers", "0"], r"--workers: expected 1 to num_envs \(2\)"),
+        (["--backend", "ray", "--address", "nowhere"], "expected HOST:PORT"),
+        (["--backend", "ray", "--address", "127.0.0.1:PORT"], "no Ray cluster reachable"),
+    ],
+)
+def test_cli_rejects_bad_ray_options_in_one_line(
+    args: list[str], message: str, ray_instance: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Bad worker counts and unreachable addresses exit 2 with one line saying what."""
+    args = [a.replace("PORT", str(closed_port())) for a in args]
+    assert main(["train", str(EXAMPLES / "mlsh_scara.yaml"), *TINY, *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
+    assert re.search(message, err), err
+
+
+def test_cli_without_ray_installed_says_how_to_install_it(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--backend ray without the ray package exits 2 naming the extra to install."""
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    assert main(["train", str(EXAMPLES / "mlsh_scara.yaml"), *TINY, "--backend", "ray"]) == 2
+    assert "pip install 'modrobot[ray]'" in capsys.readouterr().err
+
+
+def test_the_local_backend_does_not_import_ray(tmp_path: Path) -> None:
+    """A local training run never loads the ray package."""
+    code = (
+        "import sys; from modrobot.cli import main; "
+        f"assert main(['train', {str(EXAMPLES / 'mlsh_scara.yaml')!r}, '--out', "
+        f"{str(tmp_path / 'run')!r}, *{TINY!r}]) == 0; "
+        "print('ray loaded' if 'ray' in sys.modules else 'no ray')"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout
+    assert out.strip().splitlines()[-1] == "no ray"
