@@ -108,9 +108,13 @@ def export_policy(
     path: str | Path,
     metadata: Mapping[str, object] | None = None,
 ) -> Path:
-    """Script ``policy`` and save it (atomically) to ``path``."""
-    module = torch.jit.script(ExportedPolicy(policy, task_names))
+    """Script ``policy`` and save it (atomically) to ``path``.
+
+    TorchScript is deprecated in torch 2.13 in favour of ``torch.export``, which cannot
+    yet express the master's every-N-steps decision; the warning is silenced here.
+    """
     import io
+    import warnings
 
     buf = io.BytesIO()
     extra = {
@@ -123,7 +127,10 @@ def export_policy(
             }
         )
     }
-    torch.jit.save(module, buf, _extra_files=extra)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=DeprecationWarning, message=".*torch.jit")
+        module = torch.jit.script(ExportedPolicy(policy, task_names))
+        torch.jit.save(module, buf, _extra_files=extra)
     write_atomic(Path(path), buf.getvalue())
     return Path(path)
 
