@@ -112,7 +112,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = build_parser()
     try:
-        args = parser.parse_args(list(argv) if argv is not None else None)
+        args, unknown = parser.parse_known_args(list(argv) if argv is not None else None)
+        if getattr(args, "rest", None) is not None:  # commands that parse their own options
+            args.rest = [*unknown, *args.rest]
+        elif unknown:
+            parser.error(f"unrecognized arguments: {' '.join(unknown)}")
         if not args.command:
             parser.print_help()
             return 0
