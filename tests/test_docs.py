@@ -57,3 +57,14 @@ def test_readme_commands_are_those_ci_runs() -> None:
     test_command = next(b.strip() for b in blocks if "pytest" in b)
     assert test_command in (ROOT / ".ci" / "run").read_text()
     assert any("modrobot build examples/scara_4dof.yaml" in b for b in blocks)
+
+
+def test_learning_doc_examples_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every Python example of docs/learning.md runs as written (from the project root)."""
+    monkeypatch.chdir(ROOT)
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "docs" / "learning.md").read_text(), re.S)
+    assert len(blocks) >= 2
+    namespace: dict[str, object] = {}
+    for block in blocks:
+        exec(compile(block, "docs/learning.md", "exec"), namespace)
+    assert namespace["ts"].task_names == ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]  # type: ignore[attr-defined]
