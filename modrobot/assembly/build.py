@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
+from .._files import replace_folder
 from ..errors import BuildError
 from .report import report_markdown
 from .scene import ROBOT_FILE, scene_xml
@@ -185,7 +186,7 @@ def write_build(asm: Assembly, out_dir: Path, validate: bool = False) -> BuildRe
             (tmp / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, tmp / name)
         os.chmod(tmp, 0o755)
-        _swap(tmp, out_dir)
+        replace_folder(tmp, out_dir)
     except OSError as e:
         shutil.rmtree(tmp, ignore_errors=True)
         raise BuildError(f"cannot write {out_dir}: {e.strerror or e}") from None
@@ -201,20 +202,3 @@ def _replaceable(folder: Path) -> bool:
         return False
     entries = list(folder.iterdir())
     return not entries or (folder / "report.json").is_file()
-
-
-def _swap(new: Path, target: Path) -> None:
-    """Put folder ``new`` at ``target``; an existing ``target`` is removed only after."""
-    if not target.exists():
-        os.replace(new, target)
-        return
-    old = target.with_name(f".{target.name}.old-{os.getpid()}")
-    if old.exists():
-        shutil.rmtree(old)
-    os.replace(target, old)
-    try:
-        os.replace(new, target)
-    except OSError:
-        os.replace(old, target)
-        raise
-    shutil.rmtree(old, ignore_errors=True)

@@ -30,6 +30,7 @@ import numpy as np
 import yaml
 
 from .._checks import is_identifier
+from .._files import replace_folder
 from .chain import (
     BARE,
     Part,
@@ -129,7 +130,7 @@ def import_urdf(
         report = _write(robot, parts, dropped, rname, tmp, package_dirs, samples, seed)
         (tmp / "import.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
         os.chmod(tmp, 0o755)
-        _swap(tmp, out)
+        replace_folder(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -326,20 +327,3 @@ def _replaceable(folder: Path) -> bool:
     if not folder.is_dir():
         return False
     return not any(folder.iterdir()) or (folder / "import.json").is_file()
-
-
-def _swap(new: Path, target: Path) -> None:
-    """Put folder ``new`` at ``target``; an existing ``target`` is removed only after."""
-    if not target.exists():
-        os.replace(new, target)
-        return
-    old = target.with_name(f".{target.name}.old-{os.getpid()}")
-    if old.exists():
-        shutil.rmtree(old)
-    os.replace(target, old)
-    try:
-        os.replace(new, target)
-    except OSError:
-        os.replace(old, target)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
