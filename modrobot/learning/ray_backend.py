@@ -269,9 +269,8 @@ class RayCollector:
             self._remote = self._ray.remote(
                 num_cpus=1, max_restarts=0, scheduling_strategy="SPREAD"
             )(RolloutWorker)
-            handles = [self._remote.remote(cfg, s) for s in self.slices]
-            infos = [self._await_ready(i, h) for i, h in enumerate(handles)]
-            self.actors = handles
+            self.actors = [self._remote.remote(cfg, s) for s in self.slices]
+            infos = [self._await_ready(i, h) for i, h in enumerate(self.actors)]
             found = {info["horizon"] for info in infos}
             if len(found) != 1 or (horizon is not None and found != {horizon}):
                 raise LearningError(

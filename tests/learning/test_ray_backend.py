@@ -11,6 +11,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -293,6 +294,30 @@ def test_cli_rejects_bad_ray_options_in_one_line(
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
     assert re.search(message, err), err
+
+
+def test_a_worker_that_cannot_build_its_task_sets_says_where_and_why(ray_instance: Any) -> None:
+    """Task files missing where a worker runs are one error naming the worker, its node
+    and the file; the started workers are released (the next test gets the CPUs)."""
+    cfg = tiny_config(tasks="/nonexistent/tasks.yaml")
+    with pytest.raises(LearningError) as info:
+        RayCollector(cfg, workers=2)
+    message = str(info.value)
+    assert re.fullmatch(
+        r"ray worker 0 \(environments 0-0\) on \S+: /nonexistent/tasks.yaml: no such file",
+        message,
+    ), message
+    assert cpus_freed()
+
+
+def cpus_freed(timeout: float = 10.0) -> bool:
+    """Whether both CPUs of the Ray instance are free within ``timeout`` seconds."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if ray.available_resources().get("CPU", 0) == 2:
+            return True
+        time.sleep(0.1)
+    return False
 
 
 def test_cli_without_ray_installed_says_how_to_install_it(
