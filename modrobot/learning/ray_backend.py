@@ -91,6 +91,7 @@ def _check_reachable(address: str) -> None:
     """Fail fast (Ray itself retries for minutes) when nothing listens at ``address``."""
     hostport = address.removeprefix("ray://")
     host, sep, port = hostport.rpartition(":")
+    host = host.strip("[]")  # [::1]:6379
     if not sep or not host or not port.isdigit():
         raise LearningError(
             f"--address: expected HOST:PORT, ray://HOST:PORT or auto, got {address!r}"
@@ -208,17 +209,20 @@ class RolloutWorker:
         actor, masters, normalizer = payload
         ids = self.env_ids
         self.envs.recent.clear()
-        part = collect_slice(
-            self.envs,
-            ids,
-            tasks,
-            actor,
-            masters[ids.start : ids.stop],
-            normalizer,
-            iteration,
-            self.cfg,
-            self.horizon,
-        )
+        try:
+            part = collect_slice(
+                self.envs,
+                ids,
+                tasks,
+                actor,
+                masters[ids.start : ids.stop],
+                normalizer,
+                iteration,
+                self.cfg,
+                self.horizon,
+            )
+        except ModrobotError as e:  # as a LearningError: its one-argument form pickles
+            raise LearningError(str(e)) from None
         for key in ("value", "last_value", "final_distance"):
             del part[key]
         part["xf"] = normalizer(self.envs.final, part["omask"])
@@ -270,7 +274,14 @@ class RayCollector:
                 num_cpus=1, max_restarts=0, scheduling_strategy="SPREAD"
             )(RolloutWorker)
             self.actors = [self._remote.remote(cfg, s) for s in self.slices]
-            infos = [self._await_ready(i, h) for i, h in enumerate(self.actors)]
+            infos = []
+            for i, handle in enumerate(self.actors):
+                try:
+                    infos.append(self._await_ready(i, handle))
+                except self._ray.exceptions.RayActorError as e:
+                    raise LearningError(
+                        f"{self._describe(i)}: died while starting ({type(e).__name__})"
+                    ) from None
             found = {info["horizon"] for info in infos}
             if len(found) != 1 or (horizon is not None and found != {horizon}):
                 raise LearningError(
@@ -334,11 +345,15 @@ class RayCollector:
     def _gather(
         self, i: int, ref: Any, payload: Any, tasks: list[int], iteration: int
     ) -> dict[str, np.ndarray]:
-        """Worker ``i``'s slice; a dead worker is replaced and the slice collected again."""
+        """Worker ``i``'s slice; a dead worker is replaced and the slice collected again
+        (a replacement dying while it starts counts as a failure too)."""
         ray = self._ray
         failures = 0
         while True:
             try:
+                if ref is None:
+                    self._replace(i)
+                    ref = self._submit(i, payload, tasks, iteration)
                 part: dict[str, np.ndarray] = ray.get(ref)
                 return part
             except (ray.exceptions.RayActorError, ray.exceptions.ObjectLostError) as e:
@@ -355,8 +370,7 @@ class RayCollector:
                     iteration,
                     reason,
                 )
-                self._replace(i)
-                ref = self._submit(i, payload, tasks, iteration)
+                ref = None
             except ray.exceptions.RayTaskError as e:
                 if isinstance(e.cause, ModrobotError):
                     raise LearningError(f"{self._describe(i)}: {e.cause}") from None
