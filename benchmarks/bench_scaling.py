@@ -100,6 +100,27 @@ def snapshot(cfg: TrainConfig, obs_dim: int, act_dim: int) -> tuple[Any, list[An
     return NumpyActor(policy.subs, policy.critic), masters, policy.normalizer
 
 
+def _spin(n: int) -> float:
+    start = time.perf_counter()
+    x = 0
+    for i in range(n):
+        x += i * i
+    return time.perf_counter() - start
+
+
+def parallel_capacity(n: int = 3_000_000) -> float:
+    """How many cores two busy processes get right now (2.0 on an idle 2-core machine)."""
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        pool.map(_spin, [1000, 1000])  # start-up
+        alone = min(pool.map(_spin, [n])[0] for _ in range(3))
+        start = time.perf_counter()
+        pool.map(_spin, [n, n])
+        together = time.perf_counter() - start
+    return 2 * alone / together
+
+
 def env_step_cost(cfg: TrainConfig, steps: int = 400) -> float:
     """Seconds per environment step of a TaskVector (MuJoCo and the task's wrapper)."""
     envs = TaskVector(make_taskset_factory(cfg), cfg.num_envs)
@@ -202,6 +223,7 @@ def main() -> int:
     import ray
 
     load_before = os.getloadavg()[0]
+    capacity = parallel_capacity()
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     ray.init(
         num_cpus=3, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING
@@ -226,6 +248,7 @@ def main() -> int:
             c.close()
         ray.shutdown()
     load_after = os.getloadavg()[0]
+    capacity = min(capacity, parallel_capacity())
 
     c_collect = collect["local"] / samples  # env step + policy, per sample
     c_policy = c_collect - c_env
@@ -239,7 +262,10 @@ def main() -> int:
         """Predicted seconds per training iteration with ``workers`` Ray workers."""
         return samples * (c_collect / workers + c_join + c_learn) + fixed
 
-    print(f"machine: {machine()}; load average {load_before:.2f} before, {load_after:.2f} after")
+    print(
+        f"machine: {machine()}; load average {load_before:.2f} before, {load_after:.2f} after; "
+        f"two busy processes got {capacity:.2f} cores"
+    )
     print(
         f"per sample: env step {c_env * 1e6:.0f} µs, policy {c_policy * 1e6:.0f} µs, "
         f"learner {c_learn * 1e6:.0f} µs, join {c_join * 1e6:.1f} µs; "
@@ -276,7 +302,9 @@ def main() -> int:
         "",
         f"Measured with `python benchmarks/bench_scaling.py --markdown docs/benchmarks.md` on "
         f"{machine()}, {time.strftime('%Y-%m-%d')} (load average {load_before:.1f} before, "
-        f"{load_after:.1f} after). The paper's settings (`examples/mlsh_scara.yaml`): "
+        f"{load_after:.1f} after; two busy processes got {capacity:.2f} of the 2 cores, the "
+        "lower of a check before and one after). The paper's settings "
+        "(`examples/mlsh_scara.yaml`): "
         f"{cfg.num_envs} environments x {horizon} steps = {samples:,} samples per iteration, "
         "joint phase (both PPO levels learn). Ray runs locally; the backends are measured "
         "in the same run, interleaved. Every backend collected bit-identical arrays and "
