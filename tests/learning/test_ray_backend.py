@@ -329,6 +329,24 @@ def test_cli_without_ray_installed_says_how_to_install_it(
     assert "pip install 'modrobot[ray]'" in capsys.readouterr().err
 
 
+def test_cli_starts_and_stops_its_own_ray_instance(tmp_path: Path) -> None:
+    """Without a running Ray, `--backend ray` starts a local instance for the run and shuts
+    it down at the end."""
+    code = (
+        "import ray; from modrobot.cli import main; "
+        f"assert main(['train', {str(EXAMPLES / 'mlsh_scara.yaml')!r}, '--out', "
+        f"{str(tmp_path / 'run')!r}, *{TINY!r}, '--backend', 'ray', '--workers', '1']) == 0; "
+        "print('still up' if ray.is_initialized() else 'shut down')"
+    )
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=False
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "shut down"
+    assert load_checkpoint(tmp_path / "run" / "checkpoint.pt")["iteration"] == 6
+
+
 def test_the_local_backend_does_not_import_ray(tmp_path: Path) -> None:
     """A local training run never loads the ray package."""
     code = (
