@@ -361,13 +361,13 @@ class RayCollector:
                 reason = type(e).__name__
                 if failures > self.max_retries:
                     raise LearningError(
-                        f"{self._describe(i)} died {failures} times in iteration {iteration} "
+                        f"{self._describe(i)} died {failures} times in iteration {iteration + 1} "
                         f"({reason}); giving up (the last checkpoint is intact: resume it)"
                     ) from None
                 LOG.warning(
                     "%s died in iteration %d (%s); replaced it, collecting its slice again",
                     self._describe(i),
-                    iteration,
+                    iteration + 1,  # 1-based, as in metrics.csv and checkpoints
                     reason,
                 )
                 ref = None

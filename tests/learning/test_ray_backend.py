@@ -202,8 +202,8 @@ class TestTwoWorkers:
             ).train()
         died = [r.getMessage() for r in caplog.records if "died in iteration" in r.getMessage()]
         assert len(died) == 2, died
-        assert "ray worker 0 (environments 0-1) died in iteration 2" in died[0]
-        assert "ray worker 1 (environments 2-2) died in iteration 3" in died[1]
+        assert "ray worker 0 (environments 0-1) died in iteration 3" in died[0]
+        assert "ray worker 1 (environments 2-2) died in iteration 4" in died[1]
         assert all(a is not k for a, k in zip(collector.actors, killed, strict=True))
         assert_same_training(tmp_path, local_run)
         assert metrics_column(tmp_path, "iteration") == [str(i) for i in range(1, ITERATIONS + 1)]
@@ -228,7 +228,7 @@ class TestTwoWorkers:
             trainer = Trainer(
                 config(), tmp_path, progress=False, on_iteration=kill, collector=collector
             )
-            with pytest.raises(LearningError, match=r"ray worker 1 .* died 1 times in iteration 2"):
+            with pytest.raises(LearningError, match=r"ray worker 1 .* died 1 times in iteration 3"):
                 trainer.train()
         finally:
             collector.max_retries = 3
