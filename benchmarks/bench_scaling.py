@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import pickle
 import statistics
@@ -258,9 +259,10 @@ def main() -> int:
     fixed = xfer["put_s"] + xfer["rtt_s"]
     bytes_per_sample = xfer["result_bytes"] / samples
 
-    def model(workers: int) -> float:
-        """Predicted seconds per training iteration with ``workers`` Ray workers."""
-        return samples * (c_collect / workers + c_join + c_learn) + fixed
+    def model(workers: float, cores: float = math.inf) -> float:
+        """Predicted seconds per training iteration with ``workers`` Ray workers sharing
+        ``cores`` cores."""
+        return samples * (c_collect / min(workers, cores) + c_join + c_learn) + fixed
 
     print(
         f"machine: {machine()}; load average {load_before:.2f} before, {load_after:.2f} after; "
@@ -279,22 +281,25 @@ def main() -> int:
     for name in backends:
         workers = 0 if name == "local" else int(name.split()[1])
         it, col = train[name]
-        predicted = model(workers) if workers else samples * (c_collect + c_learn)
+        free = model(workers) if workers else samples * (c_collect + c_learn)
+        had = model(workers, capacity) if workers else free
         rows.append(
             f"| {name} | {samples / collect[name]:,.0f} | {samples / it:,.0f} | "
-            f"{col:.3f} | {it - col:.3f} | {samples / predicted:,.0f} |"
+            f"{col:.3f} | {it - col:.3f} | {samples / free:,.0f} | {samples / had:,.0f} |"
         )
         print(
             f"{name}: collect {samples / collect[name]:,.0f} steps/s, training "
             f"{samples / it:,.0f} steps/s (collect {col:.3f} s + learner {it - col:.3f} s per "
-            f"iteration), model {samples / predicted:,.0f} steps/s"
+            f"iteration), model {samples / free:,.0f} steps/s with a free core per worker, "
+            f"{samples / had:,.0f} with the {capacity:.2f} cores this run had"
         )
     print("collections and trained weights identical on all backends: yes")
 
     forecast = []
     for workers in (1, 2, 4, 8, 16, 32, 64):
         forecast.append(
-            f"| {workers} | {samples / model(workers):,.0f} | {model(1) / model(workers):.2f} |"
+            f"| {workers} | {samples / model(workers):,.0f} | {model(1) / model(workers):.2f} | "
+            f"{samples * (c_collect + c_learn) / model(workers):.2f} |"
         )
     bound = 1 / (c_join + c_learn + fixed / samples)
     lines = [
@@ -311,8 +316,8 @@ def main() -> int:
         "trained bit-identical weights.",
         "",
         "| backend | collection, env steps/s | training, env steps/s | collect s/iter | "
-        "learner s/iter | cost model, env steps/s |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "learner s/iter | model, a core per worker | model, the cores this run had |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
         *rows,
         "",
         "Per-step costs (the inputs of the cost model in [scaling.md](scaling.md)):",
@@ -332,8 +337,8 @@ def main() -> int:
         "What the model predicts with enough cores (one per worker, same per-step costs; "
         f"{samples:,} samples per iteration):",
         "",
-        "| Ray workers | training, env steps/s | speed-up over 1 worker |",
-        "| ---: | ---: | ---: |",
+        "| Ray workers | training, env steps/s | speed-up over 1 worker | over the local backend |",
+        "| ---: | ---: | ---: | ---: |",
         *forecast,
         "",
         f"The bound with unlimited workers is {bound:,.0f} env steps/s: the single learner's "
