@@ -36,6 +36,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import re
 import socket
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -136,6 +137,13 @@ def connect(address: str | None) -> bool:
             f"--address: could not start or join Ray at {where} ({reason})"
         ) from None
     return True
+
+
+def _last_line(error: BaseException) -> str:
+    """The last line of an error's text (Ray's hold a traceback; its end is the cause)."""
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(error))
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[-1][:200] if lines else type(error).__name__
 
 
 class _RecordingVector(TaskVector):
@@ -280,7 +288,7 @@ class RayCollector:
                     infos.append(self._await_ready(i, handle))
                 except self._ray.exceptions.RayActorError as e:
                     raise LearningError(
-                        f"{self._describe(i)}: died while starting ({type(e).__name__})"
+                        f"{self._describe(i)}: died while starting ({_last_line(e)})"
                     ) from None
             found = {info["horizon"] for info in infos}
             if len(found) != 1 or (horizon is not None and found != {horizon}):

@@ -23,6 +23,7 @@ import torch
 
 from modrobot.cli import main
 from modrobot.errors import LearningError
+from modrobot.learning import ray_backend
 from modrobot.learning.checkpoint import load_checkpoint
 from modrobot.learning.collectors import LocalCollector
 from modrobot.learning.policy import Hierarchy
@@ -307,6 +308,26 @@ def test_a_worker_that_cannot_build_its_task_sets_says_where_and_why(ray_instanc
         r"ray worker 0 \(environments 0-0\) on \S+: /nonexistent/tasks.yaml: no such file",
         message,
     ), message
+    assert cpus_freed()
+
+
+def test_a_worker_that_dies_while_starting_says_why(
+    ray_instance: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A worker process that fails before it can report (modrobot missing on its node,
+    say) is one error ending with the cause, and the workers are released."""
+
+    class Unimportable(ray_backend.RolloutWorker):
+        def __init__(self, cfg: TrainConfig, env_ids: range) -> None:
+            raise ModuleNotFoundError("No module named 'modrobot'")
+
+    monkeypatch.setattr(ray_backend, "RolloutWorker", Unimportable)
+    with pytest.raises(LearningError) as info:
+        RayCollector(tiny_config(), workers=2)
+    assert str(info.value) == (
+        "ray worker 0 (environments 0-0): died while starting "
+        "(ModuleNotFoundError: No module named 'modrobot')"
+    )
     assert cpus_freed()
 
 
