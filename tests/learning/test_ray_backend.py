@@ -368,27 +368,20 @@ def test_cli_starts_and_stops_its_own_ray_instance(tmp_path: Path) -> None:
     assert load_checkpoint(tmp_path / "run" / "checkpoint.pt")["iteration"] == 6
 
 
-def test_cli_with_address_auto_and_no_cluster_is_a_clear_error(tmp_path: Path) -> None:
-    """`--address auto` where no cluster runs (none started by `ray start`) exits 2 in one
-    line, at once."""
-    code = (
-        "import sys; from modrobot.cli import main; "
-        f"sys.exit(main(['train', {str(EXAMPLES / 'mlsh_scara.yaml')!r}, '--out', "
-        f"{str(tmp_path / 'run')!r}, *{TINY!r}, '--backend', 'ray', '--address', 'auto']))"
-    )
-    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=120,
-    )
-    assert out.returncode == 2, out.stderr[-2000:]
-    assert re.fullmatch(
-        r"error: --address: could not start or join Ray at auto \(.*\)\n", out.stderr
+def test_ray_failing_to_start_or_join_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    """When Ray cannot start or join (`--address auto` with no Ray on the machine, say),
+    the error names the address and Ray's reason in one line."""
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+
+    def no_cluster(**kwargs: Any) -> None:
+        raise ConnectionError("Could not find any running Ray instance.\nPlease specify ...")
+
+    monkeypatch.setattr(ray, "init", no_cluster)
+    with pytest.raises(LearningError) as info:
+        ray_backend.connect("auto")
+    assert str(info.value) == (
+        "--address: could not start or join Ray at auto "
+        "(Could not find any running Ray instance. Please specify ...)"
     )
 
 
