@@ -146,7 +146,11 @@ class Trainer:
         if resume:
             self._restore()
         else:
-            (self.run_dir / "config.yaml").write_text(cfg.to_yaml(), encoding="utf-8")
+            import yaml
+
+            (self.run_dir / "config.yaml").write_text(
+                yaml.safe_dump(self._saved_config(), sort_keys=False), encoding="utf-8"
+            )
             self._csv_rows: list[dict[str, Any]] = []
             _write_csv(self.run_dir / "metrics.csv", [])
 
