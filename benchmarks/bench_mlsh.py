@@ -121,6 +121,50 @@ def aggregate(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
     return out
 
 
+SENSITIVITY = {
+    "servo gains and damping x0.8-1.2": {
+        "mass_scale": (1.0, 1.0),
+        "obs_noise": 0.0,
+        "action_latency": 0,
+    },
+    "link masses x0.8-1.2": {
+        "kp_scale": (1.0, 1.0),
+        "damping_scale": (1.0, 1.0),
+        "obs_noise": 0.0,
+        "action_latency": 0,
+    },
+    "observation noise 0.2 mm / 0.2 mrad": {
+        "kp_scale": (1.0, 1.0),
+        "damping_scale": (1.0, 1.0),
+        "mass_scale": (1.0, 1.0),
+        "action_latency": 0,
+    },
+    "one control step of latency": {
+        "kp_scale": (1.0, 1.0),
+        "damping_scale": (1.0, 1.0),
+        "mass_scale": (1.0, 1.0),
+        "obs_noise": 0.0,
+    },
+}
+
+
+def sensitivity(run: Path, episodes: int = 5) -> dict[str, dict[str, float]]:
+    """Mean final distance per task [mm] under each perturbation factor alone."""
+    from modrobot.learning.evaluate import evaluate
+    from modrobot.learning.perturb import Perturbation
+    from modrobot.learning.report import load_run
+    from modrobot.learning.taskset import TaskSet
+
+    cfg, policy, _ = load_run(run)
+    out = {}
+    for label, kwargs in SENSITIVITY.items():
+        ts = TaskSet.from_yaml(
+            cfg.tasks, env=dict(cfg.env), schedule="fixed", perturbation=Perturbation(**kwargs)
+        )
+        out[label] = evaluate(policy, ts, episodes=episodes, seed=777).per_task_mm()
+    return out
+
+
 def adapt_config(tasks: Path, seed: int, init_from: Path | None, budget: int) -> TrainConfig:
     base = TrainConfig.from_yaml(CONFIG).to_dict()
     base.update(
@@ -225,9 +269,14 @@ def main() -> int:
                     "budget": args.adapt_budget,
                 }
             )
-    write_markdown(args, table, info, adaptation)
+    log("sensitivity of the first seed's MLSH policy to each perturbation factor")
+    sens = sensitivity(first)
+    write_markdown(args, table, info, adaptation, sens)
     (args.out / "bench.json").write_text(
-        json.dumps({"table": table, "runs": info, "adaptation": adaptation}, indent=2) + "\n"
+        json.dumps(
+            {"table": table, "runs": info, "adaptation": adaptation, "sensitivity": sens}, indent=2
+        )
+        + "\n"
     )
     log(f"wrote {args.markdown}")
     return 0
@@ -251,6 +300,7 @@ def write_markdown(
     table: dict[str, Any],
     info: dict[str, list[dict[str, Any]]],
     adaptation: list[dict[str, Any]],
+    sens: dict[str, dict[str, float]] | None = None,
 ) -> None:
     seeds = " ".join(str(s) for s in args.seeds)
     lines = [
@@ -302,6 +352,19 @@ def write_markdown(
             f"{m['pert_mean']:.3f} ± {m['pert_std']:.3f} | "
             f"{p['pert_mean']:.3f} ± {p['pert_std']:.3f} |"
         )
+    if sens:
+        tasks = list(next(iter(sens.values())))
+        lines += [
+            "",
+            "Each factor alone (first seed's MLSH policy, 5 episodes per task), mean final "
+            "distance [mm]:",
+            "",
+            "| perturbation | " + " | ".join(tasks) + " |",
+            "| --- | " + " | ".join("---:" for _ in tasks) + " |",
+        ]
+        for label, per_task in sens.items():
+            cells = " | ".join(f"{per_task[t]:.3f}" for t in tasks)
+            lines.append(f"| {label} | {cells} |")
     lines += [
         "",
         "| run | env steps | wall-clock training | best evaluated worst task |",
