@@ -165,7 +165,9 @@ def sensitivity(run: Path, episodes: int = 5) -> dict[str, dict[str, float]]:
     return out
 
 
-def adapt_config(tasks: Path, seed: int, init_from: Path | None, budget: int) -> TrainConfig:
+def adapt_config(
+    tasks: Path, seed: int, init_from: Path | None, budget: int, freeze: bool = True
+) -> TrainConfig:
     base = TrainConfig.from_yaml(CONFIG).to_dict()
     base.update(
         tasks=str(tasks),
@@ -176,9 +178,9 @@ def adapt_config(tasks: Path, seed: int, init_from: Path | None, budget: int) ->
         eval_episodes=4,
         checkpoint_every=20,
     )
-    if init_from is not None:  # MLSH adaptation: fresh masters, frozen sub-policies
+    if init_from is not None:  # MLSH adaptation: fresh masters, sub-policies (not) frozen
         base.update(
-            init_from=str(init_from), freeze_subpolicies=True, warmup=0, joint_updates=100_000
+            init_from=str(init_from), freeze_subpolicies=freeze, warmup=0, joint_updates=100_000
         )
     else:  # flat PPO from scratch
         base.update(algorithm="ppo")
@@ -258,10 +260,20 @@ def main() -> int:
                 ),
                 args.out / f"scratch_{key}",
             )
+            tuned_rows = metrics_of(
+                train(
+                    adapt_config(tasks, 0, first, args.adapt_budget, freeze=False),
+                    args.out / f"finetune_{key}",
+                    THRESHOLD_MM,
+                ),
+                args.out / f"finetune_{key}",
+            )
             adaptation.append(
                 {
                     "label": label,
                     "tasks": str(tasks.relative_to(ROOT)),
+                    "tuned_steps": steps_to(tuned_rows, THRESHOLD_MM),
+                    "tuned_best": best_worst(tuned_rows),
                     "mlsh_steps": steps_to(mlsh_rows, THRESHOLD_MM),
                     "ppo_steps": steps_to(ppo_rows, THRESHOLD_MM),
                     "mlsh_best": best_worst(mlsh_rows),
@@ -401,13 +413,15 @@ def write_markdown(
             "",
             "From the first seed's MLSH run, with its sub-policies frozen, fresh masters learn "
             "unseen tasks (`freeze_subpolicies: true`, `init_from`); flat PPO learns the same "
-            "tasks from scratch. Environment steps until every task's mean final distance "
+            "tasks from scratch; a third variant starts from the trained sub-policies with "
+            "fresh masters and keeps training them (`freeze_subpolicies: false`). "
+            "Environment steps until every task's mean final distance "
             f"(4 evaluation episodes) is within {THRESHOLD_MM:g} mm (evaluated every 2 "
             "iterations, 3,200 steps):",
             "",
-            "| unseen tasks | task set | MLSH, fresh masters | flat PPO from scratch | "
-            "fewer steps |",
-            "| --- | --- | ---: | ---: | ---: |",
+            "| unseen tasks | task set | MLSH, frozen sub-policies | flat PPO from scratch | "
+            "fewer steps (frozen) | MLSH, sub-policies fine-tuned |",
+            "| --- | --- | ---: | ---: | ---: | ---: |",
         ]
         for a in adaptation:
             ratio = (
@@ -417,7 +431,8 @@ def write_markdown(
             )
             mlsh = _steps_text(a["mlsh_steps"], a["mlsh_best"], a["budget"])
             ppo = _steps_text(a["ppo_steps"], a["ppo_best"], a["budget"])
-            lines.append(f"| {a['label']} | `{a['tasks']}` | {mlsh} | {ppo} | {ratio} |")
+            tuned = _steps_text(a["tuned_steps"], a["tuned_best"], a["budget"])
+            lines.append(f"| {a['label']} | `{a['tasks']}` | {mlsh} | {ppo} | {ratio} | {tuned} |")
     lines += [
         "",
         "## How this differs from the paper's setup",
