@@ -173,3 +173,15 @@ def test_bad_settings_are_clear_errors(scara3: Assembly) -> None:
         ReachTask(scara3, config={"action_mode": "torque"})
     with pytest.raises(LearningError, match="target"):
         ReachTask(scara3, target=[1, 2])
+
+
+def test_targets_around_home_stay_near_home(scara4: Assembly) -> None:
+    """{random_around_home: r} draws targets from joint values within r of the home pose."""
+    env = ReachTask(scara4, target={"random_around_home": 0.1})
+    home_ee = scara4.kinematics().position(scara4.home)
+    for seed in range(5):
+        _, info = env.reset(seed=seed)
+        # 0.1 rad on 4 joints moves a 0.92 m arm by at most about 0.25 m
+        assert np.linalg.norm(info["target"] - home_ee) < 0.25
+    with pytest.raises(LearningError, match="random_around_home"):
+        ReachTask(scara4, target={"random_around_home": -1})
