@@ -200,6 +200,9 @@ def main() -> int:
         help="env steps allowed to reach 5 mm in each adaptation run",
     )
     parser.add_argument("--skip-adapt", action="store_true")
+    parser.add_argument(
+        "--skip-robust", action="store_true", help="skip the run trained under perturbations"
+    )
     parser.add_argument("--markdown", type=Path, default=ROOT / "docs" / "results.md")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -281,9 +284,24 @@ def main() -> int:
                     "budget": args.adapt_budget,
                 }
             )
+    robust = None
+    if not args.skip_robust:
+        cfg = TrainConfig.from_dict(
+            {
+                **base.to_dict(),
+                "seed": args.seeds[0],
+                "max_minutes": args.minutes,
+                "tasks": str(ROOT / "examples" / "tasks" / "scara_paper_robust.yaml"),
+            }
+        )
+        robust_run = args.out / f"robust_s{args.seeds[0]}"
+        robust = {
+            "summary": train(cfg, robust_run),
+            "results": evaluated(robust_run, args.episodes),
+        }
     log("sensitivity of the first seed's MLSH policy to each perturbation factor")
     sens = sensitivity(first)
-    write_markdown(args, table, info, adaptation, sens)
+    write_markdown(args, table, info, adaptation, sens, robust, results["mlsh"][0])
     (args.out / "bench.json").write_text(
         json.dumps(
             {"table": table, "runs": info, "adaptation": adaptation, "sensitivity": sens}, indent=2
@@ -313,6 +331,8 @@ def write_markdown(
     info: dict[str, list[dict[str, Any]]],
     adaptation: list[dict[str, Any]],
     sens: dict[str, dict[str, float]] | None = None,
+    robust: dict[str, Any] | None = None,
+    standard: dict[str, Any] | None = None,
 ) -> None:
     seeds = " ".join(str(s) for s in args.seeds)
     lines = [
@@ -377,6 +397,23 @@ def write_markdown(
         for label, per_task in sens.items():
             cells = " | ".join(f"{per_task[t]:.3f}" for t in tasks)
             lines.append(f"| {label} | {cells} |")
+    if robust is not None and standard is not None:
+        lines += [
+            "",
+            "Trained under the perturbations (domain randomization, "
+            "`examples/tasks/scara_paper_robust.yaml`, first seed, same budget), against the "
+            "first seed's standard MLSH run; mean final distance [mm]:",
+            "",
+            "| configuration | target | standard, nominal | standard, perturbed | "
+            "robust, nominal | robust, perturbed |",
+            "| --- | --- | ---: | ---: | ---: | ---: |",
+        ]
+        for s_row, r_row in zip(standard["tasks"], robust["results"]["tasks"], strict=True):
+            lines.append(
+                f"| {s_row['dof']} DoF SCARA | {s_row['task'].split('_')[1]} | "
+                f"{s_row['distance_mm_mean']:.3f} | {s_row['perturbed']['distance_mm_mean']:.3f} | "
+                f"{r_row['distance_mm_mean']:.3f} | {r_row['perturbed']['distance_mm_mean']:.3f} |"
+            )
     lines += [
         "",
         "| run | env steps | wall-clock training | best evaluated worst task |",
