@@ -132,3 +132,60 @@ def plot_subpolicies(result: EvalResult, path: Path, episodes: int = 6) -> None:
     axes[-1, 0].set_xlabel("control step")
     axes[0, 0].set_title("sub-policy chosen by the master (colour = index), per episode")
     _save(fig, path)
+
+
+def plot_seed_curves(
+    groups: Mapping[str, Sequence[Sequence[Mapping[str, Any]]]],
+    path: Path,
+    title: str = "Learning curves",
+    reference: tuple[float, float] | None = None,
+    reference_label: str = "reference",
+) -> None:
+    """Worst-task final distance [mm, log scale] against env steps: for each group (an
+    algorithm), the median over its runs (seeds) and the band between best and worst.
+
+    Args:
+        groups: Metrics rows of each run, by group label.
+        path: PNG to write.
+        reference: A band of published results to draw, (low, high) [mm].
+    """
+    fig, ax = _figure(figsize=(7.5, 4.2))
+    if reference is not None:
+        ax.axhspan(*reference, color="grey", alpha=0.15, lw=0)
+        ax.text(
+            0.99,
+            reference[1],
+            reference_label,
+            transform=ax.get_yaxis_transform(),
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="dimgrey",
+        )
+    for i, (label, runs) in enumerate(groups.items()):
+        curves = []
+        for rows in runs:
+            pts = [(_float(r["env_steps"]), _float(r["eval_worst_mm"])) for r in rows]
+            curves.append(np.array([p for p in pts if np.isfinite(p[1])]))
+        grid = np.linspace(max(c[0, 0] for c in curves), min(c[-1, 0] for c in curves), 200)
+        logs = np.stack([np.interp(grid, c[:, 0], np.log(c[:, 1])) for c in curves])
+        color = COLORS[i % len(COLORS)]
+        ax.plot(
+            grid,
+            np.exp(np.median(logs, 0)),
+            color=color,
+            lw=1.8,
+            label=f"{label} (median of {len(runs)})",
+        )
+        ax.fill_between(
+            grid, np.exp(logs.min(0)), np.exp(logs.max(0)), color=color, alpha=0.2, lw=0
+        )
+    ax.set_yscale("log")
+    for level in (1.0, 5.0):
+        ax.axhline(level, color="grey", lw=0.8, ls=":")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("worst task's final distance [mm]")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
