@@ -3,7 +3,9 @@
 Each module's xacro file is parsed once per process (its includes resolved, its macros
 collected). An instance is expanded by evaluating one macro-call element, built through the
 DOM API, whose attributes are the parameter values formatted by
-:meth:`Parameter.to_xacro`; nothing from a spec is ever pasted into xacro text.
+:meth:`Parameter.to_xacro`; nothing from a spec is ever pasted into xacro text. Two
+shortcuts make this faster than xacro alone, with the same result: macro bodies are copied
+by a lean deep copy, and text without ``$`` is not lexed.
 
 Expansions are cached by a key hashing the module's files (the xacro file, its includes and
 the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
@@ -12,6 +14,7 @@ the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -20,6 +23,7 @@ import shutil
 import tempfile
 import threading
 import xml.dom.minidom
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -132,7 +136,7 @@ class Expander:
         if lib is not None:
             return lib
         path = module.xacro_path
-        with _LOCK:
+        with _xacro():
             try:
                 xacro.init_stacks(str(path))
                 xacro.substitution_args_context["arg"] = dict(XACRO_ARGS)
@@ -145,8 +149,11 @@ class Expander:
             finally:
                 xacro.substitution_args_context["arg"] = {}
         for macro in macros.values():
-            if getattr(macro, "body", None) is not None:
-                _strip_blank(macro.body)
+            body = getattr(macro, "body", None)
+            if body is not None:
+                _strip_blank(body)
+                if type(body) is xml.dom.minidom.Element:
+                    body.__class__ = _Template
         if module.macro not in macros:
             raise CatalogError(
                 str(path), f"defines no macro named {module.macro!r} (found: {sorted(macros)})"
@@ -173,7 +180,7 @@ class Expander:
         for name, value in args.items():
             call.setAttribute(name, value)
         root.appendChild(call)
-        with _LOCK:
+        with _xacro():
             try:
                 xacro.init_stacks(str(module.xacro_path))
                 xacro.eval_all(root, library.macros, library.symbols)
@@ -225,15 +232,97 @@ def _strip_blank(node: Any) -> None:
             _strip_blank(child)
 
 
-def _to_etree(node: xml.dom.minidom.Element) -> Any:
+def _to_etree(node: Any, parent: Any = None) -> Any:
     """The lxml copy of an expanded DOM element (comments and blank text dropped)."""
-    out = ET.Element(node.tagName, dict(node.attributes.items()))
+    attrs = {name: a.value for name, a in node._attrs.items()} if node._attrs else {}
+    out = (
+        ET.Element(node.tagName, attrs)
+        if parent is None
+        else ET.SubElement(parent, node.tagName, attrs)
+    )
+    text = ""
     for child in node.childNodes:
-        if child.nodeType == child.ELEMENT_NODE:
-            out.append(_to_etree(child))
-        elif child.nodeType == child.TEXT_NODE and child.data.strip():
-            out.text = (out.text or "") + child.data
+        if child.nodeType == ELEMENT_NODE:
+            _to_etree(child, out)
+        elif child.nodeType == TEXT_NODE and child.data.strip():
+            text += child.data
+    if text:
+        out.text = text
     return out
+
+
+# Two shortcuts through xacro's slowest paths, with results identical to xacro's own (a
+# test expands every catalog module both ways and compares): a macro body is copied at
+# every call, and minidom's generic ``cloneNode`` costs as much as the rest of the
+# expansion; and ``eval_text`` lexes every attribute, also those without a ``$``.
+ELEMENT_NODE = xml.dom.Node.ELEMENT_NODE
+TEXT_NODE = xml.dom.Node.TEXT_NODE
+_plain_eval_text = xacro.eval_text
+
+
+def _eval_text(text: Any, symbols: Any) -> Any:
+    """``xacro.eval_text``, returning text without ``$`` (no expression, no substitution
+    argument, no escape) as it is, as xacro's lexer does, without lexing it."""
+    if isinstance(text, str) and "$" not in text:
+        return text
+    return _plain_eval_text(text, symbols)
+
+
+@contextlib.contextmanager
+def _xacro() -> Iterator[None]:
+    """Exclusive use of xacro (which keeps its state in module globals), with the
+    :func:`_eval_text` shortcut in place."""
+    with _LOCK:
+        xacro.eval_text = _eval_text
+        try:
+            yield
+        finally:
+            xacro.eval_text = _plain_eval_text
+
+
+def _clone(node: Any, doc: Any) -> Any:
+    """A deep copy of a DOM element, as ``cloneNode(deep=True)`` makes it (attributes with
+    their namespaces, text), built without minidom's per-attribute bookkeeping."""
+    Attr, Element = xml.dom.minidom.Attr, xml.dom.minidom.Element
+    out: Any = Element(node.tagName, node.namespaceURI, node.prefix)
+    out.ownerDocument = doc
+    if node._attrs:
+        attrs, attrs_ns = {}, {}
+        for name, a in node._attrs.items():
+            b: Any = Attr(name, a.namespaceURI, a.localName, a.prefix)
+            b.ownerDocument = doc
+            b._value = b.childNodes[0].data = a._value
+            b.ownerElement = out
+            attrs[name] = b
+            attrs_ns[(b.namespaceURI, b.localName)] = b
+        out._attrs, out._attrsNS = attrs, attrs_ns
+    previous = None
+    for child in node.childNodes:
+        if child.nodeType == ELEMENT_NODE:
+            copy = _clone(child, doc)
+        elif child.nodeType == TEXT_NODE:
+            copy = xml.dom.minidom.Text()
+            copy.data = child.data
+            copy.ownerDocument = doc
+        else:
+            copy = child.cloneNode(True)
+        copy.parentNode = out
+        copy.previousSibling = previous
+        copy.nextSibling = None
+        if previous is not None:
+            previous.nextSibling = copy
+        out.childNodes.append(copy)
+        previous = copy
+    return out
+
+
+class _Template(xml.dom.minidom.Element):
+    """A macro body: an element whose deep copies are made by :func:`_clone`."""
+
+    __slots__ = ()
+
+    def cloneNode(self, deep: bool) -> Any:  # noqa: N802 (minidom API)
+        return _clone(self, self.ownerDocument) if deep else super().cloneNode(deep)
 
 
 def _read_disk(key: str) -> str | None:

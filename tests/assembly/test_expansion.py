@@ -187,3 +187,62 @@ def test_parameter_declarations_format_every_type() -> None:
     assert Parameter("b", "bool", False).to_xacro(True) == "true"
     assert Parameter("n", "int", 1).to_xacro(3) == "3"
     assert os.sep not in Parameter("c", "choice", "a", choices=("a",)).to_xacro("a")
+
+
+def _canonical(root: object) -> bytes:
+    """An element as canonical XML, without comments and blank text."""
+    from lxml import etree
+
+    tree = etree.fromstring(etree.tostring(root))
+    for comment in tree.xpath("//comment()"):
+        comment.getparent().remove(comment)
+    for element in tree.iter():
+        if element.text is not None and not element.text.strip():
+            element.text = None
+        element.tail = None
+    return etree.tostring(tree, method="c14n")
+
+
+@pytest.mark.parametrize("name", Catalog.default().names())
+def test_expansion_equals_plain_xacro(name: str) -> None:
+    """The expander's shortcuts (macro bodies copied by its own clone, text without ``$``
+    not lexed) give what xacro itself gives: every catalog module, at its defaults and at
+    other values of every parameter, against xacro's ``process_doc`` of a document that
+    includes the module and calls its macro."""
+    import xml.dom.minidom
+
+    import xacro
+    from lxml import etree
+
+    from modrobot.assembly.expansion import XACRO_ARGS, XACRO_NS
+
+    module = Catalog.default().get(name)
+    defaults = {p.name: p.to_xacro(p.coerce(p.default, "test")) for p in module.parameters}
+    variants = [defaults]
+    for p in module.parameters:
+        if p.type == "float" and p.range is not None:
+            low, high = p.range
+            value = p.coerce(low + 0.37 * (high - low), "test")
+            variants.append({**defaults, p.name: p.to_xacro(value)})
+    exp = Expander(use_cache=False)
+    for args in variants:
+        ours = exp._expand(module, exp._library(module), args)
+        doc = xml.dom.minidom.Document()
+        robot = doc.createElement("robot")
+        robot.setAttribute("xmlns:xacro", XACRO_NS)
+        doc.appendChild(robot)
+        include = doc.createElement("xacro:include")
+        include.setAttribute("filename", str(module.xacro_path))
+        robot.appendChild(include)
+        call = doc.createElement(f"xacro:{module.macro}")
+        for key, value in args.items():
+            call.setAttribute(key, value)
+        robot.appendChild(call)
+        xacro.init_stacks(str(module.xacro_path))
+        try:
+            xacro.process_doc(doc, mappings=dict(XACRO_ARGS))
+        finally:
+            xacro.substitution_args_context["arg"] = {}
+        plain = etree.fromstring(doc.documentElement.toxml().encode())
+        plain.attrib.pop("{http://www.w3.org/2000/xmlns/}xacro", None)
+        assert _canonical(ours) == _canonical(plain), args
