@@ -33,7 +33,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine
 
-from modrobot.learning.plots import plot_learning_curves
+from modrobot.learning.plots import plot_seed_curves
 from modrobot.learning.report import evaluate_run
 from modrobot.learning.train_config import TrainConfig
 from modrobot.learning.trainer import Trainer
@@ -50,6 +50,9 @@ THRESHOLD_MM = 5.0
 
 def log(text: str) -> None:
     print(time.strftime("%H:%M:%S"), text, flush=True)
+
+
+PAPER_SIM_MM = (33.69, 60.07)  # the paper's final errors in simulation, min and max
 
 
 def train(cfg: TrainConfig, run: Path, stop_at_mm: float | None = None) -> dict[str, Any]:
@@ -228,15 +231,12 @@ def main() -> int:
 
     img = args.markdown.parent / "img"
     img.mkdir(exist_ok=True)
-    curves = {
-        f"{alg} seed {s}": metrics(r)
-        for alg, rs in runs.items()
-        for s, r in zip(args.seeds, rs, strict=True)
-    }
-    plot_learning_curves(
-        curves,
+    plot_seed_curves(
+        {"MLSH": [metrics(r) for r in runs["mlsh"]], "flat PPO": [metrics(r) for r in runs["ppo"]]},
         img / "learning_curves.png",
         title="MLSH and flat PPO on the paper's four SCARA tasks",
+        reference=PAPER_SIM_MM,
+        reference_label="paper, simulation",
     )
     first = runs["mlsh"][0]
     for name in ("trajectories.png", "subpolicies.png"):
@@ -414,6 +414,17 @@ def write_markdown(
                 f"{s_row['distance_mm_mean']:.3f} | {s_row['perturbed']['distance_mm_mean']:.3f} | "
                 f"{r_row['distance_mm_mean']:.3f} | {r_row['perturbed']['distance_mm_mean']:.3f} |"
             )
+        r_pert = max(r["perturbed"]["distance_mm_mean"] for r in robust["results"]["tasks"])
+        r_nom = max(r["distance_mm_mean"] for r in robust["results"]["tasks"])
+        s_pert = min(r["perturbed"]["distance_mm_mean"] for r in standard["tasks"])
+        lines += [
+            "",
+            f"Training under the perturbations closes the gap: on perturbed robots the robust "
+            f"policy ends within {r_pert:.2f} mm of every target, where the standard policy "
+            f"misses by {s_pert:.0f} mm or more. It pays on the nominal robot (up to "
+            f"{r_nom:.2f} mm): it has learned to act through a step of latency and noise "
+            "that the nominal robot does not have.",
+        ]
     lines += [
         "",
         "| run | env steps | wall-clock training | best evaluated worst task |",
@@ -470,6 +481,17 @@ def write_markdown(
             ppo = _steps_text(a["ppo_steps"], a["ppo_best"], a["budget"])
             tuned = _steps_text(a["tuned_steps"], a["tuned_best"], a["budget"])
             lines.append(f"| {a['label']} | `{a['tasks']}` | {mlsh} | {ppo} | {ratio} | {tuned} |")
+        lines += [
+            "",
+            "Frozen sub-policies carry over to new targets on the configurations they were "
+            "trained on. They do not carry over to robots with more joints: trained on 3 and "
+            "4 DoF arms, they never drove joint slots 5 and 6, so their input weights and "
+            "observation statistics for those slots are untrained and a master that can only "
+            "choose among them cannot make up for it. Fine-tuning the sub-policies fixes the "
+            "5 DoF SCARA (faster than PPO from scratch); the held-out family robots, with "
+            "other link lengths and axes, are not learned to 5 mm by any of the three within "
+            "the budget.",
+        ]
     lines += [
         "",
         "## How this differs from the paper's setup",
