@@ -58,15 +58,7 @@ def plot_learning_curves(
         color = COLORS[i % len(COLORS)]
         ax.plot(steps[ok], worst[ok], color=color, lw=1.8, label=f"{label}: worst task")
         ax.plot(steps[ok], mean[ok], color=color, lw=1.0, ls="--", label=f"{label}: mean")
-    ax.set_yscale("log")
-    ax.axhline(1.0, color="grey", lw=0.8, ls=":")
-    ax.axhline(5.0, color="grey", lw=0.8, ls=":")
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("final distance to target [mm]")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    _save(fig, path)
+    _finish_distance_plot(fig, ax, path, title, "final distance to target [mm]")
 
 
 def plot_trajectories(
@@ -180,11 +172,17 @@ def plot_seed_curves(
         ax.fill_between(
             grid, np.exp(logs.min(0)), np.exp(logs.max(0)), color=color, alpha=0.2, lw=0
         )
+    _finish_distance_plot(fig, ax, path, title, "worst task's final distance [mm]")
+
+
+def _finish_distance_plot(fig: Any, ax: Any, path: Path, title: str, ylabel: str) -> None:
+    """Log-scale distance axis with the 1 mm and 5 mm levels, against env steps; saved."""
     ax.set_yscale("log")
     for level in (1.0, 5.0):
         ax.axhline(level, color="grey", lw=0.8, ls=":")
+    ax.xaxis.set_major_formatter(lambda v, _pos: f"{v:,.0f}")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("worst task's final distance [mm]")
+    ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
