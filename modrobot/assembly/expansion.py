@@ -3,9 +3,10 @@
 Each module's xacro file is parsed once per process (its includes resolved, its macros
 collected). An instance is expanded by evaluating one macro-call element, built through the
 DOM API, whose attributes are the parameter values formatted by
-:meth:`Parameter.to_xacro`; nothing from a spec is ever pasted into xacro text. Two
-shortcuts make this faster than xacro alone, with the same result: macro bodies are copied
-by a lean deep copy, and text without ``$`` is not lexed.
+:meth:`Parameter.to_xacro`; nothing from a spec is ever pasted into xacro text. Three
+shortcuts make this faster than xacro alone, with the same result: the constant parts of
+macro bodies are set aside once, the rest is copied by a lean deep copy, and text without
+``$`` is not lexed.
 
 Expansions are cached by a key hashing the module's files (the xacro file, its includes and
 the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
@@ -15,6 +16,7 @@ the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
 from __future__ import annotations
 
 import contextlib
+import copy
 import hashlib
 import json
 import os
@@ -23,7 +25,7 @@ import shutil
 import tempfile
 import threading
 import xml.dom.minidom
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -77,6 +79,8 @@ def clear_cache() -> int:
 class _Library:
     macros: Any
     symbols: Any
+    constants: list[Any]
+    """lxml copies of the macro bodies' constant parts, by :data:`_CONSTANT` index."""
 
 
 class Expander:
@@ -148,10 +152,12 @@ class Expander:
                 raise XacroError(module.name, str(path), _describe(e)) from None
             finally:
                 xacro.substitution_args_context["arg"] = {}
+        constants: list[Any] = []
         for macro in macros.values():
             body = getattr(macro, "body", None)
             if body is not None:
                 _strip_blank(body)
+                _fold_constants(body, constants)
                 if type(body) is xml.dom.minidom.Element:
                     body.__class__ = _Template
         if module.macro not in macros:
@@ -166,7 +172,7 @@ class Expander:
                 f"macro {module.macro!r} takes parameters {sorted(declared)}, but module.yaml "
                 f"declares {sorted(expected)}",
             )
-        lib = _Library(macros, symbols)
+        lib = _Library(macros, symbols, constants)
         self._libraries[module.content_hash] = lib
         return lib
 
@@ -186,7 +192,7 @@ class Expander:
                 xacro.eval_all(root, library.macros, library.symbols)
             except Exception as e:
                 raise XacroError(module.name, str(module.xacro_path), _describe(e)) from None
-        return _to_etree(root)
+        return _to_etree(root, None, library.constants)
 
 
 def xacro_params(macro: Any) -> list[str]:
@@ -232,18 +238,21 @@ def _strip_blank(node: Any) -> None:
             _strip_blank(child)
 
 
-def _to_etree(node: Any, parent: Any = None) -> Any:
-    """The lxml copy of an expanded DOM element (comments and blank text dropped)."""
+def _to_etree(node: Any, parent: Any = None, constants: Sequence[Any] = ()) -> Any:
+    """The lxml copy of an expanded DOM element (comments and blank text dropped), with
+    copies of the ``constants`` where their placeholders stand."""
     attrs = {name: a.value for name, a in node._attrs.items()} if node._attrs else {}
-    out = (
-        ET.Element(node.tagName, attrs)
-        if parent is None
-        else ET.SubElement(parent, node.tagName, attrs)
-    )
+    if parent is None:
+        out = ET.Element(node.tagName, attrs)
+    else:
+        out = ET.SubElement(parent, node.tagName, attrs)
     text = ""
     for child in node.childNodes:
         if child.nodeType == ELEMENT_NODE:
-            _to_etree(child, out)
+            if child.tagName == _CONSTANT:
+                out.append(copy.deepcopy(constants[int(child.getAttribute("index"))]))
+            else:
+                _to_etree(child, out, constants)
         elif child.nodeType == TEXT_NODE and child.data.strip():
             text += child.data
     if text:
@@ -251,10 +260,44 @@ def _to_etree(node: Any, parent: Any = None) -> Any:
     return out
 
 
-# Two shortcuts through xacro's slowest paths, with results identical to xacro's own (a
-# test expands every catalog module both ways and compares): a macro body is copied at
-# every call, and minidom's generic ``cloneNode`` costs as much as the rest of the
-# expansion; and ``eval_text`` lexes every attribute, also those without a ``$``.
+def _fold_constants(node: Any, constants: list[Any]) -> None:
+    """Replace each largest constant element below ``node`` (no ``$`` in its attributes or
+    text, no xacro element or attribute in it: xacro would only copy it) by a placeholder,
+    and keep its lxml copy in ``constants``."""
+    for child in list(node.childNodes):
+        if child.nodeType != ELEMENT_NODE:
+            continue
+        if _is_constant(child):
+            placeholder = child.ownerDocument.createElement(_CONSTANT)
+            placeholder.setAttribute("index", str(len(constants)))
+            constants.append(_to_etree(child))
+            node.replaceChild(placeholder, child)
+        else:
+            _fold_constants(child, constants)
+
+
+def _is_constant(node: Any) -> bool:
+    if node.tagName.startswith("xacro:") or node.tagName == _CONSTANT:
+        return False
+    for name, attr in (node._attrs or {}).items():
+        if name.startswith(("xacro:", "xmlns")) or "$" in attr.value:
+            return False
+    for child in node.childNodes:
+        if child.nodeType == ELEMENT_NODE:
+            if not _is_constant(child):
+                return False
+        elif child.nodeType != TEXT_NODE or "$" in child.data:
+            return False
+    return True
+
+
+# Three shortcuts through xacro's slowest paths, with results identical to xacro's own (a
+# test expands every catalog module both ways and compares): the constant parts of macro
+# bodies are set aside as lxml elements (xacro would copy and re-read them at every call);
+# minidom's generic ``cloneNode``, which copies the rest of a body at every call, costs as
+# much as the rest of the expansion; and ``eval_text`` lexes every attribute, also those
+# without a ``$``.
+_CONSTANT = "modrobot-constant"
 ELEMENT_NODE = xml.dom.Node.ELEMENT_NODE
 TEXT_NODE = xml.dom.Node.TEXT_NODE
 _plain_eval_text = xacro.eval_text
