@@ -15,17 +15,13 @@ the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
 
 from __future__ import annotations
 
-import contextlib
-import copy
 import hashlib
 import json
 import os
 import re
 import shutil
 import tempfile
-import threading
 import xml.dom.minidom
-from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,6 +33,7 @@ from ..errors import CatalogError, XacroError
 from ..modules.catalog import builtin_catalog_path
 from ..modules.module_info import ModuleInfo
 from .fragment import Fragment, make_fragment
+from .xacro_shortcuts import exclusive_xacro, prepare_macros, to_etree
 
 XACRO_NS = "http://www.ros.org/wiki/xacro"
 FORMAT_VERSION = "1"
@@ -47,7 +44,6 @@ XACRO_ARGS = {"modrobot_shared": str(SHARED_DIR)}
 """xacro arguments every module may use: ``$(arg modrobot_shared)`` is the folder of the
 shared macros (``primitives.xacro``: solid boxes, cylinders, rods and spheres)."""
 
-_LOCK = threading.RLock()  # xacro keeps its state in module globals
 _INCLUDE = re.compile(rb"""<xacro:include\s[^>]*filename\s*=\s*["']([^"']+)["']""")
 
 
@@ -140,7 +136,8 @@ class Expander:
         if lib is not None:
             return lib
         path = module.xacro_path
-        with _xacro():
+        constants: list[Any] = []
+        with exclusive_xacro(constants):
             try:
                 xacro.init_stacks(str(path))
                 xacro.substitution_args_context["arg"] = dict(XACRO_ARGS)
@@ -152,14 +149,7 @@ class Expander:
                 raise XacroError(module.name, str(path), _describe(e)) from None
             finally:
                 xacro.substitution_args_context["arg"] = {}
-        constants: list[Any] = []
-        for macro in macros.values():
-            body = getattr(macro, "body", None)
-            if body is not None:
-                _strip_blank(body)
-                _fold_constants(body, constants)
-                if type(body) is xml.dom.minidom.Element:
-                    body.__class__ = _Template
+        prepare_macros(macros.values(), constants)
         if module.macro not in macros:
             raise CatalogError(
                 str(path), f"defines no macro named {module.macro!r} (found: {sorted(macros)})"
@@ -186,13 +176,13 @@ class Expander:
         for name, value in args.items():
             call.setAttribute(name, value)
         root.appendChild(call)
-        with _xacro():
+        with exclusive_xacro():
             try:
                 xacro.init_stacks(str(module.xacro_path))
                 xacro.eval_all(root, library.macros, library.symbols)
             except Exception as e:
                 raise XacroError(module.name, str(module.xacro_path), _describe(e)) from None
-        return _to_etree(root, None, library.constants)
+        return to_etree(root, None, library.constants)
 
 
 def xacro_params(macro: Any) -> list[str]:
@@ -225,147 +215,6 @@ def _includes(path: Path, seen: set[Path]) -> list[Path]:
         out.append(target)
         out.extend(_includes(target, seen))
     return out
-
-
-def _strip_blank(node: Any) -> None:
-    """Drop comments and whitespace-only text below ``node`` (halves xacro's work)."""
-    for child in list(node.childNodes):
-        if child.nodeType == child.COMMENT_NODE or (
-            child.nodeType == child.TEXT_NODE and not child.data.strip()
-        ):
-            node.removeChild(child)
-        elif child.nodeType == child.ELEMENT_NODE:
-            _strip_blank(child)
-
-
-def _to_etree(node: Any, parent: Any = None, constants: Sequence[Any] = ()) -> Any:
-    """The lxml copy of an expanded DOM element (comments and blank text dropped), with
-    copies of the ``constants`` where their placeholders stand."""
-    attrs = {name: a.value for name, a in node._attrs.items()} if node._attrs else {}
-    if parent is None:
-        out = ET.Element(node.tagName, attrs)
-    else:
-        out = ET.SubElement(parent, node.tagName, attrs)
-    text = ""
-    for child in node.childNodes:
-        if child.nodeType == ELEMENT_NODE:
-            if child.tagName == _CONSTANT:
-                out.append(copy.deepcopy(constants[int(child.getAttribute("index"))]))
-            else:
-                _to_etree(child, out, constants)
-        elif child.nodeType == TEXT_NODE and child.data.strip():
-            text += child.data
-    if text:
-        out.text = text
-    return out
-
-
-def _fold_constants(node: Any, constants: list[Any]) -> None:
-    """Replace each largest constant element below ``node`` (no ``$`` in its attributes or
-    text, no xacro element or attribute in it: xacro would only copy it) by a placeholder,
-    and keep its lxml copy in ``constants``."""
-    for child in list(node.childNodes):
-        if child.nodeType != ELEMENT_NODE:
-            continue
-        if _is_constant(child):
-            placeholder = child.ownerDocument.createElement(_CONSTANT)
-            placeholder.setAttribute("index", str(len(constants)))
-            constants.append(_to_etree(child))
-            node.replaceChild(placeholder, child)
-        else:
-            _fold_constants(child, constants)
-
-
-def _is_constant(node: Any) -> bool:
-    if node.tagName.startswith("xacro:") or node.tagName == _CONSTANT:
-        return False
-    for name, attr in (node._attrs or {}).items():
-        if name.startswith(("xacro:", "xmlns")) or "$" in attr.value:
-            return False
-    for child in node.childNodes:
-        if child.nodeType == ELEMENT_NODE:
-            if not _is_constant(child):
-                return False
-        elif child.nodeType != TEXT_NODE or "$" in child.data:
-            return False
-    return True
-
-
-# Three shortcuts through xacro's slowest paths, with results identical to xacro's own (a
-# test expands every catalog module both ways and compares): the constant parts of macro
-# bodies are set aside as lxml elements (xacro would copy and re-read them at every call);
-# minidom's generic ``cloneNode``, which copies the rest of a body at every call, costs as
-# much as the rest of the expansion; and ``eval_text`` lexes every attribute, also those
-# without a ``$``.
-_CONSTANT = "modrobot-constant"
-ELEMENT_NODE = xml.dom.Node.ELEMENT_NODE
-TEXT_NODE = xml.dom.Node.TEXT_NODE
-_plain_eval_text = xacro.eval_text
-
-
-def _eval_text(text: Any, symbols: Any) -> Any:
-    """``xacro.eval_text``, returning text without ``$`` (no expression, no substitution
-    argument, no escape) as it is, as xacro's lexer does, without lexing it."""
-    if isinstance(text, str) and "$" not in text:
-        return text
-    return _plain_eval_text(text, symbols)
-
-
-@contextlib.contextmanager
-def _xacro() -> Iterator[None]:
-    """Exclusive use of xacro (which keeps its state in module globals), with the
-    :func:`_eval_text` shortcut in place."""
-    with _LOCK:
-        xacro.eval_text = _eval_text
-        try:
-            yield
-        finally:
-            xacro.eval_text = _plain_eval_text
-
-
-def _clone(node: Any, doc: Any) -> Any:
-    """A deep copy of a DOM element, as ``cloneNode(deep=True)`` makes it (attributes with
-    their namespaces, text), built without minidom's per-attribute bookkeeping."""
-    Attr, Element = xml.dom.minidom.Attr, xml.dom.minidom.Element
-    out: Any = Element(node.tagName, node.namespaceURI, node.prefix)
-    out.ownerDocument = doc
-    if node._attrs:
-        attrs, attrs_ns = {}, {}
-        for name, a in node._attrs.items():
-            b: Any = Attr(name, a.namespaceURI, a.localName, a.prefix)
-            b.ownerDocument = doc
-            b._value = b.childNodes[0].data = a._value
-            b.ownerElement = out
-            attrs[name] = b
-            attrs_ns[(b.namespaceURI, b.localName)] = b
-        out._attrs, out._attrsNS = attrs, attrs_ns
-    previous = None
-    for child in node.childNodes:
-        if child.nodeType == ELEMENT_NODE:
-            copy = _clone(child, doc)
-        elif child.nodeType == TEXT_NODE:
-            copy = xml.dom.minidom.Text()
-            copy.data = child.data
-            copy.ownerDocument = doc
-        else:
-            copy = child.cloneNode(True)
-        copy.parentNode = out
-        copy.previousSibling = previous
-        copy.nextSibling = None
-        if previous is not None:
-            previous.nextSibling = copy
-        out.childNodes.append(copy)
-        previous = copy
-    return out
-
-
-class _Template(xml.dom.minidom.Element):
-    """A macro body: an element whose deep copies are made by :func:`_clone`."""
-
-    __slots__ = ()
-
-    def cloneNode(self, deep: bool) -> Any:  # noqa: N802 (minidom API)
-        return _clone(self, self.ownerDocument) if deep else super().cloneNode(deep)
 
 
 def _read_disk(key: str) -> str | None:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from modrobot import Assembly, Catalog
 from modrobot.assembly.expansion import Expander, cache_dir, clear_cache
 from modrobot.errors import ParameterError, SpecError, XacroError
+from modrobot.modules.catalog import builtin_catalog_path
 from modrobot.modules.parameters import Parameter
 
 LABEL_MODULE = """name: labelled
@@ -199,16 +201,14 @@ def _canonical(root: object) -> bytes:
     for element in tree.iter():
         if element.text is not None and not element.text.strip():
             element.text = None
-        element.tail = None
+        if element.tail is not None and not element.tail.strip():
+            element.tail = None
     return etree.tostring(tree, method="c14n")
 
 
-@pytest.mark.parametrize("name", Catalog.default().names())
-def test_expansion_equals_plain_xacro(name: str) -> None:
-    """The expander's shortcuts (macro bodies copied by its own clone, text without ``$``
-    not lexed) give what xacro itself gives: every catalog module, at its defaults and at
-    other values of every parameter, against xacro's ``process_doc`` of a document that
-    includes the module and calls its macro."""
+def _plain_xacro(module: Any, args: dict[str, str]) -> Any:
+    """xacro's own ``process_doc`` of a document that includes the module and calls its
+    macro with ``args``, as lxml."""
     import xml.dom.minidom
 
     import xacro
@@ -216,33 +216,174 @@ def test_expansion_equals_plain_xacro(name: str) -> None:
 
     from modrobot.assembly.expansion import XACRO_ARGS, XACRO_NS
 
-    module = Catalog.default().get(name)
+    doc = xml.dom.minidom.Document()
+    robot = doc.createElement("robot")
+    robot.setAttribute("xmlns:xacro", XACRO_NS)
+    doc.appendChild(robot)
+    include = doc.createElement("xacro:include")
+    include.setAttribute("filename", str(module.xacro_path))
+    robot.appendChild(include)
+    call = doc.createElement(f"xacro:{module.macro}")
+    for key, value in args.items():
+        call.setAttribute(key, value)
+    robot.appendChild(call)
+    xacro.init_stacks(str(module.xacro_path))
+    try:
+        xacro.process_doc(doc, mappings=dict(XACRO_ARGS))
+    finally:
+        xacro.substitution_args_context["arg"] = {}
+    plain = etree.fromstring(doc.documentElement.toxml().encode())
+    plain.attrib.pop("{http://www.w3.org/2000/xmlns/}xacro", None)
+    return plain
+
+
+def _assert_expands_as_plain_xacro(module: Any) -> None:
+    """Every shortcut of the expander (the xacro file read by lxml, constant parts set
+    aside, bodies copied by its own clone, text without ``$`` not lexed) gives what xacro
+    itself gives: at the module's defaults and at other values of every parameter."""
     defaults = {p.name: p.to_xacro(p.coerce(p.default, "test")) for p in module.parameters}
     variants = [defaults]
     for p in module.parameters:
-        if p.type == "float" and p.range is not None:
-            low, high = p.range
-            value = p.coerce(low + 0.37 * (high - low), "test")
-            variants.append({**defaults, p.name: p.to_xacro(value)})
+        if p.range is None:
+            continue
+        low, high = p.range
+        if p.type == "float":
+            variants.append({**defaults, p.name: p.to_xacro(low + 0.37 * (high - low))})
+        elif p.type == "int":
+            variants += [{**defaults, p.name: p.to_xacro(int(v))} for v in (low, high)]
     exp = Expander(use_cache=False)
     for args in variants:
         ours = exp._expand(module, exp._library(module), args)
-        doc = xml.dom.minidom.Document()
-        robot = doc.createElement("robot")
-        robot.setAttribute("xmlns:xacro", XACRO_NS)
-        doc.appendChild(robot)
-        include = doc.createElement("xacro:include")
-        include.setAttribute("filename", str(module.xacro_path))
-        robot.appendChild(include)
-        call = doc.createElement(f"xacro:{module.macro}")
-        for key, value in args.items():
-            call.setAttribute(key, value)
-        robot.appendChild(call)
-        xacro.init_stacks(str(module.xacro_path))
-        try:
-            xacro.process_doc(doc, mappings=dict(XACRO_ARGS))
-        finally:
-            xacro.substitution_args_context["arg"] = {}
-        plain = etree.fromstring(doc.documentElement.toxml().encode())
-        plain.attrib.pop("{http://www.w3.org/2000/xmlns/}xacro", None)
-        assert _canonical(ours) == _canonical(plain), args
+        assert _canonical(ours) == _canonical(_plain_xacro(module, args)), args
+
+
+@pytest.mark.parametrize("name", Catalog.default().names())
+def test_expansion_equals_plain_xacro(name: str) -> None:
+    """Every catalog module expands as plain xacro expands it."""
+    _assert_expands_as_plain_xacro(Catalog.default().get(name))
+
+
+TRICKY_MODULE = """name: tricky
+kind: link
+description: A module whose macro uses what xacro offers.
+connectors:
+  in: {role: input, link: tube, type: iso_flange, size: 63, gender: female}
+  out: {role: output, link: tip, type: iso_flange, size: 63, gender: male}
+parameters:
+  length: {type: float, default: 0.1, range: [0.01, 1.0], unit: m, description: Length.}
+  flag: {type: int, default: 1, range: [0, 1], description: Whether to add a collision.}
+"""
+TRICKY_XACRO = """<?xml version="1.0"?>
+<!-- before the root -->
+<robot xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:property name="w" value="0.02"/>
+  <xacro:property name="block"><origin xyz="0 0 0.5" rpy="0 0 0"/></xacro:property>
+  <xacro:macro name="solid" params="name *origin">
+    <visual name="${name}"><xacro:insert_block name="origin"/>
+      <geometry><box size="${w} ${w} ${w}"/></geometry></visual>
+  </xacro:macro>
+  <xacro:macro name="tricky" params="length flag">
+    <link name="tube">
+      <!-- a comment with ${length} in it -->
+      <inertial>
+        <mass value="0.1"/> <!-- a comment inside a constant part -->
+        <inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/>
+      </inertial>
+      <xacro:solid name="a"><origin xyz="0 0 ${length / 2}"/></xacro:solid>
+      <xacro:solid name="b"><origin xyz="0 0 0"/></xacro:solid>
+      <xacro:solid name="c"><xacro:insert_block name="block"/></xacro:solid>
+      <xacro:if value="${flag}">
+        <collision><geometry><sphere radius="0.01"/></geometry></collision>
+      </xacro:if>
+      <xacro:unless value="${flag}">
+        <collision><geometry><sphere radius="0.02"/></geometry></collision>
+      </xacro:unless>
+    </link>
+    <link name="tip"><visual><geometry><cylinder radius="0.01" length="0.02"/></geometry>
+      <material name="m"><color rgba="1 0 0 1"/> tail ${length}</material></visual>
+      <note><text>${length * 3}</text></note></link>
+    <joint name="tip_mount" type="fixed"><parent link="tube"/><child link="tip"/>
+      <origin xyz="0 0 ${length}"/></joint>
+    <xacro:element xacro:name="joint" name="extra" type="fixed">
+      <parent link="tip"/><child link="tip2"/></xacro:element>
+    <link name="tip2"><xacro:attribute name="note" value="twice ${length * 2}"/></link>
+  </xacro:macro>
+</robot>
+<!-- after the root -->
+"""
+
+
+def test_a_macro_using_what_xacro_offers_expands_as_plain_xacro(tmp_path: Path) -> None:
+    """Properties, blocks, conditionals, xacro:element and xacro:attribute, comments in
+    constant parts: the shortcuts change nothing."""
+    folder = tmp_path / "tricky"
+    folder.mkdir()
+    (folder / "module.yaml").write_text(TRICKY_MODULE)
+    (folder / "tricky.urdf.xacro").write_text(TRICKY_XACRO)
+    _assert_expands_as_plain_xacro(Catalog([tmp_path]).get("tricky"))
+
+
+def _dom_signature(node: Any) -> tuple[Any, ...]:
+    """Everything xacro may read from a DOM node, recursively."""
+    attrs: tuple[Any, ...] = ()
+    if node.nodeType == node.ELEMENT_NODE:
+        attrs = tuple(
+            (a.name, a.namespaceURI, a.localName, a.prefix, a.value, a.ownerElement is node)
+            for a in node.attributes.values()
+        )
+        attrs += tuple(sorted((str(k), v.name) for k, v in (node._attrsNS or {}).items()))
+    return (
+        node.nodeType,
+        node.nodeName,
+        getattr(node, "namespaceURI", None),
+        getattr(node, "prefix", None),
+        getattr(node, "localName", None),
+        getattr(node, "data", None),
+        attrs,
+        tuple(_dom_signature(c) for c in node.childNodes),
+    )
+
+
+EXOTIC_XML = {
+    "namespaces": """<?xml version="1.0"?>
+<!-- before the root -->
+<robot xmlns:xacro="http://www.ros.org/wiki/xacro" xmlns="urn:default" xml:lang="en">
+  <?pi some data?>
+  <xacro:macro name="m" params="a:=1">
+    <link name="l" xacro:attr="x">text &amp; more <b/> tail</link>
+  </xacro:macro>
+  <other:thing xmlns:other="urn:other" other:key="v"><inner/></other:thing>
+</robot>
+<!-- after the root -->
+""",
+    "cdata": "<robot><link><![CDATA[raw <text>]]></link></robot>",
+    "malformed": "<robot><link></robot>",
+    "doctype": '<!DOCTYPE robot [<!ENTITY e "value">]><robot name="&e;"/>',
+    "tricky": TRICKY_XACRO,
+}
+
+
+@pytest.mark.parametrize(
+    "source",
+    [*sorted(p.name for p in builtin_catalog_path().rglob("*.xacro")), *EXOTIC_XML],
+)
+def test_xacro_files_read_by_lxml_give_minidoms_document(source: str, tmp_path: Path) -> None:
+    """Without constants set aside, the lxml reading of a xacro file is the DOM minidom's
+    parser builds (every node, name, namespace and attribute), or is left to xacro's own
+    parser, which then fails as it would have."""
+    import xml.dom.minidom
+
+    from modrobot.assembly.xacro_shortcuts import _parse
+
+    if source in EXOTIC_XML:
+        path = tmp_path / f"{source}.xacro"
+        path.write_text(EXOTIC_XML[source])
+    else:
+        path = next(builtin_catalog_path().rglob(source))
+    try:
+        expected = _dom_signature(xml.dom.minidom.parse(str(path)))
+    except Exception as e:
+        with pytest.raises(type(e)):
+            _parse(None, str(path))
+        return
+    assert _dom_signature(_parse(None, str(path))) == expected
