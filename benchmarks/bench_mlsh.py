@@ -40,6 +40,7 @@ from modrobot.learning.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "examples" / "mlsh_scara.yaml"
+JOINT_CONFIG = ROOT / "examples" / "mlsh_scara_joint.yaml"
 ADAPT = {
     "new targets (H-right, O-left, S)": ROOT / "examples" / "adapt" / "logo_targets.yaml",
     "new configuration (5 DoF SCARA)": ROOT / "examples" / "adapt" / "scara_5dof_tasks.yaml",
@@ -169,9 +170,16 @@ def sensitivity(run: Path, episodes: int = 5) -> dict[str, dict[str, float]]:
 
 
 def adapt_config(
-    tasks: Path, seed: int, init_from: Path | None, budget: int, freeze: bool = True
+    tasks: Path,
+    seed: int,
+    init_from: Path | None,
+    budget: int,
+    freeze: bool = True,
+    config: Path = CONFIG,
 ) -> TrainConfig:
-    base = TrainConfig.from_yaml(CONFIG).to_dict()
+    """An adaptation run of ``config``'s settings on ``tasks``: MLSH from ``init_from``'s
+    sub-policies, or (``init_from=None``) flat PPO from scratch with a plain MLP."""
+    base = TrainConfig.from_yaml(config).to_dict()
     base.update(
         tasks=str(tasks),
         seed=seed,
@@ -186,7 +194,7 @@ def adapt_config(
             init_from=str(init_from), freeze_subpolicies=freeze, warmup=0, joint_updates=100_000
         )
     else:  # flat PPO from scratch
-        base.update(algorithm="ppo")
+        base.update(algorithm="ppo", sharing="residual")
     return TrainConfig.from_dict(base)
 
 
@@ -205,6 +213,9 @@ def main() -> int:
     parser.add_argument("--skip-adapt", action="store_true")
     parser.add_argument(
         "--skip-robust", action="store_true", help="skip the run trained under perturbations"
+    )
+    parser.add_argument(
+        "--skip-joint", action="store_true", help="skip the joint-by-joint sub-policies"
     )
     parser.add_argument("--markdown", type=Path, default=ROOT / "docs" / "results.md")
     args = parser.parse_args()
@@ -299,9 +310,10 @@ def main() -> int:
             "summary": train(cfg, robust_run),
             "results": evaluated(robust_run, args.episodes),
         }
+    joint = None if args.skip_joint else joint_experiment(args, adaptation)
     log("sensitivity of the first seed's MLSH policy to each perturbation factor")
     sens = sensitivity(first)
-    write_markdown(args, table, info, adaptation, sens, robust, results["mlsh"][0])
+    write_markdown(args, table, info, adaptation, sens, robust, results["mlsh"][0], joint)
     (args.out / "bench.json").write_text(
         json.dumps(
             {"table": table, "runs": info, "adaptation": adaptation, "sensitivity": sens}, indent=2
@@ -310,6 +322,42 @@ def main() -> int:
     )
     log(f"wrote {args.markdown}")
     return 0
+
+
+def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]]) -> dict[str, Any]:
+    """MLSH with joint-by-joint sub-policies (``examples/mlsh_scara_joint.yaml``, first
+    seed, same budget), then fast adaptation from it against flat PPO from scratch with
+    the same observation (joint features included)."""
+    seed = args.seeds[0]
+    cfg = TrainConfig.from_dict(
+        {**TrainConfig.from_yaml(JOINT_CONFIG).to_dict(), "seed": seed, "max_minutes": args.minutes}
+    )
+    run = args.out / f"jointmlsh_s{seed}"
+    out: dict[str, Any] = {"summary": train(cfg, run), "results": evaluated(run, args.episodes)}
+    rows = []
+    for label, tasks in ADAPT.items():
+        key = tasks.stem
+        frozen = args.out / f"jadapt_{key}"
+        scratch = args.out / f"jscratch_{key}"
+        budget = args.adapt_budget
+        train(adapt_config(tasks, 0, run, budget, config=JOINT_CONFIG), frozen, THRESHOLD_MM)
+        train(adapt_config(tasks, 0, None, budget, config=JOINT_CONFIG), scratch, THRESHOLD_MM)
+        before = next((a for a in adaptation if a["label"] == label), None)
+        rows.append(
+            {
+                "label": label,
+                "tasks": str(tasks.relative_to(ROOT)),
+                "frozen_steps": steps_to(metrics(frozen), THRESHOLD_MM),
+                "frozen_best": best_worst(metrics(frozen)),
+                "ppo_steps": steps_to(metrics(scratch), THRESHOLD_MM),
+                "ppo_best": best_worst(metrics(scratch)),
+                "plain_ppo_steps": before["ppo_steps"] if before else None,
+                "plain_ppo_best": before["ppo_best"] if before else float("nan"),
+                "budget": budget,
+            }
+        )
+    out["adaptation"] = rows
+    return out
 
 
 def metrics_of(_summary: dict[str, Any], run: Path) -> list[dict[str, Any]]:
@@ -333,6 +381,7 @@ def write_markdown(
     sens: dict[str, dict[str, float]] | None = None,
     robust: dict[str, Any] | None = None,
     standard: dict[str, Any] | None = None,
+    joint: dict[str, Any] | None = None,
 ) -> None:
     seeds = " ".join(str(s) for s in args.seeds)
     lines = [
@@ -492,6 +541,8 @@ def write_markdown(
             "other link lengths and axes, are not learned to 5 mm by any of the three within "
             "the budget.",
         ]
+    if joint is not None and standard is not None:
+        lines += joint_markdown(joint, standard)
     lines += [
         "",
         "## How this differs from the paper's setup",
@@ -506,6 +557,58 @@ def write_markdown(
         "Gazebo; masses are the original's placeholder values on primitive shapes.",
     ]
     args.markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]:
+    s = joint["summary"]
+    lines = [
+        "",
+        "## Joint-by-joint sub-policies",
+        "",
+        "Sub-policies that act joint by joint (`sharing: joint`, "
+        "`examples/mlsh_scara_joint.yaml`): one network computes each joint's action from "
+        "that joint's own features (position, velocity, servo target, its column of the "
+        "end effector's Jacobian, and that column dotted with the end-effector error, "
+        "`env.joint_features`) and the end effector's error and velocity, with the "
+        "joints' features averaged as context. The same weights serve every joint slot. "
+        f"First seed, same budget ({s['env_steps']:,} env steps in "
+        f"{s['wall_s'] / 60:.1f} min); mean final distance [mm] against the first seed's "
+        "standard MLSH run:",
+        "",
+        "| configuration | target | standard MLSH | joint-by-joint MLSH | joint-by-joint worst "
+        "| joint-by-joint <= 1 mm |",
+        "| --- | --- | ---: | ---: | ---: | ---: |",
+    ]
+    for s_row, j_row in zip(standard["tasks"], joint["results"]["tasks"], strict=True):
+        lines.append(
+            f"| {s_row['dof']} DoF SCARA | {s_row['task'].split('_')[1]} | "
+            f"{s_row['distance_mm_mean']:.3f} | {j_row['distance_mm_mean']:.3f} | "
+            f"{j_row['distance_mm_max']:.3f} | {100 * j_row['success_1mm']:.0f} % |"
+        )
+    lines += [
+        "",
+        f"Fast adaptation from this run, as above (env steps until every task is within "
+        f"{THRESHOLD_MM:g} mm): its sub-policies frozen, fresh masters, against flat PPO "
+        "from scratch with the same observation (joint features included), and, from the "
+        "table above, flat PPO from scratch without them:",
+        "",
+        "| unseen tasks | joint-by-joint MLSH, frozen | flat PPO, joint features | "
+        "fewer steps | flat PPO, standard observation | fewer steps |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for a in joint["adaptation"]:
+        b = a["budget"]
+
+        def ratio(other: int | None, mine: int | None = a["frozen_steps"]) -> str:
+            return f"{other / mine:.1f}x" if mine and other else "-"
+
+        lines.append(
+            f"| {a['label']} | {_steps_text(a['frozen_steps'], a['frozen_best'], b)} | "
+            f"{_steps_text(a['ppo_steps'], a['ppo_best'], b)} | {ratio(a['ppo_steps'])} | "
+            f"{_steps_text(a['plain_ppo_steps'], a['plain_ppo_best'], b)} | "
+            f"{ratio(a['plain_ppo_steps'])} |"
+        )
+    return lines
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -68,3 +69,6 @@ def test_learning_doc_examples_run(monkeypatch: pytest.MonkeyPatch) -> None:
     for block in blocks:
         exec(compile(block, "docs/learning.md", "exec"), namespace)
     assert namespace["ts"].task_names == ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]  # type: ignore[attr-defined]
+    jf: Any = namespace["jf"]
+    assert jf.layout["jacobian"].labels[:2] == ("jacobian[j1_joint][x]", "jacobian[j1_joint][y]")
+    assert jf.layout["error_gradient"].size == 3

@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 from .._files import write_atomic
+from .networks import JointSubPolicies
 from .policy import Hierarchy
 
 
@@ -45,6 +46,8 @@ class ExportedPolicy(nn.Module):
         mw3: torch.Tensor
         mb3: torch.Tensor
         has_master: torch.Tensor
+        joint_index: torch.Tensor
+        global_index: torch.Tensor
 
     def __init__(self, policy: Hierarchy, task_names: list[str]) -> None:
         super().__init__()
@@ -58,6 +61,13 @@ class ExportedPolicy(nn.Module):
             "std", torch.sqrt(torch.as_tensor(norm.var + 1e-8, dtype=torch.float32))
         )
         self.clip = float(norm.clip)
+        self.joint = isinstance(subs, JointSubPolicies)
+        joint_index = torch.zeros((1, 0), dtype=torch.long)
+        global_index = torch.zeros(0, dtype=torch.long)
+        if isinstance(subs, JointSubPolicies):
+            joint_index, global_index = subs.joint_index.clone(), subs.global_index.clone()
+        self.register_buffer("joint_index", joint_index)
+        self.register_buffer("global_index", global_index)
         for name in ("w1", "b1", "w2", "b2"):
             self.register_buffer(name, getattr(subs, name).detach().clone())
         w3, b3 = subs.heads()
@@ -96,6 +106,14 @@ class ExportedPolicy(nn.Module):
             h = torch.tanh(x @ self.mw1[task] + self.mb1[task])
             h = torch.tanh(h @ self.mw2[task] + self.mb2[task])
             current = int(torch.argmax(h @ self.mw3[task] + self.mb3[task]))
+        if self.joint:
+            own = x[self.joint_index]
+            shared = x[self.global_index][None, :].expand(own.shape[0], -1)
+            h = torch.tanh(torch.cat((own, shared), -1) @ self.w1[0] + self.b1[0])
+            context = (h * action_mask[:, None]).sum(0) / torch.clamp(action_mask.sum(), min=1.0)
+            both = torch.cat((h, context[None, :].expand(h.shape[0], -1)), -1)
+            g = torch.tanh(both @ self.w2[0] + self.b2[0])
+            return ((g @ self.w3[current])[:, 0] + self.b3[current]) * action_mask, current
         t = 0 if self.shared else current
         h = torch.tanh(x @ self.w1[t] + self.b1[t])
         h = torch.tanh(h @ self.w2[t] + self.b2[t])

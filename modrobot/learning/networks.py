@@ -9,14 +9,15 @@ fourth output.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from torch import nn
 
+from .train_config import SHARING
+
 LOG_2PI = math.log(2 * math.pi)
-SHARING = ("none", "trunk", "residual")
-"""What the sub-policies share (see :class:`SubPolicies`)."""
 
 
 def _orthogonal(layer: nn.Linear, gain: float) -> nn.Linear:
@@ -69,8 +70,11 @@ class SubPolicies(nn.Module):
         sharing: str = "none",
     ) -> None:
         super().__init__()
-        if sharing not in SHARING:
-            raise ValueError(f"sharing: expected one of {SHARING}, got {sharing!r}")
+        if sharing not in SHARING or sharing == "joint":
+            raise ValueError(
+                f"sharing: expected 'none', 'trunk' or 'residual' (JointSubPolicies: 'joint'), "
+                f"got {sharing!r}"
+            )
         self.k = k
         self.sharing = sharing
         self.shared_trunk = sharing != "none"
@@ -104,10 +108,13 @@ class SubPolicies(nn.Module):
         h = torch.tanh(obs @ self.w1[t] + self.b1[t])
         return torch.tanh(h @ self.w2[t] + self.b2[t])
 
-    def mean(self, obs: torch.Tensor, which: torch.Tensor) -> torch.Tensor:
+    def mean(
+        self, obs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Mean action of sub-policy ``which[i]`` at ``obs[i]``, shape (batch, act_dim).
 
-        Each sub-policy runs only on its own samples.
+        Each sub-policy runs only on its own samples. (``mask``: unused, as in
+        :meth:`JointSubPolicies.mean`.)
         """
         out = torch.zeros(obs.shape[0], self.w3.shape[2])
         shared = self._trunk(obs, 0) if self.shared_trunk else None
@@ -145,6 +152,145 @@ class SubPolicies(nn.Module):
         action = (mu + torch.exp(log_std) * noise) * mask
         logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
         return action, logp
+
+
+class JointSubPolicies(nn.Module):
+    """K Gaussian policies that act joint by joint (``sharing: joint``).
+
+    One network computes every joint's action from that joint's own features (its
+    position, velocity, servo target, Jacobian column, error gradient) and the end
+    effector's (error, velocity), with the joints' first-layer features averaged over the
+    arm's real joints as context (a Deep Sets layer). The same weights serve every joint
+    slot, so a policy trained on 3 and 4 DoF arms acts on a 5 DoF one with weights it has
+    learned. The sub-policies share the network and a base output layer, each adding its
+    own residual output layer (initialized at zero) and standard deviation.
+
+    Args:
+        obs_dim: Observation size.
+        act_dim: Action size (padded): the number of joint slots.
+        k: Number of sub-policies.
+        joint_index: Observation indices of each slot's own features, (act_dim, F).
+        global_index: Observation indices of the features every joint sees, (G,).
+        hidden: Width of the two hidden layers.
+        log_std: Initial log standard deviation.
+    """
+
+    sharing = "joint"
+    shared_trunk = True
+
+    if TYPE_CHECKING:  # buffers
+        joint_index: torch.Tensor
+        global_index: torch.Tensor
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        k: int,
+        joint_index: np.ndarray,
+        global_index: np.ndarray,
+        hidden: int = 64,
+        log_std: float = -0.5,
+    ) -> None:
+        super().__init__()
+        ji = torch.as_tensor(np.asarray(joint_index), dtype=torch.long)
+        gi = torch.as_tensor(np.asarray(global_index), dtype=torch.long)
+        top = max(int(ji.max()), int(gi.max()) if gi.numel() else 0)
+        if ji.shape[0] != act_dim or top >= obs_dim:
+            raise ValueError("joint_index: one row per joint slot, indices within obs_dim")
+        self.register_buffer("joint_index", ji)
+        self.register_buffer("global_index", gi)
+        self.k = k
+        features = ji.shape[1] + gi.shape[0]
+        first = _orthogonal(nn.Linear(features, hidden), math.sqrt(2))
+        second = _orthogonal(nn.Linear(2 * hidden, hidden), math.sqrt(2))
+        out = _orthogonal(nn.Linear(hidden, 1), 0.01)
+        self.w1 = nn.Parameter(first.weight.detach().T.clone()[None])
+        self.b1 = nn.Parameter(first.bias.detach().clone()[None])
+        self.w2 = nn.Parameter(second.weight.detach().T.clone()[None])
+        self.b2 = nn.Parameter(second.bias.detach().clone()[None])
+        self.w3_base = nn.Parameter(out.weight.detach().T.clone()[None])
+        self.b3_base = nn.Parameter(out.bias.detach().clone()[None])
+        self.w3 = nn.Parameter(torch.zeros(k, hidden, 1))
+        self.b3 = nn.Parameter(torch.zeros(k, 1))
+        self.log_std = nn.Parameter(torch.full((k, 1), float(log_std)))
+
+    def heads(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Effective output layers of the K sub-policies: weights (k, h, 1), biases (k, 1)."""
+        return self.w3 + self.w3_base, self.b3 + self.b3_base
+
+    def features(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """The last hidden layer of every joint slot, (batch, act_dim, hidden)."""
+        own = obs[:, self.joint_index]  # (b, a, f)
+        shared = obs[:, self.global_index]  # (b, g)
+        inputs = torch.cat((own, shared[:, None, :].expand(-1, own.shape[1], -1)), -1)
+        h = torch.tanh(inputs @ self.w1[0] + self.b1[0])  # (b, a, h)
+        m = torch.ones(own.shape[:2]) if mask is None else mask
+        context = (h * m[..., None]).sum(1) / m.sum(1, keepdim=True).clamp(min=1.0)
+        both = torch.cat((h, context[:, None, :].expand_as(h)), -1)
+        return torch.tanh(both @ self.w2[0] + self.b2[0])
+
+    def mean(
+        self, obs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Mean action of sub-policy ``which[i]`` at ``obs[i]``, shape (batch, act_dim);
+        ``mask`` marks the real joints (the context averages over them)."""
+        g = self.features(obs, mask)
+        w3, b3 = self.heads()
+        return (g @ w3[which])[..., 0] + b3[which]
+
+    def log_prob(
+        self, obs: torch.Tensor, which: torch.Tensor, action: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Log-probability of ``action`` and entropy, both over unmasked dimensions only."""
+        mu = self.mean(obs, which, mask)
+        log_std = self.log_std[which]
+        z = (action - mu) * torch.exp(-log_std)
+        per_dim = -0.5 * z * z - log_std - 0.5 * LOG_2PI
+        entropy = (log_std + 0.5 * (1.0 + LOG_2PI)) * mask
+        return (per_dim * mask).sum(-1), entropy.sum(-1)
+
+    def sample(
+        self,
+        obs: torch.Tensor,
+        which: torch.Tensor,
+        mask: torch.Tensor,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Sampled actions (padded dimensions zero) and their log-probabilities."""
+        mu = self.mean(obs, which, mask)
+        log_std = self.log_std[which]
+        noise = torch.randn(mu.shape, generator=generator)
+        action = (mu + torch.exp(log_std) * noise) * mask
+        logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
+        return action, logp
+
+
+JOINT_FIELDS = ("q", "qdot", "ctrl", "jacobian", "error_gradient")
+GLOBAL_FIELDS = ("ee_error", "ee_velocity")
+
+
+def joint_indices(layout: Any, slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where :class:`JointSubPolicies` finds its inputs in a padded observation layout.
+
+    Returns:
+        ``(joint_index, global_index, groups)``: each slot's own features (slots, F), the
+        end effector's, and for :class:`ObsNormalizer` a group per observation entry
+        that ties the statistics of a feature across joint slots.
+    """
+    rows: list[list[int]] = [[] for _ in range(slots)]
+    groups = np.arange(layout.size)
+    for name in JOINT_FIELDS:
+        if name not in layout:
+            continue
+        f = layout[name]
+        per = f.size // slots
+        for i in range(slots):
+            rows[i] += list(range(f.start + i * per, f.start + (i + 1) * per))
+        for j in range(per):  # entry j of every slot: one group, named by the first
+            groups[f.start + j : f.start + f.size : per] = f.start + j
+    glob = [i for name in GLOBAL_FIELDS for i in range(layout[name].start, layout[name].slice.stop)]
+    return np.array(rows, dtype=np.int64), np.array(glob, dtype=np.int64), groups
 
 
 class Master(nn.Module):
@@ -217,20 +363,29 @@ class ObsNormalizer:
         clip: Bound of the normalized values.
     """
 
-    def __init__(self, size: int, clip: float = 10.0) -> None:
+    def __init__(self, size: int, clip: float = 10.0, groups: np.ndarray | None = None) -> None:
         self.mean = np.zeros(size)
         self.var = np.ones(size)
         self.count = np.full(size, 1e-4)
         self.clip = clip
+        self.groups = None if groups is None else np.asarray(groups, dtype=np.int64)
+        """Entries with the same group share their statistics (``None``: each its own)."""
 
     def update(self, obs: np.ndarray, mask: np.ndarray) -> None:
         """Fold the real (unmasked) entries of a batch ``obs`` (samples x size) in."""
         obs = np.asarray(obs, dtype=np.float64)
         w = np.asarray(mask, dtype=np.float64)
         n = w.sum(0)
-        safe = np.maximum(n, 1.0)
-        b_mean = (obs * w).sum(0) / safe
-        b_var = (((obs - b_mean) * w) ** 2).sum(0) / safe
+        if self.groups is None:
+            safe = np.maximum(n, 1.0)
+            b_mean = (obs * w).sum(0) / safe
+            b_var = (((obs - b_mean) * w) ** 2).sum(0) / safe
+        else:  # pool the sums of each group, then spread them over its entries
+            g, size = self.groups, int(self.groups.max()) + 1
+            n = np.bincount(g, n, size)[g]
+            safe = np.maximum(n, 1.0)
+            b_mean = np.bincount(g, (obs * w).sum(0), size)[g] / safe
+            b_var = np.bincount(g, (((obs - b_mean) * w) ** 2).sum(0), size)[g] / safe
         total = self.count + n
         delta = b_mean - self.mean
         self.mean = self.mean + delta * n / total
@@ -245,10 +400,19 @@ class ObsNormalizer:
 
     def state(self) -> dict[str, object]:
         """The statistics as plain lists, for checkpoints."""
-        return {"mean": self.mean.tolist(), "var": self.var.tolist(), "count": self.count.tolist()}
+        out: dict[str, object] = {
+            "mean": self.mean.tolist(),
+            "var": self.var.tolist(),
+            "count": self.count.tolist(),
+        }
+        if self.groups is not None:
+            out["groups"] = self.groups.tolist()
+        return out
 
     def load(self, state: dict[str, object]) -> None:
         """Restore statistics saved by :meth:`state`."""
         self.mean = np.asarray(state["mean"], dtype=np.float64)
         self.var = np.asarray(state["var"], dtype=np.float64)
         self.count = np.asarray(state["count"], dtype=np.float64)
+        groups = state.get("groups")
+        self.groups = None if groups is None else np.asarray(groups, dtype=np.int64)

@@ -10,7 +10,16 @@ from typing import Any
 import numpy as np
 import torch
 
-from .networks import Critic, Master, ObsNormalizer, SubPolicies
+from ..errors import LearningError
+from .layout import ObservationLayout
+from .networks import (
+    Critic,
+    JointSubPolicies,
+    Master,
+    ObsNormalizer,
+    SubPolicies,
+    joint_indices,
+)
 
 
 @dataclass
@@ -33,7 +42,7 @@ class Hierarchy:
     act_dim: int
     k: int
     macro: int
-    subs: SubPolicies
+    subs: SubPolicies | JointSubPolicies
     critic: Critic
     normalizer: ObsNormalizer
     masters: dict[str, Master] = field(default_factory=dict)
@@ -50,16 +59,32 @@ class Hierarchy:
         master_hidden: int,
         log_std: float,
         sharing: str = "none",
+        layout: ObservationLayout | None = None,
     ) -> Hierarchy:
-        """Fresh networks (initialized from torch's current random state)."""
+        """Fresh networks (initialized from torch's current random state).
+
+        ``sharing="joint"`` needs the padded observation ``layout``: the joint-by-joint
+        sub-policies find each slot's features in it, and the normalizer shares the
+        statistics of a feature across slots.
+        """
+        subs: SubPolicies | JointSubPolicies
+        if sharing == "joint":
+            if layout is None or "jacobian" not in layout:
+                raise LearningError("sharing: joint needs env.joint_features: true")
+            joint, shared, groups = joint_indices(layout, act_dim)
+            subs = JointSubPolicies(obs_dim, act_dim, k, joint, shared, hidden, log_std)
+            normalizer = ObsNormalizer(obs_dim, groups=groups)
+        else:
+            subs = SubPolicies(obs_dim, act_dim, k, hidden, log_std, sharing)
+            normalizer = ObsNormalizer(obs_dim)
         return cls(
             obs_dim=obs_dim,
             act_dim=act_dim,
             k=k,
             macro=macro,
-            subs=SubPolicies(obs_dim, act_dim, k, hidden, log_std, sharing),
+            subs=subs,
             critic=Critic(obs_dim, hidden),
-            normalizer=ObsNormalizer(obs_dim),
+            normalizer=normalizer,
             master_hidden=master_hidden,
         )
 
@@ -112,7 +137,7 @@ class Hierarchy:
         which = torch.as_tensor(current, dtype=torch.long)
         mask = torch.as_tensor(mask_act, dtype=torch.float32)
         if deterministic:
-            action = self.subs.mean(x, which) * mask
+            action = self.subs.mean(x, which, mask) * mask
         else:
             action, _ = self.subs.sample(x, which, mask)
         return action.numpy(), current
@@ -127,6 +152,14 @@ class Hierarchy:
             "master_hidden": self.master_hidden,
             "hidden": self.subs.w1.shape[2],
             "sharing": self.subs.sharing,
+            **(
+                {
+                    "joint_index": self.subs.joint_index.tolist(),
+                    "global_index": self.subs.global_index.tolist(),
+                }
+                if isinstance(self.subs, JointSubPolicies)
+                else {}
+            ),
             "subs": self.subs.state_dict(),
             "critic": self.critic.state_dict(),
             "normalizer": self.normalizer.state(),
@@ -136,16 +169,37 @@ class Hierarchy:
     @classmethod
     def from_state(cls, state: dict[str, Any]) -> Hierarchy:
         """Rebuild from :meth:`state`."""
-        h = cls.create(
-            state["obs_dim"],
-            state["act_dim"],
-            state["k"],
-            state["macro"],
-            state["hidden"],
-            state["master_hidden"],
-            0.0,
-            str(state.get("sharing", "none")),
-        )
+        sharing = str(state.get("sharing", "none"))
+        if sharing == "joint":
+            subs = JointSubPolicies(
+                state["obs_dim"],
+                state["act_dim"],
+                state["k"],
+                np.asarray(state["joint_index"]),
+                np.asarray(state["global_index"]),
+                state["hidden"],
+            )
+            h = cls(
+                obs_dim=state["obs_dim"],
+                act_dim=state["act_dim"],
+                k=state["k"],
+                macro=state["macro"],
+                subs=subs,
+                critic=Critic(state["obs_dim"], state["hidden"]),
+                normalizer=ObsNormalizer(state["obs_dim"]),
+                master_hidden=state["master_hidden"],
+            )
+        else:
+            h = cls.create(
+                state["obs_dim"],
+                state["act_dim"],
+                state["k"],
+                state["macro"],
+                state["hidden"],
+                state["master_hidden"],
+                0.0,
+                sharing,
+            )
         h.subs.load_state_dict(state["subs"])
         h.critic.load_state_dict(state["critic"])
         h.normalizer.load(state["normalizer"])

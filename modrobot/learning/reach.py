@@ -148,7 +148,9 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._w_dist, self._w_log = rc.distance_weight, rc.log_weight
         self._eps, self._bonus = rc.log_eps, rc.success_bonus
         self._half_range = 0.5 * (self.upper - self.lower)
-        self.layout = ObservationLayout.build(self._layout_parts(names))
+        self._features = cfg.joint_features
+        self._jac = np.zeros((3, m.nv))
+        self.layout = ObservationLayout.build(self._layout_parts(names, self._features))
         self._obs_low, self._obs_high = self._bounds(linear)
         self.observation_space = gym.spaces.Box(
             self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
@@ -189,12 +191,18 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         ):
             low[lay[name].slice] = lo
             high[lay[name].slice] = hi
+        if self._features:
+            low[lay["jacobian"].slice], high[lay["jacobian"].slice] = -extent, extent
+            g = extent * extent
+            low[lay["error_gradient"].slice], high[lay["error_gradient"].slice] = -g, g
         return low, high
 
     @staticmethod
-    def _layout_parts(names: tuple[str, ...]) -> list[tuple[str, list[str], str, str]]:
+    def _layout_parts(
+        names: tuple[str, ...], joint_features: bool = False
+    ) -> list[tuple[str, list[str], str, str]]:
         xyz = ("x", "y", "z")
-        return [
+        parts = [
             ("q", [f"q[{n}]" for n in names], "rad or m", "joint positions"),
             ("qdot", [f"qdot[{n}]" for n in names], "rad/s or m/s", "joint velocities"),
             ("ctrl", [f"ctrl[{n}]" for n in names], "rad or m", "position servo targets"),
@@ -206,6 +214,22 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
                 "end-effector linear velocity",
             ),
         ]
+        if joint_features:
+            parts += [
+                (
+                    "jacobian",
+                    [f"jacobian[{n}][{a}]" for n in names for a in xyz],
+                    "m/rad or 1",
+                    "end-effector linear Jacobian, column by column (joint by joint)",
+                ),
+                (
+                    "error_gradient",
+                    [f"error_gradient[{n}]" for n in names],
+                    "m²/rad or m",
+                    "Jacobian column dotted with the end-effector error",
+                ),
+            ]
+        return parts
 
     # ------------------------------------------------------------------ gym API
     def reset(
@@ -299,11 +323,17 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         d = self.data
         if error is None:
             error = d.site_xpos[self._site] - self._target
-        obs = np.concatenate(
-            (d.qpos[self._qadr], d.qvel[self._vadr], self._ctrl, error, self._vel[3:])
-        )
+        parts = [d.qpos[self._qadr], d.qvel[self._vadr], self._ctrl, error, self._vel[3:]]
+        if self._features:
+            mujoco.mj_jacSite(self.model, d, self._jac, None, self._site)
+            columns = self._jac[:, self._vadr]
+            parts += [columns.T.ravel(), error @ columns]
+        obs = np.concatenate(parts)
         if self.perturbation is not None and self.perturbation.obs_noise > 0:
             obs += self._noise(obs.size)
+            if self._features:  # the gradient of the error as observed
+                lay = self.layout
+                obs[lay["error_gradient"].slice] = obs[lay["ee_error"].slice] @ columns
         return np.minimum(np.maximum(obs, self._obs_low), self._obs_high).astype(np.float32)
 
     def _noise(self, size: int) -> np.ndarray:
@@ -312,6 +342,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         std[lay["qdot"].slice] *= 10.0
         std[lay["ee_velocity"].slice] *= 10.0
         std[lay["ctrl"].slice] = 0.0
+        if self._features:  # computed from the model, not measured
+            std[lay["jacobian"].slice] = 0.0
         return np.asarray(self.np_random.normal(0.0, 1.0, size)) * std
 
     def _info(self, distance: float | None = None, ee: np.ndarray | None = None) -> dict[str, Any]:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from .networks import LOG_2PI, Critic, Master, SubPolicies
+from .networks import LOG_2PI, Critic, JointSubPolicies, Master, SubPolicies
 from .taskset import TaskSet
 
 
@@ -96,16 +96,22 @@ def _forward(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.n
 class NumpyActor:
     """A NumPy snapshot of the sub-policies and critic (refresh after each update)."""
 
-    def __init__(self, subs: SubPolicies, critic: Critic) -> None:
+    def __init__(self, subs: SubPolicies | JointSubPolicies, critic: Critic) -> None:
         self.w1, self.b1 = _np(subs.w1), _np(subs.b1)
         self.w2, self.b2 = _np(subs.w2), _np(subs.b2)
         w3, b3 = subs.heads()
         self.w3, self.b3 = _np(w3), _np(b3)
         self.log_std = _np(subs.log_std)
         self.critic = _mlp(critic.v)
+        self.joint: tuple[np.ndarray, np.ndarray] | None = None
+        if isinstance(subs, JointSubPolicies):
+            self.joint = (subs.joint_index.numpy(), subs.global_index.numpy())
 
-    def mean(self, x: np.ndarray, which: np.ndarray) -> np.ndarray:
-        """Mean action of sub-policy ``which[i]`` at ``x[i]``."""
+    def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
+        for joint-by-joint sub-policies)."""
+        if self.joint is not None:
+            return self._joint_mean(x, which, mask)
         if self.w1.shape[0] == 1:  # shared trunk
             h = np.tanh(x @ self.w1[0] + self.b1[0])
             h = np.tanh(h @ self.w2[0] + self.b2[0])
@@ -113,6 +119,20 @@ class NumpyActor:
             h = np.tanh(np.einsum("bi,bih->bh", x, self.w1[which]) + self.b1[which])
             h = np.tanh(np.einsum("bi,bih->bh", h, self.w2[which]) + self.b2[which])
         out: np.ndarray = np.einsum("bi,bih->bh", h, self.w3[which]) + self.b3[which]
+        return out
+
+    def _joint_mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+        """:meth:`JointSubPolicies.mean` in NumPy."""
+        assert self.joint is not None
+        joint, shared = self.joint
+        own = x[:, joint]
+        glob = np.broadcast_to(x[:, None, shared], (*own.shape[:2], len(shared)))
+        h = np.tanh(np.concatenate((own, glob), -1) @ self.w1[0] + self.b1[0])
+        m = np.ones(own.shape[:2], dtype=h.dtype) if mask is None else mask.astype(h.dtype)
+        context = (h * m[..., None]).sum(1) / np.maximum(m.sum(1, keepdims=True), 1.0)
+        both = np.concatenate((h, np.broadcast_to(context[:, None, :], h.shape)), -1)
+        g = np.tanh(both @ self.w2[0] + self.b2[0])
+        out: np.ndarray = np.einsum("bah,bh->ba", g, self.w3[which][..., 0]) + self.b3[which]
         return out
 
     def sample(
@@ -126,7 +146,7 @@ class NumpyActor:
         self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, noise: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Actions ``mu + std * noise`` (zero where masked) and their log-probabilities."""
-        mu = self.mean(x, which)
+        mu = self.mean(x, which, mask)
         log_std = self.log_std[which]
         action = (mu + np.exp(log_std) * noise) * mask
         logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)

@@ -89,6 +89,10 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         if w.shape != (len(tasks),) or np.any(w < 0) or w.sum() <= 0:
             raise LearningError(f"weights: expected {len(tasks)} non-negative numbers")
         self.weights = w / w.sum()
+        features = {t.config.joint_features for t in tasks}
+        if len(features) > 1:
+            raise LearningError("joint_features: every task of a task set must have the same")
+        self.joint_features = features.pop()
         self.layout = self._layout()
         low = np.full(self.layout.size, -1.0, dtype=np.float32)
         high = np.ones(self.layout.size, dtype=np.float32)
@@ -127,6 +131,21 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
                 "end-effector linear velocity",
             ),
         ]
+        if self.joint_features:
+            parts += [
+                (
+                    "jacobian",
+                    [f"jacobian[{s}][{a}]" for s in slots for a in "xyz"],
+                    "m/rad or 1",
+                    "end-effector linear Jacobian, column by column (padded)",
+                ),
+                (
+                    "error_gradient",
+                    [f"error_gradient[{s}]" for s in slots],
+                    "m²/rad or m",
+                    "Jacobian column dotted with the end-effector error",
+                ),
+            ]
         if self.descriptor:
             parts.append(
                 (
@@ -149,6 +168,8 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
 
     def _make_obs_mask(self, joints: np.ndarray) -> np.ndarray:
         parts = [joints, joints, joints, np.ones(6, dtype=bool)]
+        if self.joint_features:
+            parts += [np.repeat(joints, 3), joints]
         if self.descriptor:
             parts.append(np.ones(self.max_dof, dtype=bool))
         return np.concatenate(parts)
@@ -254,16 +275,16 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
     def _pad(self, obs: np.ndarray) -> np.ndarray:
         out = self._pad_raw(self.tasks[self.active], obs)
         if self.descriptor:
-            out[3 * self.max_dof + 6 :] = self.descriptor_of(self.active)
+            out[self.layout["descriptor"].slice] = self.descriptor_of(self.active)
         return out
 
     def _pad_raw(self, task: ReachTask, obs: np.ndarray) -> np.ndarray:
-        dof, n = task.dof, self.max_dof
+        """A task's observation in the padded layout: each field where it belongs, the
+        joint slots the task lacks left at zero."""
         out = np.zeros(self.layout.size, dtype=np.float32)
-        out[0:dof] = obs[0:dof]
-        out[n : n + dof] = obs[dof : 2 * dof]
-        out[2 * n : 2 * n + dof] = obs[2 * dof : 3 * dof]
-        out[3 * n : 3 * n + 6] = obs[3 * dof : 3 * dof + 6]
+        for field in task.layout.fields:
+            start = self.layout[field.name].start
+            out[start : start + field.size] = obs[field.slice]
         return out
 
     def _info(self, info: dict[str, Any]) -> dict[str, Any]:

@@ -14,6 +14,10 @@ import yaml
 from .._yaml import load_yaml, read_source
 from ..errors import LearningError, did_you_mean
 
+SHARING = ("none", "trunk", "residual", "joint")
+"""What the sub-policies share (see :class:`~modrobot.learning.networks.SubPolicies` and
+:class:`~modrobot.learning.networks.JointSubPolicies`)."""
+
 ALGORITHMS = ("mlsh", "ppo")
 
 
@@ -77,7 +81,9 @@ class TrainConfig:
     sharing: str = "residual"
     """What the sub-policies share: ``none`` (separate networks, the original MLSH),
     ``trunk`` (hidden layers), ``residual`` (hidden layers and a base output layer; each
-    sub-policy adds a residual output layer and has its own standard deviation)."""
+    sub-policy adds a residual output layer and has its own standard deviation), ``joint``
+    (as ``residual``, with one network acting joint by joint on each joint's own features:
+    carries over to other joint counts; needs ``env.joint_features``)."""
     master_hidden: int = 32
     """Width of the master's two hidden layers."""
     log_std_init: float = -0.5
@@ -117,8 +123,8 @@ class TrainConfig:
 
         if self.algorithm not in ALGORITHMS:
             raise bad("algorithm", f"one of {ALGORITHMS}")
-        if self.sharing not in ("none", "trunk", "residual"):
-            raise bad("sharing", "one of 'none', 'trunk', 'residual'")
+        if self.sharing not in SHARING:
+            raise bad("sharing", "one of " + ", ".join(repr(v) for v in SHARING))
         if self.task_sampling not in ("stratified", "random"):
             raise bad("task_sampling", "'stratified' or 'random'")
         for name in (

@@ -129,6 +129,7 @@ class Trainer:
             cfg.master_hidden,
             cfg.log_std_init,
             cfg.sharing,
+            proto.layout,
         )
         self.sub_opt = torch.optim.Adam(self.policy.subs.parameters(), lr=cfg.sub_lr, eps=1e-5)
         self.critic_opt = torch.optim.Adam(self.policy.critic.parameters(), lr=cfg.sub_lr, eps=1e-5)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 import torch
@@ -126,3 +128,79 @@ def test_normalizer_ignores_padding() -> None:
     assert norm.mean[0] == pytest.approx(11.5, abs=1e-3)
     out = norm(obs, mask)
     assert out[0, 1] == 0.0 and out[2, 1] == pytest.approx(-1.0, abs=1e-2)
+
+
+def _joint_policy(k: int = 3, slots: int = 4, seed: int = 4) -> tuple[Any, np.ndarray]:
+    """Joint-by-joint sub-policies on a layout of ``slots`` joints with 2 features each
+    and 3 end-effector features; random output layers so that actions differ."""
+    from modrobot.learning.networks import JointSubPolicies
+
+    torch.manual_seed(seed)
+    joint_index = np.array([[i, slots + i] for i in range(slots)])
+    global_index = np.arange(2 * slots, 2 * slots + 3)
+    subs = JointSubPolicies(2 * slots + 3, slots, k, joint_index, global_index, hidden=16)
+    with torch.no_grad():
+        subs.w3.normal_()
+        subs.b3.normal_()
+    return subs, joint_index
+
+
+def test_joint_subpolicies_treat_every_joint_slot_alike() -> None:
+    """Swapping two joints' features swaps their actions (one network for every slot);
+    padded slots change no real joint's action, whatever they hold."""
+    subs, _ = _joint_policy()
+    x = torch.randn(5, 11)
+    which = torch.tensor([0, 1, 2, 1, 0])
+    mask = torch.tensor([[1, 1, 1, 0]] * 5, dtype=torch.float32)
+    mu = subs.mean(x, which, mask)
+    swapped = x.clone()
+    swapped[:, [0, 1, 4, 5]] = x[:, [1, 0, 5, 4]]
+    torch.testing.assert_close(subs.mean(swapped, which, mask)[:, [1, 0, 2]], mu[:, :3])
+    padded = x.clone()
+    padded[:, [3, 7]] = 100.0
+    torch.testing.assert_close(subs.mean(padded, which, mask)[:, :3], mu[:, :3])
+    # sub-policies differ, and the context couples the joints
+    assert not torch.allclose(subs.mean(x, torch.zeros(5, dtype=torch.long), mask), mu)
+    moved = x.clone()
+    moved[:, 2] += 1.0
+    assert not torch.allclose(subs.mean(moved, which, mask)[:, 0], mu[:, 0])
+
+
+def test_joint_subpolicies_numpy_actor_matches_torch() -> None:
+    """The rollouts' NumPy snapshot computes the joint-by-joint means and log-probabilities
+    as torch does."""
+    from modrobot.learning.networks import Critic
+
+    subs, _ = _joint_policy()
+    critic = Critic(11, 16)
+    actor = NumpyActor(subs, critic)
+    x = np.random.default_rng(0).normal(size=(6, 11)).astype(np.float32)
+    which = np.array([0, 1, 2, 2, 1, 0])
+    mask = np.array([[1, 1, 1, 0]] * 3 + [[1, 1, 1, 1]] * 3, dtype=np.float32)
+    np.testing.assert_allclose(
+        actor.mean(x, which, mask),
+        subs.mean(torch.as_tensor(x), torch.as_tensor(which), torch.as_tensor(mask)).detach(),
+        atol=1e-5,
+    )
+    a, lp = actor.sample(x, which, mask, np.random.default_rng(3))
+    assert np.all(a[:3, 3] == 0.0)
+    lp_t, _ = subs.log_prob(
+        torch.as_tensor(x), torch.as_tensor(which), torch.as_tensor(a), torch.as_tensor(mask)
+    )
+    np.testing.assert_allclose(lp, lp_t.detach().numpy(), atol=1e-4)
+
+
+def test_grouped_normalizer_shares_statistics_across_slots() -> None:
+    """With groups, a joint slot never seen real gets the statistics of the same feature
+    of the other slots, not the initial (0, 1)."""
+    norm = ObsNormalizer(3, groups=np.array([0, 0, 2]))
+    rng = np.random.default_rng(0)
+    obs = np.stack([rng.normal(5.0, 2.0, 400), rng.normal(5.0, 2.0, 400), rng.normal(size=400)], 1)
+    mask = np.array([[1, 0, 1]] * 400, dtype=float)
+    norm.update(obs, mask)
+    assert norm.mean[1] == pytest.approx(norm.mean[0]) == pytest.approx(5.0, abs=0.3)
+    assert norm.var[1] == pytest.approx(norm.var[0]) == pytest.approx(4.0, rel=0.2)
+    assert norm.mean[2] == pytest.approx(0.0, abs=0.2)
+    restored = ObsNormalizer(3)
+    restored.load(norm.state())
+    assert restored.groups is not None and list(restored.groups) == [0, 0, 2]

@@ -185,3 +185,24 @@ def test_targets_around_home_stay_near_home(scara4: Assembly) -> None:
         assert np.linalg.norm(info["target"] - home_ee) < 0.25
     with pytest.raises(LearningError, match="random_around_home"):
         ReachTask(scara4, target={"random_around_home": -1})
+
+
+def test_joint_features_are_the_jacobian_and_the_error_gradient(scara4: Assembly) -> None:
+    """With ``joint_features``, each joint's slice holds Pinocchio's Jacobian column of the
+    end effector and that column dotted with the end-effector error."""
+    env = ReachTask(scara4, target=O_4DOF, config={"joint_features": True})
+    lay = env.layout
+    assert lay["jacobian"].size == 3 * env.dof and lay["error_gradient"].size == env.dof
+    assert lay["jacobian"].labels[3] == f"jacobian[{scara4.joint_names[1]}][x]"
+    obs, _ = env.reset(seed=3)
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+        q = obs[lay["q"].slice].astype(float)
+        jac = scara4.kinematics().jacobian(q)[:3]
+        columns = obs[lay["jacobian"].slice].reshape(env.dof, 3).T
+        np.testing.assert_allclose(columns, jac, atol=1e-6)
+        gradient = obs[lay["ee_error"].slice] @ columns
+        np.testing.assert_allclose(obs[lay["error_gradient"].slice], gradient, atol=1e-6)
+    assert obs.shape == env.observation_space.shape and env.observation_space.contains(obs)
+    plain = ReachTask(scara4, target=O_4DOF)
+    assert "jacobian" not in plain.layout and plain.layout.size == lay.size - 4 * env.dof

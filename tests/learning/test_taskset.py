@@ -128,3 +128,22 @@ def test_bad_task_sets_are_clear_errors() -> None:
     task = ReachTask(EXAMPLES / "scara_3dof.yaml", name="same")
     with pytest.raises(LearningError, match="repeated: same"):
         TaskSet([task, task])
+
+
+def test_joint_features_are_padded_joint_by_joint() -> None:
+    """A task set with ``joint_features`` pads the Jacobian columns and error gradients
+    slot by slot; the padded slots are masked and zero."""
+    ts = TaskSet.from_yaml(EXAMPLES / "tasks" / "scara_paper.yaml", env={"joint_features": True})
+    lay = ts.layout
+    assert lay["jacobian"].size == 3 * ts.max_dof and lay["error_gradient"].size == ts.max_dof
+    obs, info = ts.reset(seed=0, options={"task": "3dof_O"})
+    task = ts.task
+    raw = task._observation()
+    jac = obs[lay["jacobian"].slice].reshape(ts.max_dof, 3)
+    np.testing.assert_allclose(jac[:3].ravel(), raw[task.layout["jacobian"].slice], atol=1e-6)
+    assert np.all(jac[3:] == 0.0) and np.all(obs[lay["error_gradient"].slice][3:] == 0.0)
+    mask = info["obs_mask"]
+    assert list(mask[lay["jacobian"].slice].reshape(ts.max_dof, 3).all(1)) == [True] * 3 + [
+        False
+    ] * (ts.max_dof - 3)
+    np.testing.assert_array_equal(obs[lay["descriptor"].slice], info["action_mask"])

@@ -180,10 +180,13 @@ def test_flat_ppo_baseline_runs_from_the_same_code(tmp_path: Path) -> None:
     assert state["policy"]["k"] == 1 and not state["policy"]["masters"]
 
 
-def test_export_gives_the_same_actions(tmp_path: Path) -> None:
-    """The TorchScript export acts exactly as the trained hierarchy, master included."""
+@pytest.mark.parametrize("sharing", ["residual", "joint"])
+def test_export_gives_the_same_actions(tmp_path: Path, sharing: str) -> None:
+    """The TorchScript export acts exactly as the trained hierarchy, master included (for
+    joint-by-joint sub-policies too)."""
     run = tmp_path / "run"
-    Trainer(tiny_config(total_steps=60), run, progress=False).train()
+    env = {"max_steps": 10, "joint_features": sharing == "joint"}
+    Trainer(tiny_config(total_steps=60, sharing=sharing, env=env), run, progress=False).train()
     cfg, policy, _ = load_run(run, "last")
     path = export_run(run, tmp_path / "policy.ts", checkpoint="last")
     scripted = torch.jit.load(str(path))
@@ -218,3 +221,34 @@ def test_config_rejects_unknown_and_bad_settings() -> None:
         TrainConfig(num_envs=5, envs_per_task=2)
     with pytest.raises(LearningError, match="KEY=VALUE"):
         TrainConfig().with_overrides(["seed"])
+
+
+def test_joint_subpolicies_carry_over_to_more_joints(tmp_path: Path) -> None:
+    """Joint-by-joint sub-policies trained on the 3 and 4 DoF SCARA start a 5 DoF run
+    (same padding): the 5th joint gets actions from the trained weights; without joint
+    features the config is refused."""
+    source = tmp_path / "source"
+    env = {"max_steps": 10, "joint_features": True}
+    Trainer(tiny_config(sharing="joint", env=env), source, progress=False).train()
+    cfg = tiny_config(
+        sharing="joint",
+        env=env,
+        tasks=str(EXAMPLES / "adapt" / "scara_5dof_tasks.yaml"),
+        init_from=str(source),
+        freeze_subpolicies=True,
+        total_steps=40,
+    )
+    run = tmp_path / "adapt"
+    Trainer(cfg, run, progress=False).train()
+    _, policy, _ = load_run(run, "last")
+    trained = load_checkpoint(source / "checkpoint.pt")["policy"]["subs"]
+    for name, value in policy.subs.state_dict().items():
+        torch.testing.assert_close(value, trained[name])
+    ts = taskset_of(cfg)
+    obs, info = ts.reset(seed=0)
+    om = info["obs_mask"][None].astype(np.float32)
+    am = info["action_mask"][None].astype(np.float32)
+    a, _ = policy.act(obs[None], om, am, [None], np.zeros(1, dtype=np.int64), 0)
+    assert a[0, 4] != 0.0 and a[0, 5] == 0.0
+    with pytest.raises(LearningError, match="joint_features"):
+        Trainer(tiny_config(sharing="joint"), tmp_path / "bad", progress=False)
