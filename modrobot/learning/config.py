@@ -82,12 +82,13 @@ class ReachConfig:
         action_curve: ``"linear"``: increment = ``max_delta * a``; ``"square"``:
             ``max_delta * a * |a|``, finer near zero for the same exploration noise.
         ee_frame: End-effector frame to steer (default: the assembly's first).
-        joint_features: Add per-joint kinematic features to the observation: the column
-            of the end effector's linear Jacobian of each joint (``jacobian``, how the end
-            effector moves per unit of that joint) and ``error_gradient``, that column
-            dotted with the end-effector error (the gradient of half the squared distance
-            with respect to the joint). They let a policy that acts joint by joint
-            (``sharing: joint``) carry over to other joint counts.
+        joint_features: Add per-joint features to the observation: the column of the
+            end effector's linear Jacobian of each joint (``jacobian``, how the end
+            effector moves per unit of that joint), ``error_gradient``, that column dotted
+            with the end-effector error (the gradient of half the squared distance with
+            respect to the joint), and ``servo_error``, the servo target minus the joint
+            position. They let a policy that acts joint by joint (``sharing: joint``)
+            carry over to other joint counts.
         reward: The reward.
     """
 

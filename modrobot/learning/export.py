@@ -48,6 +48,7 @@ class ExportedPolicy(nn.Module):
         has_master: torch.Tensor
         joint_index: torch.Tensor
         global_index: torch.Tensor
+        sign: torch.Tensor
 
     def __init__(self, policy: Hierarchy, task_names: list[str]) -> None:
         super().__init__()
@@ -64,10 +65,13 @@ class ExportedPolicy(nn.Module):
         self.joint = isinstance(subs, JointSubPolicies)
         joint_index = torch.zeros((1, 0), dtype=torch.long)
         global_index = torch.zeros(0, dtype=torch.long)
+        sign = torch.zeros(0)
         if isinstance(subs, JointSubPolicies):
             joint_index, global_index = subs.joint_index.clone(), subs.global_index.clone()
+            sign = subs.sign.clone()
         self.register_buffer("joint_index", joint_index)
         self.register_buffer("global_index", global_index)
+        self.register_buffer("sign", sign)
         for name in ("w1", "b1", "w2", "b2"):
             self.register_buffer(name, getattr(subs, name).detach().clone())
         w3, b3 = subs.heads()
@@ -109,15 +113,22 @@ class ExportedPolicy(nn.Module):
         if self.joint:
             own = x[self.joint_index]
             shared = x[self.global_index][None, :].expand(own.shape[0], -1)
-            h = torch.tanh(torch.cat((own, shared), -1) @ self.w1[0] + self.b1[0])
-            context = (h * action_mask[:, None]).sum(0) / torch.clamp(action_mask.sum(), min=1.0)
-            both = torch.cat((h, context[None, :].expand(h.shape[0], -1)), -1)
-            g = torch.tanh(both @ self.w2[0] + self.b2[0])
-            return ((g @ self.w3[current])[:, 0] + self.b3[current]) * action_mask, current
+            inputs = torch.cat((own, shared), -1)
+            odd = self._joint_branch(inputs, action_mask, current) - self._joint_branch(
+                inputs * self.sign, action_mask, current
+            )
+            return 0.5 * odd * action_mask, current
         t = 0 if self.shared else current
         h = torch.tanh(x @ self.w1[t] + self.b1[t])
         h = torch.tanh(h @ self.w2[t] + self.b2[t])
         return (h @ self.w3[current] + self.b3[current]) * action_mask, current
+
+    def _joint_branch(self, inputs: torch.Tensor, mask: torch.Tensor, k: int) -> torch.Tensor:
+        h = torch.tanh(inputs @ self.w1[0] + self.b1[0])
+        context = (h * mask[:, None]).sum(0) / torch.clamp(mask.sum(), min=1.0)
+        both = torch.cat((h, context[None, :].expand(h.shape[0], -1)), -1)
+        g = torch.tanh(both @ self.w2[0] + self.b2[0])
+        return (g @ self.w3[k])[:, 0] + self.b3[k]
 
 
 def export_policy(

@@ -157,13 +157,14 @@ class SubPolicies(nn.Module):
 class JointSubPolicies(nn.Module):
     """K Gaussian policies that act joint by joint (``sharing: joint``).
 
-    One network computes every joint's action from that joint's own features (its
-    position, velocity, servo target, Jacobian column, error gradient) and the end
-    effector's (error, velocity), with the joints' first-layer features averaged over the
-    arm's real joints as context (a Deep Sets layer). The same weights serve every joint
-    slot, so a policy trained on 3 and 4 DoF arms acts on a 5 DoF one with weights it has
-    learned. The sub-policies share the network and a base output layer, each adding its
-    own residual output layer (initialized at zero) and standard deviation.
+    One network computes every joint's action from that joint's own features (velocity,
+    servo error, Jacobian column, error gradient) and the end effector's (error,
+    velocity), with the joints' first-layer features averaged over the arm's real joints
+    as context (a Deep Sets layer). The same weights serve every joint slot, so a policy
+    trained on 3 and 4 DoF arms acts on a 5 DoF one with weights it has learned; the
+    action is odd in the errors and velocities, so that it vanishes at rest on the target
+    whatever the arm. The sub-policies share the network and a base output layer, each
+    adding its own residual output layer (initialized at zero) and standard deviation.
 
     Args:
         obs_dim: Observation size.
@@ -171,6 +172,7 @@ class JointSubPolicies(nn.Module):
         k: Number of sub-policies.
         joint_index: Observation indices of each slot's own features, (act_dim, F).
         global_index: Observation indices of the features every joint sees, (G,).
+        sign: -1 for the F + G inputs the action is odd in, +1 for the others.
         hidden: Width of the two hidden layers.
         log_std: Initial log standard deviation.
     """
@@ -181,6 +183,7 @@ class JointSubPolicies(nn.Module):
     if TYPE_CHECKING:  # buffers
         joint_index: torch.Tensor
         global_index: torch.Tensor
+        sign: torch.Tensor
 
     def __init__(
         self,
@@ -189,12 +192,16 @@ class JointSubPolicies(nn.Module):
         k: int,
         joint_index: np.ndarray,
         global_index: np.ndarray,
+        sign: np.ndarray,
         hidden: int = 64,
         log_std: float = -0.5,
     ) -> None:
         super().__init__()
         ji = torch.as_tensor(np.asarray(joint_index), dtype=torch.long)
         gi = torch.as_tensor(np.asarray(global_index), dtype=torch.long)
+        self.register_buffer("sign", torch.as_tensor(np.asarray(sign), dtype=torch.float32))
+        if self.sign.shape != (ji.shape[1] + gi.shape[0],):
+            raise ValueError("sign: one entry per input of a joint")
         top = max(int(ji.max()), int(gi.max()) if gi.numel() else 0)
         if ji.shape[0] != act_dim or top >= obs_dim:
             raise ValueError("joint_index: one row per joint slot, indices within obs_dim")
@@ -219,25 +226,34 @@ class JointSubPolicies(nn.Module):
         """Effective output layers of the K sub-policies: weights (k, h, 1), biases (k, 1)."""
         return self.w3 + self.w3_base, self.b3 + self.b3_base
 
-    def features(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        """The last hidden layer of every joint slot, (batch, act_dim, hidden)."""
+    def inputs(self, obs: torch.Tensor) -> torch.Tensor:
+        """Every joint slot's inputs, (batch, act_dim, F + G)."""
         own = obs[:, self.joint_index]  # (b, a, f)
         shared = obs[:, self.global_index]  # (b, g)
-        inputs = torch.cat((own, shared[:, None, :].expand(-1, own.shape[1], -1)), -1)
+        return torch.cat((own, shared[:, None, :].expand(-1, own.shape[1], -1)), -1)
+
+    def _branch(
+        self, inputs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor
+    ) -> torch.Tensor:
         h = torch.tanh(inputs @ self.w1[0] + self.b1[0])  # (b, a, h)
-        m = torch.ones(own.shape[:2]) if mask is None else mask
-        context = (h * m[..., None]).sum(1) / m.sum(1, keepdim=True).clamp(min=1.0)
+        context = (h * mask[..., None]).sum(1) / mask.sum(1, keepdim=True).clamp(min=1.0)
         both = torch.cat((h, context[:, None, :].expand_as(h)), -1)
-        return torch.tanh(both @ self.w2[0] + self.b2[0])
+        g = torch.tanh(both @ self.w2[0] + self.b2[0])
+        w3, b3 = self.heads()
+        return (g @ w3[which])[..., 0] + b3[which]
 
     def mean(
         self, obs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor | None = None
     ) -> torch.Tensor:
         """Mean action of sub-policy ``which[i]`` at ``obs[i]``, shape (batch, act_dim);
-        ``mask`` marks the real joints (the context averages over them)."""
-        g = self.features(obs, mask)
-        w3, b3 = self.heads()
-        return (g @ w3[which])[..., 0] + b3[which]
+        ``mask`` marks the real joints (the context averages over them).
+
+        The action is odd in the errors and velocities (``f(x) - f(x')`` over 2, ``x'``
+        with their signs flipped): zero where the arm rests on the target, on any arm.
+        """
+        x = self.inputs(obs)
+        m = torch.ones(x.shape[:2]) if mask is None else mask
+        return 0.5 * (self._branch(x, which, m) - self._branch(x * self.sign, which, m))
 
     def log_prob(
         self, obs: torch.Tensor, which: torch.Tensor, action: torch.Tensor, mask: torch.Tensor
@@ -266,31 +282,57 @@ class JointSubPolicies(nn.Module):
         return action, logp
 
 
-JOINT_FIELDS = ("q", "qdot", "ctrl", "jacobian", "error_gradient")
+JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient")
+"""Each joint's own inputs of :class:`JointSubPolicies` (absolute joint positions are left
+out: they do not carry over from one configuration to another)."""
 GLOBAL_FIELDS = ("ee_error", "ee_velocity")
+"""The inputs every joint sees."""
+EVEN_FIELDS = ("jacobian",)
+"""Inputs that describe the arm's geometry; the others are errors and velocities, whose
+sign the policy is odd in."""
 
 
-def joint_indices(layout: Any, slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:
     """Where :class:`JointSubPolicies` finds its inputs in a padded observation layout.
 
     Returns:
-        ``(joint_index, global_index, groups)``: each slot's own features (slots, F), the
-        end effector's, and for :class:`ObsNormalizer` a group per observation entry
-        that ties the statistics of a feature across joint slots.
+        ``joint_index``: each slot's own features (slots, F); ``global_index``: the end
+        effector's (G,); ``sign``: -1 for the F + G inputs the policy is odd in, +1 for
+        the others; for :class:`ObsNormalizer`, ``groups`` (a group per observation entry,
+        tying a feature's statistics across joint slots) and ``center`` (False for the
+        odd inputs: scaled, not shifted, so that their sign survives normalization).
     """
+    missing = [n for n in (*JOINT_FIELDS, *GLOBAL_FIELDS) if n not in layout]
+    if missing:
+        raise ValueError(f"the layout lacks {missing} (env.joint_features: true)")
     rows: list[list[int]] = [[] for _ in range(slots)]
+    sign: list[float] = []
     groups = np.arange(layout.size)
+    center = np.ones(layout.size, dtype=bool)
     for name in JOINT_FIELDS:
-        if name not in layout:
-            continue
         f = layout[name]
         per = f.size // slots
         for i in range(slots):
             rows[i] += list(range(f.start + i * per, f.start + (i + 1) * per))
         for j in range(per):  # entry j of every slot: one group, named by the first
             groups[f.start + j : f.start + f.size : per] = f.start + j
-    glob = [i for name in GLOBAL_FIELDS for i in range(layout[name].start, layout[name].slice.stop)]
-    return np.array(rows, dtype=np.int64), np.array(glob, dtype=np.int64), groups
+        sign += [1.0 if name in EVEN_FIELDS else -1.0] * per
+    glob: list[int] = []
+    for name in GLOBAL_FIELDS:
+        glob += list(range(layout[name].start, layout[name].slice.stop))
+        sign += [1.0 if name in EVEN_FIELDS else -1.0] * layout[name].size
+    joint_index = np.array(rows, dtype=np.int64)
+    global_index = np.array(glob, dtype=np.int64)
+    odd = np.concatenate((joint_index[0], global_index))[np.array(sign) < 0]
+    for index in odd:
+        center[groups == groups[index]] = False
+    return {
+        "joint_index": joint_index,
+        "global_index": global_index,
+        "sign": np.array(sign, dtype=np.float32),
+        "groups": groups,
+        "center": center,
+    }
 
 
 class Master(nn.Module):
@@ -363,13 +405,22 @@ class ObsNormalizer:
         clip: Bound of the normalized values.
     """
 
-    def __init__(self, size: int, clip: float = 10.0, groups: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        size: int,
+        clip: float = 10.0,
+        groups: np.ndarray | None = None,
+        center: np.ndarray | None = None,
+    ) -> None:
         self.mean = np.zeros(size)
         self.var = np.ones(size)
         self.count = np.full(size, 1e-4)
         self.clip = clip
         self.groups = None if groups is None else np.asarray(groups, dtype=np.int64)
         """Entries with the same group share their statistics (``None``: each its own)."""
+        self.center = None if center is None else np.asarray(center, dtype=bool)
+        """False for entries that are scaled by their root mean square but not shifted
+        (their sign kept); ``None``: every entry centred."""
 
     def update(self, obs: np.ndarray, mask: np.ndarray) -> None:
         """Fold the real (unmasked) entries of a batch ``obs`` (samples x size) in."""
@@ -386,6 +437,9 @@ class ObsNormalizer:
             safe = np.maximum(n, 1.0)
             b_mean = np.bincount(g, (obs * w).sum(0), size)[g] / safe
             b_var = np.bincount(g, (((obs - b_mean) * w) ** 2).sum(0), size)[g] / safe
+        if self.center is not None:  # uncentred entries: mean 0, second moment as variance
+            b_var = np.where(self.center, b_var, b_var + b_mean * b_mean)
+            b_mean = np.where(self.center, b_mean, 0.0)
         total = self.count + n
         delta = b_mean - self.mean
         self.mean = self.mean + delta * n / total
@@ -407,6 +461,8 @@ class ObsNormalizer:
         }
         if self.groups is not None:
             out["groups"] = self.groups.tolist()
+        if self.center is not None:
+            out["center"] = self.center.tolist()
         return out
 
     def load(self, state: dict[str, object]) -> None:
@@ -414,5 +470,6 @@ class ObsNormalizer:
         self.mean = np.asarray(state["mean"], dtype=np.float64)
         self.var = np.asarray(state["var"], dtype=np.float64)
         self.count = np.asarray(state["count"], dtype=np.float64)
-        groups = state.get("groups")
+        groups, center = state.get("groups"), state.get("center")
         self.groups = None if groups is None else np.asarray(groups, dtype=np.int64)
+        self.center = None if center is None else np.asarray(center, dtype=bool)

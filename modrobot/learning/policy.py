@@ -71,9 +71,18 @@ class Hierarchy:
         if sharing == "joint":
             if layout is None or "jacobian" not in layout:
                 raise LearningError("sharing: joint needs env.joint_features: true")
-            joint, shared, groups = joint_indices(layout, act_dim)
-            subs = JointSubPolicies(obs_dim, act_dim, k, joint, shared, hidden, log_std)
-            normalizer = ObsNormalizer(obs_dim, groups=groups)
+            where = joint_indices(layout, act_dim)
+            subs = JointSubPolicies(
+                obs_dim,
+                act_dim,
+                k,
+                where["joint_index"],
+                where["global_index"],
+                where["sign"],
+                hidden,
+                log_std,
+            )
+            normalizer = ObsNormalizer(obs_dim, groups=where["groups"], center=where["center"])
         else:
             subs = SubPolicies(obs_dim, act_dim, k, hidden, log_std, sharing)
             normalizer = ObsNormalizer(obs_dim)
@@ -156,6 +165,7 @@ class Hierarchy:
                 {
                     "joint_index": self.subs.joint_index.tolist(),
                     "global_index": self.subs.global_index.tolist(),
+                    "sign": self.subs.sign.tolist(),
                 }
                 if isinstance(self.subs, JointSubPolicies)
                 else {}
@@ -177,6 +187,7 @@ class Hierarchy:
                 state["k"],
                 np.asarray(state["joint_index"]),
                 np.asarray(state["global_index"]),
+                np.asarray(state["sign"]),
                 state["hidden"],
             )
             h = cls(

@@ -195,6 +195,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             low[lay["jacobian"].slice], high[lay["jacobian"].slice] = -extent, extent
             g = extent * extent
             low[lay["error_gradient"].slice], high[lay["error_gradient"].slice] = -g, g
+            low[lay["servo_error"].slice] = self.lower - self.upper - 0.1 * span
+            high[lay["servo_error"].slice] = self.upper - self.lower + 0.1 * span
         return low, high
 
     @staticmethod
@@ -227,6 +229,12 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
                     [f"error_gradient[{n}]" for n in names],
                     "m²/rad or m",
                     "Jacobian column dotted with the end-effector error",
+                ),
+                (
+                    "servo_error",
+                    [f"servo_error[{n}]" for n in names],
+                    "rad or m",
+                    "servo target minus joint position",
                 ),
             ]
         return parts
@@ -327,13 +335,14 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         if self._features:
             mujoco.mj_jacSite(self.model, d, self._jac, None, self._site)
             columns = self._jac[:, self._vadr]
-            parts += [columns.T.ravel(), error @ columns]
+            parts += [columns.T.ravel(), error @ columns, self._ctrl - parts[0]]
         obs = np.concatenate(parts)
         if self.perturbation is not None and self.perturbation.obs_noise > 0:
             obs += self._noise(obs.size)
-            if self._features:  # the gradient of the error as observed
+            if self._features:  # derived from the noisy measurements
                 lay = self.layout
                 obs[lay["error_gradient"].slice] = obs[lay["ee_error"].slice] @ columns
+                obs[lay["servo_error"].slice] = self._ctrl - obs[lay["q"].slice]
         return np.minimum(np.maximum(obs, self._obs_low), self._obs_high).astype(np.float32)
 
     def _noise(self, size: int) -> np.ndarray:

@@ -103,9 +103,9 @@ class NumpyActor:
         self.w3, self.b3 = _np(w3), _np(b3)
         self.log_std = _np(subs.log_std)
         self.critic = _mlp(critic.v)
-        self.joint: tuple[np.ndarray, np.ndarray] | None = None
+        self.joint: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if isinstance(subs, JointSubPolicies):
-            self.joint = (subs.joint_index.numpy(), subs.global_index.numpy())
+            self.joint = (subs.joint_index.numpy(), subs.global_index.numpy(), _np(subs.sign))
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
@@ -124,16 +124,22 @@ class NumpyActor:
     def _joint_mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
         """:meth:`JointSubPolicies.mean` in NumPy."""
         assert self.joint is not None
-        joint, shared = self.joint
+        joint, shared, sign = self.joint
         own = x[:, joint]
         glob = np.broadcast_to(x[:, None, shared], (*own.shape[:2], len(shared)))
-        h = np.tanh(np.concatenate((own, glob), -1) @ self.w1[0] + self.b1[0])
-        m = np.ones(own.shape[:2], dtype=h.dtype) if mask is None else mask.astype(h.dtype)
-        context = (h * m[..., None]).sum(1) / np.maximum(m.sum(1, keepdims=True), 1.0)
-        both = np.concatenate((h, np.broadcast_to(context[:, None, :], h.shape)), -1)
-        g = np.tanh(both @ self.w2[0] + self.b2[0])
-        out: np.ndarray = np.einsum("bah,bh->ba", g, self.w3[which][..., 0]) + self.b3[which]
-        return out
+        inputs = np.concatenate((own, glob), -1)
+        m = np.ones(own.shape[:2], dtype=np.float32) if mask is None else mask.astype(np.float32)
+        w3, b3 = self.w3[which][..., 0], self.b3[which]
+
+        def branch(z: np.ndarray) -> np.ndarray:
+            h = np.tanh(z @ self.w1[0] + self.b1[0])
+            context = (h * m[..., None]).sum(1) / np.maximum(m.sum(1, keepdims=True), 1.0)
+            both = np.concatenate((h, np.broadcast_to(context[:, None, :], h.shape)), -1)
+            g = np.tanh(both @ self.w2[0] + self.b2[0])
+            out: np.ndarray = np.einsum("bah,bh->ba", g, w3) + b3
+            return out
+
+        return 0.5 * (branch(inputs) - branch(inputs * sign))
 
     def sample(
         self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, rng: np.random.Generator

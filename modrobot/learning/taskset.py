@@ -145,6 +145,12 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
                     "m²/rad or m",
                     "Jacobian column dotted with the end-effector error",
                 ),
+                (
+                    "servo_error",
+                    [f"servo_error[{s}]" for s in slots],
+                    "rad or m",
+                    "servo target minus joint position",
+                ),
             ]
         if self.descriptor:
             parts.append(
@@ -169,7 +175,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
     def _make_obs_mask(self, joints: np.ndarray) -> np.ndarray:
         parts = [joints, joints, joints, np.ones(6, dtype=bool)]
         if self.joint_features:
-            parts += [np.repeat(joints, 3), joints]
+            parts += [np.repeat(joints, 3), joints, joints]
         if self.descriptor:
             parts.append(np.ones(self.max_dof, dtype=bool))
         return np.concatenate(parts)

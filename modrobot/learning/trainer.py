@@ -198,7 +198,9 @@ class Trainer:
             "best_worst_task_mm": self.best,
             "final": self.last_eval.summary() if self.last_eval else None,
         }
-        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        from .._files import write_atomic
+
+        write_atomic(self.run_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
         return summary
 
     def _iteration(self) -> dict[str, Any]:

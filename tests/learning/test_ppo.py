@@ -138,7 +138,8 @@ def _joint_policy(k: int = 3, slots: int = 4, seed: int = 4) -> tuple[Any, np.nd
     torch.manual_seed(seed)
     joint_index = np.array([[i, slots + i] for i in range(slots)])
     global_index = np.arange(2 * slots, 2 * slots + 3)
-    subs = JointSubPolicies(2 * slots + 3, slots, k, joint_index, global_index, hidden=16)
+    sign = np.array([1.0, -1.0, -1.0, -1.0, -1.0])  # slot entry 0 even (geometry), rest odd
+    subs = JointSubPolicies(2 * slots + 3, slots, k, joint_index, global_index, sign, hidden=16)
     with torch.no_grad():
         subs.w3.normal_()
         subs.b3.normal_()
@@ -164,6 +165,14 @@ def test_joint_subpolicies_treat_every_joint_slot_alike() -> None:
     moved = x.clone()
     moved[:, 2] += 1.0
     assert not torch.allclose(subs.mean(moved, which, mask)[:, 0], mu[:, 0])
+    # odd in the errors and velocities: flipped, the action flips; all zero, it vanishes,
+    # whatever the geometry
+    flipped = x.clone()
+    flipped[:, 4:] = -x[:, 4:]
+    torch.testing.assert_close(subs.mean(flipped, which, mask), -mu)
+    rest = x.clone()
+    rest[:, 4:] = 0.0
+    assert torch.all(subs.mean(rest, which, mask) == 0.0)
 
 
 def test_joint_subpolicies_numpy_actor_matches_torch() -> None:
@@ -204,3 +213,14 @@ def test_grouped_normalizer_shares_statistics_across_slots() -> None:
     restored = ObsNormalizer(3)
     restored.load(norm.state())
     assert restored.groups is not None and list(restored.groups) == [0, 0, 2]
+
+
+def test_uncentred_normalizer_entries_keep_their_sign() -> None:
+    """Entries marked not to be centred are divided by their root mean square only."""
+    norm = ObsNormalizer(2, center=np.array([True, False]))
+    obs = np.random.default_rng(1).normal(3.0, 1.0, size=(500, 2))
+    norm.update(obs, np.ones_like(obs))
+    assert norm.mean[0] == pytest.approx(3.0, abs=0.2) and norm.mean[1] == 0.0
+    assert norm.var[1] == pytest.approx(10.0, rel=0.15)  # E[x^2] = 9 + 1
+    out = norm(np.array([[3.0, -3.0]]), np.ones((1, 2)))
+    assert abs(out[0, 0]) < 0.3 and out[0, 1] == pytest.approx(-3.0 / np.sqrt(norm.var[1]))

@@ -189,7 +189,7 @@ def test_targets_around_home_stay_near_home(scara4: Assembly) -> None:
 
 def test_joint_features_are_the_jacobian_and_the_error_gradient(scara4: Assembly) -> None:
     """With ``joint_features``, each joint's slice holds Pinocchio's Jacobian column of the
-    end effector and that column dotted with the end-effector error."""
+    end effector, that column dotted with the end-effector error, and the servo error."""
     env = ReachTask(scara4, target=O_4DOF, config={"joint_features": True})
     lay = env.layout
     assert lay["jacobian"].size == 3 * env.dof and lay["error_gradient"].size == env.dof
@@ -203,6 +203,8 @@ def test_joint_features_are_the_jacobian_and_the_error_gradient(scara4: Assembly
         np.testing.assert_allclose(columns, jac, atol=1e-6)
         gradient = obs[lay["ee_error"].slice] @ columns
         np.testing.assert_allclose(obs[lay["error_gradient"].slice], gradient, atol=1e-6)
+        servo = obs[lay["ctrl"].slice] - obs[lay["q"].slice]
+        np.testing.assert_allclose(obs[lay["servo_error"].slice], servo, atol=1e-6)
     assert obs.shape == env.observation_space.shape and env.observation_space.contains(obs)
     plain = ReachTask(scara4, target=O_4DOF)
-    assert "jacobian" not in plain.layout and plain.layout.size == lay.size - 4 * env.dof
+    assert "jacobian" not in plain.layout and plain.layout.size == lay.size - 5 * env.dof

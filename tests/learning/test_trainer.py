@@ -241,7 +241,8 @@ def test_joint_subpolicies_carry_over_to_more_joints(tmp_path: Path) -> None:
     run = tmp_path / "adapt"
     Trainer(cfg, run, progress=False).train()
     _, policy, _ = load_run(run, "last")
-    trained = load_checkpoint(source / "checkpoint.pt")["policy"]["subs"]
+    best = source / "best.pt"  # what init_from starts from, when there is one
+    trained = load_checkpoint(best if best.exists() else source / "checkpoint.pt")["policy"]["subs"]
     for name, value in policy.subs.state_dict().items():
         torch.testing.assert_close(value, trained[name])
     ts = taskset_of(cfg)
