@@ -10,6 +10,8 @@ several seeds, then fast adaptation to unseen tasks; writes ``docs/results.md``.
    on (a) unseen logo targets, (b) the 5 DoF SCARA, (c) held-out generated robots;
    environment steps until every task's mean final distance is <= 5 mm, against flat
    PPO from scratch on the same tasks.
+4. The same with joint-by-joint sub-policies (``examples/mlsh_scara_joint.yaml``, first
+   seed), against flat PPO from scratch with the same observation.
 
 Runs go to ``runs/bench/`` and are reused when already complete, so an interrupted
 benchmark continues where it stopped.
@@ -316,7 +318,14 @@ def main() -> int:
     write_markdown(args, table, info, adaptation, sens, robust, results["mlsh"][0], joint)
     (args.out / "bench.json").write_text(
         json.dumps(
-            {"table": table, "runs": info, "adaptation": adaptation, "sensitivity": sens}, indent=2
+            {
+                "table": table,
+                "runs": info,
+                "adaptation": adaptation,
+                "sensitivity": sens,
+                "joint": joint and {"summary": joint["summary"], "adaptation": joint["adaptation"]},
+            },
+            indent=2,
         )
         + "\n"
     )

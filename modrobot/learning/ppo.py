@@ -44,11 +44,20 @@ def gae(
     return adv, adv + values
 
 
+MAX_LOG_RATIO = 20.0
+
+
 def clipped_surrogate(
     logp: torch.Tensor, old_logp: torch.Tensor, advantages: torch.Tensor, clip: float
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """PPO's clipped policy loss (to minimize) and the fraction of clipped samples."""
-    ratio = torch.exp(logp - old_logp)
+    """PPO's clipped policy loss (to minimize) and the fraction of clipped samples.
+
+    The log-ratio is bounded (|.| <= 20) before ``exp``: an action the policy has made all
+    but impossible (a master's random choice, say) would otherwise overflow the ratio to
+    infinity and the loss to NaN. Within the bound nothing changes; beyond it the sample
+    is far outside the clip range either way.
+    """
+    ratio = torch.exp(torch.clamp(logp - old_logp, -MAX_LOG_RATIO, MAX_LOG_RATIO))
     unclipped = ratio * advantages
     clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages
     loss = -torch.minimum(unclipped, clipped).mean()

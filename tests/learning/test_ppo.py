@@ -224,3 +224,13 @@ def test_uncentred_normalizer_entries_keep_their_sign() -> None:
     assert norm.var[1] == pytest.approx(10.0, rel=0.15)  # E[x^2] = 9 + 1
     out = norm(np.array([[3.0, -3.0]]), np.ones((1, 2)))
     assert abs(out[0, 0]) < 0.3 and out[0, 1] == pytest.approx(-3.0 / np.sqrt(norm.var[1]))
+
+
+def test_clipped_surrogate_survives_an_all_but_impossible_old_action() -> None:
+    """An action whose old log-probability was -1000 (a master's random choice against a
+    near-certain preference) gives a finite loss and finite gradients, not NaN."""
+    logp = torch.tensor([-0.1, -0.2], requires_grad=True)
+    old = torch.tensor([-1000.0, -0.2])
+    loss, frac = clipped_surrogate(logp, old, torch.tensor([-1.0, 1.0]), clip=0.2)
+    loss.backward()
+    assert torch.isfinite(loss) and torch.isfinite(logp.grad).all() and float(frac) == 0.5
