@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from .._files import write_atomic
-from .networks import JointSubPolicies
+from .networks import ERROR_SATURATION, JointSubPolicies
 from .policy import Hierarchy
 
 
@@ -33,6 +33,7 @@ class ExportedPolicy(nn.Module):
     if TYPE_CHECKING:  # buffers, for type checkers (TorchScript must not see these)
         mean: torch.Tensor
         std: torch.Tensor
+        clip: torch.Tensor
         w1: torch.Tensor
         b1: torch.Tensor
         w2: torch.Tensor
@@ -49,6 +50,8 @@ class ExportedPolicy(nn.Module):
         joint_index: torch.Tensor
         global_index: torch.Tensor
         sign: torch.Tensor
+        scaled: torch.Tensor
+        error_inputs: torch.Tensor
 
     def __init__(self, policy: Hierarchy, task_names: list[str]) -> None:
         super().__init__()
@@ -61,17 +64,22 @@ class ExportedPolicy(nn.Module):
         self.register_buffer(
             "std", torch.sqrt(torch.as_tensor(norm.var + 1e-8, dtype=torch.float32))
         )
-        self.clip = float(norm.clip)
+        self.register_buffer("clip", torch.as_tensor(norm.clip, dtype=torch.float32))
         self.joint = isinstance(subs, JointSubPolicies)
         joint_index = torch.zeros((1, 0), dtype=torch.long)
         global_index = torch.zeros(0, dtype=torch.long)
-        sign = torch.zeros(0)
+        sign, scaled = torch.zeros(0), torch.zeros(0)
+        error_inputs = torch.zeros(0, dtype=torch.long)
         if isinstance(subs, JointSubPolicies):
             joint_index, global_index = subs.joint_index.clone(), subs.global_index.clone()
-            sign = subs.sign.clone()
+            sign, scaled = subs.sign.clone(), subs.scaled.clone()
+            error_inputs = subs.error_inputs.clone()
         self.register_buffer("joint_index", joint_index)
         self.register_buffer("global_index", global_index)
         self.register_buffer("sign", sign)
+        self.register_buffer("scaled", scaled)
+        self.register_buffer("error_inputs", error_inputs)
+        self.saturation = float(ERROR_SATURATION)
         for name in ("w1", "b1", "w2", "b2"):
             self.register_buffer(name, getattr(subs, name).detach().clone())
         w3, b3 = subs.heads()
@@ -103,7 +111,8 @@ class ExportedPolicy(nn.Module):
         current: int,
     ) -> tuple[torch.Tensor, int]:
         """The deterministic action at one control step, and the sub-policy in use."""
-        x = torch.clamp((obs - self.mean) / self.std, -self.clip, self.clip) * obs_mask
+        x = torch.minimum(torch.maximum((obs - self.mean) / self.std, -self.clip), self.clip)
+        x = x * obs_mask
         if self.k > 1 and step % self.macro == 0 and not bool(self.has_master[task]):
             current = 0
         elif self.k > 1 and step % self.macro == 0:
@@ -114,6 +123,9 @@ class ExportedPolicy(nn.Module):
             own = x[self.joint_index]
             shared = x[self.global_index][None, :].expand(own.shape[0], -1)
             inputs = torch.cat((own, shared), -1)
+            length = torch.linalg.vector_norm(inputs[0, self.error_inputs])
+            factor = self.saturation / torch.clamp(length, min=self.saturation)
+            inputs = inputs * (1.0 + self.scaled * (factor - 1.0))
             odd = self._joint_branch(inputs, action_mask, current) - self._joint_branch(
                 inputs * self.sign, action_mask, current
             )

@@ -173,6 +173,9 @@ class JointSubPolicies(nn.Module):
         joint_index: Observation indices of each slot's own features, (act_dim, F).
         global_index: Observation indices of the features every joint sees, (G,).
         sign: -1 for the F + G inputs the action is odd in, +1 for the others.
+        scaled: 1 for the inputs proportional to the end-effector error, 0 for the others.
+        error_inputs: Which inputs are the end-effector error (its length sets the
+            saturation).
         hidden: Width of the two hidden layers.
         log_std: Initial log standard deviation.
     """
@@ -184,6 +187,8 @@ class JointSubPolicies(nn.Module):
         joint_index: torch.Tensor
         global_index: torch.Tensor
         sign: torch.Tensor
+        scaled: torch.Tensor
+        error_inputs: torch.Tensor
 
     def __init__(
         self,
@@ -193,6 +198,8 @@ class JointSubPolicies(nn.Module):
         joint_index: np.ndarray,
         global_index: np.ndarray,
         sign: np.ndarray,
+        scaled: np.ndarray,
+        error_inputs: np.ndarray,
         hidden: int = 64,
         log_std: float = -0.5,
     ) -> None:
@@ -200,8 +207,11 @@ class JointSubPolicies(nn.Module):
         ji = torch.as_tensor(np.asarray(joint_index), dtype=torch.long)
         gi = torch.as_tensor(np.asarray(global_index), dtype=torch.long)
         self.register_buffer("sign", torch.as_tensor(np.asarray(sign), dtype=torch.float32))
-        if self.sign.shape != (ji.shape[1] + gi.shape[0],):
-            raise ValueError("sign: one entry per input of a joint")
+        self.register_buffer("scaled", torch.as_tensor(np.asarray(scaled), dtype=torch.float32))
+        self.register_buffer("error_inputs", torch.as_tensor(error_inputs, dtype=torch.long))
+        n = ji.shape[1] + gi.shape[0]
+        if self.sign.shape != (n,) or self.scaled.shape != (n,):
+            raise ValueError("sign, scaled: one entry per input of a joint")
         top = max(int(ji.max()), int(gi.max()) if gi.numel() else 0)
         if ji.shape[0] != act_dim or top >= obs_dim:
             raise ValueError("joint_index: one row per joint slot, indices within obs_dim")
@@ -227,10 +237,14 @@ class JointSubPolicies(nn.Module):
         return self.w3 + self.w3_base, self.b3 + self.b3_base
 
     def inputs(self, obs: torch.Tensor) -> torch.Tensor:
-        """Every joint slot's inputs, (batch, act_dim, F + G)."""
+        """Every joint slot's inputs, (batch, act_dim, F + G), the error inputs scaled down
+        together where the (normalized) error is longer than :data:`ERROR_SATURATION`."""
         own = obs[:, self.joint_index]  # (b, a, f)
         shared = obs[:, self.global_index]  # (b, g)
-        return torch.cat((own, shared[:, None, :].expand(-1, own.shape[1], -1)), -1)
+        x = torch.cat((own, shared[:, None, :].expand(-1, own.shape[1], -1)), -1)
+        length = torch.linalg.vector_norm(x[:, 0, self.error_inputs], dim=-1)
+        factor = ERROR_SATURATION / torch.clamp(length, min=ERROR_SATURATION)  # (b,)
+        return x * (1.0 + self.scaled * (factor[:, None, None] - 1.0))
 
     def _branch(
         self, inputs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor
@@ -287,6 +301,13 @@ JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient")
 out: they do not carry over from one configuration to another)."""
 GLOBAL_FIELDS = ("ee_error", "ee_velocity")
 """The inputs every joint sees."""
+ERROR_SATURATION = 3.0
+"""Length of the normalized end-effector error beyond which :class:`JointSubPolicies`
+scales the error inputs down (3 root-mean-squares of the errors seen in training)."""
+ERROR_FIELDS = ("ee_error", "error_gradient")
+"""Inputs proportional to the end-effector error: far from the target,
+:class:`JointSubPolicies` scales them down together, so that only the direction counts."""
+NORMALIZER_CLIP = 10.0
 EVEN_FIELDS = ("jacobian",)
 """Inputs that describe the arm's geometry; the others are errors and velocities, whose
 sign the policy is odd in."""
@@ -299,8 +320,11 @@ def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:
         ``joint_index``: each slot's own features (slots, F); ``global_index``: the end
         effector's (G,); ``sign``: -1 for the F + G inputs the policy is odd in, +1 for
         the others; for :class:`ObsNormalizer`, ``groups`` (a group per observation entry,
-        tying a feature's statistics across joint slots) and ``center`` (False for the
-        odd inputs: scaled, not shifted, so that their sign survives normalization).
+        tying a feature's statistics across joint slots), ``center`` (False for the
+        odd inputs: scaled, not shifted, so that their sign survives normalization) and
+        ``clip`` (none for the error inputs, which the policy saturates as a vector);
+        ``scaled`` marks the inputs proportional to the error and ``error_inputs`` the
+        end-effector error among them.
     """
     missing = [n for n in (*JOINT_FIELDS, *GLOBAL_FIELDS) if n not in layout]
     if missing:
@@ -323,15 +347,24 @@ def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:
         sign += [1.0 if name in EVEN_FIELDS else -1.0] * layout[name].size
     joint_index = np.array(rows, dtype=np.int64)
     global_index = np.array(glob, dtype=np.int64)
-    odd = np.concatenate((joint_index[0], global_index))[np.array(sign) < 0]
-    for index in odd:
+    inputs = np.concatenate((joint_index[0], global_index))
+    for index in inputs[np.array(sign) < 0]:
         center[groups == groups[index]] = False
+    error_fields = [layout[n].slice for n in ERROR_FIELDS]
+    scaled = np.array([any(i in range(f.start, f.stop) for f in error_fields) for i in inputs])
+    error = layout["ee_error"].slice
+    clip = np.full(layout.size, NORMALIZER_CLIP)
+    for f in error_fields:  # bounded by the policy's saturation instead, direction kept
+        clip[f] = np.inf
     return {
         "joint_index": joint_index,
         "global_index": global_index,
         "sign": np.array(sign, dtype=np.float32),
+        "scaled": scaled.astype(np.float32),
+        "error_inputs": np.flatnonzero((inputs >= error.start) & (inputs < error.stop)),
         "groups": groups,
         "center": center,
+        "clip": clip,
     }
 
 
@@ -402,20 +435,23 @@ class ObsNormalizer:
 
     Args:
         size: Observation size.
-        clip: Bound of the normalized values.
+        clip: Bound of the normalized values (one, or one per entry).
     """
 
     def __init__(
         self,
         size: int,
-        clip: float = 10.0,
+        clip: float | np.ndarray = 10.0,
         groups: np.ndarray | None = None,
         center: np.ndarray | None = None,
     ) -> None:
         self.mean = np.zeros(size)
         self.var = np.ones(size)
         self.count = np.full(size, 1e-4)
-        self.clip = clip
+        self.clip: float | np.ndarray = (
+            np.asarray(clip, dtype=np.float64) if isinstance(clip, np.ndarray) else float(clip)
+        )
+        """Bound of the normalized values: one for all entries, or one per entry."""
         self.groups = None if groups is None else np.asarray(groups, dtype=np.int64)
         """Entries with the same group share their statistics (``None``: each its own)."""
         self.center = None if center is None else np.asarray(center, dtype=bool)
@@ -463,6 +499,8 @@ class ObsNormalizer:
             out["groups"] = self.groups.tolist()
         if self.center is not None:
             out["center"] = self.center.tolist()
+        if isinstance(self.clip, np.ndarray):
+            out["clip"] = self.clip.tolist()
         return out
 
     def load(self, state: dict[str, object]) -> None:
@@ -473,3 +511,7 @@ class ObsNormalizer:
         groups, center = state.get("groups"), state.get("center")
         self.groups = None if groups is None else np.asarray(groups, dtype=np.int64)
         self.center = None if center is None else np.asarray(center, dtype=bool)
+        if "clip" in state:
+            self.clip = np.asarray(state["clip"], dtype=np.float64)
+        if "clip" in state:
+            self.clip = np.asarray(state["clip"], dtype=np.float64)

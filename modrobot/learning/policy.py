@@ -79,10 +79,14 @@ class Hierarchy:
                 where["joint_index"],
                 where["global_index"],
                 where["sign"],
+                where["scaled"],
+                where["error_inputs"],
                 hidden,
                 log_std,
             )
-            normalizer = ObsNormalizer(obs_dim, groups=where["groups"], center=where["center"])
+            normalizer = ObsNormalizer(
+                obs_dim, where["clip"], groups=where["groups"], center=where["center"]
+            )
         else:
             subs = SubPolicies(obs_dim, act_dim, k, hidden, log_std, sharing)
             normalizer = ObsNormalizer(obs_dim)
@@ -166,6 +170,8 @@ class Hierarchy:
                     "joint_index": self.subs.joint_index.tolist(),
                     "global_index": self.subs.global_index.tolist(),
                     "sign": self.subs.sign.tolist(),
+                    "scaled": self.subs.scaled.tolist(),
+                    "error_inputs": self.subs.error_inputs.tolist(),
                 }
                 if isinstance(self.subs, JointSubPolicies)
                 else {}
@@ -188,6 +194,8 @@ class Hierarchy:
                 np.asarray(state["joint_index"]),
                 np.asarray(state["global_index"]),
                 np.asarray(state["sign"]),
+                np.asarray(state["scaled"]),
+                np.asarray(state["error_inputs"]),
                 state["hidden"],
             )
             h = cls(

@@ -15,7 +15,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from .networks import LOG_2PI, Critic, JointSubPolicies, Master, SubPolicies
+from .networks import (
+    ERROR_SATURATION,
+    LOG_2PI,
+    Critic,
+    JointSubPolicies,
+    Master,
+    SubPolicies,
+)
 from .taskset import TaskSet
 
 
@@ -103,9 +110,15 @@ class NumpyActor:
         self.w3, self.b3 = _np(w3), _np(b3)
         self.log_std = _np(subs.log_std)
         self.critic = _mlp(critic.v)
-        self.joint: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.joint: tuple[np.ndarray, ...] | None = None
         if isinstance(subs, JointSubPolicies):
-            self.joint = (subs.joint_index.numpy(), subs.global_index.numpy(), _np(subs.sign))
+            self.joint = (
+                subs.joint_index.numpy(),
+                subs.global_index.numpy(),
+                _np(subs.sign),
+                _np(subs.scaled),
+                subs.error_inputs.numpy(),
+            )
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
@@ -124,10 +137,13 @@ class NumpyActor:
     def _joint_mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
         """:meth:`JointSubPolicies.mean` in NumPy."""
         assert self.joint is not None
-        joint, shared, sign = self.joint
+        joint, shared, sign, scaled, error = self.joint
         own = x[:, joint]
         glob = np.broadcast_to(x[:, None, shared], (*own.shape[:2], len(shared)))
         inputs = np.concatenate((own, glob), -1)
+        length = np.linalg.norm(inputs[:, 0, error], axis=-1)
+        factor = ERROR_SATURATION / np.maximum(length, ERROR_SATURATION)
+        inputs = inputs * (1.0 + scaled * (factor[:, None, None] - 1.0))
         m = np.ones(own.shape[:2], dtype=np.float32) if mask is None else mask.astype(np.float32)
         w3, b3 = self.w3[which][..., 0], self.b3[which]
 

@@ -139,7 +139,11 @@ def _joint_policy(k: int = 3, slots: int = 4, seed: int = 4) -> tuple[Any, np.nd
     joint_index = np.array([[i, slots + i] for i in range(slots)])
     global_index = np.arange(2 * slots, 2 * slots + 3)
     sign = np.array([1.0, -1.0, -1.0, -1.0, -1.0])  # slot entry 0 even (geometry), rest odd
-    subs = JointSubPolicies(2 * slots + 3, slots, k, joint_index, global_index, sign, hidden=16)
+    scaled = np.array([0.0, 1.0, 1.0, 1.0, 1.0])  # entries 1-4 grow with the error
+    error_inputs = np.array([2, 3, 4])  # the end-effector error: the global inputs
+    subs = JointSubPolicies(
+        2 * slots + 3, slots, k, joint_index, global_index, sign, scaled, error_inputs, hidden=16
+    )
     with torch.no_grad():
         subs.w3.normal_()
         subs.b3.normal_()
@@ -173,6 +177,29 @@ def test_joint_subpolicies_treat_every_joint_slot_alike() -> None:
     rest = x.clone()
     rest[:, 4:] = 0.0
     assert torch.all(subs.mean(rest, which, mask) == 0.0)
+
+
+def test_joint_subpolicies_see_only_the_direction_of_a_far_error() -> None:
+    """Beyond the saturation length, growing the error (and what grows with it) leaves the
+    action unchanged: far from the target only its direction counts."""
+    from modrobot.learning.networks import ERROR_SATURATION
+
+    subs, _ = _joint_policy()
+    x = torch.randn(3, 11)
+    error = x[:, 8:11] / torch.linalg.vector_norm(x[:, 8:11], dim=-1, keepdim=True)
+    far = x.clone()
+    far[:, 8:11] = 2 * ERROR_SATURATION * error
+    far[:, 4:8] = x[:, 4:8]
+    farther = far.clone()
+    farther[:, 4:11] *= 5.0
+    mask = torch.ones(3, 4)
+    which = torch.tensor([0, 1, 2])
+    torch.testing.assert_close(subs.mean(farther, which, mask), subs.mean(far, which, mask))
+    near = x.clone()
+    near[:, 8:11] = 0.5 * ERROR_SATURATION * error
+    nearer = near.clone()
+    nearer[:, 4:11] *= 1.5
+    assert not torch.allclose(subs.mean(nearer, which, mask), subs.mean(near, which, mask))
 
 
 def test_joint_subpolicies_numpy_actor_matches_torch() -> None:
