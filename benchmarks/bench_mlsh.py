@@ -43,6 +43,10 @@ from modrobot.learning.trainer import Trainer
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "examples" / "mlsh_scara.yaml"
 JOINT_CONFIG = ROOT / "examples" / "mlsh_scara_joint.yaml"
+FAMILY_CONFIG = ROOT / "examples" / "mlsh_scara_family.yaml"
+FAMILY_ADAPT = "held-out generated robots"
+"""The adaptation whose joint-by-joint source run trains over the family (its other
+robots), as the task asks: robots generated from a family, held out of training."""
 ADAPT = {
     "new targets (H-right, O-left, S)": ROOT / "examples" / "adapt" / "logo_targets.yaml",
     "new configuration (5 DoF SCARA)": ROOT / "examples" / "adapt" / "scara_5dof_tasks.yaml",
@@ -343,19 +347,40 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
     )
     run = args.out / f"jointmlsh_s{seed}"
     out: dict[str, Any] = {"summary": train(cfg, run), "results": evaluated(run, args.episodes)}
+    out["seeds"] = list(args.seeds)
+    out["steps_to"] = {
+        level: {
+            "joint": steps_to(metrics(run), level),
+            "standard": [steps_to(metrics(args.out / f"mlsh_s{s}"), level) for s in args.seeds],
+        }
+        for level in (1.0, 0.1)
+    }
+    fcfg = TrainConfig.from_dict(
+        {
+            **TrainConfig.from_yaml(FAMILY_CONFIG).to_dict(),
+            "seed": seed,
+            "max_minutes": args.minutes,
+        }
+    )
+    family_run = args.out / f"familymlsh_s{seed}"
+    out["family_summary"] = train(fcfg, family_run)
     rows = []
     for label, tasks in ADAPT.items():
         key = tasks.stem
         frozen = args.out / f"jadapt_{key}"
         scratch = args.out / f"jscratch_{key}"
         budget = args.adapt_budget
-        train(adapt_config(tasks, 0, run, budget, config=JOINT_CONFIG), frozen, THRESHOLD_MM)
+        source, config = (
+            (family_run, FAMILY_CONFIG) if label == FAMILY_ADAPT else (run, JOINT_CONFIG)
+        )
+        train(adapt_config(tasks, 0, source, budget, config=config), frozen, THRESHOLD_MM)
         train(adapt_config(tasks, 0, None, budget, config=JOINT_CONFIG), scratch, THRESHOLD_MM)
         before = next((a for a in adaptation if a["label"] == label), None)
         rows.append(
             {
                 "label": label,
                 "tasks": str(tasks.relative_to(ROOT)),
+                "source": str(config.relative_to(ROOT)),
                 "frozen_steps": steps_to(metrics(frozen), THRESHOLD_MM),
                 "frozen_best": best_worst(metrics(frozen)),
                 "ppo_steps": steps_to(metrics(scratch), THRESHOLD_MM),
@@ -594,16 +619,34 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             f"{s_row['distance_mm_mean']:.3f} | {j_row['distance_mm_mean']:.3f} | "
             f"{j_row['distance_mm_max']:.3f} | {100 * j_row['success_1mm']:.0f} % |"
         )
+    for level, steps in joint["steps_to"].items():
+        standard_steps = ", ".join(f"{v:,}" if v else "never" for v in steps["standard"])
+        lines += [
+            "",
+            f"Every task within {level:g} mm (periodic evaluation) after "
+            f"{steps['joint']:,} env steps"
+            if steps["joint"]
+            else f"Never within {level:g} mm",
+        ]
+        lines[-1] += f"; standard MLSH, seeds {' '.join(map(str, joint['seeds']))}: "
+        lines[-1] += f"{standard_steps}."
     lines += [
         "",
-        f"Fast adaptation from this run, as above (env steps until every task is within "
-        f"{THRESHOLD_MM:g} mm): its sub-policies frozen, fresh masters, against flat PPO "
-        "from scratch with the same observation (joint features included), and, from the "
-        "table above, flat PPO from scratch without them:",
+        f"Fast adaptation, as above (env steps until every task is within "
+        f"{THRESHOLD_MM:g} mm): sub-policies frozen, fresh masters, against flat PPO from "
+        "scratch with the same observation (joint features included), and, from the table "
+        "above, flat PPO from scratch without them. The sub-policies come from this run, "
+        "except for the held-out generated robots: there from the same settings trained "
+        "over the family (`examples/mlsh_scara_family.yaml`: the paper's four tasks and 8 "
+        "other robots of the family, "
+        f"{joint['family_summary']['env_steps']:,} env steps in "
+        f"{joint['family_summary']['wall_s'] / 60:.1f} min, best worst task "
+        f"{joint['family_summary']['best_worst_task_mm']:.3f} mm), as the held-out robots are "
+        "the family's:",
         "",
-        "| unseen tasks | joint-by-joint MLSH, frozen | flat PPO, joint features | "
-        "fewer steps | flat PPO, standard observation | fewer steps |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| unseen tasks | sub-policies from | joint-by-joint MLSH, frozen | flat PPO, joint "
+        "features | fewer steps | flat PPO, standard observation | fewer steps |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
     ]
     for a in joint["adaptation"]:
         b = a["budget"]
@@ -612,7 +655,8 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             return f"{other / mine:.1f}x" if mine and other else "-"
 
         lines.append(
-            f"| {a['label']} | {_steps_text(a['frozen_steps'], a['frozen_best'], b)} | "
+            f"| {a['label']} | `{a['source']}` | "
+            f"{_steps_text(a['frozen_steps'], a['frozen_best'], b)} | "
             f"{_steps_text(a['ppo_steps'], a['ppo_best'], b)} | {ratio(a['ppo_steps'])} | "
             f"{_steps_text(a['plain_ppo_steps'], a['plain_ppo_best'], b)} | "
             f"{ratio(a['plain_ppo_steps'])} |"
