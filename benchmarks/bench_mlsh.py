@@ -571,9 +571,10 @@ def write_markdown(
             "4 DoF arms, they never drove joint slots 5 and 6, so their input weights and "
             "observation statistics for those slots are untrained and a master that can only "
             "choose among them cannot make up for it. Fine-tuning the sub-policies fixes the "
-            "5 DoF SCARA (faster than PPO from scratch); the held-out family robots, with "
-            "other link lengths and axes, are not learned to 5 mm by any of the three within "
-            "the budget.",
+            "5 DoF SCARA (faster than PPO from scratch); the held-out family robots (4 to 6 "
+            "joint modules with other zero positions, and targets all over their reach) are "
+            "not learned to 5 mm by any of the three within the budget. Sub-policies that "
+            "act joint by joint (next section) carry over to more joints.",
         ]
     if joint is not None and standard is not None:
         lines += joint_markdown(joint, standard)
@@ -601,24 +602,44 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
         "",
         "Sub-policies that act joint by joint (`sharing: joint`, "
         "`examples/mlsh_scara_joint.yaml`): one network computes each joint's action from "
-        "that joint's own features (position, velocity, servo target, its column of the "
-        "end effector's Jacobian, and that column dotted with the end-effector error, "
+        "that joint's own features (velocity, servo error, its column of the end "
+        "effector's Jacobian, and that column dotted with the end-effector error, "
         "`env.joint_features`) and the end effector's error and velocity, with the "
-        "joints' features averaged as context. The same weights serve every joint slot. "
+        "joints' features averaged as context. The same weights serve every joint slot; "
+        "the action is odd in the errors and velocities, so it is zero at rest on any "
+        "target of any arm. "
         f"First seed, same budget ({s['env_steps']:,} env steps in "
         f"{s['wall_s'] / 60:.1f} min); mean final distance [mm] against the first seed's "
         "standard MLSH run:",
         "",
         "| configuration | target | standard MLSH | joint-by-joint MLSH | joint-by-joint worst "
-        "| joint-by-joint <= 1 mm |",
-        "| --- | --- | ---: | ---: | ---: | ---: |",
+        "| joint-by-joint <= 1 mm | standard, perturbed | joint-by-joint, perturbed |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for s_row, j_row in zip(standard["tasks"], joint["results"]["tasks"], strict=True):
         lines.append(
             f"| {s_row['dof']} DoF SCARA | {s_row['task'].split('_')[1]} | "
-            f"{s_row['distance_mm_mean']:.3f} | {j_row['distance_mm_mean']:.3f} | "
-            f"{j_row['distance_mm_max']:.3f} | {100 * j_row['success_1mm']:.0f} % |"
+            f"{s_row['distance_mm_mean']:.4f} | {j_row['distance_mm_mean']:.4f} | "
+            f"{j_row['distance_mm_max']:.4f} | {100 * j_row['success_1mm']:.0f} % | "
+            f"{s_row['perturbed']['distance_mm_mean']:.2f} | "
+            f"{j_row['perturbed']['distance_mm_mean']:.2f} |"
         )
+    j_pert = [r["perturbed"]["distance_mm_mean"] for r in joint["results"]["tasks"]]
+    s_pert = [r["perturbed"]["distance_mm_mean"] for r in standard["tasks"]]
+    lines += [
+        "",
+        "At rest the joint-by-joint policy leaves a residual error of micrometres or less. "
+        "Under the reality-gap perturbation it ends "
+        f"{min(j_pert):.1f}-{max(j_pert):.1f} mm from the targets, against "
+        f"{min(s_pert):.1f}-{max(s_pert):.1f} mm for the standard policy"
+        + (
+            ". It was trained without perturbations; training under them, as the robust "
+            "run above did for the standard policy, is the remedy that table measures (not "
+            "run here for this policy)."
+            if min(j_pert) > max(s_pert) or np.mean(j_pert) > np.mean(s_pert)
+            else "."
+        ),
+    ]
     for level, steps in joint["steps_to"].items():
         standard_steps = ", ".join(f"{v:,}" if v else "never" for v in steps["standard"])
         lines += [
