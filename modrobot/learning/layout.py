@@ -92,3 +92,28 @@ class ObservationLayout:
                 f"| {span} | `{f.name}` | {', '.join(f.labels)} | {f.unit} | {f.description} |"
             )
         return "\n".join(rows)
+
+
+def joint_feature_parts(joints: Sequence[str]) -> list[tuple[str, list[str], str, str]]:
+    """Layout parts of the per-joint features (``ReachConfig.joint_features``), for joints
+    (or joint slots) labelled ``joints``."""
+    return [
+        (
+            "jacobian",
+            [f"jacobian[{j}][{a}]" for j in joints for a in "xyz"],
+            "m/rad or 1",
+            "end-effector linear Jacobian, column by column (joint by joint)",
+        ),
+        (
+            "error_gradient",
+            [f"error_gradient[{j}]" for j in joints],
+            "m²/rad or m",
+            "Jacobian column dotted with the end-effector error",
+        ),
+        (
+            "servo_error",
+            [f"servo_error[{j}]" for j in joints],
+            "rad or m",
+            "servo target minus joint position",
+        ),
+    ]

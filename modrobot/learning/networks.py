@@ -37,7 +37,45 @@ def mlp(inputs: int, hidden: int, outputs: int, out_gain: float = 1.0) -> nn.Seq
     )
 
 
-class SubPolicies(nn.Module):
+class _Gaussian(nn.Module):
+    """K Gaussian policies with means from :meth:`mean` and standard deviations
+    ``exp(log_std[k])``; padded (masked) action dimensions count for nothing."""
+
+    log_std: nn.Parameter
+
+    def mean(
+        self, obs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        raise NotImplementedError
+
+    def log_prob(
+        self, obs: torch.Tensor, which: torch.Tensor, action: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Log-probability of ``action`` and entropy, both over unmasked dimensions only."""
+        mu = self.mean(obs, which, mask)
+        log_std = self.log_std[which]
+        z = (action - mu) * torch.exp(-log_std)
+        per_dim = -0.5 * z * z - log_std - 0.5 * LOG_2PI
+        entropy = (log_std + 0.5 * (1.0 + LOG_2PI)) * mask
+        return (per_dim * mask).sum(-1), entropy.sum(-1)
+
+    def sample(
+        self,
+        obs: torch.Tensor,
+        which: torch.Tensor,
+        mask: torch.Tensor,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Sampled actions (padded dimensions zero) and their log-probabilities."""
+        mu = self.mean(obs, which, mask)
+        log_std = self.log_std[which]
+        noise = torch.randn(mu.shape, generator=generator)
+        action = (mu + torch.exp(log_std) * noise) * mask
+        logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
+        return action, logp
+
+
+class SubPolicies(_Gaussian):
     """K Gaussian policies ``N(mu_k(s), diag(exp(log_std_k)))``.
 
     Each sub-policy is a 2-hidden-layer tanh MLP. ``sharing`` chooses what they share:
@@ -127,34 +165,8 @@ class SubPolicies(nn.Module):
             out = out.index_put((idx,), h @ w3[k] + b3[k])
         return out
 
-    def log_prob(
-        self, obs: torch.Tensor, which: torch.Tensor, action: torch.Tensor, mask: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Log-probability of ``action`` and entropy, both over unmasked dimensions only."""
-        mu = self.mean(obs, which)
-        log_std = self.log_std[which]
-        z = (action - mu) * torch.exp(-log_std)
-        per_dim = -0.5 * z * z - log_std - 0.5 * LOG_2PI
-        entropy = (log_std + 0.5 * (1.0 + LOG_2PI)) * mask
-        return (per_dim * mask).sum(-1), entropy.sum(-1)
 
-    def sample(
-        self,
-        obs: torch.Tensor,
-        which: torch.Tensor,
-        mask: torch.Tensor,
-        generator: torch.Generator | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Sampled actions (padded dimensions zero) and their log-probabilities."""
-        mu = self.mean(obs, which)
-        log_std = self.log_std[which]
-        noise = torch.randn(mu.shape, generator=generator)
-        action = (mu + torch.exp(log_std) * noise) * mask
-        logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
-        return action, logp
-
-
-class JointSubPolicies(nn.Module):
+class JointSubPolicies(_Gaussian):
     """K Gaussian policies that act joint by joint (``sharing: joint``).
 
     One network computes every joint's action from that joint's own features (velocity,
@@ -268,32 +280,6 @@ class JointSubPolicies(nn.Module):
         x = self.inputs(obs)
         m = torch.ones(x.shape[:2]) if mask is None else mask
         return 0.5 * (self._branch(x, which, m) - self._branch(x * self.sign, which, m))
-
-    def log_prob(
-        self, obs: torch.Tensor, which: torch.Tensor, action: torch.Tensor, mask: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Log-probability of ``action`` and entropy, both over unmasked dimensions only."""
-        mu = self.mean(obs, which, mask)
-        log_std = self.log_std[which]
-        z = (action - mu) * torch.exp(-log_std)
-        per_dim = -0.5 * z * z - log_std - 0.5 * LOG_2PI
-        entropy = (log_std + 0.5 * (1.0 + LOG_2PI)) * mask
-        return (per_dim * mask).sum(-1), entropy.sum(-1)
-
-    def sample(
-        self,
-        obs: torch.Tensor,
-        which: torch.Tensor,
-        mask: torch.Tensor,
-        generator: torch.Generator | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Sampled actions (padded dimensions zero) and their log-probabilities."""
-        mu = self.mean(obs, which, mask)
-        log_std = self.log_std[which]
-        noise = torch.randn(mu.shape, generator=generator)
-        action = (mu + torch.exp(log_std) * noise) * mask
-        logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
-        return action, logp
 
 
 JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient")

@@ -38,7 +38,7 @@ from ..assembly.mjcf import SimOptions
 from ..errors import LearningError
 from ..spec import Spec
 from .config import ReachConfig
-from .layout import ObservationLayout
+from .layout import ObservationLayout, joint_feature_parts
 from .perturb import Perturbation, Perturber
 from .sim import scene_model
 from .targets import make_target
@@ -217,26 +217,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             ),
         ]
         if joint_features:
-            parts += [
-                (
-                    "jacobian",
-                    [f"jacobian[{n}][{a}]" for n in names for a in xyz],
-                    "m/rad or 1",
-                    "end-effector linear Jacobian, column by column (joint by joint)",
-                ),
-                (
-                    "error_gradient",
-                    [f"error_gradient[{n}]" for n in names],
-                    "m²/rad or m",
-                    "Jacobian column dotted with the end-effector error",
-                ),
-                (
-                    "servo_error",
-                    [f"servo_error[{n}]" for n in names],
-                    "rad or m",
-                    "servo target minus joint position",
-                ),
-            ]
+            parts += joint_feature_parts(names)
         return parts
 
     # ------------------------------------------------------------------ gym API

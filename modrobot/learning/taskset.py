@@ -24,7 +24,7 @@ import numpy as np
 from .._yaml import load_yaml, read_source
 from ..errors import LearningError, did_you_mean
 from .config import ReachConfig
-from .layout import ObservationLayout
+from .layout import ObservationLayout, joint_feature_parts
 from .perturb import Perturbation
 from .reach import ReachTask
 
@@ -132,26 +132,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
             ),
         ]
         if self.joint_features:
-            parts += [
-                (
-                    "jacobian",
-                    [f"jacobian[{s}][{a}]" for s in slots for a in "xyz"],
-                    "m/rad or 1",
-                    "end-effector linear Jacobian, column by column (padded)",
-                ),
-                (
-                    "error_gradient",
-                    [f"error_gradient[{s}]" for s in slots],
-                    "m²/rad or m",
-                    "Jacobian column dotted with the end-effector error",
-                ),
-                (
-                    "servo_error",
-                    [f"servo_error[{s}]" for s in slots],
-                    "rad or m",
-                    "servo target minus joint position",
-                ),
-            ]
+            parts += joint_feature_parts(slots)
         if self.descriptor:
             parts.append(
                 (
