@@ -223,6 +223,12 @@ def main() -> int:
     parser.add_argument(
         "--skip-joint", action="store_true", help="skip the joint-by-joint sub-policies"
     )
+    parser.add_argument(
+        "--family-minutes",
+        type=float,
+        default=20.0,
+        help="training budget of the joint-by-joint run over the robot family",
+    )
     parser.add_argument("--markdown", type=Path, default=ROOT / "docs" / "results.md")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -359,7 +365,7 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
         {
             **TrainConfig.from_yaml(FAMILY_CONFIG).to_dict(),
             "seed": seed,
-            "max_minutes": args.minutes,
+            "max_minutes": args.family_minutes,
         }
     )
     family_run = args.out / f"familymlsh_s{seed}"
@@ -424,7 +430,8 @@ def write_markdown(
         f"Measured on {machine()}, {time.strftime('%Y-%m-%d')}, with",
         "",
         "```console",
-        f"$ python benchmarks/bench_mlsh.py --seeds {seeds} --minutes {args.minutes:g}",
+        f"$ python benchmarks/bench_mlsh.py --seeds {seeds} --minutes {args.minutes:g} "
+        f"--family-minutes {args.family_minutes:g}",
         "```",
         "",
         "which trains, for each seed, MLSH with the paper's settings "
