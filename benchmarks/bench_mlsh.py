@@ -689,6 +689,17 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             f"{_steps_text(a['plain_ppo_steps'], a['plain_ppo_best'], b)} | "
             f"{ratio(a['plain_ppo_steps'])} |"
         )
+    family = next((a for a in joint["adaptation"] if a["label"] == FAMILY_ADAPT), None)
+    if family is not None and family["frozen_steps"] is None:
+        lines += [
+            "",
+            f"On the held-out robots nothing reaches {THRESHOLD_MM:g} mm within the budget; "
+            f"the frozen sub-policies come closest ({family['frozen_best']:.1f} mm against "
+            f"{family['ppo_best']:.1f} and {family['plain_ppo_best']:.1f} mm). Their source "
+            "run has not mastered its own family robots in its budget either (best worst task "
+            f"{joint['family_summary']['best_worst_task_mm']:.1f} mm): a longer training over "
+            "the family is the next step.",
+        ]
     return lines
 
 
