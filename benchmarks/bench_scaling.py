@@ -84,16 +84,7 @@ class Timed:
 
 def snapshot(cfg: TrainConfig, obs_dim: int, act_dim: int) -> tuple[Any, list[Any], Any]:
     """A policy snapshot as the trainer sends it: actor, one master per env, normalizer."""
-    policy = Hierarchy.create(
-        obs_dim,
-        act_dim,
-        cfg.k,
-        cfg.macro_duration,
-        cfg.hidden,
-        cfg.master_hidden,
-        cfg.log_std_init,
-        cfg.sharing,
-    )
+    policy = Hierarchy.for_config(cfg, obs_dim, act_dim, None)
     obs = np.random.default_rng(0).normal(size=(100, obs_dim))
     policy.normalizer.update(obs, np.ones_like(obs))
     per_worker = [NumpyMaster(policy.new_master()) for _ in range(cfg.workers)]

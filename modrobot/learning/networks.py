@@ -37,6 +37,27 @@ def mlp(inputs: int, hidden: int, outputs: int, out_gain: float = 1.0) -> nn.Seq
     )
 
 
+JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient")
+"""Each joint's own inputs of :class:`JointSubPolicies` (absolute joint positions are left
+out: they do not carry over from one configuration to another)."""
+GLOBAL_FIELDS = ("ee_error", "ee_velocity")
+"""The inputs every joint sees."""
+ERROR_SATURATION = 3.0
+"""Length of the normalized end-effector error beyond which :class:`JointSubPolicies`
+scales the error inputs down (3 root-mean-squares of the errors seen in training)."""
+ERROR_FIELDS = ("ee_error", "error_gradient")
+"""Inputs proportional to the end-effector error: far from the target,
+:class:`JointSubPolicies` scales them down together, so that only the direction counts."""
+NORMALIZER_CLIP = 10.0
+EVEN_FIELDS = ("jacobian",)
+"""Inputs that describe the arm's geometry; the others are errors and velocities, whose
+sign the policy is odd in."""
+
+
+JOINT_INPUTS = ("joint_index", "global_index", "sign", "scaled", "error_inputs")
+"""The arguments of :class:`JointSubPolicies` that say where its inputs are (its buffers)."""
+
+
 class _Gaussian(nn.Module):
     """K Gaussian policies with means from :meth:`mean` and standard deviations
     ``exp(log_std[k])``; padded (masked) action dimensions count for nothing."""
@@ -280,23 +301,6 @@ class JointSubPolicies(_Gaussian):
         x = self.inputs(obs)
         m = torch.ones(x.shape[:2]) if mask is None else mask
         return 0.5 * (self._branch(x, which, m) - self._branch(x * self.sign, which, m))
-
-
-JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient")
-"""Each joint's own inputs of :class:`JointSubPolicies` (absolute joint positions are left
-out: they do not carry over from one configuration to another)."""
-GLOBAL_FIELDS = ("ee_error", "ee_velocity")
-"""The inputs every joint sees."""
-ERROR_SATURATION = 3.0
-"""Length of the normalized end-effector error beyond which :class:`JointSubPolicies`
-scales the error inputs down (3 root-mean-squares of the errors seen in training)."""
-ERROR_FIELDS = ("ee_error", "error_gradient")
-"""Inputs proportional to the end-effector error: far from the target,
-:class:`JointSubPolicies` scales them down together, so that only the direction counts."""
-NORMALIZER_CLIP = 10.0
-EVEN_FIELDS = ("jacobian",)
-"""Inputs that describe the arm's geometry; the others are errors and velocities, whose
-sign the policy is odd in."""
 
 
 def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:

@@ -4,6 +4,7 @@ acting logic shared by training, evaluation and export."""
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -13,6 +14,7 @@ import torch
 from ..errors import LearningError
 from .layout import ObservationLayout
 from .networks import (
+    JOINT_INPUTS,
     Critic,
     JointSubPolicies,
     Master,
@@ -20,6 +22,7 @@ from .networks import (
     SubPolicies,
     joint_indices,
 )
+from .train_config import TrainConfig
 
 
 @dataclass
@@ -60,32 +63,38 @@ class Hierarchy:
         log_std: float,
         sharing: str = "none",
         layout: ObservationLayout | None = None,
+        joint: Mapping[str, Any] | None = None,
     ) -> Hierarchy:
         """Fresh networks (initialized from torch's current random state).
 
         ``sharing="joint"`` needs the padded observation ``layout``: the joint-by-joint
         sub-policies find each slot's features in it, and the normalizer shares the
-        statistics of a feature across slots.
+        statistics of a feature across slots. (``joint``: those inputs as
+        :func:`joint_indices` gives them, or as :meth:`state` keeps them, instead.)
         """
         subs: SubPolicies | JointSubPolicies
         if sharing == "joint":
-            if layout is None or "jacobian" not in layout:
-                raise LearningError("sharing: joint needs env.joint_features: true")
-            where = joint_indices(layout, act_dim)
+            if joint is None:
+                if layout is None or "jacobian" not in layout:
+                    raise LearningError("sharing: joint needs env.joint_features: true")
+                joint = joint_indices(layout, act_dim)
             subs = JointSubPolicies(
                 obs_dim,
                 act_dim,
                 k,
-                where["joint_index"],
-                where["global_index"],
-                where["sign"],
-                where["scaled"],
-                where["error_inputs"],
+                np.asarray(joint["joint_index"]),
+                np.asarray(joint["global_index"]),
+                np.asarray(joint["sign"]),
+                np.asarray(joint["scaled"]),
+                np.asarray(joint["error_inputs"]),
                 hidden,
                 log_std,
             )
             normalizer = ObsNormalizer(
-                obs_dim, where["clip"], groups=where["groups"], center=where["center"]
+                obs_dim,
+                joint.get("clip", 10.0),
+                groups=joint.get("groups"),
+                center=joint.get("center"),
             )
         else:
             subs = SubPolicies(obs_dim, act_dim, k, hidden, log_std, sharing)
@@ -99,6 +108,23 @@ class Hierarchy:
             critic=Critic(obs_dim, hidden),
             normalizer=normalizer,
             master_hidden=master_hidden,
+        )
+
+    @classmethod
+    def for_config(
+        cls, cfg: TrainConfig, obs_dim: int, act_dim: int, layout: ObservationLayout | None
+    ) -> Hierarchy:
+        """Fresh networks with a training config's sizes and sharing."""
+        return cls.create(
+            obs_dim,
+            act_dim,
+            cfg.k,
+            cfg.macro_duration,
+            cfg.hidden,
+            cfg.master_hidden,
+            cfg.log_std_init,
+            cfg.sharing,
+            layout,
         )
 
     def new_master(self) -> Master:
@@ -166,13 +192,7 @@ class Hierarchy:
             "hidden": self.subs.w1.shape[2],
             "sharing": self.subs.sharing,
             **(
-                {
-                    "joint_index": self.subs.joint_index.tolist(),
-                    "global_index": self.subs.global_index.tolist(),
-                    "sign": self.subs.sign.tolist(),
-                    "scaled": self.subs.scaled.tolist(),
-                    "error_inputs": self.subs.error_inputs.tolist(),
-                }
+                {name: getattr(self.subs, name).tolist() for name in JOINT_INPUTS}
                 if isinstance(self.subs, JointSubPolicies)
                 else {}
             ),
@@ -186,39 +206,17 @@ class Hierarchy:
     def from_state(cls, state: dict[str, Any]) -> Hierarchy:
         """Rebuild from :meth:`state`."""
         sharing = str(state.get("sharing", "none"))
-        if sharing == "joint":
-            subs = JointSubPolicies(
-                state["obs_dim"],
-                state["act_dim"],
-                state["k"],
-                np.asarray(state["joint_index"]),
-                np.asarray(state["global_index"]),
-                np.asarray(state["sign"]),
-                np.asarray(state["scaled"]),
-                np.asarray(state["error_inputs"]),
-                state["hidden"],
-            )
-            h = cls(
-                obs_dim=state["obs_dim"],
-                act_dim=state["act_dim"],
-                k=state["k"],
-                macro=state["macro"],
-                subs=subs,
-                critic=Critic(state["obs_dim"], state["hidden"]),
-                normalizer=ObsNormalizer(state["obs_dim"]),
-                master_hidden=state["master_hidden"],
-            )
-        else:
-            h = cls.create(
-                state["obs_dim"],
-                state["act_dim"],
-                state["k"],
-                state["macro"],
-                state["hidden"],
-                state["master_hidden"],
-                0.0,
-                sharing,
-            )
+        h = cls.create(
+            state["obs_dim"],
+            state["act_dim"],
+            state["k"],
+            state["macro"],
+            state["hidden"],
+            state["master_hidden"],
+            0.0,
+            sharing,
+            joint=state if sharing == "joint" else None,
+        )
         h.subs.load_state_dict(state["subs"])
         h.critic.load_state_dict(state["critic"])
         h.normalizer.load(state["normalizer"])

@@ -120,17 +120,7 @@ class Trainer:
         )
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
-        self.policy = Hierarchy.create(
-            self.obs_dim,
-            self.act_dim,
-            cfg.k,
-            cfg.macro_duration,
-            cfg.hidden,
-            cfg.master_hidden,
-            cfg.log_std_init,
-            cfg.sharing,
-            proto.layout,
-        )
+        self.policy = Hierarchy.for_config(cfg, self.obs_dim, self.act_dim, proto.layout)
         self.sub_opt = torch.optim.Adam(self.policy.subs.parameters(), lr=cfg.sub_lr, eps=1e-5)
         self.critic_opt = torch.optim.Adam(self.policy.critic.parameters(), lr=cfg.sub_lr, eps=1e-5)
         if cfg.init_from:
