@@ -87,8 +87,12 @@ class ReachConfig:
             effector moves per unit of that joint), ``error_gradient``, that column dotted
             with the end-effector error (the gradient of half the squared distance with
             respect to the joint), and ``servo_error``, the servo target minus the joint
-            position. They let a policy that acts joint by joint (``sharing: joint``)
-            carry over to other joint counts.
+            position, and ``ik_step``, the joint's share of the damped least-squares step
+            that would bring the end effector onto the target,
+            ``-Jᵀ(JJᵀ + λ²I)⁻¹ error`` with ``λ = ik_damping``. They let a policy that acts
+            joint by joint (``sharing: joint``) carry over to other joint counts.
+        ik_damping: Damping ``λ`` of ``ik_step`` [m]: the step stays below
+            ``|error| / (2λ)`` near singular poses.
         reward: The reward.
     """
 
@@ -104,6 +108,7 @@ class ReachConfig:
     action_curve: str = "linear"
     ee_frame: str | None = None
     joint_features: bool = False
+    ik_damping: float = 0.01
     reward: RewardConfig = field(default_factory=RewardConfig)
 
     def __post_init__(self) -> None:
@@ -124,7 +129,7 @@ class ReachConfig:
                 raise LearningError(
                     f"{name}: expected a positive integer, got {getattr(self, name)}"
                 )
-        for name in ("max_delta", "max_delta_linear", "success_threshold"):
+        for name in ("max_delta", "max_delta_linear", "success_threshold", "ik_damping"):
             if not getattr(self, name) > 0:
                 raise LearningError(
                     f"{name}: expected a positive number, got {getattr(self, name)}"

@@ -116,4 +116,10 @@ def joint_feature_parts(joints: Sequence[str]) -> list[tuple[str, list[str], str
             "rad or m",
             "servo target minus joint position",
         ),
+        (
+            "ik_step",
+            [f"ik_step[{j}]" for j in joints],
+            "rad or m",
+            "damped least-squares joint step onto the target",
+        ),
     ]

@@ -37,7 +37,7 @@ def mlp(inputs: int, hidden: int, outputs: int, out_gain: float = 1.0) -> nn.Seq
     )
 
 
-JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient")
+JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient", "ik_step")
 """Each joint's own inputs of :class:`JointSubPolicies` (absolute joint positions are left
 out: they do not carry over from one configuration to another)."""
 GLOBAL_FIELDS = ("ee_error", "ee_velocity")
@@ -45,7 +45,7 @@ GLOBAL_FIELDS = ("ee_error", "ee_velocity")
 ERROR_SATURATION = 3.0
 """Length of the normalized end-effector error beyond which :class:`JointSubPolicies`
 scales the error inputs down (3 root-mean-squares of the errors seen in training)."""
-ERROR_FIELDS = ("ee_error", "error_gradient")
+ERROR_FIELDS = ("ee_error", "error_gradient", "ik_step")
 """Inputs proportional to the end-effector error: far from the target,
 :class:`JointSubPolicies` scales them down together, so that only the direction counts."""
 NORMALIZER_CLIP = 10.0

@@ -150,6 +150,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._half_range = 0.5 * (self.upper - self.lower)
         self._features = cfg.joint_features
         self._jac = np.zeros((3, m.nv))
+        self._damping = np.eye(3) * cfg.ik_damping**2
         self.layout = ObservationLayout.build(self._layout_parts(names, self._features))
         self._obs_low, self._obs_high = self._bounds(linear)
         self.observation_space = gym.spaces.Box(
@@ -197,6 +198,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             low[lay["error_gradient"].slice], high[lay["error_gradient"].slice] = -g, g
             low[lay["servo_error"].slice] = self.lower - self.upper - 0.1 * span
             high[lay["servo_error"].slice] = self.upper - self.lower + 0.1 * span
+            step = extent / (2.0 * self.config.ik_damping)  # |DLS step| <= |error| / 2λ
+            low[lay["ik_step"].slice], high[lay["ik_step"].slice] = -step, step
         return low, high
 
     @staticmethod
@@ -316,14 +319,17 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         if self._features:
             mujoco.mj_jacSite(self.model, d, self._jac, None, self._site)
             columns = self._jac[:, self._vadr]
-            parts += [columns.T.ravel(), error @ columns, self._ctrl - parts[0]]
+            dls = columns.T @ np.linalg.inv(columns @ columns.T + self._damping)
+            parts += [columns.T.ravel(), error @ columns, self._ctrl - parts[0], -dls @ error]
         obs = np.concatenate(parts)
         if self.perturbation is not None and self.perturbation.obs_noise > 0:
             obs += self._noise(obs.size)
             if self._features:  # derived from the noisy measurements
                 lay = self.layout
-                obs[lay["error_gradient"].slice] = obs[lay["ee_error"].slice] @ columns
+                noisy = obs[lay["ee_error"].slice]
+                obs[lay["error_gradient"].slice] = noisy @ columns
                 obs[lay["servo_error"].slice] = self._ctrl - obs[lay["q"].slice]
+                obs[lay["ik_step"].slice] = -dls @ noisy
         return np.minimum(np.maximum(obs, self._obs_low), self._obs_high).astype(np.float32)
 
     def _noise(self, size: int) -> np.ndarray:

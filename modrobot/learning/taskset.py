@@ -156,7 +156,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
     def _make_obs_mask(self, joints: np.ndarray) -> np.ndarray:
         parts = [joints, joints, joints, np.ones(6, dtype=bool)]
         if self.joint_features:
-            parts += [np.repeat(joints, 3), joints, joints]
+            parts += [np.repeat(joints, 3), joints, joints, joints]
         if self.descriptor:
             parts.append(np.ones(self.max_dof, dtype=bool))
         return np.concatenate(parts)

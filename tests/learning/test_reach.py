@@ -189,7 +189,8 @@ def test_targets_around_home_stay_near_home(scara4: Assembly) -> None:
 
 def test_joint_features_are_the_jacobian_and_the_error_gradient(scara4: Assembly) -> None:
     """With ``joint_features``, each joint's slice holds Pinocchio's Jacobian column of the
-    end effector, that column dotted with the end-effector error, and the servo error."""
+    end effector, that column dotted with the end-effector error, the servo error and the
+    damped least-squares step onto the target."""
     env = ReachTask(scara4, target=O_4DOF, config={"joint_features": True})
     lay = env.layout
     assert lay["jacobian"].size == 3 * env.dof and lay["error_gradient"].size == env.dof
@@ -205,6 +206,30 @@ def test_joint_features_are_the_jacobian_and_the_error_gradient(scara4: Assembly
         np.testing.assert_allclose(obs[lay["error_gradient"].slice], gradient, atol=1e-6)
         servo = obs[lay["ctrl"].slice] - obs[lay["q"].slice]
         np.testing.assert_allclose(obs[lay["servo_error"].slice], servo, atol=1e-6)
+        error = obs[lay["ee_error"].slice].astype(float)
+        damped = jac[:3] @ jac[:3].T + 0.01**2 * np.eye(3)
+        step = -jac[:3].T @ np.linalg.solve(damped, error)
+        np.testing.assert_allclose(obs[lay["ik_step"].slice], step, rtol=1e-4, atol=1e-6)
     assert obs.shape == env.observation_space.shape and env.observation_space.contains(obs)
     plain = ReachTask(scara4, target=O_4DOF)
-    assert "jacobian" not in plain.layout and plain.layout.size == lay.size - 5 * env.dof
+    assert "jacobian" not in plain.layout and plain.layout.size == lay.size - 6 * env.dof
+
+
+@pytest.mark.parametrize("dof", [2, 6])
+def test_following_the_ik_step_reaches_random_targets(dof: int) -> None:
+    """Setting each servo to the joint position plus its ``ik_step`` (the damped
+    least-squares step) brings arms of any joint count onto random reachable targets."""
+    modules = ["scara_base", *["scara_joint"] * dof, "scara_ee"]
+    env = ReachTask(
+        Assembly.from_modules(modules),
+        target={"random_around_home": 0.5},
+        config={"joint_features": True, "action_mode": "delta", "init_range": 0.5},
+    )
+    lay = env.layout
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        start = float(np.linalg.norm(obs[lay["ee_error"].slice]))
+        for _ in range(env.config.max_steps):
+            wanted = obs[lay["ik_step"].slice] - obs[lay["servo_error"].slice]
+            obs, _, _, _, info = env.step(np.clip(wanted / env.config.max_delta, -1, 1))
+        assert start > 0.01 and info["distance"] < 1e-3

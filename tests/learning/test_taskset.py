@@ -147,3 +147,8 @@ def test_joint_features_are_padded_joint_by_joint() -> None:
         False
     ] * (ts.max_dof - 3)
     np.testing.assert_array_equal(obs[lay["descriptor"].slice], info["action_mask"])
+    steps = obs[lay["ik_step"].slice]
+    np.testing.assert_allclose(steps[:3], raw[task.layout["ik_step"].slice], atol=1e-6)
+    assert np.all(steps[3:] == 0.0) and list(mask[lay["ik_step"].slice]) == list(
+        info["action_mask"]
+    )
