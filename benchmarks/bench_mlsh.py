@@ -10,8 +10,11 @@ several seeds, then fast adaptation to unseen tasks; writes ``docs/results.md``.
    on (a) unseen logo targets, (b) the 5 DoF SCARA, (c) held-out generated robots;
    environment steps until every task's mean final distance is <= 5 mm, against flat
    PPO from scratch on the same tasks.
-4. The same with joint-by-joint sub-policies (``examples/mlsh_scara_joint.yaml``, first
-   seed), against flat PPO from scratch with the same observation.
+4. MLSH with joint-by-joint sub-policies (``examples/mlsh_scara_joint.yaml``, every
+   seed); fast adaptation from the first seed's run (from a run over the robot family,
+   ``examples/mlsh_scara_family.yaml``, for the held-out robots) against flat PPO from
+   scratch with the same observation; the resolved-rate controller on that observation
+   for reference.
 
 Runs go to ``runs/bench/`` and are reused when already complete, so an interrupted
 benchmark continues where it stopped.
@@ -35,6 +38,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine
 
+from modrobot.learning import TaskSet
+from modrobot.learning.evaluate import LAST_POINTS
 from modrobot.learning.plots import plot_seed_curves
 from modrobot.learning.report import evaluate_run
 from modrobot.learning.train_config import TrainConfig
@@ -172,6 +177,36 @@ def sensitivity(run: Path, episodes: int = 5) -> dict[str, dict[str, float]]:
             cfg.tasks, env=dict(cfg.env), schedule="fixed", perturbation=Perturbation(**kwargs)
         )
         out[label] = evaluate(policy, ts, episodes=episodes, seed=777).per_task_mm()
+    return out
+
+
+def resolved_rate(tasks: Path, episodes: int = 10) -> dict[str, float]:
+    """Mean final distance [mm] per task of the resolved-rate controller on the joint
+    features, no learning: every servo set to its joint's position plus ``ik_step`` (within
+    the step limit). Episodes and metric as ``modrobot evaluate``'s."""
+    taskset = TaskSet.from_yaml(tasks, env={"joint_features": True}, schedule="fixed")
+    lay = taskset.layout
+    out = {}
+    for index, name in enumerate(taskset.task_names):
+        finals = []
+        for e in range(episodes):
+            obs, _ = taskset.reset(seed=1000 * index + e, options={"task": index})
+            task = taskset.task
+            cfg = task.config
+            limit = np.zeros(taskset.max_dof)
+            limit[: task.dof] = [
+                cfg.max_delta_linear if j.type == "prismatic" else cfg.max_delta
+                for j in task.assembly.joints
+            ]
+            limit[task.dof :] = 1.0
+            points = []
+            for _ in range(cfg.max_steps):
+                wanted = obs[lay["ik_step"].slice] - obs[lay["servo_error"].slice]
+                obs, _, _, _, info = taskset.step(np.clip(wanted / limit, -1.0, 1.0))
+                points.append(info["ee_position"])
+            tail = np.mean(points[-LAST_POINTS:], axis=0)
+            finals.append(1000 * float(np.linalg.norm(tail - info["target"])))
+        out[name] = float(np.mean(finals))
     return out
 
 
@@ -348,15 +383,29 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
     seed, same budget), then fast adaptation from it against flat PPO from scratch with
     the same observation (joint features included)."""
     seed = args.seeds[0]
-    cfg = TrainConfig.from_dict(
-        {**TrainConfig.from_yaml(JOINT_CONFIG).to_dict(), "seed": seed, "max_minutes": args.minutes}
-    )
+    per_seed = []
+    base = TrainConfig.from_yaml(JOINT_CONFIG).to_dict()
+    for s in args.seeds:
+        cfg = TrainConfig.from_dict({**base, "seed": s, "max_minutes": args.minutes})
+        seed_run = args.out / f"jointmlsh_s{s}"
+        summary, results = train(cfg, seed_run), evaluated(seed_run, args.episodes)
+        per_seed.append(
+            {
+                "seed": s,
+                "summary": summary,
+                "results": results,
+                "worst_mm": max(t["distance_mm_mean"] for t in results["tasks"]),
+                "worst_episode_mm": max(t["distance_mm_max"] for t in results["tasks"]),
+                "steps_to": {level: steps_to(metrics(seed_run), level) for level in (1.0, 0.1)},
+            }
+        )
     run = args.out / f"jointmlsh_s{seed}"
-    out: dict[str, Any] = {"summary": train(cfg, run), "results": evaluated(run, args.episodes)}
+    out: dict[str, Any] = {"summary": per_seed[0]["summary"], "results": per_seed[0]["results"]}
     out["seeds"] = list(args.seeds)
+    out["per_seed"] = [{k: v for k, v in p.items() if k != "results"} for p in per_seed]
     out["steps_to"] = {
         level: {
-            "joint": steps_to(metrics(run), level),
+            "joint": [p["steps_to"][level] for p in per_seed],
             "standard": [steps_to(metrics(args.out / f"mlsh_s{s}"), level) for s in args.seeds],
         }
         for level in (1.0, 0.1)
@@ -397,6 +446,11 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
             }
         )
     out["adaptation"] = rows
+    log("resolved-rate controller on the joint features (reference)")
+    out["resolved_rate"] = {
+        "paper": resolved_rate(ROOT / "examples" / "tasks" / "scara_paper.yaml", args.episodes),
+        **{label: resolved_rate(tasks, args.episodes) for label, tasks in ADAPT.items()},
+    }
     return out
 
 
@@ -610,26 +664,32 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
         "Sub-policies that act joint by joint (`sharing: joint`, "
         "`examples/mlsh_scara_joint.yaml`): one network computes each joint's action from "
         "that joint's own features (velocity, servo error, its column of the end "
-        "effector's Jacobian, and that column dotted with the end-effector error, "
+        "effector's Jacobian, that column dotted with the end-effector error, and its "
+        "share of the damped least-squares step onto the target, `ik_step`; "
         "`env.joint_features`) and the end effector's error and velocity, with the "
         "joints' features averaged as context. The same weights serve every joint slot; "
         "the action is odd in the errors and velocities, so it is zero at rest on any "
-        "target of any arm. "
+        "target of any arm. The last column is the resolved-rate controller on the same "
+        "observation, for reference: no learning, every servo set to its joint's position "
+        "plus `ik_step` (within the step limit). "
         f"First seed, same budget ({s['env_steps']:,} env steps in "
         f"{s['wall_s'] / 60:.1f} min); mean final distance [mm] against the first seed's "
         "standard MLSH run:",
         "",
         "| configuration | target | standard MLSH | joint-by-joint MLSH | joint-by-joint worst "
-        "| joint-by-joint <= 1 mm | standard, perturbed | joint-by-joint, perturbed |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| joint-by-joint <= 1 mm | standard, perturbed | joint-by-joint, perturbed "
+        "| resolved-rate controller |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
+    rates = joint["resolved_rate"]
     for s_row, j_row in zip(standard["tasks"], joint["results"]["tasks"], strict=True):
         lines.append(
             f"| {s_row['dof']} DoF SCARA | {s_row['task'].split('_')[1]} | "
             f"{s_row['distance_mm_mean']:.4f} | {j_row['distance_mm_mean']:.4f} | "
             f"{j_row['distance_mm_max']:.4f} | {100 * j_row['success_1mm']:.0f} % | "
             f"{s_row['perturbed']['distance_mm_mean']:.2f} | "
-            f"{j_row['perturbed']['distance_mm_mean']:.2f} |"
+            f"{j_row['perturbed']['distance_mm_mean']:.2f} | "
+            f"{rates['paper'][s_row['task']]:.4f} |"
         )
     j_pert = [r["perturbed"]["distance_mm_mean"] for r in joint["results"]["tasks"]]
     s_pert = [r["perturbed"]["distance_mm_mean"] for r in standard["tasks"]]
@@ -647,17 +707,32 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             else "."
         ),
     ]
+    seeds = " ".join(map(str, joint["seeds"]))
+
+    def listed(values: list[int | None]) -> str:
+        return ", ".join(f"{v:,}" if v else "never" for v in values)
+
+    lines += [
+        "",
+        f"Every seed ({seeds}), same budget each; env steps until every task is within the "
+        "distance at a periodic evaluation:",
+        "",
+        "| seed | env steps | worst task, mean final [mm] | worst episode [mm] "
+        "| within 1 mm after | within 0.1 mm after |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for p in joint["per_seed"]:
+        lines.append(
+            f"| {p['seed']} | {p['summary']['env_steps']:,} | {p['worst_mm']:.4f} | "
+            f"{p['worst_episode_mm']:.4f} | {listed([p['steps_to'][1.0]])} | "
+            f"{listed([p['steps_to'][0.1]])} |"
+        )
     for level, steps in joint["steps_to"].items():
-        standard_steps = ", ".join(f"{v:,}" if v else "never" for v in steps["standard"])
         lines += [
             "",
-            f"Every task within {level:g} mm (periodic evaluation) after "
-            f"{steps['joint']:,} env steps"
-            if steps["joint"]
-            else f"Never within {level:g} mm",
+            f"Within {level:g} mm after {listed(steps['joint'])} env steps (seeds {seeds}); "
+            f"standard MLSH: {listed(steps['standard'])}.",
         ]
-        lines[-1] += f"; standard MLSH, seeds {' '.join(map(str, joint['seeds']))}: "
-        lines[-1] += f"{standard_steps}."
     lines += [
         "",
         f"Fast adaptation, as above (env steps until every task is within "
@@ -673,8 +748,9 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
         "the family's:",
         "",
         "| unseen tasks | sub-policies from | joint-by-joint MLSH, frozen | flat PPO, joint "
-        "features | fewer steps | flat PPO, standard observation | fewer steps |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
+        "features | fewer steps | flat PPO, standard observation | fewer steps | "
+        "resolved-rate controller, worst task |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for a in joint["adaptation"]:
         b = a["budget"]
@@ -687,7 +763,8 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             f"{_steps_text(a['frozen_steps'], a['frozen_best'], b)} | "
             f"{_steps_text(a['ppo_steps'], a['ppo_best'], b)} | {ratio(a['ppo_steps'])} | "
             f"{_steps_text(a['plain_ppo_steps'], a['plain_ppo_best'], b)} | "
-            f"{ratio(a['plain_ppo_steps'])} |"
+            f"{ratio(a['plain_ppo_steps'])} | "
+            f"{max(rates[a['label']].values()):.4f} mm |"
         )
     family = next((a for a in joint["adaptation"] if a["label"] == FAMILY_ADAPT), None)
     if family is not None and family["frozen_steps"] is None:
