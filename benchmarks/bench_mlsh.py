@@ -48,6 +48,7 @@ from modrobot.learning.trainer import Trainer
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "examples" / "mlsh_scara.yaml"
 JOINT_CONFIG = ROOT / "examples" / "mlsh_scara_joint.yaml"
+ROBUST_TASKS = ROOT / "examples" / "tasks" / "scara_paper_robust.yaml"
 FAMILY_CONFIG = ROOT / "examples" / "mlsh_scara_family.yaml"
 FAMILY_ADAPT = "held-out generated robots"
 """The adaptation whose joint-by-joint source run trains over the family (its other
@@ -349,7 +350,7 @@ def main() -> int:
                 **base.to_dict(),
                 "seed": args.seeds[0],
                 "max_minutes": args.minutes,
-                "tasks": str(ROOT / "examples" / "tasks" / "scara_paper_robust.yaml"),
+                "tasks": str(ROBUST_TASKS),
             }
         )
         robust_run = args.out / f"robust_s{args.seeds[0]}"
@@ -368,7 +369,7 @@ def main() -> int:
                 "runs": info,
                 "adaptation": adaptation,
                 "sensitivity": sens,
-                "joint": joint and {"summary": joint["summary"], "adaptation": joint["adaptation"]},
+                "joint": joint and {k: joint[k] for k in JOINT_JSON},
             },
             indent=2,
         )
@@ -376,6 +377,10 @@ def main() -> int:
     )
     log(f"wrote {args.markdown}")
     return 0
+
+
+JOINT_JSON = ("summary", "per_seed", "adaptation", "family_summary", "resolved_rate")
+"""What ``bench.json`` keeps of the joint-by-joint experiment."""
 
 
 def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]]) -> dict[str, Any]:
@@ -401,6 +406,14 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
         )
     run = args.out / f"jointmlsh_s{seed}"
     out: dict[str, Any] = {"summary": per_seed[0]["summary"], "results": per_seed[0]["results"]}
+    robust_cfg = TrainConfig.from_dict(
+        {**base, "seed": seed, "max_minutes": args.minutes, "tasks": str(ROBUST_TASKS)}
+    )
+    robust_run = args.out / f"jrobust_s{seed}"
+    out["robust"] = {
+        "summary": train(robust_cfg, robust_run),
+        "results": evaluated(robust_run, args.episodes),
+    }
     out["seeds"] = list(args.seeds)
     out["per_seed"] = [{k: v for k, v in p.items() if k != "results"} for p in per_seed]
     out["steps_to"] = {
@@ -693,20 +706,29 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
         )
     j_pert = [r["perturbed"]["distance_mm_mean"] for r in joint["results"]["tasks"]]
     s_pert = [r["perturbed"]["distance_mm_mean"] for r in standard["tasks"]]
+    robust = joint["robust"]["results"]["tasks"]
+    r_pert = [r["perturbed"]["distance_mm_mean"] for r in robust]
     lines += [
         "",
-        "At rest the joint-by-joint policy leaves a residual error of micrometres or less. "
-        "Under the reality-gap perturbation it ends "
+        "Under the reality-gap perturbation the joint-by-joint policy ends "
         f"{min(j_pert):.1f}-{max(j_pert):.1f} mm from the targets, against "
-        f"{min(s_pert):.1f}-{max(s_pert):.1f} mm for the standard policy"
-        + (
-            ". It was trained without perturbations; training under them, as the robust "
-            "run above did for the standard policy, is the remedy that table measures (not "
-            "run here for this policy)."
-            if min(j_pert) > max(s_pert) or np.mean(j_pert) > np.mean(s_pert)
-            else "."
-        ),
+        f"{min(s_pert):.1f}-{max(s_pert):.1f} mm for the standard policy; trained without "
+        "perturbations, it acts with a gain fit for exact observations. Trained under "
+        "them (`examples/tasks/scara_paper_robust.yaml`, first seed, same budget: "
+        f"{joint['robust']['summary']['env_steps']:,} env steps) it ends "
+        f"{min(r_pert):.2f}-{max(r_pert):.2f} mm from them; mean final distance [mm]:",
+        "",
+        "| configuration | target | joint-by-joint, perturbed | robust joint-by-joint, "
+        "nominal | robust joint-by-joint, perturbed | robust, perturbed worst episode |",
+        "| --- | --- | ---: | ---: | ---: | ---: |",
     ]
+    for j_row, r_row in zip(joint["results"]["tasks"], robust, strict=True):
+        lines.append(
+            f"| {j_row['dof']} DoF SCARA | {j_row['task'].split('_')[1]} | "
+            f"{j_row['perturbed']['distance_mm_mean']:.2f} | "
+            f"{r_row['distance_mm_mean']:.3f} | {r_row['perturbed']['distance_mm_mean']:.3f} | "
+            f"{r_row['perturbed']['distance_mm_max']:.3f} |"
+        )
     seeds = " ".join(map(str, joint["seeds"]))
 
     def listed(values: list[int | None]) -> str:
