@@ -379,7 +379,14 @@ def main() -> int:
     return 0
 
 
-JOINT_JSON = ("summary", "per_seed", "adaptation", "family_summary", "resolved_rate")
+JOINT_JSON = (
+    "summary",
+    "per_seed",
+    "adaptation",
+    "family_summary",
+    "resolved_rate",
+    "sensitivity",
+)
 """What ``bench.json`` keeps of the joint-by-joint experiment."""
 
 
@@ -406,6 +413,7 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
         )
     run = args.out / f"jointmlsh_s{seed}"
     out: dict[str, Any] = {"summary": per_seed[0]["summary"], "results": per_seed[0]["results"]}
+    out["sensitivity"] = sensitivity(run)
     robust_cfg = TrainConfig.from_dict(
         {**base, "seed": seed, "max_minutes": args.minutes, "tasks": str(ROBUST_TASKS)}
     )
@@ -713,7 +721,13 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
         "Under the reality-gap perturbation the joint-by-joint policy ends "
         f"{min(j_pert):.1f}-{max(j_pert):.1f} mm from the targets, against "
         f"{min(s_pert):.1f}-{max(s_pert):.1f} mm for the standard policy; trained without "
-        "perturbations, it acts with a gain fit for exact observations. Trained under "
+        "perturbations, it acts with a gain fit for exact observations (one factor at a "
+        "time, as above, worst task: "
+        + ", ".join(
+            f"{label} {max(per_task.values()):.2f} mm"
+            for label, per_task in joint["sensitivity"].items()
+        )
+        + "). Trained under "
         "them (`examples/tasks/scara_paper_robust.yaml`, first seed, same budget: "
         f"{joint['robust']['summary']['env_steps']:,} env steps) it ends "
         f"{min(r_pert):.2f}-{max(r_pert):.2f} mm from them; mean final distance [mm]:",
