@@ -676,6 +676,10 @@ def write_markdown(
     args.markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
+def _small(mm: float) -> str:
+    return f"{mm:.4f}" if mm >= 1e-4 else "< 0.0001"
+
+
 def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]:
     s = joint["summary"]
     lines = [
@@ -710,7 +714,7 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             f"{j_row['distance_mm_max']:.4f} | {100 * j_row['success_1mm']:.0f} % | "
             f"{s_row['perturbed']['distance_mm_mean']:.2f} | "
             f"{j_row['perturbed']['distance_mm_mean']:.2f} | "
-            f"{rates['paper'][s_row['task']]:.4f} |"
+            f"{_small(rates['paper'][s_row['task']])} |"
         )
     j_pert = [r["perturbed"]["distance_mm_mean"] for r in joint["results"]["tasks"]]
     s_pert = [r["perturbed"]["distance_mm_mean"] for r in standard["tasks"]]
@@ -791,8 +795,10 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
     for a in joint["adaptation"]:
         b = a["budget"]
 
-        def ratio(other: int | None, mine: int | None = a["frozen_steps"]) -> str:
-            return f"{other / mine:.1f}x" if mine and other else "-"
+        def ratio(other: int | None, mine: int | None = a["frozen_steps"], b: int = b) -> str:
+            if not mine:
+                return "-"
+            return f"{other / mine:.1f}x" if other else f"> {b / mine:.0f}x"
 
         lines.append(
             f"| {a['label']} | `{a['source']}` | "
@@ -800,7 +806,7 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             f"{_steps_text(a['ppo_steps'], a['ppo_best'], b)} | {ratio(a['ppo_steps'])} | "
             f"{_steps_text(a['plain_ppo_steps'], a['plain_ppo_best'], b)} | "
             f"{ratio(a['plain_ppo_steps'])} | "
-            f"{max(rates[a['label']].values()):.4f} mm |"
+            f"{_small(max(rates[a['label']].values()))} mm |"
         )
     family = next((a for a in joint["adaptation"] if a["label"] == FAMILY_ADAPT), None)
     if family is not None and family["frozen_steps"] is None:
