@@ -50,6 +50,9 @@ CONFIG = ROOT / "examples" / "mlsh_scara.yaml"
 JOINT_CONFIG = ROOT / "examples" / "mlsh_scara_joint.yaml"
 ROBUST_TASKS = ROOT / "examples" / "tasks" / "scara_paper_robust.yaml"
 FAMILY_CONFIG = ROOT / "examples" / "mlsh_scara_family.yaml"
+FAMILY_EVAL_EPISODES = 10
+"""Episodes per task of the periodic evaluations adapting to the held-out robots, whose
+targets are random (4 for the fixed targets of the other adaptations)."""
 FAMILY_ADAPT = "held-out generated robots"
 """The adaptation whose joint-by-joint source run trains over the family (its other
 robots), as the task asks: robots generated from a family, held out of training."""
@@ -218,6 +221,7 @@ def adapt_config(
     budget: int,
     freeze: bool = True,
     config: Path = CONFIG,
+    eval_episodes: int = 4,
 ) -> TrainConfig:
     """An adaptation run of ``config``'s settings on ``tasks``: MLSH from ``init_from``'s
     sub-policies, or (``init_from=None``) flat PPO from scratch with a plain MLP."""
@@ -228,7 +232,7 @@ def adapt_config(
         total_steps=budget,
         max_minutes=0.0,
         eval_every=2,
-        eval_episodes=4,
+        eval_episodes=eval_episodes,
         checkpoint_every=20,
     )
     if init_from is not None:  # MLSH adaptation: fresh masters, sub-policies (not) frozen
@@ -423,6 +427,7 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
         "results": evaluated(robust_run, args.episodes),
     }
     out["seeds"] = list(args.seeds)
+    out["episodes"] = args.episodes
     out["per_seed"] = [{k: v for k, v in p.items() if k != "results"} for p in per_seed]
     out["steps_to"] = {
         level: {
@@ -446,12 +451,21 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
         frozen = args.out / f"jadapt_{key}"
         scratch = args.out / f"jscratch_{key}"
         budget = args.adapt_budget
-        source, config = (
-            (family_run, FAMILY_CONFIG) if label == FAMILY_ADAPT else (run, JOINT_CONFIG)
+        family = label == FAMILY_ADAPT
+        source, config = (family_run, FAMILY_CONFIG) if family else (run, JOINT_CONFIG)
+        episodes = FAMILY_EVAL_EPISODES if family else 4
+        train(
+            adapt_config(tasks, 0, source, budget, config=config, eval_episodes=episodes),
+            frozen,
+            THRESHOLD_MM,
         )
-        train(adapt_config(tasks, 0, source, budget, config=config), frozen, THRESHOLD_MM)
-        train(adapt_config(tasks, 0, None, budget, config=JOINT_CONFIG), scratch, THRESHOLD_MM)
+        train(
+            adapt_config(tasks, 0, None, budget, config=JOINT_CONFIG, eval_episodes=episodes),
+            scratch,
+            THRESHOLD_MM,
+        )
         before = next((a for a in adaptation if a["label"] == label), None)
+        final = evaluated(frozen, args.episodes)["tasks"]
         rows.append(
             {
                 "label": label,
@@ -464,6 +478,11 @@ def joint_experiment(args: argparse.Namespace, adaptation: list[dict[str, Any]])
                 "plain_ppo_steps": before["ppo_steps"] if before else None,
                 "plain_ppo_best": before["ppo_best"] if before else float("nan"),
                 "budget": budget,
+                "eval_episodes": episodes,
+                "frozen_final": [
+                    {k: t[k] for k in ("task", "dof", "distance_mm_mean", "success_5mm")}
+                    for t in final
+                ],
             }
         )
     out["adaptation"] = rows
@@ -809,6 +828,20 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             f"{_small(max(rates[a['label']].values()))} mm |"
         )
     family = next((a for a in joint["adaptation"] if a["label"] == FAMILY_ADAPT), None)
+    if family is not None:
+        per_robot = "; ".join(
+            f"{t['task']} ({t['dof']} DoF) {t['distance_mm_mean']:.2f} mm, "
+            f"{100 * t['success_5mm']:.0f} % within {THRESHOLD_MM:g} mm"
+            for t in family["frozen_final"]
+        )
+        lines += [
+            "",
+            "The held-out robots reach random targets, so their periodic evaluations run "
+            f"{family['eval_episodes']} episodes per robot (4 elsewhere). Their frozen "
+            "sub-policies with the masters learnt in those steps, evaluated afterwards on "
+            f"{joint['episodes']} episodes per robot "
+            f"(`modrobot evaluate`), mean final distance: {per_robot}.",
+        ]
     if family is not None and family["frozen_steps"] is None:
         lines += [
             "",
