@@ -673,7 +673,7 @@ def write_markdown(
             "observation statistics for those slots are untrained and a master that can only "
             "choose among them cannot make up for it. Fine-tuning the sub-policies fixes the "
             "5 DoF SCARA (faster than PPO from scratch); the held-out family robots (4 to 6 "
-            "joint modules with other zero positions, and targets all over their reach) are "
+            "joint modules with other zero positions, and random targets) are "
             "not learned to 5 mm by any of the three within the budget. Sub-policies that "
             "act joint by joint (next section) carry over to more joints.",
         ]
@@ -766,6 +766,14 @@ def joint_markdown(joint: dict[str, Any], standard: dict[str, Any]) -> list[str]
             f"{r_row['distance_mm_mean']:.3f} | {r_row['perturbed']['distance_mm_mean']:.3f} | "
             f"{r_row['perturbed']['distance_mm_max']:.3f} |"
         )
+    r_nominal = [r["distance_mm_mean"] for r in robust]
+    if max(r_nominal) > max(r_pert):
+        lines += [
+            "",
+            f"On the nominal robot the robust policy ends {min(r_nominal):.1f}-"
+            f"{max(r_nominal):.1f} mm from the targets, further than on perturbed ones: it "
+            "acts for the step of latency that the nominal robot lacks.",
+        ]
     seeds = " ".join(map(str, joint["seeds"]))
 
     def listed(values: list[int | None]) -> str:
