@@ -187,7 +187,7 @@ def sensitivity(run: Path, episodes: int = 5) -> dict[str, dict[str, float]]:
 def resolved_rate(tasks: Path, episodes: int = 10) -> dict[str, float]:
     """Mean final distance [mm] per task of the resolved-rate controller on the joint
     features, no learning: every servo set to its joint's position plus ``ik_step`` (within
-    the step limit). Episodes and metric as ``modrobot evaluate``'s."""
+    the step limit). Final distance as ``modrobot evaluate``'s (its own episode seeds)."""
     taskset = TaskSet.from_yaml(tasks, env={"joint_features": True}, schedule="fixed")
     lay = taskset.layout
     out = {}

@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..errors import LearningError
 from .train_config import SHARING
 
 LOG_2PI = math.log(2 * math.pi)
@@ -190,8 +191,9 @@ class SubPolicies(_Gaussian):
 class JointSubPolicies(_Gaussian):
     """K Gaussian policies that act joint by joint (``sharing: joint``).
 
-    One network computes every joint's action from that joint's own features (velocity,
-    servo error, Jacobian column, error gradient) and the end effector's (error,
+    One network computes every joint's action from that joint's own features
+    (:data:`JOINT_FIELDS`: velocity, servo error, Jacobian column, error gradient,
+    damped least-squares step) and the end effector's (:data:`GLOBAL_FIELDS`: error,
     velocity), with the joints' first-layer features averaged over the arm's real joints
     as context (a Deep Sets layer). The same weights serve every joint slot, so a policy
     trained on 3 and 4 DoF arms acts on a 5 DoF one with weights it has learned; the
@@ -251,8 +253,7 @@ class JointSubPolicies(_Gaussian):
         self.register_buffer("joint_index", ji)
         self.register_buffer("global_index", gi)
         self.k = k
-        features = ji.shape[1] + gi.shape[0]
-        first = _orthogonal(nn.Linear(features, hidden), math.sqrt(2))
+        first = _orthogonal(nn.Linear(n, hidden), math.sqrt(2))
         second = _orthogonal(nn.Linear(2 * hidden, hidden), math.sqrt(2))
         out = _orthogonal(nn.Linear(hidden, 1), 0.01)
         self.w1 = nn.Parameter(first.weight.detach().T.clone()[None])
@@ -318,7 +319,9 @@ def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:
     """
     missing = [n for n in (*JOINT_FIELDS, *GLOBAL_FIELDS) if n not in layout]
     if missing:
-        raise ValueError(f"the layout lacks {missing} (env.joint_features: true)")
+        raise LearningError(
+            f"sharing: joint: the observation lacks {missing} (needs env.joint_features: true)"
+        )
     rows: list[list[int]] = [[] for _ in range(slots)]
     sign: list[float] = []
     groups = np.arange(layout.size)
@@ -501,7 +504,5 @@ class ObsNormalizer:
         groups, center = state.get("groups"), state.get("center")
         self.groups = None if groups is None else np.asarray(groups, dtype=np.int64)
         self.center = None if center is None else np.asarray(center, dtype=bool)
-        if "clip" in state:
-            self.clip = np.asarray(state["clip"], dtype=np.float64)
         if "clip" in state:
             self.clip = np.asarray(state["clip"], dtype=np.float64)

@@ -75,8 +75,8 @@ class Hierarchy:
         subs: SubPolicies | JointSubPolicies
         if sharing == "joint":
             if joint is None:
-                if layout is None or "jacobian" not in layout:
-                    raise LearningError("sharing: joint needs env.joint_features: true")
+                if layout is None:
+                    raise LearningError("sharing: joint needs the observation layout")
                 joint = joint_indices(layout, act_dim)
             subs = JointSubPolicies(
                 obs_dim,

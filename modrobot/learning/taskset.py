@@ -105,7 +105,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.max_dof,), dtype=np.float32)
         self._action_masks = [np.arange(self.max_dof) < t.dof for t in tasks]
-        self._obs_masks = [self._make_obs_mask(m) for m in self._action_masks]
+        self._obs_masks = [self._make_obs_mask(t) for t in tasks]
         self.active = 0
         self._next: int | None = None
         self._cycle = -1
@@ -153,13 +153,12 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         """True for the observation entries that carry data (padding is False)."""
         return self._obs_masks[self.active if index is None else index].copy()
 
-    def _make_obs_mask(self, joints: np.ndarray) -> np.ndarray:
-        parts = [joints, joints, joints, np.ones(6, dtype=bool)]
-        if self.joint_features:
-            parts += [np.repeat(joints, 3), joints, joints, joints]
+    def _make_obs_mask(self, task: ReachTask) -> np.ndarray:
+        """True where :meth:`_pad_raw` puts the task's observation, and on the descriptor."""
+        mask = self._pad_raw(task, np.ones(task.layout.size)) > 0
         if self.descriptor:
-            parts.append(np.ones(self.max_dof, dtype=bool))
-        return np.concatenate(parts)
+            mask[self.layout["descriptor"].slice] = True
+        return mask
 
     def descriptor_of(self, index: int) -> np.ndarray:
         """The configuration descriptor of task ``index``."""

@@ -21,6 +21,7 @@ Flat PPO is the same loop with one sub-policy and no master.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import time
@@ -33,6 +34,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from .._files import write_atomic
 from ..errors import LearningError
 from .checkpoint import load_checkpoint, save_checkpoint
 from .collectors import Collector, LocalCollector
@@ -188,8 +190,6 @@ class Trainer:
             "best_worst_task_mm": self.best,
             "final": self.last_eval.summary() if self.last_eval else None,
         }
-        from .._files import write_atomic
-
         write_atomic(self.run_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
         return summary
 
@@ -556,10 +556,6 @@ class Trainer:
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    import io
-
-    from .._files import write_atomic
-
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=METRIC_FIELDS, extrasaction="ignore")
     writer.writeheader()
