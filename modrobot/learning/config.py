@@ -86,7 +86,7 @@ class ReachConfig:
             end effector's linear Jacobian of each joint (``jacobian``, how the end
             effector moves per unit of that joint), ``error_gradient``, that column dotted
             with the end-effector error (the gradient of half the squared distance with
-            respect to the joint), and ``servo_error``, the servo target minus the joint
+            respect to the joint), ``servo_error``, the servo target minus the joint
             position, and ``ik_step``, the joint's share of the damped least-squares step
             that would bring the end effector onto the target,
             ``-Jᵀ(JJᵀ + λ²I)⁻¹ error`` with ``λ = ik_damping``. They let a policy that acts
