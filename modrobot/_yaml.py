@@ -66,22 +66,19 @@ def line_of(container: Any, key: Any) -> int | None:
 
 
 def read_source(path: str | Path) -> bytes:
-    """Bytes of a spec file, or a :class:`SpecError` naming the file."""
-    p = Path(path)
+    """Bytes of a spec file (at most :data:`MAX_BYTES`, read bounded whatever the file
+    is: devices and pipes too), or a :class:`SpecError` naming the file."""
+    from ._files import FileTooLargeError, InputFileError, read_bounded
+
     try:
-        size = p.stat().st_size
-        if size > MAX_BYTES:
-            raise SpecError(
-                Where(str(path)),
-                f"file is {size / 1e6:.1f} MB; a spec may be at most {MAX_BYTES / 1e6:.0f} MB",
-            )
-        return p.read_bytes()
-    except FileNotFoundError:
-        raise SpecError(Where(str(path)), "no such file") from None
-    except IsADirectoryError:
-        raise SpecError(Where(str(path)), "is a directory, expected a YAML file") from None
-    except PermissionError:
-        raise SpecError(Where(str(path)), "permission denied") from None
+        return read_bounded(path, MAX_BYTES, "YAML file")
+    except FileTooLargeError:
+        raise SpecError(
+            Where(str(path)),
+            f"file is larger than {MAX_BYTES / 1e6:.0f} MB, the most a spec may be",
+        ) from None
+    except InputFileError as e:
+        raise SpecError(Where(str(path)), e.problem) from None
 
 
 def load_yaml(data: bytes | str, source: str = "<string>") -> Any:

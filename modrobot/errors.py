@@ -129,6 +129,25 @@ class FrameNotFound(ModrobotError):
         )
 
 
+class InputFileError(ModrobotError):
+    """A file given as input cannot be read: missing, a folder, or unreadable."""
+
+    def __init__(self, path: str, problem: str) -> None:
+        self.path = path
+        self.problem = problem
+        super().__init__(f"{path}: {problem}")
+
+
+class FileTooLargeError(InputFileError):
+    """A file given as input is larger than modrobot reads for its kind."""
+
+    def __init__(self, path: str, limit: int, what: str = "file") -> None:
+        self.limit = limit
+        self.what = what
+        size = f"{limit / 1e6:g} MB" if limit >= 10**6 else f"{limit / 1e3:g} kB"
+        super().__init__(path, f"too large: a {what} may be at most {size}")
+
+
 class ConfigurationError(ModrobotError):
     """A joint configuration ``q`` has the wrong size or holds non-finite values."""
 
