@@ -36,7 +36,7 @@ def test_a_pipe_is_read_only_up_to_the_limit(tmp_path: Path) -> None:
 
     t = threading.Thread(target=feed, daemon=True)
     t.start()
-    with pytest.raises(SpecError, match="larger than 1 MB"):
+    with pytest.raises(SpecError, match="at most 1 MB"):
         read_source(fifo)
     stop.set()
 
