@@ -75,7 +75,7 @@ def read_source(path: str | Path) -> bytes:
     except FileTooLargeError:
         raise SpecError(
             Where(str(path)),
-            f"file is larger than {MAX_BYTES / 1e6:.0f} MB, the most a spec may be",
+            f"file is too large: a spec may be at most {MAX_BYTES / 1e6:.0f} MB",
         ) from None
     except InputFileError as e:
         raise SpecError(Where(str(path)), e.problem) from None
