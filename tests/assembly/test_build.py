@@ -110,3 +110,41 @@ def test_rebuild_replaces_the_folder_as_a_whole(
     scara3.build(out)
     assert json.loads((out / "report.json").read_text())["dof"] == 3
     assert not (out / "stale.txt").exists()
+
+
+def test_bare_joints_next_to_each_other_are_named(tmp_path: Path) -> None:
+    """Two bare joints in a row leave a body without mass between them: the error names
+    both instances and says to put a link between them (not MuJoCo's mjMINVAL)."""
+
+    asm = Assembly.from_modules(
+        [
+            "fixed_base",
+            "bare_revolute",
+            {"module": "bare_revolute", "id": "b"},
+            "link",
+            "tool_flange",
+        ]
+    )
+    with pytest.raises(BuildError) as info:
+        asm.compile()
+    text = str(info.value)
+    assert "'j1' (bare_revolute) and 'b' (bare_revolute)" in text
+    assert "link module between them" in text and "mjMINVAL" not in text
+
+
+def test_mujoco_writes_no_log_file_into_the_working_folder(
+    scara4: Assembly,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    """A MuJoCo warning (here a NaN velocity) goes to stderr, not into MUJOCO_LOG.TXT."""
+    import mujoco
+
+    monkeypatch.chdir(tmp_path)
+    model = scara4.mj_model()
+    data = mujoco.MjData(model)
+    data.qvel[:] = float("nan")
+    mujoco.mj_step(model, data)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert "MuJoCo warning: Nan, Inf or huge value in QVEL" in capfd.readouterr().err

@@ -66,3 +66,36 @@ def test_assemblies_are_values(scara4: Assembly) -> None:
     again = Assembly.from_spec(scara4.spec)
     assert again == scara4 and hash(again) == hash(scara4)
     assert Assembly.from_modules(scara4.spec.to_data()["modules"], name="scara_4dof") == scara4
+
+
+def test_reconfigured_assemblies_get_a_derived_name(scara3: Assembly, scara4: Assembly) -> None:
+    """A name ending in '<n>dof' follows the new DoF; any other change of a name adds
+    '_mod' once: the result never builds into the original's default folder."""
+    assert scara3.append("scara_joint").name == "scara_4dof"
+    assert scara3.insert(2, "scara_joint").name == "scara_4dof"
+    assert scara4.remove("j4").name == "scara_3dof"
+    turned = scara4.replace("j1", {"module": "scara_joint", "yaw": 0.0})
+    assert turned.name == "scara_4dof_mod"
+    assert turned.replace("j2", {"module": "scara_joint", "yaw": 0.1}).name == "scara_4dof_mod"
+    assert turned.append("scara_joint").name == "scara_5dof"
+    plain = Assembly.from_modules(["scara_base", "scara_joint", "scara_ee"], name="mine")
+    assert plain.append("scara_joint").name == "mine_mod"
+    assert plain.append("scara_joint").append("scara_joint").name == "mine_mod"
+    assert scara3.name == "scara_3dof"  # the original is unchanged
+
+
+def test_the_size_of_an_assembly_is_bounded_on_every_path(scara3: Assembly) -> None:
+    """At most MAX_DOF joints and MAX_MODULES modules, checked when items are resolved
+    (before any xacro expansion): from_modules, from_spec and append alike."""
+    from modrobot.assembly.resolve import MAX_DOF, MAX_MODULES
+
+    many = ["scara_base", *["scara_joint"] * MAX_DOF, "scara_ee"]
+    at_limit = Assembly.from_modules(many, name="long")
+    assert at_limit.dof == MAX_DOF
+    with pytest.raises(AssemblyError, match=f"at most {MAX_DOF} joints .*got {MAX_DOF + 1}"):
+        at_limit.append("scara_joint")
+    with pytest.raises(AssemblyError, match=f"at most {MAX_DOF} joints"):
+        Assembly.from_modules([*many[:-1], "scara_joint", "scara_ee"], name="longer")
+    bulky = ["fixed_base", *["link"] * MAX_MODULES, "tool_flange"]
+    with pytest.raises(AssemblyError, match=f"at most {MAX_MODULES} modules, got"):
+        Assembly.from_modules(bulky, name="bulky")

@@ -165,3 +165,43 @@ def test_cli_workspace_reports_bad_target_files(
     with pytest.raises(SpecError, match="unknown key 'target'"):
         bad.write_text("target: [[0, 0, 0]]\n")
         load_targets(str(bad))
+
+
+def test_points_below_the_floor_are_reported_or_dropped() -> None:
+    """The base stands on the floor (z = 0): the summary says which fraction of the
+    samples puts the frame below it; above_floor=True keeps only the points above."""
+    kin = Assembly.from_modules(TWO_LINK, name="two_link").kinematics()
+    ws = sample_workspace(kin, samples=4000)
+    below = float((ws.points[:, 2] < 0).mean())
+    assert 0.05 < below < 0.95
+    assert ws.summary()["below_floor"] == pytest.approx(below)
+    above = sample_workspace(kin, samples=4000, above_floor=True)
+    assert above.points[:, 2].min() >= 0.0
+    assert above.samples == round(4000 * (1 - below))
+    assert above.summary()["below_floor"] == pytest.approx(below)
+    assert above.area < ws.area
+
+
+def test_the_markdown_shows_the_measure_of_the_dimension(scara4: Assembly) -> None:
+    """workspace.md has an area row for a planar workspace and a volume row for a 3-D
+    one, never both; the fraction below the floor is a row too."""
+    from modrobot.cli_kinematics import workspace_markdown
+
+    arm = Assembly.from_yaml(EXAMPLES / "arm_6dof.yaml").kinematics()
+    spatial = workspace_markdown(
+        {"name": "a", "targets": [], **sample_workspace(arm, samples=500).summary()}
+    )
+    planar = workspace_markdown(
+        {"name": "s", "targets": [], **sample_workspace(scara4.kinematics(), samples=500).summary()}
+    )
+    assert "| volume" in spatial and "| area" not in spatial
+    assert "| area" in planar and "| volume" not in planar
+    assert "| below the floor (z < 0) |" in spatial
+
+
+def test_the_number_of_samples_is_bounded(scara4: Assembly) -> None:
+    """More than MAX_SAMPLES configurations is refused before anything is allocated."""
+    from modrobot.assembly.workspace import MAX_SAMPLES
+
+    with pytest.raises(ConfigurationError, match=f"at most {MAX_SAMPLES}"):
+        sample_workspace(scara4.kinematics(), samples=MAX_SAMPLES + 1)
