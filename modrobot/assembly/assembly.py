@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import pickle
+import re
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -56,7 +57,11 @@ class Assembly:
     """A robot: module instances connected base first, and its derived models.
 
     Assemblies are values: the reconfiguration methods (:meth:`append`, :meth:`insert`,
-    :meth:`remove`, :meth:`replace`) return new assemblies and never change this one.
+    :meth:`remove`, :meth:`replace`) return new assemblies and never change this one. The
+    new assembly's name is derived from this one's (:func:`derived_name`): a name that
+    ends in ``<n>dof`` follows the new DoF (``scara_3dof`` with a joint appended is
+    ``scara_4dof``), any other gets ``_mod`` once (``robot_mod``), so that it never builds
+    into this one's default folder ``build/<name>``.
     Build them with :meth:`from_modules`, :meth:`from_yaml` or :meth:`from_spec`.
     """
 
@@ -320,8 +325,12 @@ class Assembly:
 
     def _rebuild(self, items: list[ModuleItem]) -> Assembly:
         instances = resolve(items, self.catalog)
+        dof = sum(len(i.joints) for i in instances)
         return Assembly(
-            instances, name=self.name, catalog=self.catalog, description=self.description
+            instances,
+            name=derived_name(self.name, dof),
+            catalog=self.catalog,
+            description=self.description,
         )
 
     def _items(self) -> list[ModuleItem]:
@@ -332,7 +341,7 @@ class Assembly:
 
         When the last module is a tool, the new module goes between the module that
         carries it and the tool (appending a joint to an arm lengthens the arm);
-        otherwise it goes at the end.
+        otherwise it goes at the end. The name is derived (:func:`derived_name`).
         """
         items = self._items()
         last = self.instances[-1]
@@ -345,7 +354,7 @@ class Assembly:
 
         The inserted module mounts on the one before it, and the module that was at
         ``index``, if it mounted there, mounts on the inserted one instead. Existing
-        instances keep their ids.
+        instances keep their ids; the name is derived (:func:`derived_name`).
         """
         items = self._items()
         if not 1 <= index <= len(items):
@@ -366,7 +375,8 @@ class Assembly:
     def remove(self, where: int | str) -> Assembly:
         """A new assembly without the module at ``where`` (an index or an instance id).
 
-        Its children mount on its parent instead.
+        Its children mount on its parent instead. The name is derived
+        (:func:`derived_name`).
         """
         i = self._index(where)
         if i == 0:
@@ -388,7 +398,8 @@ class Assembly:
     def replace(self, where: int | str, module: Any) -> Assembly:
         """A new assembly with the module at ``where`` swapped for ``module``.
 
-        The new instance keeps the old id unless ``module`` names another one.
+        The new instance keeps the old id unless ``module`` names another one. The name
+        is derived (:func:`derived_name`).
         """
         i = self._index(where)
         items = self._items()
@@ -407,6 +418,26 @@ class Assembly:
             else:
                 out.append(item)
         return self._rebuild(out)
+
+
+_DOF_NAME = re.compile(r"(?P<stem>.*?)(?P<dof>\d+)dof(?:_mod)?")
+
+
+def derived_name(name: str, dof: int) -> str:
+    """The name of an assembly reconfigured from one named ``name``, now with ``dof``
+    joints: ``<stem><n>dof`` (optionally ``_mod``) becomes ``<stem><dof>dof`` when the DoF
+    changed, else ``<stem><n>dof_mod``; any other name gets ``_mod`` once.
+
+    Example::
+
+        derived_name("scara_3dof", 4) == "scara_4dof"
+        derived_name("scara_3dof", 3) == "scara_3dof_mod"
+        derived_name("robot", 5) == "robot_mod" == derived_name("robot_mod", 6)
+    """
+    m = _DOF_NAME.fullmatch(name)
+    if m is not None and int(m["dof"]) != dof:
+        return f"{m['stem']}{dof}dof"
+    return name if name.endswith("_mod") else f"{name}_mod"
 
 
 def _is_default_mount(asm: Assembly, inst: Instance) -> bool:

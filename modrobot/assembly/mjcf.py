@@ -145,7 +145,8 @@ def full_precision(text: str, model: mujoco.MjModel) -> str:
     model, which expresses them in the body frame (for mesh geoms, with the compiler's
     recentring of the mesh undone).
     """
-    root = ET.fromstring(text.encode(), ET.XMLParser(remove_blank_text=True))
+    # MuJoCo's own output: nested as deep as the robot's links (lxml stops at 256)
+    root = ET.fromstring(text.encode(), ET.XMLParser(remove_blank_text=True, huge_tree=True))
     _rewrite_meshes(root, model)
     world = root.find("worldbody")
     if world is not None:

@@ -15,6 +15,13 @@ from ..modules.module_info import Connector, ModuleInfo
 from ..spec import ModuleItem
 from .instance import Instance, effective_joints, validate_params
 
+MAX_MODULES = 160
+"""Most module instances in one assembly (real robots have tens)."""
+
+MAX_DOF = 64
+"""Most actuated joints in one assembly (real robots have up to a few tens): beyond it,
+building and checking take minutes and MuJoCo and Pinocchio slow down to no purpose."""
+
 
 def resolve(
     items: Sequence[ModuleItem], catalog: Catalog, taken: Sequence[str] = ()
@@ -29,12 +36,20 @@ def resolve(
     Raises:
         SpecError: An unknown module, bad parameter, bad id or bad ``attach``.
         ConnectorError: Two modules whose connectors do not fit.
-        AssemblyError: No base first, a second base, or a branch that ends without an
-            end-effector frame.
+        AssemblyError: No base first, a second base, a branch that ends without an
+            end-effector frame, or more than :data:`MAX_MODULES` modules or
+            :data:`MAX_DOF` joints.
     """
     if not items:
         raise AssemblyError("an assembly needs at least a base and an end effector")
+    if len(items) > MAX_MODULES:
+        raise AssemblyError(f"an assembly holds at most {MAX_MODULES} modules, got {len(items)}")
     modules = [catalog.get(item.module, item.at("module")) for item in items]
+    dof = sum(len(m.joints) for m in modules)
+    if dof > MAX_DOF:
+        raise AssemblyError(
+            f"an assembly has at most {MAX_DOF} joints (degrees of freedom), got {dof}"
+        )
     ids = _assign_ids(items, modules, taken)
 
     instances: list[Instance] = []

@@ -66,7 +66,7 @@ def _chain(joints: int, module: str = "revolute") -> str:
 
 SPECS: list[tuple[str, list[str], int, str]] = [
     # a 2,000-joint chain is refused at resolve time, before any expansion
-    (_chain(2000), ["build"], 2, "at most 256 modules, got 2002"),
+    (_chain(2000), ["build"], 2, "at most 160 modules, got 2002"),
     (_chain(65), ["build"], 2, "at most 64 joints (degrees of freedom), got 65"),
     (_chain(65), ["info"], 2, "at most 64 joints"),
     # two bare joints: the massless body between them is named, and what to do
