@@ -7,8 +7,16 @@ report a size of 0).
 
 from __future__ import annotations
 
+import fcntl
 import os
+import re
+import secrets
+import shutil
 import tempfile
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import FileTooLargeError, InputFileError
@@ -16,10 +24,16 @@ from .errors import FileTooLargeError, InputFileError
 __all__ = [
     "FileTooLargeError",
     "InputFileError",
+    "Leftover",
     "file_mode",
+    "folder_lock",
     "folder_mode",
+    "leftover_targets",
+    "leftovers",
     "read_bounded",
+    "remove_folder",
     "replace_folder",
+    "temp_folder",
     "write_atomic",
 ]
 
@@ -88,21 +102,177 @@ def read_bounded(path: str | Path, limit: int, what: str = "file") -> bytes:
     return data
 
 
-def replace_folder(new: Path, target: Path) -> None:
-    """Put folder ``new`` at ``target``; an existing ``target`` is removed only once
-    ``new`` is in place (on failure, the old folder is put back)."""
-    import shutil
+# ----------------------------------------------------------------- replacing folders
+# A folder NAME is replaced through two hidden siblings whose names carry the pid of the
+# process that made them: ``.NAME.tmp-PID-XXXX`` (the new content, being written) and
+# ``.NAME.old-PID-XXXX`` (the previous content, between the two renames and while it is
+# removed). A process killed on the way leaves one of them; its owner is known to be dead
+# when ``os.kill(PID, 0)`` fails, and the next writer of NAME recovers it (see
+# modrobot.assembly.build). Writers of NAME take an flock on ``.NAME.lock`` first.
 
-    if not target.exists():
-        os.replace(new, target)
-        return
-    old = target.with_name(f".{target.name}.old-{os.getpid()}")
-    if old.exists():
-        shutil.rmtree(old)
-    os.replace(target, old)
+_LEFTOVER = re.compile(r"\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>[0-9]+)-(?P<tag>[a-z0-9_]+)")
+_in_progress: set[str] = set()
+"""Hidden siblings this process is writing or removing now (so that its own are never
+taken for a dead process's leftovers when the pid of a dead process is reused)."""
+_held = threading.local()
+
+
+@dataclass(frozen=True)
+class Leftover:
+    """A hidden sibling of a folder left by an interrupted replacement.
+
+    Attributes:
+        path: The hidden folder.
+        kind: ``"tmp"`` (new content being written) or ``"old"`` (the previous content).
+        pid: The process that made it.
+    """
+
+    path: Path
+    kind: str
+    pid: int
+
+    def owner_alive(self) -> bool:
+        """Whether the process that made it may still be running (``os.kill(pid, 0)``)."""
+        if self.pid <= 0:
+            return True
+        if self.pid == os.getpid():
+            return str(self.path.absolute()) in _in_progress
+        try:
+            os.kill(self.pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # another user's live process
+            return True
+        return True
+
+
+def leftovers(target: Path) -> list[Leftover]:
+    """The hidden siblings of ``target`` named as :func:`replace_folder` names them: the
+    ``old`` ones first, newest first, then the ``tmp`` ones."""
+    target = Path(target).absolute()
+    found = []
     try:
-        os.replace(new, target)
+        names = [p.name for p in target.parent.iterdir()]
     except OSError:
-        os.replace(old, target)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
+        return []
+    for name in names:
+        m = _LEFTOVER.fullmatch(name)
+        if m and m["name"] == target.name:
+            path = target.parent / name
+            found.append(Leftover(path, m["kind"], int(m["pid"])))
+
+    def order(left: Leftover) -> tuple[int, float]:
+        try:
+            age = -left.path.lstat().st_ctime
+        except OSError:
+            age = 0.0
+        return (0 if left.kind == "old" else 1, age)
+
+    return sorted(found, key=order)
+
+
+def leftover_targets(parent: Path) -> list[Path]:
+    """Every folder of ``parent`` (existing or not) that has leftovers beside it."""
+    try:
+        names = [p.name for p in Path(parent).iterdir()]
+    except OSError:
+        return []
+    found = {m["name"] for m in map(_LEFTOVER.fullmatch, names) if m}
+    return [Path(parent) / name for name in sorted(found)]
+
+
+@contextmanager
+def folder_lock(target: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``.NAME.lock`` beside ``target`` (reentrant in a
+    thread; other threads and processes wait). The lock file is removed on release; a
+    waiter that locked a removed file tries again, so at most one holds the lock."""
+    target = Path(target).absolute()
+    path = target.with_name(f".{target.name}.lock")
+    key = str(path)
+    held: set[str] = _held.__dict__.setdefault("paths", set())
+    if key in held:
+        yield
+        return
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            mine = os.fstat(fd)
+            try:
+                now = path.stat()
+            except FileNotFoundError:
+                now = None
+        except BaseException:
+            os.close(fd)
+            raise
+        if now is not None and (now.st_dev, now.st_ino) == (mine.st_dev, mine.st_ino):
+            break
+        os.close(fd)  # the holder before us removed it: lock the new one
+    held.add(key)
+    try:
+        yield
+    finally:
+        held.discard(key)
+        with suppress(OSError):
+            path.unlink()  # while still locked: see the inode check above
+        os.close(fd)
+
+
+def temp_folder(target: Path) -> Path:
+    """A new empty hidden sibling ``.NAME.tmp-PID-XXXX`` of ``target``, to be filled and
+    handed to :func:`replace_folder`."""
+    target = Path(target).absolute()
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=target.parent))
+    _in_progress.add(str(tmp))
+    return tmp
+
+
+def remove_folder(folder: Path, last: str | None = None) -> None:
+    """Remove ``folder`` and everything in it; the file ``last`` (a marker naming what the
+    folder holds) goes last, so an interrupted removal leaves a folder still marked."""
+    folder = Path(folder)
+    for entry in os.scandir(folder):
+        if entry.name == last:
+            continue
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path)
+        else:
+            Path(entry.path).unlink()
+    if last is not None:
+        (folder / last).unlink(missing_ok=True)
+    folder.rmdir()
+
+
+def replace_folder(new: Path, target: Path, *, last: str | None = None) -> None:
+    """Put folder ``new`` at ``target``; an existing ``target`` is removed only once
+    ``new`` is in place (on failure, the old folder is put back).
+
+    The swap holds :func:`folder_lock` of ``target``: concurrent replacements of one folder
+    follow each other, and each succeeds. The old folder is first renamed to
+    ``.NAME.old-PID-XXXX``, then removed (``last``: see :func:`remove_folder`).
+    """
+    new, target = Path(new).absolute(), Path(target).absolute()
+    with folder_lock(target):
+        old = None
+        if target.exists() or target.is_symlink():
+            old = target.with_name(f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}")
+            _in_progress.add(str(old))
+            os.replace(target, old)
+        try:
+            os.replace(new, target)
+        except OSError:
+            if old is not None:
+                os.replace(old, target)
+                _in_progress.discard(str(old))
+            raise
+        _in_progress.discard(str(new))
+        if old is not None:
+            try:
+                if old.is_dir() and not old.is_symlink():
+                    remove_folder(old, last)
+                else:
+                    old.unlink()
+            except OSError:
+                pass  # left for the next writer (a leftover of this live process)
+            finally:
+                _in_progress.discard(str(old))

@@ -73,7 +73,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
-    p = sub.add_parser("fk", help="end-effector pose at a joint configuration")
+    p = sub.add_parser(
+        "fk",
+        help="end-effector pose at a joint configuration",
+        description="Pose of a frame at a joint configuration; values outside the joint "
+        "limits are computed with a warning on stderr.",
+    )
     p.add_argument("spec")
     p.add_argument(
         "--q",
@@ -95,7 +100,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print as JSON")
 
-    p = sub.add_parser("cache", help="manage the xacro expansion cache")
+    p = sub.add_parser(
+        "cache",
+        help="manage the xacro expansion cache (clear also cleans up after interrupted "
+        "builds in build/)",
+    )
     p.add_argument("action", choices=["clear", "info"])
 
     p = sub.add_parser("schema", help="print the JSON Schema of the spec format")
@@ -284,6 +293,15 @@ def _fk(args: argparse.Namespace) -> int:
     q = parse_floats(args.q, "--q")
     frame = args.frame or asm.ee_frame
     pose = kin.fk(q, frame)
+    for joint, value in zip(asm.joints, q, strict=True):
+        lower, upper = joint.limits.lower, joint.limits.upper
+        if lower is not None and upper is not None and not lower <= value <= upper:
+            unit = "m" if joint.type == "prismatic" else "rad"
+            print(
+                f"warning: {joint.name} = {value:g} is outside its limits "
+                f"[{lower:g}, {upper:g}] {unit} (the pose is computed all the same)",
+                file=sys.stderr,
+            )
     pos = pose[:3, 3]
     rot = pose[:3, :3]
     rpy = _rpy(rot)
@@ -465,8 +483,16 @@ def _cache(args: argparse.Namespace) -> int:
     from .assembly.expansion import cache_dir, cache_enabled, clear_cache
 
     if args.action == "clear":
+        from .assembly.build import recover_builds
+
         n = clear_cache()
         print(f"removed {n} cached expansion{'s' if n != 1 else ''} from {cache_dir()}")
+        restored, removed = recover_builds(Path("build"))  # the default build folders
+        for folder in restored:
+            print(f"restored {folder}, left by an interrupted build")
+        if removed:
+            s = "s" if len(removed) != 1 else ""
+            print(f"removed {len(removed)} leftover{s} of interrupted builds from build/")
         return 0
     folder = cache_dir()
     entries = list(folder.rglob("*.urdf")) if folder.is_dir() else []

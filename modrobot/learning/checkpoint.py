@@ -10,8 +10,11 @@ from typing import Any
 import torch
 
 from .. import __version__
-from .._files import write_atomic
-from ..errors import LearningError
+from .._files import read_bounded, write_atomic
+from ..errors import InputFileError, LearningError
+
+MAX_CHECKPOINT_BYTES = 256 * 10**6
+"""Largest checkpoint read [bytes]."""
 
 FORMAT = 1
 """Version of the checkpoint layout."""
@@ -66,7 +69,11 @@ def load_checkpoint(
     if not path.is_file():
         raise LearningError(f"{path}: no checkpoint there (train first, or check the path)")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        data = read_bounded(path, MAX_CHECKPOINT_BYTES, "checkpoint")
+    except InputFileError as e:
+        raise LearningError(f"{path}: {e.problem}") from None
+    try:
+        state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except Exception as e:  # corrupt zip, truncated file, foreign pickle
         reason = " ".join(str(e).split())[:160]
         raise LearningError(f"{path}: corrupt or not a modrobot checkpoint ({reason})") from None

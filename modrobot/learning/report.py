@@ -4,20 +4,22 @@ plots (learning curves, end-effector trajectories over the logo, sub-policy time
 from __future__ import annotations
 
 import csv
+import io
 import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._files import write_atomic
-from ..errors import LearningError
+from .._files import read_bounded, write_atomic
+from ..errors import InputFileError, LearningError
 from .checkpoint import load_checkpoint
 from .evaluate import EvalResult, evaluate
 from .perturb import Perturbation
 from .policy import Hierarchy
 from .taskset import TaskSet
 from .train_config import TrainConfig
+from .trainer import MAX_METRICS_BYTES
 
 LOGO_POINTS = {
     "H": (0.3305805, -0.1326121),
@@ -201,8 +203,13 @@ def results_markdown(data: dict[str, Any]) -> str:
 def _read_metrics(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
+    try:
+        text = read_bounded(path, MAX_METRICS_BYTES, "metrics file").decode("utf-8")
+    except InputFileError as e:
+        raise LearningError(f"{path}: {e.problem}") from None
+    except UnicodeDecodeError:
+        raise LearningError(f"{path}: not a metrics file (not UTF-8 text)") from None
+    return list(csv.DictReader(io.StringIO(text, newline="")))
 
 
 def consistent(values: list[float]) -> float:

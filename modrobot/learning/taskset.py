@@ -393,11 +393,11 @@ def snapshot_taskset(source: str | Path, folder: str | Path) -> Path:
     Returns:
         The copied task-set file (``folder/<name>.yaml``).
     """
-    import shutil
-
     import yaml
 
-    from .._files import write_atomic
+    from .._files import read_bounded, write_atomic
+    from .._yaml import MAX_BYTES
+    from ..errors import InputFileError
 
     source = Path(source)
     folder = Path(folder)
@@ -413,7 +413,11 @@ def snapshot_taskset(source: str | Path, folder: str | Path) -> Path:
                 src = (source.parent / str(item[key])).resolve()
                 if src not in copied:
                     name = f"{len(copied):02d}_{src.name}"
-                    shutil.copyfile(src, folder / "files" / name)
+                    try:  # a robot spec or family: at most 1 MB, as any YAML file
+                        data = read_bounded(src, MAX_BYTES, "YAML file")
+                    except InputFileError as e:
+                        raise LearningError(f"{source}: tasks: {key} {e}") from None
+                    write_atomic(folder / "files" / name, data)
                     copied[src] = f"files/{name}"
                 item[key] = copied[src]
     target = folder / source.name

@@ -34,8 +34,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from .._files import write_atomic
-from ..errors import LearningError
+from .._files import read_bounded, write_atomic
+from ..errors import InputFileError, LearningError
 from .checkpoint import load_checkpoint, save_checkpoint
 from .collectors import Collector, LocalCollector
 from .evaluate import EvalResult, copy_taskset, evaluate
@@ -563,11 +563,20 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     write_atomic(path, buf.getvalue())
 
 
+MAX_METRICS_BYTES = 512 * 10**6
+"""Largest metrics.csv read back [bytes]."""
+
+
 def _read_csv(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
+    try:
+        text = read_bounded(path, MAX_METRICS_BYTES, "metrics file").decode("utf-8")
+    except InputFileError as e:
+        raise LearningError(f"{path}: {e.problem}") from None
+    except UnicodeDecodeError:
+        raise LearningError(f"{path}: not a metrics file (not UTF-8 text)") from None
+    return list(csv.DictReader(io.StringIO(text, newline="")))
 
 
 class _Progress:

@@ -8,9 +8,13 @@ from pathlib import Path
 from typing import Any
 
 from .._checks import check_mapping, get_number, get_str, is_identifier, kind_of
-from .._yaml import line_of, load_yaml
-from ..errors import CatalogError, ModrobotError, SpecError, Where
+from .._files import read_bounded
+from .._yaml import MAX_BYTES, line_of, load_yaml
+from ..errors import CatalogError, InputFileError, ModrobotError, SpecError, Where
 from .parameters import TYPES, Parameter
+
+MAX_XACRO_BYTES = 10**7
+"""Largest module xacro file read [bytes] (module.yaml: at most 1 MB, as a spec)."""
 
 KINDS = ("base", "joint", "link", "tool")
 """Module kinds: a ``base`` starts a robot, a ``tool`` carries end-effector frames."""
@@ -161,9 +165,11 @@ class ModuleInfo:
         folder = Path(folder)
         meta_path = folder / "module.yaml"
         try:
-            raw = meta_path.read_bytes()
-        except OSError as e:
-            raise CatalogError(str(meta_path), f"cannot read module metadata: {e}") from None
+            raw = read_bounded(meta_path, MAX_BYTES, "module.yaml")
+        except InputFileError as e:
+            raise CatalogError(
+                str(meta_path), f"cannot read module metadata: {e.problem}"
+            ) from None
         try:
             return _parse(folder, meta_path, raw)
         except CatalogError:
@@ -224,7 +230,11 @@ def _parse(folder: Path, meta_path: Path, raw: bytes) -> ModuleInfo:
         raise fail(top, "a tool module must list its end_effectors (link names)")
     if kind == "joint" and not joints:
         raise fail(top, "a joint module must declare its joints")
-    digest = hashlib.sha256(raw + b"\0" + xacro_path.read_bytes()).hexdigest()
+    try:
+        xacro = read_bounded(xacro_path, MAX_XACRO_BYTES, "module xacro file")
+    except InputFileError as e:
+        raise CatalogError(str(xacro_path), e.problem) from None
+    digest = hashlib.sha256(raw + b"\0" + xacro).hexdigest()
     return ModuleInfo(
         name=name,
         kind=kind,

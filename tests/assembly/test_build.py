@@ -9,7 +9,7 @@ import mujoco
 import pytest
 
 from modrobot import Assembly, BuildError, ModrobotError
-from modrobot.assembly.build import FILES
+from modrobot.assembly.build import FILES, MARKER
 
 REPORT_KEYS = {
     "name",
@@ -28,7 +28,7 @@ REPORT_KEYS = {
 def test_build_writes_the_contract_files(scara4: Assembly, tmp_path: Path) -> None:
     """robot.urdf, robot.xml, scene.xml, report.json and report.md, self-contained."""
     result = scara4.build(tmp_path / "out")
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(FILES)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted([*FILES, MARKER])
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert set(report) >= REPORT_KEYS
     assert report == result.report
@@ -93,9 +93,9 @@ def test_failed_build_leaves_the_earlier_build_untouched(scara4: Assembly, tmp_p
 def test_build_refuses_to_replace_a_folder_that_is_not_a_build(
     scara4: Assembly, tmp_path: Path
 ) -> None:
-    """A non-empty folder without report.json is not overwritten."""
+    """A non-empty folder that is not an earlier build is not overwritten."""
     (tmp_path / "notes.txt").write_text("keep me")
-    with pytest.raises(BuildError, match="not a modrobot build folder"):
+    with pytest.raises(BuildError, match=r"not a modrobot build folder: it holds notes\.txt"):
         scara4.build(tmp_path)
     assert (tmp_path / "notes.txt").read_text() == "keep me"
 
@@ -103,13 +103,17 @@ def test_build_refuses_to_replace_a_folder_that_is_not_a_build(
 def test_rebuild_replaces_the_folder_as_a_whole(
     scara3: Assembly, scara4: Assembly, tmp_path: Path
 ) -> None:
-    """Building another robot into the same folder leaves only the new files."""
+    """Building another robot into the same folder leaves only the new files (an edited
+    or deleted file of the earlier build included); a file the build did not write makes
+    it refuse (tests/hostile/test_builds.py)."""
     out = tmp_path / "out"
     scara4.build(out)
-    (out / "stale.txt").write_text("old")
+    (out / "robot.urdf").write_text("edited")
+    (out / "report.md").unlink()
     scara3.build(out)
     assert json.loads((out / "report.json").read_text())["dof"] == 3
-    assert not (out / "stale.txt").exists()
+    assert sorted(p.name for p in out.iterdir()) == sorted([*FILES, MARKER])
+    assert "edited" not in (out / "robot.urdf").read_text()
 
 
 def test_bare_joints_next_to_each_other_are_named(tmp_path: Path) -> None:
