@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 from .urdf_model import UrdfImportError, UrdfJoint, UrdfRobot
 
@@ -76,7 +77,19 @@ def select_chain(robot: UrdfRobot, base: str, tip: str | None) -> list[UrdfJoint
     return chain
 
 
-def check_joint(robot: UrdfRobot, joint: UrdfJoint) -> None:
+LIMITLESS_RANGE = (-math.pi, math.pi)
+"""Range assumed for a revolute joint whose URDF gives no ``lower``/``upper`` (or both 0,
+urdfdom's default) [rad]: one full turn, every pose of the link."""
+
+
+def check_joint(robot: UrdfRobot, joint: UrdfJoint, notes: list[str]) -> UrdfJoint:
+    """The joint to import: checked, with the limits a URDF leaves out filled in (noted).
+
+    A revolute joint without ``lower``/``upper`` (or with both 0, which is what urdfdom
+    reads from a missing ``<limit>``) gets :data:`LIMITLESS_RANGE`; a movable joint without
+    ``velocity``/``effort`` (or 0) gets those of its bare joint module, the catalog's
+    largest.
+    """
     where = str(robot.path)
     if joint.mimic is not None:
         raise UrdfImportError(
@@ -86,21 +99,33 @@ def check_joint(robot: UrdfRobot, joint: UrdfJoint) -> None:
             joint.line,
         )
     if joint.type == "fixed":
-        return
+        return joint
     if not any(abs(a) > 0 for a in joint.axis):
         raise UrdfImportError(where, f"joint {joint.name!r} has a zero axis", joint.line)
-    need = ["velocity", "effort"] + (["lower", "upper"] if joint.type != "continuous" else [])
-    missing = [k for k in need if getattr(joint, k) is None]
-    if missing:
-        raise UrdfImportError(
-            where,
-            f"joint {joint.name!r} ({joint.type}) has no {'/'.join(missing)} limit",
-            joint.line,
-        )
     from ..modules.catalog import Catalog
 
     module = BARE[joint.type]
     hw = Catalog.default().get(module).joints[0].limits
+    if joint.type == "prismatic" and (joint.lower is None or joint.upper is None):
+        raise UrdfImportError(
+            where, f"joint {joint.name!r} (prismatic) has no lower/upper limit", joint.line
+        )
+    if joint.type == "revolute" and (
+        joint.lower is None or joint.upper is None or joint.lower == joint.upper == 0.0
+    ):
+        joint = replace(joint, lower=LIMITLESS_RANGE[0], upper=LIMITLESS_RANGE[1])
+        notes.append(
+            f"joint {joint.name!r} (revolute) has no lower/upper limit: assumed [-pi, pi] "
+            "(one full turn)"
+        )
+    unset = [k for k in ("velocity", "effort") if not getattr(joint, k)]
+    if unset:
+        joint = replace(joint, **{k: getattr(hw, k) for k in unset})
+        notes.append(
+            f"joint {joint.name!r} has no {'/'.join(unset)} limit: assumed "
+            + ", ".join(f"{k} {getattr(hw, k):g}" for k in unset)
+            + f" (the most {module!r} allows)"
+        )
     for key, value, bound, beyond in (
         ("lower", joint.lower, hw.lower, lambda v, b: v < b),
         ("upper", joint.upper, hw.upper, lambda v, b: v > b),
@@ -121,6 +146,7 @@ def check_joint(robot: UrdfRobot, joint: UrdfJoint) -> None:
             f"joint {joint.name!r}: lower limit {lower:g} is not below upper {upper:g}",
             joint.line,
         )
+    return joint
 
 
 def identifier(text: str, fallback: str) -> str:

@@ -31,6 +31,7 @@ import yaml
 
 from .._checks import is_identifier
 from .._files import replace_folder
+from ..errors import ModrobotError
 from .chain import (
     BARE,
     Part,
@@ -114,8 +115,8 @@ def import_urdf(
         raise UrdfImportError(str(path), f"--name: expected an identifier, got {name!r}")
     base_link = robot.link(base, "--base").name if base else robot.root
     chain = select_chain(robot, base_link, tip)
-    for joint in chain:
-        check_joint(robot, joint)
+    notes: list[str] = []
+    chain = [check_joint(robot, joint, notes) for joint in chain]
     parts, dropped = plan_parts(robot, base_link, chain, rname)
     out = Path(out_dir) if out_dir is not None else Path("imported") / rname
     if out.exists() and not _replaceable(out):
@@ -127,7 +128,7 @@ def import_urdf(
     parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
     try:
-        report = _write(robot, parts, dropped, rname, tmp, package_dirs, samples, seed)
+        report = _write(robot, parts, dropped, rname, tmp, package_dirs, samples, seed, notes)
         (tmp / "import.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
         os.chmod(tmp, 0o755)
         replace_folder(tmp, out)
@@ -147,11 +148,16 @@ def _write(
     package_dirs: Sequence[str | Path],
     samples: int,
     seed: int,
+    notes: list[str],
 ) -> dict[str, Any]:
     import pinocchio as pin
 
-    notes: list[str] = []
-    original = pin.buildModelFromUrdf(str(robot.path))
+    try:
+        original = pin.buildModelFromXML(robot.reference_text())
+    except (ValueError, RuntimeError) as e:
+        raise UrdfImportError(
+            str(robot.path), f"Pinocchio cannot read it: {' '.join(str(e).split())}"
+        ) from None
     inertia = _joint_inertia(original)
     taken = {p.id for p in parts}
     joint_ids = {
@@ -187,6 +193,7 @@ def _write(
     )
     frames = {link: f"{p.id}_{local}" for p in parts for link, local in p.local.items()}
     joints = {name: f"{ident}_joint" for name, ident in joint_ids.items()}
+    _check_build(robot, spec_path)
     errors = _verify(robot, original, spec_path, frames, joints, parts[0].link, samples, seed)
     if dropped:
         notes.append(
@@ -273,6 +280,33 @@ def _round(value: float) -> float:
 
 
 # --------------------------------------------------------------------------- checking
+def _check_build(robot: UrdfRobot, spec_path: Path) -> None:
+    """Build the written spec as ``modrobot build`` does (xacro, URDF, MuJoCo model and its
+    XML, scene), in memory, and check that MuJoCo and Pinocchio agree on it.
+
+    Raises:
+        UrdfImportError: It does not build, saying what failed.
+    """
+    from ..assembly.assembly import Assembly
+    from ..assembly.build import render_outputs
+    from ..assembly.validate import AGREEMENT, cross_check
+
+    try:
+        asm = Assembly.from_yaml(spec_path)
+        render_outputs(asm)
+        worst = cross_check(asm, asm.compile().mj_model, samples=10)
+    except ModrobotError as e:
+        raise UrdfImportError(
+            str(robot.path), f"the imported spec does not build, nothing written: {e}"
+        ) from None
+    if worst > AGREEMENT:
+        raise UrdfImportError(
+            str(robot.path),
+            f"the imported spec builds, but MuJoCo and Pinocchio disagree on it by {worst:.3g} "
+            "m; this is a bug in the importer, please report it",
+        )
+
+
 def _verify(
     robot: UrdfRobot,
     original: Any,

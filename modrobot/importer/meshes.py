@@ -14,10 +14,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .._files import read_bounded
+from ..errors import ModrobotError
 from .urdf_model import UrdfImportError
 
 MESH_SUFFIX = ".stl"
 """Format of the converted meshes (binary STL: MuJoCo reads it, trimesh writes it)."""
+
+MESH_LIMIT = 100_000_000
+"""Largest mesh file read, and largest file a mesh refers to (texture, material) [bytes]."""
 
 
 def package_roots(package_dirs: Sequence[str | Path] = ()) -> list[Path]:
@@ -61,22 +66,44 @@ def resolve_uri(
     return path.resolve()
 
 
-def convert_mesh(source: Path, target: Path, urdf: Path, line: int | None = None) -> Any:
+def convert_mesh(
+    source: Path, target: Path, urdf: Path, line: int | None = None, notes: list[str] | None = None
+) -> Any:
     """Write ``source`` (any format trimesh reads: STL, OBJ, COLLADA, ...) to ``target`` as
     binary STL; returns the mean colour of the source's faces (RGBA in [0, 1]) or ``None``.
 
+    The file, and any file it refers to, is read at most :data:`MESH_LIMIT` bytes. A
+    COLLADA file whose materials pycollada cannot load (a missing texture) is read again
+    without them (noted in ``notes``).
+
     Raises:
-        UrdfImportError: trimesh cannot read it, or it holds no triangles.
+        UrdfImportError: trimesh cannot read it, or it holds no triangles (with what failed).
     """
     import numpy as np
-    import trimesh
 
     try:
-        mesh = trimesh.load(str(source), force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds
-        detail = " ".join(str(e).split()) or type(e).__name__
-        raise UrdfImportError(str(urdf), f"cannot read mesh {source}: {detail}", line) from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        data = read_bounded(source, MESH_LIMIT, "mesh")
+    except ModrobotError as e:
+        raise UrdfImportError(str(urdf), f"mesh: {e}", line) from None
+    mesh = _load(data, source, urdf, line)
+    if _triangles(mesh) == 0 and source.suffix.lower() == ".dae":
+        problems = _collada_errors(data)
+        if problems:
+            bare = _load(_without_materials(data), source, urdf, line)
+            if _triangles(bare) == 0:
+                raise UrdfImportError(
+                    str(urdf),
+                    f"mesh {source} holds no triangles that pycollada could read "
+                    f"(pycollada: {'; '.join(problems)})",
+                    line,
+                )
+            mesh = bare
+            if notes is not None:
+                notes.append(
+                    f"mesh {source.name}: pycollada could not load its materials "
+                    f"({'; '.join(problems)}); imported its geometry without them"
+                )
+    if _triangles(mesh) == 0:
         raise UrdfImportError(str(urdf), f"mesh {source} holds no triangles", line)
     target.parent.mkdir(parents=True, exist_ok=True)
     mesh.export(str(target), file_type="stl")
@@ -92,3 +119,76 @@ def convert_mesh(source: Path, target: Path, urdf: Path, line: int | None = None
     except Exception:  # colours are a nicety
         return None
     return None
+
+
+def _triangles(mesh: Any) -> int:
+    import trimesh
+
+    return len(mesh.faces) if isinstance(mesh, trimesh.Trimesh) else 0
+
+
+def _load(data: bytes, source: Path, urdf: Path, line: int | None) -> Any:
+    """The mesh in ``data`` (the bytes of ``source``), one Trimesh."""
+    import io
+
+    import trimesh
+
+    try:
+        return trimesh.load(
+            io.BytesIO(data),
+            file_type=source.suffix.lstrip(".").lower(),
+            resolver=_resolver(source.parent),
+            force="mesh",
+            process=False,
+        )
+    except Exception as e:  # trimesh raises many kinds
+        detail = " ".join(str(e).split()) or type(e).__name__
+        raise UrdfImportError(str(urdf), f"cannot read mesh {source}: {detail}", line) from None
+
+
+def _resolver(folder: Path) -> Any:
+    """A trimesh resolver for the files a mesh refers to (textures, materials), reading
+    each at most :data:`MESH_LIMIT` bytes."""
+    import trimesh.resolvers
+
+    class Bounded(trimesh.resolvers.FilePathResolver):
+        def get(self, name: str) -> bytes:
+            for candidate in (name.strip(), name.strip().lstrip("/"), os.path.split(name)[-1]):
+                try:
+                    path = self.absolute(candidate)
+                except ValueError:
+                    continue
+                if path.is_file():
+                    return read_bounded(path, MESH_LIMIT, "mesh asset")
+            raise FileNotFoundError(name)
+
+    return Bounded(str(folder))
+
+
+def _collada_errors(data: bytes) -> list[str]:
+    """What pycollada reports for a COLLADA document (broken references, ...)."""
+    import io
+
+    try:
+        import collada
+    except ImportError:
+        return []
+    try:
+        doc = collada.Collada(io.BytesIO(data), ignore=[collada.common.DaeError])
+    except Exception as e:
+        return [" ".join(str(e).split()) or type(e).__name__]
+    return [" ".join(str(e).split()) or type(e).__name__ for e in doc.errors]
+
+
+def _without_materials(data: bytes) -> bytes:
+    """A COLLADA document with its material bindings removed (the geometry unchanged)."""
+    from lxml import etree as ET
+
+    parser = ET.XMLParser(resolve_entities=False, no_network=True)
+    try:
+        root = ET.fromstring(data, parser)
+    except ET.XMLSyntaxError:
+        return data
+    for el in list(root.iter("{*}bind_material")):
+        el.getparent().remove(el)
+    return bytes(ET.tostring(root))

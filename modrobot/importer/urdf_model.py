@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from lxml import etree as ET
 
+from .._files import read_bounded
 from ..errors import ModrobotError, did_you_mean
+
+URDF_LIMIT = 10_000_000
+"""Largest URDF file read [bytes]."""
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 """URDF joint types an import supports."""
@@ -116,6 +120,8 @@ class UrdfRobot:
     joints: dict[str, UrdfJoint]
     parent_of: dict[str, UrdfJoint] = field(repr=False)
     """The joint whose child is each link (the root has none)."""
+    text: bytes = field(default=b"", repr=False)
+    """The document as read (at most :data:`URDF_LIMIT` bytes)."""
 
     @property
     def root(self) -> str:
@@ -161,21 +167,42 @@ class UrdfRobot:
             yield joint
             yield from self.subtree(joint.child)
 
+    def reference_text(self) -> str:
+        """The document for Pinocchio (urdfdom): as read, except that every movable joint
+        without a ``<limit>`` (or without its ``effort``/``velocity``) gets one of zeros,
+        which urdfdom requires and forward kinematics does not depend on."""
+        parser = ET.XMLParser(remove_comments=True, resolve_entities=False, no_network=True)
+        root = ET.fromstring(self.text, parser)
+        for el in root.findall("joint"):
+            if el.get("type") not in ("revolute", "prismatic", "continuous"):
+                continue
+            limit = el.find("limit")
+            if limit is None:
+                limit = ET.SubElement(el, "limit")
+            for key in ("effort", "velocity"):
+                if limit.get(key) is None:
+                    limit.set(key, "0")
+        return str(ET.tostring(root, encoding="unicode"))
+
     @classmethod
     def load(cls, path: str | Path) -> UrdfRobot:
         """Read and check a URDF file.
 
         Raises:
-            UrdfImportError: Unreadable or malformed, or not a tree.
+            UrdfImportError: Malformed, or not a tree.
+            InputFileError: The file cannot be read.
+            FileTooLargeError: It holds more than :data:`URDF_LIMIT` bytes.
         """
         path = Path(path)
+        text = read_bounded(path, URDF_LIMIT, "URDF")  # InputFileError, FileTooLargeError
+        parser = ET.XMLParser(remove_comments=True, resolve_entities=False, no_network=True)
         try:
-            root = ET.parse(str(path), ET.XMLParser(remove_comments=True)).getroot()
-        except OSError as e:
-            raise UrdfImportError(str(path), f"cannot read the file: {e}") from None
+            root = ET.fromstring(text, parser, base_url=str(path))
         except ET.XMLSyntaxError as e:
             raise UrdfImportError(str(path), f"not valid XML: {e.msg}", e.lineno) from None
-        return _parse(root, path)
+        if root is None:
+            raise UrdfImportError(str(path), "not valid XML: the document is empty")
+        return replace(_parse(root, path), text=text)
 
 
 def _parse(root: Any, path: Path) -> UrdfRobot:
