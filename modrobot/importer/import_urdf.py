@@ -11,8 +11,11 @@ between chain links need no module (the next link mounts on ``out``); fixed side
 So the spec reads like any other and reconfigures like one: drop a joint (the links join
 rigidly), append a tool on the last link's ``tool`` connector, swap a link module for a
 generic ``link``. Reassembled, it reproduces the original's forward kinematics at every
-imported link; :func:`import_urdf` checks that on random configurations before it writes
-anything.
+imported link; :func:`import_urdf` checks that on random configurations, and builds the
+written spec as ``modrobot build`` does, before it reports success: an import that does not
+build leaves nothing behind. Inertias MuJoCo refuses are merged into the link they are fixed
+to or raised to a physical minimum (:mod:`.link_module`); revolute joints without limits get
+[-pi, pi] (:func:`.chain.check_joint`); every change is noted.
 """
 
 from __future__ import annotations
@@ -106,7 +109,10 @@ def import_urdf(
 
     Raises:
         UrdfImportError: The URDF is malformed, uses an unsupported feature on the chain
-            (mimic joints, floating or planar joints, closed loops), or a mesh is missing.
+            (mimic joints, floating or planar joints, closed loops), a mesh is missing or
+            unreadable, or the written spec does not build (nothing is left behind).
+        InputFileError, FileTooLargeError: The URDF cannot be read, or holds more than
+            10 MB.
     """
     path = Path(urdf)
     robot = UrdfRobot.load(path)
