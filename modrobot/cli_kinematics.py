@@ -13,10 +13,23 @@ from typing import Any
 
 from .cli import UsageError, _load, _vec, command, parse_floats
 
+EXIT_UNREACHABLE = 3
+"""Exit status of ``modrobot ik`` when the target is not reached."""
+
+MAX_SAMPLES = 1_000_000
+"""Most configurations ``modrobot workspace`` samples (``workspace.MAX_SAMPLES``; not
+imported here, to keep ``modrobot build`` light)."""
+
 
 def register(sub: Any) -> None:
     """Add this module's subcommands to the ``modrobot`` parser's subparsers."""
-    p = sub.add_parser("ik", help="joint values that put a frame at a target (inverse kinematics)")
+    p = sub.add_parser(
+        "ik",
+        help="joint values that put a frame at a target (inverse kinematics)",
+        description="Joint values that put a frame at a target position (and orientation).",
+        epilog=f"Exit status: 0 reached; {EXIT_UNREACHABLE} not reachable (the closest point "
+        "and the residual are printed); 2 bad input.",
+    )
     p.add_argument("spec", help="robot spec (YAML)")
     p.add_argument(
         "--target", nargs="+", required=True, metavar="X", help="target position x y z [m]"
@@ -26,7 +39,12 @@ def register(sub: Any) -> None:
     p.add_argument("--q0", nargs="+", metavar="Q", help="first guess (rad or m)")
     p.add_argument("--posture", nargs="+", metavar="Q", help="preferred configuration")
     p.add_argument("--tol", type=float, default=1e-9, help="position tolerance [m]")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help=f"print the result as JSON (the exit status is {EXIT_UNREACHABLE} all the same "
+        "when the target is not reached)",
+    )
 
     p = sub.add_parser(
         "workspace", help="sample the reachable workspace: numbers (JSON, Markdown) and a plot"
@@ -35,7 +53,17 @@ def register(sub: Any) -> None:
     p.add_argument("--targets", metavar="FILE", help="YAML/JSON list of [x, y, z] to check")
     p.add_argument("-o", "--out", metavar="DIR", help="output folder (default build/<name>-ws)")
     p.add_argument("--frame", help="frame to follow (default: the first end effector)")
-    p.add_argument("--samples", type=int, default=20000, help="configurations sampled")
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=20000,
+        help=f"configurations sampled (at most {MAX_SAMPLES})",
+    )
+    p.add_argument(
+        "--above-floor",
+        action="store_true",
+        help="leave out the samples that put the frame below the floor (z < 0)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
 
@@ -78,22 +106,35 @@ def _rotation(values: list[float]) -> Any:
     return pin.rpy.rpyToMatrix(*values)
 
 
+def _finite(values: list[str], what: str) -> list[float]:
+    import math
+
+    out = parse_floats(values, what)
+    bad = [v for v in out if not math.isfinite(v)]
+    if bad:
+        raise UsageError(f"{what}: expected finite numbers, got {bad[0]}")
+    return out
+
+
 @command("ik")
 def _ik(args: argparse.Namespace) -> int:
-    asm = _load(args)
-    kin = asm.kinematics()
-    target = parse_floats(args.target, "--target")
+    import math
+
+    target = _finite(args.target, "--target")
     if len(target) != 3:
         raise UsageError(f"--target: expected 3 values (x y z in m), got {len(target)}")
-    rotation = _rotation(parse_floats(args.rpy, "--rpy")) if args.rpy else None
-    q0 = parse_floats(args.q0, "--q0") if args.q0 else None
-    posture = parse_floats(args.posture, "--posture") if args.posture else None
-    if not args.tol > 0:
+    rotation = _rotation(_finite(args.rpy, "--rpy")) if args.rpy else None
+    q0 = _finite(args.q0, "--q0") if args.q0 else None
+    posture = _finite(args.posture, "--posture") if args.posture else None
+    if not (args.tol > 0 and math.isfinite(args.tol)):
         raise UsageError(f"--tol: expected a positive distance in m, got {args.tol:g}")
+    asm = _load(args)
+    kin = asm.kinematics()
     result = kin.ik(target, q0, rotation=rotation, frame=args.frame, posture=posture, tol=args.tol)
+    status = 0 if result.success else EXIT_UNREACHABLE
     if args.json:
         print(json.dumps({"target": target, **result.to_json()}, indent=2))
-        return 0
+        return status
     where = f"{result.frame} -> {_vec(target)} m"
     if result.success:
         rot = (
@@ -118,7 +159,7 @@ def _ik(args: argparse.Namespace) -> int:
         )
     print(f"  q = {_vec(result.q)}")
     print(f"  joints: {', '.join(asm.joint_names)}")
-    return 0
+    return status
 
 
 def load_targets(path: str) -> Any:
@@ -169,12 +210,16 @@ def _workspace(args: argparse.Namespace) -> int:
     from .assembly.workspace import check_targets, sample_workspace
     from .assembly.workspace_plot import save_workspace_plot
 
+    if not 1 <= args.samples <= MAX_SAMPLES:
+        raise UsageError(
+            f"--samples: expected a number from 1 to at most {MAX_SAMPLES}, got {args.samples}"
+        )
     asm = _load(args)
     targets = load_targets(args.targets) if args.targets else None
-    if args.samples < 1:
-        raise UsageError(f"--samples: expected a positive number, got {args.samples}")
     kin = asm.kinematics()
-    ws = sample_workspace(kin, args.frame, samples=args.samples, seed=args.seed)
+    ws = sample_workspace(
+        kin, args.frame, samples=args.samples, seed=args.seed, above_floor=args.above_floor
+    )
     checks = check_targets(kin, targets, args.frame) if targets is not None else []
     out = Path(args.out) if args.out else Path("build") / f"{asm.name}-ws"
     summary = {"name": asm.name, **ws.summary(), "targets": [c.to_json() for c in checks]}
@@ -195,10 +240,19 @@ def _workspace(args: argparse.Namespace) -> int:
 
 def _describe(s: dict[str, Any]) -> str:
     size = {3: f"volume {s['volume']:.4f} m³", 2: f"area {s['area']:.4f} m²"}
-    return (
+    text = (
         f"{s['name']} ({s['frame']}): reach {s['reach']:.4f} m, {s['dimension']}-dimensional "
         f"workspace, {size.get(s['dimension'], 'no volume')}, {s['samples']} samples"
     )
+    if s["above_floor"]:
+        return text + f" ({_percent(s['below_floor'])} below the floor left out)"
+    if s["below_floor"]:
+        return text + f", {_percent(s['below_floor'])} of them below the floor (z < 0)"
+    return text
+
+
+def _percent(fraction: float) -> str:
+    return f"{100 * fraction:.1f} %" if fraction >= 0.001 or fraction == 0 else "< 0.1 %"
 
 
 def workspace_markdown(s: dict[str, Any]) -> str:
@@ -216,9 +270,9 @@ def workspace_markdown(s: dict[str, Any]) -> str:
         f"| dimension | {s['dimension']} |",
         f"| bounding box min (x, y, z) | {_vec(s['bbox_min'], 4)} m |",
         f"| bounding box max (x, y, z) | {_vec(s['bbox_max'], 4)} m |",
-        f"| volume (estimate) | {s['volume']:.4f} m³ |",
-        f"| area (estimate, dimension 2) | {s['area']:.4f} m² |",
-        f"| grid cell | {s['cell']:.4f} m |",
+        *_measure_rows(s),
+        f"| below the floor (z < 0) | {_percent(s['below_floor'])} of the samples"
+        f"{', left out' if s['above_floor'] else ''} |",
         f"| manipulability min / p5 / median / mean / max | {m['min']:.4g} / {m['p5']:.4g} / "
         f"{m['median']:.4g} / {m['mean']:.4g} / {m['max']:.4g} {m['unit']} |",
     ]
@@ -236,6 +290,17 @@ def workspace_markdown(s: dict[str, Any]) -> str:
                 f"{t['distance']:.3g} | {_vec(t['closest'], 4)} |"
             )
     return "\n".join(lines) + "\n"
+
+
+def _measure_rows(s: dict[str, Any]) -> list[str]:
+    """The volume row of a 3-D workspace, the area row of a planar one (none otherwise)."""
+    if s["dimension"] == 3:
+        rows = [f"| volume (estimate) | {s['volume']:.4f} m³ |"]
+    elif s["dimension"] == 2:
+        rows = [f"| area (estimate, in its plane) | {s['area']:.4f} m² |"]
+    else:
+        return []
+    return [*rows, f"| grid cell | {s['cell']:.4f} m |"]
 
 
 @command("render")

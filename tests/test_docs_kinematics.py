@@ -17,6 +17,8 @@ DOC = ROOT / "docs" / "kinematics.md"
 BLOCK = re.compile(r"```(python|console|yaml)\n(.*?)```", re.S)
 TINY = re.compile(r"\d\.\de-(?:0[7-9]|[1-9]\d)")
 """Numbers below 1e-6 in printed output: rounding noise, compared as such."""
+EXIT = re.compile(r"\(exit status (\d+)\)")
+"""A line ``(exit status N)`` after a command's output: it exits N, not 0."""
 
 
 def _normal(line: str) -> str:
@@ -27,7 +29,8 @@ def test_kinematics_doc_runs(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """Every python block runs (in one namespace), every `# file:` block is written, and
-    every `$ modrobot ...` command exits 0 printing the lines shown after it."""
+    every `$ modrobot ...` command exits 0 (or the ``(exit status N)`` shown) printing the
+    lines shown after it."""
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MUJOCO_GL", "egl")
@@ -49,11 +52,13 @@ def test_kinematics_doc_runs(
                     commands.append((line[2:], []))
                 else:
                     commands[-1][1].append(line)
-            for command, expected in commands:
+            for command, shown in commands:
                 argv = shlex.split(os.path.expandvars(command))
                 assert argv[0] == "modrobot"
+                status = [int(m[1]) for line in shown if (m := EXIT.fullmatch(line))]
+                expected = [line for line in shown if not EXIT.fullmatch(line)]
                 capsys.readouterr()
-                assert main(argv[1:]) == 0, command
+                assert main(argv[1:]) == (status[0] if status else 0), command
                 out = [_normal(line) for line in capsys.readouterr().out.splitlines()]
                 for line in expected:
                     assert _normal(line) in out, f"{command}: {line!r} not in {out}"

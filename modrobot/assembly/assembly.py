@@ -258,7 +258,8 @@ class Assembly:
         hit = _COMPILED.get(key) if cache_enabled() else None
         if hit is None:
             urdf = self.urdf
-            spec = robot_spec(urdf, self.home, options)
+            modules = {i.id: i.module.name for i in self.instances}
+            spec = robot_spec(urdf, self.home, options, modules)
             model = compile_spec(spec)
             hit = Compiled(urdf, model, spec, build_model(urdf.text))
             if cache_enabled():

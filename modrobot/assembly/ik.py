@@ -45,6 +45,10 @@ ORIENTATION_TOLERANCE = 1e-9
 ORIENTATION_WEIGHT = 0.5
 """Weight of orientation errors against position errors in the cost [m/rad]."""
 
+MAX_COORDINATE = 1e6
+"""Largest target coordinate accepted [m]: beyond it a target is a mistake, and its
+squared distance would overflow."""
+
 SEED_SAMPLES = 512
 """Configurations sampled once per frame; the nearest to a target seed the first tries."""
 
@@ -348,12 +352,13 @@ def solve_ik(
 
     Raises:
         ConfigurationError: A target, ``q0`` or ``posture`` of the wrong shape or with
-            non-finite values, or a tolerance or iteration budget out of range.
+            non-finite values, a target coordinate beyond :data:`MAX_COORDINATE`, or a
+            tolerance or iteration budget out of range.
         FrameNotFound: No such frame.
     """
     target_p, target_r = _parse_target(target_position, rotation)
     for what, value, low in (("tol", tol, 0.0), ("rot_tol", rot_tol, 0.0)):
-        if not value > low:
+        if not (value > low and np.isfinite(value)):
             raise ConfigurationError(f"{what}: expected a positive tolerance, got {value!r}")
     if max_iterations < 1 or restarts < 0:
         raise ConfigurationError(
@@ -536,6 +541,11 @@ def _parse_target(target: Any, rotation: Any) -> tuple[np.ndarray, np.ndarray | 
             raise ConfigurationError(f"rotation: expected a 3x3 matrix, got shape {rot.shape}")
     if not np.all(np.isfinite(arr)):
         raise ConfigurationError(f"target: expected finite values, got {arr.tolist()}")
+    if np.abs(arr).max() > MAX_COORDINATE:
+        far = float(arr[np.argmax(np.abs(arr))])
+        raise ConfigurationError(
+            f"target: expected coordinates within ±{MAX_COORDINATE:g} m of the base, got {far:g}"
+        )
     if rot is not None:
         if not np.all(np.isfinite(rot)):
             raise ConfigurationError("rotation: expected finite values")

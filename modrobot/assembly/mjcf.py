@@ -13,7 +13,8 @@ into the same model to ~1e-15.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import sys
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,6 +38,24 @@ _IMPORT_OPTIONS = (
 )
 
 
+def _warn_on_stderr(message: str) -> None:
+    sys.stderr.write(f"MuJoCo warning: {message.strip()}\n")
+
+
+def route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings (an unstable simulation, ...) to stderr.
+
+    MuJoCo's default handler prints them to stdout and appends them to ``MUJOCO_LOG.TXT``
+    in the working folder; this one leaves no file behind and keeps stdout (``--json``)
+    clean. A handler installed before (``mujoco.set_mju_user_warning``) is kept.
+    """
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_warn_on_stderr)
+
+
+route_mujoco_warnings()
+
+
 @dataclass(frozen=True)
 class SimOptions:
     """Simulation settings of the generated MuJoCo model.
@@ -57,9 +76,23 @@ class SimOptions:
 
 
 def robot_spec(
-    urdf: UrdfModel, home: Sequence[float] | np.ndarray, options: SimOptions
+    urdf: UrdfModel,
+    home: Sequence[float] | np.ndarray,
+    options: SimOptions,
+    modules: Mapping[str, str] | None = None,
 ) -> mujoco.MjSpec:
-    """The robot as an :class:`mujoco.MjSpec`, ready to compile or write."""
+    """The robot as an :class:`mujoco.MjSpec`, ready to compile or write.
+
+    Args:
+        urdf: The composed URDF.
+        home: The home configuration (the ``home`` keyframe).
+        options: Simulation settings.
+        modules: Module name of each instance id, for error messages.
+
+    Raises:
+        BuildError: MuJoCo rejects the URDF, or a moving part has no mass (two bare
+            joints next to each other); the message names the instances.
+    """
     text = urdf.text.replace("</robot>", _IMPORT_OPTIONS + "</robot>", 1)
     try:
         spec = mujoco.MjSpec.from_string(text)
@@ -67,6 +100,7 @@ def robot_spec(
         raise BuildError(
             f"MuJoCo rejected the generated URDF: {' '.join(str(e).split())}"
         ) from None
+    _check_moving_masses(spec, urdf, modules or {})
     spec.option.timestep = options.timestep
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{options.integrator.upper()}")
     for geom in spec.geoms:
@@ -116,6 +150,54 @@ def robot_spec(
     key.qpos = list(home)
     key.ctrl = list(home)
     return spec
+
+
+_MIN_MASS = 1e-15
+"""MuJoCo's ``mjMINVAL``: a moving body needs more mass than this [kg]."""
+
+
+def _check_moving_masses(spec: mujoco.MjSpec, urdf: UrdfModel, modules: Mapping[str, str]) -> None:
+    """Refuse a moving part without mass, naming the modules around it.
+
+    MuJoCo fuses each moving body with the bodies fixed to it; the fused body must have
+    mass. A bare joint module carries none, so two of them in a row (or one at the end of
+    a massless chain) leave a moving part that MuJoCo refuses with ``mjMINVAL``.
+    """
+    owner = {rec.name: rec.instance for rec in urdf.joints}
+
+    def who(joint: Any) -> str:
+        ident = owner.get(joint.name, joint.name)
+        module = modules.get(ident)
+        return f"{ident!r} ({module})" if module else repr(ident)
+
+    for body in spec.bodies:
+        if body.name == "world" or not body.joints:
+            continue
+        mass, stack = 0.0, [body]
+        moving: list[Any] = []
+        while stack:  # the body and everything fixed to it
+            part = stack.pop()
+            if not part.explicitinertial and part.geoms:
+                mass = np.inf  # MuJoCo derives its mass from its geometry
+            mass += float(part.mass)
+            for child in part.bodies:
+                (moving if child.joints else stack).append(child)
+        if mass > _MIN_MASS:
+            continue
+        joint = body.joints[0]
+        if moving:
+            after = moving[0].joints[0]
+            raise BuildError(
+                f"modules {who(joint)} and {who(after)}: nothing with mass lies between "
+                f"joints {joint.name!r} and {after.name!r} (bare joint modules carry no "
+                "mass), and MuJoCo cannot simulate a moving part without mass; put a link "
+                "module between them"
+            )
+        raise BuildError(
+            f"module {who(joint)}: nothing with mass moves with joint {joint.name!r} (bare "
+            "joint modules carry no mass), and MuJoCo cannot simulate a moving part "
+            "without mass; put a link module after it"
+        )
 
 
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:

@@ -11,6 +11,7 @@ working OpenGL, rendering raises :class:`RenderError` saying what to install.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import struct
@@ -83,7 +84,7 @@ def _gl_context(backend: str) -> Any:
                 "osmesa or glfw",
                 backend,
             )
-        ctx = GLContext(64, 64)
+        ctx = _quiet_on_delete(GLContext)(64, 64)
         ctx.make_current()
     except RenderError:
         raise
@@ -96,6 +97,19 @@ def _gl_context(backend: str) -> Any:
         ) from None
     _CONTEXTS[backend] = ctx
     return ctx
+
+
+def _quiet_on_delete(cls: type) -> type:
+    """``cls`` whose finalizer never raises: MuJoCo's OSMesa context frees itself in
+    ``__del__`` even when its ``__init__`` failed (no ``libOSMesa``), or at exit when
+    PyOpenGL is half torn down, and Python prints "Exception ignored in ..." with a
+    traceback. The error, if any, was already reported."""
+
+    def finalize(self: Any) -> None:
+        with contextlib.suppress(Exception):
+            cls.__del__(self)  # type: ignore[attr-defined]
+
+    return type(cls.__name__, (cls,), {"__del__": finalize} if hasattr(cls, "__del__") else {})
 
 
 class RobotRenderer:

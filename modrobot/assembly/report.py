@@ -165,9 +165,11 @@ def _workspace_rows(ws: dict[str, Any] | None) -> list[str]:
     box = ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in zip(lo, hi, strict=True))
     size = {3: f"volume {ws['volume']:.4f} m³", 2: f"area {ws['area']:.4f} m²"}
     manip = ws["manipulability"]
+    below = ws.get("below_floor", 0.0)
+    floor = f", {100 * below:.1f} % below the floor (z < 0)" if below else ""
     return [
         f"| workspace ({ws['samples']} samples) | {ws['dimension']}-dimensional, "
-        f"{size.get(ws['dimension'], 'no volume')} |",
+        f"{size.get(ws['dimension'], 'no volume')}{floor} |",
         f"| workspace bounding box (x, y, z) | {box} m |",
         f"| manipulability (min / median / max) | {manip['min']:.3g} / {manip['median']:.3g} / "
         f"{manip['max']:.3g} {manip['unit']} |",

@@ -10,7 +10,11 @@ estimates that converge with the number of samples:
   edge chosen so that the grid has about one cell per :data:`SAMPLES_PER_CELL` samples;
 - ``area`` (dimension 2): the same on a grid in the best-fit plane of the points;
 - ``manipulability``: the product of the ``dimension`` largest singular values of the
-  position Jacobian [m^dimension], 0 at singularities.
+  position Jacobian [m^dimension], 0 at singularities;
+- ``below_floor``: the fraction of the samples that put the frame below the floor the base
+  stands on (z < 0 in the base frame); ``above_floor=True`` leaves those samples out.
+
+At most :data:`MAX_SAMPLES` configurations are sampled, in chunks, so memory stays bounded.
 
 :func:`check_targets` tells, by inverse kinematics, whether given points are reachable.
 Plots live in :mod:`modrobot.assembly.workspace_plot` (matplotlib is not imported here).
@@ -36,6 +40,15 @@ SAMPLES = 20000
 SAMPLES_PER_CELL = 4
 """Samples per grid cell, on average over the bounding box, for volume and area."""
 
+MAX_SAMPLES = 1_000_000
+"""Most configurations one call samples (about 6 s for a 6 DoF arm)."""
+
+FLOOR_Z = 0.0
+"""Height of the floor the base stands on, in the base frame [m] (as in ``scene.xml``)."""
+
+_CHUNK = 10_000
+"""Configurations whose Jacobians are held at once."""
+
 REACH_TOLERANCE = 1e-6
 """A target is reachable when inverse kinematics gets within this distance of it [m]."""
 
@@ -56,6 +69,9 @@ class Workspace:
         volume: Estimated volume of the reachable set [m^3] (0 unless ``dimension`` is 3).
         area: Estimated area of the reachable set [m^2] when ``dimension`` is 2, else 0.
         cell: Edge of the grid cells used for ``volume`` or ``area`` [m].
+        below_floor: Fraction of the sampled configurations that put the frame below the
+            floor (z < :data:`FLOOR_Z`), whether or not they were kept in ``points``.
+        above_floor: Whether the points below the floor were left out.
     """
 
     frame: str
@@ -68,6 +84,8 @@ class Workspace:
     volume: float
     area: float
     cell: float
+    below_floor: float = 0.0
+    above_floor: bool = False
 
     @property
     def samples(self) -> int:
@@ -97,6 +115,8 @@ class Workspace:
             "volume": _round(self.volume),
             "area": _round(self.area),
             "cell": _round(self.cell),
+            "below_floor": _round(self.below_floor),
+            "above_floor": self.above_floor,
             "manipulability": {
                 "unit": f"m^{self.dimension}",
                 "min": _round(float(w.min())),
@@ -144,6 +164,7 @@ def sample_workspace(
     seed: int = 0,
     *,
     refine_reach: bool = True,
+    above_floor: bool = False,
 ) -> Workspace:
     """Sample the reachable workspace of ``frame`` (default: the first end effector).
 
@@ -155,36 +176,53 @@ def sample_workspace(
         seed: Random seed; equal seeds give equal workspaces.
         refine_reach: Refine the reach by gradient ascent (as the build report does);
             otherwise it is the largest sampled distance.
+        above_floor: Leave out the samples that put the frame below the floor
+            (z < :data:`FLOOR_Z`); the volume, area and statistics are those of the rest.
 
     Raises:
-        ConfigurationError: ``samples`` is not a positive integer.
+        ConfigurationError: ``samples`` is not an integer from 1 to :data:`MAX_SAMPLES`,
+            or ``above_floor`` leaves no sample.
         FrameNotFound: No such frame.
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise ConfigurationError(f"samples: expected a positive integer, got {samples!r}")
+    if samples > MAX_SAMPLES:
+        raise ConfigurationError(f"samples: expected at most {MAX_SAMPLES}, got {samples}")
     name = frame if frame is not None else kin.ee_frames[0]
     fid = kin.frame_id(name)
     rng = np.random.default_rng(seed)
     low = np.where(np.isfinite(kin.lower), kin.lower, -np.pi)
     high = np.where(np.isfinite(kin.upper), kin.upper, np.pi)
-    qs = rng.uniform(low, high, size=(int(samples), kin.dof))
     model, data, placements = kin.model, kin.data, kin.data.oMf
     to_pin = (lambda q: q) if kin._identity else kin.to_pinocchio
     frame_jacobian, world = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
-    jac_list, point_list = [], []
-    for q in qs:
-        jac_list.append(frame_jacobian(model, data, to_pin(q), fid, world))
-        point_list.append(placements[fid].translation.copy())  # a view into data: copy
-    points = np.array(point_list).reshape(len(qs), 3)
-    jacs = np.array(jac_list).reshape(len(qs), 6, -1)[:, :3]
-    if not kin._identity:
-        jacs = jacs[:, :, kin._idx_v]
+    n = int(samples)
+    points = np.empty((n, 3))
+    sv = np.zeros((n, min(3, kin.dof)))  # singular values, descending
+    for start in range(0, n, _CHUNK):  # Jacobians in chunks: memory stays bounded
+        qs = rng.uniform(low, high, size=(min(_CHUNK, n - start), kin.dof))
+        jac_list = []
+        for i, q in enumerate(qs):
+            jac_list.append(frame_jacobian(model, data, to_pin(q), fid, world))
+            points[start + i] = placements[fid].translation  # copied
+        if kin.dof:
+            jacs = np.array(jac_list).reshape(len(qs), 6, -1)[:, :3]
+            if not kin._identity:
+                jacs = jacs[:, :, kin._idx_v]
+            sv[start : start + len(qs)] = np.linalg.svd(jacs, compute_uv=False)
+    below = points[:, 2] < FLOOR_Z
+    below_floor = float(below.mean())
+    if above_floor:
+        if below.all():
+            raise ConfigurationError(
+                f"above_floor: every one of the {n} samples puts {name} below the floor"
+            )
+        points, sv = points[~below], sv[~below]
     if kin.dof:
-        sv = np.linalg.svd(jacs, compute_uv=False)  # (samples, min(3, dof)), descending
         dimension = int((sv > 1e-9 * max(float(sv.max()), 1e-300)).sum(axis=1).max())
-        manip = np.prod(sv[:, :dimension], axis=1) if dimension else np.zeros(len(qs))
+        manip = np.prod(sv[:, :dimension], axis=1) if dimension else np.zeros(len(points))
     else:
-        dimension, manip = 0, np.zeros(len(qs))
+        dimension, manip = 0, np.zeros(len(points))
     origin, axis = kin.first_axis()
     radial = _radial(points, origin, axis)
     reach = float(radial.max()) if kin.dof else 0.0
@@ -208,6 +246,8 @@ def sample_workspace(
         volume=volume,
         area=area,
         cell=cell,
+        below_floor=below_floor,
+        above_floor=above_floor,
     )
 
 

@@ -129,8 +129,11 @@ class Parameter:
             if not _is_number(item):
                 raise fail(f"{_found(item)} in the list")
             out.append(self._check_bound(float(item), fail))
-        if self.type == "rgba" and any(not 0.0 <= c <= 1.0 for c in out):
-            raise fail(_found(value))
+        if self.type == "rgba":
+            for channel, c in zip(("red", "green", "blue", "alpha"), out, strict=True):
+                if not 0.0 <= c <= 1.0:
+                    shown = "[" + ", ".join(f"{v:g}" for v in out) + "]"
+                    raise fail(f"{shown}, whose {channel} {c:g} is outside [0, 1]")
         if self.nonzero and all(c == 0.0 for c in out):
             raise fail("the zero vector")
         return tuple(out)

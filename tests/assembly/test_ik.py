@@ -225,12 +225,12 @@ def test_bad_targets_are_clear_errors(scara4: Assembly) -> None:
 
 def test_cli_ik(capsys: pytest.CaptureFixture[str]) -> None:
     """`modrobot ik` prints the solution (JSON with --json), reports an unreachable target
-    with its closest point, and exits 2 on a malformed target."""
+    with its closest point (exit 3), and exits 2 on a malformed target."""
     spec = str(EXAMPLES / "scara_4dof.yaml")
     assert main(["ik", spec, "--target", "0.3", "0.2", "0.4868", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["success"] and out["residual"] <= 1e-9 and len(out["q"]) == 4
-    assert main(["ik", spec, "--target", "0.3,0.2,0.2"]) == 0
+    assert main(["ik", spec, "--target", "0.3,0.2,0.2"]) == 3
     text = capsys.readouterr().out
     assert "not reachable" in text and "0.286800 m away" in text
     assert main(["ik", spec, "--target", "0.3", "0.2"]) == 2

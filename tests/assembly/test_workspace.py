@@ -205,3 +205,6 @@ def test_the_number_of_samples_is_bounded(scara4: Assembly) -> None:
 
     with pytest.raises(ConfigurationError, match=f"at most {MAX_SAMPLES}"):
         sample_workspace(scara4.kinematics(), samples=MAX_SAMPLES + 1)
+    from modrobot import cli_kinematics
+
+    assert cli_kinematics.MAX_SAMPLES == MAX_SAMPLES  # the CLI checks it without NumPy

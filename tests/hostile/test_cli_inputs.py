@@ -17,15 +17,16 @@ SCARA3 = str(EXAMPLES / "scara_3dof.yaml")
 KINEMATICS: list[tuple[list[str], int, str]] = [
     # ik: an unreachable target is not a success (exit 3), with the best residual
     (["ik", SCARA4, "--target", "0.3", "0.2", "0.3"], 3, "0.186800 m away"),
-    (["ik", SCARA4, "--target", "0.3", "0.2", "0.3", "--json"], 3, '"residual": 0.1868'),
+    (["ik", SCARA4, "--target", "0.3", "0.2", "0.3", "--json"], 3, '"residual": 0.18679'),
     # ik: absurd or non-finite input is refused, without NumPy overflow warnings
     (["ik", SCARA4, "--target", "1e308", "0", "0"], 2, "1e+308"),
+    (["ik", SCARA4, "--target", "1e7", "0", "0"], 2, "within ±1e+06 m"),
     (["ik", SCARA4, "--target", "nan", "0", "0"], 2, "--target: expected finite"),
     (["ik", SCARA4, "--target", "inf", "0", "0"], 2, "--target: expected finite"),
     (["ik", SCARA4, "--target", "0.3", "0.2", "0.48", "--tol", "inf"], 2, "--tol"),
     (["ik", SCARA4, "--target", "0.3", "0.2", "0.48", "--tol", "nan"], 2, "--tol"),
-    (["ik", SCARA4, "--target", "0.3", "0.2", "0.48", "--rpy", "1e308", "0", "0"], 2, "--rpy"),
-    (["ik", SCARA4, "--target", "0.3", "0.2", "0.48", "--q0", "1e300", "0", "0", "0"], 2, "--q0"),
+    (["ik", SCARA4, "--target", "0.3", "0.2", "0.48", "--rpy", "nan", "0", "0"], 2, "--rpy"),
+    (["ik", SCARA4, "--target", "0.3", "0.2", "0.48", "--q0", "inf", "0", "0", "0"], 2, "--q0"),
     # fk: values far outside the joint limits are computed, with a warning naming them
     (["fk", SCARA4, "--q", "100", "0", "0", "0"], 0, "j1_joint = 100 is outside its limits"),
     (["fk", SCARA4, "--q", "0", "0", "0", "-7"], 0, "j4_joint = -7 is outside its limits"),
@@ -33,6 +34,7 @@ KINEMATICS: list[tuple[list[str], int, str]] = [
     # workspace: the number of samples is bounded
     (["workspace", SCARA4, "--samples", "1000000000"], 2, "at most 1000000"),
     (["workspace", SCARA4, "--samples", "0"], 2, "--samples"),
+    (["workspace", SCARA4, "--samples", "100", "--above-floor", "-o", "ws"], 0, "below the floor"),
 ]
 
 
@@ -83,7 +85,7 @@ SPECS: list[tuple[str, list[str], int, str]] = [
         "  - tool_flange\n",
         ["build"],
         2,
-        "green 2 is outside [0, 1]",
+        "got [1, 2, 3, 4], whose green 2 is outside [0, 1]",
     ),
 ]
 
