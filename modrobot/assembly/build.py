@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from .._files import (
+    Leftover,
     folder_lock,
     folder_mode,
     leftover_targets,
@@ -215,7 +216,9 @@ def write_build(asm: Assembly, out_dir: Path, validate: bool = False) -> BuildRe
         try:
             if out_dir.is_dir() and not (out_dir / MARKER).is_file() and any(out_dir.iterdir()):
                 _mark(out_dir, _tree(out_dir)[0])  # a build of before the marker
-            _mark(tmp, written)  # first: an interrupted write leaves a marked folder
+            # first, in one write: an interrupted build leaves a marked (or empty) folder
+            with (tmp / MARKER).open("x", encoding="utf-8") as f:
+                f.write(_marker_text(written))
             for name, text in outputs.items():
                 (tmp / name).write_text(text, encoding="utf-8")
             for name, data in assets.items():
@@ -240,9 +243,13 @@ MAX_MARKER_BYTES = 10**6
 """Largest marker file read [bytes]."""
 
 
-def _mark(folder: Path, files: list[str]) -> None:
+def _marker_text(files: list[str]) -> str:
     marker = {"format": MARKER_FORMAT, "version": MARKER_VERSION, "files": sorted(files)}
-    write_atomic(folder / MARKER, json.dumps(marker, indent=2) + "\n")
+    return json.dumps(marker, indent=2) + "\n"
+
+
+def _mark(folder: Path, files: list[str]) -> None:
+    write_atomic(folder / MARKER, _marker_text(files))
 
 
 def _tree(folder: Path) -> tuple[list[str], list[str], list[str]]:
@@ -360,7 +367,9 @@ def recover_build(out_dir: Path) -> tuple[list[Path], list[Path]]:
     restored: list[Path] = []
     removed: list[Path] = []
     for left in leftovers(out_dir):
-        if left.owner_alive() or not_a_build(left.path) is not None:
+        if left.owner_alive():
+            continue
+        if not _just_made(left) and not_a_build(left.path) is not None:
             continue
         try:
             if left.kind == "old" and not (out_dir.exists() or out_dir.is_symlink()):
@@ -372,6 +381,15 @@ def recover_build(out_dir: Path) -> tuple[list[Path], list[Path]]:
         except OSError:  # not ours to remove after all (permissions): left alone
             continue
     return restored, removed
+
+
+def _just_made(left: Leftover) -> bool:
+    """A new build's folder killed between creating its marker and writing it."""
+    try:
+        names = [p.name for p in left.path.iterdir()] if not left.path.is_symlink() else []
+        return left.kind == "tmp" and names == [MARKER] and (left.path / MARKER).stat().st_size == 0
+    except OSError:
+        return False
 
 
 def recover_builds(parent: Path) -> tuple[list[Path], list[Path]]:

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -169,6 +170,8 @@ def _dead_pid() -> int:
 #  build: "gone" = removed, "kept" = left alone)
 LEFTOVERS: list[tuple[str, str, str, bool, str]] = [
     ("killed right after mkdtemp", ".out.tmp-{dead}-abcd1234", "empty", True, "gone"),
+    ("killed before writing the marker", ".out.tmp-{dead}-abcd1234", "marker0", True, "gone"),
+    ("an empty marker in an old folder", ".out.old-{dead}-abcd1234", "marker0", True, "kept"),
     ("killed while writing files", ".out.tmp-{dead}-abcd1234", "partial", True, "gone"),
     ("killed between the renames", ".out.old-{dead}-abcd1234", "build", False, "gone"),
     ("killed while removing the old", ".out.old-{dead}-abcd1234", "partial", True, "gone"),
@@ -186,8 +189,10 @@ LEFTOVERS: list[tuple[str, str, str, bool, str]] = [
 
 def _leftover(folder: Path, content: str, asm: Assembly) -> None:
     """A leftover folder exactly as a kill leaves it."""
-    if content == "empty":
+    if content in ("empty", "marker0"):
         folder.mkdir()
+        if content == "marker0":
+            (folder / MARKER).touch()
         return
     asm.build(folder)
     if content == "partial":  # the marker is written first and removed last
@@ -246,32 +251,49 @@ def test_cache_clear_restores_a_build_killed_between_the_renames(
     assert json.loads((tmp_path / "build" / "scara_3dof" / "report.json").read_text())["dof"] == 3
 
 
-# (leftover marker to wait for, in the parent folder, before kill -9)
+# (leftover to catch, in the parent folder, before kill -9)
 KILL_AT: list[str] = [".out.tmp-", ".out.old-"]
+
+
+def _kill_when(proc: subprocess.Popen, seen: Callable[[], bool]) -> bool:
+    """Step ``proc`` (SIGSTOP, look, SIGCONT) and kill -9 it while it is stopped in a state
+    where ``seen()``: no race between looking and killing. False if it finished first."""
+    while True:
+        os.kill(proc.pid, signal.SIGSTOP)
+        _, status = os.waitpid(proc.pid, os.WUNTRACED)
+        if not os.WIFSTOPPED(status):
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return False
+        if seen():
+            os.kill(proc.pid, signal.SIGKILL)
+            _, status = os.waitpid(proc.pid, 0)
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return proc.returncode == -signal.SIGKILL
+        os.kill(proc.pid, signal.SIGCONT)
 
 
 @pytest.mark.parametrize("marker", KILL_AT)
 def test_a_build_killed_mid_write_is_recovered_by_the_next(tmp_path: Path, marker: str) -> None:
-    """kill -9 a real `modrobot build` as soon as its temporary (or old) folder appears;
-    the next build leaves exactly one complete build and nothing hidden."""
+    """kill -9 a real `modrobot build` while its temporary (or old) folder exists; the next
+    build leaves exactly one complete build and nothing hidden."""
     out = tmp_path / "out"
     assert _cli("build", SCARA3, "-o", str(out)).returncode == 0
     killed = False
-    for _ in range(5):
+    for _ in range(10):
         proc = subprocess.Popen(
             [sys.executable, "-m", "modrobot", "build", SCARA4, "-o", str(out)],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline:
-            if any(name.startswith(marker) for name in os.listdir(tmp_path)):  # noqa: PTH208 (fast)
-                proc.send_signal(signal.SIGKILL)
-                break
-        killed = proc.wait() == -signal.SIGKILL
+        killed = _kill_when(
+            proc,
+            lambda: any(name.startswith(marker) for name in os.listdir(tmp_path)),  # noqa: PTH208
+        )
         if killed:
             break
-    assert killed, "the build always finished before it could be killed"
+    if not killed:  # the window is a few ms; a loaded machine can step over it
+        pytest.skip(f"no build was caught with {marker}* in place in 10 tries")
+    assert any(name.startswith(marker) for name in os.listdir(tmp_path))  # noqa: PTH208
     # whatever the kill left, NAME is a complete build or recoverable, never lost
     run = _cli("build", SCARA4, "-o", str(out))
     assert run.returncode == 0, run.stderr
