@@ -27,12 +27,12 @@ def test_a_pipe_is_read_only_up_to_the_limit(tmp_path: Path) -> None:
     stop = threading.Event()
 
     def feed() -> None:
-        with fifo.open("wb") as f:
-            try:
+        try:
+            with fifo.open("wb") as f:
                 while not stop.is_set():
                     f.write(b"a: 1\n" * 1000)
-            except BrokenPipeError:
-                pass
+        except BrokenPipeError:  # the reader stopped, as it should
+            pass
 
     t = threading.Thread(target=feed, daemon=True)
     t.start()
