@@ -29,6 +29,25 @@ from ._checks import check_mapping, is_identifier, kind_of
 from ._yaml import line_of, load_yaml, read_source
 from .errors import SpecError, Where
 
+IDENTIFIER = "an identifier (letters, digits, _; not starting with a digit)"
+
+
+def check_name(value: Any, where: Where) -> str:
+    """``value`` if it is a valid robot name or instance id: an identifier.
+
+    Names become file and folder names (``build/<name>``) and the prefix of every link and
+    joint, so this one check guards every way in (YAML, ``Spec``, ``ModuleItem``,
+    ``Assembly.from_modules``, ``append``/``insert``/``replace``): no ``/``, no ``..``, no
+    markup.
+
+    Raises:
+        SpecError: Not an identifier.
+    """
+    if not isinstance(value, str) or not is_identifier(value):
+        raise SpecError(where, f"expected {IDENTIFIER}, got {kind_of(value)}")
+    return value
+
+
 TOP_KEYS = ("name", "description", "catalogs", "modules")
 """Keys of a spec's top-level mapping."""
 
@@ -59,6 +78,10 @@ class ModuleItem:
     actuator: Mapping[str, Any] | None = None
     where: Where = field(default=Where(), compare=False, repr=False)
     lines: Mapping[str, int] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.id is not None:
+            check_name(self.id, self.at("id"))
 
     def at(self, key: str) -> Where:
         """The place of one of this item's keys, for error messages."""
@@ -92,6 +115,8 @@ class Spec:
         description: Free text for people.
         catalogs: Extra module folders, resolved relative to the spec file.
         source: File the spec was read from, if any.
+        folder: The folder a spec file's ``catalogs`` must stay in (the spec's folder;
+            ``None`` for a spec made in Python, whose catalogs are trusted).
     """
 
     name: str
@@ -99,6 +124,33 @@ class Spec:
     description: str = ""
     catalogs: tuple[Path, ...] = ()
     source: str | None = field(default=None, compare=False)
+    folder: Path | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        check_name(self.name, Where(self.source, key="name"))
+
+    def check_catalogs(self, trusted: Sequence[Path] = ()) -> None:
+        """Refuse ``catalogs`` entries that leave the spec's folder tree (absolute paths
+        elsewhere, ``..``, symbolic links out), unless they are ``trusted`` (given on the
+        command line or by the caller).
+
+        Raises:
+            SpecError: An entry outside the spec's folder.
+        """
+        if self.folder is None:
+            return
+        base = self.folder.resolve()
+        allowed = {Path(t).resolve() for t in trusted}
+        for path in self.catalogs:
+            real = path.resolve()
+            if real == base or base in real.parents or real in allowed:
+                continue
+            raise SpecError(
+                Where(self.source, key="catalogs"),
+                f"catalog folder {str(path)!r} is outside the spec's folder ({base}); a "
+                "spec may only name catalogs inside its own folder tree: give other "
+                f"folders on the command line (--catalog {path})",
+            )
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> Spec:
@@ -127,11 +179,7 @@ class Spec:
         name = data.get("name")
         if name is None:
             name = Path(source).stem if source and not source.startswith("<") else "robot"
-        if not isinstance(name, str) or not is_identifier(name):
-            raise SpecError(
-                top.at("name", line_of(data, "name")),
-                f"expected an identifier (letters, digits, _), got {kind_of(name)}",
-            )
+        check_name(name, top.at("name", line_of(data, "name")))
         description = data.get("description", "")
         if not isinstance(description, str):
             raise SpecError(
@@ -158,6 +206,7 @@ class Spec:
             description=description.strip(),
             catalogs=tuple((base_dir / c).resolve() for c in catalogs),
             source=source,
+            folder=base_dir.absolute(),
         )
 
     def to_data(self) -> dict[str, Any]:
@@ -201,12 +250,8 @@ def parse_item(item: Any, where: Where) -> ModuleItem:
             f"expected a module name, got {kind_of(module)}",
         )
     ident = item.get("id")
-    if ident is not None and (not isinstance(ident, str) or not is_identifier(ident)):
-        raise SpecError(
-            where.at("id", lines.get("id")),
-            f"expected an identifier (letters, digits, _; not starting with a digit), "
-            f"got {kind_of(ident)}",
-        )
+    if ident is not None:
+        check_name(ident, where.at("id", lines.get("id")))
     attach = None
     if "attach" in item:
         attach = _parse_attach(item["attach"], where.at("attach", lines.get("attach")))

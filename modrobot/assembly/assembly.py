@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import AssemblyError, SpecError, Where
 from ..modules.catalog import Catalog, builtin_catalog_path
-from ..spec import ModuleItem, Spec, items_from, parse_item
+from ..spec import ModuleItem, Spec, check_name, items_from, parse_item
 from .expansion import Expander, cache_enabled
 from .instance import Instance
 from .resolve import resolve
@@ -75,7 +75,7 @@ class Assembly:
         source: str | None = None,
     ) -> None:
         self.instances = instances
-        self.name = name
+        self.name = check_name(name, Where(source, key="name"))
         self.catalog = catalog
         self.description = description
         self.source = source
@@ -111,7 +111,9 @@ class Assembly:
     @classmethod
     def from_spec(cls, spec: Spec, catalog: Catalog | None = None) -> Assembly:
         """An assembly from a parsed :class:`~modrobot.spec.Spec`."""
-        catalog = (catalog or Catalog.default()).with_paths(spec.catalogs)
+        catalog = catalog or Catalog.default()
+        spec.check_catalogs(catalog.roots)
+        catalog = catalog.with_paths(spec.catalogs)
         instances = resolve(spec.modules, catalog)
         return cls(
             instances,

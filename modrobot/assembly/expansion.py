@@ -15,6 +15,7 @@ the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -29,11 +30,13 @@ from typing import Any
 import xacro
 from lxml import etree as ET
 
-from ..errors import CatalogError, XacroError
-from ..modules.catalog import builtin_catalog_path
+from .._files import read_bounded
+from ..errors import CatalogError, ModrobotError, XacroError
+from ..modules.catalog import builtin_catalog_path, catalog_root
 from ..modules.module_info import ModuleInfo
+from . import xacro_sandbox as sandbox
 from .fragment import Fragment, make_fragment
-from .xacro_shortcuts import exclusive_xacro, prepare_macros, to_etree
+from .xacro_shortcuts import Copies, exclusive_xacro, prepare_macros, to_etree
 
 XACRO_NS = "http://www.ros.org/wiki/xacro"
 FORMAT_VERSION = "1"
@@ -77,6 +80,8 @@ class _Library:
     symbols: Any
     constants: list[Any]
     """lxml copies of the macro bodies' constant parts, by :data:`_CONSTANT` index."""
+    sizes: list[int]
+    """Number of elements of each constant part."""
 
 
 class Expander:
@@ -125,8 +130,9 @@ class Expander:
         digest = self._digests.get(module.content_hash)
         if digest is None:
             h = hashlib.sha256(module.content_hash.encode())
-            for include in _includes(module.xacro_path, set()):
-                h.update(include.read_bytes())
+            for include in _includes(module.xacro_path, set(), sandbox_roots(module)):
+                with contextlib.suppress(ModrobotError):  # the expansion says what is wrong
+                    h.update(read_bounded(include, sandbox.MAX_FILE_BYTES))
             digest = self._digests[module.content_hash] = h.hexdigest()
         return digest
 
@@ -137,16 +143,16 @@ class Expander:
             return lib
         path = module.xacro_path
         constants: list[Any] = []
-        with exclusive_xacro(constants):
+        with exclusive_xacro(constants, sandbox_roots(module)):
             try:
                 xacro.init_stacks(str(path))
                 xacro.substitution_args_context["arg"] = dict(XACRO_ARGS)
                 doc = xacro.parse(None, str(path))
                 macros = xacro.Table()
-                symbols = xacro.Table(xacro._global_symbols)
+                symbols = xacro.Table(sandbox.GLOBAL_SYMBOLS)
                 xacro.eval_all(doc.documentElement, macros, symbols)
             except Exception as e:  # xacro raises many kinds
-                raise XacroError(module.name, str(path), _describe(e)) from None
+                raise _xacro_error(module, e) from None
             finally:
                 xacro.substitution_args_context["arg"] = {}
         prepare_macros(macros.values(), constants)
@@ -162,7 +168,7 @@ class Expander:
                 f"macro {module.macro!r} takes parameters {sorted(declared)}, but module.yaml "
                 f"declares {sorted(expected)}",
             )
-        lib = _Library(macros, symbols, constants)
+        lib = _Library(macros, symbols, constants, Copies.sizes_of(constants))
         self._libraries[module.content_hash] = lib
         return lib
 
@@ -176,13 +182,47 @@ class Expander:
         for name, value in args.items():
             call.setAttribute(name, value)
         root.appendChild(call)
-        with exclusive_xacro():
+        with exclusive_xacro(None, sandbox_roots(module)):
             try:
                 xacro.init_stacks(str(module.xacro_path))
                 xacro.eval_all(root, library.macros, library.symbols)
             except Exception as e:
-                raise XacroError(module.name, str(module.xacro_path), _describe(e)) from None
-        return to_etree(root, None, library.constants)
+                raise _xacro_error(module, e) from None
+        try:
+            return to_etree(root, None, library.constants, Copies(library.sizes, MAX_ELEMENTS))
+        except sandbox.SandboxError as e:
+            raise _xacro_error(module, e) from None
+
+
+MAX_ELEMENTS = sandbox.MAX_ELEMENTS
+
+
+def sandbox_roots(module: ModuleInfo) -> tuple[Path, ...]:
+    """The folders a module's xacro may read (real paths): its own, the built-in
+    ``_shared`` and its catalog's ``_shared`` (if it has one)."""
+    roots = _ROOTS.get(module.path)
+    if roots is None:
+        found = [module.path, SHARED_DIR]
+        root = catalog_root(module.path)
+        if root is not None and (root / "_shared").is_dir():
+            found.append(root / "_shared")
+        real = [Path(os.path.realpath(r)) for r in found]
+        roots = _ROOTS[module.path] = tuple(dict.fromkeys([*real, *map(Path, found)]))
+    return roots
+
+
+_ROOTS: dict[Path, tuple[Path, ...]] = {}
+
+
+def _xacro_error(module: ModuleInfo, e: BaseException) -> XacroError:
+    """The :class:`XacroError` of an exception raised while expanding ``module``; a
+    refusal of the sandbox (possibly wrapped by xacro) is given as it is."""
+    cause: BaseException | None = e
+    while cause is not None and not isinstance(cause, sandbox.SandboxError):
+        cause = getattr(cause, "exc", None) or cause.__context__
+    if cause is not None:
+        return XacroError(module.name, str(module.xacro_path), f"refused: {cause}")
+    return XacroError(module.name, str(module.xacro_path), _describe(e))
 
 
 def xacro_params(macro: Any) -> list[str]:
@@ -190,17 +230,18 @@ def xacro_params(macro: Any) -> list[str]:
     return [p for p in macro.params if not p.startswith("*")]
 
 
-def _describe(e: Exception) -> str:
+def _describe(e: BaseException) -> str:
     text = " ".join(str(e).split())
     return text or type(e).__name__
 
 
-def _includes(path: Path, seen: set[Path]) -> list[Path]:
-    """Files included (transitively) by a xacro file, found without evaluating it."""
+def _includes(path: Path, seen: set[Path], roots: tuple[Path, ...]) -> list[Path]:
+    """Files included (transitively) by a xacro file, found without evaluating it (only
+    those below ``roots``: the expansion refuses the others)."""
     out: list[Path] = []
     try:
-        data = path.read_bytes()
-    except OSError:
+        data = read_bounded(path, sandbox.MAX_FILE_BYTES)
+    except ModrobotError:
         return out
     for match in _INCLUDE.finditer(data):
         name = match.group(1).decode("utf-8", "replace")
@@ -209,12 +250,16 @@ def _includes(path: Path, seen: set[Path]) -> list[Path]:
         if "$" in name:
             continue
         target = (path.parent / name).resolve()
-        if target in seen or not target.is_file():
+        if target in seen or not target.is_file() or not _below(target, roots):
             continue
         seen.add(target)
         out.append(target)
-        out.extend(_includes(target, seen))
+        out.extend(_includes(target, seen, roots))
     return out
+
+
+def _below(path: Path, roots: tuple[Path, ...]) -> bool:
+    return any(path == r or r in path.parents for r in roots)
 
 
 def _read_disk(key: str) -> str | None:

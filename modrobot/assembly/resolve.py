@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .._checks import is_identifier
 from ..errors import AssemblyError, ConnectorError, SpecError, did_you_mean
 from ..modules.catalog import Catalog
 from ..modules.module_info import Connector, ModuleInfo
-from ..spec import ModuleItem
+from ..spec import ModuleItem, check_name
 from .instance import Instance, effective_joints, validate_params
 
 MAX_MODULES = 160
@@ -118,8 +117,7 @@ def _assign_ids(
     for item in items:
         if item.id is None:
             continue
-        if not is_identifier(item.id):
-            raise SpecError(item.at("id"), f"expected an identifier, got {item.id!r}")
+        check_name(item.id, item.at("id"))
         if item.id in explicit:
             first = explicit[item.id].where
             raise SpecError(

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import io
+import os
 import threading
 import xml.dom.minidom
 from collections.abc import Iterable, Iterator, Sequence
@@ -23,6 +25,8 @@ from typing import Any
 
 import xacro
 from lxml import etree as ET
+
+from . import xacro_sandbox as sandbox
 
 _LOCK = threading.RLock()  # xacro keeps its state in module globals
 
@@ -38,9 +42,11 @@ def strip_blank(node: Any) -> None:
             strip_blank(child)
 
 
-def to_etree(node: Any, parent: Any = None, constants: Sequence[Any] = ()) -> Any:
+def to_etree(
+    node: Any, parent: Any = None, constants: Sequence[Any] = (), copies: Copies | None = None
+) -> Any:
     """The lxml copy of an expanded DOM element (comments and blank text dropped), with
-    copies of the ``constants`` where their placeholders stand."""
+    copies of the ``constants`` where their placeholders stand (counted by ``copies``)."""
     attrs = {name: str(a.value) for name, a in node._attrs.items()} if node._attrs else {}
     if parent is None:
         out = ET.Element(node.tagName, attrs)
@@ -50,13 +56,36 @@ def to_etree(node: Any, parent: Any = None, constants: Sequence[Any] = ()) -> An
     for child in node.childNodes:
         if child.nodeType == ELEMENT_NODE:
             if child.tagName == CONSTANT:
-                last = copy.deepcopy(constants[int(child.getAttribute("index"))])
+                index = int(child.getAttribute("index"))
+                if copies is not None:
+                    copies.take(index)
+                last = copy.deepcopy(constants[index])
                 out.append(last)
             else:
-                last = to_etree(child, out, constants)
+                last = to_etree(child, out, constants, copies)
         elif child.nodeType == TEXT_NODE and child.data.strip():
             _add_text(out, last, child.data)
     return out
+
+
+class Copies:
+    """Counts the elements of the constant parts copied into one expansion."""
+
+    def __init__(self, sizes: Sequence[int], limit: int) -> None:
+        self.sizes = sizes
+        self.left = limit
+
+    def take(self, index: int) -> None:
+        self.left -= self.sizes[index]
+        if self.left < 0:
+            raise sandbox.SandboxError(
+                f"the expansion makes more than {sandbox.MAX_ELEMENTS:,} elements"
+            )
+
+    @staticmethod
+    def sizes_of(constants: Sequence[Any]) -> list[int]:
+        """Number of elements of each constant part."""
+        return [sum(1 for _ in c.iter()) for c in constants]
 
 
 def _add_text(parent: Any, last: Any, text: str) -> None:
@@ -114,18 +143,51 @@ def _eval_text(text: Any, symbols: Any) -> Any:
 
 
 @contextlib.contextmanager
-def exclusive_xacro(constants: list[Any] | None = None) -> Iterator[None]:
+def exclusive_xacro(
+    constants: list[Any] | None = None, roots: Sequence[Path] | None = None
+) -> Iterator[None]:
     """Exclusive use of xacro (which keeps its state in module globals), with the
-    shortcuts in place; files that xacro parses meanwhile have the constant parts of their
-    macros set aside in ``constants`` (when given)."""
+    shortcuts in place and module xacro sandboxed (:mod:`.xacro_sandbox`: files only
+    below ``roots``, no environment, bounded values and work); files that xacro parses
+    meanwhile have the constant parts of their macros set aside in ``constants`` (when
+    given)."""
     with _LOCK:
+        if roots is not None:
+            sandbox.begin(roots)
+        active, sandbox.STATE.active = sandbox.STATE.active, True
         xacro.eval_text = _eval_text
-        if constants is not None:
-            xacro.parse = lambda inp, filename=None: _parse(inp, filename, constants)
+        xacro.parse = lambda inp, filename=None: _parse(inp, filename, constants)
+        xacro.safe_eval = sandbox.safe_eval
+        xacro.eval_extension = _sandboxed_extension
+        xacro.get_include_files = sandbox.get_include_files
+        xacro.eval_all = _eval_all
+        xacro._global_symbols = sandbox.GLOBAL_SYMBOLS
         try:
             yield
         finally:
+            sandbox.STATE.active = active
             xacro.eval_text, xacro.parse = _plain_eval_text, _plain_parse
+            xacro.safe_eval, xacro.eval_extension = _plain_safe_eval, _plain_extension
+            xacro.get_include_files, xacro.eval_all = _plain_include_files, _plain_eval_all
+            xacro._global_symbols = _plain_global_symbols
+
+
+_plain_safe_eval = xacro.safe_eval
+_plain_extension = xacro.eval_extension
+_plain_include_files = xacro.get_include_files
+_plain_eval_all = xacro.eval_all
+_plain_global_symbols = xacro._global_symbols
+_sandboxed_extension = sandbox.make_eval_extension(_plain_extension)
+
+
+def _eval_all(node: Any, macros: Any, symbols: Any) -> Any:
+    """``xacro.eval_all``, each element evaluated counted (xacro calls it once per
+    element, macro bodies and inserted blocks included)."""
+    state = sandbox.STATE
+    state.elements -= 1
+    if state.elements < 0:
+        raise sandbox.refuse(f"the expansion makes more than {sandbox.MAX_ELEMENTS:,} elements")
+    return _plain_eval_all(node, macros, symbols)
 
 
 def prepare_macros(macros: Iterable[Any], constants: list[Any]) -> None:
@@ -192,20 +254,26 @@ _XML_PREFIXES = {"http://www.w3.org/XML/1998/namespace": "xml"}
 
 
 def _parse(inp: Any, filename: str | None = None, constants: list[Any] | None = None) -> Any:
-    """``xacro.parse`` of a file: the DOM minidom's parser builds, from lxml's parser (ten
-    times faster), with the constant parts of macro bodies set aside in ``constants`` (if
-    given). Anything out of the ordinary (an XML error, a document type declaration, CDATA
-    sections) goes to xacro's own parser, for its results and its messages."""
-    if inp is None and filename is not None:
-        try:
-            data = (Path(xacro.root_dir) / filename).read_bytes()
-        except OSError:
-            data = None
-        if data is not None and b"<![CDATA[" not in data:
-            doc = dom_of(data, constants)
-            if doc is not None:
-                return doc
-    return _plain_parse(inp, filename)
+    """``xacro.parse`` of a file, in the sandbox (an allowed file, read bounded): the DOM
+    minidom's parser builds, from lxml's parser (ten times faster), with the constant
+    parts of macro bodies set aside in ``constants`` (if given). Anything out of the
+    ordinary (an XML error, a document type declaration, CDATA sections) goes to
+    minidom's own parser, for its results and its messages."""
+    if inp is not None or filename is None:
+        return _plain_parse(inp, filename)
+    path = os.path.join(xacro.root_dir, filename)  # noqa: PTH118 (as xacro.parse does)
+    sandbox.allowed(path)
+    if not os.path.isfile(path):  # noqa: PTH113  # as xacro says it (an optional include is skipped)
+        if xacro.filestack:
+            xacro.filestack.pop()
+        error = FileNotFoundError(2, "No such file or directory", path)
+        raise xacro.XacroException(f"{error.strerror}: {path}", exc=error)
+    data = sandbox.read_file(path)
+    if b"<![CDATA[" not in data:
+        doc = dom_of(data, constants)
+        if doc is not None:
+            return doc
+    return _plain_parse(io.BytesIO(data), None)
 
 
 def dom_of(data: bytes, constants: list[Any] | None = None) -> Any:

@@ -40,9 +40,16 @@ class Catalog:
         self.roots: tuple[Path, ...] = tuple(dict.fromkeys(r.resolve() for r in roots))
         self._folders: dict[str, Path] = {}
         for root in self.roots:
+            if root.exists() and not root.is_dir():
+                raise CatalogError(
+                    str(root),
+                    "is a file, not a catalog folder (a catalog is a folder of module "
+                    "folders, each holding a module.yaml)",
+                )
             if not root.is_dir():
                 raise CatalogError(str(root), "catalog folder does not exist")
             for folder in _module_folders(root):
+                _ROOTS[folder.resolve()] = root
                 name = folder.name
                 if name in self._folders and self._folders[name] != folder:
                     raise CatalogError(
@@ -100,6 +107,15 @@ class Catalog:
 
     def __repr__(self) -> str:
         return f"Catalog({len(self)} modules from {', '.join(map(str, self.roots))})"
+
+
+_ROOTS: dict[Path, Path] = {}
+"""The catalog folder each module folder was found in."""
+
+
+def catalog_root(folder: Path) -> Path | None:
+    """The catalog folder a module folder was found in (``None`` if unknown)."""
+    return _ROOTS.get(Path(folder).resolve())
 
 
 @cache
