@@ -22,13 +22,29 @@ def register(sub: Any) -> None:
     register_training(sub)
 
 
+def need_learning(what: str, modules: tuple[str, ...] = ("gymnasium", "torch")) -> None:
+    """Raise :class:`MissingExtraError` naming the extra when the learning libraries that
+    ``what`` needs are not installed."""
+    import importlib
+
+    from .errors import MissingExtraError
+
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            raise MissingExtraError("learning", module, what) from None
+
+
 @command("generate")
 def _generate(args: argparse.Namespace) -> int:
     from .cli import UsageError
-    from .learning.family import Family
+    from .learning.family import MAX_ROBOTS, Family
 
     if args.n < 1:
         raise UsageError(f"-n: expected a positive number of robots, got {args.n}")
+    if args.n > MAX_ROBOTS:
+        raise UsageError(f"-n: at most {MAX_ROBOTS:,} robots at a time, got {args.n:,}")
     family = Family.from_yaml(args.family)
     rows = family.generate(args.n, args.seed, args.out)
     low, high = family.dof_range()
@@ -54,6 +70,12 @@ def register_training(sub: Any) -> None:
     p.add_argument("rest", nargs=argparse.REMAINDER)
 
 
+def _resumable() -> tuple[str, ...]:
+    from .learning.train_config import RESUMABLE_CHANGES
+
+    return RESUMABLE_CHANGES
+
+
 def _train_parser() -> argparse.ArgumentParser:
     from .cli import _Parser
     from .learning.cli_train import add_config_flags
@@ -63,10 +85,29 @@ def _train_parser() -> argparse.ArgumentParser:
         description="Train MLSH (or flat PPO) on a task set. Every setting of the "
         "config file can be overridden by a flag below or by --set KEY=VALUE.",
     )
-    p.add_argument("config", help="training config (YAML), e.g. examples/mlsh_scara.yaml")
-    p.add_argument("--out", metavar="RUN_DIR", help="run folder (default runs/<config name>)")
     p.add_argument(
-        "--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint"
+        "config",
+        nargs="?",
+        help="training config (YAML), e.g. examples/mlsh_scara.yaml (not needed with --resume)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="RUN_DIR",
+        help="run folder (default runs/<config name>); must be missing or empty, unless "
+        "--overwrite",
+    )
+    p.add_argument(
+        "--resume",
+        metavar="RUN_DIR",
+        help="continue the run in RUN_DIR from its last checkpoint, with its own settings "
+        "(RUN_DIR/config.yaml); flags may change only "
+        + ", ".join("--" + k.replace("_", "-") for k in _resumable()),
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run in --out (removed first; only a folder holding a modrobot run "
+        "and nothing else)",
     )
     p.add_argument(
         "--set",
@@ -106,19 +147,38 @@ def _train(args: argparse.Namespace) -> int:
 
     parser = _train_parser()
     opts = parser.parse_args(args.rest)
-    from .learning.cli_train import overrides_from
-    from .learning.train_config import TrainConfig
-
-    cfg = TrainConfig.from_yaml(opts.config)
-    cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides_from(opts)}, where="flags")
-    cfg = cfg.with_overrides(opts.set)
-    run_dir = Path(opts.resume or opts.out or Path("runs") / Path(opts.config).stem)
+    need_learning("modrobot train", ("gymnasium", "torch", "tensorboard"))
     from .cli import UsageError
-    from .learning.collectors import Collector
-    from .learning.trainer import Trainer
+    from .learning.cli_train import overrides_from
+    from .learning.runs import prepare_new_run, resume_settings
+    from .learning.train_config import RESUMABLE_CHANGES, TrainConfig
 
     if opts.backend == "local" and (opts.workers is not None or opts.address is not None):
         raise UsageError("--workers and --address need --backend ray")
+    if opts.resume:
+        if opts.overwrite:
+            raise UsageError("--resume and --overwrite: choose one (continue or replace)")
+        run_dir = Path(opts.resume)
+        if opts.out and Path(opts.out).resolve() != run_dir.resolve():
+            raise UsageError("--out and --resume name different folders: a run resumes in place")
+        cfg, _changes = resume_settings(
+            run_dir,
+            config=opts.config,
+            flags=overrides_from(opts),
+            sets=opts.set,
+            resumable=RESUMABLE_CHANGES,
+        )
+    else:
+        if not opts.config:
+            raise UsageError("give a training config, or --resume RUN_DIR")
+        cfg = TrainConfig.from_yaml(opts.config)
+        cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides_from(opts)}, where="flags")
+        cfg = cfg.with_overrides(opts.set)
+        run_dir = Path(opts.out or Path("runs") / Path(opts.config).stem)
+        prepare_new_run(run_dir, overwrite=opts.overwrite, remove=False)
+    from .learning.collectors import Collector
+    from .learning.trainer import Trainer
+
     collector: Collector | None = None
     if opts.backend == "ray":
         from .learning.ray_backend import RayCollector
@@ -129,6 +189,7 @@ def _train(args: argparse.Namespace) -> int:
             cfg,
             run_dir,
             resume=bool(opts.resume),
+            overwrite=opts.overwrite,
             progress=not opts.quiet,
             collector=collector,
         )
@@ -176,15 +237,22 @@ def _evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=12345, help="seed of the evaluation episodes")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument("--out", metavar="DIR", help="write results and plots here (default: RUN_DIR)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write results and plots here (default: build/eval/<run folder name>, in the "
+        "current folder; the run folder is never written)",
+    )
     return p
 
 
 @command("evaluate")
 def _evaluate(args: argparse.Namespace) -> int:
     import json
+    import sys
 
     opts = _evaluate_parser().parse_args(args.rest)
+    need_learning("modrobot evaluate", ("gymnasium", "torch", "matplotlib"))
     from .learning.report import evaluate_run
 
     results = evaluate_run(
@@ -196,10 +264,15 @@ def _evaluate(args: argparse.Namespace) -> int:
         plots=not opts.no_plots,
         out_dir=opts.out,
     )
+    for warning in results["warnings"]:
+        print(f"warning: {warning}", file=sys.stderr)
     if opts.json:
         print(json.dumps(results["json"], indent=2))
     else:
         print(results["markdown"])
+    written = results["written"]
+    listing = f"wrote {results['out']}: " + ", ".join(p.name for p in written)
+    print(listing, file=sys.stderr if opts.json else sys.stdout)  # stdout: the JSON only
     return 0
 
 
@@ -216,6 +289,7 @@ def _export(args: argparse.Namespace) -> int:
     p.add_argument("-o", "--out", help="output file (default RUN_DIR/policy.ts)")
     p.add_argument("--checkpoint", default="best", choices=["best", "last"])
     opts = p.parse_args(args.rest)
+    need_learning("modrobot export")
     from pathlib import Path
 
     from .learning.export import export_run

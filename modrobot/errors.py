@@ -158,3 +158,18 @@ class BuildError(ModrobotError):
 
 class LearningError(ModrobotError):
     """A learning task, task set or training run was configured wrongly."""
+
+
+class MissingExtraError(ModrobotError, ImportError):
+    """A command or API needs an optional extra that is not installed (as Gymnasium's
+    ``DependencyNotInstalled``; an :class:`ImportError` too)."""
+
+    def __init__(self, extra: str, module: str, what: str = "this") -> None:
+        self.extra = extra
+        self.module = module
+        ModrobotError.__init__(
+            self,
+            f"{what} needs the {extra!r} extra ({module} is not installed): "
+            f"pip install 'modrobot[{extra}]'",
+        )
+        self.name = module

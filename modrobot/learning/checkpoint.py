@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import io
+import pickle
 import platform
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -12,22 +14,21 @@ import torch
 from .. import __version__
 from .._files import read_bounded, write_atomic
 from ..errors import InputFileError, LearningError
+from .train_config import RESUMABLE_CHANGES
+
+__all__ = [
+    "FORMAT",
+    "RESUMABLE_CHANGES",
+    "check_state",
+    "load_checkpoint",
+    "save_checkpoint",
+]
 
 MAX_CHECKPOINT_BYTES = 256 * 10**6
 """Largest checkpoint read [bytes]."""
 
 FORMAT = 1
 """Version of the checkpoint layout."""
-
-RESUMABLE_CHANGES = (
-    "total_steps",
-    "max_minutes",
-    "eval_every",
-    "eval_episodes",
-    "checkpoint_every",
-    "threads",
-)
-"""Settings that may differ when a run is resumed (they do not change what was learnt)."""
 
 
 def versions() -> dict[str, str]:
@@ -73,16 +74,42 @@ def load_checkpoint(
     except InputFileError as e:
         raise LearningError(f"{path}: {e.problem}") from None
     try:
-        state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
-    except Exception as e:  # corrupt zip, truncated file, foreign pickle
-        reason = " ".join(str(e).split())[:160]
-        raise LearningError(f"{path}: corrupt or not a modrobot checkpoint ({reason})") from None
+        with warnings.catch_warnings():  # torch warns about foreign pickle protocols
+            warnings.simplefilter("ignore")
+            state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:  # objects other than tensors and plain data: not loaded
+        raise LearningError(
+            f"{path}: corrupt or not a modrobot checkpoint (not torch's format, or it holds "
+            "Python objects other than tensors and plain data; not loaded)"
+        ) from None
+    except Exception:  # corrupt zip, truncated file, text
+        raise LearningError(
+            f"{path}: corrupt or not a modrobot checkpoint (truncated, damaged or another "
+            "kind of file)"
+        ) from None
     if not isinstance(state, dict) or "format" not in state or "policy" not in state:
-        raise LearningError(f"{path}: not a modrobot checkpoint")
+        raise LearningError(f"{path}: corrupt or not a modrobot checkpoint (no modrobot state)")
     if state["format"] != FORMAT:
         raise LearningError(
             f"{path}: checkpoint format {state['format']}, this modrobot reads format {FORMAT}"
         )
+    check_state(path, state, expect_fingerprint=expect_fingerprint, expect_config=expect_config)
+    return dict(state)
+
+
+def check_state(
+    path: Path,
+    state: dict[str, Any],
+    *,
+    expect_fingerprint: str | None = None,
+    expect_config: dict[str, Any] | None = None,
+) -> None:
+    """Check that a loaded checkpoint fits the task set and settings a run continues with.
+
+    Raises:
+        LearningError: Made on another task set, or with other settings than
+            ``expect_config`` (besides :data:`RESUMABLE_CHANGES`).
+    """
     if expect_fingerprint is not None and state.get("fingerprint") != expect_fingerprint:
         raise LearningError(
             f"{path}: made on another task set (hash {state.get('fingerprint')}, now "
@@ -100,4 +127,3 @@ def load_checkpoint(
                 f"{k}: {saved.get(k)!r} -> {expect_config.get(k)!r}" for k in changed[:4]
             )
             raise LearningError(f"{path}: settings differ from the checkpoint's ({detail})")
-    return dict(state)

@@ -35,6 +35,8 @@ from ..modules.catalog import Catalog
 
 FAMILY_KEYS = ("name", "description", "catalogs", "modules", "targets_per_robot")
 SLOT_KEYS = ("repeat", "choose", "weights")
+MAX_ROBOTS = 10_000
+"""Most robots :meth:`Family.sample` and :meth:`Family.generate` make at a time."""
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,8 @@ class Family:
             LearningError: A sample does not assemble (the family is wrong); the message
                 gives the sample and the assembler's reason.
         """
+        if not 0 <= n <= MAX_ROBOTS:
+            raise LearningError(f"n: expected 0 to at most {MAX_ROBOTS:,} robots, got {n:,}")
         rng = np.random.default_rng(seed)
         out = []
         width = max(2, len(str(n - 1)))
@@ -157,6 +161,8 @@ class Family:
         """
         from ..assembly.report import estimate_reach
 
+        if not 0 <= n <= MAX_ROBOTS:
+            raise LearningError(f"n: expected 0 to at most {MAX_ROBOTS:,} robots, got {n:,}")
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         rows = []

@@ -110,19 +110,42 @@ def _rectangle(xy: tuple[float, float], w: float, h: float) -> Any:
 
 
 def plot_subpolicies(result: EvalResult, path: Path, episodes: int = 6) -> None:
-    """The sub-policy in use over each episode's steps, one row per episode and task."""
+    """The sub-policy in use over each episode's steps: one panel per task, one row per
+    episode, one colour per sub-policy (the key below the panels)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
     tasks = list(result.episodes)
-    fig, axes = _figure(len(tasks), 1, figsize=(8, 1.1 * len(tasks) + 0.8), squeeze=False)
     k = max(int(ep.subpolicies.max()) for eps in result.episodes.values() for ep in eps) + 1
+    palette = plt.get_cmap("tab10" if k <= 10 else "tab20")
+    colors = [palette(i % palette.N) for i in range(k)]
+    cmap = ListedColormap(colors)
+    norm = BoundaryNorm(np.arange(-0.5, k), k)
+    fig, axes = _figure(
+        len(tasks),
+        1,
+        figsize=(8, 0.9 * len(tasks) + 1.3),
+        squeeze=False,
+        sharex=True,
+        layout="constrained",
+    )
     for ax, task in zip(axes[:, 0], tasks, strict=True):
         rows = np.stack([ep.subpolicies for ep in result.episodes[task][:episodes]])
-        ax.imshow(
-            rows, aspect="auto", interpolation="nearest", vmin=0, vmax=max(k - 1, 1), cmap="tab10"
-        )
+        ax.imshow(rows, aspect="auto", interpolation="nearest", cmap=cmap, norm=norm)
         ax.set_yticks([])
         ax.set_ylabel(task, rotation=0, ha="right", va="center", fontsize=8)
+        ax.tick_params(labelbottom=False)
+    axes[-1, 0].tick_params(labelbottom=True)
     axes[-1, 0].set_xlabel("control step")
-    axes[0, 0].set_title("sub-policy chosen by the master (colour = index), per episode")
+    axes[0, 0].set_title("sub-policy chosen by the master, per episode (one row each)")
+    fig.legend(
+        handles=[Patch(color=colors[i], label=f"sub-policy {i}") for i in range(k)],
+        loc="outside lower center",
+        ncols=min(k, 6),
+        fontsize=8,
+        frameon=False,
+    )
     _save(fig, path)
 
 

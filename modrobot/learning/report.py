@@ -17,6 +17,7 @@ from .checkpoint import load_checkpoint
 from .evaluate import EvalResult, evaluate
 from .perturb import Perturbation
 from .policy import Hierarchy
+from .runs import check_task_files
 from .taskset import TaskSet
 from .train_config import TrainConfig
 from .trainer import MAX_METRICS_BYTES
@@ -44,6 +45,7 @@ def load_run(
     if checkpoint == "best" and not path.exists():
         path = run / "checkpoint.pt"
     state = load_checkpoint(path)
+    check_task_files(run, state, path)  # edited since training: refused, naming the file
     config = dict(state["config"])
     tasks = Path(config["tasks"])
     if not tasks.is_absolute():  # the run folder's own copy of the task set
@@ -73,16 +75,25 @@ def evaluate_run(
     out_dir: str | Path | None = None,
 ) -> dict[str, Any]:
     """Evaluate a run; writes ``results.json``, ``results.md`` and plots into ``out_dir``
-    (default: the run folder).
+    (default: ``build/eval/<run folder name>`` in the current folder: the run folder, which
+    may be a pretrained run in the source tree, is never written).
+
+    The run's task files must be those it was trained on (checked against the hashes its
+    checkpoint recorded; older runs: against the task-set fingerprint, with a warning).
 
     Returns:
-        ``{"json": ..., "markdown": ...}``.
+        ``{"json": ..., "markdown": ..., "out": folder, "written": [paths],
+        "warnings": [text]}``.
+
+    Raises:
+        LearningError: No run, a damaged checkpoint, or task files changed since training.
     """
     if episodes < 1:
         raise LearningError(f"--episodes: expected a positive number, got {episodes}")
     run = Path(run_dir)
     cfg, policy, state = load_run(run, checkpoint)
     nominal_set = taskset_of(cfg)
+    warnings = _check_fits(run, cfg, policy, state, nominal_set)
     nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed)
     pert = None
     if perturbed:
@@ -90,20 +101,64 @@ def evaluate_run(
         pert.perturbed = True
     data = results_json(nominal, pert, nominal_set, cfg, state)
     md = results_markdown(data)
-    out = Path(out_dir) if out_dir is not None else run
+    out = Path(out_dir) if out_dir is not None else default_out(run)
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "results.json", json.dumps(data, indent=2) + "\n")
-    write_atomic(out / "results.md", md)
+    written = [out / "results.json", out / "results.md"]
+    write_atomic(written[0], json.dumps(data, indent=2) + "\n")
+    write_atomic(written[1], md)
     if plots:
         from .plots import plot_learning_curves, plot_subpolicies, plot_trajectories
 
         rows = _read_metrics(run / "metrics.csv")
         if rows:
-            plot_learning_curves({cfg.algorithm: rows}, out / "learning_curve.png")
-        plot_trajectories(nominal, out / "trajectories.png", logo=LOGO_POINTS, box=LOGO_BOX)
+            written.append(out / "learning_curve.png")
+            plot_learning_curves({cfg.algorithm: rows}, written[-1])
+        written.append(out / "trajectories.png")
+        plot_trajectories(nominal, written[-1], logo=LOGO_POINTS, box=LOGO_BOX)
         if policy.k > 1:
-            plot_subpolicies(nominal, out / "subpolicies.png")
-    return {"json": data, "markdown": md}
+            written.append(out / "subpolicies.png")
+            plot_subpolicies(nominal, written[-1])
+    return {"json": data, "markdown": md, "out": out, "written": written, "warnings": warnings}
+
+
+def default_out(run: Path) -> Path:
+    """Where ``evaluate`` writes without ``--out``: ``build/eval/<run folder name>``."""
+    return Path("build") / "eval" / (Path(run).resolve().name or "run")
+
+
+def _check_fits(
+    run: Path, cfg: TrainConfig, policy: Hierarchy, state: dict[str, Any], tasks: TaskSet
+) -> list[str]:
+    """Refuse a task set the policy cannot act on; warn when its fingerprint differs
+    from the run's while its files are unchanged (modules or modrobot changed)."""
+    where = Path(cfg.tasks)
+    names = state.get("task_names")
+    if names is not None and list(names) != list(tasks.task_names):
+        raise LearningError(
+            f"{where}: changed since training: tasks {', '.join(tasks.task_names)}, the run "
+            f"was trained on {', '.join(names)}"
+        )
+    if (policy.obs_dim, policy.act_dim) != (int(tasks.layout.size), int(tasks.max_dof)):
+        raise LearningError(
+            f"{where}: changed since training: the policy takes {policy.obs_dim} observations "
+            f"and {policy.act_dim} joints, the task set now gives {int(tasks.layout.size)} and "
+            f"{int(tasks.max_dof)}"
+        )
+    recorded = state.get("fingerprint")
+    now = tasks.fingerprint()
+    if recorded is None or recorded == now:
+        return []
+    if state.get("task_files"):
+        why = "its task files are unchanged: the catalog's modules or modrobot changed"
+    else:
+        why = "the run does not record its task files (an older run): the task files, "
+        why += "the catalog's modules or modrobot changed"
+    made = state.get("versions", {}).get("modrobot")
+    made_with = f" (trained with modrobot {made})" if made else ""
+    return [
+        f"{run}: the task set's fingerprint differs from the one trained on ({recorded}, now "
+        f"{now}); {why} since training{made_with}; the results may not be comparable"
+    ]
 
 
 def results_json(

@@ -20,6 +20,17 @@ SHARING = ("none", "trunk", "residual", "joint")
 
 ALGORITHMS = ("mlsh", "ppo")
 
+RESUMABLE_CHANGES = (
+    "total_steps",
+    "max_minutes",
+    "eval_every",
+    "eval_episodes",
+    "checkpoint_every",
+    "threads",
+)
+"""Settings that may differ when a run is resumed (they do not change what was learnt);
+``modrobot train --resume RUN`` takes them as flags only, and records the change."""
+
 
 @dataclass(frozen=True)
 class TrainConfig:

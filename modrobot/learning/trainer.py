@@ -36,13 +36,14 @@ from torch import nn
 
 from .._files import read_bounded, write_atomic
 from ..errors import InputFileError, LearningError
-from .checkpoint import load_checkpoint, save_checkpoint
+from .checkpoint import RESUMABLE_CHANGES, check_state, load_checkpoint, save_checkpoint
 from .collectors import Collector, LocalCollector
 from .evaluate import EvalResult, copy_taskset, evaluate
 from .networks import Master, RunningMeanStd
 from .policy import Hierarchy
 from .ppo import clipped_surrogate, gae, normalize
 from .rollout import NumpyActor, NumpyMaster
+from .runs import check_task_files, prepare_new_run, task_files
 from .taskset import TaskSet, snapshot_taskset
 from .train_config import TrainConfig
 
@@ -85,6 +86,8 @@ class Trainer:
         cfg: The settings.
         run_dir: Folder for config, checkpoints, metrics and TensorBoard logs.
         resume: Continue from ``run_dir/checkpoint.pt``.
+        overwrite: Replace the run in ``run_dir`` (only a folder that is provably a
+            modrobot run); without it, a new run starts only in a missing or empty folder.
         progress: Show a progress bar with live metrics.
         on_iteration: Called after each iteration with its metrics row; returning true
             stops the run (after that iteration's checkpoint).
@@ -98,6 +101,7 @@ class Trainer:
         run_dir: str | Path,
         *,
         resume: bool = False,
+        overwrite: bool = False,
         progress: bool = True,
         on_iteration: Callable[[dict[str, Any]], bool | None] | None = None,
         collector: Collector | None = None,
@@ -105,11 +109,22 @@ class Trainer:
         torch.set_num_threads(cfg.threads)
         self.cfg = cfg
         self.run_dir = Path(run_dir)
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        state: dict[str, Any] | None = None
+        if resume:
+            path = self.run_dir / "checkpoint.pt"
+            if not path.is_file():
+                what = (
+                    "no checkpoint.pt there"
+                    if self.run_dir.is_dir()
+                    else "no such run folder, no checkpoint"
+                )
+                raise LearningError(f"{self.run_dir}: {what}, nothing to resume")
+            state = load_checkpoint(path)
+            check_task_files(self.run_dir, state, path)  # names an edited file of the run's copy
+        if not resume:  # refused before anything is written or removed
+            prepare_new_run(self.run_dir, overwrite=overwrite, remove=False)
         self.progress = progress
         self.on_iteration = on_iteration
-        if not resume:  # the run folder keeps its own copy of the tasks
-            snapshot_taskset(cfg.tasks, self.run_dir / "tasks")
         self._tasks_rel = f"tasks/{Path(cfg.tasks).name}"
         proto = make_taskset(cfg)
         self.fingerprint = proto.fingerprint()
@@ -125,7 +140,7 @@ class Trainer:
         self.policy = Hierarchy.for_config(cfg, self.obs_dim, self.act_dim, proto.layout)
         self.sub_opt = torch.optim.Adam(self.policy.subs.parameters(), lr=cfg.sub_lr, eps=1e-5)
         self.critic_opt = torch.optim.Adam(self.policy.critic.parameters(), lr=cfg.sub_lr, eps=1e-5)
-        if cfg.init_from:
+        if cfg.init_from and not resume:  # a resumed run restores its own networks
             self._init_from(cfg.init_from)
         self.workers = [Worker(0, None, None) for _ in range(cfg.workers)]
         self.ret_rms = RunningMeanStd()
@@ -136,16 +151,24 @@ class Trainer:
         self.best = math.inf
         self.last_eval: EvalResult | None = None
         self._eval_sets: list[TaskSet] | None = None
-        if resume:
-            self._restore()
+        self.resumes: list[dict[str, Any]] = []
+        if state is not None:
+            self._restore(state)
         else:
-            import yaml
-
-            (self.run_dir / "config.yaml").write_text(
-                yaml.safe_dump(self._saved_config(), sort_keys=False), encoding="utf-8"
-            )
+            prepare_new_run(self.run_dir, overwrite=overwrite)
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            snapshot_taskset(cfg.tasks, self.run_dir / "tasks")  # the run's own copy
+            self.task_files = task_files(self.run_dir)
+            self._write_config()
             self._csv_rows: list[dict[str, Any]] = []
             _write_csv(self.run_dir / "metrics.csv", [])
+
+    def _write_config(self) -> None:
+        import yaml
+
+        write_atomic(
+            self.run_dir / "config.yaml", yaml.safe_dump(self._saved_config(), sort_keys=False)
+        )
 
     # ------------------------------------------------------------------ the loop
     def train(self) -> dict[str, Any]:
@@ -158,15 +181,21 @@ class Trainer:
         total_iters = max(1, math.ceil(cfg.total_steps / per_iter))
         bar = _Progress(total_iters, self.iteration, enabled=self.progress)
         start_wall = time.perf_counter() - self.wall
+
+        def out_of_time() -> bool:
+            return bool(cfg.max_minutes) and self.wall >= cfg.max_minutes * 60
+
         try:
             while self.iteration < total_iters:
-                if cfg.max_minutes and self.wall >= cfg.max_minutes * 60:
+                if out_of_time():
                     break
                 t0 = time.perf_counter()
                 row = self._iteration()
                 self.wall = time.perf_counter() - start_wall
                 row["wall_s"] = round(self.wall, 2)
                 row["steps_per_s"] = round(per_iter / (time.perf_counter() - t0), 1)
+                if (self.iteration >= total_iters or out_of_time()) and row["eval_worst_mm"] == "":
+                    _eval_fields(row, self._evaluate())  # the final evaluation, in its row
                 self._csv_rows.append(row)
                 _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
                 for key, value in row.items():
@@ -181,7 +210,11 @@ class Trainer:
             bar.close()
             writer.close()
         if self.last_eval is None or self.last_eval.iteration != self.iteration:
-            self._evaluate()
+            result = self._evaluate()  # stopped early (on_iteration): into the last row too
+            last = self._csv_rows[-1] if self._csv_rows else None
+            if last is not None and int(last["iteration"]) == self.iteration:
+                _eval_fields(last, result)
+                _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
         self._save("checkpoint.pt")
         summary = {
             "iterations": self.iteration,
@@ -189,6 +222,7 @@ class Trainer:
             "wall_s": round(self.wall, 1),
             "best_worst_task_mm": self.best,
             "final": self.last_eval.summary() if self.last_eval else None,
+            "resumes": self.resumes,
         }
         write_atomic(self.run_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
         return summary
@@ -235,9 +269,7 @@ class Trainer:
 
         # ---------------------------------------------------------------- evaluation
         if self.iteration % cfg.eval_every == 0:
-            result = self._evaluate()
-            row["eval_worst_mm"] = round(result.worst_mm, 4)
-            row["eval_mean_mm"] = round(result.mean_mm, 4)
+            _eval_fields(row, self._evaluate())
         return row
 
     # ------------------------------------------------------------------ pieces
@@ -503,6 +535,8 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             "numpy_rng": self.rng.bit_generator.state,
             "eval": self.last_eval.to_dict() if self.last_eval else None,
+            "task_files": self.task_files,
+            "resumes": self.resumes,
         }
 
     def _saved_config(self) -> dict[str, Any]:
@@ -512,11 +546,23 @@ class Trainer:
     def _save(self, name: str) -> None:
         save_checkpoint(self.run_dir / name, self._state())
 
-    def _restore(self) -> None:
+    def _restore(self, state: dict[str, Any]) -> None:
         path = self.run_dir / "checkpoint.pt"
-        state = load_checkpoint(
-            path, expect_fingerprint=self.fingerprint, expect_config=self._saved_config()
+        check_state(
+            path, state, expect_fingerprint=self.fingerprint, expect_config=self._saved_config()
         )
+        self.task_files = dict(state.get("task_files") or {})
+        saved = state.get("config", {})
+        now = self._saved_config()
+        changed = {k: [saved.get(k), now[k]] for k in RESUMABLE_CHANGES if saved.get(k) != now[k]}
+        self.resumes = [
+            *state.get("resumes", []),
+            {
+                "iteration": int(state["iteration"]),
+                "env_steps": int(state["env_steps"]),
+                "changed": changed,
+            },
+        ]
         pol = self.policy
         restored = Hierarchy.from_state(state["policy"])
         pol.subs.load_state_dict(restored.subs.state_dict())
@@ -553,6 +599,12 @@ class Trainer:
         rows = _read_csv(self.run_dir / "metrics.csv")
         self._csv_rows = [r for r in rows if int(r["iteration"]) <= self.iteration]
         _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+        self._write_config()  # the run's settings now, with the changes it resumed with
+
+
+def _eval_fields(row: dict[str, Any], result: EvalResult) -> None:
+    row["eval_worst_mm"] = round(result.worst_mm, 4)
+    row["eval_mean_mm"] = round(result.mean_mm, 4)
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -580,10 +632,12 @@ def _read_csv(path: Path) -> list[dict[str, Any]]:
 
 
 class _Progress:
-    """A rich progress bar with live metrics (off when ``enabled`` is false)."""
+    """A rich progress bar (the bar, iterations done, elapsed time, ETA) with a line of
+    live metrics below it, cut to the terminal's width (off when ``enabled`` is false)."""
 
-    def __init__(self, total: int, done: int, enabled: bool) -> None:
+    def __init__(self, total: int, done: int, enabled: bool, console: Any = None) -> None:
         self.enabled = enabled
+        self.info = ""
         if not enabled:
             return
         from rich.progress import (
@@ -594,17 +648,26 @@ class _Progress:
             TimeElapsedColumn,
             TimeRemainingColumn,
         )
+        from rich.text import Text
 
-        self.bar = Progress(
+        outer = self
+
+        class _Bar(Progress):
+            def get_renderables(self) -> Any:
+                yield self.make_tasks_table(self.tasks)
+                if outer.info:
+                    yield Text(outer.info, no_wrap=True, overflow="ellipsis")
+
+        self.bar = _Bar(
             TextColumn("[bold]train"),
-            BarColumn(),
+            BarColumn(bar_width=30),
             MofNCompleteColumn(),
             TimeElapsedColumn(),
             TimeRemainingColumn(),
-            TextColumn("{task.fields[info]}"),
             refresh_per_second=2,
+            console=console,
         )
-        self.task = self.bar.add_task("train", total=total, completed=done, info="")
+        self.task = self.bar.add_task("train", total=total, completed=done)
         self.bar.start()
 
     def update(self, row: dict[str, Any], ev: EvalResult | None) -> None:
@@ -615,8 +678,11 @@ class _Progress:
             f"train {row['train_distance_mm']:.2f} mm"
         )
         if ev is not None:
-            info += "  eval " + " ".join(f"{n}:{d:.2f}" for n, d in ev.per_task_mm().items())
-        self.bar.update(self.task, completed=row["iteration"], info=info)
+            info += f"  eval@{ev.iteration} " + " ".join(
+                f"{n}:{d:.2f}" for n, d in ev.per_task_mm().items()
+            )
+        self.info = info
+        self.bar.update(self.task, completed=row["iteration"])
 
     def close(self) -> None:
         if self.enabled:

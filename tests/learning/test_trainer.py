@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -79,16 +80,23 @@ def weights(run: Path, name: str = "checkpoint.pt") -> dict[str, torch.Tensor]:
     return load_checkpoint(run / name)["policy"]["subs"]
 
 
-def test_train_evaluate_export_smoke(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """The CLI trains a tiny MLSH run, evaluates it (table, JSON, plots) and exports it."""
+def test_train_evaluate_export_smoke(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The CLI trains a tiny MLSH run, evaluates it (table, JSON, plots) and exports it.
+    evaluate writes into build/eval/<run name> (never into the run), and lists what it
+    wrote."""
+    monkeypatch.chdir(tmp_path)
     run = tmp_path / "run"
     assert main(["train", str(EXAMPLES / "mlsh_scara.yaml"), "--out", str(run), *TINY]) == 0
     for name in ("config.yaml", "metrics.csv", "checkpoint.pt", "best.pt", "summary.json"):
         assert (run / name).is_file(), name
     assert any((run / "tb").iterdir())
+    before = sorted(p.name for p in run.iterdir())
     capsys.readouterr()
     assert main(["evaluate", str(run), "--episodes", "2", "--json", "--perturbed"]) == 0
-    data = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
     assert [t["task"] for t in data["tasks"]] == ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]
     for t in data["tasks"]:
         for key in (
@@ -103,17 +111,130 @@ def test_train_evaluate_export_smoke(tmp_path: Path, capsys: pytest.CaptureFixtu
             assert key in t
         assert t["distance_mm_max"] >= t["distance_mm_mean"] >= 0
         assert "perturbed" in t and t["reference"]["paper_sim_mm"] > 0
-    for name in (
+    out = tmp_path / "build" / "eval" / "run"
+    written = (
         "results.md",
         "results.json",
         "learning_curve.png",
         "trajectories.png",
         "subpolicies.png",
-    ):
-        assert (run / name).stat().st_size > 0, name
-    assert "paper sim [mm]" in (run / "results.md").read_text()
+    )
+    for name in written:
+        assert (out / name).stat().st_size > 0, name
+        assert name in captured.err  # the list of what was written (stderr: --json on stdout)
+    assert sorted(p.name for p in run.iterdir()) == before
+    assert "paper sim [mm]" in (out / "results.md").read_text()
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--episodes", "1", "--no-plots", "--out", "mine"]) == 0
+    listing = capsys.readouterr().out
+    assert "wrote mine" in listing and "results.md" in listing
+    assert "learning_curve.png" not in listing
     assert main(["export", str(run)]) == 0
     assert (run / "policy.ts").is_file()
+
+
+def test_final_evaluation_reaches_the_last_csv_row_and_the_bar(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The evaluation at the end of a run is in the last metrics.csv row and in the
+    progress bar's last update (here 3 iterations, evaluated every 2)."""
+    import csv
+
+    from modrobot.learning import trainer as trainer_mod
+
+    seen: list[int | None] = []
+    monkeypatch.setattr(
+        trainer_mod._Progress,
+        "update",
+        lambda self, row, ev: seen.append(ev.iteration if ev is not None else None),
+    )
+    run = tmp_path / "run"
+    summary = Trainer(tiny_config(total_steps=60), run, progress=False).train()
+    with (run / "metrics.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["iteration"] for r in rows] == ["1", "2", "3"]
+    assert rows[1]["eval_worst_mm"] != ""
+    assert rows[-1]["eval_worst_mm"] != "" and rows[-1]["eval_mean_mm"] != ""
+    assert float(rows[-1]["eval_worst_mm"]) == pytest.approx(summary["final"]["worst_mm"], abs=1e-3)
+    assert summary["final"]["iteration"] == 3
+    assert seen == [None, 2, 3]
+
+
+def test_progress_bar_fits_80_columns() -> None:
+    """At 80 columns the bar, the iteration count and the ETA stay; the metrics follow,
+    cut to the width."""
+    import io
+    import re
+
+    from rich.console import Console
+
+    from modrobot.learning.evaluate import Episode, EvalResult
+    from modrobot.learning.trainer import _Progress
+
+    names = ["3dof_O", "3dof_H", "4dof_O", "4dof_H", "5dof_O", "5dof_H"]
+    ev = EvalResult(
+        {n: [Episode(n, np.zeros((1, 3)), np.zeros(3), np.zeros(1, int), 0.0123)] for n in names},
+        iteration=12,
+    )
+    row = {"iteration": 12, "steps_per_s": 12345.0, "phase": "joint", "train_distance_mm": 12.3}
+    for width in (80, 120):
+        console = Console(width=width, record=True, file=io.StringIO(), color_system=None)
+        bar = _Progress(40, 0, enabled=True, console=console)
+        bar.update(row, ev)
+        bar.close()
+        text = console.export_text()
+        last = text.rstrip("\n").split("\n")
+        frame = "\n".join(last[-3:])
+        assert "12/40" in frame, text
+        assert "━" in frame, text
+        assert re.search(r"(\d+:\d\d:\d\d|-:--:--)\s*$", frame.split("\n")[-2]) or re.search(
+            r"\d+:\d\d:\d\d.*(\d+:\d\d:\d\d|-:--:--)", frame
+        ), text
+        assert "eval" in frame and "steps/s" in frame, text
+        assert all(len(line) <= width for line in text.split("\n")), text
+
+
+def test_subpolicies_plot_has_a_key_and_no_overlapping_panels(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """subpolicies.png: a colour key naming each sub-policy, and no panel's tick labels
+    inside the next panel."""
+    from modrobot.learning import plots
+    from modrobot.learning.evaluate import Episode, EvalResult
+
+    rng = np.random.default_rng(0)
+    names = ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]
+    ev = EvalResult(
+        {
+            n: [
+                Episode(n, np.zeros((200, 3)), np.zeros(3), rng.integers(0, 4, 200), 0.001)
+                for _ in range(6)
+            ]
+            for n in names
+        }
+    )
+    figures = []
+    real_save = plots._save
+    monkeypatch.setattr(
+        plots, "_save", lambda fig, path: (figures.append(fig), real_save(fig, path))
+    )
+    plots.plot_subpolicies(ev, tmp_path / "subpolicies.png")
+    (fig,) = figures
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)  # the saved figure is closed: draw it again
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    texts = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    texts += [
+        t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()
+    ]
+    assert texts == [f"sub-policy {k}" for k in range(4)], texts
+    panels = [ax for ax in fig.axes if ax.images]
+    assert len(panels) == 4
+    for upper, lower in itertools.pairwise(panels):
+        assert upper.get_tightbbox(renderer).y0 >= lower.get_window_extent(renderer).y1 - 0.5
+    assert (tmp_path / "subpolicies.png").stat().st_size > 0
 
 
 def test_same_seed_same_result(tmp_path: Path) -> None:
@@ -171,6 +292,7 @@ def test_corrupt_and_mismatched_checkpoints_are_clear_errors(tmp_path: Path) -> 
         Trainer(tiny_config(), run, resume=True, progress=False)
     with pytest.raises(LearningError, match="no checkpoint"):
         Trainer(tiny_config(), tmp_path / "empty", resume=True, progress=False)
+    assert not (tmp_path / "empty").exists()  # nothing created
 
 
 def test_flat_ppo_baseline_runs_from_the_same_code(tmp_path: Path) -> None:
