@@ -21,6 +21,7 @@ import json
 import os
 import re
 import shutil
+import stat
 import tempfile
 import xml.dom.minidom
 from dataclasses import dataclass
@@ -46,6 +47,10 @@ SHARED_DIR = builtin_catalog_path() / "_shared"
 XACRO_ARGS = {"modrobot_shared": str(SHARED_DIR)}
 """xacro arguments every module may use: ``$(arg modrobot_shared)`` is the folder of the
 shared macros (``primitives.xacro``: solid boxes, cylinders, rods and spheres)."""
+
+MAX_CACHE_BYTES = 64 * 10**6
+"""Largest cache entry read (or written) [bytes]: a larger one is a miss, expanded again
+(an expansion holds at most :data:`MAX_ELEMENTS` elements)."""
 
 _INCLUDE = re.compile(rb"""<xacro:include\s[^>]*filename\s*=\s*["']([^"']+)["']""")
 
@@ -113,7 +118,7 @@ class Expander:
             if text is not None:
                 try:
                     frag = make_fragment(ET.fromstring(text.encode()), key, module)
-                except ET.XMLSyntaxError:
+                except (ET.XMLSyntaxError, ModrobotError):  # a spoiled entry: a miss
                     frag = None
                 if frag is not None:
                     self._fragments[key] = frag
@@ -263,14 +268,20 @@ def _below(path: Path, roots: tuple[Path, ...]) -> bool:
 
 
 def _read_disk(key: str) -> str | None:
+    """The cache entry of ``key``, or ``None`` (a miss) when there is none or it is not a
+    regular file of at most :data:`MAX_CACHE_BYTES` bytes of UTF-8 (read bounded)."""
     path = cache_dir() / key[:2] / f"{key}.urdf"
     try:
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
+        if not stat.S_ISREG(path.stat().st_mode):  # a pipe or device: no blocking open
+            return None
+        return read_bounded(path, MAX_CACHE_BYTES, "cache entry").decode("utf-8")
+    except (OSError, UnicodeDecodeError, ModrobotError):
         return None
 
 
 def _write_disk(key: str, text: str) -> None:
+    if len(text.encode("utf-8")) > MAX_CACHE_BYTES:
+        return  # it would be refused when read
     folder = cache_dir() / key[:2]
     try:
         folder.mkdir(parents=True, exist_ok=True)

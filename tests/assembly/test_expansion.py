@@ -121,6 +121,49 @@ def test_disk_cache_serves_a_new_process_and_can_be_cleared(catalog: Catalog) ->
     assert not any(cache_dir().rglob("*.urdf"))
 
 
+# (case, how the cache entry is spoiled): each is a miss, expanded again, never an error
+SPOILED_ENTRIES: list[tuple[str, str]] = [
+    ("an entry larger than the limit (sparse)", "huge"),
+    ("an entry that is /dev/zero", "zero"),
+    ("an entry that is a named pipe", "fifo"),
+    ("an entry that is a folder", "folder"),
+    ("an entry that is not UTF-8", "latin"),
+    ("an entry that is not XML", "garbage"),
+    ("an entry that is XML but no fragment", "wrong"),
+    ("an empty entry", "empty"),
+]
+
+
+@pytest.mark.parametrize(("case", "spoil"), SPOILED_ENTRIES, ids=[c[0] for c in SPOILED_ENTRIES])
+def test_a_spoiled_cache_entry_is_a_miss(catalog: Catalog, case: str, spoil: str) -> None:
+    """A cache entry is read bounded (at most MAX_CACHE_BYTES + 1 bytes, regular files
+    only): a corrupt or oversized one is expanded again, not an error nor an endless read."""
+    from modrobot.assembly.expansion import MAX_CACHE_BYTES
+
+    joint = catalog.get("scara_joint")
+    args = {"yaw": f"0.{abs(hash(spoil)) % 10**6}"}
+    before = set(cache_dir().rglob("*.urdf"))
+    good = Expander(use_cache=True).fragment(joint, args)
+    (entry,) = set(cache_dir().rglob("*.urdf")) - before
+    entry.unlink()
+    if spoil == "huge":
+        with entry.open("wb") as f:
+            f.truncate(MAX_CACHE_BYTES + 1)
+    elif spoil == "zero":
+        entry.symlink_to("/dev/zero")
+    elif spoil == "fifo":
+        os.mkfifo(entry)
+    elif spoil == "folder":
+        entry.mkdir()
+    else:
+        data = {"latin": "<robot>\xe9</robot>".encode("latin-1"), "garbage": b"<robot><link",
+                "wrong": b"<robot><frob/></robot>", "empty": b""}[spoil]  # fmt: skip
+        entry.write_bytes(data)
+    again = Expander(use_cache=True)
+    frag = again.fragment(joint, args)
+    assert again.expansions == 1 and frag.key == good.key and frag.root == good.root
+
+
 def test_no_cache_switch(catalog: Catalog, monkeypatch: pytest.MonkeyPatch) -> None:
     """MODROBOT_NO_CACHE=1 runs xacro every time and writes nothing to disk."""
     monkeypatch.setenv("MODROBOT_NO_CACHE", "1")

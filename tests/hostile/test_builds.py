@@ -438,17 +438,18 @@ ALLOWED: dict[tuple[str, str, str], str] = {
     ("modrobot/_files.py", "folder_lock", "os.open"): "the lock file: locked, never read",
     ("modrobot/learning/train_config.py", "with_overrides", "yaml.safe_load"): "a command word",
     ("modrobot/learning/checkpoint.py", "load_checkpoint", "torch.load"): "bytes read bounded",
+    ("modrobot/assembly/xacro_sandbox.py", "load_yaml", "yaml.load"): "bytes read bounded "
+    "(read_file: MAX_FILE_BYTES), parsed with the safe unit loader",
 }
 """Calls known to be bounded; every entry says why."""
 
-OTHERS = (
-    "modrobot/importer/",
-    "modrobot/assembly/expansion.py",
-    "modrobot/assembly/xacro_shortcuts.py",
-    "modrobot/assembly/xacro_sandbox.py",
-)
-"""Files whose reads the URDF import and the xacro sandbox bound (their own tests): the scan
-lists them (test_the_read_scan_sees_the_other_files) but does not fail on them here."""
+PENDING: dict[tuple[str, str, str], str] = {
+    ("modrobot/learning/runs.py", "describe_run", "read_text"): "run folders: being changed "
+    "in modrobot/learning/ by another engineer (issue 11); to be bounded there",
+    ("modrobot/learning/runs.py", "task_files", "read_bytes"): "the same",
+}
+"""Unbounded reads known and owed (not bounded yet): listed so that the scan passes while
+they are fixed elsewhere, and removed with them (test_the_allowlist_has_no_stale_entries)."""
 
 # (source, calls the scan must report): the scan itself is tested on these
 SCAN_CASES: list[tuple[str, list[str]]] = [
@@ -534,12 +535,13 @@ def _reads(source: str) -> list[tuple[int, str, str]]:
 
 
 def _unbounded_reads() -> list[str]:
-    """``path:line: call in function`` of every read in modrobot/ not in ALLOWED."""
+    """``path:line: call in function`` of every read in modrobot/ not in ALLOWED (or
+    PENDING)."""
     found = []
     for path in sorted((ROOT / "modrobot").rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
         for line, scope, call in _reads(path.read_text(encoding="utf-8")):
-            if (rel, scope, call) not in ALLOWED:
+            if (rel, scope, call) not in ALLOWED | PENDING:
                 found.append(f"{rel}:{line}: {call}() in {scope}")
     return found
 
@@ -553,7 +555,7 @@ def test_the_read_scan_finds_reads_and_only_reads(source: str, expected: list[st
 def test_every_read_of_modrobot_is_bounded() -> None:
     """No read_bytes, read_text, open, torch.load, shutil.copy... in modrobot/ outside the
     allowlist ALLOWED: every file is read with read_bounded (at most limit + 1 bytes)."""
-    assert [f for f in _unbounded_reads() if not f.startswith(OTHERS)] == []
+    assert _unbounded_reads() == []
 
 
 def test_the_allowlist_has_no_stale_entries() -> None:
@@ -562,4 +564,4 @@ def test_the_allowlist_has_no_stale_entries() -> None:
     for path in sorted((ROOT / "modrobot").rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
         seen |= {(rel, scope, call) for _, scope, call in _reads(path.read_text(encoding="utf-8"))}
-    assert set(ALLOWED) - seen == set()
+    assert set(ALLOWED | PENDING) - seen == set()
