@@ -156,8 +156,11 @@ def relocate_assets(asm: Assembly, outputs: dict[str, str]) -> dict[str, bytes]:
             name = f"{ASSETS}/{Path(flat).stem}_{n}{src.suffix}"
         placed[str(src)] = name
         assets[name] = src
+    # both are modrobot's and MuJoCo's own output (not user input), and MJCF bodies nest as
+    # deep as the robot: no 256-level limit (lxml's default)
+    parser = etree.XMLParser(huge_tree=True)
     for key, tag, attr in (("robot.urdf", "mesh", "filename"), ("robot.xml", "mesh", "file")):
-        root = etree.fromstring(outputs[key].encode())
+        root = etree.fromstring(outputs[key].encode(), parser)
         for el in root.iter(tag):
             if el.get(attr) in placed:
                 el.set(attr, placed[el.get(attr)])

@@ -130,3 +130,27 @@ def test_a_missing_mesh_is_a_build_error(catalog: Catalog, tmp_path: Path) -> No
     )
     with pytest.raises(BuildError, match=r"body\.stl"):
         asm.build(tmp_path / "out")
+
+
+def test_assets_are_relocated_in_an_mjcf_nested_deeper_than_256(meshy: Assembly) -> None:
+    """robot.xml is MuJoCo's own output, nested as deep as the robot's bodies: lxml's
+    default parser stops at 256 levels ('Excessive depth'), the build's must not. (With
+    MAX_DOF moving bodies and static links fused, a build nests about 70 levels; the
+    depth is made here by wrapping the robot in 300 static bodies.)"""
+    from lxml import etree
+
+    from modrobot.assembly.build import relocate_assets, render_outputs
+
+    outputs = render_outputs(meshy)
+    root = etree.fromstring(outputs["robot.xml"].encode())
+    world = root.find("worldbody")
+    holder = world
+    for k in range(300):
+        holder = etree.SubElement(holder, "body", name=f"deep{k}")
+    for child in [c for c in world if c.get("name") != "deep0"]:
+        holder.append(child)
+    outputs["robot.xml"] = etree.tostring(root, encoding="unicode")
+    files = relocate_assets(meshy, outputs)
+    assert sorted(files) == ["assets/ball_body.stl", "assets/boxy_body.stl"]
+    model = mujoco.MjModel.from_xml_string(outputs["robot.xml"], assets=files)
+    assert model.nbody > 300
