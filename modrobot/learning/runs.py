@@ -16,8 +16,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .._yaml import load_yaml, read_source
-from ..errors import LearningError
+from .._files import read_bounded
+from .._yaml import MAX_BYTES, load_yaml, read_source
+from ..errors import LearningError, ModrobotError
 
 RUN_FILES = frozenset(
     {
@@ -98,12 +99,12 @@ def _run_config(run: Path) -> dict[str, Any] | None:
 def describe_run(run: Path) -> str:
     """A few words on the state of a run folder, for messages."""
     try:
-        summary = json.loads((run / "summary.json").read_text(encoding="utf-8"))
+        summary = json.loads(read_bounded(run / "summary.json", MAX_BYTES, "summary"))
         return (
             f"a finished modrobot run: {summary['iterations']} iterations, "
             f"{summary['env_steps']:,} env steps"
         )
-    except (OSError, ValueError, KeyError, TypeError):
+    except (ModrobotError, ValueError, KeyError, TypeError):
         return "an unfinished modrobot run"
 
 
@@ -170,7 +171,7 @@ def task_files(run: Path) -> dict[str, str]:
     if not folder.is_dir():
         return {}
     return {
-        str(p.relative_to(run)): hashlib.sha256(p.read_bytes()).hexdigest()
+        str(p.relative_to(run)): hashlib.sha256(read_bounded(p, MAX_BYTES, "task file")).hexdigest()
         for p in sorted(folder.rglob("*"))
         if p.is_file() and not _TEMP.match(p.name)
     }
