@@ -443,13 +443,6 @@ ALLOWED: dict[tuple[str, str, str], str] = {
 }
 """Calls known to be bounded; every entry says why."""
 
-PENDING: dict[tuple[str, str, str], str] = {
-    ("modrobot/learning/runs.py", "describe_run", "read_text"): "run folders: being changed "
-    "in modrobot/learning/ by another engineer (issue 11); to be bounded there",
-    ("modrobot/learning/runs.py", "task_files", "read_bytes"): "the same",
-}
-"""Unbounded reads known and owed (not bounded yet): listed so that the scan passes while
-they are fixed elsewhere, and removed with them (test_the_allowlist_has_no_stale_entries)."""
 
 # (source, calls the scan must report): the scan itself is tested on these
 SCAN_CASES: list[tuple[str, list[str]]] = [
@@ -535,13 +528,12 @@ def _reads(source: str) -> list[tuple[int, str, str]]:
 
 
 def _unbounded_reads() -> list[str]:
-    """``path:line: call in function`` of every read in modrobot/ not in ALLOWED (or
-    PENDING)."""
+    """``path:line: call in function`` of every read in modrobot/ not in ALLOWED."""
     found = []
     for path in sorted((ROOT / "modrobot").rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
         for line, scope, call in _reads(path.read_text(encoding="utf-8")):
-            if (rel, scope, call) not in ALLOWED | PENDING:
+            if (rel, scope, call) not in ALLOWED:
                 found.append(f"{rel}:{line}: {call}() in {scope}")
     return found
 
@@ -564,4 +556,4 @@ def test_the_allowlist_has_no_stale_entries() -> None:
     for path in sorted((ROOT / "modrobot").rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
         seen |= {(rel, scope, call) for _, scope, call in _reads(path.read_text(encoding="utf-8"))}
-    assert set(ALLOWED | PENDING) - seen == set()
+    assert set(ALLOWED) - seen == set()
