@@ -4,9 +4,6 @@ into a temporary sibling folder, then swapped in place of the old one."""
 from __future__ import annotations
 
 import json
-import os
-import shutil
-from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -14,18 +11,8 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from .._files import (
-    Leftover,
-    folder_lock,
-    folder_mode,
-    leftover_targets,
-    leftovers,
-    read_bounded,
-    remove_folder,
-    replace_folder,
-    temp_folder,
-    write_atomic,
-)
+from .._files import read_bounded
+from .._marked import MAX_MARKER_BYTES, FolderKind
 from ..errors import BuildError, InputFileError
 from .report import report_markdown
 from .scene import ROBOT_FILE, scene_xml
@@ -198,41 +185,12 @@ def write_build(asm: Assembly, out_dir: Path, validate: bool = False) -> BuildRe
     assets = relocate_assets(asm, outputs)
     out_dir = Path(out_dir)
     written = sorted([*outputs, *assets])
-    with ExitStack() as stack:
-        try:
-            out_dir.absolute().parent.mkdir(parents=True, exist_ok=True)
-            stack.enter_context(folder_lock(out_dir))
-            recover_build(out_dir)
-        except OSError as e:
-            raise BuildError(f"cannot create build folder {out_dir}: {e.strerror or e}") from None
-        if out_dir.exists() or out_dir.is_symlink():
-            why = not_a_build(out_dir)
-            if why is not None:
-                raise BuildError(
-                    f"{out_dir} is not empty and not a modrobot build folder: {why}; "
-                    "choose another output folder (-o), or move those files away"
-                )
-        try:
-            tmp = temp_folder(out_dir)
-        except OSError as e:
-            raise BuildError(f"cannot create build folder {out_dir}: {e.strerror or e}") from None
-        try:
-            if out_dir.is_dir() and not (out_dir / MARKER).is_file() and any(out_dir.iterdir()):
-                _mark(out_dir, _tree(out_dir)[0])  # a build of before the marker
-            # first, in one write: an interrupted build leaves a marked (or empty) folder
-            with (tmp / MARKER).open("x", encoding="utf-8") as f:
-                f.write(_marker_text(written))
-            for name, text in outputs.items():
-                (tmp / name).write_text(text, encoding="utf-8")
-            for name, data in assets.items():
-                (tmp / name).parent.mkdir(parents=True, exist_ok=True)
-                (tmp / name).write_bytes(data)
-            for folder in {tmp, *((tmp / n).parent for n in assets)}:
-                os.chmod(folder, folder_mode())
-            replace_folder(tmp, out_dir, last=MARKER)
-        except OSError as e:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise BuildError(f"cannot write build folder {out_dir}: {e.strerror or e}") from None
+    with BUILD.replacing(out_dir, BuildError, written) as tmp:
+        for name, text in outputs.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        for name, data in assets.items():
+            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / name).write_bytes(data)
     report = json.loads(outputs["report.json"])
     files = {name: out_dir / name for name in outputs}
     if assets:
@@ -240,95 +198,10 @@ def write_build(asm: Assembly, out_dir: Path, validate: bool = False) -> BuildRe
     return BuildResult(out_dir, files, report)
 
 
-MARKER_FORMAT = "modrobot-build"
-MARKER_VERSION = 1
-MAX_MARKER_BYTES = 10**6
-"""Largest marker file read [bytes]."""
-
-
-def _marker_text(files: list[str]) -> str:
-    marker = {"format": MARKER_FORMAT, "version": MARKER_VERSION, "files": sorted(files)}
-    return json.dumps(marker, indent=2) + "\n"
-
-
-def _mark(folder: Path, files: list[str]) -> None:
-    write_atomic(folder / MARKER, _marker_text(files))
-
-
-def _tree(folder: Path) -> tuple[list[str], list[str], list[str]]:
-    """Regular files, folders and other entries (links, pipes, ...) below ``folder``, as
-    relative POSIX paths; links are not followed."""
-    files: list[str] = []
-    folders: list[str] = []
-    odd: list[str] = []
-    for root, dirs, names in os.walk(folder):
-        here = Path(root)
-        for name in list(dirs):
-            rel = (here / name).relative_to(folder).as_posix()
-            if (here / name).is_symlink():
-                odd.append(rel)
-                dirs.remove(name)
-            else:
-                folders.append(rel)
-        for name in names:
-            rel = (here / name).relative_to(folder).as_posix()
-            is_file = (here / name).is_file() and not (here / name).is_symlink()
-            (files if is_file else odd).append(rel)
-    return sorted(files), sorted(folders), sorted(odd)
-
-
-def _listed(folder: Path) -> set[str]:
-    """The files the marker of ``folder`` lists (ValueError saying why it is not one)."""
-    try:
-        data = json.loads(read_bounded(folder / MARKER, MAX_MARKER_BYTES, "build marker"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
-        raise ValueError("it does not parse as JSON") from None
-    except InputFileError as e:
-        raise ValueError(e.problem) from None
-    if not isinstance(data, dict) or data.get("format") != MARKER_FORMAT:
-        raise ValueError(f"its format is not {MARKER_FORMAT!r}")
-    if data.get("version") != MARKER_VERSION:
-        raise ValueError(f"version {data.get('version')!r}, this modrobot reads {MARKER_VERSION}")
-    files = data.get("files")
-    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
-        raise ValueError("'files' is not a list of file names")
-    for f in files:
-        parts = f.split("/")
-        if f.startswith("/") or any(p in ("", ".", "..") for p in parts) or f == MARKER:
-            raise ValueError(f"it lists {f!r}, which is not a file inside the folder")
-    return set(files)
-
-
-def not_a_build(folder: Path) -> str | None:
-    """Why ``folder`` is not provably a modrobot build folder, or ``None`` when it is one
-    (or is empty): a build may be replaced, anything else may hold a user's files.
-
-    A build folder holds :data:`MARKER` and nothing but the files it lists (some may have
-    been deleted), or (a build of before the marker) exactly :data:`FILES`, with a
-    ``report.json`` that parses, and an ``assets`` folder of files its ``robot.xml`` uses.
-    """
-    if folder.is_symlink():
-        return "it is a symbolic link"
-    if not folder.is_dir():
-        return "it is not a folder"
-    files, folders, odd = _tree(folder)
-    if odd:
-        return f"it holds {odd[0]}, which is not a regular file"
-    if not files and not folders:
-        return None
-    if MARKER in files:
-        try:
-            listed = _listed(folder)
-        except ValueError as e:
-            return f"its {MARKER} is not a modrobot build marker ({e})"
-        unknown = [f for f in files if f != MARKER and f not in listed]
-        if unknown:
-            return f"it holds {unknown[0]}, which its {MARKER} does not list"
-        parents = {p.as_posix() for f in listed for p in Path(f).parents} - {"."}
-        extra = [d for d in folders if d not in parents]
-        if extra:
-            return f"it holds the folder {extra[0]}, which its {MARKER} does not list"
-        return None
+def _legacy_build(folder: Path, files: list[str], folders: list[str]) -> str | None:
+    """Why an unmarked ``folder`` is not a build of before the marker: exactly
+    :data:`FILES`, with a ``report.json`` that parses, and an ``assets`` folder of files
+    its ``robot.xml`` uses."""
     unknown = [
         f
         for f in files
@@ -358,41 +231,28 @@ def not_a_build(folder: Path) -> str | None:
     return None
 
 
+BUILD = FolderKind(MARKER, "modrobot-build", "build", legacy=_legacy_build)
+"""Build folders: :data:`MARKER` lists the files written (see :mod:`modrobot._marked`)."""
+
+
+def not_a_build(folder: Path) -> str | None:
+    """Why ``folder`` is not provably a modrobot build folder, or ``None`` when it is one
+    (or is empty): a build may be replaced, anything else may hold a user's files.
+
+    A build folder holds :data:`MARKER` and nothing but the files it lists (some may have
+    been deleted), or (a build of before the marker) exactly :data:`FILES`, with a
+    ``report.json`` that parses, and an ``assets`` folder of files its ``robot.xml`` uses.
+    """
+    return BUILD.why_not(folder)
+
+
 def recover_build(out_dir: Path) -> tuple[list[Path], list[Path]]:
-    """Clean up after interrupted builds of ``out_dir``: a dead process's ``.NAME.old-*``
-    is put back in place when ``out_dir`` is missing, other leftovers of dead processes
-    are removed; a leftover whose owner may be alive, or that holds anything a build
-    did not write, is left alone. Call it holding :func:`folder_lock` of ``out_dir``.
+    """Clean up after interrupted builds of ``out_dir`` (:meth:`FolderKind.recover`).
 
     Returns:
         The folders restored (as ``out_dir``) and the leftovers removed.
     """
-    restored: list[Path] = []
-    removed: list[Path] = []
-    for left in leftovers(out_dir):
-        if left.owner_alive():
-            continue
-        if not _just_made(left) and not_a_build(left.path) is not None:
-            continue
-        try:
-            if left.kind == "old" and not (out_dir.exists() or out_dir.is_symlink()):
-                os.replace(left.path, out_dir)
-                restored.append(left.path)
-            else:
-                remove_folder(left.path, last=MARKER)
-                removed.append(left.path)
-        except OSError:  # not ours to remove after all (permissions): left alone
-            continue
-    return restored, removed
-
-
-def _just_made(left: Leftover) -> bool:
-    """A new build's folder killed between creating its marker and writing it."""
-    try:
-        names = [p.name for p in left.path.iterdir()] if not left.path.is_symlink() else []
-        return left.kind == "tmp" and names == [MARKER] and (left.path / MARKER).stat().st_size == 0
-    except OSError:
-        return False
+    return BUILD.recover(out_dir)
 
 
 def recover_builds(parent: Path) -> tuple[list[Path], list[Path]]:
@@ -401,11 +261,4 @@ def recover_builds(parent: Path) -> tuple[list[Path], list[Path]]:
     Returns:
         The build folders restored and the leftovers removed.
     """
-    restored: list[Path] = []
-    removed: list[Path] = []
-    for target in leftover_targets(parent):
-        with folder_lock(target):
-            back, gone = recover_build(target)
-        restored += [target] if back else []
-        removed += gone
-    return restored, removed
+    return BUILD.recover_all(parent)

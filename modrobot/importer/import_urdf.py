@@ -21,9 +21,6 @@ to or raised to a physical minimum (:mod:`.link_module`); revolute joints withou
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +30,7 @@ import numpy as np
 import yaml
 
 from .._checks import is_identifier
-from .._files import replace_folder
+from .._marked import FolderKind
 from ..errors import ModrobotError
 from .chain import (
     BARE,
@@ -53,6 +50,12 @@ if TYPE_CHECKING:
 
 FK_TOLERANCE = 1e-9
 """Largest accepted distance between an original link and its imported frame [m]."""
+
+MARKER = ".modrobot-import.json"
+"""The file that marks a folder as a modrobot import: format, version, the files written."""
+
+IMPORT = FolderKind(MARKER, "modrobot-import", "import")
+"""Import folders (see :mod:`modrobot._marked`); none is replaced without its marker."""
 
 SERVO_BANDWIDTH = 20.0
 """Natural frequency of the generated position servos at home [rad/s]."""
@@ -98,7 +101,8 @@ def import_urdf(
     Args:
         urdf: The URDF file.
         out_dir: Output folder (default ``imported/<name>``); replaced as a whole, only if
-            empty or an earlier import.
+            empty or an earlier import (holding nothing but what its :data:`MARKER`
+            lists); leftovers of interrupted imports beside it are cleaned first.
         base: First link of the chain (default: the root link).
         tip: Last link (default: follow the movable joints down from ``base``; an error
             lists the choices where they branch).
@@ -125,22 +129,15 @@ def import_urdf(
     chain = [check_joint(robot, joint, notes) for joint in chain]
     parts, dropped = plan_parts(robot, base_link, chain, rname)
     out = Path(out_dir) if out_dir is not None else Path("imported") / rname
-    if out.exists() and not _replaceable(out):
-        raise UrdfImportError(
-            str(path),
-            f"output folder {out} exists and is not an import (no import.json); choose another",
-        )
-    parent = out.resolve().parent
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
-    try:
+
+    def refuse(problem: str) -> UrdfImportError:
+        return UrdfImportError(str(path), problem)
+
+    # out is replaced only when empty or an earlier import (its marker lists every file);
+    # leftovers of interrupted imports are cleaned first (as for builds: modrobot._marked)
+    with IMPORT.replacing(out, refuse) as tmp:
         report = _write(robot, parts, dropped, rname, tmp, package_dirs, samples, seed, notes)
         (tmp / "import.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
-        os.chmod(tmp, 0o755)
-        replace_folder(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return ImportResult(out, out / f"{rname}.yaml", out / "modules", report)
 
 
@@ -360,10 +357,3 @@ def _verify(
             f"(rotation {worst_r:.3g}); this is a bug in the importer, please report it",
         )
     return worst_p, worst_r
-
-
-# --------------------------------------------------------------------------- folders
-def _replaceable(folder: Path) -> bool:
-    if not folder.is_dir():
-        return False
-    return not any(folder.iterdir()) or (folder / "import.json").is_file()
