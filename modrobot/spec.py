@@ -209,21 +209,40 @@ class Spec:
             folder=base_dir.absolute(),
         )
 
-    def to_data(self) -> dict[str, Any]:
-        """This spec as YAML-ready data."""
+    def to_data(self, folder: str | Path | None = None) -> dict[str, Any]:
+        """This spec as YAML-ready data.
+
+        Args:
+            folder: The folder the spec file is written to: a catalog inside it is named
+                relative to it (as a spec may, see :meth:`check_catalogs`); others, and all
+                without ``folder``, by their absolute path.
+        """
         out: dict[str, Any] = {"name": self.name}
         if self.description:
             out["description"] = self.description
         if self.catalogs:
-            out["catalogs"] = [str(c) for c in self.catalogs]
+            out["catalogs"] = [catalog_entry(c, folder) for c in self.catalogs]
         out["modules"] = [item.to_data() for item in self.modules]
         return out
 
-    def to_yaml(self) -> str:
-        """This spec as YAML text."""
+    def to_yaml(self, folder: str | Path | None = None) -> str:
+        """This spec as YAML text (``folder``: see :meth:`to_data`)."""
         import yaml
 
-        return str(yaml.safe_dump(self.to_data(), sort_keys=False, default_flow_style=None))
+        data = self.to_data(folder)
+        return str(yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+
+
+def catalog_entry(catalog: Path, folder: str | Path | None) -> str:
+    """How a spec written into ``folder`` names ``catalog``: relative to ``folder`` when it
+    lies inside it (``.`` for the folder itself), else its absolute path."""
+    if folder is None:
+        return str(catalog)
+    base = Path(folder).resolve()
+    real = Path(catalog).resolve()
+    if real == base or base in real.parents:
+        return real.relative_to(base).as_posix()
+    return str(catalog)
 
 
 def parse_item(item: Any, where: Where) -> ModuleItem:

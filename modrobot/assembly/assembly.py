@@ -153,9 +153,30 @@ class Assembly:
             catalogs=tuple(r for r in self.catalog.roots if r != builtin),  # user modules
         )
 
-    def to_yaml(self) -> str:
-        """The spec of this assembly as YAML."""
-        return self.spec.to_yaml()
+    def to_yaml(self, folder: str | Path | None = None) -> str:
+        """The spec of this assembly as YAML.
+
+        Args:
+            folder: The folder the spec will be written to: catalogs inside it are named
+                relative to it (a spec's catalogs may not leave its folder tree unless
+                given with ``--catalog``); without it, by their absolute paths.
+        """
+        return self.spec.to_yaml(folder)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the spec of this assembly to ``path`` (atomically), naming the catalogs
+        inside its folder relative to it, so the spec reads back from where it lies (and
+        with its folder when that is moved). A catalog outside the folder is named by its
+        absolute path and must then be given on the command line (``--catalog``).
+
+        Returns:
+            ``path``.
+        """
+        from .._files import write_atomic
+
+        path = Path(path)
+        write_atomic(path, self.to_yaml(path.absolute().parent))
+        return path
 
     @property
     def ids(self) -> tuple[str, ...]:

@@ -111,14 +111,17 @@ def test_robot_xml_of_an_imported_arm_agrees_with_pinocchio(
 def test_an_imported_arm_reconfigures(ur5: ImportResult, tmp_path: Path) -> None:
     """Dropping a joint, appending a gripper on the last link and swapping a link for a
     generic tube all give valid robots; frames before the swapped link keep their poses;
-    a reconfigured robot saved as YAML (with its module folder) reads back the same."""
+    a reconfigured robot saved as YAML beside its module folder reads back the same (its
+    catalog named relative to the spec, which a spec may: inside its folder tree)."""
     asm = ur5.assembly()
     fewer = asm.remove("wrist_2")
     assert fewer.dof == 5 and "wrist_2_joint" not in fewer.joint_names
     fewer.compile()
-    saved = tmp_path / "ur5_5dof.yaml"
-    saved.write_text(fewer.to_yaml())
-    assert Assembly.from_yaml(saved) == fewer
+    shutil.copytree(ur5.out_dir, tmp_path / "ur5")  # a folder of the user's
+    mine = Assembly.from_yaml(tmp_path / "ur5" / ur5.spec_path.name).remove("wrist_2")
+    saved = mine.save(tmp_path / "ur5" / "ur5_5dof.yaml")
+    assert Assembly.from_yaml(saved) == mine
+    assert mine.spec.modules == fewer.spec.modules
     gripped = asm.insert(len(asm.instances), "gripper")
     assert gripped.instance("grip").parent == "tool0"
     assert "grip_tcp" in gripped.ee_frames and gripped.dof == 8
@@ -130,6 +133,32 @@ def test_an_imported_arm_reconfigures(ur5: ImportResult, tmp_path: Path) -> None
         )
     assert np.linalg.norm(swapped.kinematics().position(q) - asm.kinematics().position(q)) > 1e-3
     assert cross_check(swapped, swapped.compile().mj_model, samples=5) < 1e-9
+
+
+def test_a_saved_spec_names_its_catalogs_relative_to_its_folder(
+    ur5: ImportResult, tmp_path: Path
+) -> None:
+    """Specs modrobot writes name a catalog inside the spec's folder relatively (so the
+    folder can be moved and still builds, and passes the rule that a spec's catalogs stay
+    in its folder tree); a catalog elsewhere is written as it is (and must then be given
+    with --catalog, the rule is not loosened)."""
+    import yaml
+
+    folder = tmp_path / "moved"
+    shutil.copytree(ur5.out_dir, folder)
+    asm = Assembly.from_yaml(folder / ur5.spec_path.name).remove("wrist_2")
+    text = asm.to_yaml(folder)
+    assert yaml.safe_load(text)["catalogs"] == ["modules"]
+    saved = asm.save(folder / "ur5_5dof.yaml")
+    assert yaml.safe_load(saved.read_text())["catalogs"] == ["modules"]
+    shutil.move(folder, tmp_path / "again")
+    back = Assembly.from_yaml(tmp_path / "again" / "ur5_5dof.yaml")
+    assert back.dof == 5 and back.spec.modules == asm.spec.modules
+    elsewhere = asm.save(tmp_path / "elsewhere" / "ur5_5dof.yaml")
+    assert yaml.safe_load(elsewhere.read_text())["catalogs"] == [str(folder / "modules")]
+    assert (
+        main(["build", str(tmp_path / "again" / "ur5_5dof.yaml"), "-o", str(tmp_path / "b")]) == 0
+    )
 
 
 MIXED = """<?xml version="1.0"?>
@@ -268,7 +297,7 @@ def test_package_uris_resolve_through_package_dirs(tmp_path: Path) -> None:
 def test_an_import_does_not_clobber_another_folder(ur5_urdf: Path, tmp_path: Path) -> None:
     """A non-empty folder that holds no earlier import is refused and left as it was."""
     (tmp_path / "notes.txt").write_text("keep")
-    with pytest.raises(UrdfImportError, match="is not an import"):
+    with pytest.raises(UrdfImportError, match=r"not a modrobot import folder: it holds notes\.txt"):
         import_urdf(ur5_urdf, tmp_path, tip="tool0")
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
