@@ -37,7 +37,9 @@ def test_pretrained_policy_reaches_every_paper_task(
         ]
     )
     assert code == 0
-    data = json.loads(capsys.readouterr().out)
+    out = capsys.readouterr()
+    assert "warning" not in out.err  # the run's fingerprint and task files match the tasks
+    data = json.loads(out.out)
     assert data["algorithm"] == "mlsh"
     for task in data["tasks"]:
         assert task["distance_mm_max"] <= 1.0, task
