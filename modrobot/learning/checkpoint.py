@@ -11,8 +11,8 @@ from typing import Any
 
 import torch
 
-from .. import __version__
 from .._files import read_bounded, write_atomic
+from .._version import __version__
 from ..errors import InputFileError, LearningError
 from .train_config import RESUMABLE_CHANGES
 
