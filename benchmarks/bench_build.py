@@ -31,7 +31,7 @@ from _report import best_of, machine, write_section
 
 from modrobot import Assembly, Spec
 from modrobot.assembly import assembly as assembly_module
-from modrobot.assembly.expansion import Expander
+from modrobot.assembly.xacro.expansion import Expander
 
 ROOT = Path(__file__).resolve().parent.parent
 DOFS = (3, 4, 8, 16, 24)
@@ -82,9 +82,9 @@ def disk_cached(text: str) -> float:
 
 def stages(text: str) -> dict[str, float]:
     """Time of each stage of one cold build (libraries loaded), median of 9 [s]."""
-    from modrobot.assembly.kinematics import build_model
-    from modrobot.assembly.mjcf import SimOptions, compile_spec, robot_spec
+    from modrobot.assembly.outputs.mjcf import SimOptions, compile_spec, robot_spec
     from modrobot.assembly.urdf import compose
+    from modrobot.kinematics.model import build_model
 
     expander = Expander(use_cache=False)
     asm = Assembly.from_spec(Spec.from_text(text, "bench.yaml"))

@@ -218,8 +218,8 @@ def ik_rows(n: int, arms: int, per_arm: int) -> tuple[list, list, dict]:
 
 
 def workspace_rows() -> list:
-    from modrobot.assembly.report import make_report
-    from modrobot.assembly.workspace import sample_workspace, workspace_summary
+    from modrobot.assembly.outputs.report import make_report
+    from modrobot.kinematics.workspace import sample_workspace, workspace_summary
 
     rows = []
     for path in examples():
@@ -254,7 +254,7 @@ def workspace_rows() -> list:
 
 
 def import_rows() -> list:
-    from modrobot.importer import import_urdf
+    from modrobot.importers import import_urdf
 
     dist = importlib.metadata.distribution("example-robot-data")
 
@@ -282,7 +282,8 @@ def import_rows() -> list:
 
 def render_row() -> tuple[float, float, float] | None:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from modrobot.assembly.render import RenderError, RobotRenderer
+    from modrobot.errors import RenderError
+    from modrobot.kinematics.render import RobotRenderer
 
     asm = Assembly.from_yaml(ROOT / "examples" / "arm_6dof.yaml")
     try:

@@ -39,11 +39,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine
 
 from modrobot.learning import TaskSet
-from modrobot.learning.evaluate import LAST_POINTS
-from modrobot.learning.plots import plot_seed_curves
-from modrobot.learning.report import evaluate_run
-from modrobot.learning.train_config import TrainConfig
-from modrobot.learning.trainer import Trainer
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.results.evaluate import LAST_POINTS
+from modrobot.learning.results.plots import plot_seed_curves
+from modrobot.learning.results.report import evaluate_run
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "examples" / "mlsh_scara.yaml"
@@ -169,10 +169,10 @@ SENSITIVITY = {
 
 def sensitivity(run: Path, episodes: int = 5) -> dict[str, dict[str, float]]:
     """Mean final distance per task [mm] under each perturbation factor alone."""
-    from modrobot.learning.evaluate import evaluate
-    from modrobot.learning.perturb import Perturbation
-    from modrobot.learning.report import load_run
-    from modrobot.learning.taskset import TaskSet
+    from modrobot.learning.envs.perturb import Perturbation
+    from modrobot.learning.envs.taskset import TaskSet
+    from modrobot.learning.results.evaluate import evaluate
+    from modrobot.learning.results.report import load_run
 
     cfg, policy, _ = load_run(run)
     out = {}

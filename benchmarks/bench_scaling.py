@@ -37,12 +37,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import best_of, machine, write_section
 
-from modrobot.learning.collectors import LocalCollector, make_taskset_factory
-from modrobot.learning.policy import Hierarchy
-from modrobot.learning.ray_backend import RayCollector
-from modrobot.learning.rollout import NumpyActor, NumpyMaster, TaskVector
-from modrobot.learning.train_config import TrainConfig
-from modrobot.learning.trainer import Trainer
+from modrobot.learning.mlsh.policy import Hierarchy
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.rollout.collectors import LocalCollector, make_taskset_factory
+from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster, TaskVector
+from modrobot.learning.rollout.ray_backend import RayCollector
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "examples" / "mlsh_scara.yaml"

@@ -16,43 +16,46 @@ from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
 from .assembly.assembly import Assembly, Compiled
-from .assembly.build import BuildResult
-from .assembly.kinematics import Kinematics
-from .assembly.mjcf import SimOptions
+from .assembly.outputs.build import BuildResult
+from .assembly.outputs.mjcf import SimOptions
 from .errors import (
     AssemblyError,
     BuildError,
     CatalogError,
     ConfigurationError,
     ConnectorError,
+    FileTooLargeError,
     FrameNotFound,
+    InputFileError,
+    LearningError,
+    MissingExtraError,
     ModrobotError,
     ParameterError,
+    RenderError,
     SpecError,
     UnknownModuleError,
+    UrdfImportError,
+    UsageError,
     XacroError,
 )
+from .kinematics.model import Kinematics
 from .modules.catalog import Catalog
 from .modules.module_info import ModuleInfo
 from .spec import ModuleItem, Spec
 
 if TYPE_CHECKING:
-    from .assembly.ik import IKResult
-    from .assembly.render import RenderError
-    from .assembly.workspace import TargetCheck, Workspace, check_targets, sample_workspace
-    from .importer.import_urdf import ImportResult, import_urdf
-    from .importer.urdf_model import UrdfImportError
+    from .importers.urdf.importer import ImportResult, import_urdf
+    from .kinematics.ik import IKResult
+    from .kinematics.workspace import TargetCheck, Workspace, check_targets, sample_workspace
 
 _LAZY = {
-    "IKResult": ".assembly.ik",
-    "ImportResult": ".importer",
-    "RenderError": ".assembly.render",
-    "TargetCheck": ".assembly.workspace",
-    "UrdfImportError": ".importer",
-    "Workspace": ".assembly.workspace",
-    "check_targets": ".assembly.workspace",
-    "import_urdf": ".importer",
-    "sample_workspace": ".assembly.workspace",
+    "IKResult": ".kinematics.ik",
+    "ImportResult": ".importers",
+    "TargetCheck": ".kinematics.workspace",
+    "Workspace": ".kinematics.workspace",
+    "check_targets": ".kinematics.workspace",
+    "import_urdf": ".importers",
+    "sample_workspace": ".kinematics.workspace",
 }
 """Names imported on first use, so that ``modrobot build`` does not load them."""
 
@@ -78,10 +81,14 @@ __all__ = [
     "Compiled",
     "ConfigurationError",
     "ConnectorError",
+    "FileTooLargeError",
     "FrameNotFound",
     "IKResult",
     "ImportResult",
+    "InputFileError",
     "Kinematics",
+    "LearningError",
+    "MissingExtraError",
     "ModrobotError",
     "ModuleInfo",
     "ModuleItem",
@@ -93,6 +100,7 @@ __all__ = [
     "TargetCheck",
     "UnknownModuleError",
     "UrdfImportError",
+    "UsageError",
     "Workspace",
     "XacroError",
     "__version__",

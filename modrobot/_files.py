@@ -108,7 +108,7 @@ def read_bounded(path: str | Path, limit: int, what: str = "file") -> bytes:
 # ``.NAME.old-PID-XXXX`` (the previous content, between the two renames and while it is
 # removed). A process killed on the way leaves one of them; its owner is known to be dead
 # when ``os.kill(PID, 0)`` fails, and the next writer of NAME recovers it (see
-# modrobot.assembly.build). Writers of NAME take an flock on ``.NAME.lock`` first.
+# modrobot.assembly.outputs.build). Writers of NAME take an flock on ``.NAME.lock`` first.
 
 _LEFTOVER = re.compile(r"\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>[0-9]+)-(?P<tag>[a-z0-9_]+)")
 _in_progress: set[str] = set()

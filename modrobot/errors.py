@@ -173,3 +173,27 @@ class MissingExtraError(ModrobotError, ImportError):
             f"pip install 'modrobot[{extra}]'",
         )
         self.name = module
+
+
+class UsageError(ModrobotError):
+    """A command-line argument is wrong."""
+
+
+class RenderError(ModrobotError):
+    """Rendering is impossible here: no OpenGL, or no display for the viewer."""
+
+    def __init__(self, problem: str, backend: str | None = None) -> None:
+        self.problem = problem
+        self.backend = backend
+        super().__init__(problem)
+
+
+class UrdfImportError(ModrobotError):
+    """A URDF cannot be imported: malformed, or a feature modrobot does not support."""
+
+    def __init__(self, path: str, problem: str, line: int | None = None) -> None:
+        self.path = path
+        self.problem = problem
+        self.line = line
+        place = path if line is None else f"{path}:{line}"
+        super().__init__(f"{place}: {problem}")

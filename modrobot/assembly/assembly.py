@@ -18,18 +18,18 @@ import numpy as np
 from ..errors import AssemblyError, SpecError, Where
 from ..modules.catalog import Catalog, builtin_catalog_path
 from ..spec import ModuleItem, Spec, check_name, items_from, parse_item
-from .expansion import Expander, cache_enabled
 from .instance import Instance
 from .resolve import resolve
 from .urdf import JointRecord, UrdfModel, compose
+from .xacro.expansion import Expander, cache_enabled
 
 if TYPE_CHECKING:
     import mujoco
     import pinocchio as pin
 
-    from .build import BuildResult
-    from .kinematics import Kinematics
-    from .mjcf import SimOptions
+    from ..kinematics.model import Kinematics
+    from .outputs.build import BuildResult
+    from .outputs.mjcf import SimOptions
 
 _EXPANDER = Expander()
 _COMPILED: OrderedDict[str, Compiled] = OrderedDict()
@@ -272,8 +272,8 @@ class Assembly:
         shared: copy a model before changing it (``copy.copy(mj_model)``,
         ``pinocchio.Model(pin_model)``), or use :meth:`mj_model`.
         """
-        from .kinematics import build_model
-        from .mjcf import SimOptions, compile_spec, robot_spec
+        from ..kinematics.model import build_model
+        from .outputs.mjcf import SimOptions, compile_spec, robot_spec
 
         options = options or SimOptions()
         folders = "|".join(str(i.module.path) for i in self.instances)  # meshes live there
@@ -299,14 +299,14 @@ class Assembly:
 
     def to_mjcf(self, options: SimOptions | None = None) -> str:
         """``robot.xml``: the robot as MJCF, numbers at full precision."""
-        from .mjcf import to_xml
+        from .outputs.mjcf import to_xml
 
         compiled = self.compile(options)
         return to_xml(compiled.mj_spec.copy(), compiled.mj_model)
 
     @cached_property
     def _kinematics(self) -> Kinematics:
-        from .kinematics import Kinematics
+        from ..kinematics.model import Kinematics
 
         return Kinematics(self.urdf, self.compile().pin_model)
 
@@ -323,7 +323,7 @@ class Assembly:
                 earlier build.
             validate: Also check the URDF with yourdfpy (slower: imports trimesh).
         """
-        from .build import write_build
+        from .outputs.build import write_build
 
         return write_build(
             self, Path(out_dir) if out_dir else Path("build") / self.name, validate=validate
@@ -331,7 +331,7 @@ class Assembly:
 
     def report(self) -> dict[str, Any]:
         """The content of ``report.json`` (see ``docs/spec-format.md``)."""
-        from .report import make_report
+        from .outputs.report import make_report
 
         return make_report(self)
 

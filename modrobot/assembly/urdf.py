@@ -17,9 +17,9 @@ from lxml import etree as ET
 from ..errors import AssemblyError
 from ..modules.module_info import ActuatorGains, JointLimits
 from ..modules.parameters import format_float
-from .expansion import Expander
 from .fragment import Fragment
 from .instance import Instance
+from .xacro.expansion import Expander
 
 
 @dataclass(frozen=True)

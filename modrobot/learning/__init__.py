@@ -15,15 +15,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from .config import ReachConfig, RewardConfig
-from .family import Family
-from .layout import Field, ObservationLayout
-from .perturb import Perturbation
-from .targets import FixedTarget, ReachableTarget
+from .envs.config import ReachConfig, RewardConfig
+from .envs.family import Family
+from .envs.layout import Field, ObservationLayout
+from .envs.perturb import Perturbation
+from .envs.targets import FixedTarget, ReachableTarget
 
 ENV_ID = "modrobot/Reach-v0"
 
-_NEED_GYMNASIUM = {"ReachTask": ".reach", "TaskSet": ".taskset"}
+_NEED_GYMNASIUM = {"ReachTask": ".envs.reach", "TaskSet": ".envs.taskset"}
 """Names imported on first use: they need gymnasium."""
 
 try:
@@ -33,7 +33,9 @@ except ImportError:  # without the learning extra: the environment is not regist
 else:
     if ENV_ID not in gym.registry:
         gym.register(
-            id=ENV_ID, entry_point="modrobot.learning.reach:ReachTask", disable_env_checker=False
+            id=ENV_ID,
+            entry_point="modrobot.learning.envs.reach:ReachTask",
+            disable_env_checker=False,
         )
 
 

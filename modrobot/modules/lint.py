@@ -76,7 +76,7 @@ def lint_module(name: str, catalog: Catalog | None = None) -> list[dict[str, str
         ModrobotError: The first check that fails (CatalogError, XacroError, BuildError).
     """
     from ..assembly.assembly import Assembly
-    from ..assembly.validate import validate_assembly
+    from ..assembly.outputs.validate import validate_assembly
 
     catalog = catalog or Catalog.default()
     chain = minimal_chain(name, catalog)

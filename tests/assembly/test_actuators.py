@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from modrobot import Assembly
-from modrobot.learning.sim import scene_model
+from modrobot.learning.envs.sim import scene_model
 from tests.conftest import ROBOT_EXAMPLES
 
 POSES = {"arm_6dof": [0.3, 0.6, -0.9, 0.2, 0.5, 0.1]}

@@ -9,7 +9,7 @@ import mujoco
 import pytest
 
 from modrobot import Assembly, BuildError, ModrobotError
-from modrobot.assembly.build import FILES, MARKER
+from modrobot.assembly.outputs.build import FILES, MARKER
 
 REPORT_KEYS = {
     "name",

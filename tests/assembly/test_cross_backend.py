@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from modrobot import Assembly
-from modrobot.assembly.validate import cross_check
+from modrobot.assembly.outputs.validate import cross_check
 from tests.conftest import ROBOT_EXAMPLES
 
 

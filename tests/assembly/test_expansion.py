@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from modrobot import Assembly, Catalog
-from modrobot.assembly.expansion import Expander, cache_dir, clear_cache
+from modrobot.assembly.xacro.expansion import Expander, cache_dir, clear_cache
 from modrobot.errors import ParameterError, SpecError, XacroError
 from modrobot.modules.catalog import builtin_catalog_path
 from modrobot.modules.parameters import Parameter
@@ -138,7 +138,7 @@ SPOILED_ENTRIES: list[tuple[str, str]] = [
 def test_a_spoiled_cache_entry_is_a_miss(catalog: Catalog, case: str, spoil: str) -> None:
     """A cache entry is read bounded (at most MAX_CACHE_BYTES + 1 bytes, regular files
     only): a corrupt or oversized one is expanded again, not an error nor an endless read."""
-    from modrobot.assembly.expansion import MAX_CACHE_BYTES
+    from modrobot.assembly.xacro.expansion import MAX_CACHE_BYTES
 
     joint = catalog.get("scara_joint")
     args = {"yaw": f"0.{abs(hash(spoil)) % 10**6}"}
@@ -257,7 +257,7 @@ def _plain_xacro(module: Any, args: dict[str, str]) -> Any:
     import xacro
     from lxml import etree
 
-    from modrobot.assembly.expansion import XACRO_ARGS, XACRO_NS
+    from modrobot.assembly.xacro.expansion import XACRO_ARGS, XACRO_NS
 
     doc = xml.dom.minidom.Document()
     robot = doc.createElement("robot")
@@ -416,7 +416,7 @@ def test_xacro_files_read_by_lxml_give_minidoms_document(source: str, tmp_path: 
     parser, which then fails as it would have."""
     import xml.dom.minidom
 
-    from modrobot.assembly.xacro_shortcuts import _parse
+    from modrobot.assembly.xacro.shortcuts import _parse
 
     if source in EXOTIC_XML:
         path = tmp_path / f"{source}.xacro"

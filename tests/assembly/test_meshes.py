@@ -139,7 +139,7 @@ def test_assets_are_relocated_in_an_mjcf_nested_deeper_than_256(meshy: Assembly)
     depth is made here by wrapping the robot in 300 static bodies.)"""
     from lxml import etree
 
-    from modrobot.assembly.build import relocate_assets, render_outputs
+    from modrobot.assembly.outputs.build import relocate_assets, render_outputs
 
     outputs = render_outputs(meshy)
     root = etree.fromstring(outputs["robot.xml"].encode())

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from modrobot import Assembly, AssemblyError, ConnectorError, SpecError
-from modrobot.assembly.validate import cross_check
+from modrobot.assembly.outputs.validate import cross_check
 
 DUAL_ARM = """name: dual_arm
 modules:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from lxml import etree
 
 from modrobot import Assembly
-from modrobot.assembly.build import validate_urdf
+from modrobot.assembly.outputs.build import validate_urdf
 
 
 def _root(asm: Assembly):

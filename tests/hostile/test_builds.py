@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from modrobot import Assembly, BuildError
-from modrobot.assembly.build import FILES, MARKER
+from modrobot.assembly.outputs.build import FILES, MARKER
 from tests.conftest import EXAMPLES, ROOT
 
 SCARA4 = str(EXAMPLES / "scara_4dof.yaml")
@@ -257,8 +257,14 @@ KILL_AT: list[str] = [".out.tmp-", ".out.old-"]
 
 def _kill_when(proc: subprocess.Popen, seen: Callable[[], bool]) -> bool:
     """Step ``proc`` (SIGSTOP, look, SIGCONT) and kill -9 it while it is stopped in a state
-    where ``seen()``: no race between looking and killing. False if it finished first."""
+    where ``seen()``: no race between looking and killing. False if it finished first
+    (or ran for more than a minute: stepping slows it down)."""
+    deadline = time.monotonic() + 60
     while True:
+        if time.monotonic() > deadline:
+            proc.kill()
+            proc.wait()
+            return False
         os.kill(proc.pid, signal.SIGSTOP)
         _, status = os.waitpid(proc.pid, os.WUNTRACED)
         if not os.WIFSTOPPED(status):
@@ -270,6 +276,7 @@ def _kill_when(proc: subprocess.Popen, seen: Callable[[], bool]) -> bool:
             proc.returncode = os.waitstatus_to_exitcode(status)
             return proc.returncode == -signal.SIGKILL
         os.kill(proc.pid, signal.SIGCONT)
+        time.sleep(0.0002)  # let it run a little between looks (the window is a few ms)
 
 
 @pytest.mark.parametrize("marker", KILL_AT)
@@ -436,9 +443,13 @@ def test_an_endless_input_exits_2_quickly_with_one_line(
 ALLOWED: dict[tuple[str, str, str], str] = {
     ("modrobot/_files.py", "read_bounded", "open"): "the bounded read itself: read(limit + 1)",
     ("modrobot/_files.py", "folder_lock", "os.open"): "the lock file: locked, never read",
-    ("modrobot/learning/train_config.py", "with_overrides", "yaml.safe_load"): "a command word",
-    ("modrobot/learning/checkpoint.py", "load_checkpoint", "torch.load"): "bytes read bounded",
-    ("modrobot/assembly/xacro_sandbox.py", "load_yaml", "yaml.load"): "bytes read bounded "
+    (
+        "modrobot/learning/mlsh/train_config.py",
+        "with_overrides",
+        "yaml.safe_load",
+    ): "a command word",
+    ("modrobot/learning/mlsh/checkpoint.py", "load_checkpoint", "torch.load"): "bytes read bounded",
+    ("modrobot/assembly/xacro/sandbox.py", "load_yaml", "yaml.load"): "bytes read bounded "
     "(read_file: MAX_FILE_BYTES), parsed with the safe unit loader",
 }
 """Calls known to be bounded; every entry says why."""

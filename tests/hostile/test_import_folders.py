@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from modrobot.cli import main
-from modrobot.importer.import_urdf import MARKER
+from modrobot.importers.urdf.importer import MARKER
 from tests.hostile.test_imports import DEFAULTS, TEMPLATE
 
 # (case, base: "import" = an earlier import, "none" = nothing, files to add (path -> text)
@@ -178,7 +178,7 @@ def test_an_import_leaves_no_temporary_folder_without_a_pid(
     import importlib
     import os
 
-    module = importlib.import_module("modrobot.importer.import_urdf")
+    module = importlib.import_module("modrobot.importers.urdf.importer")
 
     seen: list[str] = []
     real = module._write

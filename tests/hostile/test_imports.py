@@ -266,7 +266,7 @@ def test_a_too_large_mesh_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """A mesh above the mesh limit is refused, naming it, before it is parsed."""
-    from modrobot.importer import meshes
+    from modrobot.importers import meshes
 
     monkeypatch.setattr(meshes, "MESH_LIMIT", 100)
     case = Case("mesh", {"upper_geometry": '<visual><geometry><mesh filename="flat.stl"/>'

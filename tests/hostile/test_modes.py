@@ -39,13 +39,13 @@ def umask_022() -> Iterator[None]:
 
 @pytest.mark.parametrize(("name", "argv"), COMMANDS, ids=[c[0] for c in COMMANDS])
 def test_written_files_follow_the_umask(
-    name: str, argv: list[str], tmp_path: Path, umask_022: None
+    name: str, argv: list[str], tmp_path: Path, umask_022: None, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Each file the command wrote is 0644 and each folder 0755 under umask 022."""
     out = tmp_path / "out"
     if name == "render":
         out.mkdir()
-        os.environ.setdefault("MUJOCO_GL", "egl")
+        monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
     code = main([a.replace("OUT", str(out)) for a in argv])
     assert code == 0
     written = list(out.rglob("*"))

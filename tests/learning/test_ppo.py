@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from modrobot.learning.networks import LOG_2PI, ObsNormalizer, SubPolicies
-from modrobot.learning.ppo import clipped_surrogate, gae
-from modrobot.learning.rollout import NumpyActor
+from modrobot.learning.mlsh.networks import LOG_2PI, ObsNormalizer, SubPolicies
+from modrobot.learning.mlsh.ppo import clipped_surrogate, gae
+from modrobot.learning.rollout.numpy_actor import NumpyActor
 
 
 def test_gae_matches_a_hand_computation() -> None:
@@ -97,7 +97,7 @@ def test_numpy_actor_matches_torch(sharing: str) -> None:
     subs = SubPolicies(7, 3, k=4, hidden=16, sharing=sharing)
     with torch.no_grad():
         subs.w3.normal_()
-    from modrobot.learning.networks import Critic
+    from modrobot.learning.mlsh.networks import Critic
 
     critic = Critic(7, 16)
     actor = NumpyActor(subs, critic)
@@ -133,7 +133,7 @@ def test_normalizer_ignores_padding() -> None:
 def _joint_policy(k: int = 3, slots: int = 4, seed: int = 4) -> tuple[Any, np.ndarray]:
     """Joint-by-joint sub-policies on a layout of ``slots`` joints with 2 features each
     and 3 end-effector features; random output layers so that actions differ."""
-    from modrobot.learning.networks import JointSubPolicies
+    from modrobot.learning.mlsh.networks import JointSubPolicies
 
     torch.manual_seed(seed)
     joint_index = np.array([[i, slots + i] for i in range(slots)])
@@ -182,7 +182,7 @@ def test_joint_subpolicies_treat_every_joint_slot_alike() -> None:
 def test_joint_subpolicies_see_only_the_direction_of_a_far_error() -> None:
     """Beyond the saturation length, growing the error (and what grows with it) leaves the
     action unchanged: far from the target only its direction counts."""
-    from modrobot.learning.networks import ERROR_SATURATION
+    from modrobot.learning.mlsh.networks import ERROR_SATURATION
 
     subs, _ = _joint_policy()
     x = torch.randn(3, 11)
@@ -205,7 +205,7 @@ def test_joint_subpolicies_see_only_the_direction_of_a_far_error() -> None:
 def test_joint_subpolicies_numpy_actor_matches_torch() -> None:
     """The rollouts' NumPy snapshot computes the joint-by-joint means and log-probabilities
     as torch does."""
-    from modrobot.learning.networks import Critic
+    from modrobot.learning.mlsh.networks import Critic
 
     subs, _ = _joint_policy()
     critic = Critic(11, 16)

@@ -23,14 +23,14 @@ import torch
 
 from modrobot.cli import main
 from modrobot.errors import LearningError
-from modrobot.learning import ray_backend
-from modrobot.learning.checkpoint import load_checkpoint
-from modrobot.learning.collectors import LocalCollector
-from modrobot.learning.policy import Hierarchy
-from modrobot.learning.ray_backend import RayCollector, split_envs
-from modrobot.learning.rollout import NumpyActor, NumpyMaster
-from modrobot.learning.train_config import TrainConfig
-from modrobot.learning.trainer import Trainer
+from modrobot.learning.mlsh.checkpoint import load_checkpoint
+from modrobot.learning.mlsh.policy import Hierarchy
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.rollout import ray_backend
+from modrobot.learning.rollout.collectors import LocalCollector
+from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster
+from modrobot.learning.rollout.ray_backend import RayCollector, split_envs
 from tests.conftest import EXAMPLES, ROOT
 from tests.learning.test_trainer import TINY, tiny_config
 
@@ -197,7 +197,7 @@ class TestTwoWorkers:
                 killed.append(collector.actors[1])
                 os.kill(pid, signal.SIGKILL)
 
-        with caplog.at_level(logging.WARNING, logger="modrobot.learning.ray_backend"):
+        with caplog.at_level(logging.WARNING, logger="modrobot.learning.rollout.ray_backend"):
             Trainer(
                 config(), tmp_path, progress=False, on_iteration=kill, collector=collector
             ).train()

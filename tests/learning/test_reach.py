@@ -11,7 +11,7 @@ import modrobot.learning as ml
 from modrobot import Assembly
 from modrobot.errors import LearningError
 from modrobot.learning import Perturbation, ReachConfig, ReachTask, RewardConfig
-from modrobot.learning.reach import reward_of
+from modrobot.learning.envs.reach import reward_of
 from tests.conftest import EXAMPLES, ROBOT_EXAMPLES
 
 O_4DOF = [0.3325683, 0.0657366, 0.4868]

@@ -12,11 +12,11 @@ import torch
 
 from modrobot.cli import main
 from modrobot.errors import LearningError
-from modrobot.learning.checkpoint import load_checkpoint
-from modrobot.learning.export import export_run
-from modrobot.learning.report import load_run, taskset_of
-from modrobot.learning.train_config import TrainConfig
-from modrobot.learning.trainer import Trainer
+from modrobot.learning.mlsh.checkpoint import load_checkpoint
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.results.export import export_run
+from modrobot.learning.results.report import load_run, taskset_of
 from tests.conftest import EXAMPLES
 
 TINY = [
@@ -140,7 +140,7 @@ def test_final_evaluation_reaches_the_last_csv_row_and_the_bar(
     progress bar's last update (here 3 iterations, evaluated every 2)."""
     import csv
 
-    from modrobot.learning import trainer as trainer_mod
+    from modrobot.learning.mlsh import trainer as trainer_mod
 
     seen: list[int | None] = []
     monkeypatch.setattr(
@@ -168,8 +168,8 @@ def test_progress_bar_fits_80_columns() -> None:
 
     from rich.console import Console
 
-    from modrobot.learning.evaluate import Episode, EvalResult
-    from modrobot.learning.trainer import _Progress
+    from modrobot.learning.mlsh.trainer import _Progress
+    from modrobot.learning.results.evaluate import Episode, EvalResult
 
     names = ["3dof_O", "3dof_H", "4dof_O", "4dof_H", "5dof_O", "5dof_H"]
     ev = EvalResult(
@@ -199,8 +199,8 @@ def test_subpolicies_plot_has_a_key_and_no_overlapping_panels(
 ) -> None:
     """subpolicies.png: a colour key naming each sub-policy, and no panel's tick labels
     inside the next panel."""
-    from modrobot.learning import plots
-    from modrobot.learning.evaluate import Episode, EvalResult
+    from modrobot.learning.results import plots
+    from modrobot.learning.results.evaluate import Episode, EvalResult
 
     rng = np.random.default_rng(0)
     names = ["3dof_O", "3dof_H", "4dof_O", "4dof_H"]

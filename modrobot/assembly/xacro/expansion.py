@@ -1,0 +1,293 @@
+"""Expansion of module macros with xacro, cached by content hash.
+
+Each module's xacro file is parsed once per process (its includes resolved, its macros
+collected). An instance is expanded by evaluating one macro-call element, built through the
+DOM API, whose attributes are the parameter values formatted by
+:meth:`Parameter.to_xacro`; nothing from a spec is ever pasted into xacro text. Three
+shortcuts make this faster than xacro alone, with the same result: the constant parts of
+macro bodies are set aside once, the rest is copied by a lean deep copy, and text without
+``$`` is not lexed.
+
+Expansions are cached by a key hashing the module's files (the xacro file, its includes and
+the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
+``MODROBOT_NO_CACHE=1`` switches both caches off; ``modrobot cache clear`` empties the disk.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import re
+import shutil
+import stat
+import tempfile
+import xml.dom.minidom
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import xacro
+from lxml import etree as ET
+
+from ..._files import read_bounded
+from ...errors import CatalogError, ModrobotError, XacroError
+from ...modules.catalog import builtin_catalog_path, catalog_root
+from ...modules.module_info import ModuleInfo
+from ..fragment import Fragment, make_fragment
+from . import sandbox
+from .shortcuts import Copies, exclusive_xacro, prepare_macros, to_etree
+
+XACRO_NS = "http://www.ros.org/wiki/xacro"
+FORMAT_VERSION = "1"
+"""Bumped whenever the fragment format changes, to invalidate old cache entries."""
+
+SHARED_DIR = builtin_catalog_path() / "_shared"
+XACRO_ARGS = {"modrobot_shared": str(SHARED_DIR)}
+"""xacro arguments every module may use: ``$(arg modrobot_shared)`` is the folder of the
+shared macros (``primitives.xacro``: solid boxes, cylinders, rods and spheres)."""
+
+MAX_CACHE_BYTES = 64 * 10**6
+"""Largest cache entry read (or written) [bytes]: a larger one is a miss, expanded again
+(an expansion holds at most :data:`MAX_ELEMENTS` elements)."""
+
+_INCLUDE = re.compile(rb"""<xacro:include\s[^>]*filename\s*=\s*["']([^"']+)["']""")
+
+
+def cache_enabled() -> bool:
+    """Whether expansion caching is on (``MODROBOT_NO_CACHE`` unset, empty or ``0``)."""
+    return os.environ.get("MODROBOT_NO_CACHE", "") in ("", "0")
+
+
+def cache_dir() -> Path:
+    """Folder of the disk cache: ``$MODROBOT_CACHE_DIR`` or ``$XDG_CACHE_HOME/modrobot``."""
+    explicit = os.environ.get("MODROBOT_CACHE_DIR")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "modrobot" / "xacro"
+
+
+def clear_cache() -> int:
+    """Delete the disk cache; returns the number of entries removed."""
+    folder = cache_dir()
+    if not folder.is_dir():
+        return 0
+    count = sum(1 for _ in folder.rglob("*.urdf"))
+    shutil.rmtree(folder, ignore_errors=True)
+    return count
+
+
+@dataclass
+class _Library:
+    macros: Any
+    symbols: Any
+    constants: list[Any]
+    """lxml copies of the macro bodies' constant parts, by :data:`_CONSTANT` index."""
+    sizes: list[int]
+    """Number of elements of each constant part."""
+
+
+class Expander:
+    """Expands module instances, memoizing libraries and expansions.
+
+    Args:
+        use_cache: Cache expansions in memory and on disk; ``None`` reads
+            ``MODROBOT_NO_CACHE``.
+    """
+
+    def __init__(self, use_cache: bool | None = None) -> None:
+        self.use_cache = cache_enabled() if use_cache is None else use_cache
+        self._libraries: dict[str, _Library] = {}
+        self._digests: dict[str, str] = {}
+        self._fragments: dict[str, Fragment] = {}
+        self.expansions = 0
+        """Number of xacro expansions actually run (cache misses)."""
+
+    def fragment(self, module: ModuleInfo, args: dict[str, str]) -> Fragment:
+        """The expansion of ``module``'s macro called with ``args`` (xacro argument text)."""
+        key = hashlib.sha256(
+            json.dumps([FORMAT_VERSION, self._digest(module), sorted(args.items())]).encode()
+        ).hexdigest()
+        if self.use_cache:
+            hit = self._fragments.get(key)
+            if hit is not None:
+                return hit
+            text = _read_disk(key)
+            if text is not None:
+                try:
+                    frag = make_fragment(ET.fromstring(text.encode()), key, module)
+                except (ET.XMLSyntaxError, ModrobotError):  # a spoiled entry: a miss
+                    frag = None
+                if frag is not None:
+                    self._fragments[key] = frag
+                    return frag
+        root = self._expand(module, self._library(module), args)
+        frag = make_fragment(root, key, module)
+        if self.use_cache:
+            self._fragments[key] = frag
+            _write_disk(key, ET.tostring(root, encoding="unicode"))
+        return frag
+
+    def _digest(self, module: ModuleInfo) -> str:
+        """Hash of the module's metadata, xacro file and every file it includes."""
+        digest = self._digests.get(module.content_hash)
+        if digest is None:
+            h = hashlib.sha256(module.content_hash.encode())
+            for include in _includes(module.xacro_path, set(), sandbox_roots(module)):
+                with contextlib.suppress(ModrobotError):  # the expansion says what is wrong
+                    h.update(read_bounded(include, sandbox.MAX_FILE_BYTES))
+            digest = self._digests[module.content_hash] = h.hexdigest()
+        return digest
+
+    def _library(self, module: ModuleInfo) -> _Library:
+        """The module's xacro file, parsed and evaluated once (its macros collected)."""
+        lib = self._libraries.get(module.content_hash)
+        if lib is not None:
+            return lib
+        path = module.xacro_path
+        constants: list[Any] = []
+        with exclusive_xacro(constants, sandbox_roots(module)):
+            try:
+                xacro.init_stacks(str(path))
+                xacro.substitution_args_context["arg"] = dict(XACRO_ARGS)
+                doc = xacro.parse(None, str(path))
+                macros = xacro.Table()
+                symbols = xacro.Table(sandbox.GLOBAL_SYMBOLS)
+                xacro.eval_all(doc.documentElement, macros, symbols)
+            except Exception as e:  # xacro raises many kinds
+                raise _xacro_error(module, e) from None
+            finally:
+                xacro.substitution_args_context["arg"] = {}
+        prepare_macros(macros.values(), constants)
+        if module.macro not in macros:
+            raise CatalogError(
+                str(path), f"defines no macro named {module.macro!r} (found: {sorted(macros)})"
+            )
+        declared = set(xacro_params(macros[module.macro]))
+        expected = {p.name for p in module.parameters}
+        if declared != expected:
+            raise CatalogError(
+                str(path),
+                f"macro {module.macro!r} takes parameters {sorted(declared)}, but module.yaml "
+                f"declares {sorted(expected)}",
+            )
+        lib = _Library(macros, symbols, constants, Copies.sizes_of(constants))
+        self._libraries[module.content_hash] = lib
+        return lib
+
+    def _expand(self, module: ModuleInfo, library: _Library, args: dict[str, str]) -> Any:
+        self.expansions += 1
+        doc = xml.dom.minidom.Document()
+        root = doc.createElement("robot")
+        root.setAttribute("xmlns:xacro", XACRO_NS)
+        doc.appendChild(root)
+        call = doc.createElement(f"xacro:{module.macro}")
+        for name, value in args.items():
+            call.setAttribute(name, value)
+        root.appendChild(call)
+        with exclusive_xacro(None, sandbox_roots(module)):
+            try:
+                xacro.init_stacks(str(module.xacro_path))
+                xacro.eval_all(root, library.macros, library.symbols)
+            except Exception as e:
+                raise _xacro_error(module, e) from None
+        try:
+            return to_etree(root, None, library.constants, Copies(library.sizes, MAX_ELEMENTS))
+        except sandbox.SandboxError as e:
+            raise _xacro_error(module, e) from None
+
+
+MAX_ELEMENTS = sandbox.MAX_ELEMENTS
+
+
+def sandbox_roots(module: ModuleInfo) -> tuple[Path, ...]:
+    """The folders a module's xacro may read (real paths): its own, the built-in
+    ``_shared`` and its catalog's ``_shared`` (if it has one)."""
+    roots = _ROOTS.get(module.path)
+    if roots is None:
+        found = [module.path, SHARED_DIR]
+        root = catalog_root(module.path)
+        if root is not None and (root / "_shared").is_dir():
+            found.append(root / "_shared")
+        real = [Path(os.path.realpath(r)) for r in found]
+        roots = _ROOTS[module.path] = tuple(dict.fromkeys([*real, *map(Path, found)]))
+    return roots
+
+
+_ROOTS: dict[Path, tuple[Path, ...]] = {}
+
+
+def _xacro_error(module: ModuleInfo, e: BaseException) -> XacroError:
+    """The :class:`XacroError` of an exception raised while expanding ``module``; a
+    refusal of the sandbox (possibly wrapped by xacro) is given as it is."""
+    cause: BaseException | None = e
+    while cause is not None and not isinstance(cause, sandbox.SandboxError):
+        cause = getattr(cause, "exc", None) or cause.__context__
+    if cause is not None:
+        return XacroError(module.name, str(module.xacro_path), f"refused: {cause}")
+    return XacroError(module.name, str(module.xacro_path), _describe(e))
+
+
+def xacro_params(macro: Any) -> list[str]:
+    """Names of a xacro macro's parameters (block parameters excluded)."""
+    return [p for p in macro.params if not p.startswith("*")]
+
+
+def _describe(e: BaseException) -> str:
+    text = " ".join(str(e).split())
+    return text or type(e).__name__
+
+
+def _includes(path: Path, seen: set[Path], roots: tuple[Path, ...]) -> list[Path]:
+    """Files included (transitively) by a xacro file, found without evaluating it (only
+    those below ``roots``: the expansion refuses the others)."""
+    out: list[Path] = []
+    try:
+        data = read_bounded(path, sandbox.MAX_FILE_BYTES)
+    except ModrobotError:
+        return out
+    for match in _INCLUDE.finditer(data):
+        name = match.group(1).decode("utf-8", "replace")
+        for arg, value in XACRO_ARGS.items():
+            name = name.replace(f"$(arg {arg})", value)
+        if "$" in name:
+            continue
+        target = (path.parent / name).resolve()
+        if target in seen or not target.is_file() or not _below(target, roots):
+            continue
+        seen.add(target)
+        out.append(target)
+        out.extend(_includes(target, seen, roots))
+    return out
+
+
+def _below(path: Path, roots: tuple[Path, ...]) -> bool:
+    return any(path == r or r in path.parents for r in roots)
+
+
+def _read_disk(key: str) -> str | None:
+    """The cache entry of ``key``, or ``None`` (a miss) when there is none or it is not a
+    regular file of at most :data:`MAX_CACHE_BYTES` bytes of UTF-8 (read bounded)."""
+    path = cache_dir() / key[:2] / f"{key}.urdf"
+    try:
+        if not stat.S_ISREG(path.stat().st_mode):  # a pipe or device: no blocking open
+            return None
+        return read_bounded(path, MAX_CACHE_BYTES, "cache entry").decode("utf-8")
+    except (OSError, UnicodeDecodeError, ModrobotError):
+        return None
+
+
+def _write_disk(key: str, text: str) -> None:
+    if len(text.encode("utf-8")) > MAX_CACHE_BYTES:
+        return  # it would be refused when read
+    folder = cache_dir() / key[:2]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, folder / f"{key}.urdf")
+    except OSError:
+        pass  # a cache that cannot be written is only slower

@@ -1,0 +1,1 @@
+"""URDF arms and trees as specs over generated link modules."""

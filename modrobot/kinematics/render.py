@@ -1,0 +1,321 @@
+"""Pictures of an assembly with MuJoCo's offscreen renderer, and its interactive viewer.
+
+The robot is drawn in its scene (floor, light, sky) at a configuration ``q``, by a free
+camera framed automatically around the robot's visual geometry at that configuration.
+
+MuJoCo picks its OpenGL backend when it is imported (``MUJOCO_GL``); this module creates
+its own context instead, when it renders: ``MUJOCO_GL=egl`` (the default without a
+display) or ``osmesa`` for headless machines, GLFW where a display exists. Without a
+working OpenGL, rendering raises :class:`RenderError` saying what to install.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import struct
+import zlib
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+
+from .._files import write_atomic
+from ..assembly.outputs.scene import ROBOT_FILE, TARGET, scene_xml
+from ..errors import RenderError
+
+if TYPE_CHECKING:
+    from ..assembly.assembly import Assembly
+
+WIDTH, HEIGHT = 800, 600
+"""Default image size [pixels]."""
+
+ROBOT_GROUPS = (2,)
+"""Geom groups drawn for the robot: its visual geometry (collision geometry is group 3)."""
+
+_CONTEXTS: dict[str, Any] = {}
+
+
+def gl_backend() -> str:
+    """The OpenGL backend to render with: ``$MUJOCO_GL``, else GLFW where a display
+    exists and EGL otherwise."""
+    chosen = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if chosen:
+        return chosen
+    return "glfw" if has_display() else "egl"
+
+
+def has_display() -> bool:
+    """Whether an X11 or Wayland display is available."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _gl_context(backend: str) -> Any:
+    """A current OpenGL context of ``backend`` (created once per process)."""
+    ctx = _CONTEXTS.get(backend)
+    if ctx is not None:
+        ctx.make_current()
+        return ctx
+    hint = (
+        "install Debian's libegl1, libegl-mesa0 and libgl1-mesa-dri and set MUJOCO_GL=egl "
+        "(or MUJOCO_GL=osmesa with libosmesa6)"
+    )
+    try:
+        if backend == "egl":
+            from mujoco.egl import GLContext
+        elif backend == "osmesa":
+            from mujoco.osmesa import GLContext
+        elif backend in ("glfw", "glx", "1", "on", "true", "enable", "enabled"):
+            from mujoco.glfw import GLContext
+        else:
+            raise RenderError(
+                f"MUJOCO_GL={backend!r} is not an OpenGL backend for rendering; use egl, "
+                "osmesa or glfw",
+                backend,
+            )
+        ctx = _quiet_on_delete(GLContext)(64, 64)
+        ctx.make_current()
+    except RenderError:
+        raise
+    except Exception as e:  # ImportError, RuntimeError, GLError, ctypes errors...
+        detail = " ".join(str(e).split()) or type(e).__name__
+        raise RenderError(
+            f"no OpenGL context for offscreen rendering (MUJOCO_GL={backend}): "
+            f"{detail[:200]}; {hint}",
+            backend,
+        ) from None
+    _CONTEXTS[backend] = ctx
+    return ctx
+
+
+def _quiet_on_delete(cls: type) -> type:
+    """``cls`` whose finalizer never raises: MuJoCo's OSMesa context frees itself in
+    ``__del__`` even when its ``__init__`` failed (no ``libOSMesa``), or at exit when
+    PyOpenGL is half torn down, and Python prints "Exception ignored in ..." with a
+    traceback. The error, if any, was already reported."""
+
+    def finalize(self: Any) -> None:
+        with contextlib.suppress(Exception):
+            cls.__del__(self)  # type: ignore[attr-defined]
+
+    return type(cls.__name__, (cls,), {"__del__": finalize} if hasattr(cls, "__del__") else {})
+
+
+class RobotRenderer:
+    """Renders one assembly in its scene; keeps the MuJoCo model and render contexts.
+
+    Args:
+        asm: The assembly.
+        width: Image width [pixels].
+        height: Image height [pixels].
+
+    Raises:
+        RenderError: No OpenGL context can be created.
+    """
+
+    def __init__(self, asm: Assembly, width: int = WIDTH, height: int = HEIGHT) -> None:
+        if not (16 <= width <= 8192 and 16 <= height <= 8192):
+            raise RenderError(f"image size: expected 16 to 8192 pixels, got {width}x{height}")
+        self.asm = asm
+        self.width, self.height = int(width), int(height)
+        self.model = scene_model(asm)
+        self.model.vis.global_.offwidth = self.width
+        self.model.vis.global_.offheight = self.height
+        self.data = mujoco.MjData(self.model)
+        self._qadr = [self.model.jnt_qposadr[self.model.joint(name).id] for name in asm.joint_names]
+        self.backend = gl_backend()
+        self._gl = _gl_context(self.backend)
+        self._context = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._scene = mujoco.MjvScene(self.model, maxgeom=10000)
+        self._robot_geoms = np.isin(self.model.geom_group, ROBOT_GROUPS)
+
+    def pose(self, q: Any = None) -> None:
+        """Put the robot at ``q`` (default: home) and update the kinematics."""
+        q = self.asm.home if q is None else self.asm.kinematics()._check(q)
+        self.data.qpos[:] = 0.0
+        self.data.qpos[self._qadr] = q
+        mujoco.mj_forward(self.model, self.data)
+
+    def extent(self) -> tuple[np.ndarray, float]:
+        """Centre [m] and radius [m] of the box around the robot's visual geometry."""
+        m, d = self.model, self.data
+        ids = np.flatnonzero(self._robot_geoms)
+        if len(ids) == 0:
+            return np.zeros(3), 0.3
+        corners = np.array(
+            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float
+        )
+        lows, highs = [], []
+        for g in ids:
+            centre, half = m.geom_aabb[g, :3], m.geom_aabb[g, 3:]
+            local = centre + corners * half
+            world = d.geom_xpos[g] + local @ d.geom_xmat[g].reshape(3, 3).T
+            lows.append(world.min(axis=0))
+            highs.append(world.max(axis=0))
+        lo, hi = np.min(lows, axis=0), np.max(highs, axis=0)
+        return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.05)
+
+    def camera(self, azimuth: float = 135.0, elevation: float = -25.0) -> mujoco.MjvCamera:
+        """A free camera looking at the robot from ``azimuth`` and ``elevation`` [deg],
+        far enough that the robot's bounding sphere fits the image."""
+        centre, radius = self.extent()
+        fovy = math.radians(float(self.model.vis.global_.fovy))
+        aspect = self.width / self.height
+        half = min(fovy / 2, math.atan(math.tan(fovy / 2) * aspect))
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = centre
+        cam.distance = 1.08 * radius / math.sin(half)
+        cam.azimuth = azimuth
+        cam.elevation = elevation
+        return cam
+
+    def image(
+        self,
+        q: Any = None,
+        *,
+        azimuth: float = 135.0,
+        elevation: float = -25.0,
+        robot: bool = True,
+    ) -> np.ndarray:
+        """The picture at ``q`` as an (height, width, 3) array of 8-bit RGB.
+
+        Args:
+            q: Joint configuration (default: home).
+            azimuth: Camera azimuth [deg].
+            elevation: Camera elevation [deg] (negative: from above).
+            robot: Draw the robot (``False``: the scene alone, same camera).
+        """
+        return self._render(q, azimuth, elevation, robot, segment=False)
+
+    def geom_ids(
+        self, q: Any = None, *, azimuth: float = 135.0, elevation: float = -25.0
+    ) -> np.ndarray:
+        """Which geom each pixel of the picture at ``q`` shows: an (height, width) array of
+        MuJoCo geom ids, -1 where none (the sky)."""
+        rgb = self._render(q, azimuth, elevation, True, segment=True).astype(np.int64)
+        seg = rgb[..., 0] + rgb[..., 1] * 256 + rgb[..., 2] * 65536 - 1
+        out = np.full(seg.shape, -1, dtype=np.int64)
+        for k in np.unique(seg[seg >= 0]):
+            geom = self._scene.geoms[int(k)]
+            if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                out[seg == k] = geom.objid
+        return out
+
+    def _render(
+        self, q: Any, azimuth: float, elevation: float, robot: bool, segment: bool
+    ) -> np.ndarray:
+        self.pose(q)
+        cam = self.camera(azimuth, elevation)
+        opt = mujoco.MjvOption()
+        opt.geomgroup[:] = 0
+        opt.geomgroup[0] = 1  # floor
+        for g in ROBOT_GROUPS:
+            opt.geomgroup[g] = 1 if robot else 0
+        self._gl.make_current()
+        mujoco.mjv_updateScene(
+            self.model, self.data, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
+        rect = mujoco.MjrRect(0, 0, self.width, self.height)
+        mujoco.mjr_render(rect, self._scene, self._context)
+        rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        mujoco.mjr_readPixels(rgb, None, rect, self._context)
+        return np.ascontiguousarray(rgb[::-1])
+
+    @property
+    def robot_geoms(self) -> np.ndarray:
+        """Ids of the geoms drawn for the robot."""
+        return np.flatnonzero(self._robot_geoms)
+
+    def close(self) -> None:
+        """Free the MuJoCo render context (the OpenGL context is shared and kept)."""
+        self._context.free()
+
+
+def scene_model(asm: Assembly) -> mujoco.MjModel:
+    """The compiled scene of ``asm`` (robot, floor, light; the target marker far away)."""
+    robot_xml = asm.to_mjcf()
+    home = asm.kinematics().position(asm.home)
+    text = scene_xml(asm.name, (home / 2).tolist(), 1.0, home)
+    model = mujoco.MjModel.from_xml_string(text, assets={ROBOT_FILE: robot_xml.encode()})
+    model.geom_rgba[model.geom(TARGET).id, 3] = 0.0  # no target marker in pictures
+    return model
+
+
+def encode_png(rgb: np.ndarray) -> bytes:
+    """PNG bytes of an (height, width, 3) uint8 RGB image (no dependency beyond zlib)."""
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"expected an (h, w, 3) uint8 array, got {rgb.dtype} {rgb.shape}")
+    h, w, _ = rgb.shape
+    rows = np.concatenate([np.zeros((h, 1), np.uint8), rgb.reshape(h, w * 3)], axis=1)
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        crc = zlib.crc32(tag + data) & 0xFFFFFFFF
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", crc)
+
+    header = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
+        + chunk(b"IEND", b"")
+    )
+
+
+def render_png(
+    asm: Assembly,
+    path: str | Path,
+    q: Any = None,
+    *,
+    width: int = WIDTH,
+    height: int = HEIGHT,
+    azimuth: float = 135.0,
+    elevation: float = -25.0,
+) -> Path:
+    """Render ``asm`` at ``q`` and write the picture to ``path`` (PNG, atomically).
+
+    Raises:
+        RenderError: No OpenGL context can be created (the message says what to install).
+        ConfigurationError: ``q`` has the wrong size.
+    """
+    renderer = RobotRenderer(asm, width, height)
+    try:
+        rgb = renderer.image(q, azimuth=azimuth, elevation=elevation)
+    finally:
+        renderer.close()
+    path = Path(path)
+    write_atomic(path, encode_png(rgb))
+    return path
+
+
+def view(asm: Assembly, q: Any = None) -> None:
+    """Open MuJoCo's interactive viewer on the robot's scene (blocks until closed).
+
+    Raises:
+        RenderError: No display; use :func:`render_png` instead.
+    """
+    if not has_display():
+        raise RenderError(
+            "no display for the interactive viewer ($DISPLAY and $WAYLAND_DISPLAY are "
+            "unset); use 'modrobot render SPEC -o robot.png' for a picture instead"
+        )
+    import mujoco.viewer
+
+    model = scene_model(asm)
+    data = mujoco.MjData(model)
+    qadr = [model.jnt_qposadr[model.joint(name).id] for name in asm.joint_names]
+    data.qpos[qadr] = asm.home if q is None else asm.kinematics()._check(q)
+    data.ctrl[:] = data.qpos[qadr]
+    try:
+        mujoco.viewer.launch(model, data)
+    except Exception as e:  # GLFW cannot open a window
+        detail = " ".join(str(e).split()) or type(e).__name__
+        raise RenderError(
+            f"the interactive viewer cannot open a window: {detail[:200]}; use "
+            "'modrobot render SPEC -o robot.png' for a picture instead"
+        ) from None

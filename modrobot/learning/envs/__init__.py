@@ -1,0 +1,2 @@
+"""Reach tasks on any assembly, task sets across configurations, targets,
+perturbations and robot families."""

@@ -1,0 +1,395 @@
+"""``ReachTask``: a gymnasium environment derived from an assembly.
+
+The end effector must reach a target. The observation and action spaces follow from the
+assembly (its joint count and limits); :attr:`ReachTask.layout` names every slice.
+
+Observation (``float32``):
+
+========== ====================================================== =======
+field      entries                                                 unit
+========== ====================================================== =======
+q          joint positions                                         rad, m
+qdot       joint velocities                                        rad/s, m/s
+ctrl       the position servos' current targets                    rad, m
+ee_error   end effector minus target, base frame                   m
+ee_velocity end effector's linear velocity, base frame (real, from
+           MuJoCo; not J·q)                                        m/s
+========== ====================================================== =======
+
+Action (``float32`` in [-1, 1], one per joint): in ``delta`` mode (default) a bounded
+increment of each joint's target (``max_delta`` rad or ``max_delta_linear`` m per control
+step, clipped to the limits); in ``absolute`` mode the targets themselves, mapped onto
+the joint ranges.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from ...assembly.assembly import Assembly
+from ...assembly.outputs.mjcf import SimOptions
+from ...errors import LearningError
+from ...spec import Spec
+from .config import ReachConfig
+from .layout import ObservationLayout, joint_feature_parts
+from .perturb import Perturbation, Perturber
+from .sim import scene_model
+from .targets import make_target
+
+OBS_FIELDS = ("q", "qdot", "ctrl", "ee_error", "ee_velocity")
+
+
+def as_assembly(robot: Any) -> Assembly:
+    """An assembly from an Assembly, a Spec, or a spec file path."""
+    if isinstance(robot, Assembly):
+        return robot
+    if isinstance(robot, Spec):
+        return Assembly.from_spec(robot)
+    if isinstance(robot, (str, Path)):
+        return Assembly.from_yaml(robot)
+    raise LearningError(f"spec: expected a spec path, a Spec or an Assembly, got {robot!r}")
+
+
+def _index(indices: list[int]) -> slice | np.ndarray:
+    """A slice when the indices are contiguous (fast views), else an index array."""
+    if indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.array(indices)
+
+
+def reward_of(distance: float, action: np.ndarray, error: np.ndarray, cfg: ReachConfig) -> float:
+    """The reward of one control step (see :class:`~modrobot.learning.RewardConfig`)."""
+    r = cfg.reward
+    if r.shape == "seed":
+        rmse = float(np.sqrt(np.mean(error * error)))
+        value = -rmse + (1.0 if rmse < 0.005 else 0.0)
+    else:
+        value = -r.distance_weight * distance - r.log_weight * math.log(distance + r.log_eps)
+        if distance < cfg.success_threshold:
+            value += r.success_bonus
+    if r.action_penalty:
+        value -= r.action_penalty * float(np.dot(action, action))
+    return value
+
+
+class ReachTask(gym.Env[np.ndarray, np.ndarray]):
+    """Reach a target with an assembly's end effector, in MuJoCo.
+
+    Args:
+        spec: The robot: a spec path, a :class:`~modrobot.Spec` or an
+            :class:`~modrobot.Assembly`.
+        target: ``"random"`` (default: a reachable point, new each episode), ``[x, y, z]``
+            in metres in the base frame, or a callable ``rng -> position``.
+        config: A :class:`ReachConfig`, or a mapping of its fields.
+        perturbation: Optional :class:`~modrobot.learning.Perturbation`, drawn anew each
+            episode (the reality-gap stand-in).
+        sim: MuJoCo model options.
+        render_mode: ``"rgb_array"`` or ``None``.
+        name: Name of the task (for tables and logs).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}  # noqa: RUF012
+
+    def __init__(
+        self,
+        spec: Any,
+        target: Any = "random",
+        *,
+        config: ReachConfig | dict[str, Any] | None = None,
+        perturbation: Perturbation | None = None,
+        sim: SimOptions | None = None,
+        render_mode: str | None = None,
+        name: str | None = None,
+    ) -> None:
+        self.assembly = as_assembly(spec)
+        self.config = config if isinstance(config, ReachConfig) else ReachConfig.from_dict(config)
+        cfg = self.config
+        asm = self.assembly
+        if asm.dof == 0:
+            raise LearningError(f"{asm.name}: a reach task needs at least one actuated joint")
+        self.kinematics = asm.kinematics()
+        self.ee_frame = cfg.ee_frame or asm.ee_frame
+        if self.ee_frame not in asm.ee_frames:
+            from ...errors import FrameNotFound
+
+            raise FrameNotFound(self.ee_frame, asm.ee_frames)
+        self.name = name or asm.name
+        self.target_fn = make_target(target, self.kinematics, self.ee_frame)
+        self.model = scene_model(asm, sim)
+        self.data = mujoco.MjData(self.model)
+        self.render_mode = render_mode
+        if render_mode not in (None, "rgb_array"):
+            raise LearningError(f"render_mode: expected None or 'rgb_array', got {render_mode!r}")
+        m = self.model
+        names = asm.joint_names
+        self.dof = len(names)
+        jids = [m.joint(n).id for n in names]
+        self._qadr = _index([int(m.jnt_qposadr[j]) for j in jids])
+        self._vadr = _index([int(m.jnt_dofadr[j]) for j in jids])
+        self._act = _index([int(m.actuator(n).id) for n in names])
+        self._site = m.site(self.ee_frame).id
+        self._mocap = m.body("target").mocapid[0]
+        limits = asm.limits
+        self.lower = np.where(np.isfinite(limits[:, 0]), limits[:, 0], -np.pi)
+        self.upper = np.where(np.isfinite(limits[:, 1]), limits[:, 1], np.pi)
+        linear = np.array([j.type == "prismatic" for j in asm.joints])
+        self._step_size = np.where(linear, cfg.max_delta_linear, cfg.max_delta)
+        self._delta = cfg.action_mode == "delta"
+        self._square = cfg.action_curve == "square"
+        rc = cfg.reward
+        self._precision = rc.shape == "precision" and rc.action_penalty == 0.0
+        self._w_dist, self._w_log = rc.distance_weight, rc.log_weight
+        self._eps, self._bonus = rc.log_eps, rc.success_bonus
+        self._half_range = 0.5 * (self.upper - self.lower)
+        self._features = cfg.joint_features
+        self._jac = np.zeros((3, m.nv))
+        self._damping = np.eye(3) * cfg.ik_damping**2
+        self.layout = ObservationLayout.build(self._layout_parts(names, self._features))
+        self._obs_low, self._obs_high = self._bounds(linear)
+        self.observation_space = gym.spaces.Box(
+            self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.dof,), dtype=np.float32)
+        self.reference: dict[str, float] = {}
+        """Published results for this task, by source (e.g. the paper's, in mm)."""
+        self.perturbation = perturbation
+        self._perturber = Perturber(m, perturbation) if perturbation else None
+        self._latency: deque[np.ndarray] = deque()
+        self._ctrl = np.zeros(self.dof)
+        self._target = np.zeros(3)
+        self._vel = np.zeros(6)
+        self._steps = 0
+        self._renderer: Any = None
+
+    def _bounds(self, linear: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Observation bounds: joint ranges widened by 10 %, velocities 4x their limits,
+        positions and speeds from the arm's reach. Only unphysical states exceed them;
+        observations are clipped into them."""
+        from ...assembly.outputs.report import estimate_reach
+
+        lay = self.layout
+        span = self.upper - self.lower
+        vel = np.array([j.limits.velocity for j in self.assembly.joints])
+        reach = estimate_reach(self.kinematics, samples=128)
+        axis = float(np.linalg.norm(self.kinematics.first_axis()[0]))
+        extent = 4.0 * (reach + axis + 1.0)
+        speed = 4.0 * float(np.sum(vel * np.where(linear, 1.0, max(reach, 0.1))))
+        low = np.empty(lay.size)
+        high = np.empty(lay.size)
+        for name, lo, hi in (
+            ("q", self.lower - 0.1 * span, self.upper + 0.1 * span),
+            ("qdot", -4.0 * vel, 4.0 * vel),
+            ("ctrl", self.lower, self.upper),
+            ("ee_error", -extent, extent),
+            ("ee_velocity", -speed, speed),
+        ):
+            low[lay[name].slice] = lo
+            high[lay[name].slice] = hi
+        if self._features:
+            low[lay["jacobian"].slice], high[lay["jacobian"].slice] = -extent, extent
+            g = extent * extent
+            low[lay["error_gradient"].slice], high[lay["error_gradient"].slice] = -g, g
+            low[lay["servo_error"].slice] = self.lower - self.upper - 0.1 * span
+            high[lay["servo_error"].slice] = self.upper - self.lower + 0.1 * span
+            step = extent / (2.0 * self.config.ik_damping)  # |DLS step| <= |error| / 2λ
+            low[lay["ik_step"].slice], high[lay["ik_step"].slice] = -step, step
+        return low, high
+
+    @staticmethod
+    def _layout_parts(
+        names: tuple[str, ...], joint_features: bool = False
+    ) -> list[tuple[str, list[str], str, str]]:
+        xyz = ("x", "y", "z")
+        parts = [
+            ("q", [f"q[{n}]" for n in names], "rad or m", "joint positions"),
+            ("qdot", [f"qdot[{n}]" for n in names], "rad/s or m/s", "joint velocities"),
+            ("ctrl", [f"ctrl[{n}]" for n in names], "rad or m", "position servo targets"),
+            ("ee_error", [f"ee_error[{a}]" for a in xyz], "m", "end effector minus target"),
+            (
+                "ee_velocity",
+                [f"ee_velocity[{a}]" for a in xyz],
+                "m/s",
+                "end-effector linear velocity",
+            ),
+        ]
+        if joint_features:
+            parts += joint_feature_parts(names)
+        return parts
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode: a new target and initial joint state.
+
+        Options:
+            ``q``: initial joint positions (default: random within the limits, or home);
+            ``target``: this episode's target position [m].
+        """
+        super().reset(seed=seed)
+        options = options or {}
+        rng = self.np_random
+        m, d = self.model, self.data
+        if self._perturber is not None:
+            self._perturber.draw(rng)
+        mujoco.mj_resetData(m, d)
+        if "q" in options:
+            q0 = np.clip(np.asarray(options["q"], dtype=float), self.lower, self.upper)
+            if q0.shape != (self.dof,):
+                raise LearningError(f"reset: q must have {self.dof} values, got {q0.size}")
+        elif self.config.init == "home":
+            q0 = self.assembly.home.copy()
+        elif self.config.init_range is not None:
+            home = self.assembly.home
+            low = np.maximum(self.lower, home - self.config.init_range)
+            high = np.minimum(self.upper, home + self.config.init_range)
+            q0 = rng.uniform(low, high)
+        else:
+            q0 = rng.uniform(self.lower, self.upper)
+        self._target = (
+            np.asarray(options["target"], dtype=float).reshape(3)
+            if "target" in options
+            else np.asarray(self.target_fn(rng), dtype=float)
+        )
+        d.qpos[self._qadr] = q0
+        d.mocap_pos[self._mocap] = self._target
+        self._ctrl = q0.copy()
+        d.ctrl[self._act] = self._ctrl
+        self._latency.clear()
+        if self.perturbation is not None:
+            for _ in range(self.perturbation.action_latency):
+                self._latency.append(self._ctrl)
+        self._steps = 0
+        self._refresh()
+        return self._observation(), self._info()
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply one action for one control period (``substeps`` physics steps)."""
+        cfg = self.config
+        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64), -1.0), 1.0)
+        if a.shape != (self.dof,):
+            a = a.reshape(self.dof)
+        if self._delta:
+            ctrl = self._ctrl + (a * np.abs(a) if self._square else a) * self._step_size
+            self._ctrl = np.minimum(np.maximum(ctrl, self.lower), self.upper)
+        else:
+            self._ctrl = self.lower + (a + 1.0) * self._half_range
+        applied = self._ctrl
+        if self._latency:
+            self._latency.append(self._ctrl)
+            applied = self._latency.popleft()
+        data = self.data
+        data.ctrl[self._act] = applied
+        mujoco.mj_step(self.model, data, nstep=cfg.substeps)
+        self._refresh()
+        self._steps += 1
+        ee = data.site_xpos[self._site]
+        error = ee - self._target
+        distance = math.sqrt(error.dot(error))
+        if self._precision:
+            reward = self._w_dist * -distance - self._w_log * math.log(distance + self._eps)
+            if distance < cfg.success_threshold:
+                reward += self._bonus
+        else:
+            reward = reward_of(distance, a, error, cfg)
+        terminated = cfg.terminate_on_success and distance < cfg.success_threshold
+        truncated = self._steps >= cfg.max_steps
+        return self._observation(error), reward, terminated, truncated, self._info(distance, ee)
+
+    def _refresh(self) -> None:
+        """Bring positions and velocities of every body up to the current state."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._site, self._vel, 0)
+
+    def _observation(self, error: np.ndarray | None = None) -> np.ndarray:
+        d = self.data
+        if error is None:
+            error = d.site_xpos[self._site] - self._target
+        parts = [d.qpos[self._qadr], d.qvel[self._vadr], self._ctrl, error, self._vel[3:]]
+        if self._features:
+            mujoco.mj_jacSite(self.model, d, self._jac, None, self._site)
+            columns = self._jac[:, self._vadr]
+            dls = columns.T @ np.linalg.inv(columns @ columns.T + self._damping)
+            parts += [columns.T.ravel(), error @ columns, self._ctrl - parts[0], -dls @ error]
+        obs = np.concatenate(parts)
+        if self.perturbation is not None and self.perturbation.obs_noise > 0:
+            obs += self._noise(obs.size)
+            if self._features:  # derived from the noisy measurements
+                lay = self.layout
+                noisy = obs[lay["ee_error"].slice]
+                obs[lay["error_gradient"].slice] = noisy @ columns
+                obs[lay["servo_error"].slice] = self._ctrl - obs[lay["q"].slice]
+                obs[lay["ik_step"].slice] = -dls @ noisy
+        return np.minimum(np.maximum(obs, self._obs_low), self._obs_high).astype(np.float32)
+
+    def _noise(self, size: int) -> np.ndarray:
+        std = np.full(size, self.perturbation.obs_noise if self.perturbation else 0.0)
+        lay = self.layout
+        std[lay["qdot"].slice] *= 10.0
+        std[lay["ee_velocity"].slice] *= 10.0
+        std[lay["ctrl"].slice] = 0.0
+        if self._features:  # computed from the model, not measured
+            std[lay["jacobian"].slice] = 0.0
+        return np.asarray(self.np_random.normal(0.0, 1.0, size)) * std
+
+    def _info(self, distance: float | None = None, ee: np.ndarray | None = None) -> dict[str, Any]:
+        ee = (self.data.site_xpos[self._site] if ee is None else ee).copy()
+        if distance is None:
+            distance = float(np.linalg.norm(ee - self._target))
+        return {
+            "distance": distance,
+            "ee_position": ee,
+            "target": self._target.copy(),
+            "is_success": distance < self.config.success_threshold,
+            "task": self.name,
+        }
+
+    # ------------------------------------------------------------------ extras
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the observation."""
+        return self._obs_low, self._obs_high
+
+    @property
+    def target(self) -> np.ndarray:
+        """The current episode's target [m]."""
+        return self._target.copy()
+
+    @property
+    def q(self) -> np.ndarray:
+        """Current joint positions."""
+        return np.array(self.data.qpos[self._qadr])
+
+    def joint_state(self) -> dict[str, tuple[float, float, float]]:
+        """Position, velocity and servo target of each joint, by joint name."""
+        d = self.data
+        q, qd = d.qpos[self._qadr], d.qvel[self._vadr]
+        return {
+            name: (float(q[i]), float(qd[i]), float(self._ctrl[i]))
+            for i, name in enumerate(self.assembly.joint_names)
+        }
+
+    def render(self) -> np.ndarray | None:
+        """An RGB image of the scene from the ``overview`` camera (``rgb_array`` mode)."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, 480, 640)
+        self._renderer.update_scene(self.data, camera="overview")
+        return np.asarray(self._renderer.render())
+
+    def close(self) -> None:
+        """Release the renderer, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,46 @@
+"""The simulated scene of an assembly, compiled once per process and copied per task."""
+
+from __future__ import annotations
+
+import copy
+from collections import OrderedDict
+
+import mujoco
+
+from ...assembly.assembly import Assembly
+from ...assembly.outputs.mjcf import SimOptions
+from ...assembly.outputs.report import estimate_reach
+from ...assembly.outputs.scene import ROBOT_FILE, scene_xml
+
+_SCENES: OrderedDict[str, mujoco.MjModel] = OrderedDict()
+_MAX = 64
+
+
+def scene_model(asm: Assembly, options: SimOptions | None = None) -> mujoco.MjModel:
+    """A private copy of the compiled ``scene.xml`` of ``asm`` (robot, floor, target).
+
+    It is compiled from the same ``robot.xml`` text a build writes, so a task simulates
+    exactly what ``modrobot build`` produces.
+    """
+    options = options or SimOptions()
+    key = f"{asm.key}:{options}"
+    model = _SCENES.get(key)
+    if model is None:
+        robot = asm.to_mjcf(options)
+        kin = asm.kinematics()
+        home_ee = kin.position(asm.home)
+        axis_point = kin.first_axis()[0]
+        reach = estimate_reach(kin, samples=256)
+        center = (
+            (axis_point[0] + home_ee[0]) / 2,
+            (axis_point[1] + home_ee[1]) / 2,
+            home_ee[2] / 2,
+        )
+        text = scene_xml(asm.name, center, reach, home_ee)
+        model = mujoco.MjModel.from_xml_string(text, assets={ROBOT_FILE: robot.encode()})
+        _SCENES[key] = model
+        while len(_SCENES) > _MAX:
+            _SCENES.popitem(last=False)
+    else:
+        _SCENES.move_to_end(key)
+    return copy.copy(model)

@@ -1,0 +1,1 @@
+"""MLSH in torch: networks, policies, PPO, the trainer and its configuration, checkpoints."""

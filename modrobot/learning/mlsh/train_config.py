@@ -1,0 +1,253 @@
+"""The training configuration: one dataclass, every setting documented, loadable from YAML
+and overridable from the command line."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..._yaml import load_yaml, read_source
+from ...errors import LearningError, did_you_mean
+
+SHARING = ("none", "trunk", "residual", "joint")
+"""What the sub-policies share (see :class:`~modrobot.learning.mlsh.networks.SubPolicies` and
+:class:`~modrobot.learning.mlsh.networks.JointSubPolicies`)."""
+
+ALGORITHMS = ("mlsh", "ppo")
+
+RESUMABLE_CHANGES = (
+    "total_steps",
+    "max_minutes",
+    "eval_every",
+    "eval_episodes",
+    "checkpoint_every",
+    "threads",
+)
+"""Settings that may differ when a run is resumed (they do not change what was learnt);
+``modrobot train --resume RUN`` takes them as flags only, and records the change."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Settings of an MLSH (or flat PPO) training run.
+
+    The MLSH defaults are the paper's: 4 sub-policies, a master choosing one every 5
+    steps, re-initialised for each sampled task, 20 master-only warm-up iterations, then
+    200 joint iterations (Frans et al. 2017; Kojcev et al.).
+    """
+
+    algorithm: str = "mlsh"
+    """``mlsh``: the hierarchy; ``ppo``: one flat Gaussian policy, the same code with one
+    sub-policy and no master (the baseline)."""
+    tasks: str = "tasks/scara_paper.yaml"
+    """Task set file (relative to the config file)."""
+    env: Mapping[str, Any] = field(default_factory=dict)
+    """Overrides of the task set's ``env`` settings (:class:`ReachConfig` fields)."""
+    subpolicies: int = 4
+    """K: number of shared sub-policies."""
+    macro_duration: int = 5
+    """N: the master chooses a sub-policy every N control steps."""
+    warmup: int = 20
+    """W: iterations per task in which only the master learns."""
+    joint_updates: int = 200
+    """U: iterations per task in which master and sub-policies learn."""
+    num_envs: int = 8
+    """Parallel environments."""
+    envs_per_task: int = 2
+    """Environments sharing one task and one master (a "worker" of MLSH)."""
+    task_sampling: str = "stratified"
+    """How workers draw tasks each period: ``stratified`` (every task as evenly as the
+    workers allow, shuffled) or ``random`` (independently, uniformly)."""
+    total_steps: int = 1_500_000
+    """Environment steps of the whole run."""
+    max_minutes: float = 0.0
+    """Stop after this much wall-clock training time (0: no limit)."""
+    gamma: float = 0.99
+    """Discount per control step."""
+    gae_lambda: float = 0.95
+    """GAE lambda of the sub-policies."""
+    master_gae_lambda: float = 0.98
+    """GAE lambda of the master (on macro steps; its discount is gamma ** N)."""
+    clip: float = 0.2
+    """PPO clipping range, both levels."""
+    epochs: int = 10
+    """PPO epochs per iteration (sub-policies and critic)."""
+    minibatch_size: int = 400
+    """Samples per sub-policy minibatch."""
+    master_epochs: int = 10
+    """PPO epochs per iteration of each master."""
+    sub_lr: float = 3e-4
+    """Learning rate of the sub-policies and the low-level critic."""
+    sub_lr_final: float = 3e-5
+    """Learning rate reached at the end of the run (linear annealing)."""
+    master_lr: float = 1e-2
+    """Learning rate of the masters."""
+    hidden: int = 64
+    """Width of the sub-policies' and critic's two hidden layers."""
+    sharing: str = "residual"
+    """What the sub-policies share: ``none`` (separate networks, the original MLSH),
+    ``trunk`` (hidden layers), ``residual`` (hidden layers and a base output layer; each
+    sub-policy adds a residual output layer and has its own standard deviation), ``joint``
+    (as ``residual``, with one network acting joint by joint on each joint's own features:
+    carries over to other joint counts; needs ``env.joint_features``)."""
+    master_hidden: int = 32
+    """Width of the master's two hidden layers."""
+    log_std_init: float = -0.5
+    """Initial log standard deviation of the sub-policies' actions."""
+    random_subpolicy: float = 0.1
+    """Probability that a master's choice is replaced by a random sub-policy in training."""
+    ent_coef: float = 0.0
+    """Entropy bonus of the sub-policies."""
+    master_ent_coef: float = 0.01
+    """Entropy bonus of the masters."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping."""
+    normalize_obs: bool = True
+    """Normalize observations by running statistics (saved with the policy)."""
+    scale_rewards: bool = True
+    """Divide rewards by the running standard deviation of the discounted return."""
+    eval_every: int = 10
+    """Iterations between evaluations (the best evaluated checkpoint is kept)."""
+    eval_episodes: int = 4
+    """Episodes per task in each periodic evaluation (random initial joint states)."""
+    checkpoint_every: int = 10
+    """Iterations between checkpoints."""
+    seed: int = 0
+    """Seed of everything (same seed, same run on CPU)."""
+    init_from: str = ""
+    """A run folder (or checkpoint file) whose sub-policies, critic and observation
+    normalization start this run (relative to the config file); empty: fresh networks."""
+    freeze_subpolicies: bool = False
+    """Keep the sub-policies and the normalization fixed (only masters and the critic
+    learn): MLSH's fast adaptation to new tasks."""
+    threads: int = 1
+    """torch threads (small networks: 1 is fastest and deterministic)."""
+
+    def __post_init__(self) -> None:
+        def bad(name: str, expected: str) -> LearningError:
+            return LearningError(f"{name}: expected {expected}, got {getattr(self, name)!r}")
+
+        if self.algorithm not in ALGORITHMS:
+            raise bad("algorithm", f"one of {ALGORITHMS}")
+        if self.sharing not in SHARING:
+            raise bad("sharing", "one of " + ", ".join(repr(v) for v in SHARING))
+        if self.task_sampling not in ("stratified", "random"):
+            raise bad("task_sampling", "'stratified' or 'random'")
+        for name in (
+            "subpolicies",
+            "macro_duration",
+            "num_envs",
+            "envs_per_task",
+            "epochs",
+            "minibatch_size",
+            "master_epochs",
+            "eval_every",
+            "eval_episodes",
+            "checkpoint_every",
+            "hidden",
+            "master_hidden",
+            "threads",
+        ):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise bad(name, "a positive integer")
+        for name in ("warmup", "joint_updates", "total_steps"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 0:
+                raise bad(name, "a non-negative integer")
+        if self.num_envs % self.envs_per_task:
+            raise LearningError(
+                f"num_envs ({self.num_envs}) must be a multiple of envs_per_task "
+                f"({self.envs_per_task})"
+            )
+        if self.algorithm == "mlsh" and self.joint_updates < 1:
+            raise bad("joint_updates", "at least 1 for MLSH")
+        for name in ("gamma", "gae_lambda", "master_gae_lambda", "random_subpolicy"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise bad(name, "a number in [0, 1]")
+        for name in ("sub_lr", "master_lr", "clip", "max_grad_norm"):
+            if not getattr(self, name) > 0:
+                raise bad(name, "a positive number")
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def workers(self) -> int:
+        """Number of MLSH workers (each: a task, a master, ``envs_per_task`` envs)."""
+        return self.num_envs // self.envs_per_task
+
+    @property
+    def k(self) -> int:
+        """Sub-policies in use (1 for flat PPO)."""
+        return 1 if self.algorithm == "ppo" else self.subpolicies
+
+    @property
+    def period(self) -> int:
+        """Iterations per task: W + U (flat PPO: switches tasks every U iterations)."""
+        return (self.warmup if self.algorithm == "mlsh" else 0) + max(self.joint_updates, 1)
+
+    # ------------------------------------------------------------------ I/O
+    @classmethod
+    def fields(cls) -> dict[str, dataclasses.Field[Any]]:
+        """The settings, by name."""
+        return {f.name: f for f in dataclasses.fields(cls)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], where: str = "config") -> TrainConfig:
+        """A config from plain data; unknown keys are errors with the nearest name."""
+        names = cls.fields()
+        for key in data:
+            if key not in names:
+                raise LearningError(f"{where}: unknown setting {key!r}{did_you_mean(key, names)}")
+        values = {}
+        for key, raw in data.items():
+            default = names[key].default
+            value = raw
+            if isinstance(default, float) and isinstance(raw, int) and not isinstance(raw, bool):
+                value = float(raw)
+            if isinstance(default, bool) and not isinstance(value, bool):
+                raise LearningError(f"{where}: {key}: expected true or false, got {value!r}")
+            values[key] = dict(value) if key == "env" else value
+        return cls(**values)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> TrainConfig:
+        """Read a config file; ``tasks`` is resolved relative to it."""
+        data = load_yaml(read_source(path), str(path))
+        if not isinstance(data, dict):
+            raise LearningError(f"{path}: expected a mapping of settings")
+        data = dict(data)
+        if "tasks" in data:
+            data["tasks"] = str((Path(path).parent / str(data["tasks"])).resolve())
+        if data.get("init_from"):
+            data["init_from"] = str((Path(path).parent / str(data["init_from"])).resolve())
+        return cls.from_dict(data, where=str(path))
+
+    def with_overrides(self, overrides: Sequence[str]) -> TrainConfig:
+        """A copy with ``key=value`` overrides (values in YAML syntax; ``env.key=v`` too)."""
+        data = self.to_dict()
+        for item in overrides:
+            key, sep, text = item.partition("=")
+            if not sep:
+                raise LearningError(f"override {item!r}: expected KEY=VALUE")
+            try:
+                value = yaml.safe_load(text)
+            except yaml.YAMLError:
+                raise LearningError(f"override {item!r}: the value is not valid YAML") from None
+            if key.startswith("env."):
+                data["env"] = {**data["env"], key[4:]: value}
+            else:
+                data[key] = value
+        return TrainConfig.from_dict(data, where="override")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as plain data."""
+        out = dataclasses.asdict(self)
+        out["env"] = dict(self.env)
+        return out
+
+    def to_yaml(self) -> str:
+        """The config as YAML."""
+        return str(yaml.safe_dump(self.to_dict(), sort_keys=False))

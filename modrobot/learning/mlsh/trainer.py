@@ -1,0 +1,689 @@
+"""MLSH (Frans et al. 2017) and flat PPO on a task set, read top to bottom.
+
+The run is a sequence of iterations. Workers (groups of ``envs_per_task`` environments)
+each hold a task and a master; every ``W + U`` iterations each worker draws a new task
+and a freshly initialised master. An iteration:
+
+1. rollout: every environment runs one episode; masters pick a sub-policy every N steps
+   (during training with probability ``random_subpolicy`` a random one), the chosen
+   sub-policy acts at every step;
+2. master update: each worker's master learns by PPO on its macro steps (rewards summed
+   over each macro step, discount gamma ** N);
+3. sub-policy update (after the W warm-up iterations of a task): PPO on every step, each
+   sample training the sub-policy that produced it; the low-level critic learns always;
+4. evaluation every ``eval_every`` iterations (deterministic, each task, random initial
+   joint states); the best evaluated policy is kept as ``best.pt``;
+5. checkpoint every ``checkpoint_every`` iterations (``checkpoint.pt``, atomic).
+
+Flat PPO is the same loop with one sub-policy and no master.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..._files import read_bounded, write_atomic
+from ...errors import InputFileError, LearningError
+from ..envs.taskset import TaskSet, snapshot_taskset
+from ..results.evaluate import EvalResult, copy_taskset, evaluate
+from ..rollout.collectors import Collector, LocalCollector
+from ..rollout.numpy_actor import NumpyActor, NumpyMaster
+from .checkpoint import RESUMABLE_CHANGES, check_state, load_checkpoint, save_checkpoint
+from .networks import Master, RunningMeanStd
+from .policy import Hierarchy
+from .ppo import clipped_surrogate, gae, normalize
+from .runs import check_task_files, prepare_new_run, task_files
+from .train_config import TrainConfig
+
+METRIC_FIELDS = (
+    "iteration",
+    "env_steps",
+    "wall_s",
+    "steps_per_s",
+    "phase",
+    "sub_lr",
+    "train_distance_mm",
+    "policy_loss",
+    "value_loss",
+    "master_loss",
+    "clip_fraction",
+    "log_std",
+    "eval_worst_mm",
+    "eval_mean_mm",
+)
+
+
+def make_taskset(cfg: TrainConfig) -> TaskSet:
+    """The run's task set (each environment holds one; workers choose the task)."""
+    return TaskSet.from_yaml(cfg.tasks, env=dict(cfg.env), schedule="fixed")
+
+
+@dataclass
+class Worker:
+    """One MLSH worker: a task, its master and the master's optimizer."""
+
+    task: int
+    master: Master | None
+    optimizer: torch.optim.Optimizer | None
+
+
+class Trainer:
+    """Runs (or resumes) training into a run directory.
+
+    Args:
+        cfg: The settings.
+        run_dir: Folder for config, checkpoints, metrics and TensorBoard logs.
+        resume: Continue from ``run_dir/checkpoint.pt``.
+        overwrite: Replace the run in ``run_dir`` (only a folder that is provably a
+            modrobot run); without it, a new run starts only in a missing or empty folder.
+        progress: Show a progress bar with live metrics.
+        on_iteration: Called after each iteration with its metrics row; returning true
+            stops the run (after that iteration's checkpoint).
+        collector: Where rollouts run (default: a :class:`LocalCollector`); the caller
+            closes it.
+    """
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        run_dir: str | Path,
+        *,
+        resume: bool = False,
+        overwrite: bool = False,
+        progress: bool = True,
+        on_iteration: Callable[[dict[str, Any]], bool | None] | None = None,
+        collector: Collector | None = None,
+    ) -> None:
+        torch.set_num_threads(cfg.threads)
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        state: dict[str, Any] | None = None
+        if resume:
+            path = self.run_dir / "checkpoint.pt"
+            if not path.is_file():
+                what = (
+                    "no checkpoint.pt there"
+                    if self.run_dir.is_dir()
+                    else "no such run folder, no checkpoint"
+                )
+                raise LearningError(f"{self.run_dir}: {what}, nothing to resume")
+            state = load_checkpoint(path)
+            check_task_files(self.run_dir, state, path)  # names an edited file of the run's copy
+        if not resume:  # refused before anything is written or removed
+            prepare_new_run(self.run_dir, overwrite=overwrite, remove=False)
+        self.progress = progress
+        self.on_iteration = on_iteration
+        self._tasks_rel = f"tasks/{Path(cfg.tasks).name}"
+        proto = make_taskset(cfg)
+        self.fingerprint = proto.fingerprint()
+        self.task_names = proto.task_names
+        self.horizon = proto.tasks[0].config.max_steps
+        self.obs_dim = int(proto.layout.size)
+        self.act_dim = int(proto.max_dof)
+        self.collector: Collector = (
+            collector if collector is not None else LocalCollector(cfg, self.horizon)
+        )
+        torch.manual_seed(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.policy = Hierarchy.for_config(cfg, self.obs_dim, self.act_dim, proto.layout)
+        self.sub_opt = torch.optim.Adam(self.policy.subs.parameters(), lr=cfg.sub_lr, eps=1e-5)
+        self.critic_opt = torch.optim.Adam(self.policy.critic.parameters(), lr=cfg.sub_lr, eps=1e-5)
+        if cfg.init_from and not resume:  # a resumed run restores its own networks
+            self._init_from(cfg.init_from)
+        self.workers = [Worker(0, None, None) for _ in range(cfg.workers)]
+        self.ret_rms = RunningMeanStd()
+        self.returns = np.zeros(cfg.num_envs)
+        self.iteration = 0
+        self.steps = 0
+        self.wall = 0.0
+        self.best = math.inf
+        self.last_eval: EvalResult | None = None
+        self._eval_sets: list[TaskSet] | None = None
+        self.resumes: list[dict[str, Any]] = []
+        if state is not None:
+            self._restore(state)
+        else:
+            prepare_new_run(self.run_dir, overwrite=overwrite)
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            snapshot_taskset(cfg.tasks, self.run_dir / "tasks")  # the run's own copy
+            self.task_files = task_files(self.run_dir)
+            self._write_config()
+            self._csv_rows: list[dict[str, Any]] = []
+            _write_csv(self.run_dir / "metrics.csv", [])
+
+    def _write_config(self) -> None:
+        import yaml
+
+        write_atomic(
+            self.run_dir / "config.yaml", yaml.safe_dump(self._saved_config(), sort_keys=False)
+        )
+
+    # ------------------------------------------------------------------ the loop
+    def train(self) -> dict[str, Any]:
+        """Train until ``total_steps`` environment steps (or ``max_minutes``) are done."""
+        from torch.utils.tensorboard import SummaryWriter
+
+        cfg = self.cfg
+        writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
+        per_iter = cfg.num_envs * self.horizon
+        total_iters = max(1, math.ceil(cfg.total_steps / per_iter))
+        bar = _Progress(total_iters, self.iteration, enabled=self.progress)
+        start_wall = time.perf_counter() - self.wall
+
+        def out_of_time() -> bool:
+            return bool(cfg.max_minutes) and self.wall >= cfg.max_minutes * 60
+
+        try:
+            while self.iteration < total_iters:
+                if out_of_time():
+                    break
+                t0 = time.perf_counter()
+                row = self._iteration()
+                self.wall = time.perf_counter() - start_wall
+                row["wall_s"] = round(self.wall, 2)
+                row["steps_per_s"] = round(per_iter / (time.perf_counter() - t0), 1)
+                if (self.iteration >= total_iters or out_of_time()) and row["eval_worst_mm"] == "":
+                    _eval_fields(row, self._evaluate())  # the final evaluation, in its row
+                self._csv_rows.append(row)
+                _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+                for key, value in row.items():
+                    if isinstance(value, (int, float)) and key != "iteration":
+                        writer.add_scalar(key, value, self.iteration)
+                if self.iteration % cfg.checkpoint_every == 0 or self.iteration == total_iters:
+                    self._save("checkpoint.pt")
+                bar.update(row, self.last_eval)
+                if self.on_iteration and self.on_iteration(row):
+                    break  # the caller asked to stop
+        finally:
+            bar.close()
+            writer.close()
+        if self.last_eval is None or self.last_eval.iteration != self.iteration:
+            result = self._evaluate()  # stopped early (on_iteration): into the last row too
+            last = self._csv_rows[-1] if self._csv_rows else None
+            if last is not None and int(last["iteration"]) == self.iteration:
+                _eval_fields(last, result)
+                _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+        self._save("checkpoint.pt")
+        summary = {
+            "iterations": self.iteration,
+            "env_steps": self.steps,
+            "wall_s": round(self.wall, 1),
+            "best_worst_task_mm": self.best,
+            "final": self.last_eval.summary() if self.last_eval else None,
+            "resumes": self.resumes,
+        }
+        write_atomic(self.run_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+        return summary
+
+    def _iteration(self) -> dict[str, Any]:
+        cfg = self.cfg
+        phase = self.iteration % cfg.period
+        if phase == 0:
+            self._new_period()
+        mlsh = cfg.algorithm == "mlsh"
+        warm = mlsh and phase < cfg.warmup
+        lr = cfg.sub_lr_final + (cfg.sub_lr - cfg.sub_lr_final) * max(
+            0.0, 1.0 - self.steps / max(cfg.total_steps, 1)
+        )
+        for opt in (self.sub_opt, self.critic_opt):
+            for group in opt.param_groups:
+                group["lr"] = lr
+
+        # ---------------------------------------------------------------- rollout
+        batch = self._rollout()
+        self.steps += cfg.num_envs * self.horizon
+        self.iteration += 1
+
+        # ---------------------------------------------------------------- master update
+        master_loss = self._update_masters(batch) if mlsh else 0.0
+
+        # ---------------------------------------------------------------- sub-policy update
+        losses = self._update_subpolicies(
+            batch, train_policy=not warm and not cfg.freeze_subpolicies
+        )
+
+        row: dict[str, Any] = {
+            "iteration": self.iteration,
+            "env_steps": self.steps,
+            "phase": "warmup" if warm else "joint",
+            "sub_lr": lr,
+            "train_distance_mm": round(1000 * float(np.mean(batch["final_distance"])), 4),
+            "master_loss": round(master_loss, 6),
+            **losses,
+            "log_std": round(float(self.policy.subs.log_std.detach().mean()), 4),
+            "eval_worst_mm": "",
+            "eval_mean_mm": "",
+        }
+
+        # ---------------------------------------------------------------- evaluation
+        if self.iteration % cfg.eval_every == 0:
+            _eval_fields(row, self._evaluate())
+        return row
+
+    # ------------------------------------------------------------------ pieces
+    def _new_period(self) -> None:
+        """Each worker draws a task; MLSH workers get a fresh master."""
+        cfg, n = self.cfg, len(self.task_names)
+        for w in self.workers:  # keep what each master learnt, for evaluation
+            if w.master is not None:
+                self.policy.masters[self.task_names[w.task]] = self.policy.clone_master(w.master)
+        if cfg.task_sampling == "stratified":
+            order = np.concatenate(
+                [self.rng.permutation(n) for _ in range(math.ceil(len(self.workers) / n))]
+            )
+            tasks = order[: len(self.workers)]
+        else:
+            tasks = self.rng.integers(n, size=len(self.workers))
+        for w, task in zip(self.workers, tasks, strict=True):
+            w.task = int(task)
+            if cfg.algorithm == "mlsh":
+                w.master = self.policy.new_master()
+                w.optimizer = torch.optim.Adam(w.master.parameters(), lr=cfg.master_lr, eps=1e-5)
+
+    def _env_tasks(self) -> list[int]:
+        return [w.task for w in self.workers for _ in range(self.cfg.envs_per_task)]
+
+    def _rollout(self) -> dict[str, Any]:
+        cfg, pol = self.cfg, self.policy
+        per = cfg.envs_per_task
+        actor = NumpyActor(pol.subs, pol.critic)
+        masters = [
+            NumpyMaster(w.master) if w.master is not None else None
+            for w in self.workers
+            for _ in range(per)
+        ]
+        raw = self.collector.collect(
+            self._env_tasks(), actor, masters, pol.normalizer, self.iteration
+        )
+        horizon, macro = self.horizon, cfg.macro_duration
+        # rewards are scaled here, in step order, so that every backend scales alike
+        scaled = np.empty_like(raw["reward"])
+        for t in range(horizon):
+            scaled[t] = self._scale(raw["reward"][t], raw["done"][t])
+        n_macro = raw["m_k"].shape[0]
+        m_rew = np.stack([scaled[m * macro : (m + 1) * macro].sum(0) for m in range(n_macro)])
+        m_done = np.stack(
+            [raw["term"][m * macro : (m + 1) * macro].any(0) for m in range(n_macro)]
+        ).astype(np.float64)
+        if cfg.normalize_obs and not cfg.freeze_subpolicies:
+            masks = np.broadcast_to(raw["omask"], raw["raw"].shape).reshape(-1, self.obs_dim)
+            pol.normalizer.update(raw["raw"].reshape(-1, self.obs_dim), masks)
+        return {
+            "x": raw["x"],
+            "act": raw["act"],
+            "logp": raw["logp"],
+            "value": raw["value"],
+            "reward": scaled,
+            "done": raw["term"].astype(np.float64),
+            "which": raw["which"],
+            "amask": raw["amask"],
+            "last_value": raw["last_value"],
+            "m_x": raw["m_x"],
+            "m_k": raw["m_k"],
+            "m_logp": raw["m_logp"],
+            "m_val": raw["m_val"],
+            "m_rew": m_rew,
+            "m_done": m_done,
+            "last_mvalue": raw["last_mvalue"],
+            "final_distance": raw["final_distance"],
+        }
+
+    def _scale(self, reward: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """Rewards divided by the running std of the discounted return."""
+        if not self.cfg.scale_rewards:
+            return np.asarray(reward, dtype=np.float64)
+        self.returns = self.returns * self.cfg.gamma + reward
+        self.ret_rms.update(self.returns)
+        self.returns[done] = 0.0
+        return np.asarray(reward) / math.sqrt(float(self.ret_rms.var) + 1e-8)
+
+    def _update_masters(self, b: dict[str, Any]) -> float:
+        """PPO for every worker's master on its macro steps (one backward pass for all)."""
+        cfg = self.cfg
+        adv, ret = gae(
+            b["m_rew"],
+            b["m_val"],
+            b["m_done"],
+            b["last_mvalue"],
+            cfg.gamma**cfg.macro_duration,
+            cfg.master_gae_lambda,
+        )
+        per = cfg.envs_per_task
+        data: list[
+            tuple[
+                Master,
+                torch.optim.Optimizer,
+                torch.Tensor,
+                torch.Tensor,
+                torch.Tensor,
+                torch.Tensor,
+                torch.Tensor,
+            ]
+        ] = []
+        for w_i, w in enumerate(self.workers):
+            if w.master is None or w.optimizer is None:
+                continue
+            cols = slice(w_i * per, (w_i + 1) * per)
+            data.append(
+                (
+                    w.master,
+                    w.optimizer,
+                    torch.as_tensor(b["m_x"][:, cols].reshape(-1, self.obs_dim)),
+                    torch.as_tensor(b["m_k"][:, cols].reshape(-1)),
+                    torch.as_tensor(b["m_logp"][:, cols].reshape(-1), dtype=torch.float32),
+                    normalize(torch.as_tensor(adv[:, cols].reshape(-1), dtype=torch.float32)),
+                    torch.as_tensor(ret[:, cols].reshape(-1), dtype=torch.float32),
+                )
+            )
+        if not data:
+            return 0.0
+        total = torch.zeros(())
+        for _ in range(cfg.master_epochs):
+            total = torch.zeros(())
+            for master, opt, x, k, old, a, r in data:
+                dist = torch.distributions.Categorical(logits=master.logits(x))
+                pg, _ = clipped_surrogate(dist.log_prob(k), old, a, cfg.clip)
+                vloss = 0.5 * ((master.value(x) - r) ** 2).mean()
+                total = total + pg + vloss - cfg.master_ent_coef * dist.entropy().mean()
+                opt.zero_grad()
+            total.backward()
+            for master, opt, *_ in data:
+                nn.utils.clip_grad_norm_(master.parameters(), cfg.max_grad_norm)
+                opt.step()
+        return float(total.detach()) / len(data)
+
+    def _update_subpolicies(self, b: dict[str, Any], train_policy: bool) -> dict[str, Any]:
+        cfg, pol = self.cfg, self.policy
+        adv, ret = gae(
+            b["reward"], b["value"], b["done"], b["last_value"], cfg.gamma, cfg.gae_lambda
+        )
+        n = adv.size
+        x = torch.as_tensor(b["x"].reshape(n, -1))
+        act = torch.as_tensor(b["act"].reshape(n, -1))
+        old = torch.as_tensor(b["logp"].reshape(n), dtype=torch.float32)
+        which = torch.as_tensor(b["which"].reshape(n))
+        mask = torch.as_tensor(np.broadcast_to(b["amask"], b["act"].shape).reshape(n, -1).copy())
+        advantages = torch.as_tensor(adv.reshape(n), dtype=torch.float32)
+        returns = torch.as_tensor(ret.reshape(n), dtype=torch.float32)
+        gen = torch.Generator().manual_seed(cfg.seed * 100_003 + self.iteration)
+        pg_losses, v_losses, clips = [], [], []
+        for _ in range(cfg.epochs):
+            order = torch.randperm(n, generator=gen)
+            for start in range(0, n, cfg.minibatch_size):
+                idx = order[start : start + cfg.minibatch_size]
+                vloss = 0.5 * ((pol.critic(x[idx]) - returns[idx]) ** 2).mean()
+                loss = vloss
+                if train_policy:
+                    logp, entropy = pol.subs.log_prob(x[idx], which[idx], act[idx], mask[idx])
+                    pg, frac = clipped_surrogate(
+                        logp, old[idx], normalize(advantages[idx]), cfg.clip
+                    )
+                    loss = loss + pg - cfg.ent_coef * entropy.mean()
+                    pg_losses.append(float(pg.detach()))
+                    clips.append(float(frac))
+                    self.sub_opt.zero_grad()
+                self.critic_opt.zero_grad()
+                loss.backward()
+                nn.utils.clip_grad_norm_(pol.critic.parameters(), cfg.max_grad_norm)
+                self.critic_opt.step()
+                if train_policy:
+                    nn.utils.clip_grad_norm_(pol.subs.parameters(), cfg.max_grad_norm)
+                    self.sub_opt.step()
+                v_losses.append(float(vloss.detach()))
+        return {
+            "policy_loss": round(float(np.mean(pg_losses)), 6) if pg_losses else 0.0,
+            "value_loss": round(float(np.mean(v_losses)), 6),
+            "clip_fraction": round(float(np.mean(clips)), 4) if clips else 0.0,
+        }
+
+    def _current_masters(self) -> dict[str, Master]:
+        """For each task: the master of a worker on it now, else the stored one."""
+        out = dict(self.policy.masters)
+        for w in self.workers:
+            if w.master is not None:
+                out[self.task_names[w.task]] = w.master
+        return out
+
+    def _evaluate(self) -> EvalResult:
+        if self._eval_sets is None:  # built once: the task file is read at start only
+            first = make_taskset(self.cfg)
+            self._eval_sets = [first] + [
+                copy_taskset(first) for _ in range(self.cfg.eval_episodes - 1)
+            ]
+        result = evaluate(
+            self.policy,
+            self._eval_sets[0],
+            episodes=self.cfg.eval_episodes,
+            seed=10_000 + self.cfg.seed,
+            masters=self._current_masters(),
+            copies=self._eval_sets[1:],
+        )
+        result.iteration = self.iteration
+        self.last_eval = result
+        if result.worst_mm < self.best:
+            self.best = result.worst_mm
+            self._save("best.pt")
+        return result
+
+    def _init_from(self, source: str) -> None:
+        """Start from another run's sub-policies, critic and normalization."""
+        path = Path(source)
+        if path.is_dir():
+            path = path / "best.pt" if (path / "best.pt").exists() else path / "checkpoint.pt"
+        state = load_checkpoint(path)
+        trained = Hierarchy.from_state(state["policy"])
+        if (trained.obs_dim, trained.act_dim, trained.k) != (
+            self.obs_dim,
+            self.act_dim,
+            self.cfg.k,
+        ):
+            raise LearningError(
+                f"init_from {path}: its policy takes {trained.obs_dim} observations and "
+                f"{trained.act_dim} actions with {trained.k} sub-policies; this task set needs "
+                f"{self.obs_dim} and {self.act_dim} with {self.cfg.k} (pad both task sets to "
+                "the same max_dof)"
+            )
+        self.policy.subs.load_state_dict(trained.subs.state_dict())
+        self.policy.critic.load_state_dict(trained.critic.state_dict())
+        self.policy.normalizer = trained.normalizer
+
+    # ------------------------------------------------------------------ checkpoints
+    def _state(self) -> dict[str, Any]:
+        pol = self.policy
+        saved_masters = dict(pol.masters)
+        pol.masters = self._current_masters()
+        policy_state = pol.state()
+        pol.masters = saved_masters
+        return {
+            "config": self._saved_config(),
+            "fingerprint": self.fingerprint,
+            "task_names": self.task_names,
+            "iteration": self.iteration,
+            "env_steps": self.steps,
+            "wall": self.wall,
+            "best": self.best,
+            "policy": policy_state,
+            "stored_masters": {k: m.state_dict() for k, m in pol.masters.items()},
+            "sub_opt": self.sub_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "workers": [
+                {
+                    "task": w.task,
+                    "master": w.master.state_dict() if w.master is not None else None,
+                    "optimizer": w.optimizer.state_dict() if w.optimizer is not None else None,
+                }
+                for w in self.workers
+            ],
+            "ret_rms": {
+                "mean": float(self.ret_rms.mean),
+                "var": float(self.ret_rms.var),
+                "count": float(self.ret_rms.count),
+            },
+            "returns": self.returns.tolist(),
+            "torch_rng": torch.get_rng_state(),
+            "numpy_rng": self.rng.bit_generator.state,
+            "eval": self.last_eval.to_dict() if self.last_eval else None,
+            "task_files": self.task_files,
+            "resumes": self.resumes,
+        }
+
+    def _saved_config(self) -> dict[str, Any]:
+        """The config as stored in checkpoints: tasks point at the run folder's copy."""
+        return {**self.cfg.to_dict(), "tasks": self._tasks_rel}
+
+    def _save(self, name: str) -> None:
+        save_checkpoint(self.run_dir / name, self._state())
+
+    def _restore(self, state: dict[str, Any]) -> None:
+        path = self.run_dir / "checkpoint.pt"
+        check_state(
+            path, state, expect_fingerprint=self.fingerprint, expect_config=self._saved_config()
+        )
+        self.task_files = dict(state.get("task_files") or {})
+        saved = state.get("config", {})
+        now = self._saved_config()
+        changed = {k: [saved.get(k), now[k]] for k in RESUMABLE_CHANGES if saved.get(k) != now[k]}
+        self.resumes = [
+            *state.get("resumes", []),
+            {
+                "iteration": int(state["iteration"]),
+                "env_steps": int(state["env_steps"]),
+                "changed": changed,
+            },
+        ]
+        pol = self.policy
+        restored = Hierarchy.from_state(state["policy"])
+        pol.subs.load_state_dict(restored.subs.state_dict())
+        pol.critic.load_state_dict(restored.critic.state_dict())
+        pol.normalizer = restored.normalizer
+        pol.masters = {}
+        for name, sd in state["stored_masters"].items():
+            m = pol.new_master()
+            m.load_state_dict(sd)
+            pol.masters[name] = m
+        self.sub_opt.load_state_dict(state["sub_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        for w, ws in zip(self.workers, state["workers"], strict=True):
+            w.task = ws["task"]
+            if ws["master"] is not None:
+                w.master = pol.new_master()
+                w.master.load_state_dict(ws["master"])
+                w.optimizer = torch.optim.Adam(
+                    w.master.parameters(), lr=self.cfg.master_lr, eps=1e-5
+                )
+                w.optimizer.load_state_dict(ws["optimizer"])
+        self.ret_rms.mean = np.asarray(state["ret_rms"]["mean"])
+        self.ret_rms.var = np.asarray(state["ret_rms"]["var"])
+        self.ret_rms.count = float(state["ret_rms"]["count"])
+        self.returns = np.asarray(state["returns"]).copy()
+        torch.set_rng_state(state["torch_rng"])
+        self.rng.bit_generator.state = state["numpy_rng"]
+        self.iteration = int(state["iteration"])
+        self.steps = int(state["env_steps"])
+        self.wall = float(state["wall"])
+        self.best = float(state["best"])
+        if state.get("eval"):
+            self.last_eval = EvalResult.from_dict(state["eval"])
+        rows = _read_csv(self.run_dir / "metrics.csv")
+        self._csv_rows = [r for r in rows if int(r["iteration"]) <= self.iteration]
+        _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+        self._write_config()  # the run's settings now, with the changes it resumed with
+
+
+def _eval_fields(row: dict[str, Any], result: EvalResult) -> None:
+    row["eval_worst_mm"] = round(result.worst_mm, 4)
+    row["eval_mean_mm"] = round(result.mean_mm, 4)
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=METRIC_FIELDS, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomic(path, buf.getvalue())
+
+
+MAX_METRICS_BYTES = 512 * 10**6
+"""Largest metrics.csv read back [bytes]."""
+
+
+def _read_csv(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    try:
+        text = read_bounded(path, MAX_METRICS_BYTES, "metrics file").decode("utf-8")
+    except InputFileError as e:
+        raise LearningError(f"{path}: {e.problem}") from None
+    except UnicodeDecodeError:
+        raise LearningError(f"{path}: not a metrics file (not UTF-8 text)") from None
+    return list(csv.DictReader(io.StringIO(text, newline="")))
+
+
+class _Progress:
+    """A rich progress bar (the bar, iterations done, elapsed time, ETA) with a line of
+    live metrics below it, cut to the terminal's width (off when ``enabled`` is false)."""
+
+    def __init__(self, total: int, done: int, enabled: bool, console: Any = None) -> None:
+        self.enabled = enabled
+        self.info = ""
+        if not enabled:
+            return
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+        from rich.text import Text
+
+        outer = self
+
+        class _Bar(Progress):
+            def get_renderables(self) -> Any:
+                yield self.make_tasks_table(self.tasks)
+                if outer.info:
+                    yield Text(outer.info, no_wrap=True, overflow="ellipsis")
+
+        self.bar = _Bar(
+            TextColumn("[bold]train"),
+            BarColumn(bar_width=30),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            refresh_per_second=2,
+            console=console,
+        )
+        self.task = self.bar.add_task("train", total=total, completed=done)
+        self.bar.start()
+
+    def update(self, row: dict[str, Any], ev: EvalResult | None) -> None:
+        if not self.enabled:
+            return
+        info = (
+            f"{row['steps_per_s']:,.0f} steps/s  {row['phase']}  "
+            f"train {row['train_distance_mm']:.2f} mm"
+        )
+        if ev is not None:
+            info += f"  eval@{ev.iteration} " + " ".join(
+                f"{n}:{d:.2f}" for n, d in ev.per_task_mm().items()
+            )
+        self.info = info
+        self.bar.update(self.task, completed=row["iteration"])
+
+    def close(self) -> None:
+        if self.enabled:
+            self.bar.stop()

@@ -1,0 +1,1 @@
+"""What a trained run gives: evaluation, reports, plots and exported policies."""

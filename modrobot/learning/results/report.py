@@ -1,0 +1,273 @@
+"""``modrobot evaluate``: a trained run's results as a table beside the paper's, JSON and
+plots (learning curves, end-effector trajectories over the logo, sub-policy timelines)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..._files import read_bounded, write_atomic
+from ...errors import InputFileError, LearningError
+from ..envs.perturb import Perturbation
+from ..envs.taskset import TaskSet
+from ..mlsh.checkpoint import load_checkpoint
+from ..mlsh.policy import Hierarchy
+from ..mlsh.runs import check_task_files
+from ..mlsh.train_config import TrainConfig
+from ..mlsh.trainer import MAX_METRICS_BYTES
+from .evaluate import EvalResult, evaluate
+
+LOGO_POINTS = {
+    "H": (0.3305805, -0.1326121),
+    "O": (0.3325683, 0.0657366),
+    "H-right": (0.3305805, -0.0985179),
+    "O-left": (0.3355224, 0.0344309),
+    "S": (0.3013209, 0.1647450),
+}
+"""Points of the printed H-ROS logo (base frame, m), as in the original environment."""
+
+LOGO_BOX = ((0.2852485, 0.3883636), (-0.1746508, 0.1701576))
+
+
+def load_run(
+    run_dir: str | Path, checkpoint: str = "best"
+) -> tuple[TrainConfig, Hierarchy, dict[str, Any]]:
+    """The config, policy and raw state of a run's checkpoint (``best`` or ``last``)."""
+    run = Path(run_dir)
+    if not run.is_dir():
+        raise LearningError(f"{run}: no such run folder")
+    path = run / ("best.pt" if checkpoint == "best" else "checkpoint.pt")
+    if checkpoint == "best" and not path.exists():
+        path = run / "checkpoint.pt"
+    state = load_checkpoint(path)
+    check_task_files(run, state, path)  # edited since training: refused, naming the file
+    config = dict(state["config"])
+    tasks = Path(config["tasks"])
+    if not tasks.is_absolute():  # the run folder's own copy of the task set
+        config["tasks"] = str((run / tasks).resolve())
+    cfg = TrainConfig.from_dict(config, where=str(path))
+    return cfg, Hierarchy.from_state(state["policy"]), state
+
+
+def taskset_of(cfg: TrainConfig, perturbed: bool = False) -> TaskSet:
+    """The run's task set, nominal or under the default perturbation model."""
+    return TaskSet.from_yaml(
+        cfg.tasks,
+        env=dict(cfg.env),
+        schedule="fixed",
+        perturbation=Perturbation() if perturbed else None,
+    )
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    *,
+    episodes: int = 20,
+    checkpoint: str = "best",
+    perturbed: bool = False,
+    seed: int = 12345,
+    plots: bool = True,
+    out_dir: str | Path | None = None,
+) -> dict[str, Any]:
+    """Evaluate a run; writes ``results.json``, ``results.md`` and plots into ``out_dir``
+    (default: ``build/eval/<run folder name>`` in the current folder: the run folder, which
+    may be a pretrained run in the source tree, is never written).
+
+    The run's task files must be those it was trained on (checked against the hashes its
+    checkpoint recorded; older runs: against the task-set fingerprint, with a warning).
+
+    Returns:
+        ``{"json": ..., "markdown": ..., "out": folder, "written": [paths],
+        "warnings": [text]}``.
+
+    Raises:
+        LearningError: No run, a damaged checkpoint, or task files changed since training.
+    """
+    if episodes < 1:
+        raise LearningError(f"--episodes: expected a positive number, got {episodes}")
+    run = Path(run_dir)
+    cfg, policy, state = load_run(run, checkpoint)
+    nominal_set = taskset_of(cfg)
+    warnings = _check_fits(run, cfg, policy, state, nominal_set)
+    nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed)
+    pert = None
+    if perturbed:
+        pert = evaluate(policy, taskset_of(cfg, perturbed=True), episodes=episodes, seed=seed)
+        pert.perturbed = True
+    data = results_json(nominal, pert, nominal_set, cfg, state)
+    md = results_markdown(data)
+    out = Path(out_dir) if out_dir is not None else default_out(run)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [out / "results.json", out / "results.md"]
+    write_atomic(written[0], json.dumps(data, indent=2) + "\n")
+    write_atomic(written[1], md)
+    if plots:
+        from .plots import plot_learning_curves, plot_subpolicies, plot_trajectories
+
+        rows = _read_metrics(run / "metrics.csv")
+        if rows:
+            written.append(out / "learning_curve.png")
+            plot_learning_curves({cfg.algorithm: rows}, written[-1])
+        written.append(out / "trajectories.png")
+        plot_trajectories(nominal, written[-1], logo=LOGO_POINTS, box=LOGO_BOX)
+        if policy.k > 1:
+            written.append(out / "subpolicies.png")
+            plot_subpolicies(nominal, written[-1])
+    return {"json": data, "markdown": md, "out": out, "written": written, "warnings": warnings}
+
+
+def default_out(run: Path) -> Path:
+    """Where ``evaluate`` writes without ``--out``: ``build/eval/<run folder name>``."""
+    return Path("build") / "eval" / (Path(run).resolve().name or "run")
+
+
+def _check_fits(
+    run: Path, cfg: TrainConfig, policy: Hierarchy, state: dict[str, Any], tasks: TaskSet
+) -> list[str]:
+    """Refuse a task set the policy cannot act on; warn when its fingerprint differs
+    from the run's while its files are unchanged (modules or modrobot changed)."""
+    where = Path(cfg.tasks)
+    names = state.get("task_names")
+    if names is not None and list(names) != list(tasks.task_names):
+        raise LearningError(
+            f"{where}: changed since training: tasks {', '.join(tasks.task_names)}, the run "
+            f"was trained on {', '.join(names)}"
+        )
+    if (policy.obs_dim, policy.act_dim) != (int(tasks.layout.size), int(tasks.max_dof)):
+        raise LearningError(
+            f"{where}: changed since training: the policy takes {policy.obs_dim} observations "
+            f"and {policy.act_dim} joints, the task set now gives {int(tasks.layout.size)} and "
+            f"{int(tasks.max_dof)}"
+        )
+    recorded = state.get("fingerprint")
+    now = tasks.fingerprint()
+    if recorded is None or recorded == now:
+        return []
+    if state.get("task_files"):
+        why = "its task files are unchanged: the catalog's modules or modrobot changed"
+    else:
+        why = "the run does not record its task files (an older run): the task files, "
+        why += "the catalog's modules or modrobot changed"
+    made = state.get("versions", {}).get("modrobot")
+    made_with = f" (trained with modrobot {made})" if made else ""
+    return [
+        f"{run}: the task set's fingerprint differs from the one trained on ({recorded}, now "
+        f"{now}); {why} since training{made_with}; the results may not be comparable"
+    ]
+
+
+def results_json(
+    nominal: EvalResult,
+    pert: EvalResult | None,
+    taskset: TaskSet,
+    cfg: TrainConfig,
+    state: dict[str, Any],
+) -> dict[str, Any]:
+    """Per task: configuration, target, distances (mm), success rates, sequences."""
+    tasks = []
+    pert_rows = {r["task"]: r for r in pert.task_table()} if pert else {}
+    for row in nominal.task_table():
+        task = taskset.tasks[taskset.index(row["task"])]
+        entry = {
+            "task": row["task"],
+            "configuration": task.assembly.name,
+            "dof": task.dof,
+            "target": row["target"],
+            "episodes": row["episodes"],
+            "distance_mm_mean": round(row["distance_mm_mean"], 4),
+            "distance_mm_std": round(row["distance_mm_std"], 4),
+            "distance_mm_max": round(row["distance_mm_max"], 4),
+            "success_5mm": row["success_5mm"],
+            "success_1mm": row["success_1mm"],
+            "subpolicy_sequence": row["sequence"],
+            "sequence_consistency": round(row["sequence_consistency"], 4),
+            "reference": task.reference,
+        }
+        if row["task"] in pert_rows:
+            p = pert_rows[row["task"]]
+            entry["perturbed"] = {
+                k: round(p[k], 4) if isinstance(p[k], float) else p[k]
+                for k in (
+                    "distance_mm_mean",
+                    "distance_mm_std",
+                    "distance_mm_max",
+                    "success_5mm",
+                    "success_1mm",
+                )
+            }
+        tasks.append(entry)
+    return {
+        "algorithm": cfg.algorithm,
+        "iteration": int(state.get("iteration", 0)),
+        "env_steps": int(state.get("env_steps", 0)),
+        "train_wall_s": round(float(state.get("wall", 0.0)), 1),
+        "seed": cfg.seed,
+        "tasks": tasks,
+    }
+
+
+def results_markdown(data: dict[str, Any]) -> str:
+    """The results table (beside the reference numbers when the task set has them)."""
+    tasks = data["tasks"]
+    refs = sorted({k for t in tasks for k in t["reference"]})
+    has_pert = any("perturbed" in t for t in tasks)
+    head = ["configuration", "target", "final distance [mm]", "worst [mm]", "<= 5 mm", "<= 1 mm"]
+    if has_pert:
+        head += ["perturbed [mm]"]
+    head += [r.replace("_mm", " [mm]").replace("_", " ") for r in refs]
+    if data["algorithm"] == "mlsh":
+        head += ["sub-policies (first macro steps)", "consistency"]
+    lines = [
+        f"# Results: {data['algorithm']}, {data['env_steps']:,} env steps "
+        f"({data['train_wall_s'] / 60:.1f} min), seed {data['seed']}",
+        "",
+        "Final distance: distance from the target of the mean of the last 10 end-effector "
+        "positions, mean ± std over episodes starting from random joint states.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "| " + " | ".join(["---"] * 2 + ["---:"] * (len(head) - 2)) + " |",
+    ]
+    for t in tasks:
+        cells = [
+            f"{t['configuration']} ({t['dof']} DoF)",
+            t["task"],
+            f"{t['distance_mm_mean']:.3f} ± {t['distance_mm_std']:.3f}",
+            f"{t['distance_mm_max']:.3f}",
+            f"{100 * t['success_5mm']:.0f} %",
+            f"{100 * t['success_1mm']:.0f} %",
+        ]
+        if has_pert:
+            p = t.get("perturbed", {})
+            cells.append(
+                f"{p.get('distance_mm_mean', float('nan')):.3f} ± "
+                f"{p.get('distance_mm_std', float('nan')):.3f}"
+            )
+        cells += [f"{t['reference'][r]:.2f}" if r in t["reference"] else "-" for r in refs]
+        if data["algorithm"] == "mlsh":
+            seq = "".join(str(k) for k in t["subpolicy_sequence"][:12])
+            cells += [f"`{seq}`", f"{100 * t['sequence_consistency']:.0f} %"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _read_metrics(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    try:
+        text = read_bounded(path, MAX_METRICS_BYTES, "metrics file").decode("utf-8")
+    except InputFileError as e:
+        raise LearningError(f"{path}: {e.problem}") from None
+    except UnicodeDecodeError:
+        raise LearningError(f"{path}: not a metrics file (not UTF-8 text)") from None
+    return list(csv.DictReader(io.StringIO(text, newline="")))
+
+
+def consistent(values: list[float]) -> float:
+    """Mean of finite values (NaN when there are none)."""
+    arr = np.array([v for v in values if np.isfinite(v)])
+    return float(arr.mean()) if arr.size else float("nan")

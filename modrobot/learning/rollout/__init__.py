@@ -1,0 +1,1 @@
+"""Collecting experience: the NumPy actor, local collectors and the Ray backend."""

@@ -1,0 +1,318 @@
+"""Fast rollouts: task sets stepped in lockstep, and the policy evaluated in NumPy.
+
+gymnasium's vector environments work with task sets (see the tests), but for training
+the per-step cost matters more than generality: ``TaskVector`` steps its task sets
+directly (no info merging), and ``NumpyActor`` runs the small networks in NumPy from a
+snapshot of their weights, which is several times faster than torch for batches of a
+few observations. Randomness comes from one NumPy generator, saved with checkpoints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..envs.taskset import TaskSet
+from ..mlsh.networks import (
+    ERROR_SATURATION,
+    LOG_2PI,
+    Critic,
+    JointSubPolicies,
+    Master,
+    SubPolicies,
+)
+
+
+class TaskVector:
+    """``n`` task sets stepped in lockstep; an episode that ends restarts on the same task.
+
+    Args:
+        factory: Builds one task set.
+        n: Number of task sets.
+    """
+
+    def __init__(self, factory: Callable[[], TaskSet], n: int) -> None:
+        self.sets = [factory() for _ in range(n)]
+        self.n = n
+        first = self.sets[0]
+        self.obs_dim = int(first.layout.size)
+        self.act_dim = int(first.max_dof)
+        self.tasks = [0] * n
+
+    def obs_masks(self) -> np.ndarray:
+        """Observation mask of each set's task, (n, obs_dim)."""
+        return np.stack([s.obs_mask(t) for s, t in zip(self.sets, self.tasks, strict=True)])
+
+    def action_masks(self) -> np.ndarray:
+        """Action mask of each set's task, (n, act_dim)."""
+        return np.stack([s.action_mask(t) for s, t in zip(self.sets, self.tasks, strict=True)])
+
+    def reset(self, tasks: Sequence[int], seed: int) -> np.ndarray:
+        """Start an episode of task ``tasks[i]`` in set ``i`` (seeded ``seed + i``)."""
+        self.tasks = [int(t) for t in tasks]
+        obs = np.empty((self.n, self.obs_dim), dtype=np.float32)
+        for i, (s, t) in enumerate(zip(self.sets, self.tasks, strict=True)):
+            obs[i], _ = s.reset(seed=seed + i, options={"task": t})
+        return obs
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One control step of every set.
+
+        Returns:
+            ``(obs, reward, terminated, truncated, distance, final_obs)``: where an
+            episode ended, ``obs`` is the next episode's first observation and
+            ``final_obs`` the last one of the ended episode (elsewhere equal to ``obs``).
+        """
+        n = self.n
+        obs = np.empty((n, self.obs_dim), dtype=np.float32)
+        reward = np.empty(n)
+        term = np.zeros(n, dtype=bool)
+        trunc = np.zeros(n, dtype=bool)
+        dist = np.empty(n)
+        for i, s in enumerate(self.sets):
+            o, r, te, tr, info = s.step(actions[i])
+            obs[i], reward[i], term[i], trunc[i], dist[i] = o, r, te, tr, info["distance"]
+        final = obs.copy()
+        for i in np.flatnonzero(term | trunc).tolist():
+            obs[i], _ = self.sets[i].reset(options={"task": self.tasks[i]})
+        return obs, reward, term, trunc, dist, final
+
+
+def _np(t: torch.Tensor) -> np.ndarray:
+    return t.detach().cpu().numpy().astype(np.float64)
+
+
+def _mlp(net: torch.nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
+    layers: list[Any] = [net[i] for i in (0, 2, 4)]
+    return [(_np(layer.weight).T, _np(layer.bias)) for layer in layers]
+
+
+def _forward(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
+    (w1, b1), (w2, b2), (w3, b3) = layers
+    h = np.tanh(x @ w1 + b1)
+    h = np.tanh(h @ w2 + b2)
+    out: np.ndarray = h @ w3 + b3
+    return out
+
+
+class NumpyActor:
+    """A NumPy snapshot of the sub-policies and critic (refresh after each update)."""
+
+    def __init__(self, subs: SubPolicies | JointSubPolicies, critic: Critic) -> None:
+        self.w1, self.b1 = _np(subs.w1), _np(subs.b1)
+        self.w2, self.b2 = _np(subs.w2), _np(subs.b2)
+        w3, b3 = subs.heads()
+        self.w3, self.b3 = _np(w3), _np(b3)
+        self.log_std = _np(subs.log_std)
+        self.critic = _mlp(critic.v)
+        self.joint: tuple[np.ndarray, ...] | None = None
+        if isinstance(subs, JointSubPolicies):
+            self.joint = (
+                subs.joint_index.numpy(),
+                subs.global_index.numpy(),
+                _np(subs.sign),
+                _np(subs.scaled),
+                subs.error_inputs.numpy(),
+            )
+
+    def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
+        for joint-by-joint sub-policies)."""
+        if self.joint is not None:
+            return self._joint_mean(x, which, mask)
+        if self.w1.shape[0] == 1:  # shared trunk
+            h = np.tanh(x @ self.w1[0] + self.b1[0])
+            h = np.tanh(h @ self.w2[0] + self.b2[0])
+        else:
+            h = np.tanh(np.einsum("bi,bih->bh", x, self.w1[which]) + self.b1[which])
+            h = np.tanh(np.einsum("bi,bih->bh", h, self.w2[which]) + self.b2[which])
+        out: np.ndarray = np.einsum("bi,bih->bh", h, self.w3[which]) + self.b3[which]
+        return out
+
+    def _joint_mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+        """:meth:`JointSubPolicies.mean` in NumPy."""
+        assert self.joint is not None
+        joint, shared, sign, scaled, error = self.joint
+        own = x[:, joint]
+        glob = np.broadcast_to(x[:, None, shared], (*own.shape[:2], len(shared)))
+        inputs = np.concatenate((own, glob), -1)
+        length = np.linalg.norm(inputs[:, 0, error], axis=-1)
+        factor = ERROR_SATURATION / np.maximum(length, ERROR_SATURATION)
+        inputs = inputs * (1.0 + scaled * (factor[:, None, None] - 1.0))
+        m = np.ones(own.shape[:2], dtype=np.float32) if mask is None else mask.astype(np.float32)
+        w3, b3 = self.w3[which][..., 0], self.b3[which]
+
+        def branch(z: np.ndarray) -> np.ndarray:
+            h = np.tanh(z @ self.w1[0] + self.b1[0])
+            context = (h * m[..., None]).sum(1) / np.maximum(m.sum(1, keepdims=True), 1.0)
+            both = np.concatenate((h, np.broadcast_to(context[:, None, :], h.shape)), -1)
+            g = np.tanh(both @ self.w2[0] + self.b2[0])
+            out: np.ndarray = np.einsum("bah,bh->ba", g, w3) + b3
+            return out
+
+        return 0.5 * (branch(inputs) - branch(inputs * sign))
+
+    def sample(
+        self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled actions (zero where masked) and their log-probabilities."""
+        noise = rng.standard_normal((len(x), self.w3.shape[2]))
+        return self.act_with_noise(x, which, mask, noise)
+
+    def act_with_noise(
+        self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, noise: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Actions ``mu + std * noise`` (zero where masked) and their log-probabilities."""
+        mu = self.mean(x, which, mask)
+        log_std = self.log_std[which]
+        action = (mu + np.exp(log_std) * noise) * mask
+        logp = ((-0.5 * noise * noise - log_std - 0.5 * LOG_2PI) * mask).sum(-1)
+        return action.astype(np.float32), logp
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """Low-level critic's values."""
+        return _forward(self.critic, x)[:, 0]
+
+
+class NumpyMaster:
+    """A NumPy snapshot of one master."""
+
+    def __init__(self, master: Master) -> None:
+        self.pi = _mlp(master.pi)
+        self.v = _mlp(master.v)
+
+    def choose(self, x: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled sub-policy indices and their log-probabilities."""
+        logits = _forward(self.pi, x)
+        logits = logits - logits.max(-1, keepdims=True)
+        logp_all = logits - np.log(np.exp(logits).sum(-1, keepdims=True))
+        p = np.exp(logp_all)
+        u = rng.random(len(x))[:, None]
+        k = np.minimum((np.cumsum(p, -1) < u).sum(-1), p.shape[1] - 1)
+        return k, logp_all
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """The master critic's values."""
+        return _forward(self.v, x)[:, 0]
+
+
+def env_generators(seed: int, iteration: int, envs: Sequence[int]) -> list[np.random.Generator]:
+    """One random generator per environment and iteration: the same numbers whichever
+    process steps that environment."""
+    return [np.random.default_rng([seed, iteration, e]) for e in envs]
+
+
+def collect(
+    envs: TaskVector,
+    tasks: Sequence[int],
+    env_ids: Sequence[int],
+    actor: NumpyActor,
+    masters: Sequence[NumpyMaster | None],
+    normalizer: Any,
+    *,
+    seed: int,
+    iteration: int,
+    horizon: int,
+    macro: int,
+    k: int,
+    random_subpolicy: float,
+) -> dict[str, np.ndarray]:
+    """One episode in each of ``envs``: the raw material of an iteration.
+
+    Everything random comes from per-environment generators (:func:`env_generators`), so
+    splitting the environments among processes gives the same data.
+
+    Args:
+        envs: The environments (a slice of the run's).
+        tasks: Task of each environment.
+        env_ids: Global index of each environment (for seeding).
+        actor: Sub-policies and critic.
+        masters: Master of each environment (``None``: always sub-policy 0).
+        normalizer: The observation normalizer (read only).
+        seed: The run's seed.
+        iteration: The iteration (for seeding).
+        horizon: Control steps per episode.
+        macro: Steps between master decisions.
+        k: Number of sub-policies.
+        random_subpolicy: Probability of replacing a master's choice by a random one.
+
+    Returns:
+        Arrays indexed ``[step, env]`` (``[macro step, env]`` for the ``m_*`` ones):
+        raw and normalized observations, actions, log-probabilities, values, rewards
+        (unscaled), terminations, sub-policies; master decisions; bootstrap values; the
+        mean distance over the last 10 steps.
+    """
+    n = envs.n
+    gens = env_generators(seed, iteration, env_ids)
+    reset_seed = int(np.random.default_rng([seed, iteration]).integers(2**31 - 10_000))
+    obs = np.empty((n, envs.obs_dim), dtype=np.float32)
+    envs.tasks = [int(t) for t in tasks]
+    for i, (s, t) in enumerate(zip(envs.sets, envs.tasks, strict=True)):
+        obs[i], _ = s.reset(seed=reset_seed + int(env_ids[i]), options={"task": t})
+    omask = envs.obs_masks().astype(np.float32)
+    amask = envs.action_masks().astype(np.float32)
+    n_macro = -(-horizon // macro)
+    out: dict[str, np.ndarray] = {
+        "raw": np.zeros((horizon, n, envs.obs_dim)),
+        "x": np.zeros((horizon, n, envs.obs_dim), dtype=np.float32),
+        "act": np.zeros((horizon, n, envs.act_dim), dtype=np.float32),
+        "logp": np.zeros((horizon, n)),
+        "value": np.zeros((horizon, n)),
+        "reward": np.zeros((horizon, n)),
+        "term": np.zeros((horizon, n), dtype=bool),
+        "done": np.zeros((horizon, n), dtype=bool),
+        "which": np.zeros((horizon, n), dtype=np.int64),
+        "m_x": np.zeros((n_macro, n, envs.obs_dim), dtype=np.float32),
+        "m_k": np.zeros((n_macro, n), dtype=np.int64),
+        "m_logp": np.zeros((n_macro, n)),
+        "m_val": np.zeros((n_macro, n)),
+        "omask": omask,
+        "amask": amask,
+    }
+    current = np.zeros(n, dtype=np.int64)
+    recent = []
+    x = normalizer(obs, omask)
+    final = obs
+    for t in range(horizon):
+        if t % macro == 0:
+            m = t // macro
+            out["m_x"][m] = x
+            for i, nm in enumerate(masters):
+                if nm is None:
+                    continue
+                g = gens[i]
+                ki, logp_all = nm.choose(x[i : i + 1], g)
+                choice = int(ki[0])
+                if g.random() < random_subpolicy:
+                    choice = int(g.integers(k))
+                out["m_k"][m, i] = choice
+                out["m_logp"][m, i] = logp_all[0, choice]
+                out["m_val"][m, i] = nm.value(x[i : i + 1])[0]
+            current = out["m_k"][m].copy()
+        noise = np.stack([g.standard_normal(envs.act_dim) for g in gens])
+        action, logp = actor.act_with_noise(x, current, amask, noise)
+        out["raw"][t] = obs
+        out["x"][t] = x
+        out["act"][t] = action
+        out["logp"][t] = logp
+        out["value"][t] = actor.value(x)
+        out["which"][t] = current
+        obs, reward, term, trunc, dist, final = envs.step(action)
+        out["reward"][t] = reward
+        out["term"][t] = term
+        out["done"][t] = term | trunc
+        if t >= horizon - 10:
+            recent.append(dist)
+        x = normalizer(obs, omask)
+    xf = normalizer(final, omask)
+    out["last_value"] = actor.value(xf)
+    out["last_mvalue"] = np.array(
+        [nm.value(xf[i : i + 1])[0] if nm is not None else 0.0 for i, nm in enumerate(masters)]
+    )
+    out["final_distance"] = np.mean(recent, axis=0) if recent else np.zeros(n)
+    return out
