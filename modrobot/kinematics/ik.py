@@ -25,7 +25,8 @@ the solution towards a preferred configuration within the null space of the task
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import weakref
+from dataclasses import dataclass, field, fields, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -78,6 +79,53 @@ the target is unreachable)."""
 
 
 @dataclass(frozen=True, eq=False)
+class IKOptions:
+    """What to solve for, besides the target and the first guess, and how hard to try.
+
+    The one declaration of :func:`solve_ik`'s and :meth:`Kinematics.ik
+    <modrobot.kinematics.model.Kinematics.ik>`'s keyword arguments: both take
+    ``options=IKOptions(...)`` and any of these fields as keywords, which override it::
+
+        precise = IKOptions(frame="r_grip_tcp", tol=1e-12)
+        kin.ik(goal, home, options=precise, restarts=4)
+
+    Attributes:
+        rotation: Target orientation in the base frame (3x3 rotation matrix), or ``None``
+            for a position-only target.
+        frame: The frame to move (default: the first end effector).
+        posture: Preferred configuration for redundant arms: the solution is pulled
+            towards it within the null space of the task.
+        tol: Largest accepted position error [m].
+        rot_tol: Largest accepted orientation error [rad].
+        max_iterations: Iterations per attempt.
+        restarts: Largest number of restarts from other seeds.
+        seed: Random seed (or generator) of the restarts; the result is deterministic for
+            a given seed.
+    """
+
+    rotation: Any = None
+    frame: str | None = None
+    posture: Any = None
+    tol: float = TOLERANCE
+    rot_tol: float = ORIENTATION_TOLERANCE
+    max_iterations: int = 60
+    restarts: int = 24
+    seed: int | np.random.Generator | None = 0
+
+    def with_overrides(self, **overrides: Any) -> IKOptions:
+        """These options with some fields replaced (unknown names raise ``TypeError``)."""
+        if not overrides:
+            return self
+        unknown = sorted(set(overrides) - {f.name for f in fields(self)})
+        if unknown:
+            raise TypeError(f"unexpected keyword argument {unknown[0]!r} (see IKOptions)")
+        return replace(self, **overrides)
+
+
+_DEFAULTS = IKOptions()
+
+
+@dataclass(frozen=True, eq=False)
 class IKResult:
     """The outcome of an inverse-kinematics solve.
 
@@ -120,12 +168,30 @@ class IKResult:
         }
 
 
+_CHAINS: weakref.WeakKeyDictionary[Kinematics, dict[str, _Chain]] = weakref.WeakKeyDictionary()
+"""The chain (and its sampled seeds) of each frame solved for, per :class:`Kinematics`;
+an entry goes with its Kinematics (a chain holds no reference back to it)."""
+
+
+def _chain(kin: Kinematics, frame: str) -> _Chain:
+    """The cached chain of ``frame`` in ``kin``, built on first use."""
+    chains = _CHAINS.get(kin)
+    if chains is None:
+        chains = _CHAINS[kin] = {}
+    chain = chains.get(frame)
+    if chain is None:
+        chain = chains[frame] = _Chain(kin, frame)
+    return chain
+
+
 class _Chain:
-    """The joints that move one frame, their limits, and sampled seeds (cached per frame)."""
+    """The joints that move one frame, their limits, and sampled seeds (cached per frame).
+
+    It keeps the model and data of its :class:`Kinematics` but not the Kinematics itself,
+    so that the weakly keyed cache :data:`_CHAINS` lets both go together."""
 
     def __init__(self, kin: Kinematics, frame: str) -> None:
         model = kin.model
-        self.kin = kin
         self.model = model
         self.data = kin.data
         self.fid = kin.frame_id(frame)
@@ -163,17 +229,17 @@ class _Chain:
         out: np.ndarray = np.minimum(np.maximum(x, self.lower), self.upper)
         return out
 
-    def samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def samples(self, kin: Kinematics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sampled configurations of the active joints, and the frame's pose at each."""
         if self._samples is None:
             rng = np.random.default_rng(12345)
             n = SEED_SAMPLES
             xs = rng.uniform(self.low, self.high, size=(n, len(self.active)))
             ps, rs = np.empty((n, 3)), np.empty((n, 3, 3))
-            base = self.kin.neutral()
+            base = kin.neutral()
             for i in range(n):
                 pin.forwardKinematics(
-                    self.model, self.data, self.kin.to_pinocchio(self.full(base, xs[i]))
+                    self.model, self.data, kin.to_pinocchio(self.full(base, xs[i]))
                 )
                 placement = pin.updateFramePlacement(self.model, self.data, self.fid)
                 ps[i] = placement.translation
@@ -188,6 +254,7 @@ class _Task:
 
     def __init__(
         self,
+        kin: Kinematics,
         chain: _Chain,
         base: np.ndarray,
         position: np.ndarray,
@@ -195,6 +262,7 @@ class _Task:
         tol: float,
         rot_tol: float,
     ) -> None:
+        self.kin = kin
         self.chain = chain
         self.base = base
         self.position = position
@@ -208,7 +276,7 @@ class _Task:
         jac = pin.computeFrameJacobian(
             c.model,
             c.data,
-            c.kin.to_pinocchio(c.full(self.base, x)),
+            self.kin.to_pinocchio(c.full(self.base, x)),
             c.fid,
             pin.LOCAL_WORLD_ALIGNED,
         )
@@ -321,14 +389,8 @@ def solve_ik(
     target_position: Any,
     q0: Any = None,
     *,
-    rotation: Any = None,
-    frame: str | None = None,
-    posture: Any = None,
-    tol: float = TOLERANCE,
-    rot_tol: float = ORIENTATION_TOLERANCE,
-    max_iterations: int = 60,
-    restarts: int = 24,
-    seed: int | np.random.Generator | None = 0,
+    options: IKOptions | None = None,
+    **overrides: Any,
 ) -> IKResult:
     """Joint values that put ``frame`` at ``target_position`` (and ``rotation``).
 
@@ -338,24 +400,23 @@ def solve_ik(
             (then its rotation is the target orientation, unless ``rotation`` is given).
         q0: First guess (default: the nearest of a set of sampled configurations). Joints
             that do not move ``frame`` keep their value from ``q0`` (default: home).
-        rotation: Target orientation in the base frame (3x3 rotation matrix), or ``None``
-            for a position-only target.
-        frame: The frame to move (default: the first end effector).
-        posture: Preferred configuration for redundant arms: the solution is pulled
-            towards it within the null space of the task.
-        tol: Largest accepted position error [m].
-        rot_tol: Largest accepted orientation error [rad].
-        max_iterations: Iterations per attempt.
-        restarts: Largest number of restarts from other seeds.
-        seed: Random seed (or generator) of the restarts; the result is deterministic for
-            a given seed.
+        options: The frame, orientation, posture, tolerances and budget (default:
+            :class:`IKOptions`'s defaults).
+        **overrides: Any field of :class:`IKOptions` (``rotation``, ``frame``,
+            ``posture``, ``tol``, ``rot_tol``, ``max_iterations``, ``restarts``,
+            ``seed``), replacing that of ``options``.
 
     Raises:
         ConfigurationError: A target, ``q0`` or ``posture`` of the wrong shape or with
             non-finite values, a target coordinate beyond :data:`MAX_COORDINATE`, or a
             tolerance or iteration budget out of range.
         FrameNotFound: No such frame.
+        TypeError: A keyword that is not a field of :class:`IKOptions`.
     """
+    opts = (options or _DEFAULTS).with_overrides(**overrides)
+    rotation, frame, posture = opts.rotation, opts.frame, opts.posture
+    tol, rot_tol = opts.tol, opts.rot_tol
+    max_iterations, restarts, seed = opts.max_iterations, opts.restarts, opts.seed
     target_p, target_r = _parse_target(target_position, rotation)
     for what, value, low in (("tol", tol, 0.0), ("rot_tol", rot_tol, 0.0)):
         if not (value > low and np.isfinite(value)):
@@ -365,12 +426,10 @@ def solve_ik(
             f"expected max_iterations >= 1 and restarts >= 0, got {max_iterations}, {restarts}"
         )
     name = frame if frame is not None else kin.ee_frames[0]
-    chain: _Chain | None = kin._ik_cache.get(name)
-    if chain is None:
-        chain = kin._ik_cache[name] = _Chain(kin, name)
+    chain = _chain(kin, name)
     base = kin.neutral() if q0 is None else kin._check(q0).copy()
     want = None if posture is None else kin._check(posture)[chain.active]
-    task = _Task(chain, base, target_p, target_r, tol, rot_tol)
+    task = _Task(kin, chain, base, target_p, target_r, tol, rot_tol)
     if len(chain.active) == 0:
         return _result(task, base[chain.active], name, 0, 1)
 
@@ -466,7 +525,7 @@ def _first_seeds(task: _Task, given: bool, posture: np.ndarray | None) -> list[n
         seeds.append(task.base[chain.active])
     elif posture is not None:
         seeds.append(posture.copy())
-    xs, ps, rs = chain.samples()
+    xs, ps, rs = chain.samples(task.kin)
     diff = ps - task.position
     d = np.einsum("ij,ij->i", diff, diff)
     if task.rotation is not None:
@@ -486,7 +545,7 @@ def _first_seeds(task: _Task, given: bool, posture: np.ndarray | None) -> list[n
 
 
 def _result(task: _Task, x: np.ndarray, frame: str, iterations: int, attempts: int) -> IKResult:
-    chain, kin = task.chain, task.chain.kin
+    chain, kin = task.chain, task.kin
     q = chain.full(task.base, x).copy()
     if chain.everything:
         q = x.copy()

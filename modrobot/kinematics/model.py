@@ -16,7 +16,7 @@ from ..assembly.urdf import UrdfModel
 from ..errors import BuildError, ConfigurationError, FrameNotFound
 
 if TYPE_CHECKING:
-    from .ik import IKResult
+    from .ik import IKOptions, IKResult
 
 _F64 = np.dtype(np.float64)
 
@@ -63,7 +63,6 @@ class Kinematics:
         self._neutral = pin.neutral(model)
         self._frame_ids: dict[str, int] = {}
         self._ee_id = self.frame_id(self.ee_frames[0]) if self.ee_frames else -1
-        self._ik_cache: dict[str, Any] = {}  # sampled seeds per frame (ik.py)
 
     def copy(self) -> Kinematics:
         """An independent copy (own Pinocchio data)."""
@@ -150,42 +149,27 @@ class Kinematics:
         target_position: Any,
         q0: Any = None,
         *,
-        rotation: Any = None,
-        frame: str | None = None,
-        posture: Any = None,
-        tol: float = 1e-9,
-        rot_tol: float = 1e-9,
-        max_iterations: int = 60,
-        restarts: int = 24,
-        seed: int | np.random.Generator | None = 0,
+        options: IKOptions | None = None,
+        **overrides: Any,
     ) -> IKResult:
         """Joint values that put ``frame`` at a target position (and orientation).
 
         Damped least squares on the frame Jacobian, within the joint limits, restarted from
         other seeds when stuck; never raises on an unreachable target (``success`` is then
-        ``False`` and ``position`` is the closest point found). See
-        :func:`modrobot.kinematics.ik.solve_ik` for every argument.
+        ``False`` and ``position`` is the closest point found). The keywords are the fields
+        of :class:`~modrobot.kinematics.ik.IKOptions` (``rotation``, ``frame``,
+        ``posture``, ``tol``, ``rot_tol``, ``max_iterations``, ``restarts``, ``seed``),
+        given one by one or as ``options=``; see :func:`modrobot.kinematics.ik.solve_ik`.
 
         Example::
 
             result = kin.ik([0.4, 0.2, 0.4868])
             result.success, result.q, result.residual  # residual in m
+            kin.ik(pose, q0, frame="r_grip_tcp", tol=1e-6)
         """
         from .ik import solve_ik
 
-        return solve_ik(
-            self,
-            target_position,
-            q0,
-            rotation=rotation,
-            frame=frame,
-            posture=posture,
-            tol=tol,
-            rot_tol=rot_tol,
-            max_iterations=max_iterations,
-            restarts=restarts,
-            seed=seed,
-        )
+        return solve_ik(self, target_position, q0, options=options, **overrides)
 
     def neutral(self) -> np.ndarray:
         """The home configuration: zero, moved into the limits where zero is outside."""

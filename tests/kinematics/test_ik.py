@@ -223,6 +223,41 @@ def test_bad_targets_are_clear_errors(scara4: Assembly) -> None:
         kin.ik([0.1, 0.2, 0.3], tol=0.0)
 
 
+def test_options_are_one_value_that_keywords_override(scara4: Assembly) -> None:
+    """`kin.ik(target, options=IKOptions(...))` is `kin.ik(target, **fields)`, keywords
+    override the options, `solve_ik` takes the same, and an unknown keyword is a TypeError."""
+    from modrobot.kinematics.ik import IKOptions, solve_ik
+
+    kin = scara4.kinematics()
+    target = kin.position(kin.random_configuration(np.random.default_rng(3)))
+    plain = kin.ik(target, restarts=4, seed=7)
+    for result in (
+        kin.ik(target, options=IKOptions(restarts=4, seed=7)),
+        kin.ik(target, options=IKOptions(restarts=9, seed=7), restarts=4),
+        solve_ik(kin, target, options=IKOptions(seed=7), restarts=4),
+    ):
+        assert np.array_equal(result.q, plain.q) and result.attempts == plain.attempts
+    with pytest.raises(TypeError, match="'tolerance'"):
+        kin.ik(target, tolerance=1e-6)
+
+
+def test_the_seed_cache_goes_with_its_kinematics(scara4: Assembly) -> None:
+    """The solver's per-frame cache is keyed weakly by the Kinematics: it holds no
+    reference back, so a Kinematics that is dropped is freed."""
+    import gc
+    import weakref
+
+    from modrobot.kinematics import ik
+
+    kin = scara4.kinematics().copy()  # the assembly keeps its own
+    kin.ik([0.3, 0.2, 0.4868])
+    assert kin in ik._CHAINS
+    ref = weakref.ref(kin)
+    del kin
+    gc.collect()
+    assert ref() is None
+
+
 def test_cli_ik(capsys: pytest.CaptureFixture[str]) -> None:
     """`modrobot ik` prints the solution (JSON with --json), reports an unreachable target
     with its closest point (exit 3), and exits 2 on a malformed target."""

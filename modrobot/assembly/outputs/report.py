@@ -4,63 +4,11 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from ..._version import __version__
-from ...kinematics.workspace import workspace_summary
+from ...kinematics.workspace import estimate_reach, workspace_summary
 
 if TYPE_CHECKING:
-    from ...kinematics.model import Kinematics
     from ..assembly import Assembly
-
-
-def estimate_reach(kin: Kinematics, samples: int = 1024, seed: int = 0) -> float:
-    """Largest distance of the end effector from the first joint's axis [m].
-
-    Samples ``q`` uniformly within the limits, then refines the best samples by projected
-    gradient ascent on the distance (Jacobian-based), so the estimate is tight even for
-    long chains.
-    """
-    if kin.dof == 0:
-        return 0.0
-    origin, axis = kin.first_axis()
-    rng = np.random.default_rng(seed)
-
-    def dist(p: np.ndarray) -> float:
-        d = p - origin
-        return float(np.linalg.norm(d - d.dot(axis) * axis))
-
-    low = np.where(np.isfinite(kin.lower), kin.lower, -np.pi)
-    high = np.where(np.isfinite(kin.upper), kin.upper, np.pi)
-    # one draw of every sample: the same numbers as one random_configuration per sample
-    qs = [*rng.uniform(low, high, size=(samples, kin.dof)), kin.neutral()]
-    points = np.array([kin.position(q) for q in qs]) - origin
-    radial = points - np.outer(points @ axis, axis)
-    scores = np.sqrt(np.einsum("ij,ij->i", radial, radial))
-    best = float(scores.max())
-    for i in np.argsort(scores)[-4:]:
-        q = qs[int(i)].copy()
-        step = 0.2
-        current = dist(kin.position(q))
-        for _ in range(60):
-            p = kin.position(q)
-            d = p - origin
-            radial = d - d.dot(axis) * axis
-            norm = np.linalg.norm(radial)
-            if norm < 1e-12:
-                break
-            grad = kin.jacobian(q)[:3].T @ (radial / norm)
-            trial = np.clip(q + step * grad, low, high)
-            value = dist(kin.position(trial))
-            if value > current:
-                q, current = trial, value
-                step *= 1.5
-            else:
-                step *= 0.5
-                if step < 1e-6:
-                    break
-        best = max(best, current)
-    return best
 
 
 def make_report(asm: Assembly) -> dict[str, Any]:

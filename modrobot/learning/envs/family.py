@@ -159,7 +159,7 @@ class Family:
         Returns:
             One summary row per robot (name, dof, reach, files).
         """
-        from ...assembly.outputs.report import estimate_reach
+        from ...kinematics.workspace import estimate_reach
 
         if not 0 <= n <= MAX_ROBOTS:
             raise LearningError(f"n: expected 0 to at most {MAX_ROBOTS:,} robots, got {n:,}")

@@ -172,7 +172,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         """Observation bounds: joint ranges widened by 10 %, velocities 4x their limits,
         positions and speeds from the arm's reach. Only unphysical states exceed them;
         observations are clipped into them."""
-        from ...assembly.outputs.report import estimate_reach
+        from ...kinematics.workspace import estimate_reach
 
         lay = self.layout
         span = self.upper - self.lower

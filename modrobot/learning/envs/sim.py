@@ -9,8 +9,8 @@ import mujoco
 
 from ...assembly.assembly import Assembly
 from ...assembly.outputs.mjcf import SimOptions
-from ...assembly.outputs.report import estimate_reach
 from ...assembly.outputs.scene import ROBOT_FILE, scene_xml
+from ...kinematics.workspace import estimate_reach
 
 _SCENES: OrderedDict[str, mujoco.MjModel] = OrderedDict()
 _MAX = 64
