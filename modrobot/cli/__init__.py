@@ -7,12 +7,10 @@ traceback); 1 an internal fault (a traceback with ``MODROBOT_DEBUG=1``).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import traceback
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 from .._version import __version__
@@ -32,7 +30,7 @@ def command(name: str) -> Callable[[Command], Command]:
     return deco
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
     """argparse that reports usage errors as one ``error:`` line with exit status 2."""
 
     def error(self, message: str) -> Any:
@@ -41,7 +39,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(
+    parser = Parser(
         prog="modrobot",
         description="Compose modular robots from a catalog; build URDF, MJCF and Pinocchio "
         "models; learn to control them.",
@@ -54,62 +52,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="extra module folder (repeatable; also $MODROBOT_CATALOG_PATH)",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
 
-    p = sub.add_parser("build", help="build URDF, MJCF, scene and report from a spec")
-    p.add_argument("spec", help="robot spec (YAML)")
-    p.add_argument("-o", "--out", metavar="DIR", help="output folder (default build/<name>)")
-    p.add_argument("--validate", action="store_true", help="also check the URDF with yourdfpy")
-
-    p = sub.add_parser("validate", help="check a spec end to end without writing anything")
-    p.add_argument("spec")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-
-    p = sub.add_parser("info", help="DoF, joints and limits, reach, home pose")
-    p.add_argument("spec")
-    p.add_argument("--json", action="store_true", help="print the report as JSON")
-
-    p = sub.add_parser(
-        "fk",
-        help="end-effector pose at a joint configuration",
-        description="Pose of a frame at a joint configuration; values outside the joint "
-        "limits are computed with a warning on stderr.",
-    )
-    p.add_argument("spec")
-    p.add_argument(
-        "--q",
-        nargs="+",
-        required=True,
-        metavar="Q",
-        help="joint values (rad or m), space- or comma-separated",
-    )
-    p.add_argument("--frame", help="frame name (default: the end effector)")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-
-    p = sub.add_parser("catalog", help="list catalog modules, show one, or check modules")
-    p.add_argument("action", nargs="?", choices=["list", "show", "check"], default="list")
-    p.add_argument(
-        "names",
-        nargs="*",
-        metavar="NAME",
-        help="module name (show); modules to check (check; default: all)",
-    )
-    p.add_argument("--json", action="store_true", help="print as JSON")
-
-    p = sub.add_parser(
-        "cache",
-        help="manage the xacro expansion cache (clear also cleans up after interrupted "
-        "builds in build/)",
-    )
-    p.add_argument("action", choices=["clear", "info"])
-
-    p = sub.add_parser("schema", help="print the JSON Schema of the spec format")
-    p.add_argument("-o", "--out", metavar="FILE", help="write to FILE instead of stdout")
-
+    from . import build as cli_build
     from . import kinematics as cli_kinematics
     from . import learning as cli_learning
 
-    for extension in (cli_kinematics, cli_learning):
+    for extension in (cli_build, cli_kinematics, cli_learning):
         extension.register(sub)
     return parser
 
@@ -146,8 +95,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
 
-# --------------------------------------------------------------------------- helpers
-def _load(args: argparse.Namespace) -> Any:
+# --------------------------------------------------------------------------- shared helpers
+# public within cli/: the subcommand modules import them from here
+def load_assembly(args: argparse.Namespace) -> Any:
+    """The Assembly of ``args.spec``, with the catalogs of ``--catalog`` added."""
     from ..assembly.assembly import Assembly
     from ..modules.catalog import Catalog
 
@@ -155,7 +106,8 @@ def _load(args: argparse.Namespace) -> Any:
     return Assembly.from_yaml(args.spec, catalog)
 
 
-def _console() -> Any:
+def new_console() -> Any:
+    """A rich console without highlighting, 120 columns wide when not a terminal."""
     from rich.console import Console
 
     console = Console(highlight=False)
@@ -164,7 +116,8 @@ def _console() -> Any:
     return console
 
 
-def _short(value: Any) -> str:
+def short(value: Any) -> str:
+    """A parameter value in a few characters (numbers with ``:g``, lists in brackets)."""
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(f"{v:g}" for v in value) + "]"
     if isinstance(value, float):
@@ -172,7 +125,8 @@ def _short(value: Any) -> str:
     return str(value)
 
 
-def _table(*columns: str, title: str | None = None) -> Any:
+def new_table(*columns: str, title: str | None = None) -> Any:
+    """A rich table with the given columns, in the style of every modrobot table."""
     from rich import box
     from rich.table import Table
 
@@ -180,7 +134,8 @@ def _table(*columns: str, title: str | None = None) -> Any:
     return table
 
 
-def _vec(values: Sequence[float], digits: int = 6) -> str:
+def vec(values: Sequence[float], digits: int = 6) -> str:
+    """``(x, y, z)`` with ``digits`` decimals."""
     return "(" + ", ".join(f"{v:.{digits}f}" for v in values) + ")"
 
 
@@ -194,325 +149,6 @@ def parse_floats(values: Sequence[str], what: str) -> list[float]:
             except ValueError:
                 raise UsageError(f"{what}: expected numbers, got {part!r}") from None
     return out
-
-
-# --------------------------------------------------------------------------- commands
-@command("build")
-def _build(args: argparse.Namespace) -> int:
-    asm = _load(args)
-    result = asm.build(args.out, validate=args.validate)
-    rep = result.report
-    print(
-        f"built {rep['name']}: {rep['dof']} DoF, reach {rep['reach']:.4f} m, "
-        f"end effector at home {_vec(rep['home_ee_position'], 4)} m"
-    )
-    for name, path in result.files.items():
-        print(f"  {path}")
-        del name
-    return 0
-
-
-@command("validate")
-def _validate(args: argparse.Namespace) -> int:
-    from ..assembly.outputs.validate import validate_assembly
-
-    asm = _load(args)
-    checks = validate_assembly(asm)
-    if args.json:
-        print(json.dumps({"name": asm.name, "ok": True, "checks": checks}, indent=2))
-        return 0
-    console = _console()
-    table = _table("check", "result", title=f"{asm.name}: valid")
-    for check in checks:
-        table.add_row(check["check"], check["result"])
-    console.print(table)
-    return 0
-
-
-@command("info")
-def _info(args: argparse.Namespace) -> int:
-    asm = _load(args)
-    rep = asm.report()
-    if args.json:
-        print(json.dumps(rep, indent=2))
-        return 0
-    console = _console()
-    console.print(
-        f"[bold]{rep['name']}[/bold]: {rep['dof']} DoF, "
-        f"{len(rep['modules'])} modules, mass {rep['mass']:.3f} kg"
-    )
-    console.print(f"base frame {rep['base_frame']}, end effector {rep['ee_frame']}")
-    console.print(f"reach from the first joint axis: {rep['reach']:.4f} m")
-    console.print(
-        f"home pose q = {_vec(rep['home'], 4)}, end effector at {_vec(rep['home_ee_position'])} m"
-    )
-    table = _table(
-        "joint",
-        "type",
-        "lower",
-        "upper",
-        "velocity",
-        "effort",
-        "kp",
-        "kv",
-        "damping",
-        title="joints",
-    )
-    for j in rep["joints"]:
-        table.add_row(
-            j["name"],
-            j["type"],
-            "-" if j["lower"] is None else f"{j['lower']:.4g}",
-            "-" if j["upper"] is None else f"{j['upper']:.4g}",
-            f"{j['velocity']:g}",
-            f"{j['effort']:g}",
-            f"{j['kp']:g}",
-            f"{j['kv']:g}",
-            f"{j['damping']:g}",
-        )
-    console.print(table)
-    table = _table("id", "module", "mounted on", "parameters (not default)", title="modules")
-    for inst in asm.instances:
-        mount = "-" if inst.parent is None else f"{inst.parent}.{inst.connector}"
-        defaults = inst.module.defaults()
-        params = ", ".join(f"{k}={_short(v)}" for k, v in inst.params if v != defaults[k]) or "-"
-        table.add_row(inst.id, inst.module.name, mount, params)
-    console.print(table)
-    return 0
-
-
-@command("fk")
-def _fk(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    asm = _load(args)
-    kin = asm.kinematics()
-    q = parse_floats(args.q, "--q")
-    frame = args.frame or asm.ee_frame
-    pose = kin.fk(q, frame)
-    for joint, value in zip(asm.joints, q, strict=True):
-        lower, upper = joint.limits.lower, joint.limits.upper
-        if lower is not None and upper is not None and not lower <= value <= upper:
-            unit = "m" if joint.type == "prismatic" else "rad"
-            print(
-                f"warning: {joint.name} = {value:g} is outside its limits "
-                f"[{lower:g}, {upper:g}] {unit} (the pose is computed all the same)",
-                file=sys.stderr,
-            )
-    pos = pose[:3, 3]
-    rot = pose[:3, :3]
-    rpy = _rpy(rot)
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    "frame": frame,
-                    "q": q,
-                    "position": pos.tolist(),
-                    "rotation": rot.tolist(),
-                    "rpy": rpy,
-                    "pose": pose.tolist(),
-                },
-                indent=2,
-            )
-        )
-        return 0
-    print(f"{frame} at q = {_vec(q, 4)}:")
-    print(f"  position {_vec(pos)} m")
-    print(f"  rpy      {_vec(rpy)} rad")
-    with np.printoptions(precision=6, suppress=True):
-        print("  pose\n" + "\n".join("    " + line for line in str(pose).splitlines()))
-    return 0
-
-
-def _rpy(rot: Any) -> list[float]:
-    import math
-
-    pitch = math.asin(max(-1.0, min(1.0, -float(rot[2, 0]))))
-    roll = math.atan2(float(rot[2, 1]), float(rot[2, 2]))
-    yaw = math.atan2(float(rot[1, 0]), float(rot[0, 0]))
-    return [roll, pitch, yaw]
-
-
-@command("catalog")
-def _catalog(args: argparse.Namespace) -> int:
-    from ..modules.catalog import Catalog
-
-    catalog = Catalog.default().with_paths(args.catalog)
-    if args.action == "show":
-        if len(args.names) != 1:
-            raise UsageError("catalog show: give one module name")
-        return _show_module(catalog.get(args.names[0]), args.json)
-    if args.action == "check":
-        return _check_modules(catalog, args.names or catalog.names(), args.json)
-    if args.names:
-        raise UsageError("catalog list takes no names; did you mean 'catalog show NAME'?")
-    if args.json:
-        print(json.dumps([_module_json(m) for m in catalog], indent=2))
-        return 0
-    console = _console()
-    table = _table(
-        "module", "kind", "DoF", "family", "description", title=f"{len(catalog)} modules"
-    )
-    for m in catalog:
-        desc = m.description if len(m.description) < 70 else m.description[:67] + "..."
-        table.add_row(m.name, m.kind, str(m.dof), m.family or "-", desc)
-    console.print(table)
-    return 0
-
-
-def _check_modules(catalog: Any, names: Sequence[str], as_json: bool) -> int:
-    from ..errors import ModrobotError
-    from ..modules.lint import lint_module
-
-    results: list[dict[str, Any]] = []
-    for name in names:
-        catalog.get(name)  # unknown names are usage errors
-        try:
-            checks = lint_module(name, catalog)
-            results.append({"module": name, "ok": True, "checks": checks})
-        except ModrobotError as e:
-            results.append({"module": name, "ok": False, "error": str(e)})
-    if as_json:
-        print(json.dumps(results, indent=2))
-    else:
-        console = _console()
-        table = _table("module", "result", title="module checks")
-        for r in results:
-            detail = r["checks"][0]["result"] if r["ok"] else r["error"]
-            table.add_row(r["module"], ("ok: " if r["ok"] else "FAILED: ") + detail)
-        console.print(table)
-    failed = [r["module"] for r in results if not r["ok"]]
-    if failed:
-        raise ModrobotError(f"{len(failed)} module(s) failed their checks: {', '.join(failed)}")
-    return 0
-
-
-def _module_json(m: Any) -> dict[str, Any]:
-    return {
-        "name": m.name,
-        "kind": m.kind,
-        "family": m.family,
-        "description": m.description,
-        "path": str(m.path),
-        "parameters": {p.name: p.to_json() for p in m.parameters},
-        "connectors": {c.name: c.to_json() for c in m.connectors},
-        "joints": {
-            j.name: {
-                "limits": {
-                    "lower": j.limits.lower,
-                    "upper": j.limits.upper,
-                    "velocity": j.limits.velocity,
-                    "effort": j.limits.effort,
-                },
-                "actuator": {
-                    "kp": j.actuator.kp,
-                    "kv": j.actuator.kv,
-                    "damping": j.actuator.damping,
-                    "armature": j.actuator.armature,
-                    "frictionloss": j.actuator.frictionloss,
-                },
-            }
-            for j in m.joints
-        },
-        "end_effectors": list(m.end_effectors),
-    }
-
-
-def _show_module(m: Any, as_json: bool) -> int:
-    if as_json:
-        print(json.dumps(_module_json(m), indent=2))
-        return 0
-    console = _console()
-    console.print(f"[bold]{m.name}[/bold] ({m.kind}{', ' + m.family if m.family else ''})")
-    console.print(m.description)
-    console.print(f"folder: {m.path}")
-    if m.parameters:
-        table = _table(
-            "parameter", "type", "default", "range", "unit", "description", title="parameters"
-        )
-        for p in m.parameters:
-            rng = "-" if p.range is None else f"[{p.range[0]:g}, {p.range[1]:g}]"
-            if p.choices:
-                rng = ", ".join(p.choices)
-            table.add_row(
-                p.name, p.type, str(p.to_json()["default"]), rng, p.unit or "-", p.description
-            )
-        console.print(table)
-    table = _table("connector", "role", "link", "type", "size", "gender", title="connectors")
-    for c in m.connectors:
-        table.add_row(c.name, c.role, c.link, c.type, f"{c.size:g}", c.gender)
-    console.print(table)
-    if m.joints:
-        table = _table(
-            "joint",
-            "lower",
-            "upper",
-            "velocity",
-            "effort",
-            "kp",
-            "kv",
-            "damping",
-            "armature",
-            title="joints",
-        )
-        for j in m.joints:
-            lim, act = j.limits, j.actuator
-            table.add_row(
-                j.name,
-                "-" if lim.lower is None else f"{lim.lower:g}",
-                "-" if lim.upper is None else f"{lim.upper:g}",
-                f"{lim.velocity:g}",
-                f"{lim.effort:g}",
-                f"{act.kp:g}",
-                f"{act.kv:g}",
-                f"{act.damping:g}",
-                f"{act.armature:g}",
-            )
-        console.print(table)
-    if m.end_effectors:
-        console.print("end effectors: " + ", ".join(m.end_effectors))
-    return 0
-
-
-@command("cache")
-def _cache(args: argparse.Namespace) -> int:
-    from ..assembly.xacro.expansion import cache_dir, cache_enabled, clear_cache
-
-    if args.action == "clear":
-        from ..assembly.outputs.build import recover_builds
-
-        n = clear_cache()
-        print(f"removed {n} cached expansion{'s' if n != 1 else ''} from {cache_dir()}")
-        restored, removed = recover_builds(Path("build"))  # the default build folders
-        for folder in restored:
-            print(f"restored {folder}, left by an interrupted build")
-        if removed:
-            s = "s" if len(removed) != 1 else ""
-            print(f"removed {len(removed)} leftover{s} of interrupted builds from build/")
-        return 0
-    folder = cache_dir()
-    entries = list(folder.rglob("*.urdf")) if folder.is_dir() else []
-    size = sum(p.stat().st_size for p in entries)
-    state = "on" if cache_enabled() else "off (MODROBOT_NO_CACHE)"
-    print(f"cache {state}: {folder}, {len(entries)} entries, {size / 1024:.1f} KiB")
-    return 0
-
-
-@command("schema")
-def _schema(args: argparse.Namespace) -> int:
-    from ..modules.catalog import Catalog
-    from ..schema import spec_schema
-
-    text = json.dumps(spec_schema(Catalog.default().with_paths(args.catalog)), indent=2) + "\n"
-    if args.out:
-        from .._files import write_atomic
-
-        write_atomic(Path(args.out), text)
-        print(f"wrote {args.out}")
-    else:
-        sys.stdout.write(text)
-    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

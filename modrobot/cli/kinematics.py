@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
-from . import _load, _vec, command, parse_floats
+from . import command, load_assembly, parse_floats, vec
 
 EXIT_UNREACHABLE = 3
 """Exit status of ``modrobot ik`` when the target is not reached."""
@@ -130,14 +130,14 @@ def _ik(args: argparse.Namespace) -> int:
     posture = _finite(args.posture, "--posture") if args.posture else None
     if not (args.tol > 0 and math.isfinite(args.tol)):
         raise UsageError(f"--tol: expected a positive distance in m, got {args.tol:g}")
-    asm = _load(args)
+    asm = load_assembly(args)
     kin = asm.kinematics()
     result = kin.ik(target, q0, rotation=rotation, frame=args.frame, posture=posture, tol=args.tol)
     status = 0 if result.success else EXIT_UNREACHABLE
     if args.json:
         print(json.dumps({"target": target, **result.to_json()}, indent=2))
         return status
-    where = f"{result.frame} -> {_vec(target)} m"
+    where = f"{result.frame} -> {vec(target)} m"
     if result.success:
         rot = (
             ""
@@ -156,10 +156,10 @@ def _ik(args: argparse.Namespace) -> int:
             else f", orientation error {result.orientation_error:.4f} rad"
         )
         print(
-            f"{where}: not reachable; closest point {_vec(result.position)} m, "
+            f"{where}: not reachable; closest point {vec(result.position)} m, "
             f"{result.residual:.6f} m away{rot}"
         )
-    print(f"  q = {_vec(result.q)}")
+    print(f"  q = {vec(result.q)}")
     print(f"  joints: {', '.join(asm.joint_names)}")
     return status
 
@@ -216,7 +216,7 @@ def _workspace(args: argparse.Namespace) -> int:
         raise UsageError(
             f"--samples: expected a number from 1 to at most {MAX_SAMPLES}, got {args.samples}"
         )
-    asm = _load(args)
+    asm = load_assembly(args)
     targets = load_targets(args.targets) if args.targets else None
     kin = asm.kinematics()
     ws = sample_workspace(
@@ -234,7 +234,7 @@ def _workspace(args: argparse.Namespace) -> int:
     print(_describe(summary))
     for c in checks:
         state = "reachable" if c.reachable else f"NOT reachable ({c.distance:.4f} m away)"
-        print(f"  target {_vec(c.target.tolist(), 4)} m: {state}")
+        print(f"  target {vec(c.target.tolist(), 4)} m: {state}")
     for name in ("workspace.json", "workspace.md", "workspace.png"):
         print(f"  {out / name}")
     return 0
@@ -270,8 +270,8 @@ def workspace_markdown(s: dict[str, Any]) -> str:
         "| --- | --- |",
         f"| reach from the first joint axis | {s['reach']:.4f} m |",
         f"| dimension | {s['dimension']} |",
-        f"| bounding box min (x, y, z) | {_vec(s['bbox_min'], 4)} m |",
-        f"| bounding box max (x, y, z) | {_vec(s['bbox_max'], 4)} m |",
+        f"| bounding box min (x, y, z) | {vec(s['bbox_min'], 4)} m |",
+        f"| bounding box max (x, y, z) | {vec(s['bbox_max'], 4)} m |",
         *_measure_rows(s),
         f"| below the floor (z < 0) | {_percent(s['below_floor'])} of the samples"
         f"{', left out' if s['above_floor'] else ''} |",
@@ -288,8 +288,8 @@ def workspace_markdown(s: dict[str, Any]) -> str:
         ]
         for t in s["targets"]:
             lines.append(
-                f"| {_vec(t['target'], 4)} | {'yes' if t['reachable'] else 'no'} | "
-                f"{t['distance']:.3g} | {_vec(t['closest'], 4)} |"
+                f"| {vec(t['target'], 4)} | {'yes' if t['reachable'] else 'no'} | "
+                f"{t['distance']:.3g} | {vec(t['closest'], 4)} |"
             )
     return "\n".join(lines) + "\n"
 
@@ -309,7 +309,7 @@ def _measure_rows(s: dict[str, Any]) -> list[str]:
 def _render(args: argparse.Namespace) -> int:
     from ..kinematics.render import render_png
 
-    asm = _load(args)
+    asm = load_assembly(args)
     q = parse_floats(args.q, "--q") if args.q else None
     out = Path(args.out) if args.out else Path(f"{asm.name}.png")
     if out.suffix.lower() != ".png":
@@ -331,7 +331,7 @@ def _render(args: argparse.Namespace) -> int:
 def _view(args: argparse.Namespace) -> int:
     from ..kinematics.render import view
 
-    asm = _load(args)
+    asm = load_assembly(args)
     view(asm, parse_floats(args.q, "--q") if args.q else None)
     return 0
 

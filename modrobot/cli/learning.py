@@ -78,10 +78,10 @@ def _resumable() -> tuple[str, ...]:
 
 
 def _train_parser() -> argparse.ArgumentParser:
-    from . import _Parser
+    from . import Parser
     from .train_flags import add_config_flags
 
-    p = _Parser(
+    p = Parser(
         prog="modrobot train",
         description="Train MLSH (or flat PPO) on a task set. Every setting of the "
         "config file can be overridden by a flag below or by --set KEY=VALUE.",
@@ -214,9 +214,9 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _evaluate_parser() -> argparse.ArgumentParser:
-    from . import _Parser
+    from . import Parser
 
-    p = _Parser(
+    p = Parser(
         prog="modrobot evaluate",
         description="Evaluate a trained run: final distance per configuration and "
         "target (mean of the last 10 end-effector points), success rates, the "
@@ -279,9 +279,9 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 @command("export")
 def _export(args: argparse.Namespace) -> int:
-    from . import _Parser
+    from . import Parser
 
-    p = _Parser(
+    p = Parser(
         prog="modrobot export",
         description="Export a trained hierarchy (masters, "
         "sub-policies, observation normalization) to TorchScript.",
