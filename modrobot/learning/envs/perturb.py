@@ -95,12 +95,3 @@ class Perturber:
         m.body_inertia[:] = self._inertia * mass[:, None]
         self.factors = {"kp": kp, "damping": damping, "mass": mass}
         return self.factors
-
-    def reset_nominal(self) -> None:
-        """Put the nominal values back."""
-        m = self.model
-        m.actuator_gainprm[:, 0] = self._gain
-        m.actuator_biasprm[:, 1] = self._bias
-        m.dof_damping[:] = self._damping
-        m.body_mass[:] = self._mass
-        m.body_inertia[:] = self._inertia

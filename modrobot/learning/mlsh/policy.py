@@ -131,10 +131,6 @@ class Hierarchy:
         """A freshly initialized master."""
         return Master(self.obs_dim, self.k, self.master_hidden)
 
-    def master_for(self, task: str) -> Master | None:
-        """The stored master of ``task`` (``None`` for flat PPO or an unseen task)."""
-        return self.masters.get(task)
-
     @torch.no_grad()
     def act(
         self,

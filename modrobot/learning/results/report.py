@@ -9,8 +9,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..._files import read_bounded, write_atomic
 from ...errors import InputFileError, LearningError
 from ..envs.perturb import Perturbation
@@ -265,9 +263,3 @@ def _read_metrics(path: Path) -> list[dict[str, Any]]:
     except UnicodeDecodeError:
         raise LearningError(f"{path}: not a metrics file (not UTF-8 text)") from None
     return list(csv.DictReader(io.StringIO(text, newline="")))
-
-
-def consistent(values: list[float]) -> float:
-    """Mean of finite values (NaN when there are none)."""
-    arr = np.array([v for v in values if np.isfinite(v)])
-    return float(arr.mean()) if arr.size else float("nan")
