@@ -15,7 +15,7 @@ from ..._files import read_bounded
 from ..._marked import MAX_MARKER_BYTES, FolderKind
 from ...errors import BuildError, InputFileError
 from .report import report_markdown
-from .scene import ROBOT_FILE, scene_xml
+from .scene import ROBOT_FILE, assembly_scene
 
 if TYPE_CHECKING:
     from ..assembly import Assembly
@@ -47,10 +47,7 @@ def render_outputs(asm: Assembly, validate: bool = False) -> dict[str, str]:
     report = asm.report()
     urdf = asm.to_urdf()
     robot_xml = asm.to_mjcf()
-    home_ee = np.array(report["home_ee_position"])
-    base_xy = asm.kinematics().first_axis()[0]
-    center = ((base_xy[0] + home_ee[0]) / 2, (base_xy[1] + home_ee[1]) / 2, home_ee[2] / 2)
-    scene = scene_xml(asm.name, center, report["reach"], home_ee)
+    scene = assembly_scene(asm, np.array(report["home_ee_position"]), report["reach"])
     try:  # the written XML must load, alone and in its scene
         mujoco.MjModel.from_xml_string(robot_xml)
         mujoco.MjModel.from_xml_string(scene, assets={ROBOT_FILE: robot_xml.encode()})

@@ -5,10 +5,14 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...modules.parameters import format_float
+
+if TYPE_CHECKING:
+    from ..assembly import Assembly
 
 ROBOT_FILE = "robot.xml"
 TARGET = "target"
@@ -17,6 +21,20 @@ TARGET = "target"
 
 def _fmt(values: Sequence[float] | np.ndarray) -> str:
     return " ".join(format_float(float(v)) for v in values)
+
+
+def assembly_scene(asm: Assembly, home_ee: Sequence[float] | np.ndarray, reach: float) -> str:
+    """The scene document of ``asm``: the camera looks halfway between the first joint's
+    axis and the end effector at home (``home_ee``), at half its height, and frames
+    ``reach``; the target starts at the end effector. ``modrobot build`` and the learning
+    tasks both make their scene here."""
+    axis_point = asm.kinematics().first_axis()[0]
+    center = (
+        (axis_point[0] + home_ee[0]) / 2,
+        (axis_point[1] + home_ee[1]) / 2,
+        home_ee[2] / 2,
+    )
+    return scene_xml(asm.name, center, reach, home_ee)
 
 
 def scene_xml(

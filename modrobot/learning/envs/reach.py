@@ -143,10 +143,6 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._step_size = np.where(linear, cfg.max_delta_linear, cfg.max_delta)
         self._delta = cfg.action_mode == "delta"
         self._square = cfg.action_curve == "square"
-        rc = cfg.reward
-        self._precision = rc.shape == "precision" and rc.action_penalty == 0.0
-        self._w_dist, self._w_log = rc.distance_weight, rc.log_weight
-        self._eps, self._bonus = rc.log_eps, rc.success_bonus
         self._half_range = 0.5 * (self.upper - self.lower)
         self._features = cfg.joint_features
         self._jac = np.zeros((3, m.nv))
@@ -293,12 +289,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         ee = data.site_xpos[self._site]
         error = ee - self._target
         distance = math.sqrt(error.dot(error))
-        if self._precision:
-            reward = self._w_dist * -distance - self._w_log * math.log(distance + self._eps)
-            if distance < cfg.success_threshold:
-                reward += self._bonus
-        else:
-            reward = reward_of(distance, a, error, cfg)
+        reward = reward_of(distance, a, error, cfg)
         terminated = cfg.terminate_on_success and distance < cfg.success_threshold
         truncated = self._steps >= cfg.max_steps
         return self._observation(error), reward, terminated, truncated, self._info(distance, ee)

@@ -9,7 +9,7 @@ import mujoco
 
 from ...assembly.assembly import Assembly
 from ...assembly.outputs.mjcf import SimOptions
-from ...assembly.outputs.scene import ROBOT_FILE, scene_xml
+from ...assembly.outputs.scene import ROBOT_FILE, assembly_scene
 from ...kinematics.workspace import estimate_reach
 
 _SCENES: OrderedDict[str, mujoco.MjModel] = OrderedDict()
@@ -28,15 +28,8 @@ def scene_model(asm: Assembly, options: SimOptions | None = None) -> mujoco.MjMo
     if model is None:
         robot = asm.to_mjcf(options)
         kin = asm.kinematics()
-        home_ee = kin.position(asm.home)
-        axis_point = kin.first_axis()[0]
         reach = estimate_reach(kin, samples=256)
-        center = (
-            (axis_point[0] + home_ee[0]) / 2,
-            (axis_point[1] + home_ee[1]) / 2,
-            home_ee[2] / 2,
-        )
-        text = scene_xml(asm.name, center, reach, home_ee)
+        text = assembly_scene(asm, kin.position(asm.home), reach)
         model = mujoco.MjModel.from_xml_string(text, assets={ROBOT_FILE: robot.encode()})
         _SCENES[key] = model
         while len(_SCENES) > _MAX:
