@@ -6,7 +6,6 @@ import copy
 import hashlib
 import pickle
 import re
-from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -15,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._memo import Memo
 from ..errors import AssemblyError, SpecError, Where
 from ..modules.catalog import Catalog, builtin_catalog_path
 from ..spec import ModuleItem, Spec, check_name, items_from, parse_item
@@ -32,8 +32,7 @@ if TYPE_CHECKING:
     from .outputs.mjcf import SimOptions
 
 _EXPANDER = Expander()
-_COMPILED: OrderedDict[str, Compiled] = OrderedDict()
-_COMPILED_MAX = 64
+_COMPILED: Memo[Compiled] = Memo(64)
 
 
 @dataclass(frozen=True)
@@ -185,9 +184,13 @@ class Assembly:
 
     def instance(self, ident: str) -> Instance:
         """The instance with id ``ident``."""
-        for inst in self.instances:
+        return self.instances[self._position(ident)]
+
+    def _position(self, ident: str) -> int:
+        """The index of the instance with id ``ident``: the one lookup by id."""
+        for i, inst in enumerate(self.instances):
             if inst.id == ident:
-                return inst
+                return i
         raise AssemblyError(f"no instance {ident!r} (instances: {', '.join(self.ids)})")
 
     @property
@@ -278,20 +281,14 @@ class Assembly:
         options = options or SimOptions()
         folders = "|".join(str(i.module.path) for i in self.instances)  # meshes live there
         key = f"{self.key}:{options}:{folders}"
-        hit = _COMPILED.get(key) if cache_enabled() else None
-        if hit is None:
+
+        def make() -> Compiled:
             urdf = self.urdf
             modules = {i.id: i.module.name for i in self.instances}
             spec = robot_spec(urdf, self.home, options, modules)
-            model = compile_spec(spec)
-            hit = Compiled(urdf, model, spec, build_model(urdf.text))
-            if cache_enabled():
-                _COMPILED[key] = hit
-                while len(_COMPILED) > _COMPILED_MAX:
-                    _COMPILED.popitem(last=False)
-        else:
-            _COMPILED.move_to_end(key)
-        return hit
+            return Compiled(urdf, compile_spec(spec), spec, build_model(urdf.text))
+
+        return _COMPILED.get(key, make, store=cache_enabled())
 
     def mj_model(self, options: SimOptions | None = None) -> mujoco.MjModel:
         """A compiled MuJoCo model of the robot (a private copy, free to modify)."""
@@ -338,10 +335,7 @@ class Assembly:
     # ----------------------------------------------------------------- reconfiguration
     def _index(self, where: int | str) -> int:
         if isinstance(where, str):
-            for i, inst in enumerate(self.instances):
-                if inst.id == where:
-                    return i
-            raise AssemblyError(f"no instance {where!r} (instances: {', '.join(self.ids)})")
+            return self._position(where)
         n = len(self.instances)
         if not -n <= where < n:
             raise AssemblyError(f"index {where} out of range for {n} modules")
