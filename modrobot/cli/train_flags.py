@@ -1,6 +1,6 @@
 """Command-line options of ``modrobot train``, generated from :class:`TrainConfig`.
 
-Every setting becomes a flag (``--sub-lr 1e-4``, ``--shared-trunk false``); nested
+Every setting becomes a flag (``--sub-lr 1e-4``, ``--normalize-obs false``); nested
 ``env`` settings are given as ``--set env.max_steps=100``.
 """
 

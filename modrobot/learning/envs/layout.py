@@ -13,7 +13,9 @@ class Field:
     """One named part of an observation.
 
     Attributes:
-        name: ``q``, ``qdot``, ``ctrl``, ``ee_error``, ``ee_velocity``, ``descriptor``.
+        name: ``q``, ``qdot``, ``ctrl``, ``ee_error``, ``ee_velocity``, the joint
+            features (``jacobian``, ``error_gradient``, ``servo_error``, ``ik_step``),
+            ``descriptor``.
         start: First index in the observation.
         labels: One label per entry (``q[j1_joint]``, ``ee_error[x]``, ``q[pad3]``).
         unit: Unit of the entries.
@@ -92,6 +94,30 @@ class ObservationLayout:
                 f"| {span} | `{f.name}` | {', '.join(f.labels)} | {f.unit} | {f.description} |"
             )
         return "\n".join(rows)
+
+
+def observation_parts(
+    joints: Sequence[str], joint_features: bool = False, padded: bool = False
+) -> list[tuple[str, list[str], str, str]]:
+    """Layout parts of a reach observation for joints (or joint slots) labelled ``joints``:
+    ``q``, ``qdot``, ``ctrl``, ``ee_error``, ``ee_velocity``, then the joint features when
+    ``joint_features``. ``padded``: the joint entries are padded slots (a task set)."""
+    xyz = ("x", "y", "z")
+    parts = [
+        (
+            "q",
+            [f"q[{j}]" for j in joints],
+            "rad or m",
+            "joint positions (padded)" if padded else "joint positions",
+        ),
+        ("qdot", [f"qdot[{j}]" for j in joints], "rad/s or m/s", "joint velocities"),
+        ("ctrl", [f"ctrl[{j}]" for j in joints], "rad or m", "position servo targets"),
+        ("ee_error", [f"ee_error[{a}]" for a in xyz], "m", "end effector minus target"),
+        ("ee_velocity", [f"ee_velocity[{a}]" for a in xyz], "m/s", "end-effector linear velocity"),
+    ]
+    if joint_features:
+        parts += joint_feature_parts(joints)
+    return parts
 
 
 def joint_feature_parts(joints: Sequence[str]) -> list[tuple[str, list[str], str, str]]:

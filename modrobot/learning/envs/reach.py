@@ -5,16 +5,29 @@ assembly (its joint count and limits); :attr:`ReachTask.layout` names every slic
 
 Observation (``float32``):
 
-========== ====================================================== =======
-field      entries                                                 unit
-========== ====================================================== =======
-q          joint positions                                         rad, m
-qdot       joint velocities                                        rad/s, m/s
-ctrl       the position servos' current targets                    rad, m
-ee_error   end effector minus target, base frame                   m
-ee_velocity end effector's linear velocity, base frame (real, from
-           MuJoCo; not J·q)                                        m/s
-========== ====================================================== =======
+============== ====================================================== ============
+field          entries                                                unit
+============== ====================================================== ============
+q              joint positions                                        rad, m
+qdot           joint velocities                                       rad/s, m/s
+ctrl           the position servos' current targets                   rad, m
+ee_error       end effector minus target, base frame                  m
+ee_velocity    end effector's linear velocity, base frame (real, from
+               MuJoCo; not J·q)                                       m/s
+============== ====================================================== ============
+
+With ``joint_features`` (:class:`ReachConfig`), per joint after those:
+
+============== ====================================================== ============
+field          entries                                                unit
+============== ====================================================== ============
+jacobian       the joint's column of the end effector's linear
+               Jacobian (x, y, z per joint)                           m/rad, 1
+error_gradient that column dotted with ``ee_error``                   m²/rad, m
+servo_error    servo target minus joint position                      rad, m
+ik_step        the joint's share of the damped least-squares step
+               onto the target                                        rad, m
+============== ====================================================== ============
 
 Action (``float32`` in [-1, 1], one per joint): in ``delta`` mode (default) a bounded
 increment of each joint's target (``max_delta`` rad or ``max_delta_linear`` m per control
@@ -38,7 +51,7 @@ from ...assembly.outputs.mjcf import SimOptions
 from ...errors import LearningError
 from ...spec import Spec
 from .config import ReachConfig
-from .layout import ObservationLayout, joint_feature_parts
+from .layout import ObservationLayout, observation_parts
 from .perturb import Perturbation, Perturber
 from .sim import scene_model
 from .targets import make_target
@@ -147,7 +160,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._features = cfg.joint_features
         self._jac = np.zeros((3, m.nv))
         self._damping = np.eye(3) * cfg.ik_damping**2
-        self.layout = ObservationLayout.build(self._layout_parts(names, self._features))
+        self.layout = ObservationLayout.build(observation_parts(names, self._features))
         self._obs_low, self._obs_high = self._bounds(linear)
         self.observation_space = gym.spaces.Box(
             self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
@@ -197,27 +210,6 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             step = extent / (2.0 * self.config.ik_damping)  # |DLS step| <= |error| / 2λ
             low[lay["ik_step"].slice], high[lay["ik_step"].slice] = -step, step
         return low, high
-
-    @staticmethod
-    def _layout_parts(
-        names: tuple[str, ...], joint_features: bool = False
-    ) -> list[tuple[str, list[str], str, str]]:
-        xyz = ("x", "y", "z")
-        parts = [
-            ("q", [f"q[{n}]" for n in names], "rad or m", "joint positions"),
-            ("qdot", [f"qdot[{n}]" for n in names], "rad/s or m/s", "joint velocities"),
-            ("ctrl", [f"ctrl[{n}]" for n in names], "rad or m", "position servo targets"),
-            ("ee_error", [f"ee_error[{a}]" for a in xyz], "m", "end effector minus target"),
-            (
-                "ee_velocity",
-                [f"ee_velocity[{a}]" for a in xyz],
-                "m/s",
-                "end-effector linear velocity",
-            ),
-        ]
-        if joint_features:
-            parts += joint_feature_parts(names)
-        return parts
 
     # ------------------------------------------------------------------ gym API
     def reset(

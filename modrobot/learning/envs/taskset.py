@@ -6,8 +6,11 @@ entries are real, so a policy can ignore the padding, and an optional configurat
 descriptor (the joint-slot mask) tells configurations apart beyond it.
 
 Padded observation: ``q``, ``qdot``, ``ctrl`` (``max_dof`` each, zeros past the active
-task's DoF), ``ee_error`` (3), ``ee_velocity`` (3), then ``descriptor`` (``max_dof``: 1 for
-each joint slot the active configuration has, 0 otherwise) when enabled.
+task's DoF), ``ee_error`` (3), ``ee_velocity`` (3); with ``joint_features``, the joint
+features padded the same way: ``jacobian`` (3 per slot), ``error_gradient``,
+``servo_error`` and ``ik_step`` (``max_dof`` each; see :mod:`~modrobot.learning.envs.reach`);
+then ``descriptor`` (``max_dof``: 1 for each joint slot the active configuration has, 0
+otherwise) when enabled. :attr:`TaskSet.layout` names every slice.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ import numpy as np
 from ..._yaml import load_yaml, read_source
 from ...errors import LearningError, did_you_mean
 from .config import ReachConfig
-from .layout import ObservationLayout, joint_feature_parts
+from .layout import ObservationLayout, observation_parts
 from .perturb import Perturbation
 from .reach import ReachTask
 
@@ -114,25 +117,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
     def _layout(self) -> ObservationLayout:
         n = self.max_dof
         slots = [f"slot{i}" for i in range(n)]
-        parts: list[tuple[str, list[str], str, str]] = [
-            ("q", [f"q[{s}]" for s in slots], "rad or m", "joint positions (padded)"),
-            ("qdot", [f"qdot[{s}]" for s in slots], "rad/s or m/s", "joint velocities"),
-            ("ctrl", [f"ctrl[{s}]" for s in slots], "rad or m", "position servo targets"),
-            (
-                "ee_error",
-                ["ee_error[x]", "ee_error[y]", "ee_error[z]"],
-                "m",
-                "end effector minus target",
-            ),
-            (
-                "ee_velocity",
-                ["ee_velocity[x]", "ee_velocity[y]", "ee_velocity[z]"],
-                "m/s",
-                "end-effector linear velocity",
-            ),
-        ]
-        if self.joint_features:
-            parts += joint_feature_parts(slots)
+        parts = observation_parts(slots, self.joint_features, padded=True)
         if self.descriptor:
             parts.append(
                 (
