@@ -140,11 +140,11 @@ def test_final_evaluation_reaches_the_last_csv_row_and_the_bar(
     progress bar's last update (here 3 iterations, evaluated every 2)."""
     import csv
 
-    from modrobot.learning.mlsh import trainer as trainer_mod
+    from modrobot.learning.mlsh import progress as progress_mod
 
     seen: list[int | None] = []
     monkeypatch.setattr(
-        trainer_mod._Progress,
+        progress_mod.Progress,
         "update",
         lambda self, row, ev: seen.append(ev.iteration if ev is not None else None),
     )
@@ -168,7 +168,7 @@ def test_progress_bar_fits_80_columns() -> None:
 
     from rich.console import Console
 
-    from modrobot.learning.mlsh.trainer import _Progress
+    from modrobot.learning.mlsh.progress import Progress as _Progress
     from modrobot.learning.results.evaluate import Episode, EvalResult
 
     names = ["3dof_O", "3dof_H", "4dof_O", "4dof_H", "5dof_O", "5dof_H"]
@@ -375,3 +375,22 @@ def test_joint_subpolicies_carry_over_to_more_joints(tmp_path: Path) -> None:
     assert a[0, 4] != 0.0 and a[0, 5] == 0.0
     with pytest.raises(LearningError, match="joint_features"):
         Trainer(tiny_config(sharing="joint"), tmp_path / "bad", progress=False)
+
+
+def test_the_run_folder_is_written_by_train_not_by_the_constructor(tmp_path: Path) -> None:
+    """A Trainer checks its folder when made and writes it when it trains; saving a
+    checkpoint leaves the policy's stored masters as they were."""
+    run = tmp_path / "run"
+    trainer = Trainer(tiny_config(total_steps=20), run, progress=False)
+    assert not run.exists()
+    trainer.train()
+    assert {"config.yaml", "metrics.csv", "checkpoint.pt", "tasks"} <= {
+        p.name for p in run.iterdir()
+    }
+    stored = dict(trainer.policy.masters)
+    trainer._save("checkpoint.pt")
+    assert trainer.policy.masters == stored
+    resumed = Trainer(tiny_config(total_steps=40), run, resume=True, progress=False)
+    (run / "config.yaml").unlink()  # written again by train(), not by the constructor
+    resumed.train()
+    assert (run / "config.yaml").is_file()

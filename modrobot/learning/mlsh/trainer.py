@@ -20,13 +20,11 @@ Flat PPO is the same loop with one sub-policy and no master.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,40 +32,31 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..._files import read_bounded, write_atomic
-from ...errors import InputFileError, LearningError
+from ..._files import write_atomic
+from ...errors import LearningError
 from ..envs.taskset import TaskSet, snapshot_taskset
 from ..results.evaluate import EvalResult, copy_taskset, evaluate
 from ..rollout.collectors import Collector, LocalCollector
 from ..rollout.numpy_actor import NumpyActor, NumpyMaster
+from .batch import Batch, MasterBatch, StepBatch
 from .checkpoint import RESUMABLE_CHANGES, check_state, load_checkpoint, save_checkpoint
+from .metrics import read_metrics, write_metrics
 from .networks import Master, RunningMeanStd
 from .policy import Hierarchy
 from .ppo import clipped_surrogate, gae, normalize
+from .progress import Progress
 from .runs import check_task_files, prepare_new_run, task_files
 from .train_config import TrainConfig
-
-METRIC_FIELDS = (
-    "iteration",
-    "env_steps",
-    "wall_s",
-    "steps_per_s",
-    "phase",
-    "sub_lr",
-    "train_distance_mm",
-    "policy_loss",
-    "value_loss",
-    "master_loss",
-    "clip_fraction",
-    "log_std",
-    "eval_worst_mm",
-    "eval_mean_mm",
-)
 
 
 def make_taskset(cfg: TrainConfig) -> TaskSet:
     """The run's task set (each environment holds one; workers choose the task)."""
     return TaskSet.from_yaml(cfg.tasks, env=dict(cfg.env), schedule="fixed")
+
+
+def make_adam(params: Iterable[nn.Parameter], lr: float) -> torch.optim.Adam:
+    """The optimizer of every network of the run (Adam with eps 1e-5, as in CleanRL)."""
+    return torch.optim.Adam(params, lr=lr, eps=1e-5)
 
 
 @dataclass
@@ -109,6 +98,7 @@ class Trainer:
         torch.set_num_threads(cfg.threads)
         self.cfg = cfg
         self.run_dir = Path(run_dir)
+        self.overwrite = overwrite
         state: dict[str, Any] | None = None
         if resume:
             path = self.run_dir / "checkpoint.pt"
@@ -121,7 +111,7 @@ class Trainer:
                 raise LearningError(f"{self.run_dir}: {what}, nothing to resume")
             state = load_checkpoint(path)
             check_task_files(self.run_dir, state, path)  # names an edited file of the run's copy
-        if not resume:  # refused before anything is written or removed
+        else:  # refused here, before anything is written; train() writes the folder
             prepare_new_run(self.run_dir, overwrite=overwrite, remove=False)
         self.progress = progress
         self.on_iteration = on_iteration
@@ -138,8 +128,8 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.policy = Hierarchy.for_config(cfg, self.obs_dim, self.act_dim, proto.layout)
-        self.sub_opt = torch.optim.Adam(self.policy.subs.parameters(), lr=cfg.sub_lr, eps=1e-5)
-        self.critic_opt = torch.optim.Adam(self.policy.critic.parameters(), lr=cfg.sub_lr, eps=1e-5)
+        self.sub_opt = make_adam(self.policy.subs.parameters(), cfg.sub_lr)
+        self.critic_opt = make_adam(self.policy.critic.parameters(), cfg.sub_lr)
         if cfg.init_from and not resume:  # a resumed run restores its own networks
             self._init_from(cfg.init_from)
         self.workers = [Worker(0, None, None) for _ in range(cfg.workers)]
@@ -152,16 +142,29 @@ class Trainer:
         self.last_eval: EvalResult | None = None
         self._eval_sets: list[TaskSet] | None = None
         self.resumes: list[dict[str, Any]] = []
+        self.task_files: dict[str, str] = {}
+        self._csv_rows: list[dict[str, Any]] = []
+        self._resumed = state is not None
+        self._opened = False  # the run folder, written by train()
         if state is not None:
             self._restore(state)
+
+    def _open_run(self) -> None:
+        """Write the run folder: a new run's (replacing an old run with ``overwrite``),
+        or a resumed run's config and metrics cut back to its checkpoint."""
+        if self._opened:
+            return
+        if self._resumed:
+            rows = read_metrics(self.run_dir / "metrics.csv")
+            self._csv_rows = [r for r in rows if int(r["iteration"]) <= self.iteration]
         else:
-            prepare_new_run(self.run_dir, overwrite=overwrite)
+            prepare_new_run(self.run_dir, overwrite=self.overwrite)
             self.run_dir.mkdir(parents=True, exist_ok=True)
-            snapshot_taskset(cfg.tasks, self.run_dir / "tasks")  # the run's own copy
+            snapshot_taskset(self.cfg.tasks, self.run_dir / "tasks")  # the run's own copy
             self.task_files = task_files(self.run_dir)
-            self._write_config()
-            self._csv_rows: list[dict[str, Any]] = []
-            _write_csv(self.run_dir / "metrics.csv", [])
+        self._write_config()  # for a resumed run: its settings now, with the changes
+        write_metrics(self.run_dir / "metrics.csv", self._csv_rows)
+        self._opened = True
 
     def _write_config(self) -> None:
         import yaml
@@ -172,14 +175,18 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
     def train(self) -> dict[str, Any]:
-        """Train until ``total_steps`` environment steps (or ``max_minutes``) are done."""
+        """Train until ``total_steps`` environment steps (or ``max_minutes``) are done.
+
+        Creates the run folder (a new run) or updates it (a resumed one) first.
+        """
         from torch.utils.tensorboard import SummaryWriter
 
+        self._open_run()
         cfg = self.cfg
         writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
         per_iter = cfg.num_envs * self.horizon
         total_iters = max(1, math.ceil(cfg.total_steps / per_iter))
-        bar = _Progress(total_iters, self.iteration, enabled=self.progress)
+        bar = Progress(total_iters, self.iteration, enabled=self.progress)
         start_wall = time.perf_counter() - self.wall
 
         def out_of_time() -> bool:
@@ -197,7 +204,7 @@ class Trainer:
                 if (self.iteration >= total_iters or out_of_time()) and row["eval_worst_mm"] == "":
                     _eval_fields(row, self._evaluate())  # the final evaluation, in its row
                 self._csv_rows.append(row)
-                _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+                write_metrics(self.run_dir / "metrics.csv", self._csv_rows)
                 for key, value in row.items():
                     if isinstance(value, (int, float)) and key != "iteration":
                         writer.add_scalar(key, value, self.iteration)
@@ -214,7 +221,7 @@ class Trainer:
             last = self._csv_rows[-1] if self._csv_rows else None
             if last is not None and int(last["iteration"]) == self.iteration:
                 _eval_fields(last, result)
-                _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
+                write_metrics(self.run_dir / "metrics.csv", self._csv_rows)
         self._save("checkpoint.pt")
         summary = {
             "iterations": self.iteration,
@@ -259,7 +266,7 @@ class Trainer:
             "env_steps": self.steps,
             "phase": "warmup" if warm else "joint",
             "sub_lr": lr,
-            "train_distance_mm": round(1000 * float(np.mean(batch["final_distance"])), 4),
+            "train_distance_mm": round(1000 * float(np.mean(batch.final_distance)), 4),
             "master_loss": round(master_loss, 6),
             **losses,
             "log_std": round(float(self.policy.subs.log_std.detach().mean()), 4),
@@ -290,12 +297,12 @@ class Trainer:
             w.task = int(task)
             if cfg.algorithm == "mlsh":
                 w.master = self.policy.new_master()
-                w.optimizer = torch.optim.Adam(w.master.parameters(), lr=cfg.master_lr, eps=1e-5)
+                w.optimizer = make_adam(w.master.parameters(), cfg.master_lr)
 
     def _env_tasks(self) -> list[int]:
         return [w.task for w in self.workers for _ in range(self.cfg.envs_per_task)]
 
-    def _rollout(self) -> dict[str, Any]:
+    def _rollout(self) -> Batch:
         cfg, pol = self.cfg, self.policy
         per = cfg.envs_per_task
         actor = NumpyActor(pol.subs, pol.critic)
@@ -309,36 +316,42 @@ class Trainer:
         )
         horizon, macro = self.horizon, cfg.macro_duration
         # rewards are scaled here, in step order, so that every backend scales alike
-        scaled = np.empty_like(raw["reward"])
+        rewards = np.empty_like(raw["reward"])
         for t in range(horizon):
-            scaled[t] = self._scale(raw["reward"][t], raw["done"][t])
+            rewards[t] = self._scale(raw["reward"][t], raw["done"][t])
         n_macro = raw["m_k"].shape[0]
-        m_rew = np.stack([scaled[m * macro : (m + 1) * macro].sum(0) for m in range(n_macro)])
-        m_done = np.stack(
+        macro_rewards = np.stack(
+            [rewards[m * macro : (m + 1) * macro].sum(0) for m in range(n_macro)]
+        )
+        macro_dones = np.stack(
             [raw["term"][m * macro : (m + 1) * macro].any(0) for m in range(n_macro)]
         ).astype(np.float64)
         if cfg.normalize_obs and not cfg.freeze_subpolicies:
             masks = np.broadcast_to(raw["omask"], raw["raw"].shape).reshape(-1, self.obs_dim)
             pol.normalizer.update(raw["raw"].reshape(-1, self.obs_dim), masks)
-        return {
-            "x": raw["x"],
-            "act": raw["act"],
-            "logp": raw["logp"],
-            "value": raw["value"],
-            "reward": scaled,
-            "done": raw["term"].astype(np.float64),
-            "which": raw["which"],
-            "amask": raw["amask"],
-            "last_value": raw["last_value"],
-            "m_x": raw["m_x"],
-            "m_k": raw["m_k"],
-            "m_logp": raw["m_logp"],
-            "m_val": raw["m_val"],
-            "m_rew": m_rew,
-            "m_done": m_done,
-            "last_mvalue": raw["last_mvalue"],
-            "final_distance": raw["final_distance"],
-        }
+        return Batch(
+            steps=StepBatch(
+                obs=raw["x"],
+                actions=raw["act"],
+                logprobs=raw["logp"],
+                values=raw["value"],
+                rewards=rewards,
+                dones=raw["term"].astype(np.float64),
+                subpolicy=raw["which"],
+                action_mask=raw["amask"],
+                last_value=raw["last_value"],
+            ),
+            master=MasterBatch(
+                obs=raw["m_x"],
+                choices=raw["m_k"],
+                logprobs=raw["m_logp"],
+                values=raw["m_val"],
+                rewards=macro_rewards,
+                dones=macro_dones,
+                last_value=raw["last_mvalue"],
+            ),
+            final_distance=raw["final_distance"],
+        )
 
     def _scale(self, reward: np.ndarray, done: np.ndarray) -> np.ndarray:
         """Rewards divided by the running std of the discounted return."""
@@ -349,14 +362,14 @@ class Trainer:
         self.returns[done] = 0.0
         return np.asarray(reward) / math.sqrt(float(self.ret_rms.var) + 1e-8)
 
-    def _update_masters(self, b: dict[str, Any]) -> float:
+    def _update_masters(self, batch: Batch) -> float:
         """PPO for every worker's master on its macro steps (one backward pass for all)."""
-        cfg = self.cfg
+        cfg, b = self.cfg, batch.master
         adv, ret = gae(
-            b["m_rew"],
-            b["m_val"],
-            b["m_done"],
-            b["last_mvalue"],
+            b.rewards,
+            b.values,
+            b.dones,
+            b.last_value,
             cfg.gamma**cfg.macro_duration,
             cfg.master_gae_lambda,
         )
@@ -380,9 +393,9 @@ class Trainer:
                 (
                     w.master,
                     w.optimizer,
-                    torch.as_tensor(b["m_x"][:, cols].reshape(-1, self.obs_dim)),
-                    torch.as_tensor(b["m_k"][:, cols].reshape(-1)),
-                    torch.as_tensor(b["m_logp"][:, cols].reshape(-1), dtype=torch.float32),
+                    torch.as_tensor(b.obs[:, cols].reshape(-1, self.obs_dim)),
+                    torch.as_tensor(b.choices[:, cols].reshape(-1)),
+                    torch.as_tensor(b.logprobs[:, cols].reshape(-1), dtype=torch.float32),
                     normalize(torch.as_tensor(adv[:, cols].reshape(-1), dtype=torch.float32)),
                     torch.as_tensor(ret[:, cols].reshape(-1), dtype=torch.float32),
                 )
@@ -404,17 +417,18 @@ class Trainer:
                 opt.step()
         return float(total.detach()) / len(data)
 
-    def _update_subpolicies(self, b: dict[str, Any], train_policy: bool) -> dict[str, Any]:
-        cfg, pol = self.cfg, self.policy
-        adv, ret = gae(
-            b["reward"], b["value"], b["done"], b["last_value"], cfg.gamma, cfg.gae_lambda
-        )
+    def _update_subpolicies(self, batch: Batch, train_policy: bool) -> dict[str, Any]:
+        """PPO for the sub-policies on every step (``train_policy``) and for the critic."""
+        cfg, pol, b = self.cfg, self.policy, batch.steps
+        adv, ret = gae(b.rewards, b.values, b.dones, b.last_value, cfg.gamma, cfg.gae_lambda)
         n = adv.size
-        x = torch.as_tensor(b["x"].reshape(n, -1))
-        act = torch.as_tensor(b["act"].reshape(n, -1))
-        old = torch.as_tensor(b["logp"].reshape(n), dtype=torch.float32)
-        which = torch.as_tensor(b["which"].reshape(n))
-        mask = torch.as_tensor(np.broadcast_to(b["amask"], b["act"].shape).reshape(n, -1).copy())
+        x = torch.as_tensor(b.obs.reshape(n, -1))
+        act = torch.as_tensor(b.actions.reshape(n, -1))
+        old = torch.as_tensor(b.logprobs.reshape(n), dtype=torch.float32)
+        which = torch.as_tensor(b.subpolicy.reshape(n))
+        mask = torch.as_tensor(
+            np.broadcast_to(b.action_mask, b.actions.shape).reshape(n, -1).copy()
+        )
         advantages = torch.as_tensor(adv.reshape(n), dtype=torch.float32)
         returns = torch.as_tensor(ret.reshape(n), dtype=torch.float32)
         gen = torch.Generator().manual_seed(cfg.seed * 100_003 + self.iteration)
@@ -495,17 +509,24 @@ class Trainer:
                 f"{self.obs_dim} and {self.act_dim} with {self.cfg.k} (pad both task sets to "
                 "the same max_dof)"
             )
-        self.policy.subs.load_state_dict(trained.subs.state_dict())
-        self.policy.critic.load_state_dict(trained.critic.state_dict())
-        self.policy.normalizer = trained.normalizer
+        self._load_shared(trained)
+
+    def _load_shared(self, source: Hierarchy) -> None:
+        """Take the sub-policies, critic and normalizer of ``source`` (not its masters)."""
+        self.policy.subs.load_state_dict(source.subs.state_dict())
+        self.policy.critic.load_state_dict(source.critic.state_dict())
+        self.policy.normalizer = source.normalizer
+
+    def _master_from(self, state: dict[str, Any]) -> Master:
+        master = self.policy.new_master()
+        master.load_state_dict(state)
+        return master
 
     # ------------------------------------------------------------------ checkpoints
     def _state(self) -> dict[str, Any]:
         pol = self.policy
-        saved_masters = dict(pol.masters)
-        pol.masters = self._current_masters()
-        policy_state = pol.state()
-        pol.masters = saved_masters
+        # the saved policy acts with the workers' current masters; pol itself is unchanged
+        policy_state = replace(pol, masters=self._current_masters()).state()
         return {
             "config": self._saved_config(),
             "fingerprint": self.fingerprint,
@@ -563,26 +584,17 @@ class Trainer:
                 "changed": changed,
             },
         ]
-        pol = self.policy
-        restored = Hierarchy.from_state(state["policy"])
-        pol.subs.load_state_dict(restored.subs.state_dict())
-        pol.critic.load_state_dict(restored.critic.state_dict())
-        pol.normalizer = restored.normalizer
-        pol.masters = {}
-        for name, sd in state["stored_masters"].items():
-            m = pol.new_master()
-            m.load_state_dict(sd)
-            pol.masters[name] = m
+        self._load_shared(Hierarchy.from_state(state["policy"]))
+        self.policy.masters = {
+            name: self._master_from(sd) for name, sd in state["stored_masters"].items()
+        }
         self.sub_opt.load_state_dict(state["sub_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
         for w, ws in zip(self.workers, state["workers"], strict=True):
             w.task = ws["task"]
             if ws["master"] is not None:
-                w.master = pol.new_master()
-                w.master.load_state_dict(ws["master"])
-                w.optimizer = torch.optim.Adam(
-                    w.master.parameters(), lr=self.cfg.master_lr, eps=1e-5
-                )
+                w.master = self._master_from(ws["master"])
+                w.optimizer = make_adam(w.master.parameters(), self.cfg.master_lr)
                 w.optimizer.load_state_dict(ws["optimizer"])
         self.ret_rms.mean = np.asarray(state["ret_rms"]["mean"])
         self.ret_rms.var = np.asarray(state["ret_rms"]["var"])
@@ -596,94 +608,8 @@ class Trainer:
         self.best = float(state["best"])
         if state.get("eval"):
             self.last_eval = EvalResult.from_dict(state["eval"])
-        rows = _read_csv(self.run_dir / "metrics.csv")
-        self._csv_rows = [r for r in rows if int(r["iteration"]) <= self.iteration]
-        _write_csv(self.run_dir / "metrics.csv", self._csv_rows)
-        self._write_config()  # the run's settings now, with the changes it resumed with
 
 
 def _eval_fields(row: dict[str, Any], result: EvalResult) -> None:
     row["eval_worst_mm"] = round(result.worst_mm, 4)
     row["eval_mean_mm"] = round(result.mean_mm, 4)
-
-
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=METRIC_FIELDS, extrasaction="ignore")
-    writer.writeheader()
-    writer.writerows(rows)
-    write_atomic(path, buf.getvalue())
-
-
-MAX_METRICS_BYTES = 512 * 10**6
-"""Largest metrics.csv read back [bytes]."""
-
-
-def _read_csv(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    try:
-        text = read_bounded(path, MAX_METRICS_BYTES, "metrics file").decode("utf-8")
-    except InputFileError as e:
-        raise LearningError(f"{path}: {e.problem}") from None
-    except UnicodeDecodeError:
-        raise LearningError(f"{path}: not a metrics file (not UTF-8 text)") from None
-    return list(csv.DictReader(io.StringIO(text, newline="")))
-
-
-class _Progress:
-    """A rich progress bar (the bar, iterations done, elapsed time, ETA) with a line of
-    live metrics below it, cut to the terminal's width (off when ``enabled`` is false)."""
-
-    def __init__(self, total: int, done: int, enabled: bool, console: Any = None) -> None:
-        self.enabled = enabled
-        self.info = ""
-        if not enabled:
-            return
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-        from rich.text import Text
-
-        outer = self
-
-        class _Bar(Progress):
-            def get_renderables(self) -> Any:
-                yield self.make_tasks_table(self.tasks)
-                if outer.info:
-                    yield Text(outer.info, no_wrap=True, overflow="ellipsis")
-
-        self.bar = _Bar(
-            TextColumn("[bold]train"),
-            BarColumn(bar_width=30),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            refresh_per_second=2,
-            console=console,
-        )
-        self.task = self.bar.add_task("train", total=total, completed=done)
-        self.bar.start()
-
-    def update(self, row: dict[str, Any], ev: EvalResult | None) -> None:
-        if not self.enabled:
-            return
-        info = (
-            f"{row['steps_per_s']:,.0f} steps/s  {row['phase']}  "
-            f"train {row['train_distance_mm']:.2f} mm"
-        )
-        if ev is not None:
-            info += f"  eval@{ev.iteration} " + " ".join(
-                f"{n}:{d:.2f}" for n, d in ev.per_task_mm().items()
-            )
-        self.info = info
-        self.bar.update(self.task, completed=row["iteration"])
-
-    def close(self) -> None:
-        if self.enabled:
-            self.bar.stop()

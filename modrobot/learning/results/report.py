@@ -3,21 +3,19 @@ plots (learning curves, end-effector trajectories over the logo, sub-policy time
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from pathlib import Path
 from typing import Any
 
-from ..._files import read_bounded, write_atomic
-from ...errors import InputFileError, LearningError
+from ..._files import write_atomic
+from ...errors import LearningError
 from ..envs.perturb import Perturbation
 from ..envs.taskset import TaskSet
 from ..mlsh.checkpoint import load_checkpoint
+from ..mlsh.metrics import read_metrics
 from ..mlsh.policy import Hierarchy
 from ..mlsh.runs import check_task_files
 from ..mlsh.train_config import TrainConfig
-from ..mlsh.trainer import MAX_METRICS_BYTES
 from .evaluate import EvalResult, evaluate
 
 LOGO_POINTS = {
@@ -107,7 +105,7 @@ def evaluate_run(
     if plots:
         from .plots import plot_learning_curves, plot_subpolicies, plot_trajectories
 
-        rows = _read_metrics(run / "metrics.csv")
+        rows = read_metrics(run / "metrics.csv")
         if rows:
             written.append(out / "learning_curve.png")
             plot_learning_curves({cfg.algorithm: rows}, written[-1])
@@ -251,15 +249,3 @@ def results_markdown(data: dict[str, Any]) -> str:
             cells += [f"`{seq}`", f"{100 * t['sequence_consistency']:.0f} %"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _read_metrics(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    try:
-        text = read_bounded(path, MAX_METRICS_BYTES, "metrics file").decode("utf-8")
-    except InputFileError as e:
-        raise LearningError(f"{path}: {e.problem}") from None
-    except UnicodeDecodeError:
-        raise LearningError(f"{path}: not a metrics file (not UTF-8 text)") from None
-    return list(csv.DictReader(io.StringIO(text, newline="")))
