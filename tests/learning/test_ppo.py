@@ -226,6 +226,34 @@ def test_joint_subpolicies_numpy_actor_matches_torch() -> None:
     np.testing.assert_allclose(lp, lp_t.detach().numpy(), atol=1e-4)
 
 
+def test_joint_subpolicies_have_one_forward_pass() -> None:
+    """Training, rollouts and the export run one definition of the joint-by-joint pass:
+    the NumPy actor gives torch's means in float64 (to float32 rounding), and the
+    exported module is torch's ``mean`` traced (the same numbers, bit for bit)."""
+    import copy
+
+    from modrobot.learning.mlsh.networks import Critic, ObsNormalizer
+    from modrobot.learning.mlsh.policy import Hierarchy
+    from modrobot.learning.results.export import ExportedPolicy
+
+    subs, _ = _joint_policy()
+    with torch.no_grad():
+        double = copy.deepcopy(subs).double()
+    actor = NumpyActor(subs, Critic(11, 16))
+    x = np.random.default_rng(5).normal(scale=3.0, size=(6, 11)).astype(np.float32)
+    which = np.array([0, 1, 2, 2, 1, 0])
+    mask = np.array([[1, 1, 1, 0]] * 3 + [[1, 1, 1, 1]] * 3, dtype=np.float32)
+    as_t = (torch.as_tensor(x, dtype=torch.float64), torch.as_tensor(which))
+    mu64 = double.mean(*as_t, torch.as_tensor(mask, dtype=torch.float64)).detach().numpy()
+    np.testing.assert_allclose(actor.mean(x, which, mask), mu64, rtol=1e-6, atol=1e-7)
+    policy = Hierarchy(11, 4, 3, 2, subs, Critic(11, 16), ObsNormalizer(11))
+    exported = ExportedPolicy(policy, ["task"])
+    for i in range(len(x)):
+        args = (torch.as_tensor(x[i : i + 1]), torch.as_tensor(which[i : i + 1]))
+        m = torch.as_tensor(mask[i : i + 1])
+        assert torch.equal(exported.joint_mean.mean(*args, m), subs.mean(*args, m))
+
+
 def test_grouped_normalizer_shares_statistics_across_slots() -> None:
     """With groups, a joint slot never seen real gets the statistics of the same feature
     of the other slots, not the initial (0, 1)."""

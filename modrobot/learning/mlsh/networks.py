@@ -16,6 +16,12 @@ import torch
 from torch import nn
 
 from ...errors import LearningError
+from .forward import (
+    ERROR_SATURATION,  # noqa: F401 (a name of this module too)
+    TORCH,
+    joint_inputs,
+    joint_mean,
+)
 from .train_config import SHARING
 
 LOG_2PI = math.log(2 * math.pi)
@@ -43,9 +49,6 @@ JOINT_FIELDS = ("qdot", "servo_error", "jacobian", "error_gradient", "ik_step")
 out: they do not carry over from one configuration to another)."""
 GLOBAL_FIELDS = ("ee_error", "ee_velocity")
 """The inputs every joint sees."""
-ERROR_SATURATION = 3.0
-"""Length of the normalized end-effector error beyond which :class:`JointSubPolicies`
-scales the error inputs down (3 root-mean-squares of the errors seen in training)."""
 ERROR_FIELDS = ("ee_error", "error_gradient", "ik_step")
 """Inputs proportional to the end-effector error: far from the target,
 :class:`JointSubPolicies` scales them down together, so that only the direction counts."""
@@ -273,22 +276,7 @@ class JointSubPolicies(_Gaussian):
     def inputs(self, obs: torch.Tensor) -> torch.Tensor:
         """Every joint slot's inputs, (batch, act_dim, F + G), the error inputs scaled down
         together where the (normalized) error is longer than :data:`ERROR_SATURATION`."""
-        own = obs[:, self.joint_index]  # (b, a, f)
-        shared = obs[:, self.global_index]  # (b, g)
-        x = torch.cat((own, shared[:, None, :].expand(-1, own.shape[1], -1)), -1)
-        length = torch.linalg.vector_norm(x[:, 0, self.error_inputs], dim=-1)
-        factor = ERROR_SATURATION / torch.clamp(length, min=ERROR_SATURATION)  # (b,)
-        return x * (1.0 + self.scaled * (factor[:, None, None] - 1.0))
-
-    def _branch(
-        self, inputs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor
-    ) -> torch.Tensor:
-        h = torch.tanh(inputs @ self.w1[0] + self.b1[0])  # (b, a, h)
-        context = (h * mask[..., None]).sum(1) / mask.sum(1, keepdim=True).clamp(min=1.0)
-        both = torch.cat((h, context[:, None, :].expand_as(h)), -1)
-        g = torch.tanh(both @ self.w2[0] + self.b2[0])
-        w3, b3 = self.heads()
-        return (g @ w3[which])[..., 0] + b3[which]
+        return joint_inputs(TORCH, self, obs)
 
     def mean(
         self, obs: torch.Tensor, which: torch.Tensor, mask: torch.Tensor | None = None
@@ -298,10 +286,10 @@ class JointSubPolicies(_Gaussian):
 
         The action is odd in the errors and velocities (``f(x) - f(x')`` over 2, ``x'``
         with their signs flipped): zero where the arm rests on the target, on any arm.
+        (:func:`~modrobot.learning.mlsh.forward.joint_mean`, the one definition that
+        rollouts and the export run too.)
         """
-        x = self.inputs(obs)
-        m = torch.ones(x.shape[:2]) if mask is None else mask
-        return 0.5 * (self._branch(x, which, m) - self._branch(x * self.sign, which, m))
+        return joint_mean(TORCH, self, obs, which, mask)
 
 
 def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:

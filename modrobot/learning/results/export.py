@@ -14,6 +14,7 @@ file ``modrobot.json``.
 
 from __future__ import annotations
 
+import copy
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,12 +24,26 @@ import torch
 from torch import nn
 
 from ..._files import write_atomic
-from ..mlsh.networks import ERROR_SATURATION, JointSubPolicies
+from ..mlsh.networks import JointSubPolicies
 from ..mlsh.policy import Hierarchy
 
 
+def _traced_joint_mean(subs: JointSubPolicies, obs_dim: int) -> torch.jit.ScriptModule:
+    """``subs.mean`` traced for one observation: the joint-by-joint forward pass of
+    training (:func:`~modrobot.learning.mlsh.forward.joint_mean`), not a copy of it.
+
+    Tracing is exact here: the pass has no data-dependent branch, and the export acts on
+    one observation at a time (the shapes traced).
+    """
+    frozen = copy.deepcopy(subs).requires_grad_(False)
+    slots = subs.joint_index.shape[0]
+    example = (torch.zeros(1, obs_dim), torch.zeros(1, dtype=torch.long), torch.ones(1, slots))
+    return torch.jit.trace_module(frozen, {"mean": example})
+
+
 class ExportedPolicy(nn.Module):
-    """TorchScript-friendly copy of a :class:`Hierarchy` (all weights as buffers)."""
+    """TorchScript-friendly copy of a :class:`Hierarchy` (the weights as buffers; the
+    joint-by-joint sub-policies as their own ``mean``, traced)."""
 
     if TYPE_CHECKING:  # buffers, for type checkers (TorchScript must not see these)
         mean: torch.Tensor
@@ -47,11 +62,6 @@ class ExportedPolicy(nn.Module):
         mw3: torch.Tensor
         mb3: torch.Tensor
         has_master: torch.Tensor
-        joint_index: torch.Tensor
-        global_index: torch.Tensor
-        sign: torch.Tensor
-        scaled: torch.Tensor
-        error_inputs: torch.Tensor
 
     def __init__(self, policy: Hierarchy, task_names: list[str]) -> None:
         super().__init__()
@@ -65,26 +75,14 @@ class ExportedPolicy(nn.Module):
             "std", torch.sqrt(torch.as_tensor(norm.var + 1e-8, dtype=torch.float32))
         )
         self.register_buffer("clip", torch.as_tensor(norm.clip, dtype=torch.float32))
-        self.joint = isinstance(subs, JointSubPolicies)
-        joint_index = torch.zeros((1, 0), dtype=torch.long)
-        global_index = torch.zeros(0, dtype=torch.long)
-        sign, scaled = torch.zeros(0), torch.zeros(0)
-        error_inputs = torch.zeros(0, dtype=torch.long)
-        if isinstance(subs, JointSubPolicies):
-            joint_index, global_index = subs.joint_index.clone(), subs.global_index.clone()
-            sign, scaled = subs.sign.clone(), subs.scaled.clone()
-            error_inputs = subs.error_inputs.clone()
-        self.register_buffer("joint_index", joint_index)
-        self.register_buffer("global_index", global_index)
-        self.register_buffer("sign", sign)
-        self.register_buffer("scaled", scaled)
-        self.register_buffer("error_inputs", error_inputs)
-        self.saturation = float(ERROR_SATURATION)
-        for name in ("w1", "b1", "w2", "b2"):
-            self.register_buffer(name, getattr(subs, name).detach().clone())
-        w3, b3 = subs.heads()
-        self.register_buffer("w3", w3.detach().clone())
-        self.register_buffer("b3", b3.detach().clone())
+        if isinstance(subs, JointSubPolicies):  # forward() tests for this attribute
+            self.joint_mean = _traced_joint_mean(subs, int(policy.obs_dim))
+        else:
+            for name in ("w1", "b1", "w2", "b2"):
+                self.register_buffer(name, getattr(subs, name).detach().clone())
+            w3, b3 = subs.heads()
+            self.register_buffer("w3", w3.detach().clone())
+            self.register_buffer("b3", b3.detach().clone())
         masters = [policy.masters.get(t) for t in task_names]
         template = policy.new_master()
         stacks: dict[str, list[torch.Tensor]] = {
@@ -119,28 +117,14 @@ class ExportedPolicy(nn.Module):
             h = torch.tanh(x @ self.mw1[task] + self.mb1[task])
             h = torch.tanh(h @ self.mw2[task] + self.mb2[task])
             current = int(torch.argmax(h @ self.mw3[task] + self.mb3[task]))
-        if self.joint:
-            own = x[self.joint_index]
-            shared = x[self.global_index][None, :].expand(own.shape[0], -1)
-            inputs = torch.cat((own, shared), -1)
-            length = torch.linalg.vector_norm(inputs[0, self.error_inputs])
-            factor = self.saturation / torch.clamp(length, min=self.saturation)
-            inputs = inputs * (1.0 + self.scaled * (factor - 1.0))
-            odd = self._joint_branch(inputs, action_mask, current) - self._joint_branch(
-                inputs * self.sign, action_mask, current
-            )
-            return 0.5 * odd * action_mask, current
+        if hasattr(self, "joint_mean"):  # decided when scripting: one branch is compiled
+            which = torch.full((1,), current, dtype=torch.long)
+            mean = self.joint_mean.mean(x[None], which, action_mask[None])[0]
+            return mean * action_mask, current
         t = 0 if self.shared else current
         h = torch.tanh(x @ self.w1[t] + self.b1[t])
         h = torch.tanh(h @ self.w2[t] + self.b2[t])
         return (h @ self.w3[current] + self.b3[current]) * action_mask, current
-
-    def _joint_branch(self, inputs: torch.Tensor, mask: torch.Tensor, k: int) -> torch.Tensor:
-        h = torch.tanh(inputs @ self.w1[0] + self.b1[0])
-        context = (h * mask[:, None]).sum(0) / torch.clamp(mask.sum(), min=1.0)
-        both = torch.cat((h, context[None, :].expand(h.shape[0], -1)), -1)
-        g = torch.tanh(both @ self.w2[0] + self.b2[0])
-        return (g @ self.w3[k])[:, 0] + self.b3[k]
 
 
 def export_policy(

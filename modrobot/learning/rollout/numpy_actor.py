@@ -10,14 +10,15 @@ few observations. Randomness comes from one NumPy generator, saved with checkpoi
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
 from ..envs.taskset import TaskSet
+from ..mlsh.forward import NUMPY, joint_mean
 from ..mlsh.networks import (
-    ERROR_SATURATION,
     LOG_2PI,
     Critic,
     JointSubPolicies,
@@ -100,6 +101,27 @@ def _forward(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.n
     return out
 
 
+@dataclass
+class _JointSnapshot:
+    """:class:`JointSubPolicies` as NumPy arrays: the weights
+    :func:`~modrobot.learning.mlsh.forward.joint_mean` reads."""
+
+    joint_index: np.ndarray
+    global_index: np.ndarray
+    sign: np.ndarray
+    scaled: np.ndarray
+    error_inputs: np.ndarray
+    w1: np.ndarray
+    b1: np.ndarray
+    w2: np.ndarray
+    b2: np.ndarray
+    w3: np.ndarray
+    b3: np.ndarray
+
+    def heads(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.w3, self.b3
+
+
 class NumpyActor:
     """A NumPy snapshot of the sub-policies and critic (refresh after each update)."""
 
@@ -110,21 +132,28 @@ class NumpyActor:
         self.w3, self.b3 = _np(w3), _np(b3)
         self.log_std = _np(subs.log_std)
         self.critic = _mlp(critic.v)
-        self.joint: tuple[np.ndarray, ...] | None = None
+        self.joint: _JointSnapshot | None = None
         if isinstance(subs, JointSubPolicies):
-            self.joint = (
+            self.joint = _JointSnapshot(
                 subs.joint_index.numpy(),
                 subs.global_index.numpy(),
                 _np(subs.sign),
                 _np(subs.scaled),
                 subs.error_inputs.numpy(),
+                self.w1,
+                self.b1,
+                self.w2,
+                self.b2,
+                self.w3,
+                self.b3,
             )
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
-        for joint-by-joint sub-policies)."""
+        for joint-by-joint sub-policies, which run
+        :func:`~modrobot.learning.mlsh.forward.joint_mean` as in training)."""
         if self.joint is not None:
-            return self._joint_mean(x, which, mask)
+            return joint_mean(NUMPY, self.joint, x, which, mask)
         if self.w1.shape[0] == 1:  # shared trunk
             h = np.tanh(x @ self.w1[0] + self.b1[0])
             h = np.tanh(h @ self.w2[0] + self.b2[0])
@@ -133,29 +162,6 @@ class NumpyActor:
             h = np.tanh(np.einsum("bi,bih->bh", h, self.w2[which]) + self.b2[which])
         out: np.ndarray = np.einsum("bi,bih->bh", h, self.w3[which]) + self.b3[which]
         return out
-
-    def _joint_mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-        """:meth:`JointSubPolicies.mean` in NumPy."""
-        assert self.joint is not None
-        joint, shared, sign, scaled, error = self.joint
-        own = x[:, joint]
-        glob = np.broadcast_to(x[:, None, shared], (*own.shape[:2], len(shared)))
-        inputs = np.concatenate((own, glob), -1)
-        length = np.linalg.norm(inputs[:, 0, error], axis=-1)
-        factor = ERROR_SATURATION / np.maximum(length, ERROR_SATURATION)
-        inputs = inputs * (1.0 + scaled * (factor[:, None, None] - 1.0))
-        m = np.ones(own.shape[:2], dtype=np.float32) if mask is None else mask.astype(np.float32)
-        w3, b3 = self.w3[which][..., 0], self.b3[which]
-
-        def branch(z: np.ndarray) -> np.ndarray:
-            h = np.tanh(z @ self.w1[0] + self.b1[0])
-            context = (h * m[..., None]).sum(1) / np.maximum(m.sum(1, keepdims=True), 1.0)
-            both = np.concatenate((h, np.broadcast_to(context[:, None, :], h.shape)), -1)
-            g = np.tanh(both @ self.w2[0] + self.b2[0])
-            out: np.ndarray = np.einsum("bah,bh->ba", g, w3) + b3
-            return out
-
-        return 0.5 * (branch(inputs) - branch(inputs * sign))
 
     def sample(
         self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, rng: np.random.Generator

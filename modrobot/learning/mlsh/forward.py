@@ -1,0 +1,170 @@
+"""The joint-by-joint sub-policies' forward pass, written once for torch and NumPy.
+
+:func:`joint_mean` is the one definition. It runs on weights of either kind through an
+array namespace (:data:`TORCH` or :data:`NUMPY`, the few operations whose spelling
+differs):
+
+- :class:`~modrobot.learning.mlsh.networks.JointSubPolicies` calls it on its parameters
+  with :data:`TORCH` (training: autograd flows through it);
+- :class:`~modrobot.learning.rollout.numpy_actor.NumpyActor` calls it on a NumPy snapshot
+  of those parameters with :data:`NUMPY` (rollouts: several times faster than torch for a
+  few observations);
+- :mod:`~modrobot.learning.results.export` traces the torch module's ``mean`` into the
+  TorchScript file.
+
+Each namespace keeps the kernel its side had before this module existed (NumPy's
+``einsum``, torch's batched ``matmul``), so both give the numbers they gave then.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+ERROR_SATURATION = 3.0
+"""Length of the normalized end-effector error beyond which :func:`joint_mean` scales the
+error inputs down (3 root-mean-squares of the errors seen in training)."""
+
+
+class JointWeights(Protocol):
+    """What :func:`joint_mean` reads: where a joint slot's inputs are, and the weights
+    (all torch tensors or all NumPy arrays)."""
+
+    joint_index: Any
+    """Observation indices of each slot's own features, (act_dim, F)."""
+    global_index: Any
+    """Observation indices of the features every joint sees, (G,)."""
+    sign: Any
+    """-1 for the F + G inputs the action is odd in, +1 for the others."""
+    scaled: Any
+    """1 for the inputs proportional to the end-effector error, 0 for the others."""
+    error_inputs: Any
+    """Which inputs are the end-effector error."""
+    w1: Any
+    b1: Any
+    w2: Any
+    b2: Any
+
+    def heads(self) -> tuple[Any, Any]:
+        """Output layers of the K sub-policies: weights (k, h, 1), biases (k, 1)."""
+        ...
+
+
+class _Torch:
+    """The operations of :func:`joint_mean` in torch."""
+
+    tanh = staticmethod(torch.tanh)
+
+    @staticmethod
+    def cat(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        return torch.cat((a, b), -1)
+
+    @staticmethod
+    def expand(x: torch.Tensor, shape: tuple[int, ...]) -> torch.Tensor:
+        return x.expand(shape)
+
+    @staticmethod
+    def norm(x: torch.Tensor) -> torch.Tensor:
+        return torch.linalg.vector_norm(x, dim=-1)
+
+    @staticmethod
+    def at_least(x: torch.Tensor, low: float) -> torch.Tensor:
+        return torch.clamp(x, min=low)
+
+    @staticmethod
+    def total(x: torch.Tensor, axis: int, keepdims: bool = False) -> torch.Tensor:
+        return x.sum(axis, keepdim=keepdims)
+
+    @staticmethod
+    def mask(mask: torch.Tensor | None, shape: tuple[int, ...]) -> torch.Tensor:
+        return torch.ones(shape) if mask is None else mask
+
+    @staticmethod
+    def dot_last(g: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        """``g`` (b, a, h) times each sample's column ``w`` (b, h, 1): (b, a)."""
+        return (g @ w)[..., 0]
+
+
+class _Numpy:
+    """The operations of :func:`joint_mean` in NumPy."""
+
+    tanh = staticmethod(np.tanh)
+
+    @staticmethod
+    def cat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.concatenate((a, b), -1)
+
+    @staticmethod
+    def expand(x: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        return np.broadcast_to(x, shape)
+
+    @staticmethod
+    def norm(x: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(x, axis=-1)
+
+    @staticmethod
+    def at_least(x: np.ndarray, low: float) -> np.ndarray:
+        return np.maximum(x, low)
+
+    @staticmethod
+    def total(x: np.ndarray, axis: int, keepdims: bool = False) -> np.ndarray:
+        return x.sum(axis, keepdims=keepdims)
+
+    @staticmethod
+    def mask(mask: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
+        return np.ones(shape, dtype=np.float32) if mask is None else mask.astype(np.float32)
+
+    @staticmethod
+    def dot_last(g: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """``g`` (b, a, h) times each sample's column ``w`` (b, h, 1): (b, a)."""
+        out: np.ndarray = np.einsum("bah,bh->ba", g, w[..., 0])
+        return out
+
+
+TORCH = _Torch()
+""":func:`joint_mean` on torch tensors."""
+NUMPY = _Numpy()
+""":func:`joint_mean` on NumPy arrays."""
+
+
+def joint_inputs(xp: Any, p: JointWeights, obs: Any) -> Any:
+    """Every joint slot's inputs, (batch, act_dim, F + G), the error inputs scaled down
+    together where the (normalized) error is longer than :data:`ERROR_SATURATION`."""
+    own = obs[:, p.joint_index]  # (b, a, f)
+    shared = obs[:, p.global_index]  # (b, g)
+    x = xp.cat(own, xp.expand(shared[:, None, :], (*own.shape[:2], shared.shape[1])))
+    length = xp.norm(x[:, 0, p.error_inputs])
+    factor = ERROR_SATURATION / xp.at_least(length, ERROR_SATURATION)  # (b,)
+    return x * (1.0 + p.scaled * (factor[:, None, None] - 1.0))
+
+
+def joint_mean(xp: Any, p: JointWeights, obs: Any, which: Any, mask: Any | None = None) -> Any:
+    """Mean action of sub-policy ``which[i]`` at ``obs[i]``, shape (batch, act_dim);
+    ``mask`` marks the real joints (the context averages over them; ``None``: all).
+
+    One network computes each joint's action from that joint's inputs and, as context, its
+    first-layer features averaged over the real joints. The action is odd in the errors
+    and velocities (``f(x) - f(x')`` over 2, ``x'`` with their signs flipped): zero where
+    the arm rests on the target, on any arm.
+
+    Args:
+        xp: :data:`TORCH` or :data:`NUMPY`, as ``p`` holds tensors or arrays.
+        p: The weights.
+        obs: Normalized observations, (batch, obs_dim).
+        which: Sub-policy of each observation, (batch,).
+        mask: 1 for the real joints, (batch, act_dim).
+    """
+    x = joint_inputs(xp, p, obs)
+    m = xp.mask(mask, x.shape[:2])
+
+    def branch(z: Any) -> Any:
+        h = xp.tanh(z @ p.w1[0] + p.b1[0])  # (b, a, h)
+        context = xp.total(h * m[..., None], 1) / xp.at_least(xp.total(m, 1, True), 1.0)
+        both = xp.cat(h, xp.expand(context[:, None, :], h.shape))
+        g = xp.tanh(both @ p.w2[0] + p.b2[0])
+        w3, b3 = p.heads()
+        return xp.dot_last(g, w3[which]) + b3[which]
+
+    return 0.5 * (branch(x) - branch(x * p.sign))
