@@ -45,10 +45,11 @@ from .spec import ModuleItem, Spec
 
 if TYPE_CHECKING:
     from .importers.urdf.importer import ImportResult, import_urdf
-    from .kinematics.ik import IKResult
+    from .kinematics.ik import IKOptions, IKResult
     from .kinematics.workspace import TargetCheck, Workspace, check_targets, sample_workspace
 
 _LAZY = {
+    "IKOptions": ".kinematics.ik",
     "IKResult": ".kinematics.ik",
     "ImportResult": ".importers",
     "TargetCheck": ".kinematics.workspace",
@@ -83,6 +84,7 @@ __all__ = [
     "ConnectorError",
     "FileTooLargeError",
     "FrameNotFound",
+    "IKOptions",
     "IKResult",
     "ImportResult",
     "InputFileError",
