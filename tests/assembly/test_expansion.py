@@ -280,10 +280,11 @@ def _plain_xacro(module: Any, args: dict[str, str]) -> Any:
     return plain
 
 
-def _assert_expands_as_plain_xacro(module: Any) -> None:
+def _assert_expands_as_plain_xacro(module: Any, shortcuts: bool = True) -> None:
     """Every shortcut of the expander (the xacro file read by lxml, constant parts set
     aside, bodies copied by its own clone, text without ``$`` not lexed) gives what xacro
-    itself gives: at the module's defaults and at other values of every parameter."""
+    itself gives: at the module's defaults and at other values of every parameter. With
+    ``shortcuts=False`` the expander's plain paths (xacro's own, sandboxed) give it too."""
     defaults = {p.name: p.to_xacro(p.coerce(p.default, "test")) for p in module.parameters}
     variants = [defaults]
     for p in module.parameters:
@@ -294,16 +295,56 @@ def _assert_expands_as_plain_xacro(module: Any) -> None:
             variants.append({**defaults, p.name: p.to_xacro(low + 0.37 * (high - low))})
         elif p.type == "int":
             variants += [{**defaults, p.name: p.to_xacro(int(v))} for v in (low, high)]
-    exp = Expander(use_cache=False)
+    exp = Expander(use_cache=False, shortcuts=shortcuts)
     for args in variants:
         ours = exp._expand(module, exp._library(module), args)
         assert _canonical(ours) == _canonical(_plain_xacro(module, args)), args
 
 
+SHORTCUTS = pytest.mark.parametrize("shortcuts", [True, False], ids=["shortcuts", "no-shortcuts"])
+
+
+@SHORTCUTS
 @pytest.mark.parametrize("name", Catalog.default().names())
-def test_expansion_equals_plain_xacro(name: str) -> None:
-    """Every catalog module expands as plain xacro expands it."""
-    _assert_expands_as_plain_xacro(Catalog.default().get(name))
+def test_expansion_equals_plain_xacro(name: str, shortcuts: bool) -> None:
+    """Every catalog module expands as plain xacro expands it, with the shortcuts and
+    without them (``MODROBOT_XACRO_SHORTCUTS=0``)."""
+    _assert_expands_as_plain_xacro(Catalog.default().get(name), shortcuts)
+
+
+def test_the_switch_turns_the_shortcuts_off(
+    catalog: Catalog, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """MODROBOT_XACRO_SHORTCUTS=0 (read at each expansion) gives libraries without constant
+    parts set aside nor lean copies, xacro's own eval_text and parser while it runs, and
+    cache entries of their own; the result is the same fragment."""
+    import xacro
+
+    from modrobot.assembly.xacro import shortcuts as sc
+
+    monkeypatch.delenv("MODROBOT_XACRO_SHORTCUTS", raising=False)
+    joint = catalog.get("scara_joint")
+    exp = Expander(use_cache=True)
+    on = exp.fragment(joint, {"yaw": "0.31"})
+    assert exp._library(joint).shortcuts and exp._library(joint).constants
+    seen: list[tuple[Any, Any]] = []
+    plain_eval_all = sc._plain_eval_all
+
+    def spy(node: Any, macros: Any, symbols: Any) -> Any:
+        seen.append((xacro.eval_text, xacro.parse))
+        return plain_eval_all(node, macros, symbols)
+
+    monkeypatch.setattr(sc, "_plain_eval_all", spy)
+    monkeypatch.setenv("MODROBOT_XACRO_SHORTCUTS", "0")
+    off = exp.fragment(joint, {"yaw": "0.31"})
+    lib = exp._library(joint)
+    assert not lib.shortcuts and lib.constants == []
+    assert all(type(m.body) is not sc.Template for m in lib.macros.values())
+    assert seen and all(e is sc._plain_eval_text for e, _ in seen)
+    assert off.key != on.key and exp.expansions == 2
+    assert _canonical(off.element) == _canonical(on.element)
+    monkeypatch.setenv("MODROBOT_XACRO_SHORTCUTS", "1")
+    assert exp.fragment(joint, {"yaw": "0.31"}) is on
 
 
 TRICKY_MODULE = """name: tricky
@@ -356,14 +397,17 @@ TRICKY_XACRO = """<?xml version="1.0"?>
 """
 
 
-def test_a_macro_using_what_xacro_offers_expands_as_plain_xacro(tmp_path: Path) -> None:
+@SHORTCUTS
+def test_a_macro_using_what_xacro_offers_expands_as_plain_xacro(
+    tmp_path: Path, shortcuts: bool
+) -> None:
     """Properties, blocks, conditionals, xacro:element and xacro:attribute, comments in
-    constant parts: the shortcuts change nothing."""
+    constant parts: the shortcuts change nothing (nor do the plain paths)."""
     folder = tmp_path / "tricky"
     folder.mkdir()
     (folder / "module.yaml").write_text(TRICKY_MODULE)
     (folder / "tricky.urdf.xacro").write_text(TRICKY_XACRO)
-    _assert_expands_as_plain_xacro(Catalog([tmp_path]).get("tricky"))
+    _assert_expands_as_plain_xacro(Catalog([tmp_path]).get("tricky"), shortcuts)
 
 
 def _dom_signature(node: Any) -> tuple[Any, ...]:
@@ -430,3 +474,41 @@ def test_xacro_files_read_by_lxml_give_minidoms_document(source: str, tmp_path: 
             _parse(None, str(path))
         return
     assert _dom_signature(_parse(None, str(path))) == expected
+
+
+SANDBOX_CASES = {
+    "include outside": '<xacro:include filename="{outside}"/>',
+    "load_yaml outside": "${{xacro.load_yaml('{outside}')['a']}}",
+    "environment": "$(env HOME)",
+    "dunder": "${{().__class__}}",
+}
+"""A top-level include, or the value of an attribute in the macro's body."""
+
+
+@SHORTCUTS
+@pytest.mark.parametrize("case", SANDBOX_CASES)
+def test_the_sandbox_holds_with_and_without_the_shortcuts(
+    tmp_path: Path, case: str, shortcuts: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Files outside the module, the environment and interpreter internals are refused
+    the same way with MODROBOT_XACRO_SHORTCUTS=0 (tests/hostile/test_xacro.py has every
+    case; scripts/check-xacro-versions runs it with the switch off)."""
+    monkeypatch.setenv("MODROBOT_XACRO_SHORTCUTS", "1" if shortcuts else "0")
+    outside = tmp_path / "outside.xacro"
+    outside.write_text('<robot xmlns:xacro="http://www.ros.org/wiki/xacro"/>\n')
+    (tmp_path / "outside.yaml").write_text("a: 1\n")
+    if case == "load_yaml outside":
+        outside = tmp_path / "outside.yaml"
+    folder = tmp_path / "cat" / "labelled"
+    folder.mkdir(parents=True)
+    (folder / "module.yaml").write_text(LABEL_MODULE)
+    text = SANDBOX_CASES[case].format(outside=outside)
+    if text.startswith("<"):
+        xacro_text = LABEL_XACRO.replace("<xacro:macro", f"{text}\n  <xacro:macro", 1)
+    else:
+        xacro_text = LABEL_XACRO.replace('name="${label}"', f'name="{text}"')
+    (folder / "labelled.urdf.xacro").write_text(xacro_text)
+    catalog = Catalog([tmp_path / "cat"])
+    exp = Expander(use_cache=False)
+    with pytest.raises(XacroError, match="refused"):
+        exp.fragment(catalog.get("labelled"), {"label": "a", "length": "0.1"})

@@ -6,7 +6,9 @@ DOM API, whose attributes are the parameter values formatted by
 :meth:`Parameter.to_xacro`; nothing from a spec is ever pasted into xacro text. Three
 shortcuts make this faster than xacro alone, with the same result: the constant parts of
 macro bodies are set aside once, the rest is copied by a lean deep copy, and text without
-``$`` is not lexed.
+``$`` is not lexed. ``MODROBOT_XACRO_SHORTCUTS=0`` switches them off (xacro's own code
+paths, in the same sandbox; a test expands every catalog module both ways and with xacro
+alone).
 
 Expansions are cached by a key hashing the module's files (the xacro file, its includes and
 the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
@@ -37,6 +39,7 @@ from ...modules.catalog import builtin_catalog_path, catalog_root
 from ...modules.module_info import ModuleInfo
 from ..fragment import Fragment, make_fragment
 from . import sandbox
+from . import shortcuts as _shortcuts
 from .shortcuts import Copies, exclusive_xacro, prepare_macros, to_etree
 
 XACRO_NS = "http://www.ros.org/wiki/xacro"
@@ -87,6 +90,8 @@ class _Library:
     """lxml copies of the macro bodies' constant parts, by :data:`_CONSTANT` index."""
     sizes: list[int]
     """Number of elements of each constant part."""
+    shortcuts: bool = True
+    """Whether the library was read (and is expanded) with the shortcuts."""
 
 
 class Expander:
@@ -95,10 +100,13 @@ class Expander:
     Args:
         use_cache: Cache expansions in memory and on disk; ``None`` reads
             ``MODROBOT_NO_CACHE``.
+        shortcuts: Take the shortcuts through xacro (:mod:`.shortcuts`); ``None`` reads
+            ``MODROBOT_XACRO_SHORTCUTS`` at each expansion (``0``: off).
     """
 
-    def __init__(self, use_cache: bool | None = None) -> None:
+    def __init__(self, use_cache: bool | None = None, shortcuts: bool | None = None) -> None:
         self.use_cache = cache_enabled() if use_cache is None else use_cache
+        self.shortcuts = shortcuts
         self._libraries: dict[str, _Library] = {}
         self._digests: dict[str, str] = {}
         self._fragments: dict[str, Fragment] = {}
@@ -107,9 +115,13 @@ class Expander:
 
     def fragment(self, module: ModuleInfo, args: dict[str, str]) -> Fragment:
         """The expansion of ``module``'s macro called with ``args`` (xacro argument text)."""
-        key = hashlib.sha256(
-            json.dumps([FORMAT_VERSION, self._digest(module), sorted(args.items())]).encode()
-        ).hexdigest()
+        shortcuts = self._shortcuts()
+        # Expansions without the shortcuts are kept apart: switching them off to rule them
+        # out must not be answered from the cache they filled.
+        parts = [FORMAT_VERSION, self._digest(module), sorted(args.items())]
+        if not shortcuts:
+            parts.append("plain")
+        key = hashlib.sha256(json.dumps(parts).encode()).hexdigest()
         if self.use_cache:
             hit = self._fragments.get(key)
             if hit is not None:
@@ -123,12 +135,15 @@ class Expander:
                 if frag is not None:
                     self._fragments[key] = frag
                     return frag
-        root = self._expand(module, self._library(module), args)
+        root = self._expand(module, self._library(module, shortcuts), args)
         frag = make_fragment(root, key, module)
         if self.use_cache:
             self._fragments[key] = frag
             _write_disk(key, ET.tostring(root, encoding="unicode"))
         return frag
+
+    def _shortcuts(self) -> bool:
+        return _shortcuts.enabled() if self.shortcuts is None else self.shortcuts
 
     def _digest(self, module: ModuleInfo) -> str:
         """Hash of the module's metadata, xacro file and every file it includes."""
@@ -141,14 +156,18 @@ class Expander:
             digest = self._digests[module.content_hash] = h.hexdigest()
         return digest
 
-    def _library(self, module: ModuleInfo) -> _Library:
-        """The module's xacro file, parsed and evaluated once (its macros collected)."""
-        lib = self._libraries.get(module.content_hash)
+    def _library(self, module: ModuleInfo, shortcuts: bool | None = None) -> _Library:
+        """The module's xacro file, parsed and evaluated once (its macros collected), with
+        the shortcuts or without (``None``: as the expander is set)."""
+        if shortcuts is None:
+            shortcuts = self._shortcuts()
+        cache_key = module.content_hash if shortcuts else f"{module.content_hash}:plain"
+        lib = self._libraries.get(cache_key)
         if lib is not None:
             return lib
         path = module.xacro_path
         constants: list[Any] = []
-        with exclusive_xacro(constants, sandbox_roots(module)):
+        with exclusive_xacro(constants, sandbox_roots(module), shortcuts):
             try:
                 xacro.init_stacks(str(path))
                 xacro.substitution_args_context["arg"] = dict(XACRO_ARGS)
@@ -160,7 +179,7 @@ class Expander:
                 raise _xacro_error(module, e) from None
             finally:
                 xacro.substitution_args_context["arg"] = {}
-        prepare_macros(macros.values(), constants)
+        prepare_macros(macros.values(), constants, shortcuts)
         if module.macro not in macros:
             raise CatalogError(
                 str(path), f"defines no macro named {module.macro!r} (found: {sorted(macros)})"
@@ -173,8 +192,8 @@ class Expander:
                 f"macro {module.macro!r} takes parameters {sorted(declared)}, but module.yaml "
                 f"declares {sorted(expected)}",
             )
-        lib = _Library(macros, symbols, constants, Copies.sizes_of(constants))
-        self._libraries[module.content_hash] = lib
+        lib = _Library(macros, symbols, constants, Copies.sizes_of(constants), shortcuts)
+        self._libraries[cache_key] = lib
         return lib
 
     def _expand(self, module: ModuleInfo, library: _Library, args: dict[str, str]) -> Any:
@@ -187,7 +206,7 @@ class Expander:
         for name, value in args.items():
             call.setAttribute(name, value)
         root.appendChild(call)
-        with exclusive_xacro(None, sandbox_roots(module)):
+        with exclusive_xacro(None, sandbox_roots(module), library.shortcuts):
             try:
                 xacro.init_stacks(str(module.xacro_path))
                 xacro.eval_all(root, library.macros, library.symbols)

@@ -9,6 +9,10 @@ it holds xacro (:func:`exclusive_xacro`):
 - the rest of a body is copied by a lean deep copy (:class:`Template`): minidom's generic
   ``cloneNode`` costs as much as the rest of an expansion;
 - ``eval_text`` does not lex text without ``$``.
+
+``MODROBOT_XACRO_SHORTCUTS=0`` switches them off (:func:`enabled`): xacro then parses,
+copies and evaluates by its own code paths, still in the sandbox (files read through it,
+bounded, environment refused, expressions checked, elements counted).
 """
 
 from __future__ import annotations
@@ -29,6 +33,13 @@ from lxml import etree as ET
 from . import sandbox
 
 _LOCK = threading.RLock()  # xacro keeps its state in module globals
+SWITCH = "MODROBOT_XACRO_SHORTCUTS"
+"""The environment variable that switches the shortcuts off when it is ``0``."""
+
+
+def enabled() -> bool:
+    """Whether the shortcuts are on (:data:`SWITCH` unset, or anything but ``0``)."""
+    return os.environ.get(SWITCH, "").strip() != "0"
 
 
 def strip_blank(node: Any) -> None:
@@ -144,19 +155,25 @@ def _eval_text(text: Any, symbols: Any) -> Any:
 
 @contextlib.contextmanager
 def exclusive_xacro(
-    constants: list[Any] | None = None, roots: Sequence[Path] | None = None
+    constants: list[Any] | None = None,
+    roots: Sequence[Path] | None = None,
+    shortcuts: bool = True,
 ) -> Iterator[None]:
-    """Exclusive use of xacro (which keeps its state in module globals), with the
-    shortcuts in place and module xacro sandboxed (:mod:`.sandbox`: files only
-    below ``roots``, no environment, bounded values and work); files that xacro parses
-    meanwhile have the constant parts of their macros set aside in ``constants`` (when
-    given)."""
+    """Exclusive use of xacro (which keeps its state in module globals), with module
+    xacro sandboxed (:mod:`.sandbox`: files only below ``roots``, no environment, bounded
+    values and work) and, if ``shortcuts``, the shortcuts in place: files that xacro
+    parses meanwhile have the constant parts of their macros set aside in ``constants``
+    (when given). Without ``shortcuts``, xacro's own parser reads the files (read
+    through the sandbox) and its own ``eval_text`` runs."""
     with _LOCK:
         if roots is not None:
             sandbox.begin(roots)
         active, sandbox.STATE.active = sandbox.STATE.active, True
-        xacro.eval_text = _eval_text
-        xacro.parse = lambda inp, filename=None: _parse(inp, filename, constants)
+        if shortcuts:
+            xacro.eval_text = _eval_text
+            xacro.parse = lambda inp, filename=None: _parse(inp, filename, constants)
+        else:
+            xacro.parse = lambda inp, filename=None: _parse(inp, filename, shortcuts=False)
         xacro.safe_eval = sandbox.safe_eval
         xacro.eval_extension = _sandboxed_extension
         xacro.get_include_files = sandbox.get_include_files
@@ -190,9 +207,12 @@ def _eval_all(node: Any, macros: Any, symbols: Any) -> Any:
     return _plain_eval_all(node, macros, symbols)
 
 
-def prepare_macros(macros: Iterable[Any], constants: list[Any]) -> None:
+def prepare_macros(macros: Iterable[Any], constants: list[Any], shortcuts: bool = True) -> None:
     """Ready macro bodies for repeated calls: comments and blank text dropped, constant
-    parts set aside in ``constants``, copies made by :class:`Template`."""
+    parts set aside in ``constants``, copies made by :class:`Template` (nothing without
+    ``shortcuts``: xacro copies the bodies as they are)."""
+    if not shortcuts:
+        return
     for macro in macros:
         body = getattr(macro, "body", None)
         if body is not None:
@@ -253,12 +273,18 @@ _XMLNS = "http://www.w3.org/2000/xmlns/"
 _XML_PREFIXES = {"http://www.w3.org/XML/1998/namespace": "xml"}
 
 
-def _parse(inp: Any, filename: str | None = None, constants: list[Any] | None = None) -> Any:
+def _parse(
+    inp: Any,
+    filename: str | None = None,
+    constants: list[Any] | None = None,
+    shortcuts: bool = True,
+) -> Any:
     """``xacro.parse`` of a file, in the sandbox (an allowed file, read bounded): the DOM
     minidom's parser builds, from lxml's parser (ten times faster), with the constant
     parts of macro bodies set aside in ``constants`` (if given). Anything out of the
-    ordinary (an XML error, a document type declaration, CDATA sections) goes to
-    minidom's own parser, for its results and its messages."""
+    ordinary (an XML error, a document type declaration, CDATA sections), and every file
+    without ``shortcuts``, goes to minidom's own parser, for its results and its
+    messages."""
     if inp is not None or filename is None:
         return _plain_parse(inp, filename)
     path = os.path.join(xacro.root_dir, filename)  # noqa: PTH118 (as xacro.parse does)
@@ -269,7 +295,7 @@ def _parse(inp: Any, filename: str | None = None, constants: list[Any] | None = 
         error = FileNotFoundError(2, "No such file or directory", path)
         raise xacro.XacroException(f"{error.strerror}: {path}", exc=error)
     data = sandbox.read_file(path)
-    if b"<![CDATA[" not in data:
+    if shortcuts and b"<![CDATA[" not in data:
         doc = dom_of(data, constants)
         if doc is not None:
             return doc
