@@ -4,7 +4,9 @@ A module cannot be built alone, so :func:`minimal_chain` finds the shortest chai
 catalog modules that contains it (a base, the module, a tool), and :func:`lint_module`
 builds that chain and runs every end-to-end check on it: xacro expansion, yourdfpy, MuJoCo
 compilation, Pinocchio, agreement of the two, positive inertials, and one second of
-simulation under random controls without a MuJoCo warning.
+simulation under random controls without a MuJoCo warning. A module folder without a
+``README.md`` (:func:`readme_problem`) is a warning, not a failure: the built-in catalog's
+tests require one.
 """
 
 from __future__ import annotations
@@ -66,11 +68,31 @@ def minimal_chain(name: str, catalog: Catalog) -> list[str]:
     return [m.name for m in head] + [m.name for m in tail[1:]]
 
 
+README = "README.md"
+"""The file of a module folder that says what the module is, where its numbers come from
+and its licence."""
+
+
+def readme_problem(module: ModuleInfo) -> str | None:
+    """What is wrong with the module folder's :data:`README` (missing, or empty), or
+    ``None``."""
+    path = module.path / README
+    if not path.is_file():
+        return (
+            f"no {README} in {module.path} (what the module is, where its numbers come "
+            "from, its licence)"
+        )
+    if path.stat().st_size == 0:
+        return f"{path} is empty"
+    return None
+
+
 def lint_module(name: str, catalog: Catalog | None = None) -> list[dict[str, str]]:
     """Build the minimal chain around ``name`` and check it end to end.
 
     Returns:
-        The checks passed, as ``{"check": ..., "result": ...}`` rows.
+        The checks passed, as ``{"check": ..., "result": ...}`` rows; a missing
+        ``README.md`` is the row ``{"check": "README.md", "result": "warning: ..."}``.
 
     Raises:
         ModrobotError: The first check that fails (CatalogError, XacroError, BuildError).
@@ -94,4 +116,6 @@ def lint_module(name: str, catalog: Catalog | None = None) -> list[dict[str, str
     if light:
         raise CatalogError(str(catalog.get(name).path), f"moving bodies without mass: {light}")
     checks.append({"check": "moving bodies have mass", "result": "yes"})
+    problem = readme_problem(catalog.get(name))
+    checks.append({"check": README, "result": "yes" if problem is None else f"warning: {problem}"})
     return checks
