@@ -6,11 +6,15 @@ For SCARA assemblies of 3, 4, 8, 16 and 24 joint modules it measures:
   (a new expander, so the module xacro files are parsed and every expansion runs xacro);
 - cold build, libraries loaded: the same, with the xacro files already parsed (a new
   configuration in a running program);
+- cold build with the xacro shortcuts off (``MODROBOT_XACRO_SHORTCUTS=0``: xacro's own
+  parser, copies and text evaluation, in the same sandbox);
 - cached build: the same spec again (in-memory caches warm);
 - ``kin.fk`` and ``kin.jacobian`` against the raw Pinocchio calls they wrap;
 - the ``modrobot build`` command's wall time (a new process), disk cache on and off.
 
-Run: ``python benchmarks/bench_build.py [--markdown docs/benchmarks.md]``
+Run: ``python benchmarks/bench_build.py [--markdown docs/benchmarks.md]``; with
+``--shortcuts-only`` just the cold builds with the shortcuts on and off (printed as the
+Markdown table).
 """
 
 from __future__ import annotations
@@ -48,13 +52,15 @@ def build(text: str) -> Assembly:
     return asm
 
 
-def cold(text: str, fresh_libraries: bool) -> float:
+def cold(text: str, fresh_libraries: bool, shortcuts: bool = True) -> float:
     os.environ["MODROBOT_NO_CACHE"] = "1"
     try:
-        shared = Expander(use_cache=False)
+        shared = Expander(use_cache=False, shortcuts=shortcuts)
 
         def run() -> None:
-            assembly_module._EXPANDER = Expander(use_cache=False) if fresh_libraries else shared
+            assembly_module._EXPANDER = (
+                Expander(use_cache=False, shortcuts=shortcuts) if fresh_libraries else shared
+            )
             build(text)
 
         run()
@@ -143,16 +149,52 @@ def cli_wall(spec: Path, no_cache: bool) -> float:
     return float(np.median(times))
 
 
+def shortcuts_table(rows: list[tuple[int, float, float]]) -> list[str]:
+    """Markdown lines of the cold builds with the shortcuts on and off, by DoF."""
+    lines = [
+        "Cold build (every cache off, xacro files parsed anew) with the xacro shortcuts on "
+        "and off (`MODROBOT_XACRO_SHORTCUTS=0`: xacro's own parser, copies and text "
+        "evaluation, in the same sandbox):",
+        "",
+        "| DoF | shortcuts on | shortcuts off | off / on |",
+        "| ---: | ---: | ---: | ---: |",
+    ]
+    lines += [
+        f"| {d} | {on * 1e3:.2f} ms | {off * 1e3:.2f} ms | {off / on:.2f} |" for d, on, off in rows
+    ]
+    return lines
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--markdown", type=Path, help="write the results into this file")
+    parser.add_argument(
+        "--shortcuts-only",
+        action="store_true",
+        help="only the cold builds with the xacro shortcuts on and off (printed)",
+    )
     args = parser.parse_args()
 
+    if args.shortcuts_only:
+        pairs = []
+        for dof in DOFS:
+            text = scara_yaml(dof)
+            build(text)  # warm imports
+            on = cold(text, fresh_libraries=True)
+            off = cold(text, fresh_libraries=True, shortcuts=False)
+            pairs.append((dof, on, off))
+            print(f"{dof:2d} DoF: cold {on * 1e3:6.2f} ms, shortcuts off {off * 1e3:6.2f} ms")
+        print("\n".join(["", *shortcuts_table(pairs)]))
+        return 0
+
     rows = []
+    plain = []
     for dof in DOFS:
         text = scara_yaml(dof)
         build(text)  # warm imports
         cold_fresh = cold(text, fresh_libraries=True)
+        cold_plain = cold(text, fresh_libraries=True, shortcuts=False)
+        plain.append((dof, cold_fresh, cold_plain))
         cold_loaded = cold(text, fresh_libraries=False)
         from_disk = disk_cached(text)
         build(text)
@@ -160,7 +202,8 @@ def main() -> int:
         ratio = kinematics_ratio(build(text))
         rows.append((dof, cold_fresh, cold_loaded, from_disk, cached, ratio))
         print(
-            f"{dof:2d} DoF: cold {cold_fresh * 1e3:6.2f} ms, cold (libraries loaded) "
+            f"{dof:2d} DoF: cold {cold_fresh * 1e3:6.2f} ms (shortcuts off "
+            f"{cold_plain * 1e3:6.2f} ms), cold (libraries loaded) "
             f"{cold_loaded * 1e3:6.2f} ms, disk cache {from_disk * 1e3:6.2f} ms, cached "
             f"{cached * 1e3:6.3f} ms, fk "
             f"{ratio['fk'] / ratio['raw_fk']:.2f}x raw, jacobian "
@@ -191,6 +234,7 @@ def main() -> int:
             f"{r['jac'] * 1e6:.2f} µs | {r['raw_jac'] * 1e6:.2f} µs | "
             f"{r['jac'] / r['raw_jac']:.2f} |"
         )
+    lines += ["", *shortcuts_table(plain)]
     lines += [
         "",
         "Stages of a cold 4 DoF build (xacro files parsed):",
