@@ -107,12 +107,13 @@ def load_assembly(args: argparse.Namespace) -> Any:
 
 
 def new_console() -> Any:
-    """A rich console without highlighting, 120 columns wide when not a terminal."""
+    """A rich console without highlighting; when not a terminal, 80 columns wide (or
+    ``$COLUMNS``)."""
     from rich.console import Console
 
     console = Console(highlight=False)
-    if not console.is_terminal:
-        console = Console(highlight=False, width=120)
+    if not console.is_terminal and "COLUMNS" not in os.environ:
+        console = Console(highlight=False, width=80)
     return console
 
 

@@ -117,9 +117,8 @@ def _info(args: argparse.Namespace) -> int:
     )
     console.print(f"base frame {rep['base_frame']}, end effector {rep['ee_frame']}")
     console.print(f"reach from the first joint axis: {rep['reach']:.4f} m")
-    console.print(
-        f"home pose q = {vec(rep['home'], 4)}, end effector at {vec(rep['home_ee_position'])} m"
-    )
+    console.print(f"home pose q = {vec(rep['home'], 4)}")
+    console.print(f"end effector at home: {vec(rep['home_ee_position'])} m")
     table = new_table(
         "joint",
         "type",
@@ -254,7 +253,12 @@ def _check_modules(catalog: Any, names: Sequence[str], as_json: bool) -> int:
         table = new_table("module", "result", title="module checks")
         for r in results:
             detail = r["checks"][0]["result"] if r["ok"] else r["error"]
-            table.add_row(r["module"], ("ok: " if r["ok"] else "FAILED: ") + detail)
+            warnings = [
+                c["result"] for c in r.get("checks", []) if str(c["result"]).startswith("warning")
+            ]
+            table.add_row(
+                r["module"], "; ".join([("ok: " if r["ok"] else "FAILED: ") + detail, *warnings])
+            )
         console.print(table)
     failed = [r["module"] for r in results if not r["ok"]]
     if failed:
