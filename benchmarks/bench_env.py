@@ -57,7 +57,7 @@ def vector(workers: int, steps: int = 400) -> float:
     venv = gym.vector.AsyncVectorEnv([make] * workers, context="fork")
     try:
         venv.reset(seed=0)
-        actions = np.zeros((workers, 4), dtype=np.float32)
+        actions = np.zeros((workers, *venv.single_action_space.shape), dtype=np.float32)
         for _ in range(20):
             venv.step(actions)
         start = time.perf_counter()
