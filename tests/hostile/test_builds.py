@@ -22,6 +22,7 @@ import pytest
 from modrobot import Assembly, BuildError
 from modrobot.assembly.outputs.build import FILES, MARKER
 from tests.conftest import EXAMPLES, ROOT
+from tests.hostile.folders import apply_changes, snapshot
 
 SCARA4 = str(EXAMPLES / "scara_4dof.yaml")
 SCARA3 = str(EXAMPLES / "scara_3dof.yaml")
@@ -86,22 +87,7 @@ def _prepare(folder: Path, base: str, changes: dict[str, str | None], asm: Assem
         if base == "legacy":
             for name, text in LEGACY.items():
                 (folder / name).write_text(text)
-    for name, text in changes.items():
-        path = folder / name
-        if text is None:
-            path.unlink()
-        elif name.endswith("/"):
-            path.mkdir()
-        else:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text)
-
-
-def _snapshot(folder: Path) -> dict[str, bytes | None]:
-    return {
-        str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None)
-        for p in sorted(folder.rglob("*"))
-    }
+    apply_changes(folder, changes)
 
 
 @pytest.mark.parametrize(
@@ -119,11 +105,11 @@ def test_a_folder_that_is_not_provably_a_build_is_never_replaced(
     keeps every file, byte for byte."""
     out = tmp_path / "out"
     _prepare(out, base, changes, scara3)
-    before = _snapshot(out)
+    before = snapshot(out)
     with pytest.raises(BuildError) as info:
         scara3.build(out)
     assert expected in str(info.value) and "choose another" in str(info.value)
-    assert _snapshot(out) == before
+    assert snapshot(out) == before
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
 
 

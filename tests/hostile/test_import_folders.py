@@ -17,6 +17,7 @@ import pytest
 
 from modrobot.cli import main
 from modrobot.importers.urdf.importer import MARKER
+from tests.hostile.folders import apply_changes, snapshot
 from tests.hostile.test_imports import DEFAULTS, TEMPLATE
 
 # (case, base: "import" = an earlier import, "none" = nothing, files to add (path -> text)
@@ -66,22 +67,7 @@ def _prepare(urdf: Path, folder: Path, base: str, changes: dict[str, str | None]
         assert _import(urdf, folder) == 0
     else:
         folder.mkdir(parents=True)
-    for name, text in changes.items():
-        path = folder / name
-        if text is None:
-            path.unlink()
-        elif name.endswith("/"):
-            path.mkdir()
-        else:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(text)
-
-
-def _snapshot(folder: Path) -> dict[str, bytes | None]:
-    return {
-        str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None)
-        for p in sorted(folder.rglob("*"))
-    }
+    apply_changes(folder, changes)
 
 
 @pytest.mark.parametrize(
@@ -100,13 +86,13 @@ def test_a_folder_that_is_not_provably_an_import_survives(
     every file, byte for byte, and nothing is left beside it."""
     out = tmp_path / "out"
     _prepare(urdf, out, base, changes)
-    before = _snapshot(out)
+    before = snapshot(out)
     capsys.readouterr()
     assert _import(urdf, out) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), lines
     assert expected in lines[0] and "choose another" in lines[0]
-    assert _snapshot(out) == before
+    assert snapshot(out) == before
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
 
 
