@@ -92,8 +92,8 @@ class ConnectorError(SpecError):
     """Two modules cannot be connected: their connectors do not fit."""
 
 
-class CatalogError(ModrobotError):
-    """A module folder in a catalog is malformed (metadata or xacro)."""
+class FileProblemError(ModrobotError):
+    """A problem at a place in a file: ``path[:line]: problem``."""
 
     def __init__(self, path: str, problem: str, line: int | None = None) -> None:
         self.path = path
@@ -101,6 +101,10 @@ class CatalogError(ModrobotError):
         self.line = line
         place = path if line is None else f"{path}:{line}"
         super().__init__(f"{place}: {problem}")
+
+
+class CatalogError(FileProblemError):
+    """A module folder in a catalog is malformed (metadata or xacro)."""
 
 
 class XacroError(ModrobotError):
@@ -188,12 +192,5 @@ class RenderError(ModrobotError):
         super().__init__(problem)
 
 
-class UrdfImportError(ModrobotError):
+class UrdfImportError(FileProblemError):
     """A URDF cannot be imported: malformed, or a feature modrobot does not support."""
-
-    def __init__(self, path: str, problem: str, line: int | None = None) -> None:
-        self.path = path
-        self.problem = problem
-        self.line = line
-        place = path if line is None else f"{path}:{line}"
-        super().__init__(f"{place}: {problem}")
