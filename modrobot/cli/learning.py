@@ -176,7 +176,9 @@ def _train(args: argparse.Namespace) -> int:
         cfg = TrainConfig.from_dict({**cfg.to_dict(), **overrides_from(opts)}, where="flags")
         cfg = cfg.with_overrides(opts.set)
         run_dir = Path(opts.out or Path("runs") / Path(opts.config).stem)
-        prepare_new_run(run_dir, overwrite=opts.overwrite, remove=False)
+        prepare_new_run(
+            run_dir, overwrite=opts.overwrite, remove=False, inputs=[opts.config, cfg.tasks]
+        )
     from ..learning.mlsh.trainer import Trainer
     from ..learning.rollout.collectors import Collector
 

@@ -136,9 +136,19 @@ def test_train_never_overwrites_a_run(
     assert snapshot(run) == before
 
 
+def _experiment(folder: Path) -> None:
+    """A hand-made experiment folder: a training config and its task set, as a run's."""
+    (folder / "tasks").mkdir(parents=True)
+    (folder / "config.yaml").write_text(
+        (EXAMPLES / "mlsh_scara.yaml").read_text().replace("tasks:", "tasks: tasks/my.yaml #")
+    )
+    (folder / "tasks" / "my.yaml").write_text((EXAMPLES / "tasks" / "scara_paper.yaml").read_text())
+
+
 FOREIGN: list[tuple[str, Callable[[Path], None]]] = [
     ("a folder of the user's", _notes),
     ("a build-like folder with config.yaml", _report_json),
+    ("an experiment folder: a config and tasks, no metrics.csv", _experiment),
 ]
 
 
@@ -168,6 +178,16 @@ def test_train_overwrite_replaces_a_run_and_an_empty_folder_is_used(
     empty = tmp_path / "empty"
     empty.mkdir()
     assert main(["train", CONFIG, "--out", str(empty), *TINY]) == 0
+
+
+def test_overwrite_never_removes_the_config_it_trains_on(
+    run: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A config kept inside the run folder it names is not removed by ``--overwrite``."""
+    mine = run / "config.yaml"  # the run's own copy, given as the config to train
+    before = snapshot(run)
+    refused(["train", str(mine), "--out", str(run), *TINY, "--overwrite"], capsys, "would remove")
+    assert snapshot(run) == before
 
 
 # ---------------------------------------------------------------- items 3 and 5: resume

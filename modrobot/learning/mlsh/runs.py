@@ -108,9 +108,24 @@ def describe_run(run: Path) -> str:
         return "an unfinished modrobot run"
 
 
-def prepare_new_run(run: Path, *, overwrite: bool = False, remove: bool = True) -> None:
+PROOF = "metrics.csv"
+"""The file every run writes as it starts, beside ``config.yaml``: a folder without it is
+not provably a run (a hand-made experiment folder holds a config and tasks too)."""
+
+
+def prepare_new_run(
+    run: Path,
+    *,
+    overwrite: bool = False,
+    remove: bool = True,
+    inputs: Sequence[str | Path] = (),
+) -> None:
     """Make sure a new run can start in ``run``: it does not exist, is empty, or (with
     ``overwrite``) is provably a modrobot run, which is removed (when ``remove``).
+
+    Args:
+        inputs: Files the new run reads (its config, its task set): an ``overwrite`` that
+            would remove one of them is refused.
 
     Raises:
         LearningError: ``run`` holds a run (and no ``overwrite``), or anything else.
@@ -123,7 +138,7 @@ def prepare_new_run(run: Path, *, overwrite: bool = False, remove: bool = True) 
     if not any(run.iterdir()):
         return
     foreign = foreign_entries(run)
-    if _run_config(run) is None or foreign:
+    if _run_config(run) is None or not (run / PROOF).is_file() or foreign:
         listed = ", ".join(foreign[:4]) + (", ..." if len(foreign) > 4 else "")
         held = f"; it holds {listed}" if foreign else ""
         raise LearningError(
@@ -134,6 +149,12 @@ def prepare_new_run(run: Path, *, overwrite: bool = False, remove: bool = True) 
         raise LearningError(
             f"{run}: holds {describe_run(run)}; continue it with --resume {run}, or "
             "replace it with --overwrite (removes the old run first)"
+        )
+    inside = [str(p) for p in inputs if Path(p).resolve().is_relative_to(run.resolve())]
+    if inside:
+        raise LearningError(
+            f"{run}: --overwrite would remove {inside[0]}, which this run reads; keep the "
+            "config and task files outside the run folder, or choose another --out"
         )
     if remove:
         remove_run(run)

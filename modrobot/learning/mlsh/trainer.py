@@ -112,7 +112,7 @@ class Trainer:
             state = load_checkpoint(path)
             check_task_files(self.run_dir, state, path)  # names an edited file of the run's copy
         else:  # refused here, before anything is written; train() writes the folder
-            prepare_new_run(self.run_dir, overwrite=overwrite, remove=False)
+            prepare_new_run(self.run_dir, overwrite=overwrite, remove=False, inputs=[cfg.tasks])
         self.progress = progress
         self.on_iteration = on_iteration
         self._tasks_rel = f"tasks/{Path(cfg.tasks).name}"
@@ -158,7 +158,7 @@ class Trainer:
             rows = read_metrics(self.run_dir / "metrics.csv")
             self._csv_rows = [r for r in rows if int(r["iteration"]) <= self.iteration]
         else:
-            prepare_new_run(self.run_dir, overwrite=self.overwrite)
+            prepare_new_run(self.run_dir, overwrite=self.overwrite, inputs=[self.cfg.tasks])
             self.run_dir.mkdir(parents=True, exist_ok=True)
             snapshot_taskset(self.cfg.tasks, self.run_dir / "tasks")  # the run's own copy
             self.task_files = task_files(self.run_dir)
