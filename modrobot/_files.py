@@ -7,11 +7,13 @@ report a size of 0).
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import os
 import re
 import secrets
 import shutil
+import stat
 import tempfile
 import threading
 from collections.abc import Iterator
@@ -185,7 +187,12 @@ def leftover_targets(parent: Path) -> list[Path]:
 def folder_lock(target: Path) -> Iterator[None]:
     """Hold an exclusive ``flock`` on ``.NAME.lock`` beside ``target`` (reentrant in a
     thread; other threads and processes wait). The lock file is removed on release; a
-    waiter that locked a removed file tries again, so at most one holds the lock."""
+    waiter that locked a removed file tries again, so at most one holds the lock.
+
+    The lock file is opened without following links: a symbolic link, or a file that is
+    not empty and does not hold :data:`LOCK_TEXT`, is refused (``OSError``) and left; only
+    a lock file modrobot wrote (this process, or one holding :data:`LOCK_TEXT`) is removed.
+    """
     target = Path(target).absolute()
     path = target.with_name(f".{target.name}.lock")
     key = str(path)
@@ -194,12 +201,12 @@ def folder_lock(target: Path) -> Iterator[None]:
         yield
         return
     while True:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        fd, created = _open_lock(path)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX)
             mine = os.fstat(fd)
             try:
-                now = path.stat()
+                now = path.lstat()
             except FileNotFoundError:
                 now = None
         except BaseException:
@@ -213,9 +220,69 @@ def folder_lock(target: Path) -> Iterator[None]:
         yield
     finally:
         held.discard(key)
-        with suppress(OSError):
-            path.unlink()  # while still locked: see the inode check above
+        ours = created or _lock_files.get(key) == (mine.st_dev, mine.st_ino)
+        if ours or _is_signed(fd):  # a lock file of a modrobot process (maybe killed)
+            with suppress(OSError):
+                path.unlink()  # while still locked: see the inode check above
+        _lock_files.pop(key, None)
         os.close(fd)
+
+
+LOCK_TEXT = b"modrobot folder lock\n"
+"""What a lock file modrobot creates holds: it tells one left by a killed modrobot process
+(removed by the next holder) from anyone else's (left alone)."""
+
+
+def _is_signed(fd: int) -> bool:
+    try:
+        return os.pread(fd, len(LOCK_TEXT) + 1, 0) == LOCK_TEXT
+    except OSError:
+        return False
+
+
+_lock_files: dict[str, tuple[int, int]] = {}
+"""Lock files a modrobot process created and not yet removed (path -> device, inode): a
+waiter that locks one of them may remove it, a lock file of anyone else is left."""
+
+
+def _open_lock(path: Path) -> tuple[int, bool]:
+    """Open (creating it when missing) the lock file ``path``, never through a symbolic
+    link; returns the descriptor and whether this call created the file.
+
+    Raises:
+        OSError: ``path`` is a symbolic link, or not a regular file that is empty or
+            holds :data:`LOCK_TEXT` (it is not a lock file modrobot wrote: left alone).
+    """
+    flags = os.O_RDWR | os.O_CLOEXEC | os.O_NOFOLLOW
+    while True:
+        try:
+            fd = os.open(path, flags | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            pass
+        else:
+            st = os.fstat(fd)
+            _lock_files[str(path)] = (st.st_dev, st.st_ino)
+            try:
+                os.write(fd, LOCK_TEXT)
+            except OSError:
+                os.close(fd)
+                path.unlink(missing_ok=True)
+                raise
+            return fd, True
+        try:
+            fd = os.open(path, flags | os.O_NONBLOCK)
+            break
+        except FileNotFoundError:
+            continue  # removed by its holder meanwhile: create it
+        except OSError as e:
+            if path.is_symlink():
+                raise OSError(e.errno, f"the lock file {path} is a symbolic link") from None
+            raise
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or not (st.st_size == 0 or _is_signed(fd)):
+        os.close(fd)
+        raise OSError(errno.EEXIST, f"{path} is not a lock file of modrobot")
+    return fd, False
 
 
 def temp_folder(target: Path) -> Path:

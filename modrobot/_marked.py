@@ -16,6 +16,7 @@ import shutil
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
 from pathlib import Path
 
 from ._files import (
@@ -73,6 +74,10 @@ class FolderKind:
         legacy: Recognizes folders of this kind written before the marker (``None``: none
             are replaced without a marker).
         version: The marker's ``version``.
+        writes: Patterns (:func:`fnmatch.fnmatchcase`, on relative POSIX paths) of the
+            files a writer of this kind writes: an interrupted writer's temporary folder
+            whose marker says it is being written is removed only when it holds nothing
+            else (empty: only when it holds the marker alone).
     """
 
     marker: str
@@ -80,6 +85,7 @@ class FolderKind:
     what: str
     legacy: Legacy | None = None
     version: int = 1
+    writes: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ the marker
     def text(self, files: list[str] | None) -> str:
@@ -269,6 +275,12 @@ class FolderKind:
                 return False
             if marker.stat().st_size == 0:
                 return [p.name for p in left.path.iterdir()] == [self.marker]
-            return self.listed(left.path) is None
+            if self.listed(left.path) is not None:
+                return False
+            files, _, odd = tree(left.path)
+            # a forged "files": null must not delete anything modrobot does not write
+            return not odd and all(
+                f == self.marker or any(fnmatchcase(f, p) for p in self.writes) for f in files
+            )
         except (OSError, ValueError):
             return False

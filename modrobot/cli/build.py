@@ -355,13 +355,16 @@ def _show_module(m: Any, as_json: bool) -> int:
 
 @command("cache")
 def _cache(args: argparse.Namespace) -> int:
-    from ..assembly.xacro.expansion import cache_dir, cache_enabled, clear_cache
+    from ..assembly.xacro.expansion import cache_dir, cache_enabled, clear_cache_counts
 
     if args.action == "clear":
         from ..assembly.outputs.build import recover_builds
 
-        n = clear_cache()
+        n, kept = clear_cache_counts()
         print(f"removed {n} cached expansion{'s' if n != 1 else ''} from {cache_dir()}")
+        if kept:
+            s = "s" if kept != 1 else ""
+            print(f"left {kept} other file{s} in {cache_dir()} (not cache entries of modrobot)")
         restored, removed = recover_builds(Path("build"))  # the default build folders
         for folder in restored:
             print(f"restored {folder}, left by an interrupted build")

@@ -237,6 +237,51 @@ def test_cache_clear_restores_a_build_killed_between_the_renames(
     assert json.loads((tmp_path / "build" / "scara_3dof" / "report.json").read_text())["dof"] == 3
 
 
+_ENTRY = "abababababababababababababababababababababababababababababababab.urdf"
+# (case, files in $MODROBOT_CACHE_DIR before `cache clear`, files left after it):
+# only entries named as modrobot names them go, and the folders left empty
+CACHE_CLEAR: list[tuple[str, dict[str, str | None], list[str]]] = [
+    ("a project folder", {"notes.txt": "mine", "src/a.py": "x"}, ["notes.txt", "src", "src/a.py"]),
+    ("entries only", {f"ab/{_ENTRY}": "<robot/>", "ab/tmpabcd_123.tmp": ""}, []),
+    (
+        "entries beside a user's file",
+        {f"ab/{_ENTRY}": "<robot/>", "notes.txt": "mine"},
+        ["notes.txt"],
+    ),
+    ("a user's file in a shard", {f"ab/{_ENTRY}": "e", "ab/mine.txt": "m"}, ["ab", "ab/mine.txt"]),
+    ("an entry in the wrong shard", {f"cd/{_ENTRY}": "e"}, ["cd", f"cd/{_ENTRY}"]),
+    ("a .urdf of the user", {"robot.urdf": "<robot/>"}, ["robot.urdf"]),
+    ("a folder named like a shard", {f"ab/x/{_ENTRY}": "e"}, ["ab", "ab/x", f"ab/x/{_ENTRY}"]),
+]
+
+
+@pytest.mark.parametrize(("case", "files", "left"), CACHE_CLEAR, ids=[c[0] for c in CACHE_CLEAR])
+def test_cache_clear_removes_only_cache_entries(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    case: str,
+    files: dict[str, str | None],
+    left: list[str],
+) -> None:
+    """`modrobot cache clear` on any $MODROBOT_CACHE_DIR: a user's files stay, byte for
+    byte, and are counted."""
+    from modrobot.assembly.xacro.expansion import clear_cache_counts
+
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    apply_changes(cache, files)
+    before = snapshot(cache)
+    monkeypatch.setenv("MODROBOT_CACHE_DIR", str(cache))
+    removed, kept = clear_cache_counts()
+    after = snapshot(cache) if cache.exists() else {}
+    assert sorted(after) == left
+    assert all(after[k] == before[k] for k in after)
+    assert kept == sum(1 for k in after if after[k] is not None)
+    assert removed == sum(1 for k in before if k.endswith(".urdf")) - sum(
+        1 for k in after if k.endswith(".urdf")
+    )
+
+
 # (leftover to catch, in the parent folder, before kill -9)
 KILL_AT: list[str] = [".out.tmp-", ".out.old-"]
 
@@ -428,7 +473,11 @@ def test_an_endless_input_exits_2_quickly_with_one_line(
 # bounded. Any other read in modrobot/ fails test_every_read_of_modrobot_is_bounded.
 ALLOWED: dict[tuple[str, str, str], str] = {
     ("modrobot/_files.py", "read_bounded", "open"): "the bounded read itself: read(limit + 1)",
-    ("modrobot/_files.py", "folder_lock", "os.open"): "the lock file: locked, never read",
+    (
+        "modrobot/_files.py",
+        "_open_lock",
+        "os.open",
+    ): "the lock file: no links followed, read at most len(LOCK_TEXT) + 1 bytes",
     (
         "modrobot/learning/mlsh/train_config.py",
         "with_overrides",

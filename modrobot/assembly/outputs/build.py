@@ -228,7 +228,9 @@ def _legacy_build(folder: Path, files: list[str], folders: list[str]) -> str | N
     return None
 
 
-BUILD = FolderKind(MARKER, "modrobot-build", "build", legacy=_legacy_build)
+BUILD = FolderKind(
+    MARKER, "modrobot-build", "build", legacy=_legacy_build, writes=(*FILES, "assets/*")
+)
 """Build folders: :data:`MARKER` lists the files written (see :mod:`modrobot._marked`)."""
 
 

@@ -12,7 +12,8 @@ alone).
 
 Expansions are cached by a key hashing the module's files (the xacro file, its includes and
 the metadata) and the arguments: in memory, and on disk under :func:`cache_dir`.
-``MODROBOT_NO_CACHE=1`` switches both caches off; ``modrobot cache clear`` empties the disk.
+``MODROBOT_NO_CACHE=1`` switches both caches off; ``modrobot cache clear`` removes the disk
+cache's entries (only files named as modrobot names them).
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import stat
 import tempfile
 import xml.dom.minidom
@@ -72,14 +72,61 @@ def cache_dir() -> Path:
     return Path(base) / "modrobot" / "xacro"
 
 
+_ENTRY = re.compile(r"[0-9a-f]{64}\.urdf")
+_ENTRY_TMP = re.compile(r"tmp[A-Za-z0-9_]{8}\.tmp")
+_SHARD = re.compile(r"[0-9a-f]{2}")
+
+
+def _own_entry(shard: str, name: str) -> bool:
+    """Whether ``shard/name`` is named as :func:`_write_disk` names a cache entry (or its
+    temporary file)."""
+    return bool(_ENTRY.fullmatch(name) and name.startswith(shard)) or bool(
+        _ENTRY_TMP.fullmatch(name)
+    )
+
+
 def clear_cache() -> int:
-    """Delete the disk cache; returns the number of entries removed."""
+    """:func:`clear_cache_counts`, returning the number of entries removed."""
+    return clear_cache_counts()[0]
+
+
+def clear_cache_counts() -> tuple[int, int]:
+    """Delete modrobot's own entries of the disk cache: regular files named as
+    :func:`_write_disk` names them (``XX/<64 hex>.urdf``, ``XX/tmp*.tmp``), then the
+    folders left empty. Anything else (``$MODROBOT_CACHE_DIR`` may be any folder) is left.
+
+    Returns:
+        The number of entries removed and the number of other files left alone.
+    """
     folder = cache_dir()
-    if not folder.is_dir():
-        return 0
-    count = sum(1 for _ in folder.rglob("*.urdf"))
-    shutil.rmtree(folder, ignore_errors=True)
-    return count
+    if folder.is_symlink() or not folder.is_dir():
+        return 0, 0
+    removed = kept = 0
+    for shard in sorted(folder.iterdir()):
+        if shard.is_symlink() or not shard.is_dir() or not _SHARD.fullmatch(shard.name):
+            kept += 1 if not shard.is_dir() or shard.is_symlink() else _count(shard)
+            continue
+        for entry in sorted(shard.iterdir()):
+            own = _own_entry(shard.name, entry.name)
+            if own and not entry.is_symlink() and entry.is_file():
+                try:
+                    entry.unlink()
+                except OSError:
+                    kept += 1
+                    continue
+                removed += 1 if entry.suffix == ".urdf" else 0
+            else:
+                kept += 1 if not entry.is_dir() or entry.is_symlink() else _count(entry)
+        with contextlib.suppress(OSError):
+            shard.rmdir()  # only when empty
+    with contextlib.suppress(OSError):
+        folder.rmdir()
+    return removed, kept
+
+
+def _count(folder: Path) -> int:
+    """Files and links below ``folder`` (links not followed)."""
+    return sum(1 for p in folder.rglob("*") if p.is_symlink() or not p.is_dir())
 
 
 @dataclass

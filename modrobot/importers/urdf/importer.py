@@ -54,7 +54,9 @@ FK_TOLERANCE = 1e-9
 MARKER = ".modrobot-import.json"
 """The file that marks a folder as a modrobot import: format, version, the files written."""
 
-IMPORT = FolderKind(MARKER, "modrobot-import", "import")
+IMPORT = FolderKind(
+    MARKER, "modrobot-import", "import", writes=("import.json", "*.yaml", "modules/*")
+)
 """Import folders (see :mod:`modrobot._marked`); none is replaced without its marker."""
 
 SERVO_BANDWIDTH = 20.0

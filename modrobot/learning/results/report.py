@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..._files import write_atomic
+from ..._marked import FolderKind
 from ...errors import LearningError
 from ..envs.perturb import Perturbation
 from ..envs.taskset import TaskSet
@@ -98,7 +99,66 @@ def evaluate_run(
     data = results_json(nominal, pert, nominal_set, cfg, state)
     md = results_markdown(data)
     out = Path(out_dir) if out_dir is not None else default_out(run)
-    out.mkdir(parents=True, exist_ok=True)
+    here, inside = run.resolve(), out.resolve()
+    if inside == here or here in inside.parents:
+        raise LearningError(
+            f"--out {out}: the run folder {run} or inside it; evaluate never writes into a "
+            "run: choose another output folder"
+        )
+
+    def refuse(problem: str) -> LearningError:
+        return LearningError(problem)
+
+    # out is replaced as a whole, only when empty or an earlier evaluation (its marker
+    # lists every file): as builds and imports (modrobot._marked)
+    with EVALUATION.replacing(out, refuse) as tmp:
+        names = _write_results(tmp, run, data, md, cfg, policy, nominal, plots)
+    written = [out / name for name in names]
+    return {"json": data, "markdown": md, "out": out, "written": written, "warnings": warnings}
+
+
+EVALUATION_MARKER = ".modrobot-eval.json"
+"""Marker of a folder ``modrobot evaluate`` wrote (see :mod:`modrobot._marked`)."""
+
+EVALUATION_FILES = (
+    "results.json",
+    "results.md",
+    "learning_curve.png",
+    "trajectories.png",
+    "subpolicies.png",
+)
+
+
+def _legacy_evaluation(folder: Path, files: list[str], folders: list[str]) -> str | None:
+    """Why an unmarked folder is not one evaluate wrote before the marker existed: that
+    holds ``results.json`` and only :data:`EVALUATION_FILES`."""
+    unknown = [f for f in files if f not in EVALUATION_FILES] + folders
+    if unknown or "results.json" not in files:
+        first = unknown[0] if unknown else files[0]
+        return f"it holds {first}, which no evaluation wrote (and no {EVALUATION_MARKER})"
+    return None
+
+
+EVALUATION = FolderKind(
+    EVALUATION_MARKER,
+    "modrobot-evaluation",
+    "evaluation",
+    legacy=_legacy_evaluation,
+    writes=EVALUATION_FILES,
+)
+
+
+def _write_results(
+    out: Path,
+    run: Path,
+    data: dict[str, Any],
+    md: str,
+    cfg: Any,
+    policy: Any,
+    nominal: Any,
+    plots: bool,
+) -> list[str]:
+    """Write the results (and plots) into ``out``; returns the names written."""
     written = [out / "results.json", out / "results.md"]
     write_atomic(written[0], json.dumps(data, indent=2) + "\n")
     write_atomic(written[1], md)
@@ -114,7 +174,7 @@ def evaluate_run(
         if policy.k > 1:
             written.append(out / "subpolicies.png")
             plot_subpolicies(nominal, written[-1])
-    return {"json": data, "markdown": md, "out": out, "written": written, "warnings": warnings}
+    return [p.name for p in written]
 
 
 def default_out(run: Path) -> Path:
