@@ -138,6 +138,53 @@ CASES = [
     ("factorial", "", expr("${math.factorial(10**7)}"), "factorial"),
     ("round", "", expr("${round(10, -10**9)}"), "round"),
     ("macro bomb", BOMB, "<xacro:m0/>", "elements"),
+    ("prod", "", expr("${prod([prod([2**32000]*60)]*60).bit_length()}"), "prod makes an integer"),
+    ("prod of text", "", expr("${math.prod([3, 'ab'])}"), "prod takes numbers"),
+    ("lcm", "", expr("${math.lcm(*[2**30000+k for k in (1, 3, 7)])}"), "lcm makes an integer"),
+    ("int result", "", expr("${python.sum([1 &lt;&lt; 65535]*2)}"), "integer of more than"),
+    (
+        "percent large values",
+        "",
+        expr("${(lambda s: len('%s' % ([dict(a=s) for _ in range(600)],)))('a'*300000)}"),
+        "values to format",
+    ),
+    (
+        "map(str)",
+        "",
+        expr("${(lambda s: len(list(map(str, [[dict(a=s) for _ in range(600)]]))))('a'*300000)}"),
+        "convert to text",
+    ),
+    (
+        "sorted(key=str)",
+        "",
+        expr(
+            "${(lambda s: (lambda d: len(sorted([d, d], key=str)))"
+            "([dict(a=s) for _ in range(600)]))('a'*300000)}"
+        ),
+        "convert to text",
+    ),
+    (
+        "fatal",
+        "",
+        expr("${(lambda s: xacro.fatal([dict(a=s) for _ in range(600)]))('a'*300000)}"),
+        "message's values",
+    ),
+    (
+        "message",
+        "",
+        expr("${(lambda s: xacro.message([dict(a=s) for _ in range(600)]))('a'*300000)}"),
+        "message's values",
+    ),
+    (
+        "method scans",
+        "",
+        expr("${(lambda s: len([0 for _ in range(30000) if s.isalpha()]))('a'*300000)}"),
+        "too much work",
+    ),
+    ("glob ..", '<xacro:include filename="d/[e]/../../../../outside/*"/>', "", "'..'"),
+    ("abs_filename", "", expr("${abs_filename('x')}"), "machine's folders"),
+    ("xacro.abs_filename", "", expr("${xacro.abs_filename('x')}"), "machine's folders"),
+    ("print_location", "", expr("${xacro.print_location()}"), "machine's folders"),
 ]
 
 
@@ -148,6 +195,7 @@ def secret(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> str:
     outside = tmp_path / "outside"
     outside.mkdir()
     (outside / "secret.txt").write_text(f"{value}\n")
+    (outside / f"{value}.d").mkdir()  # a name a glob must not show
     (outside / "secret.xacro").write_text(
         f'<robot xmlns:xacro="http://www.ros.org/wiki/xacro"><link name="{value}"/></robot>'
     )
@@ -170,6 +218,7 @@ def _catalog(tmp_path: Path, top: str, body: str) -> Path:
     (folder / "link.yaml").symlink_to(outside / "secret.txt")
     (folder / "link.xacro").symlink_to(outside / "secret.xacro")
     (folder / "bomb.yaml").write_text(YAML_BOMB)
+    (folder / "d" / "e").mkdir(parents=True)
     (folder / "big.xacro").write_text("<robot>" + " " * 2_000_000 + "</robot>")
     return tmp_path / "catalog"
 
@@ -193,6 +242,15 @@ def test_hostile_module_xacro_is_refused(
     assert secret not in message
 
 
+def test_an_expansion_that_takes_too_long_is_refused(
+    secret: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr("modrobot.assembly.xacro.sandbox.MAX_SECONDS", -1.0)
+    catalog = _catalog(tmp_path, "", expr("${len('x' * 3)}"))
+    with pytest.raises(XacroError, match="takes too long"):
+        _arm(catalog).to_urdf()
+
+
 def test_a_refusal_names_the_line(secret: str, tmp_path: Path) -> None:
     catalog = _catalog(tmp_path, "", expr("$(env MODROBOT_CANARY)"))
     with pytest.raises(XacroError, match=r"evil\.urdf\.xacro:\d+: \$\(env MODROBOT_CANARY\)"):
@@ -209,15 +267,20 @@ def test_what_a_module_may_do_still_works(secret: str, tmp_path: Path) -> None:
         '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">'
         '<xacro:property name="part" value="${3 * 2}"/></robot>'
     )
-    body = expr("${'-'.join(['a'] * 3)}_${xacro.load_yaml('sizes.yaml').radius * 2}_${part}")
+    (folder / "more1.xacro").write_text(
+        '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">'
+        '<xacro:property name="more" value="7"/></robot>'
+    )
+    body = expr("${'-'.join(['a'] * 3)}_${xacro.load_yaml('sizes.yaml').radius * 2}_${part}${more}")
     top = (
         '<xacro:include filename="$(arg modrobot_shared)/primitives.xacro"/>'
         '<xacro:include filename="parts.xacro"/>'
+        '<xacro:include filename="more*.xacro"/>'
         '<xacro:include filename="missing.xacro" optional="true"/>'
     )
     (folder / "evil.urdf.xacro").write_text(XACRO.format(top=top, body=body))
     urdf = _arm(tmp_path / "catalog").to_urdf()
-    assert 'name="evil1_a-a-a_0.02_6"' in urdf
+    assert 'name="evil1_a-a-a_0.02_67"' in urdf
     assert secret not in urdf
 
 

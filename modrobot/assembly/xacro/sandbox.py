@@ -29,6 +29,7 @@ import glob
 import math
 import os
 import re
+import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,8 @@ BUDGET = 1_000_000
 """Work one expansion may do: iterations plus characters and items of values made."""
 MAX_ELEMENTS = 200_000
 """Elements one expansion may evaluate or copy."""
+MAX_SECONDS = 5.0
+"""Longest time one expansion may take [s] (checked as work is charged)."""
 
 _REFUSED_ATTRS = frozenset(
     [
@@ -105,6 +108,7 @@ class _State:
         self.active = False
         self.budget = BUDGET
         self.elements = MAX_ELEMENTS
+        self.deadline = 0.0
 
 
 STATE = _State()
@@ -117,6 +121,7 @@ def begin(roots: Sequence[Path]) -> None:
         STATE.prefixes = tuple(os.path.join(str(r), "") for r in roots)
     STATE.budget = BUDGET
     STATE.elements = MAX_ELEMENTS
+    STATE.deadline = time.monotonic() + MAX_SECONDS
 
 
 def _current_file() -> str:
@@ -151,17 +156,27 @@ def spend(amount: int, what: str = "") -> None:
             f"the expansion does too much work (more than {BUDGET:,} steps and items)"
             + (f": {what}" if what else "")
         )
+    _check_time()
+
+
+def _check_time() -> None:
+    if STATE.active and time.monotonic() > STATE.deadline:
+        raise refuse(f"the expansion takes too long (more than {MAX_SECONDS:g} s)")
 
 
 # ----------------------------------------------------------------------------- files
-def allowed(path: str | Path) -> Path:
-    """The path of ``path``, which must lie inside the sandbox's folders, ``..`` and
-    symbolic links resolved (when a sandbox is active)."""
+def allowed(path: str | Path, shown: str | None = None) -> Path:
+    """The path of ``path``, which must lie inside the sandbox's folders (or be one of
+    them), ``..`` and symbolic links resolved (when a sandbox is active). A refusal
+    shows ``shown`` (the path as the module wrote it) instead of ``path``."""
     if not STATE.active:
         return Path(path)
     lexical = os.path.normpath(os.path.abspath(path))
     for root in STATE.prefixes:
-        if lexical.startswith(root):
+        if lexical == root[:-1]:
+            if not os.path.islink(lexical):
+                return Path(lexical)
+        elif lexical.startswith(root):
             # Below a root by name: no symbolic link on the way down means below it.
             part = root[:-1]
             for name in lexical[len(root) :].split(os.sep):
@@ -172,12 +187,12 @@ def allowed(path: str | Path) -> Path:
                 return Path(lexical)
     real = os.path.realpath(lexical)
     for root in STATE.prefixes:
-        if real.startswith(root):
+        if real.startswith(root) or real == root[:-1]:
             return Path(real)
     folders = ", ".join(str(r) for r in STATE.roots)
     raise refuse(
         f"module xacro may read files only in the module's folder and the shared folders "
-        f"({folders}); refused {str(path)!r}"
+        f"({folders}); refused {str(path) if shown is None else shown!r}, outside them"
     )
 
 
@@ -192,16 +207,23 @@ def read_file(path: str | Path) -> bytes:
 
 def get_include_files(filename_spec: str, symbols: Any) -> Iterator[str]:
     """``xacro.get_include_files``, confined to the sandbox (globs too)."""
-    spec = xacro.abs_filename_spec(xacro.eval_text(filename_spec, symbols))
+    written = xacro.eval_text(filename_spec, symbols)
+    spec = xacro.abs_filename_spec(written)
+    shown = None
     if re.search("[*[?]+", spec):
-        allowed(os.path.dirname(spec.split("*")[0].split("?")[0].split("[")[0]) or ".")
+        # The pattern as written is shown, never a name globbing found (outside names
+        # would leak); no ``..`` (a pattern could climb out before matching).
+        shown = str(written)
+        if ".." in re.split(r"[\\/]", shown):
+            raise refuse(f"a glob pattern may not contain '..' ({shown!r})")
+        allowed(os.path.dirname(spec.split("*")[0].split("?")[0].split("[")[0]) or ".", shown)
         names = sorted(glob.glob(spec))
         if not names:
-            xacro.warning(xacro.include_no_matches_msg.format(spec))
+            xacro.warning(xacro.include_no_matches_msg.format(shown))
     else:
         names = [spec]
     for name in names:
-        allowed(name)
+        allowed(name, shown)
         xacro.all_includes.append(name)
         yield name
 
@@ -314,7 +336,7 @@ class _Check(ast.NodeTransformer):
             text = "".join(str(v.value) for v in spec.values)  # type: ignore[attr-defined]
             if any(int(n) > MAX_WIDTH for n in re.findall(r"\d+", text)):
                 raise self.fail(f"a field width above {MAX_WIDTH} is not allowed")
-        node.value = self.visit(node.value)
+        node.value = _call("_mr_text", [self.visit(node.value)], node.value)
         return node
 
 
@@ -358,6 +380,9 @@ def safe_eval(expr: str, globals: Any, locals: Any = None) -> Any:
     if kind is str:
         if len(value) > MAX_VALUE:
             _check_size(value, "the expression's value")
+    elif kind is int:
+        if value.bit_length() > MAX_INT_BITS:
+            raise refuse(f"the expression's value is an integer of more than {MAX_INT_BITS} bits")
     elif kind not in _SCALARS:
         _check_size(value, "the expression's value")
     return value
@@ -439,8 +464,8 @@ def _check_deep(v: Any, left: list[int]) -> None:
     left[0] -= _size(v) if isinstance(v, _SIZED) else 1
     if left[0] < 0:
         raise _TooBig
-    if isinstance(v, (list, tuple)):
-        for item in v:
+    if isinstance(v, (list, tuple, set, frozenset, dict)):
+        for item in v.values() if isinstance(v, dict) else v:
             if isinstance(item, (list, tuple, str, bytes, range, dict, set, frozenset)):
                 _check_deep(item, left)
 
@@ -488,8 +513,33 @@ def _mr_mod(a: Any, b: Any) -> Any:
                         raise refuse(f"a field width above {MAX_WIDTH}")
                 elif group and int(group) > MAX_WIDTH:
                     raise refuse(f"a field width above {MAX_WIDTH}")
-        spend(len(text))
+        spend(len(text) + _text_size(b, "the values to format with '%'"))
     return a % b
+
+
+def _text_size(value: Any, what: str) -> int:
+    """About the length of ``str(value)``, refused above :data:`MAX_VALUE` (before the
+    text is made)."""
+    if isinstance(value, (str, bytes)):
+        if len(value) > MAX_VALUE:
+            raise refuse(f"{what} are larger than {MAX_VALUE:,} characters")
+        return len(value)
+    if type(value) in _SCALARS:
+        return 1
+    left = [MAX_VALUE + 1]
+    try:
+        _check_deep(value, left)
+    except _TooBig:
+        raise refuse(f"{what} are larger than {MAX_VALUE:,} characters or items") from None
+    _check_size(value, what)
+    return MAX_VALUE + 1 - left[0]
+
+
+def _mr_text(value: Any) -> Any:
+    """``value``, whose text (an f-string makes it) is not too large."""
+    if type(value) not in _SCALARS:
+        spend(_text_size(value, "the value to write in an f-string"))
+    return value
 
 
 def _mr_iter(it: Any) -> Any:
@@ -519,9 +569,18 @@ def _mr_call(func: Any, *args: Any, **kwargs: Any) -> Any:
     functions that make large values checked first, its result charged."""
     special = _SPECIAL.get(id(func))
     if special is not None:
-        special(args, kwargs)
+        args = special(args, kwargs) or args
     elif getattr(func, "__self__", None) is not None and type(func).__name__ in _METHOD_TYPES:
         args = _check_method(func, args, kwargs)
+        receiver = func.__self__
+        if isinstance(receiver, (str, bytes, list, tuple)) and func.__name__ != "append":
+            STATE.budget -= len(receiver)  # most methods scan their receiver
+            if STATE.budget < 0:
+                spend(0, f"calling {func.__name__}")
+    if args and id(args[0]) in _CALLBACKS and id(func) in _TAKES_CALLBACK:
+        args = (_CALLBACKS[id(args[0])], *args[1:])
+    if "key" in kwargs and id(kwargs["key"]) in _CALLBACKS:
+        kwargs["key"] = _CALLBACKS[id(kwargs["key"])]
     if args:
         args = tuple(
             _counted(a) if hasattr(type(a), "__next__") and not isinstance(a, _SIZED) else a
@@ -535,6 +594,10 @@ def _mr_call(func: Any, *args: Any, **kwargs: Any) -> Any:
     value = func(*args, **kwargs)
     if isinstance(value, _SIZED):
         spend(len(value))
+    elif type(value) is int and value.bit_length() > MAX_INT_BITS:
+        raise refuse(f"an integer of more than {MAX_INT_BITS} bits")
+    else:
+        _check_time()
     return value
 
 
@@ -596,6 +659,45 @@ def _deep_arg(args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
             _check_size(a, "the value to convert to text")
 
 
+def _limit_prod(args: tuple[Any, ...], kwargs: dict[str, Any]) -> tuple[Any, ...]:
+    """``math.prod``: numbers only, the product's bits estimated first."""
+    if not args:
+        return args
+    items = list(_mr_iter(args[0]))
+    _product_bits([*items, kwargs.get("start", 1)], "prod")
+    return (items, *args[1:])
+
+
+def _limit_lcm(args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
+    _product_bits(args, "lcm")
+
+
+def _product_bits(items: Sequence[Any], name: str) -> None:
+    bits = 0
+    for x in items:
+        if type(x) is int or type(x) is bool:
+            bits += x.bit_length()
+        elif type(x) is not float:
+            raise refuse(f"{name} takes numbers")
+    if bits > MAX_INT_BITS:
+        raise refuse(f"{name} makes an integer larger than {MAX_INT_BITS} bits")
+
+
+def _str_of(value: Any) -> str:
+    _deep_arg((value,), {})
+    return str(value)
+
+
+def _repr_of(value: Any) -> str:
+    _deep_arg((value,), {})
+    return repr(value)
+
+
+_CALLBACKS: dict[int, Any] = {id(str): _str_of, id(repr): _repr_of}
+"""Checked stand-ins for ``str`` and ``repr`` given as callbacks (``map(str, ...)``)."""
+_TAKES_CALLBACK = frozenset({id(map), id(filter)})
+
+
 _SPECIAL: dict[int, Any] = {
     id(math.factorial): _limit_factorial,
     id(math.comb): _limit_factorial,
@@ -603,6 +705,8 @@ _SPECIAL: dict[int, Any] = {
     id(round): _limit_round,
     id(str): _deep_arg,
     id(repr): _deep_arg,
+    id(math.prod): _limit_prod,
+    id(math.lcm): _limit_lcm,
 }
 
 _HELPERS = {
@@ -623,15 +727,45 @@ def _refused_function(name: str) -> Any:
     return refused
 
 
+def _bounded_message(plain: Any) -> Any:
+    """xacro's ``message``/``warning``/``error``: arguments bounded, no file locations."""
+
+    def bounded(*args: Any, **kwargs: Any) -> Any:
+        _text_size(args, "the message's values")
+        kwargs["print_location"] = False
+        return plain(*args, **kwargs)
+
+    return bounded
+
+
+def _fatal(*args: Any) -> Any:
+    _text_size(args, "the message's values")
+    raise xacro.XacroException(" ".join(map(str, args)))
+
+
+def _no_machine_path(name: str) -> Any:
+    def refused(*args: Any, **kwargs: Any) -> Any:
+        raise refuse(f"xacro.{name}() is refused: module xacro may not see the machine's folders")
+
+    return refused
+
+
 def global_symbols() -> dict[str, Any]:
-    """xacro's global symbols, with the sandbox's ``load_yaml`` and without ``vars`` and
-    ``type`` (which reach the interpreter's classes)."""
+    """xacro's global symbols, with the sandbox's ``load_yaml``, bounded messages, and
+    without ``vars`` and ``type`` (which reach the interpreter's classes) nor
+    ``abs_filename`` and ``print_location`` (which show the machine's folders)."""
     symbols = dict(xacro._global_symbols)
     ns = xacro.NameSpace()
     ns.update(symbols["xacro"])
     ns["load_yaml"] = load_yaml
+    for name in ("message", "warning", "error"):
+        ns[name] = _bounded_message(ns[name])
+    ns["fatal"] = _fatal
+    for name in ("abs_filename", "print_location"):
+        ns[name] = _no_machine_path(name)
     symbols["xacro"] = ns
     symbols["load_yaml"] = load_yaml
+    symbols["abs_filename"] = ns["abs_filename"]
     python = xacro.NameSpace()
     python.update(symbols["python"])
     for name in ("vars", "type"):
