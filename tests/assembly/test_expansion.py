@@ -168,12 +168,17 @@ def test_no_cache_switch(catalog: Catalog, monkeypatch: pytest.MonkeyPatch) -> N
     """MODROBOT_NO_CACHE=1 runs xacro every time and writes nothing to disk."""
     monkeypatch.setenv("MODROBOT_NO_CACHE", "1")
     clear_cache()
+
+    def entries() -> set[Path]:  # what clear_cache leaves (a spoiled entry) is no write
+        return set(cache_dir().rglob("*.urdf")) if cache_dir().exists() else set()
+
+    before = entries()
     exp = Expander()
     joint = catalog.get("scara_joint")
     exp.fragment(joint, {"yaw": "0.7"})
     exp.fragment(joint, {"yaw": "0.7"})
     assert exp.expansions == 2
-    assert not cache_dir().exists() or not any(cache_dir().rglob("*.urdf"))
+    assert entries() == before
 
 
 def test_changed_module_files_change_the_key(tmp_path: Path, labelled: Catalog) -> None:
