@@ -135,10 +135,14 @@ SPOILED_ENTRIES: list[tuple[str, str]] = [
 
 
 @pytest.mark.parametrize(("case", "spoil"), SPOILED_ENTRIES, ids=[c[0] for c in SPOILED_ENTRIES])
-def test_a_spoiled_cache_entry_is_a_miss(catalog: Catalog, case: str, spoil: str) -> None:
+def test_a_spoiled_cache_entry_is_a_miss(
+    catalog: Catalog, case: str, spoil: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """A cache entry is read bounded (at most MAX_CACHE_BYTES + 1 bytes, regular files
     only): a corrupt or oversized one is expanded again, not an error nor an endless read."""
     from modrobot.assembly.xacro.expansion import MAX_CACHE_BYTES
+
+    monkeypatch.setenv("MODROBOT_CACHE_DIR", str(tmp_path / "cache"))  # spoiled: its own
 
     joint = catalog.get("scara_joint")
     args = {"yaw": f"0.{abs(hash(spoil)) % 10**6}"}
