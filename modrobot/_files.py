@@ -16,7 +16,7 @@ import shutil
 import stat
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
@@ -310,9 +310,23 @@ def remove_folder(folder: Path, last: str | None = None) -> None:
     folder.rmdir()
 
 
-def replace_folder(new: Path, target: Path, *, last: str | None = None) -> None:
+class FolderChangedError(Exception):
+    """The folder to replace changed after it was checked (see :func:`replace_folder`)."""
+
+
+def replace_folder(
+    new: Path,
+    target: Path,
+    *,
+    last: str | None = None,
+    check: Callable[[Path], str | None] | None = None,
+) -> None:
     """Put folder ``new`` at ``target``; an existing ``target`` is removed only once
     ``new`` is in place (on failure, the old folder is put back).
+
+    ``check`` is asked again about the old folder once it is set aside (the folder may have
+    changed since it was first checked): a reason puts it back, and
+    :class:`FolderChangedError` is raised with the reason.
 
     The swap holds :func:`folder_lock` of ``target``: concurrent replacements of one folder
     follow each other, and each succeeds. The old folder is first renamed to
@@ -325,6 +339,11 @@ def replace_folder(new: Path, target: Path, *, last: str | None = None) -> None:
             old = target.with_name(f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}")
             _in_progress.add(str(old))
             os.replace(target, old)
+            why = check(old) if check is not None and old.is_dir() else None
+            if why is not None:
+                os.replace(old, target)
+                _in_progress.discard(str(old))
+                raise FolderChangedError(why)
         try:
             os.replace(new, target)
         except OSError:

@@ -20,6 +20,7 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 
 from ._files import (
+    FolderChangedError,
     Leftover,
     folder_lock,
     folder_mode,
@@ -212,7 +213,13 @@ class FolderKind:
                     self.mark(tmp, [f for f in tree(tmp)[0] if f != self.marker])
                 for folder in [tmp, *(tmp / d for d in tree(tmp)[1])]:
                     os.chmod(folder, folder_mode())
-                replace_folder(tmp, target, last=self.marker)
+                replace_folder(tmp, target, last=self.marker, check=self.why_not)
+            except FolderChangedError as e:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise error(
+                    f"{target} changed while the new {what} was written: {e}; left as it "
+                    "is, nothing replaced"
+                ) from None
             except OSError as e:
                 shutil.rmtree(tmp, ignore_errors=True)
                 raise error(f"cannot write {what} folder {target}: {e.strerror or e}") from None

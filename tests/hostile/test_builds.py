@@ -603,3 +603,25 @@ def test_the_allowlist_has_no_stale_entries() -> None:
         rel = path.relative_to(ROOT).as_posix()
         seen |= {(rel, scope, call) for _, scope, call in _reads(path.read_text(encoding="utf-8"))}
     assert set(ALLOWED) - seen == set()
+
+
+def test_a_file_added_while_a_build_is_written_survives(
+    scara3: Assembly, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The folder is checked again once set aside: a file a person saves into it after
+    the first check (while the new build is written) is not removed with the old build."""
+    import modrobot._marked as marked
+
+    out = tmp_path / "out"
+    scara3.build(out)
+    make_temp = marked.temp_folder
+
+    def user_saves_a_file(target: Path) -> Path:
+        (target / "NOTES.txt").write_text("mine")  # after the check, before the swap
+        return make_temp(target)
+
+    monkeypatch.setattr(marked, "temp_folder", user_saves_a_file)
+    with pytest.raises(BuildError, match="changed while the new build was written"):
+        scara3.build(out)
+    assert (out / "NOTES.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no leftover
