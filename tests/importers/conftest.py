@@ -5,8 +5,13 @@ from __future__ import annotations
 
 import importlib.metadata
 from pathlib import Path
+from typing import Any
 
+import numpy as np
+import pinocchio as pin
 import pytest
+
+from modrobot import Assembly
 
 
 def robot_urdf(suffix: str) -> Path:
@@ -43,3 +48,31 @@ def panda(panda_urdf: Path, tmp_path_factory: pytest.TempPathFactory):
     return import_urdf(
         panda_urdf, tmp_path_factory.mktemp("import") / "panda", tip="panda_hand_tcp"
     )
+
+
+def fk_error(
+    urdf: str | Path, spec: str | Path, report: dict[str, Any], samples: int = 20, seed: int = 5
+) -> float:
+    """Largest difference (position [m] or rotation-matrix entry) between every original
+    link, relative to the base, in Pinocchio's model of ``urdf`` and its frame in the
+    assembly read back from ``spec``, at random configurations."""
+    original = pin.buildModelFromUrdf(str(urdf))
+    data = original.createData()
+    kin = Assembly.from_yaml(spec).kinematics()
+    by_name = {v: k for k, v in report["joints"].items()}
+    idx = [original.joints[original.getJointId(by_name[n])].idx_v for n in kin.joint_names]
+    base = original.getFrameId(report["base"], pin.FrameType.BODY)
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(samples):
+        q = kin.random_configuration(rng)
+        v = np.zeros(original.nv)
+        v[idx] = q
+        pin.framesForwardKinematics(
+            original, data, pin.integrate(original, pin.neutral(original), v)
+        )
+        inv = data.oMf[base].inverse()
+        for link, frame in report["links"].items():
+            want = (inv * data.oMf[original.getFrameId(link, pin.FrameType.BODY)]).homogeneous
+            worst = max(worst, float(np.abs(want - kin.fk(q, frame)).max()))
+    return worst

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 import pytest
+from conftest import fk_error as fk_error_against
 
 from modrobot import Assembly
 from modrobot.assembly.outputs.validate import cross_check, validate_assembly
@@ -22,28 +22,9 @@ def fk_error(result: ImportResult, samples: int = 50, seed: int = 1) -> float:
     """Largest distance [m] (or rotation-matrix entry difference) between each original link,
     relative to the base, and its frame in the reassembled spec, at random q: computed here
     from the files, independently of the importer's own check."""
-    original = pin.buildModelFromUrdf(result.report["source"])
-    data = original.createData()
-    asm = Assembly.from_yaml(result.spec_path)
-    kin = asm.kinematics()
-    by_name = {v: k for k, v in result.report["joints"].items()}
-    idx = [original.joints[original.getJointId(by_name[n])].idx_v for n in asm.joint_names]
-    base = original.getFrameId(result.report["base"], pin.FrameType.BODY)
-    rng = np.random.default_rng(seed)
-    worst = 0.0
-    for _ in range(samples):
-        q = kin.random_configuration(rng)
-        v = np.zeros(original.nv)
-        v[idx] = q
-        pin.framesForwardKinematics(
-            original, data, pin.integrate(original, pin.neutral(original), v)
-        )
-        inv = data.oMf[base].inverse()
-        for link, frame in result.report["links"].items():
-            want = (inv * data.oMf[original.getFrameId(link, pin.FrameType.BODY)]).homogeneous
-            got = kin.fk(q, frame)
-            worst = max(worst, float(np.abs(want - got).max()))
-    return worst
+    return fk_error_against(
+        result.report["source"], result.spec_path, result.report, samples=samples, seed=seed
+    )
 
 
 def test_ur5_reassembles_with_its_forward_kinematics(ur5: ImportResult) -> None:

@@ -6,12 +6,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
 import pytest
-from conftest import robot_urdf
+from conftest import fk_error, robot_urdf
 
-from modrobot import Assembly
 from modrobot.cli import main
 
 ROBOTS = [
@@ -23,32 +20,6 @@ ROBOTS = [
     ("anymal_b_simple_description/robots/anymal.urdf", "LF_FOOT", "foot mesh's missing texture"),
     ("double_pendulum_description/urdf/double_pendulum.urdf", None, "revolute limits 0 0"),
 ]
-
-
-def fk_error(urdf: Path, spec: Path, report: dict, samples: int = 20, seed: int = 5) -> float:
-    """Largest difference (position [m] or rotation-matrix entry) between every original
-    link, relative to the base, in Pinocchio's model of ``urdf`` and its frame in the
-    assembly read back from ``spec``, at random configurations."""
-    original = pin.buildModelFromUrdf(str(urdf))
-    data = original.createData()
-    kin = Assembly.from_yaml(spec).kinematics()
-    by_name = {v: k for k, v in report["joints"].items()}
-    idx = [original.joints[original.getJointId(by_name[n])].idx_v for n in kin.joint_names]
-    base = original.getFrameId(report["base"], pin.FrameType.BODY)
-    rng = np.random.default_rng(seed)
-    worst = 0.0
-    for _ in range(samples):
-        q = kin.random_configuration(rng)
-        v = np.zeros(original.nv)
-        v[idx] = q
-        pin.framesForwardKinematics(
-            original, data, pin.integrate(original, pin.neutral(original), v)
-        )
-        inv = data.oMf[base].inverse()
-        for link, frame in report["links"].items():
-            want = (inv * data.oMf[original.getFrameId(link, pin.FrameType.BODY)]).homogeneous
-            worst = max(worst, float(np.abs(want - kin.fk(q, frame)).max()))
-    return worst
 
 
 @pytest.mark.slow
