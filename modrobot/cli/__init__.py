@@ -58,8 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
     from . import hrdf as cli_hrdf
     from . import kinematics as cli_kinematics
     from . import learning as cli_learning
+    from . import view as cli_view
 
-    for extension in (cli_build, cli_kinematics, cli_hrdf, cli_learning):
+    for extension in (cli_build, cli_kinematics, cli_view, cli_hrdf, cli_learning):
         extension.register(sub)
     return parser
 

@@ -1,6 +1,6 @@
 """Kinematics subcommands of the ``modrobot`` command line (registered by
 :func:`modrobot.cli.build_parser`):
-``ik``, ``workspace``, ``render``, ``view`` and ``import-urdf``.
+``ik``, ``workspace``, ``render`` and ``import-urdf``.
 
 Keep imports of heavy libraries inside the handlers: ``modrobot build`` imports this file.
 """
@@ -77,10 +77,6 @@ def register(sub: Any) -> None:
     p.add_argument("--height", type=int, default=600, help="image height [pixels]")
     p.add_argument("--azimuth", type=float, default=135.0, help="camera azimuth [deg]")
     p.add_argument("--elevation", type=float, default=-25.0, help="camera elevation [deg]")
-
-    p = sub.add_parser("view", help="MuJoCo's interactive viewer (needs a display)")
-    p.add_argument("spec", help="robot spec (YAML)")
-    p.add_argument("--q", nargs="+", metavar="Q", help="joint values (default: home)")
 
     p = sub.add_parser(
         "import-urdf", help="turn a serial chain of a URDF into a spec over catalog modules"
@@ -324,15 +320,6 @@ def _render(args: argparse.Namespace) -> int:
         elevation=args.elevation,
     )
     print(f"rendered {asm.name} ({args.width}x{args.height}): {out}")
-    return 0
-
-
-@command("view")
-def _view(args: argparse.Namespace) -> int:
-    from ..kinematics.render import view
-
-    asm = load_assembly(args)
-    view(asm, parse_floats(args.q, "--q") if args.q else None)
     return 0
 
 
