@@ -228,3 +228,13 @@ class HrdfError(FileProblemError):
         text = expected if found is None else f"expected {expected}, got {found}"
         text += hint  # after what was found: "; did you mean 'X8-9'?"
         super().__init__(path, ": ".join([*parts, text]), line)
+
+
+class DesignTaskError(SpecError):
+    """A design task file (``examples/design/*.yaml``) is malformed: the place (file, line,
+    key) and what is wrong there, with the nearest valid name."""
+
+
+class DesignError(ModrobotError):
+    """A design candidate cannot be evaluated: its modules do not form a chain the task's
+    inventory allows."""
