@@ -238,3 +238,8 @@ class DesignTaskError(SpecError):
 class DesignError(ModrobotError):
     """A design candidate cannot be evaluated: its modules do not form a chain the task's
     inventory allows."""
+
+
+class ViewerError(ModrobotError):
+    """The browser viewer cannot start or cannot do what was asked: the address cannot be
+    bound, or a run's policy was trained on other robots than the one viewed."""
