@@ -243,3 +243,28 @@ class DesignError(ModrobotError):
 class ViewerError(ModrobotError):
     """The browser viewer cannot start or cannot do what was asked: the address cannot be
     bound, or a run's policy was trained on other robots than the one viewed."""
+
+
+class Ros2Error(ModrobotError):
+    """A ROS 2 description package cannot be written: a bad package name or option, an
+    output folder in the way, or a check of the generated package that failed."""
+
+
+class PackageNameError(Ros2Error):
+    """A ROS package name breaks ROS's rule (``^[a-z][a-z0-9_]*$``, no ``__``).
+
+    Attributes:
+        name: The name found.
+        where: Where it came from (``--name``, or the spec's ``name`` key).
+        suggestion: The nearest valid package name.
+    """
+
+    def __init__(self, name: str, where: str, suggestion: str) -> None:
+        self.name = name
+        self.where = where
+        self.suggestion = suggestion
+        super().__init__(
+            f"{where}: expected a ROS package name (lowercase letters, digits and single "
+            f"underscores, starting with a letter: ^[a-z][a-z0-9_]*$), got {name!r}; "
+            f"did you mean {suggestion!r}? (give it with --name)"
+        )
