@@ -268,3 +268,38 @@ class PackageNameError(Ros2Error):
             f"underscores, starting with a letter: ^[a-z][a-z0-9_]*$), got {name!r}; "
             f"did you mean {suggestion!r}? (give it with --name)"
         )
+
+
+class CsvError(FileProblemError):
+    """A CSV file given as input is malformed (a joint path for ``modrobot render
+    --q-path``, say).
+
+    The message reads ``file:line:column: expected ..., got ...``.
+
+    Attributes:
+        column: The column (1-based), if the problem is in one cell.
+        expected: What was expected there.
+        found: What was found instead, if anything is worth quoting.
+    """
+
+    def __init__(
+        self,
+        path: str,
+        expected: str,
+        *,
+        line: int | None = None,
+        column: int | None = None,
+        found: str | None = None,
+        hint: str = "",
+    ) -> None:
+        self.column = column
+        self.expected = expected
+        self.found = found
+        text = expected if found is None else f"expected {expected}, got {found}"
+        super().__init__(path, text + hint, line)
+        if line is not None and column is not None:
+            self.message = f"{path}:{line}:{column}: {self.problem}"
+
+
+class VideoError(ModrobotError):
+    """A video cannot be written: a path that is not a file, or the encoder failed."""
