@@ -11,11 +11,11 @@ working OpenGL, rendering raises :class:`RenderError` saying what to install.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import struct
 import zlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,6 +34,9 @@ WIDTH, HEIGHT = 800, 600
 
 ROBOT_GROUPS = (2,)
 """Geom groups drawn for the robot: its visual geometry (collision geometry is group 3)."""
+
+FRAMING_POSES = 64
+"""Most configurations of a path that :meth:`RobotRenderer.framing` poses the robot at."""
 
 _CONTEXTS: dict[str, Any] = {}
 
@@ -97,8 +100,10 @@ def _quiet_on_delete(cls: type) -> type:
     traceback. The error, if any, was already reported."""
 
     def finalize(self: Any) -> None:
-        with contextlib.suppress(Exception):
+        try:  # noqa: SIM105 (not contextlib.suppress: at exit, module globals may be None)
             cls.__del__(self)  # type: ignore[attr-defined]
+        except Exception:
+            pass
 
     return type(cls.__name__, (cls,), {"__del__": finalize} if hasattr(cls, "__del__") else {})
 
@@ -106,24 +111,40 @@ def _quiet_on_delete(cls: type) -> type:
 class RobotRenderer:
     """Renders one assembly in its scene; keeps the MuJoCo model and render contexts.
 
+    The shadow map is about twice the image's size (a power of two from 1024 to 4096
+    pixels): MuJoCo's default of 4096 took most of a small picture's time with a software
+    OpenGL.
+
     Args:
         asm: The assembly.
         width: Image width [pixels].
         height: Image height [pixels].
+        target: Position of the target marker in the scene [m] (default: no marker).
 
     Raises:
         RenderError: No OpenGL context can be created.
     """
 
-    def __init__(self, asm: Assembly, width: int = WIDTH, height: int = HEIGHT) -> None:
+    def __init__(
+        self,
+        asm: Assembly,
+        width: int = WIDTH,
+        height: int = HEIGHT,
+        *,
+        target: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
         if not (16 <= width <= 8192 and 16 <= height <= 8192):
             raise RenderError(f"image size: expected 16 to 8192 pixels, got {width}x{height}")
         self.asm = asm
         self.width, self.height = int(width), int(height)
-        self.model = scene_model(asm)
+        self.model = scene_model(asm, target=target is not None)
         self.model.vis.global_.offwidth = self.width
         self.model.vis.global_.offheight = self.height
+        self.model.vis.quality.shadowsize = shadow_size(self.width, self.height)
         self.data = mujoco.MjData(self.model)
+        self.target = None if target is None else np.asarray(target, dtype=float).reshape(3)
+        if self.target is not None:
+            self.data.mocap_pos[self.model.body(TARGET).mocapid[0]] = self.target
         self._qadr = [self.model.jnt_qposadr[self.model.joint(name).id] for name in asm.joint_names]
         self.backend = gl_backend()
         self._gl = _gl_context(self.backend)
@@ -141,10 +162,41 @@ class RobotRenderer:
 
     def extent(self) -> tuple[np.ndarray, float]:
         """Centre [m] and radius [m] of the box around the robot's visual geometry."""
+        box = self._box()
+        if box is None:
+            return np.zeros(3), 0.3
+        return _sphere(*box)
+
+    def framing(
+        self, poses: Sequence[Any], points: Sequence[Any] = ()
+    ) -> tuple[np.ndarray, float]:
+        """Centre [m] and radius [m] of the box around the robot's visual geometry at every
+        configuration of ``poses`` (at most :data:`FRAMING_POSES` of them, evenly spaced,
+        the first and last included) and around ``points`` [m]; the robot is left at the
+        first pose."""
+        rows = list(poses)
+        if len(rows) > FRAMING_POSES:
+            picks = np.linspace(0, len(rows) - 1, FRAMING_POSES).round().astype(int)
+            rows = [rows[i] for i in picks]
+        boxes = []
+        for q in reversed(rows):  # the first pose last: the robot stays there
+            self.pose(q)
+            box = self._box()
+            if box is not None:
+                boxes.append(box)
+        lows = [b[0] for b in boxes] + [np.asarray(p, dtype=float) for p in points]
+        highs = [b[1] for b in boxes] + [np.asarray(p, dtype=float) for p in points]
+        if not lows:
+            return np.zeros(3), 0.3
+        return _sphere(np.min(lows, axis=0), np.max(highs, axis=0))
+
+    def _box(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Lowest and highest corner [m] of the box around the robot's visual geometry at
+        its current pose (``None``: no visual geometry)."""
         m, d = self.model, self.data
         ids = np.flatnonzero(self._robot_geoms)
         if len(ids) == 0:
-            return np.zeros(3), 0.3
+            return None
         corners = np.array(
             [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float
         )
@@ -155,13 +207,20 @@ class RobotRenderer:
             world = d.geom_xpos[g] + local @ d.geom_xmat[g].reshape(3, 3).T
             lows.append(world.min(axis=0))
             highs.append(world.max(axis=0))
-        lo, hi = np.min(lows, axis=0), np.max(highs, axis=0)
-        return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.05)
+        return np.min(lows, axis=0), np.max(highs, axis=0)
 
-    def camera(self, azimuth: float = 135.0, elevation: float = -25.0) -> mujoco.MjvCamera:
+    def camera(
+        self,
+        azimuth: float = 135.0,
+        elevation: float = -25.0,
+        *,
+        framing: tuple[np.ndarray, float] | None = None,
+    ) -> mujoco.MjvCamera:
         """A free camera looking at the robot from ``azimuth`` and ``elevation`` [deg],
-        far enough that the robot's bounding sphere fits the image."""
-        centre, radius = self.extent()
+        far enough that the robot's bounding sphere fits the image (or the sphere
+        ``framing``, centre and radius [m], from :meth:`framing`: one camera for a whole
+        path)."""
+        centre, radius = self.extent() if framing is None else framing
         fovy = math.radians(float(self.model.vis.global_.fovy))
         aspect = self.width / self.height
         half = min(fovy / 2, math.atan(math.tan(fovy / 2) * aspect))
@@ -180,6 +239,7 @@ class RobotRenderer:
         azimuth: float = 135.0,
         elevation: float = -25.0,
         robot: bool = True,
+        framing: tuple[np.ndarray, float] | None = None,
     ) -> np.ndarray:
         """The picture at ``q`` as an (height, width, 3) array of 8-bit RGB.
 
@@ -188,8 +248,10 @@ class RobotRenderer:
             azimuth: Camera azimuth [deg].
             elevation: Camera elevation [deg] (negative: from above).
             robot: Draw the robot (``False``: the scene alone, same camera).
+            framing: The sphere to frame, centre and radius [m] (:meth:`framing`; default:
+                the robot at ``q``).
         """
-        return self._render(q, azimuth, elevation, robot, segment=False)
+        return self._render(q, azimuth, elevation, robot, segment=False, framing=framing)
 
     def geom_ids(
         self, q: Any = None, *, azimuth: float = 135.0, elevation: float = -25.0
@@ -206,10 +268,16 @@ class RobotRenderer:
         return out
 
     def _render(
-        self, q: Any, azimuth: float, elevation: float, robot: bool, segment: bool
+        self,
+        q: Any,
+        azimuth: float,
+        elevation: float,
+        robot: bool,
+        segment: bool,
+        framing: tuple[np.ndarray, float] | None = None,
     ) -> np.ndarray:
         self.pose(q)
-        cam = self.camera(azimuth, elevation)
+        cam = self.camera(azimuth, elevation, framing=framing)
         opt = mujoco.MjvOption()
         opt.geomgroup[:] = 0
         opt.geomgroup[0] = 1  # floor
@@ -237,14 +305,30 @@ class RobotRenderer:
         self._context.free()
 
 
-def scene_model(asm: Assembly) -> mujoco.MjModel:
-    """The compiled scene of ``asm`` (robot, floor, light; the target marker far away)."""
+def scene_model(asm: Assembly, *, target: bool = False) -> mujoco.MjModel:
+    """The compiled scene of ``asm`` (robot, floor, light); the target marker hidden,
+    unless ``target``."""
     robot_xml = asm.to_mjcf()
     home = asm.kinematics().position(asm.home)
     text = scene_xml(asm.name, (home / 2).tolist(), 1.0, home)
     model = mujoco.MjModel.from_xml_string(text, assets={ROBOT_FILE: robot_xml.encode()})
-    model.geom_rgba[model.geom(TARGET).id, 3] = 0.0  # no target marker in pictures
+    if not target:
+        model.geom_rgba[model.geom(TARGET).id, 3] = 0.0  # no target marker in pictures
     return model
+
+
+def shadow_size(width: int, height: int) -> int:
+    """Side of the shadow map [pixels] for an image: the power of two at least twice its
+    larger side, from 1024 to 4096."""
+    side = 1024
+    while side < 2 * max(width, height) and side < 4096:
+        side *= 2
+    return side
+
+
+def _sphere(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and radius [m] of the sphere through the corners of a box (at least 5 cm)."""
+    return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.05)
 
 
 def encode_png(rgb: np.ndarray) -> bytes:
@@ -276,8 +360,13 @@ def render_png(
     height: int = HEIGHT,
     azimuth: float = 135.0,
     elevation: float = -25.0,
+    frame: Sequence[Any] | None = None,
 ) -> Path:
     """Render ``asm`` at ``q`` and write the picture to ``path`` (PNG, atomically).
+
+    Args:
+        frame: Configurations the camera frames (as a video of them does,
+            :func:`modrobot.kinematics.video.render_video`); default: ``q`` alone.
 
     Raises:
         RenderError: No OpenGL context can be created (the message says what to install).
@@ -285,7 +374,8 @@ def render_png(
     """
     renderer = RobotRenderer(asm, width, height)
     try:
-        rgb = renderer.image(q, azimuth=azimuth, elevation=elevation)
+        framing = None if frame is None else renderer.framing(frame)
+        rgb = renderer.image(q, azimuth=azimuth, elevation=elevation, framing=framing)
     finally:
         renderer.close()
     path = Path(path)
