@@ -1,0 +1,367 @@
+"""The design space of a task: every serial chain its inventory can build.
+
+A candidate is a chain ``base -> module -> ... -> module``: one base of the inventory,
+then inventory modules each mounted on the previous one, the last one carrying an
+end-effector frame (a tool). A module mounts on the previous one when one of that
+module's output connectors fits its input connector (:meth:`Connector.mismatch
+<modrobot.modules.module_info.Connector.mismatch>`, the check the assembler makes); an
+item is used at most its ``count`` times, and the task's ``max_dof``/``min_dof``/
+``max_modules`` bound the chains (both only grow along a chain, so the bound prunes).
+
+Each inventory item gives a grid of :class:`~modrobot.design.candidate.Part` s: the
+product of its parameters' values (a fixed value; every value of a ``Choice``; a
+``Range`` from ``lo`` by ``step`` to ``hi``, or :data:`COARSE` points without a step,
+and then the grid is not the whole space: :attr:`Space.exact` is false).
+
+Duplicates are never generated: a count of identical modules is a multiplicity, not
+distinct copies, so two of them swapped is the same chain. One symmetry is pruned, as it
+is provably equivalent: the axis ``a`` and ``-a`` of a joint module whose joint has
+symmetric limits and whose geometry does not depend on the axis' sign
+(:data:`SIGN_SYMMETRIC`): turning by ``q`` about ``-a`` is turning by ``-q`` about ``a``,
+so both reach the same poses with the same link placements, masses and torques up to
+sign; only the axis whose first non-zero component is positive is kept.
+
+Partial chains are pruned by reach (:meth:`Space.candidates`): when the farthest goal is
+beyond :func:`~modrobot.design.fastkin.reach_bound` of the chain so far plus the most
+every module still in the inventory could add, no completion can reach it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from ..errors import DesignError
+from ..modules.catalog import Catalog
+from ..modules.module_info import ModuleInfo
+from .candidate import Candidate, Part
+from .task import Choice, DesignTask, InventoryItem, Range
+
+COARSE = 3
+"""Grid points of a ``Range`` without a ``step``: ``lo``, the middle and ``hi``."""
+
+MAX_GRID = 10_000
+"""Most parts one inventory item may give (the product of its parameters' grids)."""
+
+SIGN_SYMMETRIC = {
+    "revolute": "axis",
+    "bare_revolute": "axis",
+    "bare_continuous": "axis",
+    "bare_prismatic": "axis",
+}
+"""Modules whose geometry does not depend on the sign of an axis parameter (the joint
+turns or slides about it; nothing is placed along it): module -> parameter."""
+
+
+def fits(parent: ModuleInfo, child: ModuleInfo) -> bool:
+    """Whether ``child`` can mount on ``parent`` in a chain: one of ``parent``'s output
+    connectors mates with ``child``'s input (as the assembler picks the first free output
+    that fits)."""
+    child_in = child.input
+    return child_in is not None and any(o.mismatch(child_in) is None for o in parent.outputs)
+
+
+def grid_values(spec: Any) -> tuple[Any, ...]:
+    """The values a parameter spec takes in an enumeration (see the module docstring)."""
+    if isinstance(spec, Choice):
+        return tuple(spec.values)
+    if isinstance(spec, Range):
+        if spec.hi <= spec.lo:
+            return (spec.lo,)
+        if spec.step is None:
+            return tuple(float(v) for v in np.linspace(spec.lo, spec.hi, COARSE))
+        n = math.floor((spec.hi - spec.lo) / spec.step + 1e-9)
+        values = [spec.lo + k * spec.step for k in range(n + 1)]
+        if spec.hi - values[-1] > 1e-9 * max(1.0, abs(spec.hi)):
+            values.append(spec.hi)
+        return tuple(round(v, 12) for v in values)
+    return (spec,)
+
+
+def _canonical_sign(vector: Any) -> bool:
+    """Whether the first non-zero component of ``vector`` is positive."""
+    for v in vector:
+        if v != 0:
+            return bool(v > 0)
+    return True
+
+
+def _symmetric_limits(module: ModuleInfo) -> bool:
+    for joint in module.joints:
+        lo, hi = joint.limits.lower, joint.limits.upper
+        if (lo is None) != (hi is None) or (lo is not None and hi is not None and lo != -hi):
+            return False
+    return True
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One inventory item as the space sees it.
+
+    Attributes:
+        index: Its place in the task's inventory.
+        item: The inventory item.
+        module: The module's metadata.
+        parts: Every part it gives, in grid order (symmetric duplicates removed).
+        continuous: Its parameters given as a ``Range`` (refined by a heuristic search).
+    """
+
+    index: int
+    item: InventoryItem
+    module: ModuleInfo
+    parts: tuple[Part, ...]
+    continuous: tuple[str, ...]
+
+    @property
+    def dof(self) -> int:
+        """Actuated joints of one part."""
+        return self.module.dof
+
+
+def _slot(index: int, item: InventoryItem, module: ModuleInfo) -> Slot:
+    names = sorted(item.params)
+    axes = [grid_values(item.params[n]) for n in names]
+    sym = SIGN_SYMMETRIC.get(module.name)
+    if sym in item.params and _symmetric_limits(module):
+        k = names.index(sym)
+        values = set(axes[k])
+        axes[k] = tuple(
+            v
+            for v in axes[k]
+            if _canonical_sign(v) or tuple(-float(c) + 0.0 for c in v) not in values
+        )
+    size = math.prod(len(a) for a in axes)
+    if size > MAX_GRID:
+        raise DesignError(
+            f"inventory[{index}] ({item.module}): its parameters give {size:,} variants, "
+            f"expected at most {MAX_GRID:,}: use fewer choices or a coarser step"
+        )
+    parts = tuple(
+        Part.of(item.module, dict(zip(names, combo, strict=True)))
+        for combo in itertools.product(*axes)
+    )
+    continuous = tuple(n for n in names if isinstance(item.params[n], Range))
+    return Slot(index, item, module, parts, continuous)
+
+
+class Space:
+    """The valid chains of a task's inventory (see the module docstring).
+
+    Args:
+        task: The design task.
+        catalog: Where the inventory's modules are looked up (default: the default one).
+        reach_bound: Upper bound of the reach of a chain (default:
+            :func:`modrobot.design.fastkin.reach_bound`), used to prune partial chains.
+    """
+
+    def __init__(
+        self,
+        task: DesignTask,
+        catalog: Catalog | None = None,
+        reach_bound: Callable[[Sequence[Part]], float] | None = None,
+    ) -> None:
+        self.task = task
+        self.catalog = catalog or Catalog.default()
+        slots = [
+            _slot(i, item, self.catalog.get(item.module)) for i, item in enumerate(task.inventory)
+        ]
+        self.bases = tuple(s for s in slots if s.module.kind == "base")
+        self.slots = tuple(s for s in slots if s.module.kind != "base")
+        if not self.bases:
+            raise DesignError(f"{task.name}: the inventory holds no base module")
+        c = task.constraints
+        total = 1 + sum(s.item.count for s in self.slots)
+        self.max_modules = min(total, c.max_modules) if c.max_modules is not None else total
+        self.max_dof = c.max_dof if c.max_dof is not None else 64
+        self.min_dof = c.min_dof or 0
+        self._fits = {
+            (a.module.name, b.module.name): fits(a.module, b.module)
+            for a in (*self.bases, *self.slots)
+            for b in self.slots
+        }
+        self._reach_bound = reach_bound
+        self._extent: dict[Part, float] = {}
+        origin = task.base[:3, 3]
+        self.goal_distance = max(
+            float(np.linalg.norm(np.asarray(g.position) - origin)) - g.tolerance for g in task.goals
+        )
+        """Distance from the base origin to the farthest goal, less its tolerance [m]."""
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def exact(self) -> bool:
+        """Whether the grid is the whole space: no ``Range`` without a ``step``."""
+        return not any(
+            isinstance(spec, Range) and spec.step is None and spec.hi > spec.lo
+            for s in (*self.bases, *self.slots)
+            for spec in s.item.params.values()
+        )
+
+    def mounts(self, parent: ModuleInfo, slot: Slot) -> bool:
+        """Whether ``slot``'s module mounts on ``parent``."""
+        return self._fits.get((parent.name, slot.module.name), False)
+
+    def is_complete(self, last: ModuleInfo, dof: int) -> bool:
+        """Whether a chain ending at ``last`` with ``dof`` joints is a candidate."""
+        return bool(last.end_effectors) and self.min_dof <= dof <= self.max_dof
+
+    def size(self) -> int:
+        """The number of candidates (exact, counted without enumerating them; before
+        reach pruning, which depends on the goals)."""
+        n = len(self.slots)
+
+        @cache
+        def count(last: int, left: tuple[int, ...], dof: int, modules: int) -> int:
+            module = self.slots[last].module if last >= 0 else None
+            total = 1 if module is not None and self.is_complete(module, dof) else 0
+            if modules >= self.max_modules:
+                return total
+            parent = module
+            for j in range(n):
+                slot = self.slots[j]
+                if left[j] == 0 or dof + slot.dof > self.max_dof:
+                    continue
+                if parent is not None and not self.mounts(parent, slot):
+                    continue
+                rest = (*left[:j], left[j] - 1, *left[j + 1 :])
+                total += len(slot.parts) * count(j, rest, dof + slot.dof, modules + 1)
+            return total
+
+        left0 = tuple(s.item.count for s in self.slots)
+        total = 0
+        for base in self.bases:
+            # the first module mounts on the base: count with the base as the parent
+            for j, slot in enumerate(self.slots):
+                if left0[j] == 0 or slot.dof > self.max_dof or self.max_modules < 2:
+                    continue
+                if not self.mounts(base.module, slot):
+                    continue
+                rest = (*left0[:j], left0[j] - 1, *left0[j + 1 :])
+                total += len(base.parts) * len(slot.parts) * count(j, rest, slot.dof, 2)
+        return total
+
+    # ------------------------------------------------------------------ reach
+    def _bound(self, parts: Sequence[Part]) -> float:
+        if self._reach_bound is None:
+            from .fastkin import reach_bound
+
+            bound = reach_bound(parts, self.catalog)
+        else:
+            bound = self._reach_bound(parts)
+        return float(bound)
+
+    def extent(self, part: Part) -> float:
+        """The most ``part`` adds to the reach bound of a chain [m] (its bound after the
+        smallest base, less that base's)."""
+        if part not in self._extent:
+            base = self.bases[0].parts[0]
+            self._extent[part] = max(0.0, self._bound([base, part]) - self._bound([base]))
+        return self._extent[part]
+
+    def slot_extent(self, slot: Slot) -> float:
+        """The most one part of ``slot`` adds to a chain's reach bound [m]."""
+        return max(self.extent(p) for p in slot.parts)
+
+    # ------------------------------------------------------------------ enumeration
+    def candidates(
+        self, prune: bool = True, stats: dict[str, int] | None = None
+    ) -> Iterator[Candidate]:
+        """Every candidate, depth first in inventory order (the same order every run).
+
+        Args:
+            prune: Skip partial chains that cannot reach the farthest goal.
+            stats: Filled with ``pruned``: the partial chains cut by reach.
+        """
+        counts = stats if stats is not None else {}
+        counts.setdefault("pruned", 0)
+        extents = [self.slot_extent(s) for s in self.slots] if prune else []
+        need = self.goal_distance
+
+        def rest(left: list[int]) -> float:
+            return sum(e * k for e, k in zip(extents, left, strict=True))
+
+        def walk(
+            chain: list[Part], last: ModuleInfo, left: list[int], dof: int
+        ) -> Iterator[Candidate]:
+            if len(chain) > 1 and self.is_complete(last, dof):
+                yield Candidate(tuple(chain))
+            if len(chain) >= self.max_modules or not last.outputs:
+                return
+            for j, slot in enumerate(self.slots):
+                if left[j] == 0 or dof + slot.dof > self.max_dof or not self.mounts(last, slot):
+                    continue
+                left[j] -= 1
+                for part in slot.parts:
+                    chain.append(part)
+                    if prune and self._bound(chain) + rest(left) < need:
+                        counts["pruned"] += 1
+                    else:
+                        yield from walk(chain, slot.module, left, dof + slot.dof)
+                    chain.pop()
+                left[j] += 1
+
+        for base in self.bases:
+            for part in base.parts:
+                yield from walk([part], base.module, [s.item.count for s in self.slots], 0)
+
+    # ------------------------------------------------------------------ moves
+    def extensions(self, chain: Sequence[Part]) -> list[tuple[Slot, Part]]:
+        """The parts that can mount at the end of ``chain`` (counts and dof allowing)."""
+        last = self.catalog.get(chain[-1].module)
+        if len(chain) >= self.max_modules or not last.outputs:
+            return []
+        used = self.used(chain)
+        dof = self.dof(chain)
+        out = []
+        for slot in self.slots:
+            if used[slot.index] >= slot.item.count or dof + slot.dof > self.max_dof:
+                continue
+            if self.mounts(last, slot):
+                out.extend((slot, p) for p in slot.parts)
+        return out
+
+    def used(self, chain: Sequence[Part]) -> dict[int, int]:
+        """How many parts of each inventory item ``chain`` uses, by inventory index."""
+        index = {s.module.name: s.index for s in (*self.bases, *self.slots)}
+        out = {s.index: 0 for s in (*self.bases, *self.slots)}
+        for p in chain:
+            out[index[p.module]] += 1
+        return out
+
+    def dof(self, chain: Sequence[Part]) -> int:
+        """Actuated joints of ``chain``."""
+        return sum(self.catalog.get(p.module).dof for p in chain)
+
+    def complete(self, chain: Sequence[Part]) -> bool:
+        """Whether ``chain`` is a candidate."""
+        return len(chain) > 1 and self.is_complete(
+            self.catalog.get(chain[-1].module), self.dof(chain)
+        )
+
+    def slot_of(self, part: Part) -> Slot:
+        """The slot that gives ``part``."""
+        return next(s for s in (*self.bases, *self.slots) if s.module.name == part.module)
+
+    def random(self, rng: np.random.Generator, tries: int = 64) -> Candidate | None:
+        """A random candidate: a random walk from a random base, stopping at each
+        complete chain with probability 1/2 (``None`` if ``tries`` walks found none)."""
+        for _ in range(tries):
+            base = self.bases[int(rng.integers(len(self.bases)))]
+            chain = [base.parts[int(rng.integers(len(base.parts)))]]
+            while True:
+                if self.complete(chain) and (rng.random() < 0.5 or not self.extensions(chain)):
+                    return Candidate(tuple(chain))
+                moves = self.extensions(chain)
+                if not moves:
+                    break
+                slots = list(dict.fromkeys(s.index for s, _ in moves))
+                pick = slots[int(rng.integers(len(slots)))]
+                parts = [p for s, p in moves if s.index == pick]
+                chain.append(parts[int(rng.integers(len(parts)))])
+        return None
