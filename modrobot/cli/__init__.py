@@ -55,12 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
 
     from . import build as cli_build
+    from . import design as cli_design
     from . import hrdf as cli_hrdf
     from . import kinematics as cli_kinematics
     from . import learning as cli_learning
     from . import view as cli_view
 
-    for extension in (cli_build, cli_kinematics, cli_view, cli_hrdf, cli_learning):
+    for extension in (cli_build, cli_kinematics, cli_view, cli_hrdf, cli_learning, cli_design):
         extension.register(sub)
     return parser
 
