@@ -112,14 +112,17 @@ def _write(
     files: list[str] = []
     for k, (ev, asm) in enumerate(zip(result.best, builds, strict=True)):
         stem = f"design_{k + 1}"
-        spec = ev.candidate.to_spec(asm.name)
-        spec["description"] = (
-            f"Design {k + 1} of task {result.task.name!r}: "
-            + ("feasible" if ev.feasible else f"infeasible ({ev.tightest})")
-            + f", objective {ev.objective:.6g}"
-        )
-        header = f"# Found by modrobot design for task {result.task.name!r} (seed {result.seed}).\n"
-        body = yaml.safe_dump(spec, sort_keys=False, default_flow_style=None, width=100)
+        state = "feasible" if ev.feasible else f"infeasible ({ev.tightest})"
+        lines = [
+            f"# Found by modrobot design for task {result.task.name!r} (seed {result.seed}).",
+            f"name: {asm.name}",
+            f"description: {json.dumps(f'Design {k + 1} of task {result.task.name}: {state}')}",
+            "modules:",
+        ]
+        for item in ev.candidate.to_spec(asm.name)["modules"]:
+            flow = yaml.safe_dump(item, default_flow_style=True, sort_keys=False, width=10**6)
+            lines.append(f"  - {flow.strip()}")
+        header, body = "", "\n".join(lines) + "\n"
         write_atomic(tmp / f"{stem}.yaml", header + body)
         write_atomic(tmp / f"{stem}.ik.json", json.dumps(ik_json(result, ev, asm), indent=2) + "\n")
         files += [f"{stem}.yaml", f"{stem}.ik.json"]
@@ -143,9 +146,7 @@ def ik_json(result: SearchResult, ev: Evaluation, asm: Assembly) -> dict[str, An
             {
                 "goal": i,
                 "position": list(goal.position),
-                "reached": q is not None
-                and f"reach[{i}]" in ev.margins
-                and ev.margins[f"reach[{i}]"] >= 0,
+                "reached": bool(q is not None and float(ev.margins.get(f"reach[{i}]", -1.0)) >= 0),
                 "q": None if q is None else [float(v) for v in np.asarray(q)],
                 "error_m": None if err is None else float(err),
             }
@@ -261,9 +262,7 @@ def report_json(result: SearchResult, builds: list[Assembly], files: list[str]) 
 
 
 def _table(header: list[str], rows: list[list[str]], right: set[int]) -> list[str]:
-    widths = [
-        max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)
-    ]
+    widths = [max(3, len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
 
     def line(cells: list[str]) -> str:
         out = [
