@@ -69,10 +69,24 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
 
-    p = sub.add_parser("render", help="a picture of the robot (MuJoCo, offscreen)")
+    p = sub.add_parser(
+        "render", help="a picture of the robot, or an MP4 video of a joint path (offscreen)"
+    )
     p.add_argument("spec", help="robot spec (YAML)")
     p.add_argument("--q", nargs="+", metavar="Q", help="joint values (default: home)")
-    p.add_argument("-o", "--out", metavar="FILE", help="PNG file (default <name>.png)")
+    p.add_argument(
+        "--q-path",
+        metavar="CSV",
+        help="a video instead: joint values, one row per frame (header of joint names "
+        "optional; a 't' column [s] times the rows, interpolated to --fps); needs the "
+        "video extra",
+    )
+    p.add_argument(
+        "--fps", type=float, default=25.0, help="video frame rate [frames/s] (default 25)"
+    )
+    p.add_argument(
+        "-o", "--out", metavar="FILE", help="PNG file (default <name>.png), MP4 with --q-path"
+    )
     p.add_argument("--width", type=int, default=800, help="image width [pixels]")
     p.add_argument("--height", type=int, default=600, help="image height [pixels]")
     p.add_argument("--azimuth", type=float, default=135.0, help="camera azimuth [deg]")
@@ -303,6 +317,8 @@ def _measure_rows(s: dict[str, Any]) -> list[str]:
 
 @command("render")
 def _render(args: argparse.Namespace) -> int:
+    if args.q_path is not None:
+        return _render_video(args)
     from ..kinematics.render import render_png
 
     asm = load_assembly(args)
@@ -320,6 +336,48 @@ def _render(args: argparse.Namespace) -> int:
         elevation=args.elevation,
     )
     print(f"rendered {asm.name} ({args.width}x{args.height}): {out}")
+    return 0
+
+
+def _render_video(args: argparse.Namespace) -> int:
+    """``render --q-path``: the MP4 video of a joint path."""
+    import math
+
+    from ..kinematics.video import MAX_FPS, need_video
+
+    if args.q:
+        raise UsageError("--q and --q-path: choose one (a picture, or a video of a path)")
+    if not (math.isfinite(args.fps) and 0 < args.fps <= MAX_FPS):
+        raise UsageError(
+            f"--fps: expected a frame rate above 0, at most {MAX_FPS:g}, got {args.fps:g}"
+        )
+    if args.width % 2 or args.height % 2:
+        raise UsageError(
+            f"--width, --height: a video needs an even width and height, got "
+            f"{args.width}x{args.height}"
+        )
+    need_video("modrobot render --q-path")
+    from ..kinematics.video import read_joint_path, render_video
+
+    asm = load_assembly(args)
+    out = Path(args.out) if args.out else Path(f"{asm.name}.mp4")
+    if out.suffix.lower() != ".mp4":
+        raise UsageError(f"-o: expected an .mp4 file with --q-path, got {str(out)!r}")
+    frames = read_joint_path(args.q_path, asm.joint_names).frames(args.fps)
+    count = render_video(
+        asm,
+        out,
+        frames,
+        fps=args.fps,
+        width=args.width,
+        height=args.height,
+        azimuth=args.azimuth,
+        elevation=args.elevation,
+    )
+    print(
+        f"rendered {asm.name} ({args.width}x{args.height}, {count} frames at {args.fps:g} "
+        f"frames/s, {count / args.fps:.2f} s): {out}"
+    )
     return 0
 
 
