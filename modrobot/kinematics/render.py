@@ -167,9 +167,7 @@ class RobotRenderer:
             return np.zeros(3), 0.3
         return _sphere(*box)
 
-    def framing(
-        self, poses: Sequence[Any], points: Sequence[Any] = ()
-    ) -> tuple[np.ndarray, float]:
+    def framing(self, poses: Sequence[Any], points: Sequence[Any] = ()) -> tuple[np.ndarray, float]:
         """Centre [m] and radius [m] of the box around the robot's visual geometry at every
         configuration of ``poses`` (at most :data:`FRAMING_POSES` of them, evenly spaced,
         the first and last included) and around ``points`` [m]; the robot is left at the
