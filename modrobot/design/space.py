@@ -22,8 +22,9 @@ so both reach the same poses with the same link placements, masses and torques u
 sign; only the axis whose first non-zero component is positive is kept.
 
 Partial chains are pruned by reach (:meth:`Space.candidates`): when the farthest goal is
-beyond :func:`~modrobot.design.fastkin.reach_bound` of the chain so far plus the most
-every module still in the inventory could add, no completion can reach it.
+beyond :func:`~modrobot.design.fastkin.reach_bound` of the chain so far plus the most the
+modules still in the inventory could add (the longest of them, as many as
+``max_modules`` leaves room for), no completion can reach it.
 """
 
 from __future__ import annotations
@@ -276,21 +277,34 @@ class Space:
 
         Args:
             prune: Skip partial chains that cannot reach the farthest goal.
-            stats: Filled with ``pruned``: the partial chains cut by reach.
+            stats: Filled with ``pruned``: the chains cut by reach (partial ones, whose
+                completions are all out of reach, and complete ones out of reach).
         """
         counts = stats if stats is not None else {}
         counts.setdefault("pruned", 0)
-        extents = [self.slot_extent(s) for s in self.slots] if prune else []
         need = self.goal_distance
+        order = sorted(range(len(self.slots)), key=lambda j: -self.slot_extent(self.slots[j]))
+        extents = [self.slot_extent(s) for s in self.slots] if prune else []
 
-        def rest(left: list[int]) -> float:
-            return sum(e * k for e, k in zip(extents, left, strict=True))
+        def rest(left: list[int], room: int) -> float:
+            """The most ``room`` more modules from ``left`` could add to the bound."""
+            total = 0.0
+            for j in order:
+                take = min(left[j], room)
+                total += take * extents[j]
+                room -= take
+                if room <= 0:
+                    break
+            return total
 
         def walk(
             chain: list[Part], last: ModuleInfo, left: list[int], dof: int
         ) -> Iterator[Candidate]:
             if len(chain) > 1 and self.is_complete(last, dof):
-                yield Candidate(tuple(chain))
+                if prune and self._bound(chain) < need:
+                    counts["pruned"] += 1
+                else:
+                    yield Candidate(tuple(chain))
             if len(chain) >= self.max_modules or not last.outputs:
                 return
             for j, slot in enumerate(self.slots):
@@ -299,7 +313,8 @@ class Space:
                 left[j] -= 1
                 for part in slot.parts:
                     chain.append(part)
-                    if prune and self._bound(chain) + rest(left) < need:
+                    room = self.max_modules - len(chain)
+                    if prune and self._bound(chain) + rest(left, room) < need:
                         counts["pruned"] += 1
                     else:
                         yield from walk(chain, slot.module, left, dof + slot.dof)
