@@ -266,7 +266,8 @@ class PackageNameError(Ros2Error):
         super().__init__(
             f"{where}: expected a ROS package name (lowercase letters, digits and single "
             f"underscores, starting with a letter: ^[a-z][a-z0-9_]*$), got {name!r}; "
-            f"did you mean {suggestion!r}? (give it with --name)"
+            f"did you mean {suggestion!r}?"
+            + ("" if where == "--name" else " (give it with --name)")
         )
 
 
