@@ -223,7 +223,7 @@ class Viewer:
         self.robot.pose(q)
         self._syncing = True
         try:
-            for slider, value in zip(self.sliders, q):
+            for slider, value in zip(self.sliders, q, strict=True):
                 if slider.value != float(value):
                     slider.value = float(value)
         finally:
@@ -269,12 +269,16 @@ class Viewer:
         scene = self.server.scene
         scene.set_up_direction("+z")
         self.robot = RobotScene(self.server, self.asm)
-        centre, size = _extent(self.kin, self.robot.q)
+        centre, radius, size = _extent(self.kin, self.robot.q)
         self._size = size
-        scene.add_grid("/floor", width=4 * size, height=4 * size, cell_size=size / 8)
+        cell = 10 ** math.floor(math.log10(size))  # cells of 10 cm for a robot of 20 cm to 2 m
+        scene.add_grid(
+            "/floor", width=3 * size, height=3 * size, cell_size=cell, section_size=5 * cell
+        )
         camera = self.server.initial_camera
         camera.look_at = tuple(centre)
-        camera.position = tuple(centre + 1.6 * size * np.array([1.0, -1.2, 0.7]))
+        view = np.array([1.0, -1.3, 0.8]) / np.linalg.norm([1.0, -1.3, 0.8])
+        camera.position = tuple(centre + 3.0 * radius * view)
         home_ee = self.kin.position(self.robot.q)
         self.target_handle = scene.add_transform_controls(
             TARGET, scale=max(size / 4, 0.05), disable_rotations=True, position=tuple(home_ee)
@@ -382,14 +386,15 @@ def _slider_range(low: float, high: float) -> tuple[float, float]:
     return low, high
 
 
-def _extent(kin: Any, q: np.ndarray) -> tuple[np.ndarray, float]:
-    """Centre and size [m] of the robot at ``q``: of its frames' origins."""
+def _extent(kin: Any, q: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Centre and radius [m] of the box around the robot's frames at ``q`` and the floor
+    below them, and the robot's reach (the farthest frame from the base) [m]."""
     pin.framesForwardKinematics(kin.model, kin.data, kin.to_pinocchio(q))
-    points = np.array([f.translation for f in kin.data.oMf])
-    reach = float(np.max(np.linalg.norm(points, axis=1))) if len(points) else 0.0
-    size = max(reach, 0.2)
-    top = float(points[:, 2].max()) if len(points) else size
-    return np.array([0.0, 0.0, max(top, size) / 2]), size
+    points = np.array([f.translation for f in kin.data.oMf] + [np.zeros(3)])
+    low, high = points.min(axis=0), points.max(axis=0)
+    low[2] = min(low[2], 0.0)
+    reach = max(float(np.max(np.linalg.norm(points, axis=1))), 0.2)
+    return (low + high) / 2, max(float(np.linalg.norm(high - low)) / 2, 0.1), reach
 
 
 def _colormap(shade: np.ndarray) -> np.ndarray:
