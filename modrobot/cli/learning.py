@@ -256,7 +256,62 @@ def _evaluate_parser() -> argparse.ArgumentParser:
         help="write results and plots here (default: build/eval/<run folder name>, in the "
         "current folder; the run folder is never written)",
     )
+    video = p.add_argument_group("videos (the video extra: pip install 'modrobot[video]')")
+    video.add_argument(
+        "--video",
+        metavar="DIR_OR_FILE",
+        help="write an MP4 of each task's first episode: DIR/<task>.mp4, or FILE.mp4 "
+        "(FILE-<task>.mp4 for several); the robot and its target marker",
+    )
+    video.add_argument(
+        "--video-episodes",
+        type=int,
+        default=1,
+        metavar="K",
+        help="videos of the first K episodes of each task (default 1)",
+    )
+    video.add_argument(
+        "--video-stride",
+        type=int,
+        default=2,
+        metavar="N",
+        help="one frame every N control steps, played in real time (default 2: 12.5 "
+        "frames/s at the default 0.04 s per step)",
+    )
+    video.add_argument(
+        "--video-size",
+        default="480x360",
+        metavar="WxH",
+        help="frame size in pixels, even numbers (default 480x360)",
+    )
     return p
+
+
+def _video_options(opts: argparse.Namespace) -> Any:
+    """The :class:`VideoOptions` of ``--video`` (``None`` without it)."""
+    import re
+    from pathlib import Path
+
+    from ..errors import UsageError
+
+    video_only = ("video_episodes", 1), ("video_stride", 2), ("video_size", "480x360")
+    if opts.video is None:
+        given = [k for k, default in video_only if getattr(opts, k) != default]
+        if given:
+            raise UsageError(f"--{given[0].replace('_', '-')} needs --video")
+        return None
+    size = re.fullmatch(r"\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*", opts.video_size)
+    if size is None:
+        raise UsageError(f"--video-size: expected WIDTHxHEIGHT in pixels, got {opts.video_size!r}")
+    from ..learning.results.report import VideoOptions
+
+    return VideoOptions(
+        Path(opts.video),
+        episodes=opts.video_episodes,
+        stride=opts.video_stride,
+        width=int(size.group(1)),
+        height=int(size.group(2)),
+    )
 
 
 @command("evaluate")
@@ -266,6 +321,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     opts = _evaluate_parser().parse_args(args.rest)
     need_learning("modrobot evaluate", ("gymnasium", "torch", "matplotlib"))
+    video = _video_options(opts)
     from ..learning.results.report import evaluate_run
 
     results = evaluate_run(
@@ -276,6 +332,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         seed=opts.seed,
         plots=not opts.no_plots,
         out_dir=opts.out,
+        video=video,
     )
     for warning in results["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)
@@ -286,6 +343,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     written = results["written"]
     listing = f"wrote {results['out']}: " + ", ".join(p.name for p in written)
     print(listing, file=sys.stderr if opts.json else sys.stdout)  # stdout: the JSON only
+    for path in results["videos"]:
+        print(f"wrote video {path}", file=sys.stderr if opts.json else sys.stdout)
     return 0
 
 

@@ -34,6 +34,8 @@ class Episode:
         target: Target position [m].
         subpolicies: The sub-policy acting at each step, (T,).
         final_distance: Distance of the mean of the last 10 positions from the target [m].
+        q: Joint positions after each step, (T, dof) [rad or m]; recorded episodes only
+            (``Evaluator(record=...)``), else ``None``.
     """
 
     task: str
@@ -41,6 +43,7 @@ class Episode:
     target: np.ndarray
     subpolicies: np.ndarray
     final_distance: float
+    q: np.ndarray | None = None
 
     def macro_sequence(self, macro: int) -> tuple[int, ...]:
         """The master's choices, one per macro step."""
@@ -162,11 +165,16 @@ class Evaluator:
     Episode ``e`` of task ``i`` starts as ``taskset.reset(seed=seed + 1000 * i + e,
     options={"task": i})`` starts it.
 
+    The first ``record`` episodes of each task also record their joint positions
+    (:attr:`Episode.q`, for videos): those step one by one (:meth:`TaskSet.step`, whose
+    numbers the batches give to the bit), the others in the batches.
+
     Args:
         taskset: The tasks (its own tasks are not stepped; copies are).
         episodes: Episodes per task.
         tasks: Task names to evaluate (default: all).
         threads: MuJoCo threads (default: the CPUs this process may use).
+        record: Episodes per task whose joint positions are recorded (0 to ``episodes``).
     """
 
     def __init__(
@@ -176,20 +184,30 @@ class Evaluator:
         *,
         tasks: list[str] | None = None,
         threads: int | None = None,
+        record: int = 0,
     ) -> None:
         from ..envs.reach_batch import available
 
+        if not 0 <= record <= episodes:
+            raise LearningError(
+                f"record: expected 0 to {episodes} episodes per task (the episodes "
+                f"evaluated), got {record}"
+            )
         self.taskset = taskset
         self.episodes = episodes
+        self.record = record
         self.names = list(tasks or taskset.task_names)
         self.index = [taskset.index(n) for n in self.names]
         self.envs = [one_task_set(taskset, i) for i in self.index for _ in range(episodes)]
         self.threads = threads or _cpus()
         self.batch: Any = None
-        if available():
+        everyone = range(len(self.envs))
+        self._batched = [j for j in everyone if j % episodes >= record] if available() else []
+        self._alone = [j for j in everyone if j not in set(self._batched)]
+        if self._batched:
             from ..envs.taskset_batch import TaskSetBatch
 
-            self.batch = TaskSetBatch(self.envs, self.threads)
+            self.batch = TaskSetBatch([self.envs[j] for j in self._batched], self.threads)
 
     def run(
         self,
@@ -227,16 +245,20 @@ class Evaluator:
         om = np.stack(omask).astype(np.float32)
         am = np.stack(amask).astype(np.float32)
         targets = np.stack([env.task.target for env in self.envs])
+        recorded = {j: _joint_reader(self.envs[j]) for j in range(n) if j % eps < self.record}
+        joints = {j: np.zeros((horizon, self.envs[j].task.dof)) for j in recorded}
+        batched = np.array(self._batched, dtype=np.int64)
         for t in range(horizon):
             actions, current = acting.act(o_arr, om, am, drivers, current, t)
             which[:, t] = current
             if self.batch is not None:
-                o_arr = self.batch.step(actions)[0]
-                ee[:, t] = self.batch.ee_positions()
-            else:
-                for j, env in enumerate(self.envs):
-                    o_arr[j], _, _, _, info = env.step(actions[j])
-                    ee[j, t] = info["ee_position"]
+                o_arr[batched] = self.batch.step(actions[batched])[0]
+                ee[batched, t] = self.batch.ee_positions()
+            for j in self._alone:
+                o_arr[j], _, _, _, info = self.envs[j].step(actions[j])
+                ee[j, t] = info["ee_position"]
+                if j in recorded:
+                    joints[j][t] = recorded[j]()
         if self.batch is not None:
             self.batch.sync()
         out: dict[str, list[Episode]] = {}
@@ -248,6 +270,7 @@ class Evaluator:
                 targets[j],
                 which[j],
                 float(np.linalg.norm(tail - targets[j])),
+                joints.get(j),
             )
             out.setdefault(self.names[j // eps], []).append(episode)
         return EvalResult(out, macro=acting.macro)
@@ -267,15 +290,26 @@ def evaluate(
     masters: Mapping[str, Any] | None = None,
     tasks: list[str] | None = None,
     threads: int | None = None,
+    record: int = 0,
 ) -> EvalResult:
     """Run ``episodes`` deterministic episodes of each task, from random joint states,
     all tasks and episodes side by side (:class:`Evaluator`). Masters come from
-    ``masters`` by task name (default: the policy's; none for flat PPO)."""
-    evaluator = Evaluator(taskset, episodes, tasks=tasks, threads=threads)
+    ``masters`` by task name (default: the policy's; none for flat PPO). The first
+    ``record`` episodes of each task record their joint positions (:attr:`Episode.q`)."""
+    evaluator = Evaluator(taskset, episodes, tasks=tasks, threads=threads, record=record)
     try:
         return evaluator.run(policy, seed=seed, masters=masters)
     finally:
         evaluator.close()
+
+
+def _joint_reader(env: TaskSet) -> Any:
+    """A function returning the joint positions of ``env``'s active task now, in its
+    assembly's joint order."""
+    task = env.task
+    model, data = task.model, task.data
+    adr = np.array([model.jnt_qposadr[model.joint(name).id] for name in task.assembly.joint_names])
+    return lambda: data.qpos[adr]
 
 
 def _cpus() -> int:

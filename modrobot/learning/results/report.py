@@ -4,6 +4,9 @@ plots (learning curves, end-effector trajectories over the logo, sub-policy time
 from __future__ import annotations
 
 import json
+import math
+import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -89,28 +92,35 @@ def evaluate_run(
     seed: int = 12345,
     plots: bool = True,
     out_dir: str | Path | None = None,
+    video: VideoOptions | None = None,
 ) -> dict[str, Any]:
     """Evaluate a run; writes ``results.json``, ``results.md`` and plots into ``out_dir``
     (default: ``build/eval/<run folder name>`` in the current folder: the run folder, which
-    may be a pretrained run in the source tree, is never written).
+    may be a pretrained run in the source tree, is never written), and with ``video`` an
+    MP4 of the first episodes of every task (:class:`VideoOptions`).
 
     The run's task files must be those it was trained on (checked against the hashes its
     checkpoint recorded; older runs: against the task-set fingerprint, with a warning).
 
     Returns:
         ``{"json": ..., "markdown": ..., "out": folder, "written": [paths],
-        "warnings": [text]}``.
+        "videos": [paths], "warnings": [text]}``.
 
     Raises:
         LearningError: No run, a damaged checkpoint, or task files changed since training.
+        MissingExtraError: ``video`` without the video extra.
+        RenderError, VideoError: A video cannot be rendered or written.
     """
     if episodes < 1:
         raise LearningError(f"--episodes: expected a positive number, got {episodes}")
     run = Path(run_dir)
+    if video is not None:
+        video.check(run, episodes)
     cfg, policy, state = load_run_numpy(run, checkpoint)  # NumPy only: no torch to load
     nominal_set = taskset_of(cfg)
     warnings = _check_fits(run, cfg, policy, state, nominal_set)
-    nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed)
+    record = 0 if video is None else video.episodes
+    nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed, record=record)
     pert = None
     if perturbed:
         pert = evaluate(policy, taskset_of(cfg, perturbed=True), episodes=episodes, seed=seed)
@@ -133,7 +143,122 @@ def evaluate_run(
     with EVALUATION.replacing(out, refuse) as tmp:
         names = _write_results(tmp, run, data, md, cfg, policy, nominal, plots)
     written = [out / name for name in names]
-    return {"json": data, "markdown": md, "out": out, "written": written, "warnings": warnings}
+    videos = [] if video is None else video.write(nominal, nominal_set)
+    return {
+        "json": data,
+        "markdown": md,
+        "out": out,
+        "written": written,
+        "videos": videos,
+        "warnings": warnings,
+    }
+
+
+@dataclass(frozen=True)
+class VideoOptions:
+    """The videos ``modrobot evaluate --video`` writes: per task, its first ``episodes``
+    episodes, each an MP4 of the robot and its target marker, one frame every ``stride``
+    control steps (``steps // stride`` frames, the pose after steps ``stride``,
+    ``2 stride``, ...), played in real time.
+
+    Attributes:
+        path: A folder (``<task>.mp4`` in it, ``<task>-ep<e>.mp4`` for several episodes)
+            or an ``.mp4`` file (that name for one video, else ``<stem>-<task>...mp4``
+            beside it).
+        episodes: Episodes per task to record (1 to the episodes evaluated).
+        stride: Control steps per frame.
+        width: Frame width [pixels] (even).
+        height: Frame height [pixels] (even).
+    """
+
+    path: Path
+    episodes: int = 1
+    stride: int = 2
+    width: int = 480
+    height: int = 360
+
+    def check(self, run: Path, evaluated: int) -> None:
+        """Refuse settings that cannot be met, before anything is evaluated."""
+        from ...kinematics.video import need_video
+
+        if not 1 <= self.episodes <= evaluated:
+            raise LearningError(
+                f"--video-episodes: expected 1 to {evaluated} (the episodes evaluated per "
+                f"task), got {self.episodes}"
+            )
+        if self.stride < 1:
+            raise LearningError(f"--video-stride: expected a positive number, got {self.stride}")
+        if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096) or (
+            self.width % 2 or self.height % 2
+        ):
+            raise LearningError(
+                f"--video-size: expected an even width and height of 16 to 4096 pixels, got "
+                f"{self.width}x{self.height}"
+            )
+        here, inside = run.resolve(), Path(self.path).resolve()
+        if inside == here or here in inside.parents:
+            raise LearningError(
+                f"--video {self.path}: the run folder {run} or inside it; evaluate never "
+                "writes into a run: choose another place"
+            )
+        need_video("modrobot evaluate --video")
+
+    def targets(self, names: list[str]) -> list[tuple[str, int, Path]]:
+        """``(task, episode, file)`` of every video, in the order written."""
+        jobs = [(t, e) for t in names for e in range(self.episodes)]
+        single = Path(self.path).suffix.lower() == ".mp4"
+        out = []
+        for task, e in jobs:
+            stem = _file_name(task) + (f"-ep{e}" if self.episodes > 1 else "")
+            if not single:
+                out.append((task, e, Path(self.path) / f"{stem}.mp4"))
+            elif len(jobs) == 1:
+                out.append((task, e, Path(self.path)))
+            else:
+                p = Path(self.path)
+                out.append((task, e, p.with_name(f"{p.stem}-{stem}.mp4")))
+        return out
+
+    def write(self, result: EvalResult, taskset: TaskSet) -> list[Path]:
+        """Render the recorded episodes of ``result``; returns the files written."""
+        from ...kinematics.video import MAX_FPS, render_video
+
+        written = []
+        for task_name, e, path in self.targets(list(result.episodes)):
+            episode = result.episodes[task_name][e]
+            task = taskset.tasks[taskset.index(task_name)]
+            if episode.q is None:
+                raise LearningError(f"{task_name}: episode {e} has no recorded joint positions")
+            control = float(task.model.opt.timestep) * task.config.substeps  # [s]
+            if 1.0 / (control * self.stride) > MAX_FPS:
+                least = math.ceil(1.0 / (control * MAX_FPS))
+                raise LearningError(
+                    f"--video-stride: {self.stride} gives more than {MAX_FPS:g} frames/s at "
+                    f"{control:g} s per control step; expected at least {least}"
+                )
+            frames = episode.q[self.stride - 1 :: self.stride]
+            if len(frames) == 0:
+                raise LearningError(
+                    f"--video-stride: expected at most the episode's {len(episode.q)} steps, "
+                    f"got {self.stride}"
+                )
+            render_video(
+                task.assembly,
+                path,
+                frames,
+                fps=1.0 / (control * self.stride),
+                width=self.width,
+                height=self.height,
+                target=episode.target,
+            )
+            written.append(path)
+        return written
+
+
+def _file_name(task: str) -> str:
+    """A task name as a file name: characters other than letters, digits, ``-``, ``_``
+    and ``.`` become ``_``."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", task).lstrip(".") or "task"
 
 
 EVALUATION_MARKER = ".modrobot-eval.json"
