@@ -59,7 +59,7 @@ def register(sub: Any) -> None:
 def _design(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..design.report import write_report
+    from ..design.report import DESIGN_FOLDER, write_report
     from ..design.search import search
     from ..design.task import load_task
     from ..errors import DesignError, UsageError
@@ -69,6 +69,14 @@ def _design(args: argparse.Namespace) -> int:
         raise UsageError(f"--top: expected at least 1 design, got {args.top}")
     catalog = Catalog.default().with_paths(args.catalog) if args.catalog else None
     task = load_task(args.task, catalog)
+    out = Path(args.out) if args.out else Path("design") / _folder(task.name)
+    if out.exists() or out.is_symlink():  # refused now rather than after the search
+        why = DESIGN_FOLDER.why_not(out)
+        if why is not None:
+            raise DesignError(
+                f"{out} is not empty and not a modrobot design folder: {why}; choose another "
+                "output folder (-o), or move those files away"
+            )
     console = new_console()
     bar = _Bar(args.budget, enabled=not args.quiet and console.is_terminal, console=console)
     try:
@@ -86,7 +94,6 @@ def _design(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
-    out = Path(args.out) if args.out else Path("design") / _folder(task.name)
     written = write_report(result, out, catalog=catalog, pictures=not args.no_pictures)
     for warning in written["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)

@@ -29,6 +29,7 @@ import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -36,7 +37,7 @@ import numpy as np
 from ..errors import DesignError
 from .candidate import Candidate, Part
 from .space import Slot, Space
-from .task import DesignTask, Range
+from .task import DesignTask, Range, load_task
 
 if TYPE_CHECKING:
     from ..modules.catalog import Catalog
@@ -214,7 +215,7 @@ class _Book:
 
 # ----------------------------------------------------------------------------- search
 def search(
-    task: DesignTask,
+    task: DesignTask | str | Path,
     *,
     budget: int | None = None,
     seed: int = 0,
@@ -230,7 +231,7 @@ def search(
     """Search the designs of ``task``'s inventory for the best (see the module docstring).
 
     Args:
-        task: The design task.
+        task: The design task, or the path of its file.
         budget: Most candidates evaluated (default: the whole space when ``auto``
             enumerates it, else :data:`DEFAULT_BUDGET`).
         seed: Seed of the evaluator's IK and of the heuristic search.
@@ -259,6 +260,8 @@ def search(
     if top < 1:
         raise DesignError(f"top: expected at least 1 design, got {top}")
     started = time.perf_counter()
+    if not isinstance(task, DesignTask):
+        task = load_task(task, catalog)
     space = Space(task, catalog)
     size = space.size()
     if method == "auto":

@@ -258,8 +258,8 @@ class Space:
         return float(bound)
 
     def extent(self, part: Part) -> float:
-        """The most ``part`` adds to the reach bound of a chain [m] (its bound after the
-        smallest base, less that base's)."""
+        """The most ``part`` adds to the reach bound of a chain [m]: the bound is a sum
+        module by module, so this is its bound after a base, less that base's."""
         if part not in self._extent:
             base = self.bases[0].parts[0]
             self._extent[part] = max(0.0, self._bound([base, part]) - self._bound([base]))
@@ -298,10 +298,10 @@ class Space:
             return total
 
         def walk(
-            chain: list[Part], last: ModuleInfo, left: list[int], dof: int
+            chain: list[Part], last: ModuleInfo, left: list[int], dof: int, bound: float
         ) -> Iterator[Candidate]:
             if len(chain) > 1 and self.is_complete(last, dof):
-                if prune and self._bound(chain) < need:
+                if prune and bound < need:
                     counts["pruned"] += 1
                 else:
                     yield Candidate(tuple(chain))
@@ -313,17 +313,20 @@ class Space:
                 left[j] -= 1
                 for part in slot.parts:
                     chain.append(part)
+                    grown = bound + self.extent(part) if prune else 0.0
                     room = self.max_modules - len(chain)
-                    if prune and self._bound(chain) + rest(left, room) < need:
+                    if prune and grown + rest(left, room) < need:
                         counts["pruned"] += 1
                     else:
-                        yield from walk(chain, slot.module, left, dof + slot.dof)
+                        yield from walk(chain, slot.module, left, dof + slot.dof, grown)
                     chain.pop()
                 left[j] += 1
 
         for base in self.bases:
             for part in base.parts:
-                yield from walk([part], base.module, [s.item.count for s in self.slots], 0)
+                start = self._bound([part]) if prune else 0.0
+                left = [s.item.count for s in self.slots]
+                yield from walk([part], base.module, left, 0, start)
 
     # ------------------------------------------------------------------ moves
     def extensions(self, chain: Sequence[Part]) -> list[tuple[Slot, Part]]:
