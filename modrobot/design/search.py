@@ -352,14 +352,6 @@ def _completions(space: Space, chain: list[Part]) -> list[Candidate]:
 
 def _beam(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
     del seed  # the beam is deterministic; the seed drives the evaluator and CMA-ES
-    need = space.goal_distance
-    extents = {s.index: space.slot_extent(s) for s in space.slots}
-
-    def hopeless(chain: list[Part]) -> bool:
-        used = space.used(chain)
-        rest = sum(extents[s.index] * (s.item.count - used[s.index]) for s in space.slots)
-        return space._bound(chain) + rest < need
-
     beam: list[tuple[tuple[Any, ...], list[Part]]] = [
         ((2,), [p]) for b in space.bases for p in b.parts
     ]
@@ -374,7 +366,7 @@ def _beam(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
                 if tuple(child) in seen:
                     continue
                 seen.add(tuple(child))
-                if hopeless(child):
+                if space.hopeless(child):
                     stats["pruned"] += 1
                     continue
                 children.append((parent_key, child))

@@ -188,6 +188,8 @@ class Space:
         }
         self._reach_bound = reach_bound
         self._extent: dict[Part, float] = {}
+        self._slot_extent: dict[int, float] = {}
+        self._order: list[int] | None = None
         origin = task.base[:3, 3]
         self.goal_distance = max(
             float(np.linalg.norm(np.asarray(g.position) - origin)) - g.tolerance for g in task.goals
@@ -267,7 +269,38 @@ class Space:
 
     def slot_extent(self, slot: Slot) -> float:
         """The most one part of ``slot`` adds to a chain's reach bound [m]."""
-        return max(self.extent(p) for p in slot.parts)
+        if slot.index not in self._slot_extent:
+            self._slot_extent[slot.index] = max(self.extent(p) for p in slot.parts)
+        return self._slot_extent[slot.index]
+
+    def bound(self, chain: Sequence[Part]) -> float:
+        """:func:`~modrobot.design.fastkin.reach_bound` of ``chain`` [m], from the
+        bounds of its parts."""
+        return self._bound([chain[0]]) + sum(self.extent(p) for p in chain[1:])
+
+    def rest_bound(self, left: Sequence[int], room: int) -> float:
+        """The most ``room`` more modules could add to a chain's reach bound, ``left[j]``
+        of them still owned of ``slots[j]`` [m]: the longest first."""
+        if self._order is None:
+            self._order = sorted(
+                range(len(self.slots)), key=lambda j: -self.slot_extent(self.slots[j])
+            )
+        total = 0.0
+        for j in self._order:
+            if room <= 0:
+                break
+            take = min(left[j], room)
+            total += take * self.slot_extent(self.slots[j])
+            room -= take
+        return total
+
+    def hopeless(self, chain: Sequence[Part]) -> bool:
+        """Whether no completion of ``chain`` (nor ``chain`` itself) can reach the
+        farthest goal."""
+        used = self.used(chain)
+        left = [s.item.count - used[s.index] for s in self.slots]
+        room = self.max_modules - len(chain)
+        return self.bound(chain) + self.rest_bound(left, room) < self.goal_distance
 
     # ------------------------------------------------------------------ enumeration
     def candidates(
@@ -283,19 +316,7 @@ class Space:
         counts = stats if stats is not None else {}
         counts.setdefault("pruned", 0)
         need = self.goal_distance
-        order = sorted(range(len(self.slots)), key=lambda j: -self.slot_extent(self.slots[j]))
-        extents = [self.slot_extent(s) for s in self.slots] if prune else []
-
-        def rest(left: list[int], room: int) -> float:
-            """The most ``room`` more modules from ``left`` could add to the bound."""
-            total = 0.0
-            for j in order:
-                take = min(left[j], room)
-                total += take * extents[j]
-                room -= take
-                if room <= 0:
-                    break
-            return total
+        rest = self.rest_bound
 
         def walk(
             chain: list[Part], last: ModuleInfo, left: list[int], dof: int, bound: float

@@ -1,0 +1,326 @@
+"""Design search, measured on a suite of tasks in one run.
+
+The suite (:func:`suite`): at least 20 reaching tasks of 1 to 6 goals, with and without
+obstacles and orientation, over generic, HEBI and SCARA inventories, small (enumerable)
+and large. Goals are made reachable by construction: the tool poses of a random design of
+the inventory at random joint values (so every task has a feasible design); obstacles
+are placed clear of those poses' tool.
+
+Measured:
+
+- small tasks: the exhaustive enumeration's optimum (``method="enumerate"``) against what
+  ``auto`` returns (the enumeration itself) and against the heuristic (beam + CMA-ES,
+  ``method="beam"``) with half the enumeration's evaluations;
+- large tasks: the heuristic within a budget, against random search with the same number
+  of evaluations, and against the enumeration's optimum where it is still computed here
+  (``--offline N``: spaces of at most N candidates); evaluations used / space size;
+- candidates evaluated per second for 6-module arms, with 1 and 2 workers.
+
+Run: ``python benchmarks/bench_design.py [--markdown docs/benchmarks.md] [--quick]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import machine, write_section
+
+from modrobot.design import search
+from modrobot.design.candidate import Candidate
+from modrobot.design.space import Space
+from modrobot.design.task import DesignTask, parse_task
+
+
+# ----------------------------------------------------------------------------- the suite
+def generic(joints: int, links: int, lengths: list[float], axes: int) -> list[Any]:
+    """A generic inventory: a pedestal, ``joints`` revolute modules (z, y[, x] axes),
+    ``links`` tubes of the given lengths, a tool flange."""
+    choice = [[0, 0, 1], [0, 1, 0], [1, 0, 0]][:axes]
+    return [
+        {"module": "fixed_base", "params": {"height": 0.1}},
+        {"module": "revolute", "count": joints, "params": {"axis": {"choice": choice}}},
+        {"module": "link", "count": links, "params": {"length": {"choice": lengths}}},
+        {"module": "tool_flange", "params": {"length": 0.05}},
+    ]
+
+
+def hebi(actuators: int, links: int, extensions: list[float]) -> list[Any]:
+    """A HEBI X5 inventory: actuators, links of the given extensions, brackets."""
+    return [
+        "hebi_base",
+        {"module": "hebi_x5_9", "count": actuators},
+        {"module": "hebi_x5_1", "count": 1},
+        {"module": "hebi_x5_light_bracket", "params": {"mount": {"choice": ["left", "right"]}}},
+        {"module": "hebi_x5_link", "count": links, "params": {"extension": {"choice": extensions}}},
+        "hebi_end_effector",
+    ]
+
+
+def scara(joints: int, yaws: list[float]) -> list[Any]:
+    """SCARA joint modules at the given yaws."""
+    return [
+        "scara_base",
+        {"module": "scara_joint", "count": joints, "params": {"yaw": {"choice": yaws}}},
+        "scara_ee",
+    ]
+
+
+SPECS: list[tuple[str, str, list[Any], int, bool, bool]] = [
+    # name, size class, inventory, goals, obstacle, orientation
+    ("g2_1", "small", generic(2, 1, [0.2, 0.3], 2), 1, False, False),
+    ("g2_2", "small", generic(2, 2, [0.15, 0.3], 2), 2, False, False),
+    ("g3_1", "small", generic(3, 1, [0.2, 0.3], 2), 1, False, False),
+    ("g3_3", "small", generic(3, 2, [0.2, 0.3], 2), 3, False, False),
+    ("g3_2o", "small", generic(3, 2, [0.2, 0.3], 2), 2, True, False),
+    ("g3_1r", "small", generic(3, 1, [0.2, 0.3], 3), 1, False, True),
+    ("g3_4", "small", generic(3, 2, [0.15, 0.25, 0.35], 2), 4, False, False),
+    ("h2_1", "small", hebi(2, 1, [0.2, 0.3]), 1, False, False),
+    ("h2_2", "small", hebi(2, 2, [0.2, 0.3]), 2, False, False),
+    ("s3_2", "small", scara(3, [0.0, 1.57]), 2, False, False),
+    ("s4_3", "small", scara(4, [0.0, 1.57]), 3, False, False),
+    ("s4_6", "small", scara(4, [0.0, 0.785, 1.57]), 6, False, False),
+    ("g5_2", "large", generic(5, 3, [0.1, 0.2, 0.3], 3), 2, False, False),
+    ("g5_3o", "large", generic(5, 3, [0.1, 0.2, 0.3], 3), 3, True, False),
+    ("g6_4", "large", generic(6, 3, [0.1, 0.2, 0.3, 0.4], 3), 4, False, False),
+    ("g6_2r", "large", generic(6, 3, [0.1, 0.2, 0.3, 0.4], 3), 2, False, True),
+    ("g6_6", "large", generic(6, 3, [0.1, 0.2, 0.3, 0.4], 3), 6, False, False),
+    ("g6_3or", "large", generic(6, 3, [0.1, 0.2, 0.3], 3), 3, True, True),
+    ("h4_3", "large", hebi(4, 3, [0.15, 0.25, 0.35]), 3, False, False),
+    ("h4_5", "large", hebi(4, 3, [0.15, 0.25, 0.35]), 5, False, False),
+    ("s6_4", "large", scara(6, [0.0, 0.785, 1.57, 2.355]), 4, False, False),
+    ("s6_6", "large", scara(6, [0.0, 0.785, 1.57, 2.355]), 6, False, False),
+]
+
+
+def make_task(spec: tuple[str, str, list[Any], int, bool, bool], seed: int) -> DesignTask:
+    """The task of ``spec``: goals at tool poses of a random design of its inventory."""
+    from modrobot.design.fastkin import FastChain
+
+    name, _, inventory, goals, obstacle, oriented = spec
+    rng = np.random.default_rng([seed, len(name), goals])
+    draft = parse_task({"name": name, "inventory": inventory, "goals": [[0.2, 0.0, 0.2]]})
+    space = Space(draft)
+    for _ in range(200):
+        cand = space.random(rng)
+        if cand is None or space.dof(cand.parts) < 2:
+            continue
+        chain = FastChain.of(cand)
+        lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -np.pi)
+        hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], np.pi)
+        poses = [chain.fk(rng.uniform(lo, hi)) for _ in range(goals)]
+        if all(p[2, 3] > 0.05 for p in poses):
+            break
+    data: dict[str, Any] = {
+        "name": name,
+        "inventory": inventory,
+        "goals": [],
+        "constraints": {"collisions": obstacle, "max_dof": 6},
+        "objective": {"mass": 1.0, "modules": 0.02},
+    }
+    for pose in poses:
+        goal: dict[str, Any] = {"position": [round(float(v), 6) for v in pose[:3, 3]]}
+        if oriented:
+            goal["rpy"] = _rpy(pose[:3, :3])
+            goal["angle_tolerance"] = 0.02
+        goal["tolerance"] = 0.002
+        data["goals"].append(goal)
+    if obstacle:  # a ball clear of every goal, half-way out towards the farthest one
+        far = max(poses, key=lambda p: float(np.linalg.norm(p[:3, 3])))[:3, 3]
+        side = np.cross(far, [0.0, 0.0, 1.0])
+        side = side / (np.linalg.norm(side) or 1.0)
+        centre = 0.5 * far + 0.25 * side
+        data["obstacles"] = [
+            {"shape": "sphere", "size": 0.05, "position": [float(v) for v in centre]}
+        ]
+    return parse_task(data)
+
+
+def _rpy(rot: np.ndarray) -> list[float]:
+    pitch = float(np.arcsin(-np.clip(rot[2, 0], -1.0, 1.0)))
+    roll = float(np.arctan2(rot[2, 1], rot[2, 2]))
+    yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+    return [round(roll, 9), round(pitch, 9), round(yaw, 9)]
+
+
+def suite(seed: int = 0) -> list[tuple[str, DesignTask]]:
+    """The benchmark's tasks, with their size class (``small`` or ``large``)."""
+    return [(spec[1], make_task(spec, seed)) for spec in SPECS]
+
+
+# ----------------------------------------------------------------------------- measures
+def throughput(workers: int, n: int, seed: int = 0) -> float:
+    """Candidates evaluated per second: random 6-module generic arms (4 joints, a tube,
+    the tool), ``n`` of them, with ``workers`` processes."""
+    from modrobot.design.evaluate import Evaluator
+    from modrobot.design.parallel import runner
+
+    task = make_task(SPECS[15], seed)  # g6_2r: 6 joints, 3 tubes, orientation goals
+    space = Space(task)
+    rng = np.random.default_rng(seed)
+    cands: list[Candidate] = []
+    seen: set[Any] = set()
+    while len(cands) < n:
+        c = space.random(rng)
+        if c is not None and len(c.parts) == 6 and c.key() not in seen:
+            seen.add(c.key())
+            cands.append(c)
+    evaluator = Evaluator(task, seed=seed)
+    with runner(evaluator, workers=workers) as run:
+        run(cands[: 2 * workers])  # start the workers and warm their caches
+        start = time.perf_counter()
+        run(cands)
+        return n / (time.perf_counter() - start)
+
+
+def measure(quick: bool, offline: int, budget: int, seed: int) -> dict[str, Any]:
+    rows: list[dict[str, Any]] = []
+    for size_class, task in suite(seed):
+        size = Space(task).size()
+        row: dict[str, Any] = {
+            "task": task.name,
+            "class": size_class,
+            "size": size,
+            "goals": len(task.goals),
+            "obstacles": len(task.obstacles),
+            "oriented": any(g.rotation is not None for g in task.goals),
+        }
+        exact = None
+        if size_class == "small" or size <= offline:
+            exact = search(task, method="enumerate", seed=seed)
+            row["enum_best"] = _score(exact)
+            row["enum_evals"] = exact.evaluations
+        if size_class == "small":
+            auto = search(task, seed=seed)
+            row["auto_best"] = _score(auto)
+            heur_budget = max(20, exact.evaluations // 2) if exact else budget
+        else:
+            heur_budget = budget
+        if quick and size_class == "large" and size > offline:
+            heur_budget = min(heur_budget, 300)
+        heur = search(task, method="beam", budget=heur_budget, seed=seed)
+        rand = search(task, method="random", budget=max(heur.evaluations, 1), seed=seed)
+        row.update(
+            beam_best=_score(heur),
+            beam_evals=heur.evaluations,
+            random_best=_score(rand),
+            random_evals=rand.evaluations,
+            beam_time=heur.elapsed,
+        )
+        rows.append(row)
+        print(_line(row), flush=True)
+    rates = {w: throughput(w, 200 if quick else 1000, seed) for w in (1, 2)}
+    return {"rows": rows, "rates": rates}
+
+
+def _score(result: Any) -> tuple[bool, float]:
+    """(feasible, objective) of a result's best design."""
+    if not result.best:
+        return (False, float("inf"))
+    ev = result.best[0]
+    return (bool(ev.feasible), float(ev.objective))
+
+
+def _same(a: tuple[bool, float] | None, b: tuple[bool, float] | None) -> bool:
+    return a is not None and b is not None and a[0] == b[0] and abs(a[1] - b[1]) <= 1e-9
+
+
+def _at_least_as_good(a: tuple[bool, float], b: tuple[bool, float]) -> bool:
+    return (a[0] and not b[0]) or (a[0] == b[0] and a[1] <= b[1] + 1e-9)
+
+
+def _line(row: dict[str, Any]) -> str:
+    def show(s: tuple[bool, float] | None) -> str:
+        if s is None:
+            return "-"
+        return f"{s[1]:.4f}" if s[0] else "infeasible"
+
+    return (
+        f"{row['task']:<8} {row['class']:<5} size {row['size']:>12,}  "
+        f"enum {show(row.get('enum_best')):>10}  beam {show(row['beam_best']):>10} "
+        f"({row['beam_evals']:,} evals)  random {show(row['random_best']):>10}"
+    )
+
+
+def markdown(data: dict[str, Any], seconds: float) -> str:
+    rows = data["rows"]
+    small = [r for r in rows if r["class"] == "small"]
+    large = [r for r in rows if r["class"] == "large"]
+    auto_ok = sum(_same(r.get("auto_best"), r.get("enum_best")) for r in small)
+    beam_ok = sum(_same(r["beam_best"], r.get("enum_best")) for r in small)
+    offline = [r for r in large if "enum_best" in r]
+    large_ok = sum(_same(r["beam_best"], r["enum_best"]) for r in offline)
+    vs_random = sum(_at_least_as_good(r["beam_best"], r["random_best"]) for r in large)
+    strictly = sum(
+        _at_least_as_good(r["beam_best"], r["random_best"])
+        and not _same(r["beam_best"], r["random_best"])
+        for r in large
+    )
+    fractions = [r["beam_evals"] / r["size"] for r in large if r["size"]]
+    lines = [
+        "## Design search",
+        "",
+        f"`python benchmarks/bench_design.py`, {machine()}, {seconds / 60:.1f} min. "
+        f"{len(rows)} tasks ({len(small)} small, {len(large)} large): 1-6 goals, "
+        f"{sum(r['obstacles'] > 0 for r in rows)} with an obstacle, "
+        f"{sum(r['oriented'] for r in rows)} with orientation; goals at tool poses of a "
+        "random design of the inventory (feasible by construction).",
+        "",
+        f"- Small tasks: `auto` returns the enumeration's optimum on {auto_ok}/{len(small)} "
+        f"({100 * auto_ok / max(len(small), 1):.0f} %); the heuristic alone (beam + CMA-ES, "
+        f"half the enumeration's evaluations) on {beam_ok}/{len(small)}.",
+        f"- Large tasks: the heuristic's best equals the enumeration's optimum on "
+        f"{large_ok}/{len(offline)} computed here; it is at least as good as random search "
+        f"with the same evaluations on {vs_random}/{len(large)} (better on {strictly}).",
+        "- Evaluations against exhaustive enumeration, large tasks: median "
+        f"{100 * statistics.median(fractions):.3g} %, largest {100 * max(fractions):.3g} %."
+        if fractions
+        else "",
+        f"- Candidates evaluated per second (6-module arms): {data['rates'][1]:,.0f} with 1 "
+        f"worker, {data['rates'][2]:,.0f} with 2.",
+        "",
+        "| task | class | goals | space | enum best | beam best | beam evals | random best |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+
+    def show(s: tuple[bool, float] | None) -> str:
+        if s is None:
+            return "-"
+        return f"{s[1]:.4f}" if s[0] else "none"
+
+    for r in rows:
+        lines.append(
+            f"| {r['task']} | {r['class']} | {r['goals']} | {r['size']:,} | "
+            f"{show(r.get('enum_best'))} | {show(r['beam_best'])} | {r['beam_evals']:,} | "
+            f"{show(r['random_best'])} |"
+        )
+    return "\n".join(line for line in lines if line is not None) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--markdown", type=Path, help="write the results into this file")
+    parser.add_argument("--quick", action="store_true", help="smaller budgets")
+    parser.add_argument("--budget", type=int, default=1500, help="heuristic budget, large tasks")
+    parser.add_argument(
+        "--offline", type=int, default=20_000, help="enumerate large spaces up to this size"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    start = time.perf_counter()
+    data = measure(args.quick, args.offline, args.budget, args.seed)
+    text = markdown(data, time.perf_counter() - start)
+    print(text)
+    if args.markdown:
+        write_section(args.markdown, "bench_design", text)
+
+
+if __name__ == "__main__":
+    main()
