@@ -160,6 +160,7 @@ def throughput(workers: int, n: int, seed: int = 0) -> float:
     """Candidates evaluated per second: random 6-module generic arms (4 joints, a tube,
     the tool), ``n`` of them, with ``workers`` processes."""
     from modrobot.design.evaluate import Evaluator
+
     from modrobot.design.parallel import runner
 
     task = make_task(SPECS[15], seed)  # g6_2r: 6 joints, 3 tubes, orientation goals
