@@ -248,13 +248,14 @@ class Evaluator:
         recorded = {j: _joint_reader(self.envs[j]) for j in range(n) if j % eps < self.record}
         joints = {j: np.zeros((horizon, self.envs[j].task.dof)) for j in recorded}
         batched = np.array(self._batched, dtype=np.int64)
+        alone = self._alone if self.batch is not None else list(range(n))
         for t in range(horizon):
             actions, current = acting.act(o_arr, om, am, drivers, current, t)
             which[:, t] = current
             if self.batch is not None:
                 o_arr[batched] = self.batch.step(actions[batched])[0]
                 ee[batched, t] = self.batch.ee_positions()
-            for j in self._alone:
+            for j in alone:
                 o_arr[j], _, _, _, info = self.envs[j].step(actions[j])
                 ee[j, t] = info["ee_position"]
                 if j in recorded:

@@ -23,6 +23,7 @@ from ..mlsh.train_config import TrainConfig
 from .evaluate import EvalResult, evaluate
 
 if TYPE_CHECKING:
+    from ..envs.reach import ReachTask
     from ..mlsh.policy import Hierarchy
 
 LOGO_POINTS = {
@@ -119,7 +120,11 @@ def evaluate_run(
     cfg, policy, state = load_run_numpy(run, checkpoint)  # NumPy only: no torch to load
     nominal_set = taskset_of(cfg)
     warnings = _check_fits(run, cfg, policy, state, nominal_set)
-    record = 0 if video is None else video.episodes
+    record = 0
+    if video is not None:
+        record = video.episodes
+        for task in nominal_set.tasks:
+            video.fps(task)  # a stride that cannot be met: refused before the evaluation
     nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed, record=record)
     pert = None
     if perturbed:
@@ -219,9 +224,31 @@ class VideoOptions:
                 out.append((task, e, p.with_name(f"{p.stem}-{stem}.mp4")))
         return out
 
+    def fps(self, task: ReachTask) -> float:
+        """The frame rate of ``task``'s videos [frames/s]: real time.
+
+        Raises:
+            LearningError: A stride longer than the episodes, or above 240 frames/s.
+        """
+        from ...kinematics.video import MAX_FPS
+
+        if self.stride > task.config.max_steps:
+            raise LearningError(
+                f"--video-stride: expected at most the episode's {task.config.max_steps} "
+                f"steps, got {self.stride}"
+            )
+        control = float(task.model.opt.timestep) * task.config.substeps  # [s]
+        if 1.0 / (control * self.stride) > MAX_FPS:
+            least = math.ceil(1.0 / (control * MAX_FPS))
+            raise LearningError(
+                f"--video-stride: {self.stride} gives more than {MAX_FPS:g} frames/s at "
+                f"{control:g} s per control step; expected at least {least}"
+            )
+        return 1.0 / (control * self.stride)
+
     def write(self, result: EvalResult, taskset: TaskSet) -> list[Path]:
         """Render the recorded episodes of ``result``; returns the files written."""
-        from ...kinematics.video import MAX_FPS, render_video
+        from ...kinematics.video import render_video
 
         written = []
         for task_name, e, path in self.targets(list(result.episodes)):
@@ -229,24 +256,11 @@ class VideoOptions:
             task = taskset.tasks[taskset.index(task_name)]
             if episode.q is None:
                 raise LearningError(f"{task_name}: episode {e} has no recorded joint positions")
-            control = float(task.model.opt.timestep) * task.config.substeps  # [s]
-            if 1.0 / (control * self.stride) > MAX_FPS:
-                least = math.ceil(1.0 / (control * MAX_FPS))
-                raise LearningError(
-                    f"--video-stride: {self.stride} gives more than {MAX_FPS:g} frames/s at "
-                    f"{control:g} s per control step; expected at least {least}"
-                )
-            frames = episode.q[self.stride - 1 :: self.stride]
-            if len(frames) == 0:
-                raise LearningError(
-                    f"--video-stride: expected at most the episode's {len(episode.q)} steps, "
-                    f"got {self.stride}"
-                )
             render_video(
                 task.assembly,
                 path,
-                frames,
-                fps=1.0 / (control * self.stride),
+                episode.q[self.stride - 1 :: self.stride],
+                fps=self.fps(task),
                 width=self.width,
                 height=self.height,
                 target=episode.target,
