@@ -19,6 +19,7 @@ assembly's joint order); continuous joints are revolute joints without limits.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -29,7 +30,8 @@ import numpy as np
 from ..errors import DesignError, ParameterError, SpecError, Where, did_you_mean
 from ..modules.catalog import Catalog
 from .candidate import Candidate, Part
-from .records import ModuleRecord, Records, Shape
+from .records import Records
+from .segment import Segment, moments_moved
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -103,12 +105,25 @@ def part_values(part: Part, catalog: Catalog, index: int = 0) -> dict[str, Any]:
     return values
 
 
-def _shape_radius(s: Shape) -> float:
-    if s.kind == "box":
-        return 0.5 * float(np.linalg.norm(s.dims))
-    if s.kind == "cylinder":
-        return float(np.hypot(s.dims[0], 0.5 * s.dims[1]))
-    return float(s.dims[0])
+def _radius(kind: str, dims: tuple[float, ...]) -> float:
+    """Radius of the sphere about a shape's centre that holds it [m]."""
+    if kind == "box":
+        return 0.5 * math.sqrt(dims[0] ** 2 + dims[1] ** 2 + dims[2] ** 2)
+    if kind == "cylinder":
+        return math.hypot(dims[0], 0.5 * dims[1])
+    return dims[0]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products along the last axis (``np.cross`` without its overhead)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _norm(pose: np.ndarray) -> float:
+    t = pose[:3, 3]
+    return math.sqrt(float(t[0]) ** 2 + float(t[1]) ** 2 + float(t[2]) ** 2)
 
 
 class FastChain:
@@ -136,8 +151,8 @@ class FastChain:
         self.reach_bound = 0.0
         self.base = np.eye(4)
         self.tool_frame = ""
-        self.frames: dict[str, tuple[int, np.ndarray]] = {}
-        self.shapes: tuple[BodyShape, ...] = ()
+        self._placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
+        self._reach_in: list[float] = []
         # arrays in traversal (topological) order; joint k moves body k + 1, body 0 is fixed
         self._parent = np.zeros(0, dtype=int)  # parent body of each joint's body
         self._placement = np.zeros((0, 4, 4))  # joint frame in the parent body frame
@@ -182,7 +197,7 @@ class FastChain:
         records = records or _RECORDS
         instances = _topology(candidate.modules, catalog)
         recs = [
-            records.get(inst.module, part_values(part, catalog, i))
+            records.part(inst.module, part, catalog, i)
             for i, (inst, part) in enumerate(zip(instances, candidate.parts, strict=True))
         ]
         chain = cls()
@@ -191,95 +206,95 @@ class FastChain:
         chain.modules = len(instances)
         return chain
 
-    def _compose(self, instances: Sequence[Instance], recs: Sequence[ModuleRecord]) -> None:
-        link_at: dict[str, tuple[int, np.ndarray]] = {}  # full link name -> (body, placement)
+    def _compose(self, instances: Sequence[Instance], segs: Sequence[Segment]) -> None:
         parent: list[int] = []
         placement: list[np.ndarray] = []
         axis: list[np.ndarray] = []
         prismatic: list[bool] = []
         names: list[str] = []
-        limits: dict[str, tuple[float, float, float]] = {}
+        body_reach = [0.0]  # bound of each body origin's distance from the base origin
+        joint_reach: list[float] = []  # the same of each joint's origin
         masses = [0.0]
         firsts = [np.zeros(3)]
         seconds = [np.zeros((3, 3))]
-        shapes: list[BodyShape] = []
-        reach: dict[str, float] = {}  # bound of the distance from the base origin per link
-        joint_reach: list[float] = []  # the same of each joint's origin
-        for inst, rec in zip(instances, recs, strict=True):
+        placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
+        where: dict[str, int] = {}
+        limits: dict[str, tuple[float, float, float]] = {}
+        for inst, seg in zip(instances, segs, strict=True):
             p = inst.id + "_"
-            if inst.parent is None:
-                link_at[p + rec.root] = (0, np.eye(4))
-                reach[p + rec.root] = 0.0
-            else:
-                parent_inst = next(i for i in instances if i.id == inst.parent)
-                conn = parent_inst.module.connector(inst.connector or "")
-                if conn is None:
-                    raise DesignError(f"{inst.id!r}: unresolved mount")
-                link_at[p + rec.root] = link_at[parent_inst.name(conn.link)]
-                reach[p + rec.root] = reach[parent_inst.name(conn.link)]
             for j in inst.joints:
                 lo = -np.inf if j.limits.lower is None else j.limits.lower
                 hi = np.inf if j.limits.upper is None else j.limits.upper
                 limits[p + j.name] = (lo, hi, j.limits.effort)
-            pending = list(rec.joints)
-            while pending:  # parents before children, whatever the document order
-                ready = [j for j in pending if p + j.parent in link_at]
-                if not ready:
-                    raise DesignError(f"module {inst.module.name!r}: links do not form a tree")
-                for j in ready:
-                    pending.remove(j)
-                    body, place = link_at[p + j.parent]
-                    pose = place @ j.origin
-                    step = float(np.linalg.norm(j.origin[:3, 3]))
-                    if j.type == "fixed":
-                        link_at[p + j.child] = (body, pose)
-                        reach[p + j.child] = reach[p + j.parent] + step
-                        continue
-                    parent.append(body)
-                    placement.append(pose)
-                    axis.append(j.axis)
-                    prismatic.append(j.type == "prismatic")
-                    names.append(p + j.name)
-                    link_at[p + j.child] = (len(parent), np.eye(4))
-                    lo, hi, _ = limits[p + j.name]
-                    travel = max(abs(lo), abs(hi)) if j.type == "prismatic" else 0.0
-                    reach[p + j.child] = reach[p + j.parent] + step + travel
-                    joint_reach.append(reach[p + j.parent] + step)
-                    masses.append(0.0)
-                    firsts.append(np.zeros(3))
-                    seconds.append(np.zeros((3, 3)))
-            for lname, link in rec.links.items():
-                body, place = link_at[p + lname]
-                rot, t = place[:3, :3], place[:3, 3]
-                m, h, second = link.mass, link.first, link.second
-                # moments of the link moved into the body frame (parallel axis theorem
-                # about the body origin: I_O' = R I_O R^T + m (|t|^2 + 2 t.Rc) - ... )
-                rh = rot @ h
-                masses[body] += m
-                firsts[body] = firsts[body] + rh + m * t
-                cross = np.outer(t, rh) + np.outer(rh, t)
-                shift = m * (float(t @ t) * np.eye(3) - np.outer(t, t))
-                shift += 2.0 * float(t @ rh) * np.eye(3) - cross
-                seconds[body] = seconds[body] + rot @ second @ rot.T + shift
-                for s in link.shapes:
-                    shapes.append(
-                        BodyShape(
-                            body, s.kind, s.dims, place @ s.placement, _shape_radius(s), p + lname
-                        )
-                    )
-        self._finish(instances, link_at, parent, placement, axis, prismatic, names, limits)
+            if inst.parent is None:
+                body_in, place_in = 0, np.eye(4)
+            else:
+                pi = where[inst.parent]
+                p_inst, p_seg, p_map, p_place = placed[pi]
+                conn = p_inst.module.connector(inst.connector or "")
+                if conn is None:
+                    raise DesignError(f"{inst.id!r}: unresolved mount")
+                f = p_seg.frame_names.index(conn.link)
+                lb = p_seg.frame_body[f]
+                body_in = p_map[lb]
+                local = p_seg.frame_place[f]
+                place_in = p_place @ local if lb == 0 else local
+            reach_in = body_reach[body_in] + _norm(place_in)
+            body_map = [body_in]
+            h, i_o = moments_moved(float(seg.mass[0]), seg.first[0], seg.second[0], place_in)
+            masses[body_in] += float(seg.mass[0])
+            firsts[body_in] = firsts[body_in] + h
+            seconds[body_in] = seconds[body_in] + i_o
+            for k, jname in enumerate(seg.joint_names):
+                lb = seg.joint_parent[k]
+                pose = place_in @ seg.placement[k] if lb == 0 else seg.placement[k]
+                gb = body_map[lb]
+                start = (reach_in if lb == 0 else body_reach[gb]) + _norm(
+                    seg.placement[k] if lb == 0 else pose
+                )
+                if lb == 0:  # from the input frame, not the body origin
+                    start = reach_in + _norm(seg.placement[k])
+                parent.append(gb)
+                placement.append(pose)
+                axis.append(seg.axis[k])
+                prismatic.append(seg.prismatic[k])
+                names.append(p + jname)
+                lo, hi, _ = limits[p + jname]
+                travel = max(abs(lo), abs(hi)) if seg.prismatic[k] else 0.0
+                joint_reach.append(start)
+                body_reach.append(start + travel)
+                body_map.append(len(parent))
+                masses.append(float(seg.mass[k + 1]))
+                firsts.append(seg.first[k + 1])
+                seconds.append(seg.second[k + 1])
+            where[inst.id] = len(placed)
+            placed.append((inst, seg, body_map, place_in))
+            self._reach_in.append(reach_in)
+        self._placed = placed
+        self._finish(instances, parent, placement, axis, prismatic, names, limits)
         self._body_mass = np.array(masses)
         self._body_first = np.array(firsts)
         self._body_second = np.array(seconds)
         self.mass = float(self._body_mass.sum())
-        self.shapes = tuple(shapes)
-        self.reach_bound = reach[self.tool_frame] if self.tool_frame in reach else 0.0
+        self.reach_bound = self._frame_reach(self.tool_frame, body_reach)
         self._reach_after_first(joint_reach)
+
+    def _frame_reach(self, name: str, body_reach: Sequence[float]) -> float:
+        """Bound of the distance from the base origin to link ``name``'s frame [m]."""
+        for i, (inst, seg, body_map, place_in) in enumerate(self._placed):
+            prefix = inst.id + "_"
+            if not name.startswith(prefix) or name[len(prefix) :] not in seg.frame_names:
+                continue
+            f = seg.frame_names.index(name[len(prefix) :])
+            lb = seg.frame_body[f]
+            if lb == 0:
+                return self._reach_in[i] + _norm(seg.frame_place[f])
+            return body_reach[body_map[lb]] + _norm(seg.frame_place[f])
+        return 0.0
 
     def _finish(
         self,
         instances: Sequence[Instance],
-        link_at: dict[str, tuple[int, np.ndarray]],
         parent: list[int],
         placement: list[np.ndarray],
         axis: list[np.ndarray],
@@ -296,12 +311,13 @@ class FastChain:
         self._axis = np.array(axis).reshape(-1, 3)
         self._prismatic = np.array(prismatic, dtype=bool)
         self._order = np.array([index[n] for n in names], dtype=int)
+        self.prismatic_q = np.zeros(self.dof, dtype=bool)
+        self.prismatic_q[self._order] = self._prismatic
         self.limits = np.array([limits[n][:2] for n in q_names], dtype=float).reshape(-1, 2)
         self.effort = np.array([limits[n][2] for n in q_names], dtype=float)
-        self.frames = dict(link_at)
         ees = [inst.name(e) for inst in instances for e in inst.module.end_effectors]
         self.tool_frame = ees[0] if ees else ""
-        self._tool_body, self._tool_placement = link_at.get(self.tool_frame, (0, np.eye(4)))
+        self._tool_body, self._tool_placement = self.frame(self.tool_frame)
         n = len(parent)
         sub = np.zeros((n, n + 1))
         for k in range(n):
@@ -320,6 +336,62 @@ class FastChain:
             b = self._parent[b - 1]
         self._tool_path = path
         self._on_path = on_path
+        # precomputed per joint: R_placement, R_placement K, R_placement K^2 (Rodrigues)
+        skew = np.zeros((n, 3, 3))
+        a = self._axis
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -a[:, 2], a[:, 1], -a[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = a[:, 2], -a[:, 1], a[:, 0]
+        rp = self._placement[:, :3, :3]
+        self._rk0 = rp
+        self._rk1 = rp @ skew
+        self._rk2 = rp @ skew @ skew
+        self._t = self._placement[:, :3, 3]
+        self._raxis = np.einsum("kij,kj->ki", rp, a)  # prismatic: axis in the parent body
+        self._prismatic_f = self._prismatic.astype(float)
+        self._revolute_f = 1.0 - self._prismatic_f
+
+    def frame(self, name: str) -> tuple[int, np.ndarray]:
+        """The body of link ``name`` and its placement in the body frame."""
+        for inst, seg, body_map, place_in in self._placed:
+            prefix = inst.id + "_"
+            if not name.startswith(prefix) or name[len(prefix) :] not in seg.frame_names:
+                continue
+            f = seg.frame_names.index(name[len(prefix) :])
+            lb = seg.frame_body[f]
+            local = seg.frame_place[f]
+            return body_map[lb], (place_in @ local if lb == 0 else local)
+        return 0, np.eye(4)
+
+    @cached_property
+    def frames(self) -> dict[str, tuple[int, np.ndarray]]:
+        """Every link's body and placement in the body frame, by full link name."""
+        out = {}
+        for inst, seg, _, _ in self._placed:
+            for local in seg.frame_names:
+                out[inst.name(local)] = self.frame(inst.name(local))
+        return out
+
+    @cached_property
+    def shapes(self) -> tuple[BodyShape, ...]:
+        """Every collision shape, placed on its body."""
+        out = []
+        for inst, seg, body_map, place_in in self._placed:
+            for s, kind in enumerate(seg.shape_kind):
+                lb = seg.shape_body[s]
+                local = seg.shape_place[s]
+                n = {"box": 3, "cylinder": 2}.get(kind, 1)
+                dims = tuple(float(v) for v in seg.shape_dims[s][:n])
+                out.append(
+                    BodyShape(
+                        body_map[lb],
+                        kind,
+                        dims,
+                        place_in @ local if lb == 0 else local,
+                        _radius(kind, dims),
+                        inst.name(seg.shape_link[s]),
+                    )
+                )
+        return tuple(out)
 
     def _reach_after_first(self, joint_reach: Sequence[float]) -> None:
         """The first joint on the tool's path, when it is fixed to the base (its origin
@@ -343,35 +415,27 @@ class FastChain:
             q: Shape (B, dof), in the order of :attr:`joint_names`.
 
         Returns:
-            Rotations (B, dof + 1, 3, 3) and positions (B, dof + 1, 3) of every body (body
-            0: the base; body k + 1: the one joint k moves, in traversal order).
+            Rotations (B, n + 1, 3, 3) and positions (B, n + 1, 3) of every body (body 0:
+            the base; body k + 1: the one joint k moves, in traversal order), views of one
+            array of homogeneous transforms.
         """
         q = np.asarray(q, dtype=float).reshape(-1, self.dof)
         batch = q.shape[0]
         n = len(self._parent)
-        rot = np.empty((batch, n + 1, 3, 3))
-        pos = np.empty((batch, n + 1, 3))
-        rot[:, 0] = np.eye(3)
-        pos[:, 0] = 0.0
+        qt = q[:, self._order]  # (B, n), traversal order
+        # every joint's transform in its parent body at once: placement times motion
+        local = np.empty((batch, n, 4, 4))
+        local[:, :, 3] = (0.0, 0.0, 0.0, 1.0)
+        sin, cos1 = np.sin(qt)[:, :, None, None], (1.0 - np.cos(qt))[:, :, None, None]
+        rmask = self._revolute_f[None, :, None, None]
+        local[:, :, :3, :3] = self._rk0 + rmask * (sin * self._rk1 + cos1 * self._rk2)
+        local[:, :, :3, 3] = self._t + (qt * self._prismatic_f)[:, :, None] * self._raxis
+        out = np.empty((batch, n + 1, 4, 4))
+        out[:, 0] = np.eye(4)
+        parent = self._parent
         for k in range(n):
-            b = self._parent[k]
-            place = self._placement[k]
-            r_par, p_par = rot[:, b], pos[:, b]
-            r_joint = r_par @ place[:3, :3]
-            p_joint = p_par + r_par @ place[:3, 3]
-            value = q[:, self._order[k]]
-            a = self._axis[k]
-            if self._prismatic[k]:
-                rot[:, k + 1] = r_joint
-                pos[:, k + 1] = p_joint + (r_joint @ a) * value[:, None]
-            else:
-                c, s = np.cos(value), np.sin(value)
-                skew = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-                skew2 = skew @ skew
-                local = np.eye(3) + s[:, None, None] * skew + (1.0 - c)[:, None, None] * skew2
-                rot[:, k + 1] = r_joint @ local
-                pos[:, k + 1] = p_joint
-        return rot, pos
+            np.matmul(out[:, parent[k]], local[:, k], out=out[:, k + 1])
+        return out[:, :, :3, :3], out[:, :, :3, 3]
 
     def tool(self, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tool frame's rotation (B, 3, 3) and position (B, 3) from body poses."""
@@ -384,16 +448,18 @@ class FastChain:
         first (velocity of the frame origin), then angular (as Pinocchio's
         ``LOCAL_WORLD_ALIGNED``)."""
         batch = rot.shape[0]
+        w = (rot[:, 1:] @ self._axis[:, :, None])[..., 0]  # (B, n, 3) joint axes
+        d = tool_pos[:, None, :] - pos[:, 1:]
+        lin = _cross(w, d)
+        pris = self._prismatic
+        if pris.any():
+            lin[:, pris] = w[:, pris]
+        ang = w * (~pris)[None, :, None]
         jac = np.zeros((batch, 6, self.dof))
-        for k in np.nonzero(self._on_path)[0]:
-            body = k + 1
-            w = rot[:, body] @ self._axis[k]
-            col = self._order[k]
-            if self._prismatic[k]:
-                jac[:, :3, col] = w
-            else:
-                jac[:, :3, col] = np.cross(w, tool_pos - pos[:, body])
-                jac[:, 3:, col] = w
+        sel = self._on_path
+        cols = self._order[sel]
+        jac[:, :3, cols] = lin[:, sel].transpose(0, 2, 1)
+        jac[:, 3:, cols] = ang[:, sel].transpose(0, 2, 1)
         return jac
 
     def gravity(self, rot: np.ndarray, pos: np.ndarray, gravity: np.ndarray) -> np.ndarray:
@@ -404,19 +470,17 @@ class FastChain:
             gravity: Gravity in the base frame [m/s^2].
         """
         batch = rot.shape[0]
-        first = np.einsum("bkij,kj->bki", rot, self._body_first) + pos * self._body_mass[:, None]
-        sub_first = np.einsum("kb,nbi->nki", self._subtree, first)  # (B, n, 3): sum m c
+        first = (rot @ self._body_first[:, :, None])[..., 0] + pos * self._body_mass[:, None]
+        sub_first = self._subtree @ first  # (B, n, 3): sum of m c over each joint's subtree
         sub_mass = self._subtree @ self._body_mass  # (n,)
+        w = (rot[:, 1:] @ self._axis[:, :, None])[..., 0]
+        arm = sub_first - sub_mass[None, :, None] * pos[:, 1:]
+        torque = -np.einsum("bki,bki->bk", w, _cross(arm, gravity[None, None, :]))
+        pris = self._prismatic
+        if pris.any():
+            torque[:, pris] = -(w[:, pris] @ gravity) * sub_mass[pris]
         out = np.zeros((batch, self.dof))
-        for k in range(len(self._parent)):
-            body = k + 1
-            w = rot[:, body] @ self._axis[k]
-            if self._prismatic[k]:
-                force = sub_mass[k] * gravity
-                out[:, self._order[k]] = -(w @ force)
-            else:
-                arm = sub_first[:, k] - sub_mass[k] * pos[:, body]
-                out[:, self._order[k]] = -np.einsum("bi,bi->b", w, np.cross(arm, gravity))
+        out[:, self._order] = torque
         return out
 
     def fk(self, q: Any) -> np.ndarray:
@@ -505,40 +569,39 @@ class FastChain:
 def reach_bound(parts: Sequence[Part], catalog: Catalog | None = None) -> float:
     """An upper bound of the distance from the base origin to the tool frame [m].
 
-    For partial chains too: the sum, module by module, of the distances between the input
-    link and the output connector (the tool frame for a tool), each joint's step counted
-    by its length whatever the joint values, prismatic joints at their longest travel. A
-    goal farther than this from the base origin is out of reach of the chain, and of
-    anything that continues it beyond the bound of what the rest could add.
+    For partial chains too: the sum, module by module, of a bound of the distance from the
+    input frame to the (first) output connector's frame (to the first end effector for a
+    tool): the lengths of the steps between the joint origins on the way, whatever the
+    joint values, prismatic joints at their longest travel. A goal farther than this from
+    the base origin is out of reach of the chain and of anything that continues it, unless
+    what the rest adds can bridge the difference.
     """
     catalog = catalog or Catalog.default()
     total = 0.0
     for i, part in enumerate(parts):
         module = catalog.get(part.module)
-        rec = _RECORDS.get(module, part_values(part, catalog, i))
-        total += module_reach(module, rec)
+        total += module_reach(module, _RECORDS.part(module, part, catalog, i))
     return total
 
 
-def module_reach(module: Any, rec: ModuleRecord) -> float:
-    """Bound of the distance from a module's input link to its (first) output connector's
-    link, or to its first end effector for a tool [m]."""
-    target = module.end_effectors[0] if module.kind == "tool" and module.end_effectors else None
-    if target is None:
-        outs = module.outputs
-        target = outs[0].link if outs else rec.root
+def module_reach(module: Any, seg: Segment) -> float:
+    """Bound of the distance from a module's input frame to its first output connector's
+    frame, or to its first end effector for a tool [m]."""
+    if module.kind == "tool" and module.end_effectors:
+        target = module.end_effectors[0]
+    else:
+        target = module.outputs[0].link if module.outputs else seg.frame_names[0]
     limits = {j.name: j.limits for j in module.joints}
-    dist = {rec.root: 0.0}
-    pending = list(rec.joints)
-    while pending:
-        ready = [j for j in pending if j.parent in dist]
-        if not ready:
-            break
-        for j in ready:
-            pending.remove(j)
-            step = float(np.linalg.norm(j.origin[:3, 3]))
-            if j.type == "prismatic" and j.name in limits:
-                lim = limits[j.name]
-                step += max(abs(lim.lower or 0.0), abs(lim.upper or 0.0))
-            dist[j.child] = dist[j.parent] + step
-    return dist.get(target, 0.0)
+    reach = [0.0]
+    for k, name in enumerate(seg.joint_names):
+        lb = seg.joint_parent[k]
+        step = _norm(seg.placement[k])
+        lim = limits.get(name)
+        travel = 0.0
+        if seg.prismatic[k] and lim is not None:
+            travel = max(abs(lim.lower or 0.0), abs(lim.upper or 0.0))
+        reach.append(reach[lb] + step + travel)
+    if target not in seg.frame_names:
+        return 0.0
+    f = seg.frame_names.index(target)
+    return reach[seg.frame_body[f]] + _norm(seg.frame_place[f])

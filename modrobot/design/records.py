@@ -31,6 +31,7 @@ import numpy as np
 from ..assembly.fragment import MOVABLE, Fragment
 from ..assembly.xacro.expansion import Expander
 from ..modules.module_info import ModuleInfo
+from .segment import Segment, segment_of
 
 FIT_TOLERANCE = 1e-12
 """Largest relative deviation of a fitted record from fresh expansions (scale: 1 + |y|)."""
@@ -91,55 +92,6 @@ class ModuleRecord:
     root: str
     links: Mapping[str, LinkRecord]
     joints: tuple[JointRecord, ...]
-
-    def structure(self) -> tuple[Any, ...]:
-        """Everything but the numbers: equal structures can be fitted together."""
-        links = tuple((n, tuple(s.kind for s in r.shapes)) for n, r in self.links.items())
-        joints = tuple((j.name, j.type, j.parent, j.child) for j in self.joints)
-        return (self.root, links, joints)
-
-    def vector(self) -> np.ndarray:
-        """Every number of the record, in :meth:`structure` order."""
-        parts: list[Any] = []
-        for link in self.links.values():
-            parts += [[link.mass], link.first, link.second.reshape(-1)]
-            for s in link.shapes:
-                parts += [s.dims, s.placement[:3].reshape(-1)]
-        for j in self.joints:
-            parts += [j.origin[:3].reshape(-1), j.axis]
-        return np.concatenate([np.asarray(p, dtype=float).reshape(-1) for p in parts])
-
-    def with_vector(self, y: np.ndarray) -> ModuleRecord:
-        """A record of this structure holding the numbers ``y`` (as :meth:`vector` gives)."""
-        k = 0
-
-        def take(n: int) -> np.ndarray:
-            nonlocal k
-            out = y[k : k + n]
-            k += n
-            return out
-
-        def pose(v: np.ndarray) -> np.ndarray:
-            out = np.eye(4)
-            out[:3] = v.reshape(3, 4)
-            return out
-
-        links = {}
-        for name, link in self.links.items():
-            mass = float(take(1)[0])
-            first = take(3).copy()
-            second = take(9).reshape(3, 3).copy()
-            shapes = []
-            for s in link.shapes:
-                dims = tuple(float(v) for v in take(len(s.dims)))
-                shapes.append(Shape(s.kind, dims, pose(take(12))))
-            links[name] = LinkRecord(name, mass, first, second, tuple(shapes))
-        joints = []
-        for j in self.joints:
-            origin = pose(take(12))
-            axis = take(3).copy()
-            joints.append(JointRecord(j.name, j.type, j.parent, j.child, origin, axis))
-        return ModuleRecord(self.module, self.root, links, tuple(joints))
 
 
 # ----------------------------------------------------------------------------- parsing
@@ -272,7 +224,7 @@ def _nodes(n: int, lo: float, hi: float) -> np.ndarray:
 class Fit:
     """A record as a function of some parameters: ``vector = coef @ basis(x)``."""
 
-    template: ModuleRecord
+    template: Segment
     names: tuple[str, ...]
     bounds: tuple[tuple[float, float], ...]
     kinds: tuple[tuple[str, ...], ...]
@@ -288,7 +240,7 @@ class Fit:
             out = np.outer(out, _basis_1d(kind, np.array([v]), lo, hi)[0]).reshape(-1)
         return out
 
-    def __call__(self, x: Sequence[float]) -> ModuleRecord:
+    def __call__(self, x: Sequence[float]) -> Segment:
         return self.template.with_vector(self.coef @ self.features(x))
 
 
@@ -309,8 +261,9 @@ class Records:
     ) -> None:
         self.continuous = {m: dict(p) for m, p in (continuous or {}).items()}
         self.expander = expander
-        self._exact: dict[tuple[Any, ...], ModuleRecord] = {}
+        self._exact: dict[tuple[Any, ...], Segment] = {}
         self._fits: dict[tuple[Any, ...], Fit | None] = {}
+        self._parts: dict[tuple[Any, ...], Segment] = {}
         self.expansions = 0
         """Expansions run by this object (exact misses and fit samples)."""
 
@@ -320,8 +273,8 @@ class Records:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["continuous"])  # type: ignore[misc]
 
-    def exact(self, module: ModuleInfo, values: Mapping[str, Any]) -> ModuleRecord:
-        """The record of one expansion of ``module`` with ``values`` (validated)."""
+    def exact(self, module: ModuleInfo, values: Mapping[str, Any]) -> Segment:
+        """The segment of one expansion of ``module`` with ``values`` (validated)."""
         args = xacro_args(module, values)
         key = (module.name, module.content_hash, tuple(sorted(args.items())))
         hit = self._exact.get(key)
@@ -331,23 +284,41 @@ class Records:
             from ..assembly.assembly import _EXPANDER as shared
 
             self.expander = shared
-        rec = record_of(module, self.expander.fragment(module, args))
+        rec = segment_of(record_of(module, self.expander.fragment(module, args)))
         self.expansions += 1
         if len(self._exact) >= MAX_EXACT:
             self._exact.pop(next(iter(self._exact)))
         self._exact[key] = rec
         return rec
 
-    def get(self, module: ModuleInfo, values: Mapping[str, Any]) -> ModuleRecord:
-        """The record of ``module`` with ``values``: from a fit when one covers them."""
+    def part(self, module: ModuleInfo, part: Any, catalog: Any, index: int = 0) -> Segment:
+        """The segment of a candidate's part (validated; cached by part when exact)."""
+        key = (module.content_hash, part)
+        hit = self._parts.get(key)
+        if hit is not None:
+            return hit
+        from .fastkin import part_values
+
+        values = part_values(part, catalog, index)
+        seg = self._get(module, values)[0]
+        if len(self._parts) >= MAX_EXACT:
+            self._parts.pop(next(iter(self._parts)))
+        self._parts[key] = seg
+        return seg
+
+    def get(self, module: ModuleInfo, values: Mapping[str, Any]) -> Segment:
+        """The segment of ``module`` with ``values``: from a fit when one covers them."""
+        return self._get(module, values)[0]
+
+    def _get(self, module: ModuleInfo, values: Mapping[str, Any]) -> tuple[Segment, bool]:
         ranges = self.continuous.get(module.name)
         if not ranges:
-            return self.exact(module, values)
+            return self.exact(module, values), True
         names = tuple(
             n for n in sorted(ranges) if ranges[n][1] > ranges[n][0] and module.parameter(n)
         )
         if not names:
-            return self.exact(module, values)
+            return self.exact(module, values), True
         fixed = tuple(sorted((k, repr(v)) for k, v in values.items() if k not in names))
         key = (module.name, module.content_hash, names, fixed)
         if key not in self._fits:
@@ -355,12 +326,12 @@ class Records:
         fit = self._fits[key]
         x = [float(values.get(n, _default(module, n))) for n in names]
         if fit is None or not fit.covers(x):
-            return self.exact(module, values)
-        return fit(x)
+            return self.exact(module, values), True
+        return fit(x), False
 
-    def _sample(self, module: ModuleInfo, values: Mapping[str, Any]) -> ModuleRecord:
+    def _sample(self, module: ModuleInfo, values: Mapping[str, Any]) -> Segment:
         self.expansions += 1
-        return record_of(module, _EXPANDER.fragment(module, xacro_args(module, values)))
+        return segment_of(record_of(module, _EXPANDER.fragment(module, xacro_args(module, values))))
 
     def _fit(
         self,
@@ -381,7 +352,7 @@ class Records:
             _nodes(n + 1, lo, hi) for n, (lo, hi) in zip(sizes, bounds, strict=True)
         ]  # one more point than functions: a least-squares fit that checks itself
         points = list(product(*grids))
-        template: ModuleRecord | None = None
+        template: Segment | None = None
         rows, ys = [], []
         for x in points:
             rec = self._sample(module, {**values, **dict(zip(names, x, strict=True))})

@@ -1,0 +1,238 @@
+"""Inverse kinematics of a candidate at every goal at once: batched damped least squares.
+
+The search evaluates thousands of candidates, each at up to a few goals from several
+seeds. :func:`modrobot.kinematics.ik.solve_ik` solves one target at a time with Pinocchio
+calls and restarts (about a millisecond per target, more when it restarts), so the search
+uses this lean solver instead: every (goal, seed) pair is one row of a batch, and each
+iteration is a handful of NumPy operations on the whole batch (:meth:`FastChain.forward`,
+its Jacobian, one batched solve).
+
+Each row takes Levenberg-Marquardt steps ``dq = J^T (J J^T + lambda I)^-1 e`` on the
+weighted error ``e`` (position [m]; orientation ``log(R_goal R^T)`` [rad] times
+:data:`ORIENTATION_WEIGHT` when the goal has one), ``lambda = mu |e|^2 + 1e-9`` with a
+per-row ``mu`` that grows when a step fails to reduce the error (the step is then undone)
+and shrinks when it succeeds. Steps are clipped to :data:`MAX_STEP` and projected onto the
+joint limits (revolute joints whose range spans a full turn are wrapped instead). A goal
+is done when one of its rows is within its tolerances; a row stops when it has not
+improved for :data:`PATIENCE` iterations. Seeds: per goal, the sampled configurations
+(:data:`SAMPLES`, drawn from ``seed``) whose tool frame is nearest to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fastkin import FastChain
+
+ORIENTATION_WEIGHT = 0.5
+"""Weight of orientation errors against position errors [m/rad]."""
+
+MAX_STEP = 0.6
+"""Largest joint step per iteration [rad or m]."""
+
+MAX_ITERATIONS = 60
+"""Iterations per batch."""
+
+PATIENCE = 5
+"""Iterations without progress after which a row stops."""
+
+PROGRESS = 1e-3
+"""Relative decrease of the squared error that counts as progress."""
+
+SAMPLES = 48
+"""Configurations sampled per candidate to seed the goals."""
+
+SEEDS = 2
+"""Rows (seeds) per goal."""
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class GoalSet:
+    """The goals of a task in the base frame, as arrays.
+
+    Attributes:
+        position: Target positions (G, 3) [m].
+        rotation: Target rotations (G, 3, 3) (identity where a goal has none).
+        oriented: Which goals have an orientation (G,).
+        tolerance: Position tolerances (G,) [m].
+        angle_tolerance: Orientation tolerances (G,) [rad].
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    oriented: np.ndarray
+    tolerance: np.ndarray
+    angle_tolerance: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.position)
+
+
+@dataclass(frozen=True)
+class Solutions:
+    """The best configuration found per goal and its errors.
+
+    Attributes:
+        q: (G, dof) configurations.
+        error: (G,) position errors [m].
+        angle: (G,) orientation errors [rad] (0 for goals without orientation).
+        reached: (G,) within both tolerances.
+    """
+
+    q: np.ndarray
+    error: np.ndarray
+    angle: np.ndarray
+    reached: np.ndarray
+
+
+def rotation_error(target: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """``log(target rot^T)`` as rotation vectors (B, 3), in the base frame [rad]."""
+    r = target @ np.swapaxes(rot, -1, -2)
+    vee = 0.5 * np.stack(
+        [r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]], axis=-1
+    )
+    s = np.linalg.norm(vee, axis=-1)
+    c = 0.5 * (r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2] - 1.0)
+    angle = np.arctan2(s, c)
+    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-300), 1.0)
+    out = vee * scale[:, None]
+    flip = (s < 1e-6) & (c < 0.0)  # a half turn: the axis from R + I
+    if flip.any():
+        for i in np.nonzero(flip)[0]:
+            m = r[i] + np.eye(3)
+            col = m[:, int(np.argmax(np.linalg.norm(m, axis=0)))]
+            out[i] = np.pi * col / np.linalg.norm(col)
+    return out
+
+
+class Projector:
+    """Joint limits as the solver applies them: clip, or wrap full-turn revolute joints."""
+
+    def __init__(self, chain: FastChain, limits: bool) -> None:
+        lo, hi = chain.limits[:, 0].copy(), chain.limits[:, 1].copy()
+        revolute = np.array([not p for p in chain.prismatic_q], dtype=bool)
+        self.wrap = revolute & ((hi - lo >= TWO_PI) | ~np.isfinite(hi - lo))
+        self.lo = np.where(np.isfinite(lo), lo, -np.pi)
+        self.hi = np.where(np.isfinite(hi), hi, np.pi)
+        self.lo_wrap = np.where(np.isfinite(lo), lo, -np.pi)
+        self.limited = limits
+        if not limits:
+            self.wrap = revolute
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        if self.wrap.any():
+            w = self.wrap
+            q[:, w] = self.lo_wrap[w] + np.mod(q[:, w] - self.lo_wrap[w], TWO_PI)
+        if self.limited:
+            keep = ~self.wrap
+            q[:, keep] = np.clip(q[:, keep], self.lo[keep], self.hi[keep])
+        return q
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` configurations uniformly within the limits (full turns in [lo, lo + 2 pi])."""
+        hi = np.where(self.wrap, self.lo_wrap + TWO_PI, self.hi)
+        lo = np.where(self.wrap, self.lo_wrap, self.lo)
+        return lo + rng.random((n, len(lo))) * (hi - lo)
+
+
+def _errors(
+    chain: FastChain, q: np.ndarray, goals: GoalSet, rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Weighted error vectors (B, m), Jacobians (B, m, dof), position and angle errors."""
+    rot, pos = chain.forward(q)
+    r_tool, p_tool = chain.tool(rot, pos)
+    jac = chain.jacobian(rot, pos, p_tool)
+    e_pos = goals.position[rows] - p_tool
+    oriented = goals.oriented[rows]
+    if goals.oriented.any():
+        e_rot = rotation_error(goals.rotation[rows], r_tool)
+        weight = np.where(oriented, ORIENTATION_WEIGHT, 0.0)[:, None]
+        e = np.concatenate([e_pos, e_rot * weight], axis=1)
+        jac = np.concatenate([jac[:, :3], jac[:, 3:] * weight[:, :, None]], axis=1)
+        angle = np.where(oriented, np.linalg.norm(e_rot, axis=1), 0.0)
+    else:
+        e = e_pos
+        jac = jac[:, :3]
+        angle = np.zeros(len(rows))
+    return e, jac, np.linalg.norm(e_pos, axis=1), angle
+
+
+def solve(
+    chain: FastChain,
+    goals: GoalSet,
+    *,
+    seed: int = 0,
+    limits: bool = True,
+    extra_seeds: np.ndarray | None = None,
+) -> Solutions:
+    """The best configuration per goal (see the module docstring).
+
+    Args:
+        chain: The candidate's fast model.
+        goals: The goals, in the base frame.
+        seed: Seeds the sampled configurations.
+        limits: Keep the joints within their limits.
+        extra_seeds: More seeds (G, k, dof) tried first (an ordered path's previous
+            solution, say).
+    """
+    n_goals, dof = len(goals), chain.dof
+    project = Projector(chain, limits)
+    rng = np.random.default_rng([seed, dof])
+    samples = project.sample(rng, SAMPLES)
+    if dof == 0:
+        q0 = np.zeros((n_goals, 0))
+        _, _, err, ang = _errors(chain, q0, goals, np.arange(n_goals))
+        ok = (err <= goals.tolerance) & (ang <= goals.angle_tolerance)
+        return Solutions(q0, err, ang, ok)
+    rot, pos = chain.forward(samples)
+    _, p_tool = chain.tool(rot, pos)
+    dist = np.linalg.norm(goals.position[:, None, :] - p_tool[None, :, :], axis=-1)
+    nearest = np.argsort(dist, axis=1)[:, :SEEDS]
+    seeds = samples[nearest]  # (G, S, dof)
+    if extra_seeds is not None:
+        seeds = np.concatenate([extra_seeds, seeds], axis=1)
+    per = seeds.shape[1]
+    rows = np.repeat(np.arange(n_goals), per)
+    q = project(seeds.reshape(-1, dof).copy())
+    e, jac, err, ang = _errors(chain, q, goals, rows)
+    cost = np.einsum("bi,bi->b", e, e)
+    mu = np.ones(len(rows))
+    stall = np.zeros(len(rows), dtype=int)
+    tol, atol = goals.tolerance[rows], goals.angle_tolerance[rows]
+    active = np.ones(len(rows), dtype=bool)
+    eye = np.eye(e.shape[1])
+    for _ in range(MAX_ITERATIONS):
+        done = ((err <= 0.1 * tol) & (ang <= 0.1 * atol)).reshape(n_goals, per).any(axis=1)
+        active &= ~np.repeat(done, per) & (stall < PATIENCE)
+        if not active.any():
+            break
+        jt = np.swapaxes(jac, 1, 2)
+        lam = mu * cost + 1e-9
+        a = jac @ jt + lam[:, None, None] * eye
+        step = (jt @ np.linalg.solve(a, e[:, :, None]))[..., 0]
+        norm = np.max(np.abs(step), axis=1)
+        scale = np.minimum(1.0, MAX_STEP / np.maximum(norm, 1e-300)) * active
+        q_try = project(q + step * scale[:, None])
+        e_t, jac_t, err_t, ang_t = _errors(chain, q_try, goals, rows)
+        cost_t = np.einsum("bi,bi->b", e_t, e_t)
+        better = (cost_t < cost) & active
+        q[better], e[better], jac[better] = q_try[better], e_t[better], jac_t[better]
+        err[better], ang[better] = err_t[better], ang_t[better]
+        progress = better & (cost_t < cost * (1.0 - PROGRESS))
+        cost[better] = cost_t[better]
+        mu = np.where(better, np.maximum(mu * 0.3, 1e-4), np.where(active, mu * 8.0, mu))
+        stall = np.where(progress, 0, stall + active)
+    # the best row of each goal: within tolerance first, then the smallest scaled error
+    score = np.maximum(err / tol, ang / atol)
+    best = np.full(n_goals, -1)
+    best_score = np.full(n_goals, np.inf)
+    for r in range(len(rows)):
+        g = rows[r]
+        if score[r] < best_score[g]:
+            best_score[g], best[g] = score[r], r
+    ok = (err[best] <= goals.tolerance) & (ang[best] <= goals.angle_tolerance)
+    return Solutions(q[best].copy(), err[best].copy(), ang[best].copy(), ok)

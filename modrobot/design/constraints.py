@@ -1,0 +1,150 @@
+"""The constraints a design must satisfy at its goal poses: collisions and gravity torques.
+
+Margins are normalised so that they compare across constraints: ``>= 0`` is satisfied,
+``< 0`` violated, ``1`` comfortably satisfied.
+
+- **Collisions** (:class:`Collider`): the modules' own collision shapes (boxes,
+  cylinders, spheres) against the task's obstacles and against each other, at every goal
+  pose, with coal (the collision library Pinocchio ships). Shapes on one rigid body, or on
+  two bodies joined by one joint (touching at the joint by design), are not checked
+  against each other, as MuJoCo does by default. A bounding-sphere test of every pair,
+  batched in NumPy, leaves only the pairs closer than :data:`CLEARANCE` to coal. The
+  margin is the smallest signed distance divided by :data:`CLEARANCE`, at most 1.
+- **Torques** (:func:`torque_ratios`): the generalized gravity at each goal pose (as
+  Pinocchio's ``computeGeneralizedGravity``) against each joint's effort limit divided by
+  the task's margin: margin ``1 - margin * |tau| / effort``, the smallest over the joints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .fastkin import FastChain
+from .task import Obstacle
+
+CLEARANCE = 0.01
+"""Distance at which a collision margin reaches 1 [m]."""
+
+
+def _coal_shape(kind: str, dims: Sequence[float]) -> object:
+    import coal
+
+    if kind == "box":
+        return coal.Box(float(dims[0]), float(dims[1]), float(dims[2]))
+    if kind == "cylinder":
+        return coal.Cylinder(float(dims[0]), float(dims[1]))
+    return coal.Sphere(float(dims[0]))
+
+
+def _obstacle_radius(o: Obstacle) -> float:
+    if o.shape == "box":
+        return 0.5 * float(np.linalg.norm(o.size))
+    if o.shape == "cylinder":
+        return float(np.hypot(o.size[0], 0.5 * o.size[1]))
+    return float(o.size[0])
+
+
+class Collider:
+    """Collision margins of one candidate at many configurations.
+
+    Args:
+        chain: The candidate's fast model.
+        obstacles: The task's obstacles, in the world.
+        self_collisions: Check the candidate's links against each other.
+    """
+
+    def __init__(
+        self, chain: FastChain, obstacles: Sequence[Obstacle], self_collisions: bool = True
+    ) -> None:
+        self.chain = chain
+        shapes = chain.shapes
+        self.n = len(shapes)
+        self.body = np.array([s.body for s in shapes], dtype=int)
+        place = np.array([s.placement for s in shapes]).reshape(-1, 4, 4)
+        self.rot_local = place[:, :3, :3]
+        self.pos_local = place[:, :3, 3]
+        self.radius = np.array([s.radius for s in shapes], dtype=float)
+        self.geoms = [_coal_shape(s.kind, s.dims) for s in shapes]
+        # obstacles in the base frame (the chain's frame)
+        inv = np.linalg.inv(chain.base)
+        self.obstacles = [(_coal_shape(o.shape, o.size), inv @ o.pose) for o in obstacles]
+        self.ob_pos = np.array([pose[:3, 3] for _, pose in self.obstacles]).reshape(-1, 3)
+        self.ob_radius = np.array([_obstacle_radius(o) for o in obstacles], dtype=float)
+        parents = chain.parents
+        pairs = []
+        if self_collisions:
+            for i in range(self.n):
+                for j in range(i + 1, self.n):
+                    a, b = self.body[i], self.body[j]
+                    if a == b or parents[a] == b or parents[b] == a:
+                        continue
+                    pairs.append((i, j))
+        self.pairs = np.array(pairs, dtype=int).reshape(-1, 2)
+
+    def margins(self, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, list[str]]:
+        """The collision margin at each configuration (B,) and, per configuration, what
+        comes closest (``"a_link / b_link"``, or ``""``).
+
+        Args:
+            rot: Body rotations (B, n + 1, 3, 3) from :meth:`FastChain.forward`.
+            pos: Body positions (B, n + 1, 3).
+        """
+        import coal
+
+        batch = rot.shape[0]
+        out = np.ones(batch)
+        what = [""] * batch
+        if self.n == 0:
+            return out, what
+        r_body = rot[:, self.body]  # (B, S, 3, 3)
+        centre = pos[:, self.body] + (r_body @ self.pos_local[:, :, None])[..., 0]
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
+        names = [s.link for s in self.chain.shapes]
+
+        def place(b: int, i: int) -> coal.Transform3s:
+            return coal.Transform3s(r_body[b, i] @ self.rot_local[i], centre[b, i])
+
+        for b in range(batch):
+            best, label = np.inf, ""
+            if len(self.pairs):
+                i, j = self.pairs[:, 0], self.pairs[:, 1]
+                gap = np.linalg.norm(centre[b, i] - centre[b, j], axis=1)
+                gap -= self.radius[i] + self.radius[j]
+                for k in np.nonzero(gap < CLEARANCE)[0]:
+                    a, c = int(i[k]), int(j[k])
+                    d = coal.distance(
+                        self.geoms[a], place(b, a), self.geoms[c], place(b, c), req, res
+                    )
+                    if d < best:
+                        best, label = d, f"{names[a]} / {names[c]}"
+            if len(self.obstacles):
+                gap = np.linalg.norm(centre[b][:, None, :] - self.ob_pos[None, :, :], axis=2)
+                gap -= self.radius[:, None] + self.ob_radius[None, :]
+                for a, o in zip(*np.nonzero(gap < CLEARANCE), strict=True):
+                    geom, pose = self.obstacles[int(o)]
+                    tf = coal.Transform3s(pose[:3, :3].copy(), pose[:3, 3].copy())
+                    d = coal.distance(self.geoms[int(a)], place(b, int(a)), geom, tf, req, res)
+                    if d < best:
+                        best, label = d, f"{names[int(a)]} / obstacles[{int(o)}]"
+            out[b] = min(1.0, best / CLEARANCE)
+            what[b] = label
+        return out, what
+
+
+def torque_ratios(
+    chain: FastChain, rot: np.ndarray, pos: np.ndarray, gravity: np.ndarray
+) -> np.ndarray:
+    """``|tau| / effort`` of every joint at each configuration, (B, dof): the gravity
+    torque (or force) that holds it against the joint's effort limit."""
+    tau = chain.gravity(rot, pos, gravity)
+    effort = np.where(chain.effort > 0, chain.effort, np.inf)
+    return np.asarray(np.abs(tau) / effort[None, :])
+
+
+def torque_margin(ratios: np.ndarray, margin: float) -> np.ndarray:
+    """The torque margin per configuration: ``1 - margin * max |tau| / effort``."""
+    if ratios.shape[1] == 0:
+        return np.ones(ratios.shape[0])
+    return np.asarray(1.0 - margin * ratios.max(axis=1))

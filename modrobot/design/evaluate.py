@@ -1,0 +1,371 @@
+"""Evaluation of a candidate against a task: every constraint's margin and the objective.
+
+:class:`Evaluator` (reusable, picklable for worker processes and Ray) runs, per candidate:
+
+1. its fast model (:class:`~modrobot.design.fastkin.FastChain`, cached per candidate);
+2. the static constraints: DoF, module count, mass, inventory counts;
+3. reach pruning: a goal farther from the first joint than the chain's reach bound is out
+   of reach without any IK (its margin from the bound), and the rest is skipped;
+4. IK at every goal at once (:mod:`~modrobot.design.batch_ik`), within the joint limits;
+   a goal missed within the limits is solved again without them, so that a goal reachable
+   only outside the limits is reported as such (``limits[i] < 0``), not as out of reach;
+5. at every goal's configuration (the best one found, reached or not): collisions with the
+   obstacles and between the candidate's own links, gravity torques against the effort
+   limits, and the manipulability ``sqrt(det(J J^T))`` of the position rows.
+
+Margins (``>= 0`` satisfied; normalised, so that the smallest is the tightest):
+``reach[i]`` ``(tol - error) / tol`` (the smaller with the angle's), ``limits[i]`` the
+distance of the nearest joint to its nearest limit over half its range, ``collision[i]``
+and ``torque[i]`` (:mod:`~modrobot.design.constraints`), ``mass`` ``(max - m) / max``,
+``dof`` and ``modules`` likewise, ``inventory`` ``(owned - used) / owned`` for the scarcest
+module. The objective is the task's weighted sum (lower is better); an infeasible design
+adds :data:`PENALTY` times one plus the sum of its violations, so that it ranks after the
+feasible ones and, among the infeasible, by how far it is from feasible.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, OrderedDict
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..modules.catalog import Catalog
+from . import batch_ik
+from .batch_ik import GoalSet, Solutions
+from .candidate import Candidate
+from .constraints import Collider, torque_margin, torque_ratios
+from .fastkin import GRAVITY, FastChain
+from .records import Records
+from .task import DesignTask, Range
+
+PENALTY = 1000.0
+"""Objective added to an infeasible design, per unit of violated margin (plus one)."""
+
+CACHE = 4096
+"""Fast models kept per evaluator."""
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """A candidate's evaluation.
+
+    Attributes:
+        candidate: The candidate.
+        feasible: Every margin >= 0.
+        objective: The task's objective (lower is better), penalised when infeasible.
+        margins: Constraint name -> margin (>= 0 satisfied); see the module docstring.
+        tightest: The name of the smallest margin.
+        q: Per goal, the IK solution when the goal is reached within the limits, else
+            ``None``.
+        errors: Per goal, the position error after IK [m] (a lower bound when the goal
+            is beyond the reach bound).
+        angles: Per goal, the orientation error [rad] (0 without an orientation).
+        mass: Total mass [kg].
+        dof: Number of actuated joints.
+        manipulability: Per goal, ``sqrt(det(J J^T))`` of the position rows (0 when not
+            computed).
+        torque: Per goal, the largest ``|tau| / effort`` over the joints.
+        closest: Per goal, the pair of shapes closest to touching (``""`` if none near).
+        raw_objective: The weighted sum without the penalty.
+    """
+
+    candidate: Candidate
+    feasible: bool
+    objective: float
+    margins: Mapping[str, float]
+    tightest: str
+    q: tuple[np.ndarray | None, ...]
+    errors: tuple[float, ...]
+    angles: tuple[float, ...] = ()
+    mass: float = 0.0
+    dof: int = 0
+    manipulability: tuple[float, ...] = ()
+    torque: tuple[float, ...] = ()
+    closest: tuple[str, ...] = ()
+    raw_objective: float = 0.0
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """This evaluation as plain data (for report.json)."""
+        return {
+            "candidate": self.candidate.to_spec("candidate")["modules"],
+            "feasible": self.feasible,
+            "objective": self.objective,
+            "raw_objective": self.raw_objective,
+            "tightest": self.tightest,
+            "margins": {k: float(v) for k, v in self.margins.items()},
+            "mass": self.mass,
+            "dof": self.dof,
+            "goals": [
+                {
+                    "q": None if q is None else [float(v) for v in q],
+                    "error": e,
+                    "angle": a,
+                    "manipulability": m,
+                    "torque_ratio": t,
+                    "closest": c,
+                }
+                for q, e, a, m, t, c in zip(
+                    self.q,
+                    self.errors,
+                    self.angles or (0.0,) * len(self.q),
+                    self.manipulability or (0.0,) * len(self.q),
+                    self.torque or (0.0,) * len(self.q),
+                    self.closest or ("",) * len(self.q),
+                    strict=True,
+                )
+            ],
+        }
+
+
+def continuous_ranges(task: DesignTask) -> dict[str, dict[str, tuple[float, float]]]:
+    """The task's continuous parameters per module: the intervals records are fitted on."""
+    out: dict[str, dict[str, tuple[float, float]]] = {}
+    for item in task.inventory:
+        for name, spec in item.params.items():
+            if isinstance(spec, Range) and spec.step is None and spec.hi > spec.lo:
+                out.setdefault(item.module, {})[name] = (spec.lo, spec.hi)
+    return out
+
+
+def goal_set(task: DesignTask) -> GoalSet:
+    """The task's goals in the base frame."""
+    inv = np.linalg.inv(task.base)
+    pos = np.array([g.position for g in task.goals], dtype=float).reshape(-1, 3)
+    pos = pos @ inv[:3, :3].T + inv[:3, 3]
+    rot = np.array([np.eye(3) if g.rotation is None else g.rotation for g in task.goals])
+    rot = inv[:3, :3] @ rot.reshape(-1, 3, 3)
+    return GoalSet(
+        position=pos,
+        rotation=rot,
+        oriented=np.array([g.rotation is not None for g in task.goals], dtype=bool),
+        tolerance=np.array([g.tolerance for g in task.goals], dtype=float),
+        angle_tolerance=np.array([g.angle_tolerance for g in task.goals], dtype=float),
+    )
+
+
+class Evaluator:
+    """Evaluates candidates for one task (caches their fast models).
+
+    Args:
+        task: The task.
+        catalog: Where the modules are found (default: the default catalog).
+        seed: Seeds the IK's sampled starts (the same result for the same seed).
+    """
+
+    def __init__(self, task: DesignTask, catalog: Catalog | None = None, seed: int = 0) -> None:
+        self.task = task
+        self.catalog = catalog or Catalog.default()
+        self.seed = seed
+        self.records = Records(continuous_ranges(task))
+        self.goals = goal_set(task)
+        self.gravity = task.base[:3, :3].T @ GRAVITY
+        self._limited = task.constraints.joint_limits
+        self._chains: OrderedDict[Any, FastChain] = OrderedDict()
+        self.evaluations = 0
+
+    def __getstate__(self) -> dict[str, Any]:
+        roots = [str(r) for r in self.catalog.roots]
+        return {"task": self.task, "roots": roots, "seed": self.seed}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        from ..modules.catalog import builtin_catalog_path
+
+        builtin = str(builtin_catalog_path().resolve())
+        extra = [r for r in state["roots"] if r != builtin]
+        catalog = Catalog(extra, builtin=builtin in state["roots"])
+        self.__init__(state["task"], catalog, state["seed"])  # type: ignore[misc]
+
+    def chain(self, candidate: Candidate) -> FastChain:
+        """The candidate's fast model (cached)."""
+        key = candidate.key()
+        hit = self._chains.get(key)
+        if hit is not None:
+            self._chains.move_to_end(key)
+            return hit
+        chain = FastChain.of(candidate, self.catalog, base=self.task.base, records=self.records)
+        self._chains[key] = chain
+        if len(self._chains) > CACHE:
+            self._chains.popitem(last=False)
+        return chain
+
+    def __call__(self, candidate: Candidate) -> Evaluation:
+        """Evaluate one candidate (see the module docstring)."""
+        self.evaluations += 1
+        task, cons = self.task, self.task.constraints
+        chain = self.chain(candidate)
+        n_goals = len(task.goals)
+        margins: dict[str, float] = {}
+        self._static(candidate, chain, margins)
+
+        # reach bound: goals beyond it need no IK
+        d = np.linalg.norm(self.goals.position - chain.first_joint[None, :], axis=1)
+        beyond = d - chain.reach_after_first
+        if np.any(beyond > self.goals.tolerance):
+            for i in np.nonzero(beyond > self.goals.tolerance)[0]:
+                tol = self.goals.tolerance[i]
+                margins[f"reach[{i}]"] = float((tol - beyond[i]) / tol)
+            return self._finish(
+                candidate,
+                chain,
+                margins,
+                q=(None,) * n_goals,
+                errors=tuple(float(max(b, 0.0)) for b in beyond),
+            )
+
+        sol = self._solve(chain)
+        q_out: list[np.ndarray | None] = [None] * n_goals
+        for i in range(n_goals):
+            tol, atol = self.goals.tolerance[i], self.goals.angle_tolerance[i]
+            m = (tol - sol.error[i]) / tol
+            if self.goals.oriented[i]:
+                m = min(m, (atol - sol.angle[i]) / atol)
+            margins[f"reach[{i}]"] = float(m)
+            if sol.reached[i]:
+                q_out[i] = sol.q[i]
+        if cons.joint_limits:
+            self._limits(chain, sol, margins)
+
+        rot, pos = chain.forward(sol.q)
+        ratios = torque_ratios(chain, rot, pos, self.gravity)
+        if cons.torque_margin is not None:
+            for i, m in enumerate(torque_margin(ratios, cons.torque_margin)):
+                margins[f"torque[{i}]"] = float(m)
+        closest: tuple[str, ...] = ("",) * n_goals
+        if cons.collisions:
+            collider = Collider(chain, task.obstacles)
+            col, closest_list = collider.margins(rot, pos)
+            closest = tuple(closest_list)
+            for i, m in enumerate(col):
+                margins[f"collision[{i}]"] = float(m)
+        _, p_tool = chain.tool(rot, pos)
+        jac = chain.jacobian(rot, pos, p_tool)[:, :3]
+        manip = np.sqrt(np.maximum(np.linalg.det(jac @ np.swapaxes(jac, 1, 2)), 0.0))
+        return self._finish(
+            candidate,
+            chain,
+            margins,
+            q=tuple(q_out),
+            errors=tuple(float(e) for e in sol.error),
+            angles=tuple(float(a) for a in sol.angle),
+            manipulability=tuple(float(m) for m in manip),
+            torque=tuple(
+                float(r) for r in (ratios.max(axis=1) if chain.dof else np.zeros(n_goals))
+            ),
+            closest=closest,
+        )
+
+    # ----------------------------------------------------------------- parts
+    def _solve(self, chain: FastChain) -> Solutions:
+        if not self.task.ordered or len(self.goals) < 2:
+            return batch_ik.solve(chain, self.goals, seed=self.seed, limits=self._limited)
+        # a path: each goal also starts from the previous goal's solution
+        sols = []
+        prev: np.ndarray | None = None
+        for i in range(len(self.goals)):
+            one = _subset(self.goals, i)
+            extra = None if prev is None else prev.reshape(1, 1, -1)
+            s = batch_ik.solve(chain, one, seed=self.seed, limits=self._limited, extra_seeds=extra)
+            sols.append(s)
+            prev = s.q[0]
+        return Solutions(
+            np.concatenate([s.q for s in sols]),
+            np.concatenate([s.error for s in sols]),
+            np.concatenate([s.angle for s in sols]),
+            np.concatenate([s.reached for s in sols]),
+        )
+
+    def _static(self, candidate: Candidate, chain: FastChain, margins: dict[str, float]) -> None:
+        cons = self.task.constraints
+        if cons.max_dof is not None:
+            margins["dof"] = (cons.max_dof - chain.dof) / max(cons.max_dof, 1)
+        if cons.min_dof is not None:
+            low = (chain.dof - cons.min_dof) / max(cons.min_dof, 1)
+            margins["dof"] = min(margins.get("dof", math.inf), low)
+        if cons.max_modules is not None:
+            margins["modules"] = (cons.max_modules - len(candidate)) / cons.max_modules
+        if cons.max_mass is not None:
+            margins["mass"] = (cons.max_mass - chain.mass) / cons.max_mass
+        used = Counter(candidate.modules)
+        worst = 1.0
+        for module, n in used.items():
+            item = self.task.item(module)
+            worst = min(worst, -1.0 if item is None else (item.count - n) / item.count)
+        margins["inventory"] = worst
+
+    def _limits(self, chain: FastChain, sol: Solutions, margins: dict[str, float]) -> None:
+        lo, hi = chain.limits[:, 0], chain.limits[:, 1]
+        span = hi - lo
+        bounded = np.isfinite(span) & (chain.prismatic_q | (span < 2.0 * np.pi)) & chain.tool_path
+        missed = ~sol.reached
+        free: Solutions | None = None
+        if missed.any() and bounded.any():
+            free = batch_ik.solve(chain, _subset(self.goals, missed), seed=self.seed, limits=False)
+        k = 0
+        for i in range(len(self.goals)):
+            q = sol.q[i]
+            if missed[i] and free is not None:
+                if free.reached[k]:
+                    q = free.q[k]
+                    m_free = (self.goals.tolerance[i] - free.error[k]) / self.goals.tolerance[i]
+                    margins[f"reach[{i}]"] = float(m_free)  # reachable: the limits are why not
+                k += 1
+            if bounded.any():
+                half = 0.5 * span[bounded]
+                dist = np.minimum(q[bounded] - lo[bounded], hi[bounded] - q[bounded]) / half
+                margins[f"limits[{i}]"] = float(min(1.0, dist.min()))
+            else:
+                margins[f"limits[{i}]"] = 1.0
+
+    def _finish(
+        self,
+        candidate: Candidate,
+        chain: FastChain,
+        margins: dict[str, float],
+        **fields: Any,
+    ) -> Evaluation:
+        w = self.task.objective
+        manip = fields.get("manipulability") or ()
+        torque = fields.get("torque") or ()
+        raw = w.mass * chain.mass + w.modules * len(candidate) + w.dof * chain.dof
+        if w.torque and torque:
+            raw += w.torque * max(torque)
+        if w.manipulability and manip:
+            raw -= w.manipulability * min(manip)
+        tightest = min(margins, key=lambda k: margins[k]) if margins else ""
+        violation = sum(max(0.0, -m) for m in margins.values())
+        feasible = all(m >= 0.0 for m in margins.values()) and all(
+            q is not None for q in fields["q"]
+        )
+        objective = raw if feasible else raw + PENALTY * (1.0 + min(violation, 1e9))
+        return Evaluation(
+            candidate=candidate,
+            feasible=feasible,
+            objective=float(objective),
+            margins=margins,
+            tightest=tightest,
+            mass=chain.mass,
+            dof=chain.dof,
+            raw_objective=float(raw),
+            **fields,
+        )
+
+
+def _subset(goals: GoalSet, which: Any) -> GoalSet:
+    idx = np.atleast_1d(np.arange(len(goals))[which])
+    return GoalSet(
+        goals.position[idx],
+        goals.rotation[idx],
+        goals.oriented[idx],
+        goals.tolerance[idx],
+        goals.angle_tolerance[idx],
+    )
+
+
+def evaluate(task: DesignTask, candidate: Candidate, *, seed: int = 0) -> Evaluation:
+    """Evaluate one candidate for ``task`` (an :class:`Evaluator` made for it)."""
+    return Evaluator(task, seed=seed)(candidate)
