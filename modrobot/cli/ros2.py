@@ -35,6 +35,14 @@ def register(sub: Any) -> None:
         help="random configurations searched for link pairs never in collision "
         "(default 10000, as the MoveIt Setup Assistant)",
     )
+    p.add_argument(
+        "--margin",
+        type=float,
+        default=None,
+        metavar="M",
+        help="distance under which two links count as in collision in that search [m] "
+        "(default 0.05; 0 is the Setup Assistant's rule, which can miss rare contacts)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of those configurations")
     p.add_argument(
         "--maintainer",
@@ -49,7 +57,7 @@ def _export_ros2(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..assembly.outputs.ros2 import Maintainer, check_package_name, export_ros2
-    from ..assembly.outputs.ros2.collisions import REASONS, SAMPLES
+    from ..assembly.outputs.ros2.collisions import MARGIN, REASONS, SAMPLES
 
     asm = load_assembly(args)
     where = "--name" if args.name is not None else f"{asm.source or 'the robot'}: name"
@@ -62,6 +70,7 @@ def _export_ros2(args: argparse.Namespace) -> int:
         name,
         samples=SAMPLES if args.samples is None else args.samples,
         seed=args.seed,
+        margin=MARGIN if args.margin is None else args.margin,
         maintainer=maintainer,
         license_id=args.license,
     )
@@ -71,6 +80,9 @@ def _export_ros2(args: argparse.Namespace) -> int:
     print(f"wrote ROS 2 package {result.name}: {asm.dof} joints, {len(result.files)} files")
     print(f"  {result.out_dir}")
     print(f"  planning groups: {groups}")
-    print(f"  disabled collision pairs ({result.samples} samples): {pairs}")
+    print(
+        f"  disabled collision pairs ({result.samples} samples, margin {result.margin:g} m): "
+        f"{pairs}"
+    )
     print(f"  in a colcon workspace: colcon build --packages-select {result.name}")
     return 0

@@ -8,8 +8,15 @@ Only links with collision geometry are considered. A pair is disabled, in this o
 2. ``Default``: they are in collision at the home configuration;
 3. ``Always``: they are in collision in more than 95 % of 200 random configurations (rounds
    of 200 repeated while a round finds a new pair);
-4. ``Never``: they are never in collision over ``samples`` random configurations (the Setup
-   Assistant's default sampling density is 10,000).
+4. ``Never``: they never come closer than ``margin`` over ``samples`` random configurations
+   (the Setup Assistant's default sampling density is 10,000).
+
+The Setup Assistant's rule is ``margin`` 0: never in collision in the samples. A pair that
+collides only in a small part of the configuration space can then be missed, and MoveIt
+would not check it: on HEBI's Daisy, 10,000 samples leave 4 such pairs (found in collision
+among 20,000 others), 1,000 leave 14; two-arm robots miss their hands' rare contacts.
+With :data:`MARGIN` (5 cm) none is left in either case, on every robot of the tests, at
+the price of fewer pairs disabled (Daisy: 160 instead of 209).
 
 Random configurations are uniform within the joint limits (continuous joints in
 [-pi, pi]), from a seeded generator: the same robot always gives the same pairs.
@@ -37,6 +44,10 @@ ALWAYS_FRACTION = 0.95
 
 ROUND = 200
 """Configurations in a round of the search for pairs always in collision."""
+
+MARGIN = 0.05
+"""Distance under which two links count as in collision in the search for pairs never in
+collision [m] (0: the Setup Assistant's rule)."""
 
 REASONS = ("Adjacent", "Default", "Always", "Never")
 """The reasons a pair is disabled, as the SRDF writes them."""
@@ -98,6 +109,11 @@ class CollisionModel:
         self._index = np.array(index, dtype=int)
         self._active = np.ones(len(self.pairs), dtype=bool)
 
+    def margin(self, distance: float) -> None:
+        """Count two geometries closer than ``distance`` [m] as in collision from now on."""
+        for request in self._data.collisionRequests:
+            request.security_margin = distance
+
     def only(self, pairs: Iterable[tuple[str, str]] | None) -> None:
         """Check only ``pairs`` from now on (``None``: every pair)."""
         wanted = None if pairs is None else {tuple(sorted(p)) for p in pairs}
@@ -153,6 +169,7 @@ def disabled_pairs(
     home: Any,
     samples: int = SAMPLES,
     seed: int = 0,
+    margin: float = MARGIN,
 ) -> tuple[DisabledPair, ...]:
     """The link pairs an SRDF disables, and why (see the module's docstring).
 
@@ -162,12 +179,16 @@ def disabled_pairs(
         home: The home configuration (one value per joint).
         samples: Random configurations searched for pairs never in collision.
         seed: Seed of the random configurations.
+        margin: Distance under which two links count as in collision in that search [m].
 
     Raises:
-        Ros2Error: ``samples`` is not positive, or Pinocchio cannot read the geometry.
+        Ros2Error: ``samples`` is not positive, ``margin`` is negative, or Pinocchio
+            cannot read the geometry.
     """
     if samples < 1:
         raise Ros2Error(f"collision samples: expected a positive number, got {samples}")
+    if not margin >= 0.0 or margin == float("inf"):
+        raise Ros2Error(f"collision margin: expected a distance >= 0 [m], got {margin}")
     model = CollisionModel(kin, urdf)
     tree = UrdfTree.parse(urdf)
     reason: dict[tuple[str, str], str] = {}
@@ -192,6 +213,7 @@ def disabled_pairs(
     left = [p for p in model.pairs if p not in reason]
     never = np.ones(len(model.pairs), dtype=bool)
     model.only(left)
+    model.margin(margin)
     for _ in range(samples):
         hit = model.colliding(kin.random_configuration(rng))
         if hit.any():

@@ -12,7 +12,7 @@ from ...._files import read_bounded
 from ...._marked import FolderKind
 from ....errors import Ros2Error
 from ..build import MAX_MESH_BYTES
-from .collisions import SAMPLES, DisabledPair, disabled_pairs
+from .collisions import MARGIN, SAMPLES, DisabledPair, disabled_pairs
 from .control import controllers, moveit_controllers_yaml, ros2_control_xacro, ros2_controllers_yaml
 from .description import MESHES, description
 from .groups import Groups, UrdfTree, planning_groups
@@ -50,6 +50,7 @@ class Ros2Package:
         groups: The planning groups of the SRDF.
         disabled: The link pairs the SRDF disables.
         samples: Random configurations searched for pairs never in collision.
+        margin: The distance under which links counted as in collision in that search [m].
     """
 
     out_dir: Path
@@ -58,6 +59,7 @@ class Ros2Package:
     groups: Groups
     disabled: tuple[DisabledPair, ...]
     samples: int
+    margin: float
 
 
 def package_files(
@@ -66,6 +68,7 @@ def package_files(
     *,
     samples: int = SAMPLES,
     seed: int = 0,
+    margin: float = MARGIN,
     maintainer: Maintainer | None = None,
     license_id: str = "Apache-2.0",
 ) -> tuple[dict[str, str], dict[str, Path], Groups, tuple[DisabledPair, ...]]:
@@ -74,7 +77,8 @@ def package_files(
     urdf = asm.to_urdf()
     tree = UrdfTree.parse(urdf)
     groups = planning_groups(asm, tree)
-    disabled = disabled_pairs(asm.kinematics(), urdf, asm.home, samples=samples, seed=seed)
+    kin = asm.kinematics()
+    disabled = disabled_pairs(kin, urdf, asm.home, samples=samples, seed=seed, margin=margin)
     desc = description(asm, name, urdf)
     folders = [d for d in FOLDERS if d != MESHES or desc.meshes]
     text = asm.description or f"The {asm.name} robot ({asm.dof} joints), composed by modrobot."
@@ -104,6 +108,7 @@ def export_ros2(
     *,
     samples: int = SAMPLES,
     seed: int = 0,
+    margin: float = MARGIN,
     maintainer: Maintainer | None = None,
     license_id: str = "Apache-2.0",
 ) -> Ros2Package:
@@ -117,6 +122,9 @@ def export_ros2(
         name: The package name (default: the robot's name).
         samples: Random configurations searched for link pairs never in collision.
         seed: Seed of those configurations.
+        margin: Distance under which two links count as in collision in that search [m]
+            (0: the MoveIt Setup Assistant's rule; see
+            :mod:`~modrobot.assembly.outputs.ros2.collisions`).
         maintainer: The maintainer in ``package.xml``.
         license_id: The licence in ``package.xml`` (SPDX).
 
@@ -129,7 +137,13 @@ def export_ros2(
     where = "--name" if name is not None else f"{asm.source or 'the robot'}: name"
     pkg = check_package_name(asm.name if name is None else name, where)
     texts, meshes, groups, disabled = package_files(
-        asm, pkg, samples=samples, seed=seed, maintainer=maintainer, license_id=license_id
+        asm,
+        pkg,
+        samples=samples,
+        seed=seed,
+        margin=margin,
+        maintainer=maintainer,
+        license_id=license_id,
     )
     for src in meshes.values():
         if not src.is_file():
@@ -145,7 +159,7 @@ def export_ros2(
             (tmp / path).parent.mkdir(parents=True, exist_ok=True)
             (tmp / path).write_bytes(blob)
         check_expands(tmp / f"urdf/{pkg}.urdf.xacro", asm)
-    return Ros2Package(out, pkg, tuple(files), groups, disabled, samples)
+    return Ros2Package(out, pkg, tuple(files), groups, disabled, samples, margin)
 
 
 def expand(path: Path, **arguments: str) -> str:
