@@ -265,7 +265,7 @@ def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float = FPS) 
         try:
             writer = iio.get_writer(
                 tmp,
-                format="FFMPEG",  # type: ignore[arg-type]
+                format="FFMPEG",
                 mode="I",
                 fps=fps,
                 codec="libx264",
