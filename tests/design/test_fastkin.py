@@ -1,0 +1,210 @@
+"""The fast path agrees with the full build (xacro, URDF, Pinocchio) to 1e-9 m."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from modrobot.design.candidate import Candidate, Part
+from modrobot.design.fastkin import FastChain, reach_bound
+from modrobot.design.records import Records
+from modrobot.design.task import rpy_matrix
+from modrobot.errors import DesignError, ParameterError
+from modrobot.kinematics.model import Kinematics
+from modrobot.modules.catalog import Catalog
+from tests.design.chains import random_chain
+
+TOL = 1e-9
+FAMILIES = ("generic", "hebi")
+
+
+def _full(cand: Candidate) -> Kinematics:
+    """Pinocchio on the full build's URDF (xacro expansion of every module)."""
+    return Kinematics(cand.assembly("fastkin_check").urdf)
+
+
+def _chains(family: str, n: int, seed: int) -> list[Candidate]:
+    rng = np.random.default_rng(seed)
+    return [random_chain(rng, family, Catalog.default()) for _ in range(n)]
+
+
+def _configs(chain: FastChain, rng: np.random.Generator, n: int = 3) -> np.ndarray:
+    lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -np.pi)
+    hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], np.pi)
+    return rng.uniform(lo, hi, (n, chain.dof))
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_every_frame_matches_the_full_build(family: str) -> None:
+    """Every link frame of random chains (random parameters, random q) is where the full
+    build puts it, to 1e-9 m and 1e-9 in rotation; masses agree."""
+    rng = np.random.default_rng(1)
+    for cand in _chains(family, 10, seed=2 if family == "generic" else 3):
+        fast = FastChain.of(cand)
+        kin = _full(cand)
+        assert fast.joint_names == kin.joint_names
+        assert fast.mass == pytest.approx(kin.mass(), abs=1e-9)
+        for q in _configs(fast, rng):
+            poses = fast.frame_poses(q)
+            assert set(poses) >= set(kin._urdf.links)
+            for name in kin._urdf.links:
+                assert np.abs(poses[name] - kin.fk(q, frame=name)).max() < TOL, name
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_pinocchio_model_jacobian_and_gravity_match_the_full_build(family: str) -> None:
+    """The fast Pinocchio model's frames, the batched tool Jacobian and the generalized
+    gravity agree with Pinocchio on the full build's URDF."""
+    rng = np.random.default_rng(4)
+    for cand in _chains(family, 6, seed=5 if family == "generic" else 6):
+        fast = FastChain.of(cand)
+        kin = _full(cand)
+        model = fast.pin_model
+        data = model.createData()
+        qs = _configs(fast, rng)
+        rot, pos = fast.forward(qs)
+        _, tool = fast.tool(rot, pos)
+        jac = fast.jacobian(rot, pos, tool)
+        grav = fast.gravity(rot, pos, np.array([0.0, 0.0, -9.81]))
+        for b, q in enumerate(qs):
+            pin.framesForwardKinematics(model, data, fast.pin_q(q))
+            for name in kin._urdf.links:
+                placed = data.oMf[model.getFrameId(name)].homogeneous
+                assert np.abs(placed - kin.fk(q, frame=name)).max() < TOL, name
+            assert np.abs(jac[b] - kin.jacobian(q)).max() < TOL
+            full = pin.computeGeneralizedGravity(kin.model, kin.data, kin.to_pinocchio(q))
+            expected = np.zeros(fast.dof)
+            for i, name in enumerate(kin.joint_names):
+                expected[i] = full[kin.model.joints[kin.model.getJointId(name)].idx_v]
+            assert np.abs(grav[b] - expected).max() < 1e-7 * max(1.0, np.abs(expected).max())
+
+
+def test_tool_pose_in_the_world_applies_the_base_pose() -> None:
+    """fk(q) is the base pose times the full build's end-effector pose."""
+    base = np.eye(4)
+    base[:3, :3] = rpy_matrix([0.3, -0.2, 1.1])
+    base[:3, 3] = [0.5, -0.25, 0.75]
+    cand = _chains("generic", 1, seed=7)[0]
+    fast = FastChain.of(cand, base=base)
+    kin = _full(cand)
+    for q in _configs(fast, np.random.default_rng(8)):
+        assert np.abs(fast.fk(q) - base @ kin.fk(q)).max() < TOL
+
+
+FITTED = [
+    ("link", {"length": (0.05, 1.5), "radius": (0.01, 0.08)}),
+    ("elbow", {"angle": (-3.0, 3.0), "length2": (0.02, 0.6)}),
+    ("fixed_base", {"height": (0.05, 1.0)}),
+    ("hebi_x5_link", {"extension": (0.05, 1.0), "twist": (-3.2, 3.2)}),
+    ("hebi_r8_link", {"extension": (0.1, 0.6)}),
+    ("tool_flange", {"length": (0.01, 0.3)}),
+]
+
+
+@pytest.mark.parametrize(("module", "ranges"), FITTED, ids=[m for m, _ in FITTED])
+def test_fitted_segments_equal_expansions(module: str, ranges: dict) -> None:
+    """A segment fitted over continuous parameters equals the expansion at fresh values
+    (inside the fitted box) to 1e-9; outside it, values are expanded."""
+    catalog = Catalog.default()
+    info = catalog.get(module)
+    fitted = Records({module: ranges})
+    exact = Records()
+    rng = np.random.default_rng(9)
+    for _ in range(4):
+        values = info.defaults()
+        values.update({k: float(rng.uniform(lo, hi)) for k, (lo, hi) in ranges.items()})
+        a = fitted.get(info, values).vector()
+        b = exact.exact(info, values).vector()
+        assert a.shape == b.shape
+        assert np.abs(a - b).max() < TOL
+    fits = [f for f in fitted._fits.values() if f is not None]
+    assert fits, "expected the fit to be accepted"
+    before = fitted.expansions
+    outside = info.defaults()
+    name, (lo, hi) = next(iter(ranges.items()))
+    outside[name] = hi + 0.01 if hi + 0.01 <= info.parameter(name).range[1] else lo - 0.01
+    assert (
+        np.abs(fitted.get(info, outside).vector() - exact.exact(info, outside).vector()).max() < TOL
+    )
+    assert fitted.expansions == before + 1  # expanded, not extrapolated
+
+
+def test_a_macro_that_branches_inside_the_interval_is_expanded_not_fitted() -> None:
+    """The generic rod becomes a 1 mm disc below 1 mm: a fit over an interval reaching 0
+    fails its check, and every value is expanded instead (still exact)."""
+    info = Catalog.default().get("elbow")
+    fitted = Records({"elbow": {"length": (0.0, 0.5)}})
+    for length in (0.0, 0.0004, 0.2):
+        values = {**info.defaults(), "length": length}
+        a = fitted.get(info, values).vector()
+        b = Records().exact(info, values).vector()
+        assert np.abs(a - b).max() < TOL
+    assert list(fitted._fits.values()) == [None]
+
+
+def test_fast_chains_from_fits_match_the_full_build() -> None:
+    """A whole chain of fitted segments (continuous lengths and twists) matches the full
+    build."""
+    records = Records(
+        {
+            "hebi_x5_link": {"extension": (0.1, 0.8), "twist": (-3.2, 3.2)},
+            "link": {"length": (0.1, 1)},
+        }
+    )
+    rng = np.random.default_rng(10)
+    for _ in range(3):
+        hebi = Candidate.of(
+            [
+                "hebi_base",
+                "hebi_x8_9",
+                ("hebi_x5_link", {"extension": rng.uniform(0.1, 0.8), "twist": rng.uniform(-3, 3)}),
+                "hebi_x5_4",
+                ("hebi_x5_link", {"extension": rng.uniform(0.1, 0.8), "twist": rng.uniform(-3, 3)}),
+                "hebi_x5_1",
+                "hebi_end_effector",
+            ]
+        )
+        generic = Candidate.of(
+            [
+                "fixed_base",
+                ("revolute", {"axis": [0, 1, 0]}),
+                ("link", {"length": rng.uniform(0.1, 1)}),
+                ("revolute", {"axis": [1, 0, 0]}),
+                "tool_flange",
+            ]
+        )
+        for cand in (hebi, generic):
+            fast = FastChain.of(cand, records=records)
+            kin = _full(cand)
+            for q in _configs(fast, rng, 2):
+                assert np.abs(fast.fk(q) - kin.fk(q)).max() < TOL
+    assert records.expansions < 200
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_reach_bounds_bound_the_tool(family: str) -> None:
+    """No configuration puts the tool farther from the base origin than reach_bound (nor
+    from the first joint than its own bound); reach_bound of the parts, a sum over the
+    modules, is at least the chain's own (measured from each body's origin)."""
+    rng = np.random.default_rng(11)
+    for cand in _chains(family, 8, seed=12):
+        fast = FastChain.of(cand)
+        assert reach_bound(cand.parts) >= fast.reach_bound - 1e-12
+        qs = _configs(fast, rng, 200)
+        rot, pos = fast.forward(qs)
+        _, tool = fast.tool(rot, pos)
+        assert np.linalg.norm(tool, axis=1).max() <= fast.reach_bound + 1e-12
+        far = np.linalg.norm(tool - fast.first_joint, axis=1).max()
+        assert far <= fast.reach_after_first + 1e-12
+
+
+def test_bad_candidates_are_one_line_errors() -> None:
+    """Modules that do not mount on each other, and unknown parameters, are errors that
+    name the part."""
+    with pytest.raises(DesignError, match="hebi_x8_9"):
+        FastChain.of(Candidate.of(["fixed_base", "hebi_x8_9", "tool_flange"]))
+    with pytest.raises(ParameterError, match=r"parts\[1\]\.lenght.*did you mean 'length'"):
+        FastChain.of(
+            Candidate((Part("fixed_base"), Part.of("link", {"lenght": 1}), Part("tool_flange")))
+        )
