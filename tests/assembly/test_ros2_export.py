@@ -476,6 +476,8 @@ def test_every_package_path_resolves_inside_the_package(exported: Exported) -> N
             target = (exported.dir / rest).resolve()
             assert target.is_file() and target.is_relative_to(exported.dir.resolve())
             found += 1
+    expanded = re.findall(r'filename="([^"]+)"', exported.expanded())
+    assert all(uri.startswith(f"package://{name}/meshes/") for uri in expanded)
     sources = {Path(m) for m in re.findall(r'filename="([^"]+)"', exported.asm.to_urdf())}
     assert found == exported.asm.to_urdf().count("<mesh ")  # a URI for each mesh element
     assert bool(sources) == (exported.asm.name == "meshy")

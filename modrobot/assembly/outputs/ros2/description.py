@@ -81,6 +81,10 @@ def description(asm: Assembly, package: str, urdf: str | None = None) -> Descrip
     placed = mesh_names(asm, sources)
     by_text = {str(src): name for src, name in placed.items()}
     old = ET.fromstring(text.encode(), ET.XMLParser(huge_tree=True))
+    for el in old.iter("mesh"):
+        name = by_text.get(el.get("filename", ""))
+        if name is not None:
+            el.set("filename", f"package://{package}/{name}")
     for el in old.iter():  # everything literal to xacro first: ${ and $( escaped
         if not isinstance(el.tag, str):  # comments, processing instructions
             continue
@@ -88,10 +92,6 @@ def description(asm: Assembly, package: str, urdf: str | None = None) -> Descrip
             el.set(key, escape_xacro_text(value))
         if el.text and el.text.strip():
             el.text = escape_xacro_text(el.text)
-    for el in old.iter("mesh"):
-        name = by_text.get(el.get("filename", ""))
-        if name is not None:
-            el.set("filename", f"package://{package}/{name}")
     for tag, attr in (("link", "name"), ("joint", "name"), ("parent", "link"),
                       ("child", "link"), ("material", "name"), ("visual", "name"),
                       ("collision", "name")):  # fmt: skip

@@ -158,7 +158,7 @@ def export_ros2(
         for path, blob in data.items():
             (tmp / path).parent.mkdir(parents=True, exist_ok=True)
             (tmp / path).write_bytes(blob)
-        check_expands(tmp / f"urdf/{pkg}.urdf.xacro", asm)
+        check_expands(tmp / f"urdf/{pkg}.urdf.xacro", asm, pkg)
     return Ros2Package(out, pkg, tuple(files), groups, disabled, samples, margin)
 
 
@@ -177,13 +177,22 @@ def expand(path: Path, **arguments: str) -> str:
     return str(doc.toprettyxml(indent="  "))
 
 
-def check_expands(path: Path, asm: Assembly) -> None:
-    """Expand the written xacro: it must give the assembly's joints.
+def check_expands(path: Path, asm: Assembly, package: str) -> None:
+    """Expand the written xacro: it must give the assembly's joints, and mesh files of the
+    package only (``package://<package>/...``, present in the folder being written).
 
     Raises:
-        Ros2Error: It does not expand, or its joints differ.
+        Ros2Error: It does not expand, its joints differ, or a mesh is not the package's.
     """
-    tree = UrdfTree.parse(expand(path))
+    from ...urdf import mesh_files
+
+    urdf = expand(path)
+    tree = UrdfTree.parse(urdf)
     moving = [j for j, t in tree.types.items() if t in ("revolute", "continuous", "prismatic")]
     if sorted(moving) != sorted(asm.joint_names):
         raise Ros2Error(f"{path}: expands to joints {moving}, expected {list(asm.joint_names)}")
+    folder = path.parent.parent
+    for uri in mesh_files(urdf):
+        rel = uri.removeprefix(f"package://{package}/")
+        if rel == uri or not (folder / rel).is_file():
+            raise Ros2Error(f"{path}: mesh {uri!r} is not a file of the package")
