@@ -219,7 +219,7 @@ def disabled_pairs(
         if hit.any():
             never &= ~hit
             model.only(p for k, p in enumerate(model.pairs) if never[k] and p not in reason)
-    for k, pair in enumerate(model.pairs):
-        if pair not in reason and never[k]:
+    for i, pair in enumerate(model.pairs):
+        if pair not in reason and never[i]:
             reason[pair] = "Never"
     return tuple(DisabledPair(a, b, reason[(a, b)]) for a, b in model.pairs if (a, b) in reason)

@@ -101,7 +101,7 @@ def package_xml(
         '<?xml version="1.0"?>\n'
         '<?xml-model href="http://download.ros.org/schema/package_format3.xsd" '
         'schematypens="http://www.w3.org/2001/XMLSchema"?>\n'
-        + ET.tostring(root, encoding="unicode")
+        + str(ET.tostring(root, encoding="unicode"))
         + "\n"
     )
 

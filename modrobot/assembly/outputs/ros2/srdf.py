@@ -74,4 +74,4 @@ def srdf(asm: Assembly, groups: Groups, root_link: str, disabled: Sequence[Disab
             {"link1": pair.link1, "link2": pair.link2, "reason": pair.reason},
         )
     ET.indent(robot, "  ")
-    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+    return '<?xml version="1.0"?>\n' + str(ET.tostring(robot, encoding="unicode")) + "\n"
