@@ -40,14 +40,20 @@ from modrobot.design.task import DesignTask, parse_task
 
 
 # ----------------------------------------------------------------------------- the suite
-def generic(joints: int, links: int, lengths: list[float], axes: int) -> list[Any]:
+def generic(joints: int, links: int, lengths: Any, axes: int) -> list[Any]:
     """A generic inventory: a pedestal, ``joints`` revolute modules (z, y[, x] axes),
-    ``links`` tubes of the given lengths, a tool flange."""
+    ``links`` tubes of the given lengths (a list: a choice; (lo, hi, step): a range), a
+    tool flange."""
     choice = [[0, 0, 1], [0, 1, 0], [1, 0, 0]][:axes]
+    length = (
+        {"choice": lengths}
+        if isinstance(lengths, list)
+        else {"range": list(lengths[:2]), "step": lengths[2]}
+    )
     return [
         {"module": "fixed_base", "params": {"height": 0.1}},
         {"module": "revolute", "count": joints, "params": {"axis": {"choice": choice}}},
-        {"module": "link", "count": links, "params": {"length": {"choice": lengths}}},
+        {"module": "link", "count": links, "params": {"length": length}},
         {"module": "tool_flange", "params": {"length": 0.05}},
     ]
 
@@ -81,7 +87,7 @@ SPECS: list[tuple[str, str, list[Any], int, bool, bool]] = [
     ("g3_3", "small", generic(3, 2, [0.2, 0.3], 2), 3, False, False),
     ("g3_2o", "small", generic(3, 2, [0.2, 0.3], 2), 2, True, False),
     ("g3_1r", "small", generic(3, 1, [0.2, 0.3], 3), 1, False, True),
-    ("g3_4", "small", generic(3, 2, [0.15, 0.25, 0.35], 2), 4, False, False),
+    ("g3_4", "small", generic(3, 2, (0.15, 0.35, 0.1), 2), 4, False, False),
     ("h2_1", "small", hebi(2, 1, [0.2, 0.3]), 1, False, False),
     ("h2_2", "small", hebi(2, 2, [0.2, 0.3]), 2, False, False),
     ("s3_2", "small", scara(3, [0.0, 1.57]), 2, False, False),
@@ -89,9 +95,9 @@ SPECS: list[tuple[str, str, list[Any], int, bool, bool]] = [
     ("s4_6", "small", scara(4, [0.0, 0.785, 1.57]), 6, False, False),
     ("g5_2", "large", generic(5, 3, [0.1, 0.2, 0.3], 3), 2, False, False),
     ("g5_3o", "large", generic(5, 3, [0.1, 0.2, 0.3], 3), 3, True, False),
-    ("g6_4", "large", generic(6, 3, [0.1, 0.2, 0.3, 0.4], 3), 4, False, False),
+    ("g6_4", "large", generic(6, 3, (0.1, 0.4, 0.05), 3), 4, False, False),
     ("g6_2r", "large", generic(6, 3, [0.1, 0.2, 0.3, 0.4], 3), 2, False, True),
-    ("g6_6", "large", generic(6, 3, [0.1, 0.2, 0.3, 0.4], 3), 6, False, False),
+    ("g6_6", "large", generic(6, 3, (0.1, 0.4, 0.05), 3), 6, False, False),
     ("g6_3or", "large", generic(6, 3, [0.1, 0.2, 0.3], 3), 3, True, True),
     ("h4_3", "large", hebi(4, 3, [0.15, 0.25, 0.35]), 3, False, False),
     ("h4_5", "large", hebi(4, 3, [0.15, 0.25, 0.35]), 5, False, False),

@@ -285,6 +285,8 @@ def search(
             _refine(space, book, seed)
         else:
             _random(space, book, seed)
+        if progress is not None:  # the bar full: the rest of the budget was not needed
+            progress(len(book.seen), len(book.seen), book.leader)
     ranked = book.ranked()
     tightest, margin = None, None
     if not (ranked and ranked[0].feasible):

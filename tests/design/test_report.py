@@ -22,7 +22,7 @@ TASK: dict[str, Any] = {
         {"module": "link", "count": 2, "params": {"length": {"choice": [0.15, 0.25]}}},
         {"module": "tool_flange", "params": {"length": 0.05}},
     ],
-    "goals": [[0.25, 0.1, 0.3], [0.1, -0.25, 0.35]],
+    "goals": [[0.2017, 0.0853, 0.52], [0.1712, -0.2667, 0.3832]],  # two poses of one design
     "constraints": {"collisions": False},
     "objective": {"mass": 1.0, "modules": 0.05},
 }

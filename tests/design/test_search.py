@@ -176,3 +176,14 @@ def test_candidates_evaluated_are_parts_of_the_space() -> None:
     result = search(task, method="beam", budget=100, top=10)
     assert all(ev.candidate.key() in every for ev in result.best)
     assert all(isinstance(p, Part) for ev in result.best for p in ev.candidate.parts)
+
+
+@pytest.mark.slow
+def test_ray_backend_gives_the_local_result() -> None:
+    """The same search on a local Ray instance (two actors) finds what one process finds."""
+    pytest.importorskip("ray")
+    task = parse_task(SMALL)
+    local = search(task, method="beam", budget=40, seed=2)
+    remote = search(task, method="beam", budget=40, seed=2, backend="ray", workers=2)
+    assert [e.candidate for e in remote.best] == [e.candidate for e in local.best]
+    assert [e.objective for e in remote.best] == [e.objective for e in local.best]
