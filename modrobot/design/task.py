@@ -396,12 +396,14 @@ def _bool(mapping: Mapping[str, Any], key: str, where: Where, default: bool) -> 
 
 
 def _vector(value: Any, where: Where, size: int, *, bound: float = MAX_COORDINATE) -> np.ndarray:
-    if (
-        not isinstance(value, list)
-        or len(value) != size
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-    ):
-        raise DesignTaskError(where, f"expected a list of {size} numbers, got {kind_of(value)}")
+    expected = f"expected a list of {size} numbers"
+    if not isinstance(value, list):
+        raise DesignTaskError(where, f"{expected}, got {kind_of(value)}")
+    if len(value) != size:
+        raise DesignTaskError(where, f"{expected}, got {len(value)}")
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise DesignTaskError(where, f"{expected}, got {kind_of(v)} in the list")
     out = np.array(value, dtype=float)
     if not np.all(np.isfinite(out)) or np.any(np.abs(out) > bound):
         raise DesignTaskError(

@@ -1,0 +1,3 @@
+# expect: expected a mapping, got a list
+- inventory
+- goals

@@ -1,0 +1,1 @@
+# expect: the task is empty

@@ -1,0 +1,3 @@
+# expect: expected finite numbers
+inventory: [fixed_base, revolute, tool_flange]
+goals: [[.nan, 0, 0.3]]
