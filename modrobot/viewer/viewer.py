@@ -167,7 +167,11 @@ class Viewer:
         shade = m / m.max() if m.size and m.max() > 0 else np.zeros(len(m))
         colors = _colormap(shade)
         self.cloud = self.server.scene.add_point_cloud(
-            WORKSPACE, ws.points.astype(np.float32), colors, point_size=self._size / 150
+            WORKSPACE,
+            ws.points.astype(np.float32),
+            colors,
+            point_size=self._size / 250,
+            point_shape="circle",
         )
         self.workspace_toggle.value = True
         return len(ws.points)

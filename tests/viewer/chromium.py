@@ -13,6 +13,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -51,7 +52,7 @@ def start_browser(width: int = 1200, height: int = 800) -> Any:
     except ImportError:
         raise BrowserUnavailable("selenium is not installed (the 'test' extra)") from None
     for path in (CHROMIUM, CHROMEDRIVER):
-        if not (os.path.isfile(path) and os.access(path, os.X_OK)):
+        if not (Path(path).is_file() and os.access(path, os.X_OK)):
             raise BrowserUnavailable(
                 f"{path} not found (Debian's chromium and chromium-driver: "
                 "scripts/install-test-deps installs them)"
@@ -101,6 +102,7 @@ def open_viewer(driver: Any, viewer: Any, timeout: float = 30.0) -> None:
     wait_for(lambda: set(viewer.server.get_clients()) - before, timeout, "the page to connect")
     wait_for(lambda: driver.find_elements(By.TAG_NAME, "canvas"), timeout, "the canvas")
     wait_for(lambda: canvas(driver).std() > 5, timeout, "the canvas to draw")
+    settled(driver, quiet=1.0, timeout=timeout)  # the robot's meshes arrive after the grid
     for button in driver.find_elements(By.CSS_SELECTOR, ".mantine-Notification-closeButton"):
         button.click()
 

@@ -1,6 +1,7 @@
 """The browser viewer in a real browser (headless Chromium): the page draws the robot, a
 joint set through the page moves it, a target typed in the page is reached by the
-viewer's inverse kinematics (checked with Pinocchio).
+viewer's inverse kinematics (checked with Pinocchio), the page's button draws the
+workspace.
 
 ``MODROBOT_DOCS_IMG=1`` also writes the page's screenshot to ``docs/img/viewer.png``.
 """
@@ -128,15 +129,35 @@ def test_a_target_typed_in_the_page_is_reached(viewer: Viewer, asm: Assembly, pa
         field.send_keys(Keys.CONTROL, "a", Keys.NULL)  # select what is there
         field.send_keys(str(value), Keys.TAB)
     wait_for(
-        lambda: np.allclose(viewer.target, goal)
-        and np.linalg.norm(_pinocchio_position(asm, viewer.q) - goal) < 1e-4,
+        lambda: (
+            np.allclose(viewer.target, goal)
+            and np.linalg.norm(_pinocchio_position(asm, viewer.q) - goal) < 1e-4
+        ),
         what="the end effector to reach the target",
     )
     assert viewer.last_ik is not None and viewer.last_ik.success
     after = redrawn(page, before)
     assert changed(after, before) > 0.002
+
+
+def test_the_workspace_button_draws_the_cloud(viewer: Viewer, page) -> None:
+    """Clicking the page's workspace button samples the workspace and draws it; the
+    checkbox hides it again."""
+    from selenium.webdriver.common.by import By
+
+    before = settled(page)
+    button = page.find_element(By.XPATH, "//button[normalize-space(.)='Sample the workspace']")
+    button.click()
+    wait_for(lambda: viewer.cloud is not None, what="the workspace cloud")
+    assert viewer.workspace_toggle.value
+    drawn = redrawn(page, before, 0.01)
+    assert changed(drawn, before) > 0.01
     if os.environ.get("MODROBOT_DOCS_IMG"):
         _save_docs_picture(page)
+    viewer.workspace_toggle.value = False
+    assert viewer.cloud is not None and not viewer.cloud.visible
+    hidden = redrawn(page, drawn, 0.01)
+    assert changed(hidden, before) < changed(drawn, before) / 2
 
 
 def _save_docs_picture(page) -> None:
