@@ -205,7 +205,10 @@ class Evaluator:
         # reach bound: goals beyond it need no IK
         d = np.linalg.norm(self.goals.position - chain.first_joint[None, :], axis=1)
         beyond = d - chain.reach_after_first
-        if np.any(beyond > self.goals.tolerance):
+        # a prismatic joint reaches past the bound outside its limits (which the bound
+        # assumes): solved, to say so, or because the limits are not enforced
+        sliding = bool(np.any(chain.prismatic_q & chain.tool_path))
+        if np.any(beyond > self.goals.tolerance) and not sliding:
             for i in np.nonzero(beyond > self.goals.tolerance)[0]:
                 tol = self.goals.tolerance[i]
                 margins[f"reach[{i}]"] = float((tol - beyond[i]) / tol)

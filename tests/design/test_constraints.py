@@ -1,0 +1,208 @@
+"""Each constraint rejects a design that violates it, and accepts the same design once
+the violation is removed: collisions (obstacles and self), gravity torques, joint limits,
+mass, DoF and module counts."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from modrobot.design.candidate import Candidate
+from modrobot.design.constraints import Collider, torque_ratios
+from modrobot.design.evaluate import Evaluator
+from modrobot.design.fastkin import GRAVITY, FastChain
+from modrobot.design.task import parse_task
+
+ARM = Candidate.of(
+    [
+        "fixed_base",
+        ("revolute", {"axis": [0, 0, 1]}),
+        ("revolute", {"axis": [0, 1, 0]}),
+        ("link", {"length": 0.3}),
+        ("revolute", {"axis": [0, 1, 0]}),
+        ("link", {"length": 0.25}),
+        "tool_flange",
+    ]
+)
+INVENTORY = [
+    "fixed_base",
+    {"module": "revolute", "count": 3},
+    {"module": "link", "count": 2},
+    "tool_flange",
+]
+GOAL = [0.35, 0.1, 0.35]
+
+
+def _task(**extra: Any) -> Any:
+    data = {"inventory": INVENTORY, "goals": [GOAL], **extra}
+    return parse_task(data)
+
+
+def test_the_arm_reaches_the_goal_feasibly() -> None:
+    """The reference design reaches the goal with every margin satisfied."""
+    ev = Evaluator(_task())(ARM)
+    assert ev.feasible, ev.margins
+    assert ev.errors[0] < 1e-3 and ev.q[0] is not None
+    full = ARM.assembly("check").kinematics()
+    assert np.linalg.norm(full.fk(ev.q[0])[:3, 3] - GOAL) < 1e-3
+    assert {"reach[0]", "limits[0]", "collision[0]", "torque[0]", "inventory"} <= set(ev.margins)
+
+
+def test_a_goal_inside_an_obstacle_is_rejected() -> None:
+    """A sphere around the goal makes the design infeasible on collision[0]; without the
+    sphere, or with collisions not checked, the same design is feasible."""
+    sphere = {"shape": "sphere", "size": 0.05, "position": GOAL}
+    blocked = Evaluator(_task(obstacles=[sphere]))(ARM)
+    assert not blocked.feasible
+    assert blocked.tightest == "collision[0]" and blocked.margins["collision[0]"] < 0
+    assert "obstacles[0]" in blocked.closest[0]
+    far = {**sphere, "position": [-0.5, -0.5, 0.2]}
+    assert Evaluator(_task(obstacles=[far]))(ARM).feasible
+    unchecked = Evaluator(_task(obstacles=[sphere], constraints={"collisions": False}))(ARM)
+    assert unchecked.feasible and "collision[0]" not in unchecked.margins
+
+
+def test_obstacles_are_placed_in_the_world_with_the_base_pose() -> None:
+    """An obstacle and a goal given in the world meet the robot where its base is."""
+    base = {"position": [1.0, 2.0, 0.0], "rpy": [0, 0, 0.5]}
+    rot = np.array([[np.cos(0.5), -np.sin(0.5), 0], [np.sin(0.5), np.cos(0.5), 0], [0, 0, 1]])
+    world_goal = (rot @ GOAL + [1.0, 2.0, 0.0]).tolist()
+    sphere = {"shape": "sphere", "size": 0.05, "position": world_goal}
+    task = parse_task({"inventory": INVENTORY, "goals": [world_goal], "base": base})
+    assert Evaluator(task)(ARM).feasible
+    task = parse_task(
+        {"inventory": INVENTORY, "goals": [world_goal], "base": base, "obstacles": [sphere]}
+    )
+    assert Evaluator(task)(ARM).tightest == "collision[0]"
+
+
+def test_self_collision_is_seen_and_adjacent_bodies_are_not_checked() -> None:
+    """Folding the upper link down into the pedestal is a collision; the arm stretched
+    out is not (its consecutive modules touch at their flanges by design)."""
+    chain = FastChain.of(ARM)
+    collider = Collider(chain, ())
+    q = np.array([[0.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
+    rot, pos = chain.forward(q)
+    margins, closest = collider.margins(rot, pos)
+    assert margins[0] > 0
+    assert margins[1] < 0 and "base" in closest[1]
+
+
+def test_gravity_torque_beyond_the_effort_is_rejected() -> None:
+    """A heavy outstretched link needs more shoulder torque than the actuator's effort
+    limit: torque[0] < 0. The same design passes a margin it meets, and a light link
+    passes the first margin."""
+    heavy = Candidate.of(
+        [
+            "fixed_base",
+            ("revolute", {"axis": [0, 1, 0]}),
+            ("link", {"length": 0.8, "density": 30.0}),
+            "tool_flange",
+        ]
+    )
+    goal = FastChain.of(heavy).fk([np.pi / 2])[:3, 3].tolist()  # the link horizontal
+    inventory = ["fixed_base", "revolute", "link", "tool_flange"]
+    task = parse_task(
+        {"inventory": inventory, "goals": [goal], "constraints": {"torque_margin": 1.0}}
+    )
+    ev = Evaluator(task)(heavy)
+    assert ev.errors[0] < 1e-3
+    assert not ev.feasible and ev.tightest == "torque[0]"
+    ratio = ev.torque[0]
+    assert ratio > 1.0
+    relaxed = parse_task(
+        {"inventory": inventory, "goals": [goal], "constraints": {"torque_margin": 0.9 / ratio}}
+    )
+    assert Evaluator(relaxed)(heavy).feasible
+    light = Candidate.of(
+        [*heavy.parts[:2], ("link", {"length": 0.8, "density": 1.0}), "tool_flange"]
+    )
+    assert Evaluator(task)(light).feasible
+
+
+def test_torque_ratios_are_pinocchio_gravity_over_effort() -> None:
+    """torque_ratios is |computeGeneralizedGravity| / effort on the full build."""
+    import pinocchio as pin
+
+    chain = FastChain.of(ARM)
+    kin = ARM.assembly("check").kinematics()
+    q = np.array([0.3, -0.7, 1.1])
+    rot, pos = chain.forward(q[None])
+    tau = pin.computeGeneralizedGravity(kin.model, kin.data, kin.to_pinocchio(q))
+    effort = np.array([j.limits.effort for j in ARM.assembly("check").joints])
+    assert np.allclose(torque_ratios(chain, rot, pos, GRAVITY)[0], np.abs(tau) / effort, atol=1e-9)
+
+
+PRISMATIC = Candidate.of(["fixed_base", "prismatic", "tool_flange"])
+RAIL = ["fixed_base", "prismatic", "tool_flange"]
+
+
+def _rail_tip(q: float) -> list[float]:
+    return FastChain.of(PRISMATIC).fk([q])[:3, 3].tolist()
+
+
+def test_a_goal_reachable_only_outside_the_limits_is_rejected() -> None:
+    """A goal past the end of the rail's travel (0..0.25 m) is reachable only outside the
+    limits: limits[0] is the tightest constraint. Inside the travel, or with the limits
+    not enforced, the same design is feasible."""
+    beyond = parse_task({"inventory": RAIL, "goals": [_rail_tip(0.35)]})
+    ev = Evaluator(beyond)(PRISMATIC)
+    assert not ev.feasible
+    assert ev.tightest == "limits[0]" and ev.margins["limits[0]"] < 0
+    assert ev.margins["reach[0]"] >= 0 and ev.q[0] is None
+    assert ev.errors[0] == pytest.approx(0.1, abs=1e-6)
+    inside = parse_task({"inventory": RAIL, "goals": [_rail_tip(0.2)]})
+    ok = Evaluator(inside)(PRISMATIC)
+    assert ok.feasible and ok.q[0] == pytest.approx([0.2], abs=1e-4)
+    assert 0 <= ok.margins["limits[0]"] <= 1
+    free = parse_task(
+        {"inventory": RAIL, "goals": [_rail_tip(0.35)], "constraints": {"joint_limits": False}}
+    )
+    ev = Evaluator(free)(PRISMATIC)
+    assert ev.feasible and ev.q[0] == pytest.approx([0.35], abs=1e-4)
+
+
+def test_a_goal_out_of_reach_is_rejected_from_the_bound() -> None:
+    """A goal beyond the reach bound is rejected on reach[0] without IK (the error is
+    the distance beyond the bound)."""
+    far = parse_task({"inventory": INVENTORY, "goals": [[3.0, 0.0, 0.3]]})
+    ev = Evaluator(far)(ARM)
+    assert not ev.feasible and ev.tightest == "reach[0]"
+    assert ev.q == (None,) and ev.errors[0] > 1.5
+
+
+@pytest.mark.parametrize(
+    ("constraints", "name"),
+    [
+        ({"max_mass": 1.0}, "mass"),
+        ({"max_dof": 2}, "dof"),
+        ({"min_dof": 4}, "dof"),
+        ({"max_modules": 5}, "modules"),
+    ],
+)
+def test_static_constraints_reject_and_accept(constraints: dict, name: str) -> None:
+    """Mass, DoF and module-count bounds reject the arm when it exceeds them and accept it
+    when they are loosened."""
+    ev = Evaluator(_task(constraints=constraints))(ARM)
+    assert not ev.feasible and ev.margins[name] < 0 and ev.tightest == name
+    loose = {k: (v * 10 if k.startswith("max") else 1) for k, v in constraints.items()}
+    assert Evaluator(_task(constraints=loose))(ARM).feasible
+
+
+def test_using_more_modules_than_owned_is_rejected() -> None:
+    """The inventory's counts bound what a design may use."""
+    few = parse_task(
+        {
+            "inventory": [
+                "fixed_base",
+                {"module": "revolute", "count": 2},
+                {"module": "link", "count": 2},
+                "tool_flange",
+            ],
+            "goals": [GOAL],
+        }
+    )
+    ev = Evaluator(few)(ARM)
+    assert not ev.feasible and ev.tightest == "inventory"
