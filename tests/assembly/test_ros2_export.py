@@ -547,3 +547,25 @@ def test_the_command_writes_the_package(tmp_path: Path, capsys: pytest.CaptureFi
     xml = (tmp_path / "kit" / "package.xml").read_text()
     assert '<maintainer email="ada@example.org">Ada</maintainer>' in xml
     assert (tmp_path / "kit" / "urdf" / "kit.urdf.xacro").is_file()
+
+
+def test_the_docs_list_the_files_a_package_holds(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """docs/ros2.md's Python example runs as written, and its file tree lists exactly the
+    files that package holds (and meshes/, for robots with meshes)."""
+    doc = (ROOT / "docs" / "ros2.md").read_text()
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    monkeypatch.chdir(tmp_path)
+    example = re.search(r"```python\n(from modrobot import.*?)```", doc, re.S)
+    assert example is not None
+    exec(compile(example.group(1), "docs/ros2.md", "exec"), {})
+    assert capsys.readouterr().out.startswith("a2085_06 ['arm'] ")
+    tree = re.search(r"```\n# file tree: ros2/a2085_06\n(.*?)```", doc, re.S)
+    assert tree is not None
+    listed = {line.split()[0] for line in tree.group(1).splitlines()}
+    written = {p.relative_to("ros2/a2085_06").as_posix() for p in Path("ros2/a2085_06").rglob("*")}
+    written = {
+        p for p in written if not p.startswith(".") and p not in ("urdf", "config", "launch")
+    }
+    assert listed == written | {"meshes/"}
