@@ -569,3 +569,57 @@ def test_the_docs_list_the_files_a_package_holds(
         p for p in written if not p.startswith(".") and p not in ("urdf", "config", "launch")
     }
     assert listed == written | {"meshes/"}
+
+
+def test_the_xacro_command_of_the_launch_files_expands_it(exported: Exported) -> None:
+    """xacro's command line, as the launch files run it (`xacro FILE prefix:=`, with the
+    prefix's empty default, and `use_mock_hardware:=true`), gives the URDF that the
+    xacro package's API gives."""
+    import subprocess
+    import sys
+
+    xacro_file = exported.dir / "urdf" / f"{exported.package.name}.urdf.xacro"
+    main = "import sys, xacro; sys.argv[0] = 'xacro'; xacro.main()"
+    for argument in ("prefix:=", "use_mock_hardware:=true"):
+        run = subprocess.run(
+            [sys.executable, "-c", main, str(xacro_file), argument],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        got, want = ET.fromstring(run.stdout.encode()), ET.fromstring(exported.expanded().encode())
+        assert ET.tostring(got) == ET.tostring(want)
+
+
+@pytest.mark.parametrize(
+    "spec",
+    sorted(
+        p.relative_to(ROOT).as_posix()
+        for p in [*(ROOT / "examples").glob("*.yaml"), *(ROOT / "examples" / "hebi").glob("*.yaml")]
+        if "\nmodules:" in p.read_text()
+    ),
+)
+def test_every_example_robot_exports(spec: str, tmp_path: Path) -> None:
+    """Each example robot (the SCARAs, the 6-DoF arm, the HEBI kits and Daisy)
+    gives a package whose package.xml validates and whose xacro expands to its joints."""
+    asm = Assembly.from_yaml(ROOT / spec)
+    package = export_ros2(asm, tmp_path / asm.name, samples=20)
+    ET.XMLSchema(ET.parse(str(SCHEMA))).assertValid(
+        ET.parse(str(tmp_path / asm.name / "package.xml"))
+    )
+    ex = Exported(asm, package)
+    _, joints = _links_and_joints(ex.expanded())
+    assert [n for n, el in joints.items() if el.get("type") in MOVABLE] == list(asm.joint_names)
+    assert package.groups.arms
+
+
+def test_a_robot_without_joints_is_a_package_without_controllers(tmp_path: Path) -> None:
+    """A base and a flange: the package has the joint state broadcaster alone, no arm, the
+    flange as an end effector without arm, and launch files that still compile."""
+    asm = Assembly.from_modules(["fixed_base", "tool_flange"], name="stub")
+    package = export_ros2(asm, tmp_path / "stub", samples=20)
+    assert package.groups.arms == () and package.groups.arm_joints == ()
+    assert [e.parent_group for e in package.groups.end_effectors] == [None]
+    doc = yaml.safe_load((tmp_path / "stub" / "config" / "ros2_controllers.yaml").read_text())
+    assert list(doc) == ["controller_manager"]
+    compile((tmp_path / "stub/launch/demo.launch.py").read_text(), "demo.launch.py", "exec")
