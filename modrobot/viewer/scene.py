@@ -51,6 +51,8 @@ class RobotScene:
         # yourdfpy orders its configuration by its own joint order; q is in the assembly's
         self._order = np.array([names.index(n) for n in drawn], dtype=int)
         self.root = server.scene.add_frame(root, show_axes=False)
+        self.urdf = urdf
+        """The URDF drawn, as yourdfpy read it (its scene holds every visual)."""
         self._urdf = ViserUrdf(server, urdf, root_node_name=root)
         self.q = np.array(asm.home, dtype=float)
         self.pose(self.q)
