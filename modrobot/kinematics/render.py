@@ -310,8 +310,9 @@ def scene_model(asm: Assembly, *, target: bool = False) -> mujoco.MjModel:
     home = asm.kinematics().position(asm.home)
     text = scene_xml(asm.name, (home / 2).tolist(), 1.0, home)
     model = mujoco.MjModel.from_xml_string(text, assets={ROBOT_FILE: robot_xml.encode()})
-    if not target:
-        model.geom_rgba[model.geom(TARGET).id, 3] = 0.0  # no target marker in pictures
+    if not target:  # no target marker in pictures: neither its sphere nor its site's dot
+        model.geom_rgba[model.geom(TARGET).id, 3] = 0.0
+        model.site_rgba[model.site(TARGET).id, 3] = 0.0
     return model
 
 
