@@ -435,12 +435,28 @@ def _launch_calls(path: Path) -> tuple[list[list[str]], set[str]]:
     return joins, packages
 
 
+def _string_calls(path: Path, function: str) -> set[str]:
+    """The string constants given to ``function(...)`` in a launch file."""
+    return {
+        arg.value
+        for node in ast.walk(ast.parse(path.read_text()))
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == function
+        for arg in node.args
+        if isinstance(arg, ast.Constant) and isinstance(arg.value, str)
+    }
+
+
 def test_launch_files_compile_and_name_files_of_the_package(exported: Exported) -> None:
     """view.launch.py and demo.launch.py compile, define generate_launch_description,
     name only files that exist in the package, run nodes of packages package.xml depends
-    on, and demo starts exactly the controllers of ros2_controllers.yaml."""
+    on, read only launch arguments they declare, pass the xacro only arguments it has, and
+    demo starts exactly the controllers of ros2_controllers.yaml."""
     doc = ET.parse(str(exported.file("package.xml")))
     depends = {e.text for e in doc.findall("exec_depend")}
+    xacro = ET.parse(str(exported.file(f"urdf/{exported.package.name}.urdf.xacro")))
+    xacro_args = {
+        el.get("name") for el in xacro.getroot().iter("{http://www.ros.org/wiki/xacro}arg")
+    }
     for name in ("view", "demo"):
         path = exported.file(f"launch/{name}.launch.py")
         source = path.read_text()
@@ -451,6 +467,10 @@ def test_launch_files_compile_and_name_files_of_the_package(exported: Exported) 
         assert joins and packages <= depends
         for parts in joins:
             assert exported.file("/".join(parts)).is_file(), parts
+        declared = _string_calls(path, "DeclareLaunchArgument")
+        assert _string_calls(path, "LaunchConfiguration") <= declared
+        passed = _string_calls(path, "robot_description")
+        assert passed and passed <= xacro_args and passed <= declared
     demo = ast.parse(exported.file("launch/demo.launch.py").read_text())
     started = next(
         ast.literal_eval(n.value)

@@ -87,7 +87,7 @@ def generate_launch_description():
     share = FindPackageShare(PACKAGE)
     controllers_file = PathJoinSubstitution([share, "config", "ros2_controllers.yaml"])
     rviz_config = PathJoinSubstitution([share, "config", "view.rviz"])
-    description = robot_description("use_mock_hardware")
+    description = robot_description("use_mock_hardware", "hardware_plugin")
     spawners = [
         Node(
             package="controller_manager",
@@ -102,6 +102,11 @@ def generate_launch_description():
                 "use_mock_hardware",
                 default_value="true",
                 description="drive the joints with mock_components/GenericSystem",
+            ),
+            DeclareLaunchArgument(
+                "hardware_plugin",
+                default_value="mock_components/GenericSystem",
+                description="the ros2_control hardware plugin when use_mock_hardware is false",
             ),
             DeclareLaunchArgument("rviz", default_value="true", description="open RViz"),
             Node(
@@ -148,7 +153,7 @@ def demo_launch(package: str, controllers: Sequence[str]) -> str:
         doc=f"Run {package} under ros2_control (mock hardware) with its controllers, in RViz.",
         package=package,
         file="demo.launch.py",
-        usage=" [use_mock_hardware:=false] [rviz:=false]",
+        usage=" [use_mock_hardware:=false hardware_plugin:=PLUGIN] [rviz:=false]",
         xacro=f"{package}.urdf.xacro",
     )
     return head + _DEMO.format(controllers=list(controllers))
