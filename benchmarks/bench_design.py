@@ -128,7 +128,7 @@ def make_task(spec: tuple[str, str, list[Any], int, bool, bool], seed: int) -> D
         "name": name,
         "inventory": inventory,
         "goals": [],
-        "constraints": {"collisions": obstacle, "max_dof": 6},
+        "constraints": {"collisions": obstacle, "min_dof": 1, "max_dof": 6},
         "objective": {"mass": 1.0, "modules": 0.02},
     }
     for pose in poses:
@@ -166,7 +166,6 @@ def throughput(workers: int, n: int, seed: int = 0) -> float:
     """Candidates evaluated per second: random 6-module generic arms (4 joints, a tube,
     the tool), ``n`` of them, with ``workers`` processes."""
     from modrobot.design.evaluate import Evaluator
-
     from modrobot.design.parallel import runner
 
     task = make_task(SPECS[15], seed)  # g6_2r: 6 joints, 3 tubes, orientation goals

@@ -15,6 +15,7 @@ from __future__ import annotations
 import multiprocessing
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
@@ -89,8 +90,14 @@ def _pool(evaluator: Any, workers: int) -> Iterator[Run]:
             if len(cands) < 2:
                 return [evaluator(c) for c in cands]
             out: list[Evaluation] = []
-            for part in pool.map(_evaluate_chunk, _chunks(list(cands), workers)):
-                out.extend(part)
+            try:
+                for part in pool.map(_evaluate_chunk, _chunks(list(cands), workers)):
+                    out.extend(part)
+            except BrokenProcessPool:
+                raise DesignError(
+                    "--workers: a worker process died (killed, or out of memory); run again, "
+                    "or with fewer workers"
+                ) from None
             return out
 
         yield run

@@ -12,7 +12,10 @@ says so (``exact``). A larger space is searched heuristically:
    next beam;
 2. CMA-ES (the ``cma`` package) refines the ``Range`` parameters of the best module
    sequences found, each sequence's parameters in ``[0, 1]`` per range, snapped to the
-   range's ``step`` when it has one.
+   range's ``step`` when it has one (a third of the budget left);
+3. while budget is left, 1 and 2 again with a beam twice as wide (evaluations are
+   cached: a wider beam spends the budget on candidates not seen yet), until a round
+   finds nothing new.
 
 Designs are ranked feasible first, by objective; infeasible ones by their total
 violation (the sum of negative margins), then objective: when nothing is feasible, the
@@ -281,8 +284,7 @@ def search(
         if method == "enumerate":
             exact = _enumerate(space, book, stats) and space.exact
         elif method == "beam":
-            _beam(space, book, stats, seed)
-            _refine(space, book, seed)
+            _heuristic(space, book, stats, seed)
         else:
             _random(space, book, seed)
         if progress is not None:  # the bar full: the rest of the budget was not needed
@@ -352,8 +354,20 @@ def _completions(space: Space, chain: list[Part]) -> list[Candidate]:
     return out
 
 
-def _beam(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
-    del seed  # the beam is deterministic; the seed drives the evaluator and CMA-ES
+def _heuristic(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
+    """Beam search, then CMA-ES on its best sequences (a third of what is left); again
+    with a beam twice as wide while the budget lasts and the beam finds new candidates."""
+    width, rounds = BEAM, 0
+    while book.left > 0:
+        before = len(book.seen)
+        _beam(space, book, stats if rounds == 0 else {"pruned": 0}, width)
+        _refine(space, book, seed + rounds, max(book.left // 3, min(book.left, 12)))
+        if len(book.seen) == before:
+            return
+        width, rounds = 2 * width, rounds + 1
+
+
+def _beam(space: Space, book: _Book, stats: dict[str, int], width: int) -> None:
     beam: list[tuple[tuple[Any, ...], list[Part]]] = [
         ((2,), [p]) for b in space.bases for p in b.parts
     ]
@@ -386,13 +400,14 @@ def _beam(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
             if book.left <= 0:
                 break
         scored.sort(key=lambda kc: kc[0])
-        beam = scored[:BEAM]
+        beam = scored[:width]
 
 
 # ----------------------------------------------------------------------------- CMA-ES
-def _refine(space: Space, book: _Book, seed: int) -> None:
-    """CMA-ES over the ``Range`` parameters of the best module sequences so far."""
-    if book.left <= 0:
+def _refine(space: Space, book: _Book, seed: int, budget: int) -> None:
+    """CMA-ES over the ``Range`` parameters of the best module sequences so far, within
+    ``budget`` evaluations."""
+    if budget <= 0:
         return
     sequences: list[Candidate] = []
     shapes: set[tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]] = set()
@@ -403,8 +418,9 @@ def _refine(space: Space, book: _Book, seed: int) -> None:
             sequences.append(ev.candidate)
         if len(sequences) >= REFINE:
             break
+    stop = len(book.seen) + budget
     for k, start in enumerate(sequences):
-        share = book.left // (len(sequences) - k)
+        share = min(stop - len(book.seen), book.left) // (len(sequences) - k)
         if share < 4:
             return
         _cma(space, book, start, share, seed + 1000 * k)

@@ -99,7 +99,6 @@ def test_same_seed_same_result(method: str) -> None:
     assert a.evaluations == b.evaluations
 
 
-@pytest.mark.slow
 def test_same_result_for_any_worker_count() -> None:
     """Two worker processes give the result one gives (same designs, same numbers)."""
     task = parse_task(SMALL)
