@@ -126,6 +126,7 @@ def test_every_suggested_name_is_a_valid_package_name(name: str) -> None:
         (["--maintainer", "Ada <a@b.c>"], "got 'a@b.c'"),
         (["--maintainer", "Ada <a b@c.org>"], "--maintainer: expected 'Name <email>'"),
         (["--license", " "], "--license: expected a licence name"),
+        (["--license", "MIT\nBSD"], "--license: expected a licence name"),
         (["--samples", "many"], "argument --samples: invalid int value: 'many'"),
     ],
 )

@@ -163,6 +163,18 @@ def adjacent_pairs(tree: UrdfTree, with_geometry: Sequence[str]) -> set[tuple[st
     return {(a, b) if a < b else (b, a) for a in has for b in graph[a] if b in has and a != b}
 
 
+def check_search(samples: int, margin: float) -> None:
+    """Check the settings of the search for pairs never in collision.
+
+    Raises:
+        Ros2Error: ``samples`` is not positive, or ``margin`` not a finite distance >= 0.
+    """
+    if samples < 1:
+        raise Ros2Error(f"collision samples: expected a positive number, got {samples}")
+    if not margin >= 0.0 or margin == float("inf"):
+        raise Ros2Error(f"collision margin: expected a distance >= 0 [m], got {margin}")
+
+
 def disabled_pairs(
     kin: Kinematics,
     urdf: str,
@@ -185,10 +197,7 @@ def disabled_pairs(
         Ros2Error: ``samples`` is not positive, ``margin`` is negative, or Pinocchio
             cannot read the geometry.
     """
-    if samples < 1:
-        raise Ros2Error(f"collision samples: expected a positive number, got {samples}")
-    if not margin >= 0.0 or margin == float("inf"):
-        raise Ros2Error(f"collision margin: expected a distance >= 0 [m], got {margin}")
+    check_search(samples, margin)
     model = CollisionModel(kin, urdf)
     tree = UrdfTree.parse(urdf)
     reason: dict[tuple[str, str], str] = {}

@@ -12,13 +12,13 @@ from ...._files import read_bounded
 from ...._marked import FolderKind
 from ....errors import Ros2Error
 from ..build import MAX_MESH_BYTES
-from .collisions import MARGIN, SAMPLES, DisabledPair, disabled_pairs
+from .collisions import MARGIN, SAMPLES, DisabledPair, check_search, disabled_pairs
 from .control import controllers, moveit_controllers_yaml, ros2_control_xacro, ros2_controllers_yaml
 from .description import MESHES, description
 from .groups import Groups, UrdfTree, planning_groups
 from .launch import EXEC_DEPENDS, RVIZ, demo_launch, rviz_config, view_launch
 from .moveit import joint_limits_yaml, kinematics_yaml
-from .package import Maintainer, check_package_name, cmakelists, package_xml
+from .package import Maintainer, check_license, check_package_name, cmakelists, package_xml
 from .srdf import srdf
 
 if TYPE_CHECKING:
@@ -136,6 +136,8 @@ def export_ros2(
     """
     where = "--name" if name is not None else f"{asm.source or 'the robot'}: name"
     pkg = check_package_name(asm.name if name is None else name, where)
+    check_search(samples, margin)  # before the work: a wrong option fails at once
+    check_license(license_id)
     texts, meshes, groups, disabled = package_files(
         asm,
         pkg,

@@ -75,6 +75,20 @@ def check_package_name(name: str, where: str) -> str:
     return name
 
 
+def check_license(license_id: str) -> str:
+    """``license_id`` stripped, if it is a licence name.
+
+    Raises:
+        Ros2Error: It is empty, or holds a line break.
+    """
+    text = license_id.strip()
+    if not text or "\n" in text or "\r" in text:
+        raise Ros2Error(
+            f"--license: expected a licence name (SPDX, e.g. Apache-2.0), got {license_id!r}"
+        )
+    return text
+
+
 def package_xml(
     name: str,
     description: str,
@@ -83,8 +97,7 @@ def package_xml(
     exec_depends: Sequence[str],
 ) -> str:
     """The text of ``package.xml`` (format 3)."""
-    if not license_id.strip():
-        raise Ros2Error("--license: expected a licence name (SPDX, e.g. Apache-2.0), got ''")
+    check_license(license_id)
     root = ET.Element("package", {"format": "3"})
     ET.SubElement(root, "name").text = name
     ET.SubElement(root, "version").text = VERSION
