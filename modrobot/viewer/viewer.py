@@ -97,6 +97,8 @@ class Viewer:
         self._solved: np.ndarray | None = None
         self._playing = threading.Event()
         self.last_ik: IKResult | None = None
+        self.cloud: viser.PointCloudHandle | None = None
+        """The workspace cloud, once sampled."""
         self.updates = 0
         """Poses drawn so far (every slider move, solve or played step draws one)."""
         try:
@@ -173,7 +175,7 @@ class Viewer:
             point_size=self._size / 250,
             point_shape="circle",
         )
-        self.workspace_toggle.value = True
+        _set(self.workspace_toggle, True)
         return len(ws.points)
 
     def play(self, task: str | None = None, *, realtime: bool = True) -> float:
@@ -229,7 +231,7 @@ class Viewer:
         try:
             for slider, value in zip(self.sliders, q, strict=True):
                 if slider.value != float(value):
-                    slider.value = float(value)
+                    _set(slider, float(value))
         finally:
             self._syncing = False
         self.readout.content = self._readout()
@@ -250,8 +252,8 @@ class Viewer:
     def _show_target(self, p: np.ndarray) -> None:
         self._syncing = True
         try:
-            self.target_handle.position = tuple(float(v) for v in p)
-            self.target_input.value = tuple(round(float(v), 6) for v in p)
+            self.target_handle.position = (float(p[0]), float(p[1]), float(p[2]))
+            _set(self.target_input, tuple(round(float(v), 6) for v in p))
         finally:
             self._syncing = False
 
@@ -322,9 +324,7 @@ class Viewer:
                 self.sliders.append(slider)
         with gui.add_folder("Target"):
             self.follow = gui.add_checkbox("Follow with IK", True)
-            self.target_input = gui.add_vector3(
-                "Target [m]", tuple(round(float(v), 6) for v in self.target), step=1e-3
-            )
+            self.target_input = gui.add_vector3("Target [m]", self.target.round(6), step=1e-3)
             self.ik_status = gui.add_markdown("IK: drag the target, or type its position")
 
             @self.target_input.on_update
@@ -337,7 +337,6 @@ class Viewer:
         with gui.add_folder("Workspace"):
             button = gui.add_button("Sample the workspace")
             self.workspace_toggle = gui.add_checkbox("Show the workspace", False)
-            self.cloud: viser.PointCloudHandle | None = None
 
             @button.on_click
             def _(_: Any) -> None:
@@ -405,7 +404,13 @@ def _colormap(shade: np.ndarray) -> np.ndarray:
     """RGB (uint8) from dark blue (0) to yellow (1)."""
     low, high = np.array([40.0, 30.0, 110.0]), np.array([250.0, 220.0, 40.0])
     rgb = low + np.clip(shade, 0.0, 1.0)[:, None] * (high - low)
-    return rgb.astype(np.uint8)
+    return np.asarray(rgb, dtype=np.uint8)
+
+
+def _set(handle: Any, value: Any) -> None:
+    """Set a GUI input's value as the page would (its callbacks run); viser's setter
+    takes more types than its getter returns, which mypy reads as read-only."""
+    handle.value = value
 
 
 def _check_bindable(host: str, port: int) -> None:
