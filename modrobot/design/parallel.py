@@ -126,7 +126,7 @@ def _ray(evaluator: Any, workers: int, address: str | None) -> Iterator[Run]:
 
     try:
         ref = ray.put(evaluator)
-        actors = [_Worker.remote(ref) for _ in range(workers)]
+        actors = [_Worker.remote(ref) for _ in range(workers)]  # type: ignore[attr-defined]
 
         def run(cands: Sequence[Candidate]) -> list[Evaluation]:
             chunks = _chunks(list(cands), len(actors))

@@ -62,7 +62,8 @@ def robot_name(task_name: str, rank: int) -> str:
 def goal_in_base(result: SearchResult, index: int) -> np.ndarray:
     """Goal ``index`` in the robot's base frame (the task's goals are in the world)."""
     goal = np.append(np.asarray(result.task.goals[index].position, dtype=float), 1.0)
-    return (np.linalg.inv(result.task.base) @ goal)[:3]
+    local: np.ndarray = np.linalg.inv(result.task.base) @ goal
+    return local[:3]
 
 
 def write_report(

@@ -129,7 +129,7 @@ def _slot(index: int, item: InventoryItem, module: ModuleInfo) -> Slot:
     names = sorted(item.params)
     axes = [grid_values(item.params[n]) for n in names]
     sym = SIGN_SYMMETRIC.get(module.name)
-    if sym in item.params and _symmetric_limits(module):
+    if sym is not None and sym in item.params and _symmetric_limits(module):
         k = names.index(sym)
         values = set(axes[k])
         axes[k] = tuple(
@@ -357,7 +357,7 @@ class Space:
             return []
         used = self.used(chain)
         dof = self.dof(chain)
-        out = []
+        out: list[tuple[Slot, Part]] = []
         for slot in self.slots:
             if used[slot.index] >= slot.item.count or dof + slot.dof > self.max_dof:
                 continue
