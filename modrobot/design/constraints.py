@@ -46,6 +46,12 @@ def _obstacle_radius(o: Obstacle) -> float:
     return float(o.size[0])
 
 
+def _transform(rot: np.ndarray, pos: np.ndarray) -> object:
+    import coal
+
+    return coal.Transform3s(np.ascontiguousarray(rot), np.ascontiguousarray(pos))
+
+
 class Collider:
     """Collision margins of one candidate at many configurations.
 
@@ -59,29 +65,38 @@ class Collider:
         self, chain: FastChain, obstacles: Sequence[Obstacle], self_collisions: bool = True
     ) -> None:
         self.chain = chain
-        shapes = chain.shapes
-        self.n = len(shapes)
-        self.body = np.array([s.body for s in shapes], dtype=int)
-        place = np.array([s.placement for s in shapes]).reshape(-1, 4, 4)
+        body, self.kinds, self.dims, place, self.radius, self.links = chain.shape_arrays
+        self.body = body
+        self.n = len(body)
         self.rot_local = place[:, :3, :3]
         self.pos_local = place[:, :3, 3]
-        self.radius = np.array([s.radius for s in shapes], dtype=float)
-        self.geoms = [_coal_shape(s.kind, s.dims) for s in shapes]
+        self._geoms: dict[int, object] = {}
         # obstacles in the base frame (the chain's frame)
         inv = np.linalg.inv(chain.base)
-        self.obstacles = [(_coal_shape(o.shape, o.size), inv @ o.pose) for o in obstacles]
-        self.ob_pos = np.array([pose[:3, 3] for _, pose in self.obstacles]).reshape(-1, 3)
+        self.obstacles = []
+        for o in obstacles:
+            pose = inv @ o.pose
+            tf = _transform(pose[:3, :3], pose[:3, 3])
+            self.obstacles.append((_coal_shape(o.shape, o.size), tf))
+        poses = [inv @ o.pose for o in obstacles]
+        self.ob_pos = np.array([p[:3, 3] for p in poses]).reshape(-1, 3)
         self.ob_radius = np.array([_obstacle_radius(o) for o in obstacles], dtype=float)
-        parents = chain.parents
-        pairs = []
-        if self_collisions:
-            for i in range(self.n):
-                for j in range(i + 1, self.n):
-                    a, b = self.body[i], self.body[j]
-                    if a == b or parents[a] == b or parents[b] == a:
-                        continue
-                    pairs.append((i, j))
-        self.pairs = np.array(pairs, dtype=int).reshape(-1, 2)
+        pairs = np.zeros((0, 2), dtype=int)
+        if self_collisions and self.n > 1:
+            i, j = np.triu_indices(self.n, 1)
+            a, b = body[i], body[j]
+            parents = chain.parents
+            keep = (a != b) & (parents[a] != b) & (parents[b] != a)
+            pairs = np.stack([i[keep], j[keep]], axis=1)
+        self.pairs = pairs
+
+    def geom(self, i: int) -> object:
+        """The coal shape of shape ``i`` (made on first use)."""
+        g = self._geoms.get(i)
+        if g is None:
+            n = {"box": 3, "cylinder": 2}.get(self.kinds[i], 1)
+            g = self._geoms[i] = _coal_shape(self.kinds[i], self.dims[i][:n])
+        return g
 
     def margins(self, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, list[str]]:
         """The collision margin at each configuration (B,) and, per configuration, what
@@ -101,10 +116,10 @@ class Collider:
         r_body = rot[:, self.body]  # (B, S, 3, 3)
         centre = pos[:, self.body] + (r_body @ self.pos_local[:, :, None])[..., 0]
         req, res = coal.DistanceRequest(), coal.DistanceResult()
-        names = [s.link for s in self.chain.shapes]
+        names = self.links
 
         def place(b: int, i: int) -> coal.Transform3s:
-            return coal.Transform3s(r_body[b, i] @ self.rot_local[i], centre[b, i])
+            return _transform(r_body[b, i] @ self.rot_local[i], centre[b, i])
 
         for b in range(batch):
             best, label = np.inf, ""
@@ -115,7 +130,7 @@ class Collider:
                 for k in np.nonzero(gap < CLEARANCE)[0]:
                     a, c = int(i[k]), int(j[k])
                     d = coal.distance(
-                        self.geoms[a], place(b, a), self.geoms[c], place(b, c), req, res
+                        self.geom(a), place(b, a), self.geom(c), place(b, c), req, res
                     )
                     if d < best:
                         best, label = d, f"{names[a]} / {names[c]}"
@@ -123,9 +138,8 @@ class Collider:
                 gap = np.linalg.norm(centre[b][:, None, :] - self.ob_pos[None, :, :], axis=2)
                 gap -= self.radius[:, None] + self.ob_radius[None, :]
                 for a, o in zip(*np.nonzero(gap < CLEARANCE), strict=True):
-                    geom, pose = self.obstacles[int(o)]
-                    tf = coal.Transform3s(pose[:3, :3].copy(), pose[:3, 3].copy())
-                    d = coal.distance(self.geoms[int(a)], place(b, int(a)), geom, tf, req, res)
+                    geom, tf = self.obstacles[int(o)]
+                    d = coal.distance(self.geom(int(a)), place(b, int(a)), geom, tf, req, res)
                     if d < best:
                         best, label = d, f"{names[int(a)]} / obstacles[{int(o)}]"
             out[b] = min(1.0, best / CLEARANCE)

@@ -372,3 +372,165 @@ def _subset(goals: GoalSet, which: Any) -> GoalSet:
 def evaluate(task: DesignTask, candidate: Candidate, *, seed: int = 0) -> Evaluation:
     """Evaluate one candidate for ``task`` (an :class:`Evaluator` made for it)."""
     return Evaluator(task, seed=seed)(candidate)
+
+
+# ----------------------------------------------------------------------------- measurement
+def benchmark_case(
+    goals: int = 3, *, family: str = "generic", candidates: int = 200, seed: int = 0
+) -> tuple[DesignTask, list[Candidate]]:
+    """A task with ``goals`` goals and random arms for it, to measure evaluations per
+    second. The goals are the tool positions of a mid-sized arm of the family at random
+    configurations; the candidates vary its continuous parameters (records are fitted).
+
+    ``family``: ``generic`` (7 modules: fixed_base, revolute joints about z, y, y, two
+    links, tool_flange; heights and lengths continuous) or ``hebi`` (7 modules: hebi_base,
+    X8-9 yaw, heavy bracket, X8-9 shoulder, X5 link (extension continuous, twist 0 or pi),
+    X5-4 elbow, end effector).
+    """
+    from .task import parse_task
+
+    rng = np.random.default_rng(seed)
+
+    def generic(h: float, l1: float, l2: float) -> Candidate:
+        return Candidate.of(
+            [
+                ("fixed_base", {"height": h}),
+                ("revolute", {"axis": [0, 0, 1]}),
+                ("revolute", {"axis": [0, 1, 0]}),
+                ("link", {"length": l1}),
+                ("revolute", {"axis": [0, 1, 0]}),
+                ("link", {"length": l2}),
+                "tool_flange",
+            ]
+        )
+
+    def hebi(ext: float, twist: float) -> Candidate:
+        return Candidate.of(
+            [
+                "hebi_base",
+                "hebi_x8_9",
+                ("hebi_x5_heavy_bracket", {"mount": "right_outside"}),
+                "hebi_x8_9",
+                ("hebi_x5_link", {"extension": ext, "twist": twist}),
+                "hebi_x5_4",
+                "hebi_end_effector",
+            ]
+        )
+
+    if family == "hebi":
+        inventory: list[Any] = [
+            "hebi_base",
+            {"module": "hebi_x8_9", "count": 2},
+            "hebi_x5_4",
+            {"module": "hebi_x5_heavy_bracket", "params": {"mount": "right_outside"}},
+            {
+                "module": "hebi_x5_link",
+                "params": {
+                    "extension": {"range": [0.1, 0.5]},
+                    "twist": {"choice": [0.0, float(np.pi)]},
+                },
+            },
+            "hebi_end_effector",
+        ]
+        reference = hebi(0.3, float(np.pi))
+        arms = [
+            hebi(float(rng.uniform(0.1, 0.5)), float(np.pi * rng.integers(2)))
+            for _ in range(candidates)
+        ]
+    else:
+        inventory = [
+            {"module": "fixed_base", "params": {"height": {"range": [0.05, 0.3]}}},
+            {
+                "module": "revolute",
+                "count": 3,
+                "params": {"axis": {"choice": [[0, 0, 1], [0, 1, 0]]}},
+            },
+            {"module": "link", "count": 2, "params": {"length": {"range": [0.1, 0.5]}}},
+            "tool_flange",
+        ]
+        reference = generic(0.15, 0.3, 0.3)
+        arms = [
+            generic(*(float(v) for v in rng.uniform([0.05, 0.1, 0.1], [0.3, 0.5, 0.5])))
+            for _ in range(candidates)
+        ]
+    chain = FastChain.of(reference)
+    points: list[list[float]] = []
+    while len(points) < goals:
+        q = rng.uniform(-np.pi, np.pi, chain.dof) * 0.6
+        p = chain.fk(q)[:3, 3]
+        if p[2] > 0.05 and np.hypot(p[0], p[1]) > 0.1:
+            points.append([float(v) for v in p])
+    task = parse_task(
+        {"name": f"bench_{family}_{goals}", "inventory": inventory, "goals": points},
+        "<benchmark>",
+    )
+    return task, arms
+
+
+def measure_rate(
+    task: DesignTask, candidates: list[Candidate], *, workers: int = 1, seed: int = 0
+) -> dict[str, float]:
+    """Candidates evaluated per second (after one warm-up evaluation per worker, which
+    builds the fits), on ``workers`` processes.
+
+    Returns:
+        ``evaluations``, wall-clock ``seconds``, ``per_second`` (evaluations per wall-clock
+        second), ``cpu_seconds`` (CPU time of the evaluating processes), ``per_cpu_second``
+        (evaluations per CPU second: what one free core does, whatever else runs on the
+        machine) and ``feasible`` (how many were).
+    """
+    import time
+
+    evaluator = Evaluator(task, seed=seed)
+    cpu = 0.0
+    if workers <= 1:
+        evaluator(candidates[0])
+        start, start_cpu = time.perf_counter(), time.process_time()
+        results = [evaluator(c) for c in candidates]
+        seconds = time.perf_counter() - start
+        cpu = time.process_time() - start_cpu
+    else:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn" if "fork" not in mp.get_all_start_methods() else "fork")
+        chunks = [candidates[i::workers] for i in range(workers)]
+        with ctx.Pool(
+            workers, initializer=_init_worker, initargs=(evaluator, candidates[0])
+        ) as pool:
+            pool.map(_noop, range(workers))
+            start = time.perf_counter()
+            timed = pool.map(_run_chunk, chunks)
+            seconds = time.perf_counter() - start
+        results = [ev for part, _ in timed for ev in part]
+        cpu = sum(t for _, t in timed)
+    return {
+        "evaluations": float(len(results)),
+        "seconds": seconds,
+        "per_second": len(results) / seconds,
+        "cpu_seconds": cpu,
+        "per_cpu_second": len(results) / cpu if cpu > 0 else math.inf,
+        "feasible": float(sum(r.feasible for r in results)),
+    }
+
+
+_WORKER: Evaluator | None = None
+
+
+def _init_worker(evaluator: Evaluator, warm: Candidate) -> None:
+    global _WORKER
+    _WORKER = evaluator
+    evaluator(warm)
+
+
+def _noop(_: int) -> None:
+    return None
+
+
+def _run_chunk(chunk: list[Candidate]) -> tuple[list[Evaluation], float]:
+    import time
+
+    if _WORKER is None:
+        raise RuntimeError("worker not initialised")
+    start = time.process_time()
+    out = [_WORKER(c) for c in chunk]
+    return out, time.process_time() - start

@@ -372,26 +372,60 @@ class FastChain:
         return out
 
     @cached_property
+    def shape_arrays(
+        self,
+    ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
+        """Every collision shape as arrays: bodies (S,), kinds, sizes (S, 3) (padded),
+        placements in the body frames (S, 4, 4), bounding radii (S,) and link names."""
+        bodies, kinds, dims, places, links = [], [], [], [], []
+        for inst, seg, body_map, place_in in self._placed:
+            if not seg.shape_kind:
+                continue
+            local = np.asarray(seg.shape_body)
+            bodies.append(np.asarray(body_map)[local])
+            kinds += seg.shape_kind
+            links += [inst.name(n) for n in seg.shape_link]
+            dims.append(seg.shape_dims)
+            moved = seg.shape_place.copy()
+            root = local == 0
+            if root.any():
+                moved[root] = place_in @ seg.shape_place[root]
+            places.append(moved)
+        if not bodies:
+            empty = np.zeros(0)
+            return empty.astype(int), (), np.zeros((0, 3)), np.zeros((0, 4, 4)), empty, ()
+        d = np.concatenate(dims)
+        kind = np.array(kinds)
+        radius = np.where(
+            kind == "box",
+            0.5 * np.linalg.norm(d, axis=1),
+            np.where(kind == "cylinder", np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
+        )
+        return (
+            np.concatenate(bodies),
+            tuple(kinds),
+            d,
+            np.concatenate(places),
+            radius,
+            tuple(links),
+        )
+
+    @property
     def shapes(self) -> tuple[BodyShape, ...]:
         """Every collision shape, placed on its body."""
-        out = []
-        for inst, seg, body_map, place_in in self._placed:
-            for s, kind in enumerate(seg.shape_kind):
-                lb = seg.shape_body[s]
-                local = seg.shape_place[s]
-                n = {"box": 3, "cylinder": 2}.get(kind, 1)
-                dims = tuple(float(v) for v in seg.shape_dims[s][:n])
-                out.append(
-                    BodyShape(
-                        body_map[lb],
-                        kind,
-                        dims,
-                        place_in @ local if lb == 0 else local,
-                        _radius(kind, dims),
-                        inst.name(seg.shape_link[s]),
-                    )
-                )
-        return tuple(out)
+        body, kinds, dims, place, radius, links = self.shape_arrays
+        n = {"box": 3, "cylinder": 2}
+        return tuple(
+            BodyShape(
+                int(body[i]),
+                kinds[i],
+                tuple(float(v) for v in dims[i][: n.get(kinds[i], 1)]),
+                place[i],
+                float(radius[i]),
+                links[i],
+            )
+            for i in range(len(kinds))
+        )
 
     def _reach_after_first(self, joint_reach: Sequence[float]) -> None:
         """The first joint on the tool's path, when it is fixed to the base (its origin
