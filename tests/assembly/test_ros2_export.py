@@ -643,3 +643,24 @@ def test_a_robot_without_joints_is_a_package_without_controllers(tmp_path: Path)
     doc = yaml.safe_load((tmp_path / "stub" / "config" / "ros2_controllers.yaml").read_text())
     assert list(doc) == ["controller_manager"]
     compile((tmp_path / "stub/launch/demo.launch.py").read_text(), "demo.launch.py", "exec")
+
+
+def test_the_setup_assistants_rule_misses_rare_contacts_the_margin_does_not() -> None:
+    """On Daisy, pairs never in collision over 1,000 samples (margin 0, the Setup
+    Assistant's rule) include pairs that 2,000 fresh samples find in collision; never
+    closer than the 5 cm margin over the same samples, none."""
+    from modrobot.assembly.outputs.ros2.collisions import MARGIN, CollisionModel, disabled_pairs
+
+    asm = Assembly.from_yaml(ROOT / "examples" / "hebi" / "daisy.yaml")
+    kin, urdf = asm.kinematics(), asm.to_urdf()
+    model = CollisionModel(kin, urdf)
+    rng = np.random.default_rng(12345)
+    hit = np.zeros(len(model.pairs), dtype=bool)
+    for _ in range(CHECK_SAMPLES):
+        hit |= model.colliding(kin.random_configuration(rng))
+    found = {p for k, p in enumerate(model.pairs) if hit[k]}
+    wrong = {}
+    for margin in (0.0, MARGIN):
+        disabled = disabled_pairs(kin, urdf, asm.home, samples=EXPORT_SAMPLES, margin=margin)
+        wrong[margin] = {(d.link1, d.link2) for d in disabled if d.reason == "Never"} & found
+    assert wrong[0.0] and not wrong[MARGIN]
