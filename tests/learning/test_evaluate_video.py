@@ -125,3 +125,27 @@ def test_video_options_are_checked(
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, err
     assert words in err
     assert sorted(p.name for p in PRETRAINED.iterdir()) == before
+
+
+def test_a_missing_video_extra_is_named_before_the_evaluation(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Without imageio, ``evaluate --video`` stops at once with the pip extra to install,
+    writing nothing."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a, **k: None if name == "imageio" else real(name, *a, **k),
+    )
+    monkeypatch.chdir(tmp_path)
+    code = main(["evaluate", str(PRETRAINED), "--no-plots", "--video", "v"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err == (
+        "error: modrobot evaluate --video needs the 'video' extra (imageio is not "
+        "installed): pip install 'modrobot[video]'\n"
+    )
+    assert list(tmp_path.iterdir()) == []
