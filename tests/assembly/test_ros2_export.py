@@ -449,8 +449,9 @@ def _string_calls(path: Path, function: str) -> set[str]:
 def test_launch_files_compile_and_name_files_of_the_package(exported: Exported) -> None:
     """view.launch.py and demo.launch.py compile, define generate_launch_description,
     name only files that exist in the package, run nodes of packages package.xml depends
-    on, read only launch arguments they declare, pass the xacro only arguments it has, and
-    demo starts exactly the controllers of ros2_controllers.yaml."""
+    on, read only launch arguments they declare, pass the xacro only arguments it has;
+    RViz shows the robot description in the root link's frame; demo starts exactly the
+    controllers of ros2_controllers.yaml."""
     doc = ET.parse(str(exported.file("package.xml")))
     depends = {e.text for e in doc.findall("exec_depend")}
     xacro = ET.parse(str(exported.file(f"urdf/{exported.package.name}.urdf.xacro")))
@@ -471,6 +472,11 @@ def test_launch_files_compile_and_name_files_of_the_package(exported: Exported) 
         assert _string_calls(path, "LaunchConfiguration") <= declared
         passed = _string_calls(path, "robot_description")
         assert passed and passed <= xacro_args and passed <= declared
+    rviz = yaml.safe_load(exported.file("config/view.rviz").read_text())["Visualization Manager"]
+    root_link = _links_and_joints(exported.asm.to_urdf())[0][0]
+    assert rviz["Global Options"]["Fixed Frame"] == root_link
+    (model,) = [d for d in rviz["Displays"] if d["Class"] == "rviz_default_plugins/RobotModel"]
+    assert model["Description Topic"]["Value"] == "/robot_description"
     demo = ast.parse(exported.file("launch/demo.launch.py").read_text())
     started = next(
         ast.literal_eval(n.value)
