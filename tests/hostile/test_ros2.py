@@ -279,3 +279,15 @@ def test_a_description_with_markup_keeps_package_xml_valid(
     doc = ET.parse(str(tmp_path / "a2085_06" / "package.xml"))
     schema.assertValid(doc)
     assert doc.findtext("description") == '<b>x</b> & "q" ${1+1}'
+
+
+def test_a_name_too_long_for_a_file_is_one_error_line_and_leaves_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--name of 300 letters (valid for ROS, too long for a file name): exit 2, one line,
+    and no folder or leftover beside -o."""
+    status, err = run(capsys, KIT, "-o", str(tmp_path / "pkg"), "--name", "a" * 300,
+                      "--samples", "10")  # fmt: skip
+    line = one_error(err)
+    assert status == 2 and f"cannot write ROS 2 package folder {tmp_path / 'pkg'}" in line
+    assert [p.name for p in tmp_path.iterdir() if not p.name.endswith(".lock")] == []
