@@ -20,6 +20,7 @@ improved for :data:`PATIENCE` iterations. Seeds: per goal, the sampled configura
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -169,34 +170,58 @@ def solve(
     limits: bool = True,
     extra_seeds: np.ndarray | None = None,
 ) -> Solutions:
-    """The best configuration per goal (see the module docstring).
+    """The best configuration per goal of one candidate (see :func:`solve_many`)."""
+    extra = None if extra_seeds is None else extra_seeds[None]
+    return solve_many([chain], goals, seed=seed, limits=limits, extra_seeds=extra)[0]
+
+
+def solve_many(
+    chains: Sequence[FastChain],
+    goals: GoalSet,
+    *,
+    seed: int = 0,
+    limits: bool = True,
+    extra_seeds: np.ndarray | None = None,
+) -> list[Solutions]:
+    """The best configuration per goal of each candidate, all in one batch (see the
+    module docstring).
 
     Args:
-        chain: The candidate's fast model.
-        goals: The goals, in the base frame.
+        chains: The candidates' fast models, all of one topology
+            (:meth:`FastChain.topology`: one module sequence).
+        goals: The goals, in the base frame (the same for every candidate).
         seed: Seeds the sampled configurations.
         limits: Keep the joints within their limits.
-        extra_seeds: More seeds (G, k, dof) tried first (an ordered path's previous
+        extra_seeds: More seeds (C, G, k, dof) tried first (an ordered path's previous
             solution, say).
     """
-    n_goals, dof = len(goals), chain.dof
-    project = Projector(chain, limits)
+    n_chains, n_goals, dof = len(chains), len(goals), chains[0].dof
+    first = chains[0]
+    project = Projector(first, limits)
+    if dof == 0:
+        out = []
+        for chain in chains:
+            q0 = np.zeros((n_goals, 0))
+            _, _, err, ang = _errors(chain, q0, goals, np.arange(n_goals))
+            ok = (err <= goals.tolerance) & (ang <= goals.angle_tolerance)
+            out.append(Solutions(q0, err, ang, ok))
+        return out
     rng = np.random.default_rng([seed, dof])
     samples = project.sample(rng, SAMPLES)
-    if dof == 0:
-        q0 = np.zeros((n_goals, 0))
-        _, _, err, ang = _errors(chain, q0, goals, np.arange(n_goals))
-        ok = (err <= goals.tolerance) & (ang <= goals.angle_tolerance)
-        return Solutions(q0, err, ang, ok)
-    rot, pos = chain.forward(samples)
-    _, p_tool = chain.tool(rot, pos)
-    dist = np.linalg.norm(goals.position[:, None, :] - p_tool[None, :, :], axis=-1)
-    nearest = np.argsort(dist, axis=1)[:, :SEEDS]
-    seeds = samples[nearest]  # (G, S, dof)
+    # seeds: per candidate and goal, the samples whose tool frame is nearest to the goal
+    sampled = FastChain.stack(chains, np.repeat(np.arange(n_chains), SAMPLES))
+    rot, pos = sampled.forward(np.tile(samples, (n_chains, 1)))
+    _, p_tool = sampled.tool(rot, pos)
+    p_tool = p_tool.reshape(n_chains, 1, SAMPLES, 3)
+    dist = np.linalg.norm(goals.position[None, :, None, :] - p_tool, axis=-1)  # (C, G, N)
+    nearest = np.argsort(dist, axis=2)[:, :, :SEEDS]
+    seeds = samples[nearest]  # (C, G, S, dof)
     if extra_seeds is not None:
-        seeds = np.concatenate([extra_seeds, seeds], axis=1)
-    per = seeds.shape[1]
-    rows = np.repeat(np.arange(n_goals), per)
+        seeds = np.concatenate([extra_seeds, seeds], axis=2)
+    per = seeds.shape[2]
+    pairs = n_chains * n_goals
+    rows = np.tile(np.repeat(np.arange(n_goals), per), n_chains)  # goal of each row
+    chain = FastChain.stack(chains, np.repeat(np.arange(n_chains), n_goals * per))
     q = project(seeds.reshape(-1, dof).copy())
     e, jac, err, ang = _errors(chain, q, goals, rows)
     cost = np.einsum("bi,bi->b", e, e)
@@ -206,7 +231,7 @@ def solve(
     active = np.ones(len(rows), dtype=bool)
     eye = np.eye(e.shape[1])
     for _ in range(MAX_ITERATIONS):
-        done = ((err <= 0.1 * tol) & (ang <= 0.1 * atol)).reshape(n_goals, per).any(axis=1)
+        done = ((err <= 0.1 * tol) & (ang <= 0.1 * atol)).reshape(pairs, per).any(axis=1)
         active &= ~np.repeat(done, per) & (stall < PATIENCE)
         if not active.any():
             break
@@ -226,13 +251,13 @@ def solve(
         cost[better] = cost_t[better]
         mu = np.where(better, np.maximum(mu * 0.3, 1e-4), np.where(active, mu * 8.0, mu))
         stall = np.where(progress, 0, stall + active)
-    # the best row of each goal: within tolerance first, then the smallest scaled error
-    score = np.maximum(err / tol, ang / atol)
-    best = np.full(n_goals, -1)
-    best_score = np.full(n_goals, np.inf)
-    for r in range(len(rows)):
-        g = rows[r]
-        if score[r] < best_score[g]:
-            best_score[g], best[g] = score[r], r
-    ok = (err[best] <= goals.tolerance) & (ang[best] <= goals.angle_tolerance)
-    return Solutions(q[best].copy(), err[best].copy(), ang[best].copy(), ok)
+    # the best row of each (candidate, goal): the smallest error scaled by its tolerance
+    score = np.maximum(err / tol, ang / atol).reshape(pairs, per)
+    best = np.arange(pairs) * per + np.argmin(score, axis=1)
+    out = []
+    for c in range(n_chains):
+        pick = best[c * n_goals : (c + 1) * n_goals]
+        e_c, a_c = err[pick], ang[pick]
+        ok = (e_c <= goals.tolerance) & (a_c <= goals.angle_tolerance)
+        out.append(Solutions(q[pick].copy(), e_c.copy(), a_c.copy(), ok))
+    return out

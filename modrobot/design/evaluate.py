@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter, OrderedDict
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -195,32 +195,58 @@ class Evaluator:
 
     def __call__(self, candidate: Candidate) -> Evaluation:
         """Evaluate one candidate (see the module docstring)."""
-        self.evaluations += 1
-        task, cons = self.task, self.task.constraints
-        chain = self.chain(candidate)
-        n_goals = len(task.goals)
-        margins: dict[str, float] = {}
-        self._static(candidate, chain, margins)
+        return self.many([candidate])[0]
 
-        # reach bound: goals beyond it need no IK
+    def many(self, candidates: Sequence[Candidate]) -> list[Evaluation]:
+        """Evaluate candidates, those of one module sequence in one IK batch (faster per
+        candidate than one by one; the results are the same as one by one's)."""
+        self.evaluations += len(candidates)
+        out: list[Evaluation | None] = [None] * len(candidates)
+        groups: dict[tuple[Any, ...], list[tuple[int, FastChain, dict[str, float]]]] = {}
+        for i, candidate in enumerate(candidates):
+            chain = self.chain(candidate)
+            margins: dict[str, float] = {}
+            self._static(candidate, chain, margins)
+            pruned = self._prune(candidate, chain, margins)
+            if pruned is not None:
+                out[i] = pruned
+            else:
+                groups.setdefault(chain.topology(), []).append((i, chain, margins))
+        for group in groups.values():
+            chains = [chain for _, chain, _ in group]
+            for (i, chain, margins), sol in zip(group, self._solve(chains), strict=True):
+                out[i] = self._at_goals(candidates[i], chain, margins, sol)
+        return [ev for ev in out if ev is not None]
+
+    def _prune(
+        self, candidate: Candidate, chain: FastChain, margins: dict[str, float]
+    ) -> Evaluation | None:
+        """The evaluation of a candidate with a goal beyond its reach bound (no IK), or
+        ``None``."""
         d = np.linalg.norm(self.goals.position - chain.first_joint[None, :], axis=1)
         beyond = d - chain.reach_after_first
         # a prismatic joint reaches past the bound outside its limits (which the bound
         # assumes): solved, to say so, or because the limits are not enforced
         sliding = bool(np.any(chain.prismatic_q & chain.tool_path))
-        if np.any(beyond > self.goals.tolerance) and not sliding:
-            for i in np.nonzero(beyond > self.goals.tolerance)[0]:
-                tol = self.goals.tolerance[i]
-                margins[f"reach[{i}]"] = float((tol - beyond[i]) / tol)
-            return self._finish(
-                candidate,
-                chain,
-                margins,
-                q=(None,) * n_goals,
-                errors=tuple(float(max(b, 0.0)) for b in beyond),
-            )
+        if sliding or not np.any(beyond > self.goals.tolerance):
+            return None
+        for i in np.nonzero(beyond > self.goals.tolerance)[0]:
+            tol = self.goals.tolerance[i]
+            margins[f"reach[{i}]"] = float((tol - beyond[i]) / tol)
+        return self._finish(
+            candidate,
+            chain,
+            margins,
+            q=(None,) * len(self.goals),
+            errors=tuple(float(max(b, 0.0)) for b in beyond),
+        )
 
-        sol = self._solve(chain)
+    def _at_goals(
+        self, candidate: Candidate, chain: FastChain, margins: dict[str, float], sol: Solutions
+    ) -> Evaluation:
+        """The margins at the IK solutions: reach, limits, torques, collisions."""
+        task, cons = self.task, self.task.constraints
+        n_goals = len(task.goals)
         q_out: list[np.ndarray | None] = [None] * n_goals
         for i in range(n_goals):
             tol, atol = self.goals.tolerance[i], self.goals.angle_tolerance[i]
@@ -232,7 +258,6 @@ class Evaluator:
                 q_out[i] = sol.q[i]
         if cons.joint_limits:
             self._limits(chain, sol, margins)
-
         rot, pos = chain.forward(sol.q)
         ratios = torque_ratios(chain, rot, pos, self.gravity)
         if cons.torque_margin is not None:
@@ -263,24 +288,29 @@ class Evaluator:
         )
 
     # ----------------------------------------------------------------- parts
-    def _solve(self, chain: FastChain) -> Solutions:
+    def _solve(self, chains: list[FastChain]) -> list[Solutions]:
         if not self.task.ordered or len(self.goals) < 2:
-            return batch_ik.solve(chain, self.goals, seed=self.seed, limits=self._limited)
+            return batch_ik.solve_many(chains, self.goals, seed=self.seed, limits=self._limited)
         # a path: each goal also starts from the previous goal's solution
-        sols = []
+        per_goal: list[list[Solutions]] = []
         prev: np.ndarray | None = None
         for i in range(len(self.goals)):
             one = _subset(self.goals, i)
-            extra = None if prev is None else prev.reshape(1, 1, -1)
-            s = batch_ik.solve(chain, one, seed=self.seed, limits=self._limited, extra_seeds=extra)
-            sols.append(s)
-            prev = s.q[0]
-        return Solutions(
-            np.concatenate([s.q for s in sols]),
-            np.concatenate([s.error for s in sols]),
-            np.concatenate([s.angle for s in sols]),
-            np.concatenate([s.reached for s in sols]),
-        )
+            extra = None if prev is None else prev.reshape(len(chains), 1, 1, -1)
+            sols = batch_ik.solve_many(
+                chains, one, seed=self.seed, limits=self._limited, extra_seeds=extra
+            )
+            per_goal.append(sols)
+            prev = np.stack([s.q[0] for s in sols])
+        return [
+            Solutions(
+                np.concatenate([g[c].q for g in per_goal]),
+                np.concatenate([g[c].error for g in per_goal]),
+                np.concatenate([g[c].angle for g in per_goal]),
+                np.concatenate([g[c].reached for g in per_goal]),
+            )
+            for c in range(len(chains))
+        ]
 
     def _static(self, candidate: Candidate, chain: FastChain, margins: dict[str, float]) -> None:
         cons = self.task.constraints
@@ -468,10 +498,16 @@ def benchmark_case(
 
 
 def measure_rate(
-    task: DesignTask, candidates: list[Candidate], *, workers: int = 1, seed: int = 0
+    task: DesignTask,
+    candidates: list[Candidate],
+    *,
+    workers: int = 1,
+    seed: int = 0,
+    batch: int = 1,
 ) -> dict[str, float]:
     """Candidates evaluated per second (after one warm-up evaluation per worker, which
-    builds the fits), on ``workers`` processes.
+    builds the fits), on ``workers`` processes, one by one (``batch`` 1) or ``batch`` at
+    a time through :meth:`Evaluator.many` (as a search's population).
 
     Returns:
         ``evaluations``, wall-clock ``seconds``, ``per_second`` (evaluations per wall-clock
@@ -486,14 +522,14 @@ def measure_rate(
     if workers <= 1:
         evaluator(candidates[0])
         start, start_cpu = time.perf_counter(), time.process_time()
-        results = [evaluator(c) for c in candidates]
+        results = _in_batches(evaluator, candidates, batch)
         seconds = time.perf_counter() - start
         cpu = time.process_time() - start_cpu
     else:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn" if "fork" not in mp.get_all_start_methods() else "fork")
-        chunks = [candidates[i::workers] for i in range(workers)]
+        chunks = [(candidates[i::workers], batch) for i in range(workers)]
         with ctx.Pool(
             workers, initializer=_init_worker, initargs=(evaluator, candidates[0])
         ) as pool:
@@ -526,11 +562,20 @@ def _noop(_: int) -> None:
     return None
 
 
-def _run_chunk(chunk: list[Candidate]) -> tuple[list[Evaluation], float]:
+def _run_chunk(chunk: tuple[list[Candidate], int]) -> tuple[list[Evaluation], float]:
     import time
 
     if _WORKER is None:
         raise RuntimeError("worker not initialised")
     start = time.process_time()
-    out = [_WORKER(c) for c in chunk]
+    out = _in_batches(_WORKER, *chunk)
     return out, time.process_time() - start
+
+
+def _in_batches(evaluator: Evaluator, candidates: list[Candidate], batch: int) -> list[Evaluation]:
+    if batch <= 1:
+        return [evaluator(c) for c in candidates]
+    out: list[Evaluation] = []
+    for i in range(0, len(candidates), batch):
+        out += evaluator.many(candidates[i : i + batch])
+    return out

@@ -441,6 +441,43 @@ class FastChain:
             self.first_joint = self._placement[k][:3, 3].copy()
             self.reach_after_first = max(self.reach_bound - joint_reach[k], 0.0)
 
+    _ROW_ARRAYS = (
+        "_rk0",
+        "_rk1",
+        "_rk2",
+        "_t",
+        "_raxis",
+        "_axis",
+        "_tool_placement",
+        "_body_first",
+        "_body_mass",
+    )
+    """What differs between chains of one topology (one module sequence)."""
+
+    def topology(self) -> tuple[Any, ...]:
+        """What :meth:`stack` needs equal: bodies, joints and their types, the tool."""
+        return (
+            tuple(self._parent),
+            tuple(self._order),
+            tuple(self._prismatic),
+            self._tool_body,
+            self.joint_names,
+        )
+
+    @classmethod
+    def stack(cls, chains: Sequence[FastChain], index: np.ndarray) -> FastChain:
+        """One model whose row ``r`` of a batch is chain ``index[r]`` (chains of one
+        topology): for :meth:`forward`, :meth:`tool`, :meth:`jacobian` and
+        :meth:`gravity` on batches that mix candidates. Nothing else of it is valid."""
+        first = chains[0]
+        if len(chains) == 1:
+            return first
+        out = object.__new__(cls)
+        out.__dict__.update({k: v for k, v in first.__dict__.items() if k != "pin_model"})
+        for name in cls._ROW_ARRAYS:
+            out.__dict__[name] = np.stack([getattr(c, name) for c in chains])[index]
+        return out
+
     # ----------------------------------------------------------------- kinematics
     def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body poses for a batch of configurations, in the base frame.
@@ -475,14 +512,14 @@ class FastChain:
         """The tool frame's rotation (B, 3, 3) and position (B, 3) from body poses."""
         b, place = self._tool_body, self._tool_placement
         r = rot[:, b]
-        return r @ place[:3, :3], pos[:, b] + r @ place[:3, 3]
+        return r @ place[..., :3, :3], pos[:, b] + (r @ place[..., :3, 3:])[..., 0]
 
     def jacobian(self, rot: np.ndarray, pos: np.ndarray, tool_pos: np.ndarray) -> np.ndarray:
         """The tool frame's geometric Jacobian (B, 6, dof) in the base frame: linear rows
         first (velocity of the frame origin), then angular (as Pinocchio's
         ``LOCAL_WORLD_ALIGNED``)."""
         batch = rot.shape[0]
-        w = (rot[:, 1:] @ self._axis[:, :, None])[..., 0]  # (B, n, 3) joint axes
+        w = (rot[:, 1:] @ self._axis[..., None])[..., 0]  # (B, n, 3) joint axes
         d = tool_pos[:, None, :] - pos[:, 1:]
         lin = _cross(w, d)
         pris = self._prismatic
@@ -504,15 +541,15 @@ class FastChain:
             gravity: Gravity in the base frame [m/s^2].
         """
         batch = rot.shape[0]
-        first = (rot @ self._body_first[:, :, None])[..., 0] + pos * self._body_mass[:, None]
+        first = (rot @ self._body_first[..., None])[..., 0] + pos * self._body_mass[..., None]
         sub_first = self._subtree @ first  # (B, n, 3): sum of m c over each joint's subtree
-        sub_mass = self._subtree @ self._body_mass  # (n,)
-        w = (rot[:, 1:] @ self._axis[:, :, None])[..., 0]
-        arm = sub_first - sub_mass[None, :, None] * pos[:, 1:]
+        sub_mass = self._body_mass @ self._subtree.T  # (n,) or (B, n)
+        w = (rot[:, 1:] @ self._axis[..., None])[..., 0]
+        arm = sub_first - sub_mass[..., None] * pos[:, 1:]
         torque = -np.einsum("bki,bki->bk", w, _cross(arm, gravity[None, None, :]))
         pris = self._prismatic
         if pris.any():
-            torque[:, pris] = -(w[:, pris] @ gravity) * sub_mass[pris]
+            torque[:, pris] = -(w[:, pris] @ gravity) * sub_mass[..., pris]
         out = np.zeros((batch, self.dof))
         out[:, self._order] = torque
         return out
