@@ -17,9 +17,8 @@ from .control import controllers, moveit_controllers_yaml, ros2_control_xacro, r
 from .description import MESHES, description
 from .groups import Groups, UrdfTree, planning_groups
 from .launch import EXEC_DEPENDS, RVIZ, demo_launch, rviz_config, view_launch
-from .moveit import joint_limits_yaml, kinematics_yaml
+from .moveit import joint_limits_yaml, kinematics_yaml, srdf
 from .package import Maintainer, check_license, check_package_name, cmakelists, package_xml
-from .srdf import srdf
 
 if TYPE_CHECKING:
     from ...assembly import Assembly
