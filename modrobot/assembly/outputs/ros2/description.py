@@ -105,7 +105,8 @@ def description(asm: Assembly, package: str, urdf: str | None = None) -> Descrip
         "[prefix:=left_] [use_mock_hardware:=false hardware_plugin:=PLUGIN] "
     )
     root.append(comment)
-    for name, default, _ in ARGUMENTS:
+    for name, default, meaning in ARGUMENTS:
+        root.append(ET.Comment(f" {name}: {meaning} "))
         ET.SubElement(root, f"{{{XACRO_NS}}}arg", {"name": name, "default": default})
     ET.SubElement(root, f"{{{XACRO_NS}}}property", {"name": "prefix", "value": "$(arg prefix)"})
     ET.SubElement(root, f"{{{XACRO_NS}}}include", {"filename": f"{package}.ros2_control.xacro"})

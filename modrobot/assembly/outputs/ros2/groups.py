@@ -129,7 +129,7 @@ class Groups:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """Every group name: the arms', then the end effectors' that have joints or links."""
+        """Every group name: the arms', then the end effectors'."""
         return tuple(a.name for a in self.arms) + tuple(e.name for e in self.end_effectors)
 
 
