@@ -211,7 +211,8 @@ def test_an_output_that_cannot_be_a_package_folder_is_one_error_line(
     status, err = run(capsys, KIT, "-o", str(out), "--samples", "20")
     assert status == 2 and str(target if kind == "under a file" else out) in one_error(err)
     assert target.read_text() == "data"
-    assert not any((tmp_path / "real").iterdir()) if kind == "symbolic link" else True
+    if kind == "symbolic link":
+        assert not any((tmp_path / "real").iterdir())
 
 
 # --------------------------------------------------------------------------- text into xacro
