@@ -18,6 +18,7 @@ Margins are normalised so that they compare across constraints: ``>= 0`` is sati
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,17 +53,63 @@ def _transform(rot: np.ndarray, pos: np.ndarray) -> object:
     return coal.Transform3s(np.ascontiguousarray(rot), np.ascontiguousarray(pos))
 
 
+@dataclass(frozen=True, eq=False)
+class PlacedObstacles:
+    """A task's obstacles in a robot's base frame, ready for coal: shapes, transforms,
+    centres (K, 3) and bounding radii (K,)."""
+
+    geoms: tuple[object, ...]
+    transforms: tuple[object, ...]
+    centres: np.ndarray
+    radii: np.ndarray
+
+    @classmethod
+    def of(cls, obstacles: Sequence[Obstacle], base: np.ndarray) -> PlacedObstacles:
+        """The obstacles (given in the world) in the frame of a base at ``base`` (4x4)."""
+        inv = np.linalg.inv(base)
+        poses = [inv @ o.pose for o in obstacles]
+        return cls(
+            tuple(_coal_shape(o.shape, o.size) for o in obstacles),
+            tuple(_transform(p[:3, :3], p[:3, 3]) for p in poses),
+            np.array([p[:3, 3] for p in poses]).reshape(-1, 3),
+            np.array([_obstacle_radius(o) for o in obstacles], dtype=float),
+        )
+
+
+_PAIRS: dict[tuple[bytes, bytes], np.ndarray] = {}
+"""Shape pairs checked against each other, per arrangement of shapes on bodies."""
+
+
+def self_pairs(body: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """The pairs (P, 2) of shapes on bodies neither equal nor joined by one joint."""
+    key = (body.tobytes(), parents.tobytes())
+    hit = _PAIRS.get(key)
+    if hit is None:
+        i, j = np.triu_indices(len(body), 1)
+        a, b = body[i], body[j]
+        keep = (a != b) & (parents[a] != b) & (parents[b] != a)
+        hit = np.stack([i[keep], j[keep]], axis=1)
+        if len(_PAIRS) > 10_000:
+            _PAIRS.clear()
+        _PAIRS[key] = hit
+    return hit
+
+
 class Collider:
     """Collision margins of one candidate at many configurations.
 
     Args:
         chain: The candidate's fast model.
-        obstacles: The task's obstacles, in the world.
+        obstacles: The task's obstacles in the world, or already placed in the chain's
+            base frame (:meth:`PlacedObstacles.of`, once per task).
         self_collisions: Check the candidate's links against each other.
     """
 
     def __init__(
-        self, chain: FastChain, obstacles: Sequence[Obstacle], self_collisions: bool = True
+        self,
+        chain: FastChain,
+        obstacles: Sequence[Obstacle] | PlacedObstacles,
+        self_collisions: bool = True,
     ) -> None:
         self.chain = chain
         body, self.kinds, self.dims, place, self.radius, self.links = chain.shape_arrays
@@ -71,24 +118,12 @@ class Collider:
         self.rot_local = place[:, :3, :3]
         self.pos_local = place[:, :3, 3]
         self._geoms: dict[int, object] = {}
-        # obstacles in the base frame (the chain's frame)
-        inv = np.linalg.inv(chain.base)
-        self.obstacles = []
-        for o in obstacles:
-            pose = inv @ o.pose
-            tf = _transform(pose[:3, :3], pose[:3, 3])
-            self.obstacles.append((_coal_shape(o.shape, o.size), tf))
-        poses = [inv @ o.pose for o in obstacles]
-        self.ob_pos = np.array([p[:3, 3] for p in poses]).reshape(-1, 3)
-        self.ob_radius = np.array([_obstacle_radius(o) for o in obstacles], dtype=float)
-        pairs = np.zeros((0, 2), dtype=int)
+        if not isinstance(obstacles, PlacedObstacles):
+            obstacles = PlacedObstacles.of(obstacles, chain.base)
+        self.obstacles = obstacles
+        self.pairs = np.zeros((0, 2), dtype=int)
         if self_collisions and self.n > 1:
-            i, j = np.triu_indices(self.n, 1)
-            a, b = body[i], body[j]
-            parents = chain.parents
-            keep = (a != b) & (parents[a] != b) & (parents[b] != a)
-            pairs = np.stack([i[keep], j[keep]], axis=1)
-        self.pairs = pairs
+            self.pairs = self_pairs(body, chain.parents)
 
     def geom(self, i: int) -> object:
         """The coal shape of shape ``i`` (made on first use)."""
@@ -115,36 +150,38 @@ class Collider:
             return out, what
         r_body = rot[:, self.body]  # (B, S, 3, 3)
         centre = pos[:, self.body] + (r_body @ self.pos_local[:, :, None])[..., 0]
-        req, res = coal.DistanceRequest(), coal.DistanceResult()
+        best = np.full(batch, np.inf)
         names = self.links
+        near_pairs: list[tuple[int, int, int]] = []  # (configuration, shape, shape)
+        if len(self.pairs):
+            i, j = self.pairs[:, 0], self.pairs[:, 1]
+            gap = np.linalg.norm(centre[:, i] - centre[:, j], axis=2)
+            gap -= self.radius[i] + self.radius[j]
+            for b, k in zip(*np.nonzero(gap < CLEARANCE), strict=True):
+                near_pairs.append((int(b), int(i[k]), int(j[k])))
+        near_obstacles: list[tuple[int, int, int]] = []  # (configuration, shape, obstacle)
+        obs = self.obstacles
+        if len(obs.geoms):
+            gap = np.linalg.norm(centre[:, :, None, :] - obs.centres[None, None], axis=3)
+            gap -= self.radius[None, :, None] + obs.radii[None, None, :]
+            for b, a, o in zip(*np.nonzero(gap < CLEARANCE), strict=True):
+                near_obstacles.append((int(b), int(a), int(o)))
+        if not near_pairs and not near_obstacles:
+            return out, what
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
 
-        def place(b: int, i: int) -> coal.Transform3s:
+        def place(b: int, i: int) -> object:
             return _transform(r_body[b, i] @ self.rot_local[i], centre[b, i])
 
-        for b in range(batch):
-            best, label = np.inf, ""
-            if len(self.pairs):
-                i, j = self.pairs[:, 0], self.pairs[:, 1]
-                gap = np.linalg.norm(centre[b, i] - centre[b, j], axis=1)
-                gap -= self.radius[i] + self.radius[j]
-                for k in np.nonzero(gap < CLEARANCE)[0]:
-                    a, c = int(i[k]), int(j[k])
-                    d = coal.distance(
-                        self.geom(a), place(b, a), self.geom(c), place(b, c), req, res
-                    )
-                    if d < best:
-                        best, label = d, f"{names[a]} / {names[c]}"
-            if len(self.obstacles):
-                gap = np.linalg.norm(centre[b][:, None, :] - self.ob_pos[None, :, :], axis=2)
-                gap -= self.radius[:, None] + self.ob_radius[None, :]
-                for a, o in zip(*np.nonzero(gap < CLEARANCE), strict=True):
-                    geom, tf = self.obstacles[int(o)]
-                    d = coal.distance(self.geom(int(a)), place(b, int(a)), geom, tf, req, res)
-                    if d < best:
-                        best, label = d, f"{names[int(a)]} / obstacles[{int(o)}]"
-            out[b] = min(1.0, best / CLEARANCE)
-            what[b] = label
-        return out, what
+        for b, a, c in near_pairs:
+            d = coal.distance(self.geom(a), place(b, a), self.geom(c), place(b, c), req, res)
+            if d < best[b]:
+                best[b], what[b] = d, f"{names[a]} / {names[c]}"
+        for b, a, o in near_obstacles:
+            d = coal.distance(self.geom(a), place(b, a), obs.geoms[o], obs.transforms[o], req, res)
+            if d < best[b]:
+                best[b], what[b] = d, f"{names[a]} / obstacles[{o}]"
+        return np.minimum(1.0, best / CLEARANCE), what
 
 
 def torque_ratios(

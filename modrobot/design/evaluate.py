@@ -37,7 +37,7 @@ from ..modules.catalog import Catalog
 from . import batch_ik
 from .batch_ik import GoalSet, Solutions
 from .candidate import Candidate
-from .constraints import Collider, torque_margin, torque_ratios
+from .constraints import Collider, PlacedObstacles, torque_margin, torque_ratios
 from .fastkin import GRAVITY, FastChain
 from .records import Records
 from .task import DesignTask, Range
@@ -164,6 +164,7 @@ class Evaluator:
         self.records = Records(continuous_ranges(task))
         self.goals = goal_set(task)
         self.gravity = task.base[:3, :3].T @ GRAVITY
+        self.obstacles = PlacedObstacles.of(task.obstacles, task.base)
         self._limited = task.constraints.joint_limits
         self._chains: OrderedDict[Any, FastChain] = OrderedDict()
         self.evaluations = 0
@@ -265,7 +266,7 @@ class Evaluator:
                 margins[f"torque[{i}]"] = float(m)
         closest: tuple[str, ...] = ("",) * n_goals
         if cons.collisions:
-            collider = Collider(chain, task.obstacles)
+            collider = Collider(chain, self.obstacles)
             col, closest_list = collider.margins(rot, pos)
             closest = tuple(closest_list)
             for i, m in enumerate(col):

@@ -161,7 +161,6 @@ class FastChain:
         self._order = np.zeros(0, dtype=int)  # traversal index -> index in q
         self._body_mass = np.zeros(1)
         self._body_first = np.zeros((1, 3))  # m c in the body frame
-        self._body_second = np.zeros((1, 3, 3))  # about the body origin
         self._tool_body = 0
         self._tool_placement = np.eye(4)
         self._tool_path = np.zeros(0, dtype=bool)  # joints (q order) that move the tool
@@ -216,7 +215,6 @@ class FastChain:
         joint_reach: list[float] = []  # the same of each joint's origin
         masses = [0.0]
         firsts = [np.zeros(3)]
-        seconds = [np.zeros((3, 3))]
         placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
         where: dict[str, int] = {}
         limits: dict[str, tuple[float, float, float]] = {}
@@ -241,10 +239,11 @@ class FastChain:
                 place_in = p_place @ local if lb == 0 else local
             reach_in = body_reach[body_in] + _norm(place_in)
             body_map = [body_in]
-            h, i_o = moments_moved(float(seg.mass[0]), seg.first[0], seg.second[0], place_in)
-            masses[body_in] += float(seg.mass[0])
-            firsts[body_in] = firsts[body_in] + h
-            seconds[body_in] = seconds[body_in] + i_o
+            m0 = float(seg.mass[0])
+            masses[body_in] += m0
+            firsts[body_in] = (
+                firsts[body_in] + place_in[:3, :3] @ seg.first[0] + m0 * place_in[:3, 3]
+            )
             for k, jname in enumerate(seg.joint_names):
                 lb = seg.joint_parent[k]
                 pose = place_in @ seg.placement[k] if lb == 0 else seg.placement[k]
@@ -266,7 +265,6 @@ class FastChain:
                 body_map.append(len(parent))
                 masses.append(float(seg.mass[k + 1]))
                 firsts.append(seg.first[k + 1])
-                seconds.append(seg.second[k + 1])
             where[inst.id] = len(placed)
             placed.append((inst, seg, body_map, place_in))
             self._reach_in.append(reach_in)
@@ -274,7 +272,6 @@ class FastChain:
         self._finish(instances, parent, placement, axis, prismatic, names, limits)
         self._body_mass = np.array(masses)
         self._body_first = np.array(firsts)
-        self._body_second = np.array(seconds)
         self.mass = float(self._body_mass.sum())
         self.reach_bound = self._frame_reach(self.tool_frame, body_reach)
         self._reach_after_first(joint_reach)
@@ -584,6 +581,17 @@ class FastChain:
         return np.concatenate([[-1], self._parent])
 
     # ----------------------------------------------------------------- Pinocchio
+    @cached_property
+    def _body_second(self) -> np.ndarray:
+        """Second moment of mass of each body about its origin [kg m^2] (for Pinocchio)."""
+        out = np.zeros((len(self._parent) + 1, 3, 3))
+        for _, seg, body_map, place_in in self._placed:
+            _, moved = moments_moved(float(seg.mass[0]), seg.first[0], seg.second[0], place_in)
+            out[body_map[0]] += moved
+            for k in range(len(seg.joint_names)):
+                out[body_map[k + 1]] += seg.second[k + 1]
+        return out
+
     @cached_property
     def pin_model(self) -> pin.Model:
         """The Pinocchio model (fixed base; world = the base link), built on first use.

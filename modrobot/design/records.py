@@ -214,6 +214,18 @@ def _basis_1d(kind: tuple[str, ...], x: np.ndarray, lo: float, hi: float) -> np.
     return np.stack(cols, axis=-1)
 
 
+def _basis_scalar(kind: tuple[str, ...], x: float, lo: float, hi: float) -> list[float]:
+    """:func:`_basis_1d` of one value, without array overhead."""
+    out = [1.0]
+    if "poly" in kind:
+        t = (2.0 * x - (lo + hi)) / (hi - lo)
+        out += [t, t * t, t * t * t]
+    if "trig" in kind:
+        c, s = math.cos(x), math.sin(x)
+        out += [c, s, c * c - s * s, 2.0 * s * c]
+    return out
+
+
 def _nodes(n: int, lo: float, hi: float) -> np.ndarray:
     """``n`` Chebyshev points of the second kind on ``[lo, hi]`` (ends included)."""
     k = np.arange(n)
@@ -235,10 +247,12 @@ class Fit:
         return all(lo <= v <= hi for v, (lo, hi) in zip(x, self.bounds, strict=True))
 
     def features(self, x: Sequence[float]) -> np.ndarray:
-        out = np.ones(1)
+        """The basis functions at ``x`` (their tensor product for several parameters)."""
+        out: list[float] = [1.0]
         for v, (lo, hi), kind in zip(x, self.bounds, self.kinds, strict=True):
-            out = np.outer(out, _basis_1d(kind, np.array([v]), lo, hi)[0]).reshape(-1)
-        return out
+            one = _basis_scalar(kind, float(v), lo, hi)
+            out = [a * b for a in out for b in one]
+        return np.array(out)
 
     def __call__(self, x: Sequence[float]) -> Segment:
         return self.template.with_vector(self.coef @ self.features(x))
