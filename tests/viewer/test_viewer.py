@@ -28,21 +28,19 @@ def viewer(asm: Assembly):
     v.stop()
 
 
-def _frame_poses(viewer: Viewer) -> np.ndarray:
-    """Position and orientation of every frame the scene draws the robot's links in."""
-    frames = viewer.robot._urdf._joint_frames
-    return np.array([[*f.position, *f.wxyz] for f in frames])
-
-
-def _pinocchio_position(asm: Assembly, q: np.ndarray) -> np.ndarray:
-    """The end effector's position at ``q`` by a Pinocchio model built here from the URDF."""
+def _pinocchio_pose(asm: Assembly, q: np.ndarray) -> np.ndarray:
+    """The end effector's pose at ``q`` by a Pinocchio model built here from the URDF."""
     model = pin.buildModelFromXML(asm.to_urdf())
     data = model.createData()
     v = np.zeros(model.nv)
     for name, value in zip(asm.joint_names, q, strict=True):
         v[model.joints[model.getJointId(name)].idx_v] = value
     pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), v))
-    return np.array(data.oMf[model.getFrameId(asm.ee_frame)].translation)
+    return np.array(data.oMf[model.getFrameId(asm.ee_frame)].homogeneous)
+
+
+def _pinocchio_position(asm: Assembly, q: np.ndarray) -> np.ndarray:
+    return _pinocchio_pose(asm, q)[:3, 3]
 
 
 def test_it_serves_its_page_on_this_machine_only(viewer: Viewer) -> None:
@@ -76,14 +74,31 @@ def test_a_slider_moves_its_joint_only_and_the_drawing(viewer: Viewer, asm: Asse
     """A slider's new value (as the page sends it) changes that joint alone, the drawn
     frames and the readout, which shows the end effector's position by Pinocchio."""
     viewer.set_q(asm.home)
-    before = _frame_poses(viewer)
+    before = viewer.robot.drawn_pose(asm.ee_frame)
     viewer.sliders[2].value = 0.7
     expected = asm.home.copy()
     expected[2] = 0.7
     assert viewer.q == pytest.approx(expected)
-    assert not np.allclose(_frame_poses(viewer), before)
+    assert not np.allclose(viewer.robot.drawn_pose(asm.ee_frame), before)
     x, y, z = _pinocchio_position(asm, expected)
     assert f"{x:.4f}, {y:.4f}, {z:.4f}" in viewer.readout.content
+
+
+@pytest.mark.parametrize("example", ["arm_6dof.yaml", "hebi/t_series_7dof.yaml"])
+def test_the_drawn_pose_is_pinocchios(example: str) -> None:
+    """At random configurations the end-effector link is drawn where Pinocchio puts it
+    (the scene's frames composed from the root), to 1e-9."""
+    asm = Assembly.from_yaml(EXAMPLES / example)
+    v = Viewer(asm, port=0)
+    try:
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            q = v.kin.random_configuration(rng)
+            v.set_q(q)
+            drawn = v.robot.drawn_pose(asm.ee_frame)
+            assert drawn == pytest.approx(_pinocchio_pose(asm, q), abs=1e-9)
+    finally:
+        v.stop()
 
 
 def test_set_q_moves_the_sliders_and_checks_its_size(viewer: Viewer, asm: Assembly) -> None:
