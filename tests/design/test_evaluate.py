@@ -1,0 +1,164 @@
+"""Evaluations: margins, objective, determinism, batches equal to one by one, workers."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+from modrobot.design.batch_ik import rotation_error
+from modrobot.design.candidate import Candidate
+from modrobot.design.evaluate import (
+    PENALTY,
+    Evaluator,
+    benchmark_case,
+    evaluate,
+    measure_rate,
+)
+from modrobot.design.fastkin import FastChain
+from modrobot.design.task import parse_task, rpy_matrix
+from tests.design.test_constraints import ARM, GOAL, INVENTORY
+
+
+def _same(a: object, b: object) -> None:
+    ea, eb = a, b
+    assert ea.feasible == eb.feasible and ea.tightest == eb.tightest  # type: ignore[attr-defined]
+    assert ea.margins == pytest.approx(eb.margins)  # type: ignore[attr-defined]
+    assert ea.objective == pytest.approx(eb.objective)  # type: ignore[attr-defined]
+
+
+def test_an_evaluation_carries_every_goal_and_margin() -> None:
+    """Per goal: the IK solution, its errors, manipulability and torque ratio; the
+    objective is the weighted sum; to_json is plain data."""
+    task = parse_task(
+        {
+            "inventory": INVENTORY,
+            "goals": [GOAL, [0.3, -0.2, 0.3]],
+            "objective": {"mass": 1.0, "modules": 0.5, "dof": 0.25, "manipulability": 2.0},
+        }
+    )
+    ev = evaluate(task, ARM)
+    assert ev.feasible and ev.dof == 3 and len(ev.q) == 2
+    assert all(e < 1e-3 for e in ev.errors)
+    assert all(m > 0 for m in ev.manipulability) and all(0 < t < 1 for t in ev.torque)
+    chain = FastChain.of(ARM)
+    expected = chain.mass + 0.5 * 7 + 0.25 * 3 - 2.0 * min(ev.manipulability)
+    assert ev.objective == pytest.approx(expected) and ev.raw_objective == ev.objective
+    assert ev.tightest == min(ev.margins, key=lambda k: ev.margins[k])
+    data = json.loads(json.dumps(ev.to_json()))
+    assert data["feasible"] and len(data["goals"]) == 2 and data["goals"][0]["q"]
+
+
+def test_infeasible_designs_rank_after_feasible_ones() -> None:
+    """An infeasible design's objective adds the penalty, so it ranks after every
+    feasible one, closer misses first."""
+    near = parse_task({"inventory": INVENTORY, "goals": [[0.75, 0.0, 0.3]]})
+    far = parse_task({"inventory": INVENTORY, "goals": [[1.5, 0.0, 0.3]]})
+    a, b = evaluate(near, ARM), evaluate(far, ARM)
+    assert not a.feasible and not b.feasible
+    assert PENALTY < a.objective < b.objective
+
+
+def test_evaluations_are_deterministic_and_batches_equal_one_by_one() -> None:
+    """The same seed gives the same evaluation; Evaluator.many gives what one-by-one
+    calls give, whatever the mix of module sequences."""
+    task, cands = benchmark_case(3, candidates=12, seed=3)
+    mixed = [*cands, ARM, *cands[:3]]
+    one = Evaluator(task, seed=5)
+    batch = Evaluator(task, seed=5).many(mixed)
+    for c, ev in zip(mixed, batch, strict=True):
+        _same(one(c), ev)
+        assert ev.candidate == c
+    again = Evaluator(task, seed=5)(cands[0])
+    _same(again, batch[0])
+
+
+def test_the_evaluator_pickles_for_workers() -> None:
+    """A pickled evaluator (as sent to a worker process) evaluates the same."""
+    task = parse_task({"inventory": INVENTORY, "goals": [GOAL]})
+    ev = Evaluator(task, seed=2)
+    copy = pickle.loads(pickle.dumps(ev))
+    _same(copy(ARM), ev(ARM))
+
+
+def test_orientation_goals_are_met_within_their_angle() -> None:
+    """A goal with an orientation is reached within its angle tolerance (checked on the
+    full build), and missed when the arm cannot turn the tool that way."""
+    wrist = Candidate.of(
+        [
+            *ARM.parts[:-1],
+            ("revolute", {"axis": [0, 1, 0]}),
+            ("revolute", {"axis": [0, 0, 1]}),
+            "tool_flange",
+        ]
+    )
+    chain = FastChain.of(wrist)
+    q = np.array([0.4, 0.5, 0.9, -0.6, 0.3])
+    pose = chain.fk(q)
+    rpy = _rpy(pose[:3, :3])
+    goal = {"position": pose[:3, 3].tolist(), "rpy": rpy, "angle_tolerance": 0.01}
+    inventory = [
+        "fixed_base",
+        {"module": "revolute", "count": 5},
+        {"module": "link", "count": 2},
+        "tool_flange",
+    ]
+    task = parse_task({"inventory": inventory, "goals": [goal]})
+    ev = evaluate(task, wrist)
+    assert ev.feasible, ev.margins
+    full = wrist.assembly("check").kinematics().fk(ev.q[0])
+    assert np.linalg.norm(full[:3, 3] - pose[:3, 3]) < 1e-3
+    angle = np.linalg.norm(rotation_error(pose[None, :3, :3], full[None, :3, :3]))
+    assert angle < 0.01
+    flipped = {**goal, "rpy": [rpy[0] + 2.0, rpy[1], rpy[2]]}
+    ev = evaluate(parse_task({"inventory": inventory, "goals": [flipped]}), ARM)  # 3 DoF
+    assert not ev.feasible and ev.tightest == "reach[0]"
+
+
+def _rpy(rot: np.ndarray) -> list[float]:
+    pitch = float(np.arcsin(-rot[2, 0]))
+    roll = float(np.arctan2(rot[2, 1], rot[2, 2]))
+    yaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+    assert np.allclose(rpy_matrix([roll, pitch, yaw]), rot)
+    return [roll, pitch, yaw]
+
+
+def test_rotation_error_is_the_rotation_vector() -> None:
+    """log(R_goal R^T) of known rotations, the half turn included."""
+    for angle in (0.0, 0.3, 2.0, np.pi):
+        axis = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5])
+        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        rot = np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+        err = rotation_error(rot[None], np.eye(3)[None])[0]
+        assert np.linalg.norm(err) == pytest.approx(angle, abs=1e-9)
+        if 0 < angle < np.pi:
+            assert np.allclose(err, angle * axis)
+
+
+def test_an_ordered_path_is_solved_goal_after_goal() -> None:
+    """Goals given as a path are all reached, each IK starting from the previous one."""
+    points = [[0.35, 0.1 * k, 0.35] for k in range(-2, 3)]
+    ordered = parse_task({"inventory": INVENTORY, "goals": points, "ordered": True})
+    ev = evaluate(ordered, ARM)
+    assert ev.feasible and all(q is not None for q in ev.q)
+    steps = [np.abs(b - a).max() for a, b in zip(ev.q[:-1], ev.q[1:], strict=True)]
+    assert max(steps) < 1.0  # neighbouring goals, neighbouring solutions
+
+
+def test_measure_rate_reports_rates() -> None:
+    """measure_rate returns counts and rates for one process and in batches."""
+    task, cands = benchmark_case(2, candidates=8)
+    one = measure_rate(task, cands)
+    batched = measure_rate(task, cands, batch=4)
+    for r in (one, batched):
+        assert r["evaluations"] == 8 and r["per_second"] > 0 and r["per_cpu_second"] > 0
+    assert one["feasible"] == batched["feasible"]
+
+
+def test_measure_rate_on_two_worker_processes() -> None:
+    """Two worker processes evaluate every candidate."""
+    task, cands = benchmark_case(2, candidates=16)
+    r = measure_rate(task, cands, workers=2, batch=4)
+    assert r["evaluations"] == 16 and r["per_second"] > 0
