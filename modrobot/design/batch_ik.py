@@ -107,7 +107,7 @@ def rotation_error(target: np.ndarray, rot: np.ndarray) -> np.ndarray:
             m = r[i] + np.eye(3)
             col = m[:, int(np.argmax(np.linalg.norm(m, axis=0)))]
             out[i] = np.pi * col / np.linalg.norm(col)
-    return out
+    return np.asarray(out)
 
 
 class Projector:
@@ -137,7 +137,7 @@ class Projector:
         """``n`` configurations uniformly within the limits (full turns in [lo, lo + 2 pi])."""
         hi = np.where(self.wrap, self.lo_wrap + TWO_PI, self.hi)
         lo = np.where(self.wrap, self.lo_wrap, self.lo)
-        return lo + rng.random((n, len(lo))) * (hi - lo)
+        return np.asarray(lo + rng.random((n, len(lo))) * (hi - lo))
 
 
 def _errors(

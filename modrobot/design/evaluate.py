@@ -550,12 +550,12 @@ def measure_rate(
     }
 
 
-_WORKER: Evaluator | None = None
+_WORKERS: dict[str, Evaluator] = {}
+"""The evaluator of a worker process of :func:`measure_rate`."""
 
 
 def _init_worker(evaluator: Evaluator, warm: Candidate) -> None:
-    global _WORKER
-    _WORKER = evaluator
+    _WORKERS["evaluator"] = evaluator
     evaluator(warm)
 
 
@@ -566,10 +566,8 @@ def _noop(_: int) -> None:
 def _run_chunk(chunk: tuple[list[Candidate], int]) -> tuple[list[Evaluation], float]:
     import time
 
-    if _WORKER is None:
-        raise RuntimeError("worker not initialised")
     start = time.process_time()
-    out = _in_batches(_WORKER, *chunk)
+    out = _in_batches(_WORKERS["evaluator"], *chunk)
     return out, time.process_time() - start
 
 

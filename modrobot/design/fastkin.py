@@ -278,7 +278,7 @@ class FastChain:
 
     def _frame_reach(self, name: str, body_reach: Sequence[float]) -> float:
         """Bound of the distance from the base origin to link ``name``'s frame [m]."""
-        for i, (inst, seg, body_map, place_in) in enumerate(self._placed):
+        for i, (inst, seg, body_map, _) in enumerate(self._placed):
             prefix = inst.id + "_"
             if not name.startswith(prefix) or name[len(prefix) :] not in seg.frame_names:
                 continue
@@ -374,7 +374,11 @@ class FastChain:
     ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
         """Every collision shape as arrays: bodies (S,), kinds, sizes (S, 3) (padded),
         placements in the body frames (S, 4, 4), bounding radii (S,) and link names."""
-        bodies, kinds, dims, places, links = [], [], [], [], []
+        bodies: list[np.ndarray] = []
+        kinds: list[str] = []
+        dims: list[np.ndarray] = []
+        places: list[np.ndarray] = []
+        links: list[str] = []
         for inst, seg, body_map, place_in in self._placed:
             if not seg.shape_kind:
                 continue

@@ -97,10 +97,8 @@ class ModuleRecord:
 # ----------------------------------------------------------------------------- parsing
 def rpy_matrix(r: float, p: float, y: float) -> np.ndarray:
     """URDF roll, pitch, yaw: ``Rz(y) Ry(p) Rx(r)``."""
-    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p))[:4] + (
-        math.cos(y),
-        math.sin(y),
-    )
+    cr, sr, cp, sp = math.cos(r), math.sin(r), math.cos(p), math.sin(p)
+    cy, sy = math.cos(y), math.sin(y)
     return np.array(
         [
             [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
@@ -193,7 +191,7 @@ def xacro_args(module: ModuleInfo, values: Mapping[str, Any]) -> dict[str, str]:
     """Macro arguments for validated ``values`` (defaults for the others)."""
     out = {}
     for p in module.parameters:
-        out[p.name] = p.to_xacro(values[p.name] if p.name in values else p.default)
+        out[p.name] = p.to_xacro(values.get(p.name, p.default))
     return out
 
 
@@ -295,9 +293,9 @@ class Records:
         if hit is not None:
             return hit
         if self.expander is None:
-            from ..assembly.assembly import _EXPANDER as shared
+            from ..assembly import assembly
 
-            self.expander = shared
+            self.expander = assembly._EXPANDER
         rec = segment_of(record_of(module, self.expander.fragment(module, args)))
         self.expansions += 1
         if len(self._exact) >= MAX_EXACT:
@@ -356,7 +354,7 @@ class Records:
     ) -> Fit | None:
         bounds = tuple((float(ranges[n][0]), float(ranges[n][1])) for n in names)
         kinds = []
-        for name, (lo, hi) in zip(names, bounds, strict=True):
+        for name in names:
             unit = module.parameter(name)
             angle = unit is not None and (unit.unit or "") == "rad"
             kinds.append(_BOTH if angle else _POLY)

@@ -49,7 +49,7 @@ def _param_spec(p: Parameter, ref: str) -> dict[str, Any]:
         },
     ]
     if p.type in ("float", "int"):
-        bound = {"type": "number"}
+        bound: dict[str, Any] = {"type": "number"}
         if p.range is not None:
             bound.update(minimum=p.range[0], maximum=p.range[1])
         branches.append(
@@ -178,7 +178,7 @@ def design_schema(catalog: Catalog | None = None) -> dict[str, Any]:
             "constraints": constraints,
             "objective": {
                 "type": "object",
-                "properties": {k: weight for k in t.OBJECTIVE_KEYS},
+                "properties": dict.fromkeys(t.OBJECTIVE_KEYS, weight),
                 "additionalProperties": False,
             },
         },
