@@ -201,9 +201,9 @@ class Evaluator:
         self.envs = [one_task_set(taskset, i) for i in self.index for _ in range(episodes)]
         self.threads = threads or _cpus()
         self.batch: Any = None
-        everyone = range(len(self.envs))
-        self._batched = [j for j in everyone if j % episodes >= record] if available() else []
-        self._alone = [j for j in everyone if j not in set(self._batched)]
+        batchable = available()
+        self._batched = [j for j in range(len(self.envs)) if batchable and j % episodes >= record]
+        self._alone = [j for j in range(len(self.envs)) if not batchable or j % episodes < record]
         if self._batched:
             from ..envs.taskset_batch import TaskSetBatch
 
