@@ -3,8 +3,9 @@
 The suite (:func:`suite`): at least 20 reaching tasks of 1 to 6 goals, with and without
 obstacles and orientation, over generic, HEBI and SCARA inventories, small (enumerable)
 and large. Goals are made reachable by construction: the tool poses of a random design of
-the inventory at random joint values (so every task has a feasible design); obstacles
-are placed clear of those poses' tool.
+the inventory (of at least 2 DoF on a small task, 4 on a large one) at random joint
+values, so every task has a feasible design; an obstacle is a ball beside the way to the
+farthest goal.
 
 Measured:
 
@@ -107,16 +108,18 @@ SPECS: list[tuple[str, str, list[Any], int, bool, bool]] = [
 
 
 def make_task(spec: tuple[str, str, list[Any], int, bool, bool], seed: int) -> DesignTask:
-    """The task of ``spec``: goals at tool poses of a random design of its inventory."""
+    """The task of ``spec``: goals at tool poses of a random design of its inventory
+    (of at least 2 DoF for a small task, 4 for a large one)."""
     from modrobot.design.fastkin import FastChain
 
-    name, _, inventory, goals, obstacle, oriented = spec
+    name, size_class, inventory, goals, obstacle, oriented = spec
     rng = np.random.default_rng([seed, len(name), goals])
     draft = parse_task({"name": name, "inventory": inventory, "goals": [[0.2, 0.0, 0.2]]})
     space = Space(draft)
-    for _ in range(200):
+    least = 2 if size_class == "small" else 4  # the design the goals come from: its DoF
+    for _ in range(2000):
         cand = space.random(rng)
-        if cand is None or space.dof(cand.parts) < 2:
+        if cand is None or space.dof(cand.parts) < least:
             continue
         chain = FastChain.of(cand)
         lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -np.pi)

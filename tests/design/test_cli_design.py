@@ -109,3 +109,11 @@ def test_an_output_folder_of_someone_elses_is_refused(
     assert main(["design", task, "-o", str(tmp_path), "--quiet", "--no-pictures"]) == 2
     assert "mine.txt" in one_error_line(capsys)
     assert (tmp_path / "mine.txt").read_text() == "keep"
+
+
+def test_the_docs_task_is_the_example() -> None:
+    """docs/design.md shows examples/design/planar_reach.yaml as it is."""
+    from tests.test_docs import doc_files
+
+    files = doc_files(ROOT / "docs" / "design.md")
+    assert files["planar_reach.yaml"] == (EXAMPLES / "planar_reach.yaml").read_text()
