@@ -59,9 +59,18 @@ def build_parser() -> argparse.ArgumentParser:
     from . import hrdf as cli_hrdf
     from . import kinematics as cli_kinematics
     from . import learning as cli_learning
+    from . import ros2 as cli_ros2
     from . import view as cli_view
 
-    for extension in (cli_build, cli_kinematics, cli_view, cli_hrdf, cli_learning, cli_design):
+    for extension in (
+        cli_build,
+        cli_kinematics,
+        cli_view,
+        cli_hrdf,
+        cli_ros2,
+        cli_learning,
+        cli_design,
+    ):
         extension.register(sub)
     return parser
 
