@@ -33,15 +33,15 @@ from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests.viewer.chromium
 from _report import machine
 
 from modrobot import Assembly
 from modrobot.viewer import Viewer
 from modrobot.viewer.viewer import _set
 
+ROOT = Path(__file__).resolve().parent.parent
 ARM = ROOT / "examples" / "hebi" / "t_series_7dof.yaml"
 JOINT = 1  # the shoulder: it carries most of the arm
 
@@ -83,9 +83,9 @@ class PageStandIn:
                 )
                 self.windows += 1
                 for message in inner["messages"]:
-                    if message.get("type") == "SetOrientationMessage":
-                        if message.get("name") == self.node:
-                            self.poses += 1
+                    kind, name = message.get("type"), message.get("name")
+                    if kind == "SetOrientationMessage" and name == self.node:
+                        self.poses += 1
 
     def close(self) -> None:
         self._stop.set()
