@@ -115,7 +115,7 @@ class Projector:
 
     def __init__(self, chain: FastChain, limits: bool) -> None:
         lo, hi = chain.limits[:, 0].copy(), chain.limits[:, 1].copy()
-        revolute = np.array([not p for p in chain.prismatic_q], dtype=bool)
+        revolute = ~np.asarray(chain.prismatic_q, dtype=np.bool_)
         self.wrap = revolute & ((hi - lo >= TWO_PI) | ~np.isfinite(hi - lo))
         self.lo = np.where(np.isfinite(lo), lo, -np.pi)
         self.hi = np.where(np.isfinite(hi), hi, np.pi)

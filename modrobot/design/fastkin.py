@@ -44,7 +44,10 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 _RECORDS = Records()
 """Exact records shared by callers that do not bring their own."""
 
-_TOPOLOGY: dict[tuple[str, ...], tuple[Instance, ...]] = {}
+_STATIC: dict[tuple[Any, ...], dict[str, Any]] = {}
+"""What :meth:`FastChain._static` computed, per resolved module sequence."""
+
+_TOPOLOGY: dict[tuple[Any, ...], tuple[Instance, ...]] = {}
 """Resolved instances (ids, mounts, joints) per module sequence: connectors and ids depend
 on the modules only, never on parameter values."""
 
@@ -63,8 +66,8 @@ class BodyShape:
 
 
 def _topology(modules: tuple[str, ...], catalog: Catalog) -> tuple[Instance, ...]:
-    key = (id(catalog), *modules)
-    hit = _TOPOLOGY.get(key)  # type: ignore[arg-type]
+    key = (catalog.roots, *modules)
+    hit = _TOPOLOGY.get(key)
     if hit is None:
         from ..assembly.resolve import resolve
         from ..spec import ModuleItem
@@ -80,7 +83,8 @@ def _topology(modules: tuple[str, ...], catalog: Catalog) -> tuple[Instance, ...
             raise DesignError(f"candidate {' -> '.join(modules)}: {e}") from None
         if len(_TOPOLOGY) > 10_000:
             _TOPOLOGY.clear()
-        _TOPOLOGY[key] = hit  # type: ignore[index]
+            _STATIC.clear()
+        _TOPOLOGY[key] = hit
     return hit
 
 
@@ -152,6 +156,7 @@ class FastChain:
         self.base = np.eye(4)
         self.tool_frame = ""
         self._placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
+        self._static_key: tuple[Any, ...] | None = None
         self._reach_in: list[float] = []
         # arrays in traversal (topological) order; joint k moves body k + 1, body 0 is fixed
         self._parent = np.zeros(0, dtype=int)  # parent body of each joint's body
@@ -164,6 +169,12 @@ class FastChain:
         self._tool_body = 0
         self._tool_placement = np.eye(4)
         self._tool_path = np.zeros(0, dtype=bool)  # joints (q order) that move the tool
+        self._on_path = np.zeros(0, dtype=bool)  # the same, traversal order
+        self.prismatic_q = np.zeros(0, dtype=bool)  # prismatic joints, q order
+        self._prismatic_f = np.zeros(0)
+        self._revolute_f = np.zeros(0)
+        self._rk0 = self._rk1 = self._rk2 = np.zeros((0, 3, 3))  # Rodrigues terms per joint
+        self._t = self._raxis = np.zeros((0, 3))
         self._subtree = np.zeros((0, 1))  # [k, b]: body b moves with joint k (traversal)
         self.first_joint = np.zeros(3)  # first movable joint on the tool path, base frame
         self.reach_after_first = 0.0  # bound of |tool - first joint| [m]
@@ -200,6 +211,7 @@ class FastChain:
             for i, (inst, part) in enumerate(zip(instances, candidate.parts, strict=True))
         ]
         chain = cls()
+        chain._static_key = (catalog.roots, *candidate.modules)
         chain._compose(instances, recs)
         chain.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
         chain.modules = len(instances)
@@ -299,40 +311,17 @@ class FastChain:
         names: list[str],
         limits: Mapping[str, tuple[float, float, float]],
     ) -> None:
-        q_names = tuple(inst.name(j.name) for inst in instances for j in inst.joints)
-        index = {n: i for i, n in enumerate(q_names)}
-        self.dof = len(q_names)
-        self.joint_names = q_names
-        self._parent = np.array(parent, dtype=int)
         self._placement = np.array(placement).reshape(-1, 4, 4)
         self._axis = np.array(axis).reshape(-1, 3)
-        self._prismatic = np.array(prismatic, dtype=bool)
-        self._order = np.array([index[n] for n in names], dtype=int)
-        self.prismatic_q = np.zeros(self.dof, dtype=bool)
-        self.prismatic_q[self._order] = self._prismatic
-        self.limits = np.array([limits[n][:2] for n in q_names], dtype=float).reshape(-1, 2)
-        self.effort = np.array([limits[n][2] for n in q_names], dtype=float)
-        ees = [inst.name(e) for inst in instances for e in inst.module.end_effectors]
-        self.tool_frame = ees[0] if ees else ""
-        self._tool_body, self._tool_placement = self.frame(self.tool_frame)
+        key = self._static_key
+        static = _STATIC.get(key) if key is not None else None
+        if static is None:
+            static = self._static(instances, parent, prismatic, names, limits)
+            if key is not None:
+                _STATIC[key] = static
+        self.__dict__.update(static)
+        self._tool_placement = self.frame(self.tool_frame)[1]
         n = len(parent)
-        sub = np.zeros((n, n + 1))
-        for k in range(n):
-            sub[k, k + 1] = 1.0
-        for k in range(n - 1, -1, -1):  # children come after parents
-            b = self._parent[k]
-            if b > 0:
-                sub[b - 1] = np.maximum(sub[b - 1], sub[k])
-        self._subtree = sub
-        path = np.zeros(self.dof, dtype=bool)
-        on_path = np.zeros(n, dtype=bool)
-        b = self._tool_body
-        while b > 0:
-            on_path[b - 1] = True
-            path[self._order[b - 1]] = True
-            b = self._parent[b - 1]
-        self._tool_path = path
-        self._on_path = on_path
         # precomputed per joint: R_placement, R_placement K, R_placement K^2 (Rodrigues)
         skew = np.zeros((n, 3, 3))
         a = self._axis
@@ -344,8 +333,6 @@ class FastChain:
         self._rk2 = rp @ skew @ skew
         self._t = self._placement[:, :3, 3]
         self._raxis = np.einsum("kij,kj->ki", rp, a)  # prismatic: axis in the parent body
-        self._prismatic_f = self._prismatic.astype(float)
-        self._revolute_f = 1.0 - self._prismatic_f
 
     def frame(self, name: str) -> tuple[int, np.ndarray]:
         """The body of link ``name`` and its placement in the body frame."""
@@ -427,6 +414,52 @@ class FastChain:
             )
             for i in range(len(kinds))
         )
+
+    def _static(
+        self,
+        instances: Sequence[Instance],
+        parent: list[int],
+        prismatic: list[bool],
+        names: list[str],
+        limits: Mapping[str, tuple[float, float, float]],
+    ) -> dict[str, Any]:
+        """What depends on the module sequence only: joint order, limits, the tool's body
+        and path, subtrees (computed once per sequence)."""
+        q_names = tuple(inst.name(j.name) for inst in instances for j in inst.joints)
+        index = {n: i for i, n in enumerate(q_names)}
+        out: dict[str, Any] = {"dof": len(q_names), "joint_names": q_names}
+        out["_parent"] = par = np.array(parent, dtype=int)
+        out["_prismatic"] = pris = np.array(prismatic, dtype=bool)
+        out["_order"] = order = np.array([index[n] for n in names], dtype=int)
+        prismatic_q = np.zeros(len(q_names), dtype=bool)
+        prismatic_q[order] = pris
+        out["prismatic_q"] = prismatic_q
+        out["limits"] = np.array([limits[n][:2] for n in q_names], dtype=float).reshape(-1, 2)
+        out["effort"] = np.array([limits[n][2] for n in q_names], dtype=float)
+        ees = [inst.name(e) for inst in instances for e in inst.module.end_effectors]
+        out["tool_frame"] = tool = ees[0] if ees else ""
+        out["_tool_body"] = tool_body = self.frame(tool)[0]
+        n = len(parent)
+        sub = np.zeros((n, n + 1))
+        for k in range(n):
+            sub[k, k + 1] = 1.0
+        for k in range(n - 1, -1, -1):  # children come after parents
+            b = par[k]
+            if b > 0:
+                sub[b - 1] = np.maximum(sub[b - 1], sub[k])
+        out["_subtree"] = sub
+        path = np.zeros(len(q_names), dtype=bool)
+        on_path = np.zeros(n, dtype=bool)
+        b = tool_body
+        while b > 0:
+            on_path[b - 1] = True
+            path[order[b - 1]] = True
+            b = par[b - 1]
+        out["_tool_path"] = path
+        out["_on_path"] = on_path
+        out["_prismatic_f"] = pris.astype(float)
+        out["_revolute_f"] = 1.0 - pris.astype(float)
+        return out
 
     def _reach_after_first(self, joint_reach: Sequence[float]) -> None:
         """The first joint on the tool's path, when it is fixed to the base (its origin
@@ -649,7 +682,9 @@ class FastChain:
         return np.asarray(q[self._order])
 
 
-def reach_bound(parts: Sequence[Part], catalog: Catalog | None = None) -> float:
+def reach_bound(
+    parts: Sequence[Part], catalog: Catalog | None = None, records: Records | None = None
+) -> float:
     """An upper bound of the distance from the base origin to the tool frame [m].
 
     For partial chains too: the sum, module by module, of a bound of the distance from the
@@ -658,12 +693,16 @@ def reach_bound(parts: Sequence[Part], catalog: Catalog | None = None) -> float:
     joint values, prismatic joints at their longest travel. A goal farther than this from
     the base origin is out of reach of the chain and of anything that continues it, unless
     what the rest adds can bridge the difference.
+
+    ``records``: where module segments come from (an :class:`~.evaluate.Evaluator`'s
+    ``records`` fit the task's continuous parameters; default: exact expansions, cached).
     """
     catalog = catalog or Catalog.default()
+    records = records or _RECORDS
     total = 0.0
     for i, part in enumerate(parts):
         module = catalog.get(part.module)
-        total += module_reach(module, _RECORDS.part(module, part, catalog, i))
+        total += module_reach(module, records.part(module, part, catalog, i))
     return total
 
 
