@@ -219,6 +219,7 @@ def measure(quick: bool, offline: int, budget: int, seed: int) -> dict[str, Any]
         row.update(
             beam_best=_score(heur),
             beam_evals=heur.evaluations,
+            beam_needed=heur.history[-1][0] if heur.history else heur.evaluations,
             random_best=_score(rand),
             random_evals=rand.evaluations,
             beam_time=heur.elapsed,
@@ -273,6 +274,7 @@ def markdown(data: dict[str, Any], seconds: float) -> str:
         for r in large
     )
     fractions = [r["beam_evals"] / r["size"] for r in large if r["size"]]
+    needed = [r["beam_needed"] / r["size"] for r in large if r["size"]]
     lines = [
         "## Design search",
         "",
@@ -288,15 +290,18 @@ def markdown(data: dict[str, Any], seconds: float) -> str:
         f"- Large tasks: the heuristic's best equals the enumeration's optimum on "
         f"{large_ok}/{len(offline)} computed here; it is at least as good as random search "
         f"with the same evaluations on {vs_random}/{len(large)} (better on {strictly}).",
-        "- Evaluations against exhaustive enumeration, large tasks: median "
-        f"{100 * statistics.median(fractions):.3g} %, largest {100 * max(fractions):.3g} %."
+        "- Evaluations against exhaustive enumeration, large tasks: the budget spent is a "
+        f"median {100 * statistics.median(fractions):.3g} % of the space (largest "
+        f"{100 * max(fractions):.3g} %); the best design was first found after a median "
+        f"{100 * statistics.median(needed):.3g} % (largest {100 * max(needed):.3g} %)."
         if fractions
         else "",
         f"- Candidates evaluated per second (6-module arms): {data['rates'][1]:,.0f} with 1 "
         f"worker, {data['rates'][2]:,.0f} with 2.",
         "",
-        "| task | class | goals | space | enum best | beam best | beam evals | random best |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| task | class | goals | space | enum best | beam best | beam evals | found at | "
+        "random best |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
 
     def show(s: tuple[bool, float] | None) -> str:
@@ -308,7 +313,7 @@ def markdown(data: dict[str, Any], seconds: float) -> str:
         lines.append(
             f"| {r['task']} | {r['class']} | {r['goals']} | {r['size']:,} | "
             f"{show(r.get('enum_best'))} | {show(r['beam_best'])} | {r['beam_evals']:,} | "
-            f"{show(r['random_best'])} |"
+            f"{r['beam_needed']:,} | {show(r['random_best'])} |"
         )
     return "\n".join(line for line in lines if line is not None) + "\n"
 

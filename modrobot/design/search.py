@@ -10,10 +10,13 @@ says so (``exact``). A larger space is searched heuristically:
    by every part that mounts on them; each extension is scored by its best completion
    with a tool (evaluated: those are candidates too), and the best extensions form the
    next beam;
-2. CMA-ES (the ``cma`` package) refines the ``Range`` parameters of the best module
+2. local search: every design one edit away (a variant changed, a module removed,
+   inserted or swapped with its neighbour) from the best ones, moving while it improves
+   (up to half the budget left);
+3. CMA-ES (the ``cma`` package) refines the ``Range`` parameters of the best module
    sequences found, each sequence's parameters in ``[0, 1]`` per range, snapped to the
    range's ``step`` when it has one (a third of the budget left);
-3. while budget is left, 1 and 2 again with a beam twice as wide (evaluations are
+4. while budget is left, 1 to 3 again with a beam twice as wide (evaluations are
    cached: a wider beam spends the budget on candidates not seen yet), until a round
    finds nothing new.
 
@@ -56,6 +59,8 @@ REFINE = 3
 """Module sequences whose ranges CMA-ES refines."""
 TOP = 5
 """Designs a result keeps."""
+KEEP = 16
+"""Best designs kept during a search (the local search climbs from them)."""
 BATCH = 64
 """Candidates evaluated per batch (the progress bar moves per batch)."""
 METHODS = ("auto", "enumerate", "beam", "random")
@@ -278,7 +283,7 @@ def search(
     from .parallel import runner
 
     with runner(evaluator, workers=workers, backend=backend, address=address) as run:
-        book = _Book(run, budget, progress, top)
+        book = _Book(run, budget, progress, max(top, KEEP))
         stats: dict[str, int] = {"pruned": 0}
         exact = False
         if method == "enumerate":
@@ -289,7 +294,7 @@ def search(
             _random(space, book, seed)
         if progress is not None:  # the bar full: the rest of the budget was not needed
             progress(len(book.seen), len(book.seen), book.leader)
-    ranked = book.ranked()
+    ranked = book.ranked()[:top]
     tightest, margin = None, None
     if not (ranked and ranked[0].feasible):
         if ranked:
@@ -355,12 +360,14 @@ def _completions(space: Space, chain: list[Part]) -> list[Candidate]:
 
 
 def _heuristic(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
-    """Beam search, then CMA-ES on its best sequences (a third of what is left); again
-    with a beam twice as wide while the budget lasts and the beam finds new candidates."""
+    """Beam search, local search from its best designs (up to half of what is left),
+    CMA-ES on the best sequences (a third of what is left); again with a beam twice as
+    wide while the budget lasts and a round finds new candidates."""
     width, rounds = BEAM, 0
     while book.left > 0:
         before = len(book.seen)
         _beam(space, book, stats if rounds == 0 else {"pruned": 0}, width)
+        _local(space, book, book.left // 2)
         _refine(space, book, seed + rounds, max(book.left // 3, min(book.left, 12)))
         if len(book.seen) == before:
             return
@@ -401,6 +408,22 @@ def _beam(space: Space, book: _Book, stats: dict[str, int], width: int) -> None:
                 break
         scored.sort(key=lambda kc: kc[0])
         beam = scored[:width]
+
+
+# ----------------------------------------------------------------------------- local
+def _local(space: Space, book: _Book, budget: int) -> None:
+    """Hill climbing: every neighbour (:meth:`Space.neighbours`) of the best design not
+    yet climbed from, until none of the best designs kept has an untried neighbourhood or
+    ``budget`` evaluations are spent."""
+    stop = len(book.seen) + budget
+    climbed: set[tuple[Part, ...]] = set()
+    while book.left > 0 and len(book.seen) < stop:
+        current = next((e for e in book.ranked() if e.candidate.key() not in climbed), None)
+        if current is None:
+            return
+        climbed.add(current.candidate.key())
+        fresh = [n for n in space.neighbours(current.candidate) if n.key() not in book.seen]
+        book.evaluate(fresh[: max(0, min(stop - len(book.seen), book.left))])
 
 
 # ----------------------------------------------------------------------------- CMA-ES

@@ -124,6 +124,26 @@ class Slot:
         """Actuated joints of one part."""
         return self.module.dof
 
+    def admits(self, part: Part) -> bool:
+        """Whether ``part`` is a variant of this item: its module, every parameter of the
+        item set to an allowed value (in a ``Range``: any value within it)."""
+        if part.module != self.module.name:
+            return False
+        values = dict(part.params)
+        if set(values) != set(self.item.params):
+            return False
+        for name, spec in self.item.params.items():
+            value = values[name]
+            if isinstance(spec, Range):
+                if not (isinstance(value, (int, float)) and spec.lo <= value <= spec.hi):
+                    return False
+            elif isinstance(spec, Choice):
+                if value not in spec.values:
+                    return False
+            elif value != spec:
+                return False
+        return True
+
 
 def _slot(index: int, item: InventoryItem, module: ModuleInfo) -> Slot:
     names = sorted(item.params)
@@ -382,6 +402,53 @@ class Space:
         return len(chain) > 1 and self.is_complete(
             self.catalog.get(chain[-1].module), self.dof(chain)
         )
+
+    def valid(self, chain: Sequence[Part]) -> bool:
+        """Whether ``chain`` is a candidate of this space: a base first, each part of
+        the inventory mounting on the previous one, counts, DoF and length within the
+        bounds, an end-effector frame at the end."""
+        if len(chain) < 2 or len(chain) > self.max_modules:
+            return False
+        slots = {s.module.name: s for s in (*self.bases, *self.slots)}
+        base = slots.get(chain[0].module)
+        if base is None or base.module.kind != "base" or not base.admits(chain[0]):
+            return False
+        used: dict[str, int] = {}
+        last = slots[chain[0].module].module
+        for part in chain[1:]:
+            slot = slots.get(part.module)
+            if slot is None or slot.module.kind == "base" or not self.mounts(last, slot):
+                return False
+            used[part.module] = used.get(part.module, 0) + 1
+            if used[part.module] > slot.item.count or not slot.admits(part):
+                return False
+            last = slot.module
+        return self.complete(chain)
+
+    def neighbours(self, cand: Candidate) -> list[Candidate]:
+        """The candidates one edit away from ``cand``: a part changed to another variant
+        of its module, a part removed, a part of the inventory inserted, two neighbours
+        swapped (each kept when :meth:`valid`), in a fixed order."""
+        parts = list(cand.parts)
+        out: dict[tuple[Part, ...], None] = {}
+
+        def keep(chain: list[Part]) -> None:
+            key = tuple(chain)
+            if key != cand.parts and key not in out and self.valid(chain):
+                out[key] = None
+
+        for i, part in enumerate(parts):
+            for other in self.slot_of(part).parts:
+                keep([*parts[:i], other, *parts[i + 1 :]])
+        for i in range(1, len(parts)):
+            keep(parts[:i] + parts[i + 1 :])
+        for i in range(1, len(parts) + 1):
+            for slot in self.slots:
+                for other in slot.parts:
+                    keep([*parts[:i], other, *parts[i:]])
+        for i in range(1, len(parts) - 1):
+            keep([*parts[:i], parts[i + 1], parts[i], *parts[i + 2 :]])
+        return [Candidate(k) for k in out]
 
     def slot_of(self, part: Part) -> Slot:
         """The slot that gives ``part``."""

@@ -252,3 +252,18 @@ def test_extensions_respect_the_inventory() -> None:
     chain = [space.bases[0].parts[0], *(space.slots[0].parts[0] for _ in range(3))]
     assert all(s.module.name != "revolute" for s, _ in space.extensions(chain))
     assert isinstance(space.extensions(chain)[0][1], Part)
+
+
+def test_neighbours_are_candidates_one_edit_away() -> None:
+    """Every neighbour is a valid candidate of the space, differing from the design by
+    one changed, removed, inserted or swapped part."""
+    space = Space(task_of(GENERIC))
+    every = {c.key() for c in space.candidates(prune=False)}
+    cands = list(space.candidates(prune=False))
+    for c in cands[::97]:
+        ns = space.neighbours(c)
+        assert ns and all(n.key() in every and n.key() != c.key() for n in ns)
+        for n in ns:
+            assert abs(len(n.parts) - len(c.parts)) <= 1
+    assert all(space.valid(c.parts) for c in cands)
+    assert not space.valid(cands[0].parts[1:])  # no base
