@@ -154,3 +154,38 @@ def redrawn(driver: Any, before: np.ndarray, fraction: float = 0.002, timeout: f
     ``before``; fails after ``timeout`` s."""
     wait_for(lambda: changed(canvas(driver), before) > fraction, timeout, "the canvas to change")
     return settled(driver)
+
+
+def on_canvas(driver: Any, viewer: Any, point: Any) -> np.ndarray:
+    """Where a point of the scene [m] appears on the page's canvas, in CSS pixels from its
+    top-left corner: projected by the page's camera as viser reports it (OpenCV
+    convention: looking along +z, y down; vertical field of view)."""
+    import viser.transforms as tf
+    from selenium.webdriver.common.by import By
+
+    (client,) = viewer.server.get_clients().values()
+    camera = client.camera
+    size = driver.find_element(By.TAG_NAME, "canvas").size
+    local = tf.SO3(camera.wxyz).as_matrix().T @ (np.asarray(point, float) - camera.position)
+    focal = (size["height"] / 2) / np.tan(camera.fov / 2)
+    return np.array([size["width"] / 2, size["height"] / 2]) + focal * local[:2] / local[2]
+
+
+def drag(driver: Any, start: np.ndarray, end: np.ndarray, steps: int = 10) -> None:
+    """Press the mouse at ``start`` on the canvas, move it to ``end`` in ``steps``, and
+    release it (CSS pixels from the canvas's top-left corner)."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    element = driver.find_element(By.TAG_NAME, "canvas")
+    centre = np.array([element.size["width"], element.size["height"]]) / 2
+
+    def offset(p: np.ndarray) -> tuple[int, int]:
+        x, y = np.round(p - centre).astype(int)
+        return int(x), int(y)
+
+    actions = ActionChains(driver).move_to_element_with_offset(element, *offset(start))
+    actions.click_and_hold()
+    for k in range(1, steps + 1):
+        actions.move_to_element_with_offset(element, *offset(start + (end - start) * k / steps))
+    actions.release().perform()

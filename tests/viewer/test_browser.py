@@ -1,7 +1,7 @@
 """The browser viewer in a real browser (headless Chromium): the page draws the robot, a
 joint set through the page moves it, a target typed in the page is reached by the
-viewer's inverse kinematics (checked with Pinocchio), the page's button draws the
-workspace.
+viewer's inverse kinematics (checked with Pinocchio), and so is the target dragged with
+the mouse; the page's button draws the workspace.
 
 ``MODROBOT_DOCS_IMG=1`` also writes the page's screenshot to ``docs/img/viewer.png``.
 """
@@ -21,6 +21,8 @@ from tests.conftest import EXAMPLES, ROOT
 from tests.viewer.chromium import (
     BrowserUnavailable,
     changed,
+    drag,
+    on_canvas,
     open_viewer,
     quit_browser,
     redrawn,
@@ -136,6 +138,30 @@ def test_a_target_typed_in_the_page_is_reached(viewer: Viewer, asm: Assembly, pa
         what="the end effector to reach the target",
     )
     assert viewer.last_ik is not None and viewer.last_ik.success
+    after = redrawn(page, before)
+    assert changed(after, before) > 0.002
+
+
+def test_the_target_dragged_with_the_mouse_is_reached(viewer: Viewer, asm: Assembly, page) -> None:
+    """Dragging the target's vertical arrow with the mouse (pointer events on the canvas)
+    raises the target, x and y unchanged; the viewer's pose reaches it to 1e-4 m
+    (Pinocchio); the drawn pose changes."""
+    home = viewer.kin.neutral()
+    viewer.set_q(home)
+    start = viewer.kin.position(home)
+    viewer.move_target(start)
+    before = settled(page)
+    up = np.array([0.0, 0.0, 1.0])
+    grip = start + 0.6 * viewer.target_handle.scale * up
+    drag(page, on_canvas(page, viewer, grip), on_canvas(page, viewer, grip + 0.1 * up))
+    wait_for(
+        lambda: (
+            viewer.target[2] > start[2] + 0.03
+            and np.linalg.norm(_pinocchio_position(asm, viewer.q) - viewer.target) < 1e-4
+        ),
+        what="the target to rise and the end effector to reach it",
+    )
+    assert viewer.target[:2] == pytest.approx(start[:2], abs=1e-6)
     after = redrawn(page, before)
     assert changed(after, before) > 0.002
 
