@@ -213,10 +213,22 @@ class Evaluator:
                 out[i] = pruned
             else:
                 groups.setdefault(chain.topology(), []).append((i, chain, margins))
+        n_goals = len(self.goals)
         for group in groups.values():
             chains = [chain for _, chain, _ in group]
-            for (i, chain, margins), sol in zip(group, self._solve(chains), strict=True):
-                out[i] = self._at_goals(candidates[i], chain, margins, sol)
+            sols = self._solve(chains)
+            # every candidate at every goal in one batch: poses, torques, Jacobians
+            stacked = FastChain.stack(chains, np.repeat(np.arange(len(chains)), n_goals))
+            rot, pos = stacked.forward(np.concatenate([s.q for s in sols]))
+            ratios = torque_ratios(stacked, rot, pos, self.gravity)
+            _, p_tool = stacked.tool(rot, pos)
+            jac = stacked.jacobian(rot, pos, p_tool)[:, :3]
+            manip = np.sqrt(np.maximum(np.linalg.det(jac @ np.swapaxes(jac, 1, 2)), 0.0))
+            for k, ((i, chain, margins), sol) in enumerate(zip(group, sols, strict=True)):
+                at = slice(k * n_goals, (k + 1) * n_goals)
+                out[i] = self._at_goals(
+                    candidates[i], chain, margins, sol, (rot[at], pos[at], ratios[at], manip[at])
+                )
         return [ev for ev in out if ev is not None]
 
     def _prune(
@@ -243,9 +255,15 @@ class Evaluator:
         )
 
     def _at_goals(
-        self, candidate: Candidate, chain: FastChain, margins: dict[str, float], sol: Solutions
+        self,
+        candidate: Candidate,
+        chain: FastChain,
+        margins: dict[str, float],
+        sol: Solutions,
+        at: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     ) -> Evaluation:
-        """The margins at the IK solutions: reach, limits, torques, collisions."""
+        """The margins at the IK solutions: reach, limits, torques, collisions (``at``:
+        body rotations and positions, torque ratios and manipulability at them)."""
         task, cons = self.task, self.task.constraints
         n_goals = len(task.goals)
         q_out: list[np.ndarray | None] = [None] * n_goals
@@ -259,8 +277,7 @@ class Evaluator:
                 q_out[i] = sol.q[i]
         if cons.joint_limits:
             self._limits(chain, sol, margins)
-        rot, pos = chain.forward(sol.q)
-        ratios = torque_ratios(chain, rot, pos, self.gravity)
+        rot, pos, ratios, manip = at
         if cons.torque_margin is not None:
             for i, m in enumerate(torque_margin(ratios, cons.torque_margin)):
                 margins[f"torque[{i}]"] = float(m)
@@ -271,9 +288,6 @@ class Evaluator:
             closest = tuple(closest_list)
             for i, m in enumerate(col):
                 margins[f"collision[{i}]"] = float(m)
-        _, p_tool = chain.tool(rot, pos)
-        jac = chain.jacobian(rot, pos, p_tool)[:, :3]
-        manip = np.sqrt(np.maximum(np.linalg.det(jac @ np.swapaxes(jac, 1, 2)), 0.0))
         return self._finish(
             candidate,
             chain,
