@@ -97,10 +97,11 @@ def _design(args: argparse.Namespace) -> int:
     written = write_report(result, out, catalog=catalog, pictures=not args.no_pictures)
     for warning in written["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)
+    space = "uncounted" if result.space_size is None else f"{result.space_size:,}"
     how = "exhaustive, exact" if result.exact else f"{result.method} search, seed {args.seed}"
     print(
-        f"searched {task.name}: {result.evaluations:,} of {result.space_size:,} candidates "
-        f"evaluated ({how}), {result.elapsed:.1f} s"
+        f"searched {task.name}: {result.evaluations:,} of {space} candidates evaluated "
+        f"({how}), {result.elapsed:.1f} s"
     )
     if not result.feasible:
         raise DesignError(f"{result.failure()} (report: {out / 'report.md'})")

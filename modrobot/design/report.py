@@ -296,9 +296,9 @@ def report_markdown(data: dict[str, Any]) -> str:
     how = "exhaustive enumeration (exact)" if data["exact"] else f"{data['method']} search"
     lines = [f"# Design search: {data['task']}", ""]
     lines += _wrap(
-        f"{how}, seed {data['seed']}: {data['evaluations']:,} evaluations of a space of "
-        f"{data['space_size']:,} candidates ({data['pruned']:,} partial chains pruned by "
-        f"reach), {data['elapsed_s']:.1f} s."
+        f"{how}, seed {data['seed']}: {data['evaluations']:,} evaluations of "
+        f"{_count(data['space_size'])} ({data['pruned']:,} chains pruned by reach), "
+        f"{data['elapsed_s']:.1f} s."
     )
     lines += [""]
     lines += _wrap(data["summary"])
@@ -336,6 +336,10 @@ def report_markdown(data: dict[str, Any]) -> str:
                 lines += [""]
                 lines += [f"![goal {p.rsplit('_', 1)[1][:-4]}]({p})" for p in pics]
     return "\n".join(lines) + "\n"
+
+
+def _count(size: int | None) -> str:
+    return "a space too large to count" if size is None else f"a space of {size:,} candidates"
 
 
 def _show(value: Any) -> str:

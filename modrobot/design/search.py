@@ -96,7 +96,8 @@ class SearchResult:
         task: The task searched.
         best: The best designs, best first (at most ``top``; feasible ones first).
         evaluations: Candidates evaluated.
-        space_size: Candidates in the space (counted, before reach pruning).
+        space_size: Candidates in the space (counted, before reach pruning; ``None``:
+            too many to count).
         exact: Every candidate of the space was evaluated or provably pruned, over a grid
             that is the whole space: ``best[0]`` is the optimum.
         method: ``enumerate``, ``beam`` or ``random``.
@@ -111,7 +112,7 @@ class SearchResult:
     task: DesignTask
     best: tuple[Evaluation, ...]
     evaluations: int
-    space_size: int
+    space_size: int | None
     exact: bool
     method: str
     seed: int
@@ -273,9 +274,10 @@ def search(
     space = Space(task, catalog)
     size = space.size()
     if method == "auto":
-        method = "enumerate" if size <= (budget or ENUMERATE_MAX) else "beam"
+        small = size is not None and size <= (budget or ENUMERATE_MAX)
+        method = "enumerate" if small else "beam"
     if budget is None:
-        budget = size if method == "enumerate" else DEFAULT_BUDGET
+        budget = size if method == "enumerate" and size is not None else DEFAULT_BUDGET
     if evaluator is None:
         from .evaluate import Evaluator
 

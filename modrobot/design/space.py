@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ..assembly.resolve import MAX_DOF, MAX_MODULES
 from ..errors import DesignError
 from ..modules.catalog import Catalog
 from ..modules.module_info import ModuleInfo
@@ -46,6 +47,9 @@ from .task import Choice, DesignTask, InventoryItem, Range
 
 COARSE = 3
 """Grid points of a ``Range`` without a ``step``: ``lo``, the middle and ``hi``."""
+
+MAX_STATES = 50_000
+"""Most states :meth:`Space.size` visits before it gives up counting."""
 
 MAX_GRID = 10_000
 """Most parts one inventory item may give (the product of its parameters' grids)."""
@@ -58,6 +62,10 @@ SIGN_SYMMETRIC = {
 }
 """Modules whose geometry does not depend on the sign of an axis parameter (the joint
 turns or slides about it; nothing is placed along it): module -> parameter."""
+
+
+class _TooMany(Exception):
+    """Counting the space would take too long."""
 
 
 def fits(parent: ModuleInfo, child: ModuleInfo) -> bool:
@@ -197,9 +205,9 @@ class Space:
         if not self.bases:
             raise DesignError(f"{task.name}: the inventory holds no base module")
         c = task.constraints
-        total = 1 + sum(s.item.count for s in self.slots)
+        total = min(1 + sum(s.item.count for s in self.slots), MAX_MODULES)
         self.max_modules = min(total, c.max_modules) if c.max_modules is not None else total
-        self.max_dof = c.max_dof if c.max_dof is not None else 64
+        self.max_dof = min(c.max_dof, MAX_DOF) if c.max_dof is not None else MAX_DOF
         self.min_dof = c.min_dof or 0
         self._fits = {
             (a.module.name, b.module.name): fits(a.module, b.module)
@@ -234,13 +242,18 @@ class Space:
         """Whether a chain ending at ``last`` with ``dof`` joints is a candidate."""
         return bool(last.end_effectors) and self.min_dof <= dof <= self.max_dof
 
-    def size(self) -> int:
+    def size(self) -> int | None:
         """The number of candidates (exact, counted without enumerating them; before
-        reach pruning, which depends on the goals)."""
+        reach pruning, which depends on the goals), or ``None`` when counting would visit
+        more than :data:`MAX_STATES` states (an inventory of many kinds, many of each)."""
         n = len(self.slots)
+        states = [0]
 
         @cache
         def count(last: int, left: tuple[int, ...], dof: int, modules: int) -> int:
+            states[0] += 1
+            if states[0] > MAX_STATES:
+                raise _TooMany
             module = self.slots[last].module if last >= 0 else None
             total = 1 if module is not None and self.is_complete(module, dof) else 0
             if modules >= self.max_modules:
@@ -257,6 +270,16 @@ class Space:
             return total
 
         left0 = tuple(s.item.count for s in self.slots)
+        total = 0
+        try:
+            total = self._count_from_bases(count, left0)
+        except (_TooMany, RecursionError):
+            return None
+        finally:
+            count.cache_clear()
+        return total
+
+    def _count_from_bases(self, count: Callable[..., int], left0: tuple[int, ...]) -> int:
         total = 0
         for base in self.bases:
             # the first module mounts on the base: count with the base as the parent

@@ -267,3 +267,23 @@ def test_neighbours_are_candidates_one_edit_away() -> None:
             assert abs(len(n.parts) - len(c.parts)) <= 1
     assert all(space.valid(c.parts) for c in cands)
     assert not space.valid(cands[0].parts[1:])  # no base
+
+
+def test_a_space_too_large_to_count_says_so() -> None:
+    """Many kinds of module, many of each: size() gives up (None) instead of hanging, and
+    the search goes heuristic."""
+    from modrobot.design import search
+
+    inventory = [
+        {"module": "fixed_base", "params": {"height": 0.1}},
+        {"module": "revolute", "count": 12},
+        {"module": "bare_revolute", "count": 12},
+        {"module": "link", "count": 12},
+        {"module": "elbow", "count": 12},
+        {"module": "adapter", "count": 12},
+        "tool_flange",
+    ]
+    task = task_of(GENERIC, inventory=inventory, constraints={"collisions": False})
+    assert Space(task).size() is None
+    result = search(task, budget=30)
+    assert result.method == "beam" and result.space_size is None and result.evaluations == 30
