@@ -82,12 +82,17 @@ class Solutions:
         error: (G,) position errors [m].
         angle: (G,) orientation errors [rad] (0 for goals without orientation).
         reached: (G,) within both tolerances.
+        others: (G, k, dof) the other seeds' configurations, best first (another IK
+            branch, for when the best one collides).
+        others_reached: (G, k) which of them are within both tolerances.
     """
 
     q: np.ndarray
     error: np.ndarray
     angle: np.ndarray
     reached: np.ndarray
+    others: np.ndarray | None = None
+    others_reached: np.ndarray | None = None
 
 
 def rotation_error(target: np.ndarray, rot: np.ndarray) -> np.ndarray:
@@ -253,11 +258,14 @@ def solve_many(
         stall = np.where(progress, 0, stall + active)
     # the best row of each (candidate, goal): the smallest error scaled by its tolerance
     score = np.maximum(err / tol, ang / atol).reshape(pairs, per)
-    best = np.arange(pairs) * per + np.argmin(score, axis=1)
+    ranked = np.arange(pairs)[:, None] * per + np.argsort(score, axis=1)  # (pairs, per)
+    best = ranked[:, 0]
+    within = (err <= tol) & (ang <= atol)
     out = []
     for c in range(n_chains):
-        pick = best[c * n_goals : (c + 1) * n_goals]
+        goals_c = slice(c * n_goals, (c + 1) * n_goals)
+        pick, rest = best[goals_c], ranked[goals_c, 1:]
         e_c, a_c = err[pick], ang[pick]
         ok = (e_c <= goals.tolerance) & (a_c <= goals.angle_tolerance)
-        out.append(Solutions(q[pick].copy(), e_c.copy(), a_c.copy(), ok))
+        out.append(Solutions(q[pick].copy(), e_c.copy(), a_c.copy(), ok, q[rest], within[rest]))
     return out

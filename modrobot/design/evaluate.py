@@ -275,19 +275,27 @@ class Evaluator:
             margins[f"reach[{i}]"] = float(m)
             if sol.reached[i]:
                 q_out[i] = sol.q[i]
-        if cons.joint_limits:
-            self._limits(chain, sol, margins)
         rot, pos, ratios, manip = at
-        if cons.torque_margin is not None:
-            for i, m in enumerate(torque_margin(ratios, cons.torque_margin)):
-                margins[f"torque[{i}]"] = float(m)
+        used = sol.q
         closest: tuple[str, ...] = ("",) * n_goals
         if cons.collisions:
             collider = Collider(chain, self.obstacles)
             col, closest_list = collider.margins(rot, pos)
+            if np.any(col < 0):
+                ratios, manip, used = ratios.copy(), manip.copy(), used.copy()
+            for i in np.nonzero(col < 0)[0]:  # another IK branch may be free of contact
+                alt = self._other_branch(chain, collider, sol, int(i))
+                if alt is not None:
+                    used[i], col[i], closest_list[i], ratios[i], manip[i] = alt
+                    q_out[i] = used[i]
             closest = tuple(closest_list)
             for i, m in enumerate(col):
                 margins[f"collision[{i}]"] = float(m)
+        if cons.joint_limits:
+            self._limits(chain, sol, used, margins)
+        if cons.torque_margin is not None:
+            for i, m in enumerate(torque_margin(ratios, cons.torque_margin)):
+                margins[f"torque[{i}]"] = float(m)
         return self._finish(
             candidate,
             chain,
@@ -327,6 +335,27 @@ class Evaluator:
             for c in range(len(chains))
         ]
 
+    def _other_branch(
+        self, chain: FastChain, collider: Collider, sol: Solutions, i: int
+    ) -> tuple[np.ndarray, float, str, np.ndarray, float] | None:
+        """Another seed's solution of goal ``i`` that reaches it without contact: its
+        configuration, collision margin, closest pair, torque ratios and manipulability."""
+        if sol.others is None or sol.others_reached is None or not sol.reached[i]:
+            return None
+        options = sol.others[i][sol.others_reached[i]]
+        if not len(options):
+            return None
+        rot, pos = chain.forward(options)
+        col, closest = collider.margins(rot, pos)
+        k = int(np.argmax(col))
+        if col[k] < 0:
+            return None
+        ratios = torque_ratios(chain, rot[k : k + 1], pos[k : k + 1], self.gravity)[0]
+        _, p_tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
+        jac = chain.jacobian(rot[k : k + 1], pos[k : k + 1], p_tool)[0, :3]
+        manip = float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))
+        return options[k], float(col[k]), closest[k], ratios, manip
+
     def _static(self, candidate: Candidate, chain: FastChain, margins: dict[str, float]) -> None:
         cons = self.task.constraints
         if cons.max_dof is not None:
@@ -345,7 +374,9 @@ class Evaluator:
             worst = min(worst, -1.0 if item is None else (item.count - n) / item.count)
         margins["inventory"] = worst
 
-    def _limits(self, chain: FastChain, sol: Solutions, margins: dict[str, float]) -> None:
+    def _limits(
+        self, chain: FastChain, sol: Solutions, used: np.ndarray, margins: dict[str, float]
+    ) -> None:
         lo, hi = chain.limits[:, 0], chain.limits[:, 1]
         span = hi - lo
         bounded = np.isfinite(span) & (chain.prismatic_q | (span < 2.0 * np.pi)) & chain.tool_path
@@ -355,7 +386,7 @@ class Evaluator:
             free = batch_ik.solve(chain, _subset(self.goals, missed), seed=self.seed, limits=False)
         k = 0
         for i in range(len(self.goals)):
-            q = sol.q[i]
+            q = used[i]
             if missed[i] and free is not None:
                 if free.reached[k]:
                     q = free.q[k]

@@ -206,3 +206,32 @@ def test_using_more_modules_than_owned_is_rejected() -> None:
     )
     ev = Evaluator(few)(ARM)
     assert not ev.feasible and ev.tightest == "inventory"
+
+
+def test_a_colliding_ik_branch_gives_way_to_a_free_one() -> None:
+    """When the best IK solution touches an obstacle and another seed reaches the goal
+    clear of it, the design is judged on the free one."""
+    from modrobot.design.batch_ik import Solutions
+
+    task = _task(obstacles=[{"shape": "box", "size": [0.1, 0.1, 0.1], "position": [0, 0, 1.2]}])
+    evaluator = Evaluator(task)
+    chain = evaluator.chain(ARM)
+    good = evaluator(ARM)
+    assert good.feasible
+    # the free solution, and a fake "best" one folded into the pedestal at the same goal
+    folded = np.array([0.0, 3.0, 0.0])
+    sol = Solutions(
+        folded[None],
+        np.array([0.0]),
+        np.array([0.0]),
+        np.array([True]),
+        good.q[0][None, None],
+        np.array([[True]]),
+    )
+    rot, pos = chain.forward(sol.q)
+    ratios = torque_ratios(chain, rot, pos, evaluator.gravity)
+    ev = evaluator._at_goals(ARM, chain, {}, sol, (rot, pos, ratios, np.ones(1)))
+    assert ev.margins["collision[0]"] >= 0 and np.allclose(ev.q[0], good.q[0])
+    alone = Solutions(folded[None], np.array([0.0]), np.array([0.0]), np.array([True]))
+    ev = evaluator._at_goals(ARM, chain, {}, alone, (rot, pos, ratios, np.ones(1)))
+    assert ev.margins["collision[0]"] < 0
