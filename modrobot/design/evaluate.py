@@ -283,11 +283,11 @@ class Evaluator:
             col, closest_list = collider.margins(rot, pos)
             if np.any(col < 0):
                 ratios, manip, used = ratios.copy(), manip.copy(), used.copy()
-            for i in np.nonzero(col < 0)[0]:  # another IK branch may be free of contact
-                alt = self._other_branch(chain, collider, sol, int(i))
+            for g in np.nonzero(col < 0)[0].tolist():  # another IK branch may be free
+                alt = self._other_branch(chain, collider, sol, g)
                 if alt is not None:
-                    used[i], col[i], closest_list[i], ratios[i], manip[i] = alt
-                    q_out[i] = used[i]
+                    used[g], col[g], closest_list[g], ratios[g], manip[g] = alt
+                    q_out[g] = used[g]
             closest = tuple(closest_list)
             for i, m in enumerate(col):
                 margins[f"collision[{i}]"] = float(m)
