@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections import Counter, OrderedDict
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -87,7 +87,6 @@ class Evaluation:
     torque: tuple[float, ...] = ()
     closest: tuple[str, ...] = ()
     raw_objective: float = 0.0
-    extra: Mapping[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """This evaluation as plain data (for report.json)."""

@@ -45,6 +45,8 @@ _RECORDS = Records()
 """Exact records shared by callers that do not bring their own."""
 
 _STATIC: dict[tuple[Any, ...], dict[str, Any]] = {}
+_SHAPES: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+"""What :meth:`FastChain._shape_layout` computed, per resolved module sequence."""
 """What :meth:`FastChain._static` computed, per resolved module sequence."""
 
 _TOPOLOGY: dict[tuple[Any, ...], tuple[Instance, ...]] = {}
@@ -84,6 +86,7 @@ def _topology(modules: tuple[str, ...], catalog: Catalog) -> tuple[Instance, ...
         if len(_TOPOLOGY) > 10_000:
             _TOPOLOGY.clear()
             _STATIC.clear()
+            _SHAPES.clear()
         _TOPOLOGY[key] = hit
     return hit
 
@@ -361,41 +364,53 @@ class FastChain:
     ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
         """Every collision shape as arrays: bodies (S,), kinds, sizes (S, 3) (padded),
         placements in the body frames (S, 4, 4), bounding radii (S,) and link names."""
-        bodies: list[np.ndarray] = []
-        kinds: list[str] = []
-        dims: list[np.ndarray] = []
-        places: list[np.ndarray] = []
-        links: list[str] = []
-        for inst, seg, body_map, place_in in self._placed:
-            if not seg.shape_kind:
-                continue
-            local = np.asarray(seg.shape_body)
-            bodies.append(np.asarray(body_map)[local])
-            kinds += seg.shape_kind
-            links += [inst.name(n) for n in seg.shape_link]
-            dims.append(seg.shape_dims)
-            moved = seg.shape_place.copy()
-            root = local == 0
-            if root.any():
-                moved[root] = place_in @ seg.shape_place[root]
-            places.append(moved)
-        if not bodies:
+        static = _SHAPES.get(self._static_key) if self._static_key is not None else None
+        if static is None:
+            static = self._shape_layout()
+            if self._static_key is not None:
+                _SHAPES[self._static_key] = static
+        bodies, kinds, links, roots, is_box, is_cyl = static
+        if not kinds:
             empty = np.zeros(0)
             return empty.astype(int), (), np.zeros((0, 3)), np.zeros((0, 4, 4)), empty, ()
-        d = np.concatenate(dims)
-        kind = np.array(kinds)
+        with_shapes = [seg for _, seg, _, _ in self._placed if seg.shape_kind]
+        d = np.concatenate([seg.shape_dims for seg in with_shapes])
+        places = np.concatenate([seg.shape_place for seg in with_shapes])
+        for m, rows in roots:
+            places[rows] = self._placed[m][3] @ places[rows]
         radius = np.where(
-            kind == "box",
-            0.5 * np.linalg.norm(d, axis=1),
-            np.where(kind == "cylinder", np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
+            is_box,
+            0.5 * np.sqrt((d * d).sum(axis=1)),
+            np.where(is_cyl, np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
         )
+        return bodies, kinds, d, places, radius, links
+
+    def _shape_layout(self) -> tuple[Any, ...]:
+        """Where the shapes are, by module sequence: bodies, kinds, links, the shapes of
+        each module's input body (placed by the module's mount), which are boxes and
+        which cylinders."""
+        bodies: list[int] = []
+        kinds: list[str] = []
+        links: list[str] = []
+        roots: list[tuple[int, np.ndarray]] = []
+        start = 0
+        for m, (inst, seg, body_map, _) in enumerate(self._placed):
+            local = list(seg.shape_body)
+            bodies += [body_map[b] for b in local]
+            kinds += seg.shape_kind
+            links += [inst.name(n) for n in seg.shape_link]
+            rows = np.array([start + i for i, b in enumerate(local) if b == 0], dtype=int)
+            if len(rows):
+                roots.append((m, rows))
+            start += len(local)
+        kind = np.array(kinds)
         return (
-            np.concatenate(bodies),
+            np.array(bodies, dtype=int),
             tuple(kinds),
-            d,
-            np.concatenate(places),
-            radius,
             tuple(links),
+            tuple(roots),
+            kind == "box",
+            kind == "cylinder",
         )
 
     @property

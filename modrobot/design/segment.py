@@ -14,6 +14,7 @@ parameters (sums of polynomial or trigonometric terms), so a segment is what
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -95,17 +96,15 @@ class Segment:
             ]
         )
 
+    @property
+    def sizes(self) -> tuple[int, int, int, int]:
+        """Numbers of bodies, joints, frames and shapes."""
+        return len(self.mass), len(self.joint_names), len(self.frame_names), len(self.shape_kind)
+
     def with_vector(self, y: np.ndarray) -> Segment:
         """A segment of this structure holding the numbers ``y`` (as :meth:`vector`)."""
-        nb, nj, nf, ns = (
-            len(self.mass),
-            len(self.joint_names),
-            len(self.frame_names),
-            len(self.shape_kind),
-        )
-        sizes = [nb, 3 * nb, 9 * nb, 12 * nj, 3 * nj, 12 * nf, 3 * ns, 12 * ns]
-        cuts = np.cumsum([0, *sizes])
-        part = [y[cuts[i] : cuts[i + 1]] for i in range(len(sizes))]
+        nb, nj, nf, ns = self.sizes
+        part = [y[a:b] for a, b in _cuts(self.sizes)]
         return Segment(
             self.module,
             part[0].copy(),
@@ -125,6 +124,14 @@ class Segment:
             part[6].reshape(ns, 3),
             _poses(part[7], ns),
         )
+
+
+@lru_cache(maxsize=4096)
+def _cuts(sizes: tuple[int, int, int, int]) -> tuple[tuple[int, int], ...]:
+    """Where each block of :meth:`Segment.vector` starts and ends."""
+    nb, nj, nf, ns = sizes
+    ends = np.cumsum([0, nb, 3 * nb, 9 * nb, 12 * nj, 3 * nj, 12 * nf, 3 * ns, 12 * ns]).tolist()
+    return tuple(zip(ends[:-1], ends[1:], strict=True))
 
 
 def _poses(flat: np.ndarray, n: int) -> np.ndarray:
