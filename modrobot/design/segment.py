@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from itertools import pairwise
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -131,7 +132,7 @@ def _cuts(sizes: tuple[int, int, int, int]) -> tuple[tuple[int, int], ...]:
     """Where each block of :meth:`Segment.vector` starts and ends."""
     nb, nj, nf, ns = sizes
     ends = np.cumsum([0, nb, 3 * nb, 9 * nb, 12 * nj, 3 * nj, 12 * nf, 3 * ns, 12 * ns]).tolist()
-    return tuple(zip(ends[:-1], ends[1:], strict=True))
+    return tuple(pairwise(ends))
 
 
 def _poses(flat: np.ndarray, n: int) -> np.ndarray:
