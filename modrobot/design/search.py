@@ -6,6 +6,8 @@ enumerating it. With ``method="auto"`` a space of at most the budget (default
 that cannot reach the farthest goal pruned): the result is the optimum over the grid, and
 says so (``exact``). A larger space is searched heuristically:
 
+0. random candidates (:data:`SAMPLE` of the budget): a first look at the whole space,
+   and designs for the local search to start from;
 1. beam search over module sequences: the :data:`BEAM` best partial chains are extended
    by every part that mounts on them; each extension is scored by its best completion
    with a tool (evaluated: those are candidates too), and the best extensions form the
@@ -59,6 +61,8 @@ REFINE = 3
 """Module sequences whose ranges CMA-ES refines."""
 TOP = 5
 """Designs a result keeps."""
+SAMPLE = 0.2
+"""Share of a heuristic search's budget spent first on random candidates."""
 KEEP = 16
 """Best designs kept during a search (the local search climbs from them)."""
 BATCH = 64
@@ -362,9 +366,11 @@ def _completions(space: Space, chain: list[Part]) -> list[Candidate]:
 
 
 def _heuristic(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
-    """Beam search, local search from its best designs (up to half of what is left),
+    """Random candidates, beam search, local search from the best designs (up to half of
+    what is left),
     CMA-ES on the best sequences (a third of what is left); again with a beam twice as
     wide while the budget lasts and a round finds new candidates."""
+    _random(space, book, seed, int(SAMPLE * book.left), stream=11)
     width, rounds = BEAM, 0
     while book.left > 0:
         before = len(book.seen)
@@ -521,21 +527,26 @@ def _scalar(ev: Evaluation) -> float:
 
 
 # ----------------------------------------------------------------------------- random
-def _random(space: Space, book: _Book, seed: int) -> None:
-    """The baseline: random candidates (:meth:`Space.random`) until the budget is spent."""
-    rng = np.random.default_rng([seed, 7])
+def _random(
+    space: Space, book: _Book, seed: int, budget: int | None = None, stream: int = 7
+) -> None:
+    """Random candidates (:meth:`Space.random`) until ``budget`` (default: the whole
+    budget) is spent: the baseline, and the heuristic's first look at the space."""
+    rng = np.random.default_rng([seed, stream])
     misses = 0
-    while book.left > 0 and misses < 20:
+    stop = len(book.seen) + (book.left if budget is None else min(budget, book.left))
+    while len(book.seen) < stop and misses < 20:
         batch: list[Candidate] = []
         keys: set[tuple[Part, ...]] = set()
-        for _ in range(min(BATCH, book.left) * 4):
+        want = min(BATCH, stop - len(book.seen))
+        for _ in range(want * 4):
             c = space.random(rng)
             if c is None:
                 break
             if c.key() not in book.seen and c.key() not in keys:
                 keys.add(c.key())
                 batch.append(c)
-            if len(batch) >= min(BATCH, book.left):
+            if len(batch) >= want:
                 break
         if not batch:
             misses += 1
