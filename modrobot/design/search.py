@@ -367,9 +367,8 @@ def _completions(space: Space, chain: list[Part]) -> list[Candidate]:
 
 def _heuristic(space: Space, book: _Book, stats: dict[str, int], seed: int) -> None:
     """Random candidates, beam search, local search from the best designs (up to half of
-    what is left),
-    CMA-ES on the best sequences (a third of what is left); again with a beam twice as
-    wide while the budget lasts and a round finds new candidates."""
+    what is left), CMA-ES on the best sequences (a third of what is left); again with a
+    beam twice as wide while the budget lasts and a round finds new candidates."""
     _random(space, book, seed, int(SAMPLE * book.left), stream=11)
     width, rounds = BEAM, 0
     while book.left > 0:
