@@ -594,6 +594,30 @@ def measure_rate(
     }
 
 
+def full_build_rate(candidates: Sequence[Candidate], *, limit: int = 20) -> dict[str, float]:
+    """Candidates per CPU second through the full build's kinematics alone (every module
+    expanded with xacro, no expansion cache; URDF; Pinocchio model; no IK, no checks):
+    the baseline of :func:`measure_rate`, in the same run.
+
+    Returns:
+        ``models``, CPU ``seconds``, ``per_cpu_second``.
+    """
+    import time
+
+    from ..assembly.urdf import compose
+    from ..assembly.xacro.expansion import Expander
+    from ..kinematics.model import Kinematics
+
+    chosen = list(candidates[:limit])
+    expander = Expander(use_cache=False)
+    start = time.process_time()
+    for i, c in enumerate(chosen):
+        asm = c.assembly(f"baseline{i}")
+        Kinematics(compose(asm.name, asm.instances, expander))
+    cpu = time.process_time() - start
+    return {"models": float(len(chosen)), "seconds": cpu, "per_cpu_second": len(chosen) / cpu}
+
+
 _WORKERS: dict[str, Evaluator] = {}
 """The evaluator of a worker process of :func:`measure_rate`."""
 

@@ -15,6 +15,7 @@ from modrobot.design.evaluate import (
     Evaluator,
     benchmark_case,
     evaluate,
+    full_build_rate,
     measure_rate,
 )
 from modrobot.design.fastkin import FastChain
@@ -155,6 +156,8 @@ def test_measure_rate_reports_rates() -> None:
     for r in (one, batched):
         assert r["evaluations"] == 8 and r["per_second"] > 0 and r["per_cpu_second"] > 0
     assert one["feasible"] == batched["feasible"]
+    base = full_build_rate(cands, limit=2)
+    assert base["models"] == 2 and base["per_cpu_second"] > 0
 
 
 def test_measure_rate_on_two_worker_processes() -> None:

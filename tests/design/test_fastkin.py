@@ -208,3 +208,52 @@ def test_bad_candidates_are_one_line_errors() -> None:
         FastChain.of(
             Candidate((Part("fixed_base"), Part.of("link", {"lenght": 1}), Part("tool_flange")))
         )
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_collision_shapes_are_where_the_full_build_puts_them(family: str) -> None:
+    """Every collision shape of the fast model has the full build's geometry and pose
+    (URDF <collision> of each link, in document order)."""
+    from lxml import etree
+
+    rng = np.random.default_rng(13)
+    for cand in _chains(family, 4, seed=14):
+        fast = FastChain.of(cand)
+        asm = cand.assembly("fastkin_check")
+        kin = Kinematics(asm.urdf)
+        root = etree.fromstring(asm.urdf.text.encode())
+        expected: list[tuple[str, str, tuple[float, ...], np.ndarray]] = []
+        for link in root.iter("link"):
+            for col in link.findall("collision"):
+                geom = col.find("geometry")[0]
+                if geom.tag == "box":
+                    dims = tuple(float(v) for v in geom.get("size").split())
+                elif geom.tag == "cylinder":
+                    dims = (float(geom.get("radius")), float(geom.get("length")))
+                elif geom.tag == "sphere":
+                    dims = (float(geom.get("radius")),)
+                else:
+                    continue
+                origin = col.find("origin")
+                pose = np.eye(4)
+                if origin is not None:
+                    pose[:3, 3] = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+                    pose[:3, :3] = rpy_matrix(
+                        [float(v) for v in origin.get("rpy", "0 0 0").split()]
+                    )
+                expected.append((link.get("name"), geom.tag, dims, pose))
+        shapes = fast.shapes
+        assert sorted((s.link, s.kind) for s in shapes) == sorted((e[0], e[1]) for e in expected)
+        q = _configs(fast, rng, 1)[0]
+        rot, pos = fast.forward(q[None])
+        for name, kind, dims, pose in expected:
+            mine = [s for s in shapes if s.link == name and s.kind == kind]
+            world = kin.fk(q, frame=name) @ pose
+            placed = []
+            for s in mine:
+                p = np.eye(4)
+                p[:3, :3] = rot[0, s.body] @ s.placement[:3, :3]
+                p[:3, 3] = pos[0, s.body] + rot[0, s.body] @ s.placement[:3, 3]
+                placed.append((np.abs(p - world).max(), s.dims))
+            err, got = min(placed, key=lambda t: t[0])
+            assert err < TOL and np.allclose(got, dims, atol=1e-12)
