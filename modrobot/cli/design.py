@@ -19,8 +19,8 @@ def register(sub: Any) -> None:
         "design",
         help="find the assembly of your modules that does a task best",
         description="Search the chains the task's inventory builds for the best design: "
-        "exhaustively (exact) when the space is small, else beam search and CMA-ES within "
-        "the budget. Writes the best designs as specs, their IK solutions, report.md / "
+        "exhaustively (exact) when the space is small, else beam search, local search and "
+        "CMA-ES within the budget. Writes the best designs as specs, their IK solutions, report.md / "
         "report.json with every constraint's margin, and pictures of the best design at "
         "each goal. When no design is feasible the report is written and the command fails "
         "(exit status 2) naming the tightest constraint.",
@@ -48,7 +48,8 @@ def register(sub: Any) -> None:
         "--method",
         choices=["auto", "enumerate", "beam", "random"],
         default="auto",
-        help="auto (default): enumerate small spaces, else beam search + CMA-ES",
+        help="auto (default): enumerate small spaces, else beam (beam, local search, "
+        "CMA-ES); random: the baseline",
     )
     p.add_argument("--top", type=int, default=5, metavar="N", help="designs written (default 5)")
     p.add_argument("--no-pictures", action="store_true", help="do not render pictures")

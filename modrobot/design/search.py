@@ -250,8 +250,8 @@ def search(
         seed: Seed of the evaluator's IK and of the heuristic search.
         workers: Processes (or Ray actors) evaluating candidates.
         backend: ``local`` (a process pool when ``workers > 1``) or ``ray``.
-        method: ``auto``, ``enumerate``, ``beam`` (beam search + CMA-ES) or ``random``
-            (the baseline: random candidates).
+        method: ``auto``, ``enumerate``, ``beam`` (the heuristic: random candidates,
+            beam search, local search, CMA-ES) or ``random`` (the baseline).
         progress: Called after each batch of evaluations.
         top: Designs kept in the result.
         catalog: Where modules are looked up (default: the default catalog).
