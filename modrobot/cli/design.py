@@ -20,8 +20,9 @@ def register(sub: Any) -> None:
         help="find the assembly of your modules that does a task best",
         description="Search the chains the task's inventory builds for the best design: "
         "exhaustively (exact) when the space is small, else beam search, local search and "
-        "CMA-ES within the budget. Writes the best designs as specs, their IK solutions, report.md / "
-        "report.json with every constraint's margin, and pictures of the best design at "
+        "CMA-ES within the budget. Writes the best designs as specs, their IK solutions, "
+        "report.md / report.json with every constraint's margin, and pictures of the best "
+        "design at "
         "each goal. When no design is feasible the report is written and the command fails "
         "(exit status 2) naming the tightest constraint.",
     )
