@@ -7,7 +7,9 @@ Margins are normalised so that they compare across constraints: ``>= 0`` is sati
   cylinders, spheres) against the task's obstacles and against each other, at every goal
   pose, with coal (the collision library Pinocchio ships). Shapes on one rigid body, or on
   two bodies joined by one joint (touching at the joint by design), are not checked
-  against each other, as MuJoCo does by default. A bounding-sphere test of every pair,
+  against each other, as MuJoCo does by default; nor are pairs already in contact at the
+  home configuration (coarse shapes overlapping near a joint, by design: MoveIt's setup
+  assistant disables these 'default' pairs too). A bounding-sphere test of every pair,
   batched in NumPy, leaves only the pairs closer than :data:`CLEARANCE` to coal. The
   margin is the smallest signed distance divided by :data:`CLEARANCE`, at most 1.
 - **Torques** (:func:`torque_ratios`): the generalized gravity at each goal pose (as
@@ -124,6 +126,30 @@ class Collider:
         self.pairs = np.zeros((0, 2), dtype=int)
         if self_collisions and self.n > 1:
             self.pairs = self_pairs(body, chain.parents)
+            self.pairs = self._apart_at_home()
+
+    def _apart_at_home(self) -> np.ndarray:
+        """The pairs not already in contact at the home configuration (zero, clipped into
+        the limits): those that are touch by design (coarse shapes overlapping near a
+        joint), as the 'default' pairs MoveIt's setup assistant disables."""
+        import coal
+
+        chain = self.chain
+        home = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
+        rot, pos = chain.forward(home[None])
+        r_body = rot[0, self.body]
+        centre = pos[0, self.body] + (r_body @ self.pos_local[:, :, None])[..., 0]
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        gap = np.linalg.norm(centre[i] - centre[j], axis=1) - self.radius[i] - self.radius[j]
+        keep = np.ones(len(self.pairs), dtype=bool)
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
+        for k in np.nonzero(gap < 0.0)[0].tolist():
+            a, c = int(i[k]), int(j[k])
+            ta = _transform(r_body[a] @ self.rot_local[a], centre[a])
+            tc = _transform(r_body[c] @ self.rot_local[c], centre[c])
+            if coal.distance(self.geom(a), ta, self.geom(c), tc, req, res) < 0.0:
+                keep[k] = False
+        return np.asarray(self.pairs[keep])
 
     def geom(self, i: int) -> object:
         """The coal shape of shape ``i`` (made on first use)."""
@@ -176,11 +202,13 @@ class Collider:
         for b, a, c in near_pairs:
             d = coal.distance(self.geom(a), place(b, a), self.geom(c), place(b, c), req, res)
             if d < best[b]:
-                best[b], what[b] = d, f"{names[a]} / {names[c]}"
+                best[b] = d
+                what[b] = f"{names[a]} / {names[c]}" if d < CLEARANCE else ""
         for b, a, o in near_obstacles:
             d = coal.distance(self.geom(a), place(b, a), obs.geoms[o], obs.transforms[o], req, res)
             if d < best[b]:
-                best[b], what[b] = d, f"{names[a]} / obstacles[{o}]"
+                best[b] = d
+                what[b] = f"{names[a]} / obstacles[{o}]" if d < CLEARANCE else ""
         return np.minimum(1.0, best / CLEARANCE), what
 
 
