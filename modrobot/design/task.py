@@ -83,6 +83,8 @@ MAX_COUNT = 100
 """Most modules of one kind an inventory may hold."""
 MAX_ITEMS = 1000
 """Most goals, obstacles or inventory items a task may list."""
+MAX_NAME = 200
+"""Longest task name [characters]."""
 MAX_COORDINATE = 1e4
 """Largest coordinate of a goal, base or obstacle [m]."""
 
@@ -298,6 +300,10 @@ def parse_task(
         name = path.stem if path is not None else "design"
     if not isinstance(name, str) or not name:
         raise DesignTaskError(at("name"), f"expected text, got {kind_of(name)}")
+    if len(name) > MAX_NAME or any(ord(c) < 32 for c in name):
+        raise DesignTaskError(
+            at("name"), f"expected one line of at most {MAX_NAME} characters, got {name[:40]!r}"
+        )
     description = data.get("description", "")
     if not isinstance(description, str):
         raise DesignTaskError(at("description"), f"expected text, got {kind_of(description)}")
