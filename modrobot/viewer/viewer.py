@@ -249,10 +249,12 @@ class Viewer:
         self.ik_status.content = f"IK: {state} ({1000 * result.residual:.3f} mm off)"
         return result
 
-    def _show_target(self, p: np.ndarray) -> None:
+    def _show_target(self, p: np.ndarray, gizmo: bool = True) -> None:
+        """Move the target's gizmo (unless a page moved it there) and its fields."""
         self._syncing = True
         try:
-            self.target_handle.position = (float(p[0]), float(p[1]), float(p[2]))
+            if gizmo:
+                self.target_handle.position = (float(p[0]), float(p[1]), float(p[2]))
             _set(self.target_input, tuple(round(float(v), 6) for v in p))
         finally:
             self._syncing = False
@@ -261,9 +263,7 @@ class Viewer:
         pose = self.kin.fk(self.robot.q)
         x, y, z = pose[:3, 3]
         roll, pitch, yaw = np.degrees(pin.rpy.matrixToRpy(pose[:3, :3]))
-        distance = (
-            np.linalg.norm(pose[:3, 3] - self.target) if hasattr(self, "target_handle") else 0.0
-        )
+        distance = np.linalg.norm(pose[:3, 3] - self.target)
         return (
             f"**{self.kin.ee_frames[0]}** in {self.kin.base_frame}\n\n"
             f"position [m]: {x:.4f}, {y:.4f}, {z:.4f}\n\n"
@@ -297,7 +297,7 @@ class Viewer:
                 return
             with self._lock:
                 p = np.array(self.target_handle.position, dtype=float)
-                self._show_target(p)
+                self._show_target(p, gizmo=False)
                 if self.follow.value:
                     self._goal = p
             self._solve_when_free()

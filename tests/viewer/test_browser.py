@@ -53,7 +53,10 @@ def viewer(asm: Assembly):
 def page(viewer: Viewer):
     """A headless Chromium showing the viewer's page."""
     try:
-        driver = start_browser()
+        # smaller without the docs picture: WebGL is drawn in software
+        driver = start_browser(
+            *((1200, 800) if os.environ.get("MODROBOT_DOCS_IMG") else (1000, 700))
+        )
     except BrowserUnavailable as e:
         pytest.skip(f"no headless browser: {e}")
     try:
@@ -146,10 +149,10 @@ def test_the_target_dragged_with_the_mouse_is_reached(viewer: Viewer, asm: Assem
     """Dragging the target's vertical arrow with the mouse (pointer events on the canvas)
     raises the target, x and y unchanged; the viewer's pose reaches it to 1e-4 m
     (Pinocchio); the drawn pose changes."""
-    home = viewer.kin.neutral()
-    viewer.set_q(home)
-    start = viewer.kin.position(home)
-    viewer.move_target(start)
+    # the point the camera looks at: in the middle of the canvas, clear of the panel
+    start = np.array(viewer.server.initial_camera.look_at, dtype=float)
+    result = viewer.move_target(start)
+    assert result is not None and result.success
     before = settled(page)
     up = np.array([0.0, 0.0, 1.0])
     grip = start + 0.6 * viewer.target_handle.scale * up
