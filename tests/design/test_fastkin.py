@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from modrobot.design.candidate import Candidate, Part
 from modrobot.design.fastkin import FastChain, reach_bound
@@ -257,3 +259,17 @@ def test_collision_shapes_are_where_the_full_build_puts_them(family: str) -> Non
                 placed.append((np.abs(p - world).max(), s.dims))
             err, got = min(placed, key=lambda t: t[0])
             assert err < TOL and np.allclose(got, dims, atol=1e-12)
+
+
+@settings(max_examples=8)
+@given(seed=st.integers(0, 2**32 - 1), family=st.sampled_from(FAMILIES))
+def test_any_chain_matches_the_full_build(seed: int, family: str) -> None:
+    """Property: for any valid chain of a family and any configuration, the tool frame and
+    the mass agree with the full build."""
+    rng = np.random.default_rng(seed)
+    cand = random_chain(rng, family, Catalog.default())
+    fast = FastChain.of(cand)
+    kin = _full(cand)
+    assert fast.mass == pytest.approx(kin.mass(), abs=1e-9)
+    for q in _configs(fast, rng, 2):
+        assert np.abs(fast.fk(q) - kin.fk(q)).max() < TOL
