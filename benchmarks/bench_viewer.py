@@ -76,6 +76,8 @@ class PageStandIn:
                     raw = await asyncio.wait_for(ws.recv(), 0.2)
                 except asyncio.TimeoutError:
                     continue
+                except websockets.ConnectionClosed:
+                    return
                 size = int.from_bytes(raw[:8], "little")
                 packed = int.from_bytes(raw[8:16], "little")
                 inner = msgspec.msgpack.decode(

@@ -69,16 +69,14 @@ def _web(args: argparse.Namespace) -> int:
         from .learning import need_learning
 
         need_learning("modrobot view --run", ("gymnasium",))
-    q = parse_floats(args.q, "--q") if args.q else None
     viewer = Viewer(
         asm,
         host=args.host if args.host is not None else HOST,
         port=args.port if args.port is not None else PORT,
         run=args.run,
+        q=parse_floats(args.q, "--q") if args.q else None,
     )
     try:
-        if q is not None:
-            viewer.set_q(q)
         print(f"viewer of {asm.name} at {viewer.url} (Ctrl-C stops)", flush=True)
         viewer.wait()
     except KeyboardInterrupt:

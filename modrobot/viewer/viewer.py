@@ -60,11 +60,13 @@ class Viewer:
         host: Address to bind (default: this machine only).
         port: Port to bind (0: a free port; see :attr:`url`).
         run: A run folder whose policy can play episodes (imports the learning stack).
+        q: Joint values to start at (default: home).
         workspace_samples: Configurations sampled for the workspace cloud.
 
     Raises:
         MissingExtraError: viser is not installed (the ``viewer`` extra).
         ViewerError: The address cannot be bound, or the run has no task on this robot.
+        ConfigurationError: ``q`` has the wrong size or non-finite values.
     """
 
     def __init__(
@@ -74,6 +76,7 @@ class Viewer:
         host: str = HOST,
         port: int = PORT,
         run: str | Path | None = None,
+        q: Any = None,
         workspace_samples: int = WORKSPACE_SAMPLES,
     ) -> None:
         try:
@@ -82,6 +85,7 @@ class Viewer:
             raise MissingExtraError("viewer", "viser", "the browser viewer") from None
         self.asm = asm
         self.kin = asm.kinematics().copy()
+        start = asm.home if q is None else self.kin._check(q)  # before serving anything
         self.workspace_samples = workspace_samples
         self.playback: Playback | None = None
         if run is not None:
@@ -104,10 +108,12 @@ class Viewer:
         try:
             self._build_scene()
             self._build_gui()
+            start = np.array(start, dtype=float)
+            self._show_target(self.kin.position(start))  # the target at the end effector
+            self._apply(start)
         except BaseException:
             self.stop()
             raise
-        self._apply(self.robot.q)
 
     # ----------------------------------------------------------------- what it shows
     @property

@@ -65,3 +65,10 @@ def test_it_prints_its_address_serves_and_stops_on_ctrl_c() -> None:
     assert proc.returncode == 0, err
     assert "Traceback" not in err and "Traceback" not in out
     assert err.strip().endswith("stopped")
+
+
+def test_wrong_joint_values_are_refused_before_serving(capsys: pytest.CaptureFixture[str]) -> None:
+    """--q with the wrong count is one error line naming the joints, exit 2."""
+    assert main(["view", ARM, "--web", "--port", "0", "--q", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: q: expected 6 values (one per joint: ") and err.count("\n") == 1

@@ -191,3 +191,16 @@ def test_an_address_that_cannot_be_bound_is_refused(
     ViewerError (viser would wait forever on an address it cannot bind)."""
     with pytest.raises(ViewerError, match=message):
         Viewer(asm, host=host, port=port)
+
+
+def test_it_starts_at_given_joint_values_the_target_on_the_end_effector(asm: Assembly) -> None:
+    """Viewer(q=...) draws q, the sliders at it, the target where the end effector is."""
+    q = np.full(asm.dof, 0.2)
+    v = Viewer(asm, port=0, q=q)
+    try:
+        assert v.q == pytest.approx(q)
+        assert [s.value for s in v.sliders] == pytest.approx(q)
+        assert v.target == pytest.approx(_pinocchio_position(asm, q), abs=1e-9)
+        assert "to the target: 0.000 mm" in v.readout.content
+    finally:
+        v.stop()
