@@ -48,6 +48,13 @@ SAMPLES = 48
 SEEDS = 2
 """Rows (seeds) per goal."""
 
+RETRIES = 4
+"""Random starts for a goal missed by less than :data:`NEAR` times the reach bound (half
+that when its seeds agree on the miss: settled in one minimum, likely the closest point)."""
+
+NEAR = 0.1
+"""A miss by less than this fraction of the chain's reach bound is retried."""
+
 TWO_PI = 2.0 * np.pi
 
 
@@ -227,7 +234,65 @@ def solve_many(
     pairs = n_chains * n_goals
     rows = np.tile(np.repeat(np.arange(n_goals), per), n_chains)  # goal of each row
     chain = FastChain.stack(chains, np.repeat(np.arange(n_chains), n_goals * per))
-    q = project(seeds.reshape(-1, dof).copy())
+    q, err, ang = _descend(chain, project, goals, rows, seeds.reshape(-1, dof), per)
+    tol, atol = goals.tolerance[rows], goals.angle_tolerance[rows]
+    table = np.arange(pairs * per).reshape(pairs, per)  # each pair's rows
+    # a near miss is often a local minimum (a limit, a singularity): random starts again
+    score = np.maximum(err / tol, ang / atol).reshape(pairs, per)
+    reach = np.repeat([c.reach_bound for c in chains], n_goals)
+    errs = err.reshape(pairs, per)
+    lowest = errs.min(axis=1)
+    # seeds that agree on the miss have likely found the closest point: retried only when
+    # the miss is small against the reach
+    agree = errs.max(axis=1) - lowest <= 1e-4 + 1e-3 * lowest
+    agree = np.where(agree, -0.5, 0.0)  # halves the threshold
+    near = (score.min(axis=1) > 1.0) & (lowest < NEAR * (1.0 + agree) * reach)
+    if near.any():
+        again = np.nonzero(near)[0]
+        starts = samples[rng.integers(0, SAMPLES, (len(again), RETRIES))]
+        rows2 = np.repeat(again % n_goals, RETRIES)
+        chain2 = FastChain.stack(chains, np.repeat(again // n_goals, RETRIES))
+        q2, err2, ang2 = _descend(chain2, project, goals, rows2, starts.reshape(-1, dof), RETRIES)
+        extra = len(q) + np.arange(len(again) * RETRIES).reshape(len(again), RETRIES)
+        q = np.concatenate([q, q2])
+        err, ang = np.concatenate([err, err2]), np.concatenate([ang, ang2])
+        rows = np.concatenate([rows, rows2])
+        wide = np.full((pairs, per + RETRIES), -1)
+        wide[:, :per] = table
+        wide[again, per:] = extra
+        table = wide
+    # each pair's rows ranked: the smallest error scaled by its tolerance first
+    valid = table >= 0
+    safe = np.where(valid, table, 0)
+    g_tol, g_atol = goals.tolerance[rows[safe]], goals.angle_tolerance[rows[safe]]
+    score = np.where(valid, np.maximum(err[safe] / g_tol, ang[safe] / g_atol), np.inf)
+    order = np.argsort(score, axis=1)
+    ranked = np.take_along_axis(safe, order, axis=1)
+    within = np.take_along_axis(valid & (score <= 1.0), order, axis=1)
+    out = []
+    for c in range(n_chains):
+        goals_c = slice(c * n_goals, (c + 1) * n_goals)
+        pick, rest = ranked[goals_c, 0], ranked[goals_c, 1:]
+        e_c, a_c = err[pick], ang[pick]
+        ok = (e_c <= goals.tolerance) & (a_c <= goals.angle_tolerance)
+        out.append(
+            Solutions(q[pick].copy(), e_c.copy(), a_c.copy(), ok, q[rest], within[goals_c, 1:])
+        )
+    return out
+
+
+def _descend(
+    chain: FastChain,
+    project: Projector,
+    goals: GoalSet,
+    rows: np.ndarray,
+    start: np.ndarray,
+    per: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Levenberg-Marquardt from ``start`` (one row per seed, ``per`` consecutive rows per
+    (candidate, goal) pair; ``rows``: the goal of each row) until each pair is done or its
+    rows stall. Returns the final configurations, position and angle errors."""
+    q = project(start.copy())
     e, jac, err, ang = _errors(chain, q, goals, rows)
     cost = np.einsum("bi,bi->b", e, e)
     mu = np.ones(len(rows))
@@ -235,6 +300,7 @@ def solve_many(
     tol, atol = goals.tolerance[rows], goals.angle_tolerance[rows]
     active = np.ones(len(rows), dtype=bool)
     eye = np.eye(e.shape[1])
+    pairs = len(rows) // per
     for _ in range(MAX_ITERATIONS):
         done = ((err <= 0.1 * tol) & (ang <= 0.1 * atol)).reshape(pairs, per).any(axis=1)
         active &= ~np.repeat(done, per) & (stall < PATIENCE)
@@ -256,16 +322,4 @@ def solve_many(
         cost[better] = cost_t[better]
         mu = np.where(better, np.maximum(mu * 0.3, 1e-4), np.where(active, mu * 8.0, mu))
         stall = np.where(progress, 0, stall + active)
-    # the best row of each (candidate, goal): the smallest error scaled by its tolerance
-    score = np.maximum(err / tol, ang / atol).reshape(pairs, per)
-    ranked = np.arange(pairs)[:, None] * per + np.argsort(score, axis=1)  # (pairs, per)
-    best = ranked[:, 0]
-    within = (err <= tol) & (ang <= atol)
-    out = []
-    for c in range(n_chains):
-        goals_c = slice(c * n_goals, (c + 1) * n_goals)
-        pick, rest = best[goals_c], ranked[goals_c, 1:]
-        e_c, a_c = err[pick], ang[pick]
-        ok = (e_c <= goals.tolerance) & (a_c <= goals.angle_tolerance)
-        out.append(Solutions(q[pick].copy(), e_c.copy(), a_c.copy(), ok, q[rest], within[rest]))
-    return out
+    return q, err, ang

@@ -165,3 +165,27 @@ def test_measure_rate_on_two_worker_processes() -> None:
     task, cands = benchmark_case(2, candidates=16)
     r = measure_rate(task, cands, workers=2, batch=4)
     assert r["evaluations"] == 16 and r["per_second"] > 0
+
+
+def test_reachable_goals_are_reached_on_random_chains() -> None:
+    """Goals placed by the chains themselves (forward kinematics of random configurations
+    within the limits) are reached: at least 97 % over random generic and HEBI chains,
+    whose bare joints, prismatic rails and offsets make local minima."""
+    from modrobot.design import batch_ik
+    from modrobot.design.evaluate import goal_set
+    from modrobot.modules.catalog import Catalog
+    from tests.design.chains import random_chain
+
+    rng = np.random.default_rng(0)
+    total = reached = 0
+    for family in ("generic", "hebi"):
+        for _ in range(25):
+            chain = FastChain.of(random_chain(rng, family, Catalog.default()))
+            lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -np.pi)
+            hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], np.pi)
+            points = [chain.fk(q)[:3, 3].tolist() for q in rng.uniform(lo, hi, (3, chain.dof))]
+            task = parse_task({"inventory": ["fixed_base", "tool_flange"], "goals": points})
+            sol = batch_ik.solve(chain, goal_set(task), seed=1)
+            total += len(points)
+            reached += int(sol.reached.sum())
+    assert reached >= 0.97 * total, f"{reached} of {total}"
