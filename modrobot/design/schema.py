@@ -154,7 +154,7 @@ def design_schema(catalog: Catalog | None = None) -> dict[str, Any]:
         "required": ["inventory", "goals"],
         "additionalProperties": False,
         "properties": {
-            "name": {"type": "string"},
+            "name": {"type": "string", "minLength": 1, "maxLength": t.MAX_NAME},
             "description": {"type": "string"},
             "base": {"type": "object", "properties": _pose_props(), "additionalProperties": False},
             "inventory": {
