@@ -1,17 +1,18 @@
-"""Kinematic records of modules: what the fast path needs of one module, without xacro.
+"""Module records: what the fast path needs of one module, read without composing a URDF.
 
 A :class:`ModuleRecord` holds, for one module and one set of parameter values, its links
 (mass, first and second moments of mass, collision shapes) and joints (placement, axis,
-type), read from the module's own xacro expansion (one module alone: a few milliseconds).
+type), read from the module's own xacro expansion (one module alone: 1.4 to 3.8 ms for the
+catalog's modules), and is compiled into a :class:`~modrobot.design.segment.Segment`.
 
 A search asks for many values of a continuous parameter (CMA-ES never repeats one), and one
-expansion per value would dominate the evaluation. So :class:`Records` can *fit* a record
-as a function of a module's continuous parameters: every number of the record (placement
-entries, axes, masses, moments of mass about the link origin, shape sizes) is fitted over
-the parameter's interval on a basis of polynomials of degree 3 and, for angles, of
-``cos kx, sin kx`` (k = 1, 2), tensor products for several parameters. The fit is used only
-when it reproduces fresh expansions at other points (the interval's ends among them) to
-1e-12 relative; otherwise, and outside the interval, every value is expanded (and cached).
+expansion per value would dominate the evaluation. So :class:`Records` can *fit* a segment
+as a function of a module's continuous parameters: every number of it (placement entries,
+axes, masses, moments of mass, shape sizes) is fitted over the parameter's interval on a
+basis of polynomials of degree 3 and, for angles (unit ``rad``), also ``cos kx, sin kx``
+(k = 1, 2), tensor products for several parameters. The fit is used only when it
+reproduces fresh expansions at other points (the interval's ends among them) to 1e-12
+relative; otherwise, and outside the interval, every value is expanded (and cached).
 Masses, moments and placements of the catalog's modules are polynomial in lengths (a rod's
 mass is its length times a density, its moment of inertia cubic in the length) and
 trigonometric in twists, so they fit exactly; a module whose macro branches on a parameter
