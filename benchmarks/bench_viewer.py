@@ -17,7 +17,10 @@ Measured in the same run:
   (keyboard events on its thumb): slider events the viewer handles per second, and
   frames the page draws per second (software WebGL here: no GPU).
 
-Run: ``python benchmarks/bench_viewer.py [--seconds 3] [--browser]``.
+Sweeps of the viewer and of ``ViserUrdf`` alternate (``--rounds``, ``--seconds`` each): the
+machine's load affects both alike; the medians are printed.
+
+Run: ``python benchmarks/bench_viewer.py [--seconds 1] [--rounds 5] [--browser]``.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ from __future__ import annotations
 import argparse
 import asyncio
 import io
+import os
+import statistics
 import sys
 import threading
 import time
@@ -114,7 +119,8 @@ def moved_node(viewer: Viewer) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seconds", type=float, default=3.0, help="length of each sweep")
+    parser.add_argument("--seconds", type=float, default=1.0, help="length of each sweep")
+    parser.add_argument("--rounds", type=int, default=5, help="sweeps of each, alternated")
     parser.add_argument("--browser", action="store_true", help="also in headless Chromium")
     args = parser.parse_args()
     asm = Assembly.from_yaml(ARM)
@@ -125,23 +131,37 @@ def main() -> None:
         time.sleep(1.0)  # the scene's first messages
         page.node = moved_node(viewer)
         slider = viewer.sliders[JOINT]
-
-        page.poses = 0
-        rate = sweep(lambda value: _set(slider, value), args.seconds)
-        time.sleep(0.2)
-        delivered = page.poses / args.seconds
+        raw_step, raw_frame = viser_urdf_sweep(viewer)
+        drawn, delivered, raw = [], [], []
+        for _ in range(args.rounds):  # alternated: the machine's load affects both alike
+            page.poses = 0
+            drawn.append(sweep(lambda value: _set(slider, value), args.seconds))
+            time.sleep(0.1)  # the last window
+            delivered.append(page.poses / args.seconds)
+            raw.append(sweep(raw_step, args.seconds))
+        raw_frame.remove()  # and the helper's frames and meshes under it
+        rate = statistics.median(drawn)
         rows.append(("viewer: slider events drawn", rate, "updates/s"))
-        rows.append(("delivered to the page: new poses of the moved link", delivered, "poses/s"))
-
-        raw = viser_urdf_rate(viewer, args.seconds)
-        rows.append(("ViserUrdf.update_cfg alone (viser's helper)", raw, "updates/s"))
-        rows.append(("viewer / ViserUrdf", rate / raw, "x"))
+        rows.append(
+            (
+                "delivered to the page: new poses of the moved link",
+                statistics.median(delivered),
+                "poses/s",
+            )
+        )
+        rows.append(
+            ("ViserUrdf.update_cfg alone (viser's helper)", statistics.median(raw), "updates/s")
+        )
+        rows.append(("viewer / ViserUrdf", rate / statistics.median(raw), "x"))
         page.close()
         if args.browser:
-            rows += browser_rates(viewer, args.seconds)
+            rows += browser_rates(viewer, 3 * args.seconds)
     finally:
         viewer.stop()
-    print(f"bench_viewer: {asm.name} ({asm.dof} DoF), {args.seconds:g} s sweeps; {machine()}")
+    print(
+        f"bench_viewer: {asm.name} ({asm.dof} DoF), medians of {args.rounds} sweeps of "
+        f"{args.seconds:g} s; {machine()}, load average {os.getloadavg()[0]:.1f}"
+    )
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"  {name:<{width}}  {value:8.1f} {unit}")
@@ -149,8 +169,9 @@ def main() -> None:
     print(f"  goal >= 30 updates/s drawn and delivered: {goal}")
 
 
-def viser_urdf_rate(viewer: Viewer, seconds: float) -> float:
-    """The sweep through viser's ViserUrdf, drawn in the same server (hidden)."""
+def viser_urdf_sweep(viewer: Viewer) -> tuple[Any, Any]:
+    """A sweep step through viser's ViserUrdf, drawn in the same server (hidden), and the
+    scene frame it is drawn under."""
     import yourdfpy
     from viser.extras import ViserUrdf
 
@@ -164,10 +185,7 @@ def viser_urdf_rate(viewer: Viewer, seconds: float) -> float:
         q[JOINT] = value
         helper.update_cfg(q[order])
 
-    try:
-        return sweep(step, seconds)
-    finally:
-        frame.remove()  # and the helper's frames and meshes under it
+    return step, frame
 
 
 def browser_rates(viewer: Viewer, seconds: float) -> list[tuple[str, float, str]]:
