@@ -105,6 +105,8 @@ class Collider:
         obstacles: The task's obstacles in the world, or already placed in the chain's
             base frame (:meth:`PlacedObstacles.of`, once per task).
         self_collisions: Check the candidate's links against each other.
+        home: Body rotations and positions (1, n + 1, ...) at the home configuration
+            (zero, clipped into the limits), if already computed.
     """
 
     def __init__(
@@ -112,6 +114,7 @@ class Collider:
         chain: FastChain,
         obstacles: Sequence[Obstacle] | PlacedObstacles,
         self_collisions: bool = True,
+        home: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.chain = chain
         body, self.kinds, self.dims, place, self.radius, self.links = chain.shape_arrays
@@ -126,17 +129,19 @@ class Collider:
         self.pairs = np.zeros((0, 2), dtype=int)
         if self_collisions and self.n > 1:
             self.pairs = self_pairs(body, chain.parents)
-            self.pairs = self._apart_at_home()
+            self.pairs = self._apart_at_home(home)
 
-    def _apart_at_home(self) -> np.ndarray:
+    def _apart_at_home(self, home: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
         """The pairs not already in contact at the home configuration (zero, clipped into
         the limits): those that are touch by design (coarse shapes overlapping near a
         joint), as the 'default' pairs MoveIt's setup assistant disables."""
         import coal
 
         chain = self.chain
-        home = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
-        rot, pos = chain.forward(home[None])
+        if home is None:
+            q = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
+            home = chain.forward(q[None])
+        rot, pos = home
         r_body = rot[0, self.body]
         centre = pos[0, self.body] + (r_body @ self.pos_local[:, :, None])[..., 0]
         i, j = self.pairs[:, 0], self.pairs[:, 1]

@@ -223,10 +223,21 @@ class Evaluator:
             _, p_tool = stacked.tool(rot, pos)
             jac = stacked.jacobian(rot, pos, p_tool)[:, :3]
             manip = np.sqrt(np.maximum(np.linalg.det(jac @ np.swapaxes(jac, 1, 2)), 0.0))
+            first = chains[0]
+            home_q = np.clip(np.zeros(first.dof), first.limits[:, 0], first.limits[:, 1])
+            homes = FastChain.stack(chains, np.arange(len(chains))).forward(
+                np.tile(home_q, (len(chains), 1))
+            )
             for k, ((i, chain, margins), sol) in enumerate(zip(group, sols, strict=True)):
                 at = slice(k * n_goals, (k + 1) * n_goals)
+                home = (homes[0][k : k + 1], homes[1][k : k + 1])
                 out[i] = self._at_goals(
-                    candidates[i], chain, margins, sol, (rot[at], pos[at], ratios[at], manip[at])
+                    candidates[i],
+                    chain,
+                    margins,
+                    sol,
+                    (rot[at], pos[at], ratios[at], manip[at]),
+                    home,
                 )
         return [ev for ev in out if ev is not None]
 
@@ -260,6 +271,7 @@ class Evaluator:
         margins: dict[str, float],
         sol: Solutions,
         at: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        home: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Evaluation:
         """The margins at the IK solutions: reach, limits, torques, collisions (``at``:
         body rotations and positions, torque ratios and manipulability at them)."""
@@ -278,7 +290,7 @@ class Evaluator:
         used = sol.q
         closest: tuple[str, ...] = ("",) * n_goals
         if cons.collisions:
-            collider = Collider(chain, self.obstacles)
+            collider = Collider(chain, self.obstacles, home=home)
             col, closest_list = collider.margins(rot, pos)
             if np.any(col < 0):
                 ratios, manip, used = ratios.copy(), manip.copy(), used.copy()
