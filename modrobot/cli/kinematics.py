@@ -319,6 +319,8 @@ def _measure_rows(s: dict[str, Any]) -> list[str]:
 def _render(args: argparse.Namespace) -> int:
     if args.q_path is not None:
         return _render_video(args)
+    if args.fps != 25.0:
+        raise UsageError("--fps needs --q-path (a video)")
     from ..kinematics.render import render_png
 
     asm = load_assembly(args)

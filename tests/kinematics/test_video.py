@@ -221,6 +221,12 @@ def test_cli_usage_errors_are_one_line(
     assert err.startswith("error: ") and err.count("\n") == 1 and words in err
 
 
+def test_fps_without_a_path_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--fps`` is for videos: without ``--q-path`` it is one error line, no picture."""
+    assert main(["render", str(EXAMPLES / "scara_4dof.yaml"), "--fps", "10"]) == 2
+    assert capsys.readouterr().err == "error: --fps needs --q-path (a video)\n"
+
+
 def test_a_missing_video_extra_names_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
