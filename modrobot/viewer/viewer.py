@@ -87,12 +87,12 @@ class Viewer:
         self.kin = asm.kinematics().copy()
         start = asm.home if q is None else self.kin._check(q)  # before serving anything
         self.workspace_samples = workspace_samples
+        _check_bindable(host, port)
         self.playback: Playback | None = None
         if run is not None:
             from .playback import Playback
 
             self.playback = Playback(run, asm)
-        _check_bindable(host, port)
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: see url
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._lock = threading.RLock()
@@ -120,8 +120,8 @@ class Viewer:
     def url(self) -> str:
         """The page's address."""
         host = self.server.get_host()
-        shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
-        shown = f"[{shown}]" if ":" in shown else shown
+        shown = {"0.0.0.0": "127.0.0.1", "": "127.0.0.1", "::": "::1"}.get(host, host)
+        shown = f"[{shown}]" if ":" in shown else shown  # an IPv6 address
         return f"http://{shown}:{self.server.get_port()}"
 
     @property
