@@ -107,6 +107,7 @@ def test_video_file_names() -> None:
         (["--video", "V", "--video-size", "65x48"], "--video-size: expected an even width"),
         (["--video", "V", "--video-size", "big"], "--video-size: expected WIDTHxHEIGHT"),
         (["--video", str(PRETRAINED / "v")], "evaluate never writes into a run"),
+        (["--out", "ev", "--video", "ev/videos"], "the results folder ev or inside it"),
     ],
 )
 def test_video_options_are_checked(

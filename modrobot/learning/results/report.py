@@ -115,8 +115,15 @@ def evaluate_run(
     if episodes < 1:
         raise LearningError(f"--episodes: expected a positive number, got {episodes}")
     run = Path(run_dir)
+    out = Path(out_dir) if out_dir is not None else default_out(run)
+    here, inside = run.resolve(), out.resolve()
+    if inside == here or here in inside.parents:
+        raise LearningError(
+            f"--out {out}: the run folder {run} or inside it; evaluate never writes into a "
+            "run: choose another output folder"
+        )
     if video is not None:
-        video.check(run, episodes)
+        video.check(run, episodes, out)
     cfg, policy, state = load_run_numpy(run, checkpoint)  # NumPy only: no torch to load
     nominal_set = taskset_of(cfg)
     warnings = _check_fits(run, cfg, policy, state, nominal_set)
@@ -132,13 +139,6 @@ def evaluate_run(
         pert.perturbed = True
     data = results_json(nominal, pert, nominal_set, cfg, state)
     md = results_markdown(data)
-    out = Path(out_dir) if out_dir is not None else default_out(run)
-    here, inside = run.resolve(), out.resolve()
-    if inside == here or here in inside.parents:
-        raise LearningError(
-            f"--out {out}: the run folder {run} or inside it; evaluate never writes into a "
-            "run: choose another output folder"
-        )
 
     def refuse(problem: str) -> LearningError:
         return LearningError(problem)
@@ -182,8 +182,9 @@ class VideoOptions:
     width: int = 480
     height: int = 360
 
-    def check(self, run: Path, evaluated: int) -> None:
-        """Refuse settings that cannot be met, before anything is evaluated."""
+    def check(self, run: Path, evaluated: int, results: Path) -> None:
+        """Refuse settings that cannot be met, before anything is evaluated (``results``:
+        the folder of the results, replaced whole, so no place for videos)."""
         from ...kinematics.video import need_video
 
         if not 1 <= self.episodes <= evaluated:
@@ -205,6 +206,12 @@ class VideoOptions:
             raise LearningError(
                 f"--video {self.path}: the run folder {run} or inside it; evaluate never "
                 "writes into a run: choose another place"
+            )
+        there = results.resolve()
+        if inside == there or there in inside.parents:
+            raise LearningError(
+                f"--video {self.path}: the results folder {results} or inside it, which "
+                "evaluate replaces whole: choose another place"
             )
         need_video("modrobot evaluate --video")
 
