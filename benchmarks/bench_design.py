@@ -285,7 +285,7 @@ def markdown(data: dict[str, Any], seconds: float) -> str:
         "random design of the inventory (feasible by construction).",
         "",
         f"- Small tasks: `auto` returns the enumeration's optimum on {auto_ok}/{len(small)} "
-        f"({100 * auto_ok / max(len(small), 1):.0f} %); the heuristic alone (beam + CMA-ES, "
+        f'({100 * auto_ok / max(len(small), 1):.0f} %); the heuristic alone (`method="beam"`, '
         f"half the enumeration's evaluations) on {beam_ok}/{len(small)}.",
         f"- Large tasks: the heuristic's best equals the enumeration's optimum on "
         f"{large_ok}/{len(offline)} computed here; it is at least as good as random search "
