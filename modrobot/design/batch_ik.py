@@ -294,32 +294,50 @@ def _descend(
     rows stall. Returns the final configurations, position and angle errors."""
     q = project(start.copy())
     e, jac, err, ang = _errors(chain, q, goals, rows)
+    n = len(rows)
+    pair = np.arange(n) // per
+    done = np.zeros(n // per, dtype=bool)
+    # the working set: rows still descending (compacted when half of them have stopped)
+    work = np.arange(n)
+    w_chain, w_rows, w_pair = chain, rows, pair
+    w_q, w_e, w_jac, w_err, w_ang = q, e, jac, err, ang
     cost = np.einsum("bi,bi->b", e, e)
-    mu = np.ones(len(rows))
-    stall = np.zeros(len(rows), dtype=int)
+    mu = np.ones(n)
+    stall = np.zeros(n, dtype=int)
     tol, atol = goals.tolerance[rows], goals.angle_tolerance[rows]
-    active = np.ones(len(rows), dtype=bool)
+    active = np.ones(n, dtype=bool)
     eye = np.eye(e.shape[1])
-    pairs = len(rows) // per
     for _ in range(MAX_ITERATIONS):
-        done = ((err <= 0.1 * tol) & (ang <= 0.1 * atol)).reshape(pairs, per).any(axis=1)
-        active &= ~np.repeat(done, per) & (stall < PATIENCE)
-        if not active.any():
+        done[w_pair[(w_err <= 0.1 * tol) & (w_ang <= 0.1 * atol)]] = True
+        active &= ~done[w_pair] & (stall < PATIENCE)
+        count = int(active.sum())
+        if count == 0:
             break
-        jt = np.swapaxes(jac, 1, 2)
+        if count <= len(work) // 2:  # compact: write back, keep the active rows
+            q[work], err[work], ang[work] = w_q, w_err, w_ang
+            keep = np.nonzero(active)[0]
+            work = work[keep]
+            w_chain = chain.rows(work)
+            w_rows, w_pair = rows[work], pair[work]
+            w_q, w_e, w_jac = w_q[keep], w_e[keep], w_jac[keep]
+            w_err, w_ang, cost, mu = w_err[keep], w_ang[keep], cost[keep], mu[keep]
+            stall, tol, atol = stall[keep], tol[keep], atol[keep]
+            active = np.ones(len(work), dtype=bool)
+        jt = np.swapaxes(w_jac, 1, 2)
         lam = mu * cost + 1e-9
-        a = jac @ jt + lam[:, None, None] * eye
-        step = (jt @ np.linalg.solve(a, e[:, :, None]))[..., 0]
+        a = w_jac @ jt + lam[:, None, None] * eye
+        step = (jt @ np.linalg.solve(a, w_e[:, :, None]))[..., 0]
         norm = np.max(np.abs(step), axis=1)
         scale = np.minimum(1.0, MAX_STEP / np.maximum(norm, 1e-300)) * active
-        q_try = project(q + step * scale[:, None])
-        e_t, jac_t, err_t, ang_t = _errors(chain, q_try, goals, rows)
+        q_try = project(w_q + step * scale[:, None])
+        e_t, jac_t, err_t, ang_t = _errors(w_chain, q_try, goals, w_rows)
         cost_t = np.einsum("bi,bi->b", e_t, e_t)
         better = (cost_t < cost) & active
-        q[better], e[better], jac[better] = q_try[better], e_t[better], jac_t[better]
-        err[better], ang[better] = err_t[better], ang_t[better]
+        w_q[better], w_e[better], w_jac[better] = q_try[better], e_t[better], jac_t[better]
+        w_err[better], w_ang[better] = err_t[better], ang_t[better]
         progress = better & (cost_t < cost * (1.0 - PROGRESS))
         cost[better] = cost_t[better]
         mu = np.where(better, np.maximum(mu * 0.3, 1e-4), np.where(active, mu * 8.0, mu))
         stall = np.where(progress, 0, stall + active)
+    q[work], err[work], ang[work] = w_q, w_err, w_ang
     return q, err, ang

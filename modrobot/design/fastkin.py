@@ -525,6 +525,17 @@ class FastChain:
         out.__dict__.update({k: v for k, v in first.__dict__.items() if k != "pin_model"})
         for name in cls._ROW_ARRAYS:
             out.__dict__[name] = np.stack([getattr(c, name) for c in chains])[index]
+        out.__dict__["_stacked"] = True
+        return out
+
+    def rows(self, index: np.ndarray) -> FastChain:
+        """This model for the rows ``index`` of its batches (itself when not stacked)."""
+        if not self.__dict__.get("_stacked"):
+            return self
+        out = object.__new__(type(self))
+        out.__dict__.update(self.__dict__)
+        for name in self._ROW_ARRAYS:
+            out.__dict__[name] = self.__dict__[name][index]
         return out
 
     # ----------------------------------------------------------------- kinematics
