@@ -121,6 +121,10 @@ def _radius(kind: str, dims: tuple[float, ...]) -> float:
     return dims[0]
 
 
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_EYE4 = np.eye(4)
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products along the last axis (``np.cross`` without its overhead)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
@@ -175,6 +179,7 @@ class FastChain:
         self._on_path = np.zeros(0, dtype=bool)  # the same, traversal order
         self.prismatic_q = np.zeros(0, dtype=bool)  # prismatic joints, q order
         self._prismatic_f = np.zeros(0)
+        self._any_prismatic = False
         self._revolute_f = np.zeros(0)
         self._rk0 = self._rk1 = self._rk2 = np.zeros((0, 3, 3))  # Rodrigues terms per joint
         self._t = self._raxis = np.zeros((0, 3))
@@ -473,6 +478,7 @@ class FastChain:
         out["_tool_path"] = path
         out["_on_path"] = on_path
         out["_prismatic_f"] = pris.astype(float)
+        out["_any_prismatic"] = bool(pris.any())
         out["_revolute_f"] = 1.0 - pris.astype(float)
         return out
 
@@ -556,13 +562,17 @@ class FastChain:
         qt = q[:, self._order]  # (B, n), traversal order
         # every joint's transform in its parent body at once: placement times motion
         local = np.empty((batch, n, 4, 4))
-        local[:, :, 3] = (0.0, 0.0, 0.0, 1.0)
+        local[:, :, 3] = _LAST_ROW
         sin, cos1 = np.sin(qt)[:, :, None, None], (1.0 - np.cos(qt))[:, :, None, None]
-        rmask = self._revolute_f[None, :, None, None]
-        local[:, :, :3, :3] = self._rk0 + rmask * (sin * self._rk1 + cos1 * self._rk2)
-        local[:, :, :3, 3] = self._t + (qt * self._prismatic_f)[:, :, None] * self._raxis
+        if self._any_prismatic:
+            rmask = self._revolute_f[None, :, None, None]
+            local[:, :, :3, :3] = self._rk0 + rmask * (sin * self._rk1 + cos1 * self._rk2)
+            local[:, :, :3, 3] = self._t + (qt * self._prismatic_f)[:, :, None] * self._raxis
+        else:
+            local[:, :, :3, :3] = self._rk0 + sin * self._rk1 + cos1 * self._rk2
+            local[:, :, :3, 3] = self._t
         out = np.empty((batch, n + 1, 4, 4))
-        out[:, 0] = np.eye(4)
+        out[:, 0] = _EYE4
         parent = self._parent
         for k in range(n):
             np.matmul(out[:, parent[k]], local[:, k], out=out[:, k + 1])
