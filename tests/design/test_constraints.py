@@ -235,3 +235,28 @@ def test_a_colliding_ik_branch_gives_way_to_a_free_one() -> None:
     alone = Solutions(folded[None], np.array([0.0]), np.array([0.0]), np.array([True]))
     ev = evaluator._at_goals(ARM, chain, {}, alone, (rot, pos, ratios, np.ones(1)))
     assert ev.margins["collision[0]"] < 0
+
+
+@pytest.mark.parametrize(
+    "spec", ["arm_6dof.yaml", "hebi/a2085_06.yaml", "hebi/a2240_06.yaml", "hebi/t_series_7dof.yaml"]
+)
+def test_real_arms_are_free_of_contact_at_home_and_stretched(spec: str) -> None:
+    """Real arms (the examples: HEBI's kits among them) are free of contact at home and
+    with each joint turned a little: their shapes touching by design are not collisions."""
+    from modrobot import Assembly
+    from modrobot.design.candidate import Part
+    from tests.conftest import EXAMPLES
+
+    asm = Assembly.from_yaml(EXAMPLES / spec)
+    cand = Candidate(tuple(Part.of(i.module.name, dict(i.item.params)) for i in asm.instances))
+    chain = FastChain.of(cand)
+    collider = Collider(chain, ())
+    qs = [np.zeros(chain.dof)]
+    for j in range(chain.dof):
+        for v in (-0.3, 0.3):
+            q = np.zeros(chain.dof)
+            q[j] = v
+            qs.append(q)
+    rot, pos = chain.forward(np.array(qs))
+    margins, closest = collider.margins(rot, pos)
+    assert margins[0] >= 0 and (margins >= 0).mean() > 0.9, closest
