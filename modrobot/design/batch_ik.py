@@ -249,7 +249,10 @@ def solve_many(
     near = (score.min(axis=1) > 1.0) & (lowest < NEAR * (1.0 + agree) * reach)
     if near.any():
         again = np.nonzero(near)[0]
-        starts = samples[rng.integers(0, SAMPLES, (len(again), RETRIES))]
+        # the same starts for a goal whatever else is in the batch (reproducible results
+        # however a search splits its candidates into batches)
+        picks = rng.integers(0, SAMPLES, (n_goals, RETRIES))
+        starts = samples[picks[again % n_goals]]
         rows2 = np.repeat(again % n_goals, RETRIES)
         chain2 = FastChain.stack(chains, np.repeat(again // n_goals, RETRIES))
         q2, err2, ang2 = _descend(chain2, project, goals, rows2, starts.reshape(-1, dof), RETRIES)

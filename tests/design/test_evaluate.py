@@ -189,3 +189,35 @@ def test_reachable_goals_are_reached_on_random_chains() -> None:
             total += len(points)
             reached += int(sol.reached.sum())
     assert reached >= 0.97 * total, f"{reached} of {total}"
+
+
+def test_ik_results_do_not_depend_on_the_batch(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A candidate's solutions are the same alone and in a batch, retries included."""
+    from modrobot.design import batch_ik
+    from modrobot.design.evaluate import goal_set
+    from modrobot.modules.catalog import Catalog
+    from tests.design.chains import random_chain
+
+    descents = []
+    real = batch_ik._descend
+
+    def counted(*args: object, **kwargs: object) -> object:
+        descents.append(1)
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(batch_ik, "_descend", counted)
+    rng = np.random.default_rng(0)
+    retried = 0
+    for _ in range(40):
+        chain = FastChain.of(random_chain(rng, "generic", Catalog.default()))
+        lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -np.pi)
+        hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], np.pi)
+        points = [chain.fk(q)[:3, 3].tolist() for q in rng.uniform(lo, hi, (3, chain.dof))]
+        goals = goal_set(parse_task({"inventory": ["fixed_base", "tool_flange"], "goals": points}))
+        descents.clear()
+        alone = batch_ik.solve(chain, goals, seed=4)
+        retried += len(descents) > 1
+        batch = batch_ik.solve_many([chain, chain, chain], goals, seed=4)
+        for sol in batch:
+            assert np.array_equal(sol.q, alone.q) and np.array_equal(sol.error, alone.error)
+    assert retried > 0  # the retries were exercised
