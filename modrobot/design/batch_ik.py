@@ -344,3 +344,27 @@ def _descend(
         stall = np.where(progress, 0, stall + active)
     q[work], err[work], ang[work] = w_q, w_err, w_ang
     return q, err, ang
+
+
+def solve_from(
+    chain: FastChain,
+    goals: GoalSet,
+    starts: np.ndarray,
+    *,
+    limits: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every start's solution of one candidate: ``starts`` (G, k, dof) -> configurations
+    (G, k, dof) and which of them are within both tolerances (G, k)."""
+    n_goals, per, dof = starts.shape
+    project = Projector(chain, limits)
+    rows = np.repeat(np.arange(n_goals), per)
+    q, err, ang = _descend(chain, project, goals, rows, starts.reshape(-1, dof), per)
+    ok = (err <= goals.tolerance[rows]) & (ang <= goals.angle_tolerance[rows])
+    return q.reshape(n_goals, per, dof), ok.reshape(n_goals, per)
+
+
+def random_starts(chain: FastChain, n: int, *, seed: int = 0, limits: bool = True) -> np.ndarray:
+    """``n`` configurations drawn within the limits from ``seed`` (the same for a given
+    seed and number of joints)."""
+    project = Projector(chain, limits)
+    return project.sample(np.random.default_rng([seed, chain.dof, 2]), n)

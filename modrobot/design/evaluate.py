@@ -35,7 +35,7 @@ import numpy as np
 
 from ..modules.catalog import Catalog
 from . import batch_ik
-from .batch_ik import GoalSet, Solutions
+from .batch_ik import GoalSet, Solutions, rotation_error
 from .candidate import Candidate
 from .constraints import Collider, PlacedObstacles, torque_margin, torque_ratios
 from .fastkin import GRAVITY, FastChain
@@ -47,6 +47,9 @@ PENALTY = 1000.0
 
 CACHE = 4096
 """Fast models kept per evaluator."""
+
+BRANCHES = 12
+"""Random IK starts tried for a goal whose solutions all collide."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -279,15 +282,12 @@ class Evaluator:
         n_goals = len(task.goals)
         q_out: list[np.ndarray | None] = [None] * n_goals
         for i in range(n_goals):
-            tol, atol = self.goals.tolerance[i], self.goals.angle_tolerance[i]
-            m = (tol - sol.error[i]) / tol
-            if self.goals.oriented[i]:
-                m = min(m, (atol - sol.angle[i]) / atol)
-            margins[f"reach[{i}]"] = float(m)
+            margins[f"reach[{i}]"] = self._reach_margin(i, sol.error[i], sol.angle[i])
             if sol.reached[i]:
                 q_out[i] = sol.q[i]
         rot, pos, ratios, manip = at
         used = sol.q
+        errors, angles = sol.error.copy(), sol.angle.copy()
         closest: tuple[str, ...] = ("",) * n_goals
         if cons.collisions:
             collider = Collider(chain, self.obstacles, home=home)
@@ -295,9 +295,11 @@ class Evaluator:
             if np.any(col < 0):
                 ratios, manip, used = ratios.copy(), manip.copy(), used.copy()
             for g in np.nonzero(col < 0)[0].tolist():  # another IK branch may be free
-                alt = self._other_branch(chain, collider, sol, g)
+                alt = self._other_branch(chain, collider, sol, g, used[col >= 0])
                 if alt is not None:
-                    used[g], col[g], closest_list[g], ratios[g], manip[g] = alt
+                    used[g], col[g], closest_list[g], ratios[g], manip[g], error, angle = alt
+                    errors[g], angles[g] = error, angle
+                    margins[f"reach[{g}]"] = self._reach_margin(g, error, angle)
                     q_out[g] = used[g]
             closest = tuple(closest_list)
             for i, m in enumerate(col):
@@ -312,8 +314,8 @@ class Evaluator:
             chain,
             margins,
             q=tuple(q_out),
-            errors=tuple(float(e) for e in sol.error),
-            angles=tuple(float(a) for a in sol.angle),
+            errors=tuple(float(e) for e in errors),
+            angles=tuple(float(a) for a in angles),
             manipulability=tuple(float(m) for m in manip),
             torque=tuple(
                 float(r) for r in (ratios.max(axis=1) if chain.dof else np.zeros(n_goals))
@@ -347,13 +349,50 @@ class Evaluator:
         ]
 
     def _other_branch(
-        self, chain: FastChain, collider: Collider, sol: Solutions, i: int
-    ) -> tuple[np.ndarray, float, str, np.ndarray, float] | None:
-        """Another seed's solution of goal ``i`` that reaches it without contact: its
-        configuration, collision margin, closest pair, torque ratios and manipulability."""
+        self, chain: FastChain, collider: Collider, sol: Solutions, i: int, free: np.ndarray
+    ) -> tuple[np.ndarray, float, str, np.ndarray, float, float, float] | None:
+        """Another solution of goal ``i`` that reaches it without contact: among the other
+        seeds' first, else from random starts and the contact-free solutions of the other
+        goals (``free``). Returns its configuration, collision margin, closest pair,
+        torque ratios and manipulability."""
         if sol.others is None or sol.others_reached is None or not sol.reached[i]:
             return None
         options = sol.others[i][sol.others_reached[i]]
+        found = self._free_among(chain, collider, options)
+        if found is None:  # IK knows nothing of obstacles: other branches, from afar
+            starts = batch_ik.random_starts(chain, BRANCHES, seed=self.seed, limits=self._limited)
+            starts = np.concatenate([free.reshape(-1, chain.dof), starts])
+            q, ok = batch_ik.solve_from(
+                chain, _subset(self.goals, i), starts[None], limits=self._limited
+            )
+            found = self._free_among(chain, collider, q[0][ok[0]])
+        if found is None:
+            return None
+        options, rot, pos, col, closest, k = found
+        ratios = torque_ratios(chain, rot[k : k + 1], pos[k : k + 1], self.gravity)[0]
+        _, p_tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
+        jac = chain.jacobian(rot[k : k + 1], pos[k : k + 1], p_tool)[0, :3]
+        manip = float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))
+        r_tool, tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
+        error = float(np.linalg.norm(tool[0] - self.goals.position[i]))
+        angle = 0.0
+        if self.goals.oriented[i]:
+            angle = float(np.linalg.norm(rotation_error(self.goals.rotation[i : i + 1], r_tool)))
+        return options[k], float(col[k]), closest[k], ratios, manip, error, angle
+
+    def _reach_margin(self, i: int, error: float, angle: float) -> float:
+        """``(tol - error) / tol``, the smaller with the angle's for an oriented goal."""
+        tol, atol = self.goals.tolerance[i], self.goals.angle_tolerance[i]
+        m = (tol - error) / tol
+        if self.goals.oriented[i]:
+            m = min(m, (atol - angle) / atol)
+        return float(m)
+
+    @staticmethod
+    def _free_among(
+        chain: FastChain, collider: Collider, options: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], int] | None:
+        """The contact-free configuration with the largest margin among ``options``."""
         if not len(options):
             return None
         rot, pos = chain.forward(options)
@@ -361,11 +400,7 @@ class Evaluator:
         k = int(np.argmax(col))
         if col[k] < 0:
             return None
-        ratios = torque_ratios(chain, rot[k : k + 1], pos[k : k + 1], self.gravity)[0]
-        _, p_tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
-        jac = chain.jacobian(rot[k : k + 1], pos[k : k + 1], p_tool)[0, :3]
-        manip = float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))
-        return options[k], float(col[k]), closest[k], ratios, manip
+        return options, rot, pos, col, closest, k
 
     def _static(self, candidate: Candidate, chain: FastChain, margins: dict[str, float]) -> None:
         cons = self.task.constraints

@@ -260,3 +260,42 @@ def test_real_arms_are_free_of_contact_at_home_and_stretched(spec: str) -> None:
     rot, pos = chain.forward(np.array(qs))
     margins, closest = collider.margins(rot, pos)
     assert margins[0] >= 0 and (margins >= 0).mean() > 0.9, closest
+
+
+def test_a_goal_behind_a_board_is_reached_over_it() -> None:
+    """Two top-down picks behind a shelf board: the IK's first branches pass through the
+    board, and the evaluation looks for one over it (from other starts), which exists."""
+    import math
+
+    wrist = Candidate.of(
+        [
+            ("fixed_base", {"height": 0.2}),
+            ("revolute", {"axis": [0, 0, 1]}),
+            ("revolute", {"axis": [0, 1, 0]}),
+            ("link", {"length": 0.25}),
+            ("revolute", {"axis": [0, 1, 0]}),
+            ("link", {"length": 0.25}),
+            ("revolute", {"axis": [0, 1, 0]}),
+            ("tool_flange", {"length": 0.05}),
+        ]
+    )
+    goals = [
+        {"position": [0.35, y, 0.15], "rpy": [math.pi, 0, math.atan2(y, 0.35)], "tolerance": 0.002}
+        for y in (0.1, -0.1)
+    ]
+    board = {"shape": "box", "size": [0.1, 0.5, 0.02], "position": [0.2, 0, 0.3]}
+    inventory = [
+        "fixed_base",
+        {"module": "revolute", "count": 4},
+        {"module": "link", "count": 2},
+        "tool_flange",
+    ]
+    task = parse_task({"inventory": inventory, "goals": goals, "obstacles": [board]})
+    ev = Evaluator(task)(wrist)
+    assert ev.feasible, ev.margins
+    full = wrist.assembly("check").kinematics()
+    for q, g in zip(ev.q, goals, strict=True):
+        assert np.linalg.norm(full.fk(q)[:3, 3] - g["position"]) < 0.002
+    chain = FastChain.of(wrist)
+    rot, pos = chain.forward(np.array(ev.q))
+    assert (Collider(chain, task.obstacles).margins(rot, pos)[0] >= 0).all()
