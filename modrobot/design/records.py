@@ -38,7 +38,11 @@ FIT_TOLERANCE = 1e-12
 """Largest relative deviation of a fitted record from fresh expansions (scale: 1 + |y|)."""
 
 MAX_EXACT = 20_000
-"""Most exact (expanded) records kept per process."""
+"""Most exact (expanded) segments kept per :class:`Records` (a few kB each)."""
+
+MAX_PARTS = 4096
+"""Most segments kept by part (exact or fitted: a search's continuous values rarely
+repeat, so this cache serves the discrete ones)."""
 
 _EXPANDER = Expander(use_cache=False)
 """Expansions made for fits: not written to the disk cache (hundreds of one-off values)."""
@@ -314,7 +318,7 @@ class Records:
 
         values = part_values(part, catalog, index)
         seg = self._get(module, values)[0]
-        if len(self._parts) >= MAX_EXACT:
+        if len(self._parts) >= MAX_PARTS:
             self._parts.pop(next(iter(self._parts)))
         self._parts[key] = seg
         return seg
