@@ -47,6 +47,18 @@ DESIGN_FOLDER = FolderKind(
 )
 """Design output folders: none is replaced without its marker."""
 
+TRAIN_ENV = {
+    "substeps": 20,
+    "action_mode": "delta",
+    "max_delta": 0.05,
+    "max_steps": 200,
+    "init": "random",
+    "init_range": 0.5,
+    "success_threshold": 0.01,
+}
+"""Environment of the task set written for training: 0.04 s control period, bounded
+increments of the joint targets, 8 s episodes from random states near home."""
+
 MARKER_SIZE = 0.02
 """Radius of the goal marker in the pictures [m]."""
 
@@ -163,6 +175,7 @@ def _training(result: SearchResult, asm: Assembly, tmp: Path) -> list[str]:
         "name": f"{asm.name}_goals",
         "description": f"The best design of task {result.task.name!r} at each of its goals "
         "(base frame, metres).",
+        "env": dict(TRAIN_ENV),
         "tasks": [
             {
                 "name": f"goal_{i}",
@@ -172,17 +185,32 @@ def _training(result: SearchResult, asm: Assembly, tmp: Path) -> list[str]:
             for i in range(len(result.task.goals))
         ],
     }
-    write_atomic(tmp / "tasks.yaml", yaml.safe_dump(tasks, sort_keys=False, width=100))
+    lines = [
+        yaml.safe_dump(
+            {k: tasks[k] for k in ("name", "description")}, sort_keys=False, width=100
+        ).rstrip(),
+        yaml.safe_dump({"env": tasks["env"]}, sort_keys=False).rstrip(),
+        "tasks:",
+    ]
+    for task in tasks["tasks"]:
+        flow = yaml.safe_dump(task, default_flow_style=True, sort_keys=False, width=10**6)
+        lines.append(f"  - {flow.strip()}")
+    write_atomic(tmp / "tasks.yaml", "\n".join(lines) + "\n")
     config = (
-        f"# Flat PPO on the best design of task {result.task.name!r}, at its goals.\n"
+        f"# Flat PPO on the best design of task {result.task.name!r}, at its goals: one\n"
+        "# network acting joint by joint, as examples/ppo_hebi.yaml.\n"
         "# Run: modrobot train train.yaml --out runs/<name>\n"
         "algorithm: ppo\n"
         "tasks: tasks.yaml\n"
-        "num_envs: 4\n"
-        "envs_per_task: 1\n"
-        "total_steps: 400000\n"
+        "env:\n"
+        "  joint_features: true\n"
+        "sharing: joint\n"
+        f"num_envs: {2 * min(len(result.task.goals), 4)}\n"
+        "envs_per_task: 2\n"
+        "eval_every: 20\n"
+        "eval_episodes: 10\n"
+        "total_steps: 800000\n"
         "max_minutes: 10\n"
-        "eval_every: 10\n"
         "seed: 0\n"
     )
     write_atomic(tmp / "train.yaml", config)

@@ -138,3 +138,14 @@ def test_no_feasible_design_still_writes_a_report(tmp_path: Path) -> None:
     assert data["feasible"] is False and data["tightest"] == "reach[0]"
     assert "reach[0]" in (written["out"] / "report.md").read_text()
     assert not (written["out"] / "train.yaml").exists()
+
+
+def test_the_training_files_load(written: dict[str, Any]) -> None:
+    """train.yaml is a training config over tasks.yaml, which loads as a task set."""
+    pytest.importorskip("gymnasium")
+    from modrobot.learning.envs.taskset import TaskSet
+    from modrobot.learning.mlsh.train_config import TrainConfig
+
+    cfg = TrainConfig.from_yaml(written["out"] / "train.yaml")
+    assert cfg.algorithm == "ppo" and Path(cfg.tasks).name == "tasks.yaml"
+    assert TaskSet.from_yaml(cfg.tasks) is not None
