@@ -10,8 +10,14 @@
    a goal missed within the limits is solved again without them, so that a goal reachable
    only outside the limits is reported as such (``limits[i] < 0``), not as out of reach;
 5. at every goal's configuration (the best one found, reached or not): collisions with the
-   obstacles and between the candidate's own links, gravity torques against the effort
+   obstacles and between the candidate's own links (a goal whose solution collides is
+   judged on another contact-free solution when one exists: the other seeds', else from
+   random starts and the other goals' solutions), gravity torques against the effort
    limits, and the manipulability ``sqrt(det(J J^T))`` of the position rows.
+
+:meth:`Evaluator.many` evaluates the candidates of one module sequence together: one IK
+batch, one pass for poses, torques and Jacobians (about twice as many candidates per second
+as one by one); its results are those of one-by-one calls.
 
 Margins (``>= 0`` satisfied; normalised, so that the smallest is the tightest):
 ``reach[i]`` ``(tol - error) / tol`` (the smaller with the angle's), ``limits[i]`` the
