@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import DesignError
+from ..errors import DesignError, MissingExtraError
 from .candidate import Candidate, Part
 from .space import Slot, Space
 from .task import DesignTask, Range, load_task
@@ -491,7 +491,10 @@ def _decode(
 
 
 def _cma(space: Space, book: _Book, start: Candidate, budget: int, seed: int) -> None:
-    import cma
+    try:
+        import cma
+    except ImportError:
+        raise MissingExtraError("design", "cma", "the heuristic design search") from None
 
     ranges = _ranges(space, start)
     x0 = []
