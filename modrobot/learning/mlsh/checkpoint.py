@@ -12,7 +12,7 @@ from typing import Any
 from ..._files import read_bounded, write_atomic
 from ..._version import __version__
 from ...errors import InputFileError, LearningError
-from .train_config import RESUMABLE_CHANGES
+from .train_config import RESUMABLE_CHANGES, SAVED_DEFAULTS
 
 __all__ = [
     "FORMAT",
@@ -128,7 +128,7 @@ def check_state(
             f"{expect_fingerprint}); resume with the same tasks and env settings"
         )
     if expect_config is not None:
-        saved = state.get("config", {})
+        saved = {**SAVED_DEFAULTS, **state.get("config", {})}  # older runs: without them
         changed = sorted(
             k
             for k in set(saved) | set(expect_config)

@@ -3,7 +3,39 @@ of a run normalizes its observations without loading torch)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+FLOORED_FIELDS = ("ee_error", "ee_velocity", "jacobian", "descriptor")
+"""Observation fields whose entries get a standard deviation floor (:func:`floor_groups`):
+the spatial vectors, whose axes are constant on planar arms (``ee_error[z]``,
+``jacobian[*][z]``), and the configuration descriptor, constant on a run of one joint
+count."""
+
+DESCRIPTOR_STD_MIN = 0.5
+"""Smallest standard deviation of a descriptor entry (a joint slot's 0 or 1: the standard
+deviation of a fair coin), whatever the configurations seen in training."""
+
+
+def floor_groups(layout: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Where the standard deviation floor of :class:`ObsNormalizer` applies, for an
+    observation layout (:class:`~modrobot.learning.envs.layout.ObservationLayout`).
+
+    Returns:
+        ``(groups, minimum)``: for each entry, the index of its field among
+        :data:`FLOORED_FIELDS` (the entries whose largest standard deviation sets the
+        floor) or -1 (no floor); and the floor's absolute minimum (0, or
+        :data:`DESCRIPTOR_STD_MIN` on the descriptor).
+    """
+    groups = np.full(layout.size, -1, dtype=np.int64)
+    minimum = np.zeros(layout.size)
+    for i, name in enumerate(FLOORED_FIELDS):
+        if name in layout:
+            groups[layout[name].slice] = i
+    if "descriptor" in layout:
+        minimum[layout["descriptor"].slice] = DESCRIPTOR_STD_MIN
+    return groups, minimum
 
 
 class RunningMeanStd:
@@ -42,9 +74,25 @@ class ObsNormalizer:
     Statistics of each entry are computed only over the samples where it is real (a
     padded joint slot of a 3 DoF arm does not drag the 4 DoF arm's statistics to zero).
 
+    The standard deviation of an entry cannot collapse where a floor is set
+    (``std_floor > 0``): an entry of a spatial vector (``ee_error``, ``ee_velocity``, the
+    Jacobian columns) is divided by at least ``std_floor`` times the largest standard
+    deviation among its field's entries, a descriptor entry by at least
+    :data:`DESCRIPTOR_STD_MIN`. An entry constant in training (``ee_error[z]`` of planar
+    arms) thus still normalizes to about 0 there, and stays of the order of the others on
+    an arm where it varies (without the floor: std about 2e-5, values in the thousands).
+    Statistics saved without a floor load without one (the runs made before it act as they
+    did).
+
     Args:
         size: Observation size.
         clip: Bound of the normalized values (one, or one per entry).
+        groups: Entries sharing their statistics (``None``: each its own).
+        center: False for the entries scaled but not shifted (``None``: all centred).
+        std_floor: Fraction of the largest standard deviation of a floored field that
+            each of its entries' standard deviations is kept above (0: no floor).
+        floor_groups: Floored field of each entry, -1 for none (:func:`floor_groups`).
+        floor_min: Absolute minimum standard deviation of each entry under the floor.
     """
 
     def __init__(
@@ -53,6 +101,9 @@ class ObsNormalizer:
         clip: float | np.ndarray = 10.0,
         groups: np.ndarray | None = None,
         center: np.ndarray | None = None,
+        std_floor: float = 0.0,
+        floor_groups: np.ndarray | None = None,
+        floor_min: np.ndarray | None = None,
     ) -> None:
         self.mean = np.zeros(size)
         self.var = np.ones(size)
@@ -66,6 +117,43 @@ class ObsNormalizer:
         self.center = None if center is None else np.asarray(center, dtype=bool)
         """False for entries that are scaled by their root mean square but not shifted
         (their sign kept); ``None``: every entry centred."""
+        self.std_floor = 0.0
+        """Relative standard deviation floor (0: none; see :meth:`set_floor`)."""
+        self.floor_groups: np.ndarray | None = None
+        self.floor_min: np.ndarray | None = None
+        if std_floor > 0:
+            if floor_groups is None:
+                raise ValueError("std_floor needs floor_groups")
+            self.set_floor(std_floor, floor_groups, floor_min)
+
+    def set_floor(
+        self, std_floor: float, groups: np.ndarray, minimum: np.ndarray | None = None
+    ) -> None:
+        """Keep the standard deviations above a floor (see the class docstring); 0 removes
+        it."""
+        if std_floor <= 0:
+            self.std_floor, self.floor_groups, self.floor_min = 0.0, None, None
+            return
+        self.std_floor = float(std_floor)
+        self.floor_groups = np.asarray(groups, dtype=np.int64)
+        self.floor_min = (
+            np.zeros(self.floor_groups.shape)
+            if minimum is None
+            else np.asarray(minimum, dtype=np.float64)
+        )
+
+    def std(self) -> np.ndarray:
+        """The standard deviation each entry is divided by (floored where a floor is set)."""
+        var = self.var
+        g = self.floor_groups
+        if self.std_floor > 0 and g is not None and self.floor_min is not None:
+            on = g >= 0
+            top = np.zeros(int(g.max()) + 1 if g.size else 0)
+            np.maximum.at(top, g[on], np.sqrt(var[on]))
+            low = np.where(on, self.std_floor * top[np.maximum(g, 0)], 0.0)
+            low = np.where(on, np.maximum(low, self.floor_min), 0.0)
+            var = np.maximum(var, low * low)
+        return np.sqrt(var + 1e-8)
 
     def update(self, obs: np.ndarray, mask: np.ndarray) -> None:
         """Fold the real (unmasked) entries of a batch ``obs`` (samples x size) in."""
@@ -94,7 +182,7 @@ class ObsNormalizer:
 
     def __call__(self, obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Normalized observations (float32), zero where masked."""
-        out = (np.asarray(obs, dtype=np.float64) - self.mean) / np.sqrt(self.var + 1e-8)
+        out = (np.asarray(obs, dtype=np.float64) - self.mean) / self.std()
         return (np.clip(out, -self.clip, self.clip) * mask).astype(np.float32)
 
     def state(self) -> dict[str, object]:
@@ -110,6 +198,10 @@ class ObsNormalizer:
             out["center"] = self.center.tolist()
         if isinstance(self.clip, np.ndarray):
             out["clip"] = self.clip.tolist()
+        if self.std_floor > 0 and self.floor_groups is not None and self.floor_min is not None:
+            out["std_floor"] = self.std_floor
+            out["floor_groups"] = self.floor_groups.tolist()
+            out["floor_min"] = self.floor_min.tolist()
         return out
 
     def load(self, state: dict[str, object]) -> None:
@@ -122,3 +214,12 @@ class ObsNormalizer:
         self.center = None if center is None else np.asarray(center, dtype=bool)
         if "clip" in state:
             self.clip = np.asarray(state["clip"], dtype=np.float64)
+        floor = float(state.get("std_floor", 0.0))  # type: ignore[arg-type]
+        if floor > 0:
+            self.set_floor(
+                floor,
+                np.asarray(state["floor_groups"], dtype=np.int64),
+                np.asarray(state["floor_min"], dtype=np.float64),
+            )
+        else:  # statistics saved without a floor: none
+            self.set_floor(0.0, np.zeros(0, dtype=np.int64))

@@ -167,7 +167,7 @@ class NumpyPolicy:
         """A hash of everything acting reads: equal fingerprints, equal actions."""
         h = hashlib.sha256()
         arrays = [self.w1, self.b1, self.w2, self.b2, self.w3, self.b3]
-        arrays += [self.normalizer.mean, self.normalizer.var, np.asarray(self.normalizer.clip)]
+        arrays += [self.normalizer.mean, self.normalizer.std(), np.asarray(self.normalizer.clip)]
         for name in sorted(self.masters):
             h.update(name.encode())
             arrays += [a for layer in self.masters[name] for a in layer]

@@ -22,6 +22,7 @@ from .networks import (
     SubPolicies,
     joint_indices,
 )
+from .normalizer import floor_groups
 from .train_config import TrainConfig
 
 
@@ -64,6 +65,7 @@ class Hierarchy:
         sharing: str = "none",
         layout: ObservationLayout | None = None,
         joint: Mapping[str, Any] | None = None,
+        std_floor: float = 0.0,
     ) -> Hierarchy:
         """Fresh networks (initialized from torch's current random state).
 
@@ -71,6 +73,8 @@ class Hierarchy:
         sub-policies find each slot's features in it, and the normalizer shares the
         statistics of a feature across slots. (``joint``: those inputs as
         :func:`joint_indices` gives them, or as :meth:`state` keeps them, instead.)
+        ``std_floor`` (with ``layout``): the normalizer's standard deviation floor
+        (:class:`ObsNormalizer`; 0: none).
         """
         subs: SubPolicies | JointSubPolicies
         if sharing == "joint":
@@ -99,6 +103,8 @@ class Hierarchy:
         else:
             subs = SubPolicies(obs_dim, act_dim, k, hidden, log_std, sharing)
             normalizer = ObsNormalizer(obs_dim)
+        if std_floor > 0 and layout is not None:
+            normalizer.set_floor(std_floor, *floor_groups(layout))
         return cls(
             obs_dim=obs_dim,
             act_dim=act_dim,
@@ -125,6 +131,7 @@ class Hierarchy:
             cfg.log_std_init,
             cfg.sharing,
             layout,
+            std_floor=cfg.obs_std_floor,
         )
 
     def new_master(self) -> Master:

@@ -254,7 +254,7 @@ def resume_settings(
         LearningError: No run there, or the config file or a flag differs from the run's
             settings (besides the allowed changes given as flags), with the keys.
     """
-    from .train_config import TrainConfig
+    from .train_config import SAVED_DEFAULTS, TrainConfig
 
     run = Path(run)
     if not run.is_dir():
@@ -266,9 +266,10 @@ def resume_settings(
         )
     if not (run / "config.yaml").is_file():
         raise LearningError(f"{run}: no config.yaml; not a modrobot run folder")
-    saved = TrainConfig.from_yaml(run / "config.yaml")
+    saved = TrainConfig.from_yaml(run / "config.yaml", defaults=SAVED_DEFAULTS)
     base = saved.to_dict()
-    start = TrainConfig.from_yaml(config).to_dict() if config is not None else base
+    older = {k: base[k] for k in SAVED_DEFAULTS}  # what a config file without them meant
+    start = TrainConfig.from_yaml(config, defaults=older).to_dict() if config else base
     wanted = TrainConfig.from_dict({**start, **flags}, where="flags").with_overrides(sets)
     now = wanted.to_dict()
     changes = {k: (base[k], now[k]) for k in base if k != "tasks" and base[k] != now[k]}

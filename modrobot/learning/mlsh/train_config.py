@@ -33,6 +33,10 @@ RESUMABLE_CHANGES = (
 """Settings that may differ when a run is resumed (they do not change what was learnt);
 ``modrobot train --resume RUN`` takes them as flags only, and records the change."""
 
+SAVED_DEFAULTS: dict[str, Any] = {"obs_std_floor": 0.0}
+"""The value of a setting absent from a saved run's config (the run predates it and ran
+without it) where that differs from the default of new runs."""
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -114,6 +118,13 @@ class TrainConfig:
     """Gradient clipping."""
     normalize_obs: bool = True
     """Normalize observations by running statistics (saved with the policy)."""
+    obs_std_floor: float = 0.5
+    """Floor of the observation normalizer's standard deviations, as a fraction of the
+    largest one in the same spatial vector (``ee_error``, ``ee_velocity``, Jacobian
+    columns; the descriptor: at least 0.5), so that inputs constant in training
+    (``ee_error[z]`` on planar arms) do not explode on arms where they vary (0: no floor,
+    as runs made before this setting; a run started from another one (``init_from``)
+    gives that run's normalizer this floor)."""
     scale_rewards: bool = True
     """Divide rewards by the running standard deviation of the discounted return."""
     eval_every: int = 10
@@ -221,12 +232,17 @@ class TrainConfig:
         return cls(**values)  # type: ignore[arg-type]
 
     @classmethod
-    def from_yaml(cls, path: str | Path) -> TrainConfig:
-        """Read a config file; ``tasks`` is resolved relative to it."""
+    def from_yaml(
+        cls, path: str | Path, *, defaults: Mapping[str, Any] | None = None
+    ) -> TrainConfig:
+        """Read a config file; ``tasks`` is resolved relative to it. ``defaults``: values of
+        settings the file lacks, instead of the dataclass defaults (a run's saved config:
+        :data:`SAVED_DEFAULTS`)."""
         data = load_yaml(read_source(path), str(path))
         if not isinstance(data, dict):
             raise LearningError(f"{path}: expected a mapping of settings")
         data = dict(data)
+        data = {**(defaults or {}), **data}
         if "tasks" in data:
             data["tasks"] = str((Path(path).parent / str(data["tasks"])).resolve())
         if data.get("init_from"):

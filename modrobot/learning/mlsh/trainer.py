@@ -46,6 +46,7 @@ from .checkpoint import RESUMABLE_CHANGES, check_state, load_checkpoint, save_ch
 from .masters import update_masters
 from .metrics import read_metrics, write_metrics
 from .networks import Master, RunningMeanStd
+from .normalizer import floor_groups
 from .numpy_policy import NumpyPolicy
 from .policy import Hierarchy
 from .ppo import clipped_surrogate, gae, normalize
@@ -140,6 +141,7 @@ class Trainer:
         self.horizon = proto.tasks[0].config.max_steps
         self.obs_dim = int(proto.layout.size)
         self.act_dim = int(proto.max_dof)
+        self.layout = proto.layout
         self.collector: Collector = (
             collector if collector is not None else LocalCollector(cfg, self.horizon)
         )
@@ -582,6 +584,9 @@ class Trainer:
                 f"{self.obs_dim} and {self.act_dim} with {self.cfg.k} (pad both task sets to "
                 "the same max_dof)"
             )
+        if self.cfg.obs_std_floor > 0 and trained.normalizer.std_floor <= 0:
+            # statistics of a run without the floor, as this run's normalizer would have it
+            trained.normalizer.set_floor(self.cfg.obs_std_floor, *floor_groups(self.layout))
         self._load_shared(trained)
 
     def _load_shared(self, source: Hierarchy) -> None:

@@ -72,7 +72,10 @@ class ExportedPolicy(nn.Module):
         self.shared = bool(subs.shared_trunk)
         self.register_buffer("mean", torch.as_tensor(norm.mean, dtype=torch.float32))
         self.register_buffer(
-            "std", torch.sqrt(torch.as_tensor(norm.var + 1e-8, dtype=torch.float32))
+            "std",
+            torch.sqrt(torch.as_tensor(norm.var + 1e-8, dtype=torch.float32))
+            if norm.std_floor <= 0  # as before the floor: the same float32 rounding
+            else torch.as_tensor(norm.std(), dtype=torch.float32),
         )
         self.register_buffer("clip", torch.as_tensor(norm.clip, dtype=torch.float32))
         if isinstance(subs, JointSubPolicies):  # forward() tests for this attribute
