@@ -233,3 +233,23 @@ def test_following_the_ik_step_reaches_random_targets(dof: int) -> None:
             wanted = obs[lay["ik_step"].slice] - obs[lay["servo_error"].slice]
             obs, _, _, _, info = env.step(np.clip(wanted / env.config.max_delta, -1, 1))
         assert start > 0.01 and info["distance"] < 1e-3
+
+
+def test_episodes_start_within_half_a_radian_of_home_by_default(scara4) -> None:
+    """gym.make with only a spec and a target starts within init_range 0.5 of home, as the
+    task sets do; init_range null spreads the starts over the joint range."""
+    import gymnasium as gym
+
+    env = gym.make("modrobot/Reach-v0", spec=scara4, target=O_4DOF)
+    home = np.asarray(scara4.home)
+    starts = []
+    for seed in range(20):
+        env.reset(seed=seed)
+        starts.append(env.unwrapped.data.qpos[: len(home)].copy())
+    assert np.max(np.abs(np.array(starts) - home)) <= 0.5 + 1e-9
+    wide = ReachTask(scara4, target=O_4DOF, config={"init_range": None})
+    spread = []
+    for seed in range(20):
+        wide.reset(seed=seed)
+        spread.append(wide.data.qpos[: len(home)].copy())
+    assert np.max(np.abs(np.array(spread) - home)) > 0.5

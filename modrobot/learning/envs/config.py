@@ -80,7 +80,10 @@ class ReachConfig:
         init: Initial joint state of an episode: ``"random"`` (uniform, see
             ``init_range``) or ``"home"``.
         init_range: For random starts: half-width of the uniform range around the home
-            pose [rad or m], clipped to the limits; ``None``: the whole joint range.
+            pose [rad or m], clipped to the limits; ``None``: the whole joint range. The
+            default, 0.5, is what every task set of the examples uses, so that
+            ``gym.make("modrobot/Reach-v0", spec=..., target=...)`` starts its episodes
+            where the policies trained on them start.
         action_curve: ``"linear"``: increment = ``max_delta * a``; ``"square"``:
             ``max_delta * a * |a|``, finer near zero for the same exploration noise.
         ee_frame: End-effector frame to steer (default: the assembly's first).
@@ -113,7 +116,7 @@ class ReachConfig:
     success_threshold: float = 0.005
     terminate_on_success: bool = False
     init: str = "random"
-    init_range: float | None = None
+    init_range: float | None = 0.5
     action_curve: str = "linear"
     ee_frame: str | None = None
     joint_features: bool = False
