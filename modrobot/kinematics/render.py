@@ -35,6 +35,9 @@ WIDTH, HEIGHT = 800, 600
 ROBOT_GROUPS = (2,)
 """Geom groups drawn for the robot: its visual geometry (collision geometry is group 3)."""
 
+TARGET_GROUP = 1
+"""Geom group of the scene's target marker (its sphere; drawn when a target is given)."""
+
 FRAMING_POSES = 64
 """Most configurations of a path that :meth:`RobotRenderer.framing` poses the robot at."""
 
@@ -279,9 +282,12 @@ class RobotRenderer:
         opt = mujoco.MjvOption()
         opt.geomgroup[:] = 0
         opt.geomgroup[0] = 1  # floor
+        opt.geomgroup[TARGET_GROUP] = self.target is not None
         for g in ROBOT_GROUPS:
             opt.geomgroup[g] = 1 if robot else 0
         self._gl.make_current()
+        # this renderer's framebuffer: another renderer's (same OpenGL context) may be bound
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         mujoco.mjv_updateScene(
             self.model, self.data, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene
         )

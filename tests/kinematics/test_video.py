@@ -152,22 +152,26 @@ def test_render_q_path_writes_an_mp4_of_the_path(tmp_path: Path, scara4: Assembl
     assert [p.name for p in out.parent.iterdir()] == ["scara.mp4"]  # no temporary left
 
 
-def test_render_video_draws_the_target_marker(scara4: Assembly) -> None:
-    """A renderer given a target draws its marker: the picture differs from the one
-    without it, with the same camera."""
-    target = scara4.kinematics().position(scara4.home)
-    with_marker, without = (
-        RobotRenderer(scara4, 96, 64, target=target),
-        RobotRenderer(scara4, 96, 64),
-    )
+def test_a_renderer_given_a_target_draws_its_marker(scara4: Assembly) -> None:
+    """A renderer given a target draws its green marker there: beside another renderer
+    without one (the same camera; each renders into its own framebuffer), only the
+    marker's pixels differ, and they are green."""
+    target = scara4.kinematics().position(scara4.home) + np.array([0.0, 0.08, 0.08])
+    plain = RobotRenderer(scara4, 160, 120)
+    marked = RobotRenderer(scara4, 160, 120, target=target)
     try:
-        framing = without.framing([scara4.home], [target])
-        a = with_marker.image(framing=framing).astype(int)
-        b = without.image(framing=framing).astype(int)
+        framing = plain.framing([scara4.home], [target])
+        before = plain.image(framing=framing).astype(int)
+        shown = marked.image(framing=framing).astype(int)
+        after = plain.image(framing=framing).astype(int)
     finally:
-        with_marker.close()
-        without.close()
-    assert (np.abs(a - b).sum(axis=2) > 30).sum() >= 2
+        marked.close()
+        plain.close()
+    assert np.abs(before - after).max() <= 8  # the other renderer did not draw into it
+    changed = np.abs(shown - before).sum(axis=2) > 30
+    assert 5 <= changed.sum() <= 200
+    green = shown[changed]
+    assert (green[:, 1] > green[:, 0] + 30).mean() > 0.5
 
 
 def test_output_is_atomic_and_never_replaces_a_folder(tmp_path: Path, scara4: Assembly) -> None:
