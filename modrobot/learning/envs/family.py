@@ -1,8 +1,10 @@
 """Robot families: descriptions that generate valid assemblies, reproducibly from a seed.
 
 A family lists module items like a spec, where an item may also be a *slot*: ``repeat``
-(a count or a ``[min, max]`` range) modules, each drawn from ``choose``. Parameter values
-may be distributions: ``{uniform: [low, high]}`` or ``{choice: [a, b, ...]}``::
+(a count or a ``[min, max]`` range) modules, each drawn from ``choose``; an entry of
+``choose`` may be a list of module items, drawn as one (a joint with its link, a wrist).
+Parameter values may be distributions: ``{uniform: [low, high]}`` or
+``{choice: [a, b, ...]}``::
 
     name: scara
     modules:
@@ -98,6 +100,8 @@ class Family:
         catalog = self.catalog or Catalog.default()
 
         def dof(item: Any) -> int:
+            if isinstance(item, list):  # a group of a slot
+                return sum(dof(i) for i in item)
             name = item if isinstance(item, str) else item["module"]
             return catalog.get(name).dof
 
@@ -124,7 +128,8 @@ class Family:
                 p = None if weights is None else np.asarray(weights, float) / np.sum(weights)
                 for _ in range(count):
                     choice = item["choose"][int(rng.choice(len(item["choose"]), p=p))]
-                    out.append(_draw(choice, rng))
+                    group = choice if isinstance(choice, list) else [choice]
+                    out += [_draw(c, rng) for c in group]
             else:
                 out.append(_draw(item, rng))
         return out
@@ -265,6 +270,14 @@ def _check_slot(item: dict[str, Any], where: str) -> None:
     choose = item.get("choose")
     if not isinstance(choose, list) or not choose:
         raise LearningError(f"{where}: a slot needs 'choose', a non-empty list of modules")
+    for j, choice in enumerate(choose):
+        if isinstance(choice, list) and (
+            not choice or any(not isinstance(c, (str, dict)) for c in choice)
+        ):
+            raise LearningError(
+                f"{where}: choose[{j}]: a group must be a non-empty list of module items, "
+                f"got {choice!r}"
+            )
     _repeat(item, where)
     weights = item.get("weights")
     if weights is not None and (
