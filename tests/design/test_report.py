@@ -149,3 +149,21 @@ def test_the_training_files_load(written: dict[str, Any]) -> None:
     cfg = TrainConfig.from_yaml(written["out"] / "train.yaml")
     assert cfg.algorithm == "ppo" and Path(cfg.tasks).name == "tasks.yaml"
     assert TaskSet.from_yaml(cfg.tasks) is not None
+
+
+def test_training_targets_are_in_the_base_frame(tmp_path: Path) -> None:
+    """A base moved in the world: tasks.yaml's targets are the goals in the base frame."""
+    import yaml
+
+    moved = {
+        **TASK,
+        "base": {"position": [1.0, 0.0, 0.2]},
+        "goals": [[1.2017, 0.0853, 0.72], [1.1712, -0.2667, 0.5832]],
+    }
+    res = search(parse_task(moved), top=1)
+    assert res.feasible
+    written = write_report(res, tmp_path / "moved", pictures=False)
+    tasks = yaml.safe_load((written["out"] / "tasks.yaml").read_text())
+    targets = [t["target"] for t in tasks["tasks"]]
+    assert targets[0] == pytest.approx([0.2017, 0.0853, 0.52])
+    assert targets[1] == pytest.approx([0.1712, -0.2667, 0.3832])

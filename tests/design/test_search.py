@@ -186,3 +186,16 @@ def test_ray_backend_gives_the_local_result() -> None:
     remote = search(task, method="beam", budget=40, seed=2, backend="ray", workers=2)
     assert [e.candidate for e in remote.best] == [e.candidate for e in local.best]
     assert [e.objective for e in remote.best] == [e.objective for e in local.best]
+
+
+def test_a_moved_base_moves_the_goals_with_it() -> None:
+    """The known task with base and goal both shifted and turned: the same optimum."""
+    task = parse_task(
+        {
+            **KNOWN,
+            "base": {"position": [1.0, 2.0, 0.5], "rpy": [0.0, 0.0, 1.5707963267948966]},
+            "goals": [{"position": [1.0, 2.39, 0.66], "tolerance": 0.002}],
+        }
+    )
+    result = search(task)
+    assert result.feasible and result.best[0].candidate == OPTIMUM
