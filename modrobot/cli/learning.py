@@ -248,6 +248,18 @@ def _evaluate_parser() -> argparse.ArgumentParser:
         help="also evaluate under the reality-gap perturbation model",
     )
     p.add_argument("--seed", type=int, default=12345, help="seed of the evaluation episodes")
+    p.add_argument(
+        "--tasks",
+        metavar="TASKS.yaml",
+        help="evaluate zero-shot on this task set (its robots, targets and episodes; the "
+        "run's observation settings), robots it was not trained on included",
+    )
+    p.add_argument(
+        "--master",
+        metavar="TASK",
+        help="with --tasks: act on every task with the master of this trained task "
+        "(default: a task's own master where the run has one, else sub-policy 0)",
+    )
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument(
@@ -333,6 +345,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         plots=not opts.no_plots,
         out_dir=opts.out,
         video=video,
+        tasks=opts.tasks,
+        master=opts.master,
     )
     for warning in results["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)

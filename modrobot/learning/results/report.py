@@ -3,6 +3,7 @@ plots (learning curves, end-effector trajectories over the logo, sub-policy time
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -94,6 +95,8 @@ def evaluate_run(
     plots: bool = True,
     out_dir: str | Path | None = None,
     video: VideoOptions | None = None,
+    tasks: str | Path | None = None,
+    master: str | None = None,
 ) -> dict[str, Any]:
     """Evaluate a run; writes ``results.json``, ``results.md`` and plots into ``out_dir``
     (default: ``build/eval/<run folder name>`` in the current folder: the run folder, which
@@ -102,6 +105,12 @@ def evaluate_run(
 
     The run's task files must be those it was trained on (checked against the hashes its
     checkpoint recorded; older runs: against the task-set fingerprint, with a warning).
+
+    ``tasks``: evaluate on that task set instead, zero-shot (its robots, targets and
+    episode settings, the run's observation settings:
+    :func:`~modrobot.learning.results.transfer.taskset_for_run`); a task acts with the
+    master trained under its name, or with ``master``'s (a trained task) when given, else
+    with sub-policy 0. Default ``out_dir``: ``build/eval/<run>-<task set name>``.
 
     Returns:
         ``{"json": ..., "markdown": ..., "out": folder, "written": [paths],
@@ -116,6 +125,8 @@ def evaluate_run(
         raise LearningError(f"--episodes: expected a positive number, got {episodes}")
     run = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else default_out(run)
+    if tasks is not None and out_dir is None:
+        out = out.with_name(f"{out.name}-{Path(tasks).stem}")
     here, inside = run.resolve(), out.resolve()
     if inside == here or here in inside.parents:
         raise LearningError(
@@ -125,8 +136,28 @@ def evaluate_run(
     if video is not None:
         video.check(run, episodes, out)
     cfg, policy, state = load_run_numpy(run, checkpoint)  # NumPy only: no torch to load
-    nominal_set = taskset_of(cfg)
-    warnings = _check_fits(run, cfg, policy, state, nominal_set)
+    if tasks is not None:  # another task set, with the run's observation settings
+        from .transfer import masters_for, run_observation, taskset_for_run
+
+        settings = run_observation(cfg, policy.act_dim)
+
+        def task_set(perturbed: bool) -> TaskSet:
+            return taskset_for_run(tasks, settings, policy.obs_dim, run=run, perturbed=perturbed)
+
+        nominal_set = task_set(False)
+        policy = dataclasses.replace(
+            policy, masters=masters_for(policy.masters, nominal_set.task_names, master)
+        )
+        warnings: list[str] = []
+    else:
+        if master is not None:
+            raise LearningError("--master: only with --tasks (a run's own tasks have theirs)")
+        nominal_set = taskset_of(cfg)
+        warnings = _check_fits(run, cfg, policy, state, nominal_set)
+
+        def task_set(perturbed: bool) -> TaskSet:
+            return taskset_of(cfg, perturbed=perturbed)
+
     record = 0
     if video is not None:
         record = video.episodes
@@ -135,9 +166,17 @@ def evaluate_run(
     nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed, record=record)
     pert = None
     if perturbed:
-        pert = evaluate(policy, taskset_of(cfg, perturbed=True), episodes=episodes, seed=seed)
+        pert = evaluate(policy, task_set(True), episodes=episodes, seed=seed)
         pert.perturbed = True
     data = results_json(nominal, pert, nominal_set, cfg, state)
+    if tasks is not None:
+        data["task_set"] = str(tasks)
+        for row in data["tasks"]:  # the master that acted (None: sub-policy 0 throughout)
+            row["master"] = (
+                master
+                if master is not None
+                else (row["task"] if row["task"] in policy.masters else None)
+            )
     md = results_markdown(data)
 
     def refuse(problem: str) -> LearningError:
