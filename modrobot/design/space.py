@@ -6,7 +6,8 @@ end-effector frame (a tool). A module mounts on the previous one when one of tha
 module's output connectors fits its input connector (:meth:`Connector.mismatch
 <modrobot.modules.module_info.Connector.mismatch>`, the check the assembler makes); an
 item is used at most its ``count`` times, and the task's ``max_dof``/``min_dof``/
-``max_modules`` bound the chains (both only grow along a chain, so the bound prunes).
+``max_modules`` bound the chains (both only grow along a chain, so the bound prunes); a
+chain has at least one joint.
 
 Each inventory item gives a grid of :class:`~modrobot.design.candidate.Part` s: the
 product of its parameters' values (a fixed value; every value of a ``Choice``; a
@@ -208,7 +209,7 @@ class Space:
         total = min(1 + sum(s.item.count for s in self.slots), MAX_MODULES)
         self.max_modules = min(total, c.max_modules) if c.max_modules is not None else total
         self.max_dof = min(c.max_dof, MAX_DOF) if c.max_dof is not None else MAX_DOF
-        self.min_dof = c.min_dof or 0
+        self.min_dof = max(c.min_dof or 0, 1)  # a robot moves: at least one joint
         self._fits = {
             (a.module.name, b.module.name): fits(a.module, b.module)
             for a in (*self.bases, *self.slots)
