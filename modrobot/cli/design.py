@@ -161,7 +161,7 @@ class _Bar:
             return
         if best is not None:
             state = "feasible" if best.feasible else f"closest, {best.tightest}"
-            self.info = f"best: {best.candidate.describe()} ({state}, {best.objective:.4g})"
+            self.info = f"best {best.objective:.4g} ({state}): {best.candidate.describe()}"
         self.bar.update(self.task, completed=done, total=total)
 
     def close(self) -> None:
