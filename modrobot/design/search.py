@@ -147,7 +147,7 @@ class SearchResult:
 
     def failure(self) -> str:
         """Why no design in the inventory can do the task (the tightest constraint)."""
-        where = "in the inventory" if self.exact else f"found ({self.evaluations:,} evaluations)"
+        where = "in the inventory" if self.exact else f"found in {self.evaluations:,} evaluations"
         if not self.best:
             if self.tightest is not None:
                 return (
