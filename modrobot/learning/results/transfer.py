@@ -40,14 +40,25 @@ class ObservationSettings:
     env: Mapping[str, Any]
 
 
+def _task_file(cfg: Any) -> dict[str, Any]:
+    data = load_yaml(read_source(cfg.tasks), str(cfg.tasks))
+    if not isinstance(data, dict):
+        raise LearningError(f"{cfg.tasks}: expected a mapping with 'tasks'")
+    return data
+
+
+def run_env(cfg: Any) -> dict[str, Any]:
+    """The environment settings a run trained with: its task file's ``env`` with the
+    config's ``env`` overrides (no robot is built)."""
+    return {**dict(_task_file(cfg).get("env") or {}), **dict(cfg.env)}
+
+
 def run_observation(cfg: Any, act_dim: int) -> ObservationSettings:
     """The observation settings of a run (its config ``cfg``, its policy's ``act_dim``),
     read from the run's own task file and ``env`` overrides (no robot is built)."""
     from ..envs.config import ReachConfig
 
-    data = load_yaml(read_source(cfg.tasks), str(cfg.tasks))
-    if not isinstance(data, dict):
-        raise LearningError(f"{cfg.tasks}: expected a mapping with 'tasks'")
+    data = _task_file(cfg)
     env = {**dict(data.get("env") or {}), **dict(cfg.env)}
     config = ReachConfig.from_dict(env, where=f"{cfg.tasks}: env")
     return ObservationSettings(
@@ -123,3 +134,38 @@ def masters_for(
             )
         return dict.fromkeys(names, trained[master])
     return {name: trained[name] for name in names if name in trained}
+
+
+def write_taskset_for_run(
+    tasks: str | Path, settings: ObservationSettings, folder: str | Path
+) -> Path:
+    """A copy of the task-set file ``tasks`` in ``folder`` with a run's observation
+    settings (padding, descriptor, observation env) and its robot and family paths made
+    absolute: the task set a run adapted from that run trains on.
+
+    Returns:
+        The file written (``folder/<name of tasks>``).
+    """
+    import json
+
+    import yaml
+
+    from ..._files import write_atomic
+
+    path = Path(tasks)
+    if not path.is_file():
+        raise LearningError(f"--tasks {path}: no such task-set file")
+    data = load_yaml(read_source(path), str(path))
+    if not isinstance(data, dict) or not isinstance(data.get("tasks"), list):
+        raise LearningError(f"{path}: expected a mapping with a list of 'tasks'")
+    plain = json.loads(json.dumps(data))
+    for item in plain["tasks"]:
+        for key in ("robot", "family"):
+            if isinstance(item, dict) and key in item:
+                item[key] = str((path.parent / str(item[key])).resolve())
+    plain["env"] = {**dict(plain.get("env") or {}), **dict(settings.env)}
+    plain["max_dof"] = settings.max_dof
+    plain["descriptor"] = settings.descriptor
+    out = Path(folder) / path.name
+    write_atomic(out, yaml.safe_dump(plain, sort_keys=False))
+    return out
