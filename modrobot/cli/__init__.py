@@ -54,6 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
 
+    from . import adapt as cli_adapt
     from . import build as cli_build
     from . import design as cli_design
     from . import hrdf as cli_hrdf
@@ -70,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
         cli_ros2,
         cli_learning,
         cli_design,
+        cli_adapt,
     ):
         extension.register(sub)
     return parser
