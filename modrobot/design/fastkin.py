@@ -125,6 +125,15 @@ _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 _EYE4 = np.eye(4)
 
 
+def _rows(q: Any, dof: int) -> np.ndarray:
+    """``q`` as a batch of configurations (B, dof); a chain without joints has one
+    empty configuration per row (``reshape(-1, 0)`` cannot tell how many)."""
+    q = np.asarray(q, dtype=float)
+    if dof > 0:
+        return q.reshape(-1, dof)
+    return q.reshape(int(np.prod(q.shape[:-1])) if q.ndim > 1 else 1, 0)
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products along the last axis (``np.cross`` without its overhead)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
@@ -556,7 +565,7 @@ class FastChain:
             the base; body k + 1: the one joint k moves, in traversal order), views of one
             array of homogeneous transforms.
         """
-        q = np.asarray(q, dtype=float).reshape(-1, self.dof)
+        q = _rows(q, self.dof)
         batch = q.shape[0]
         n = len(self._parent)
         qt = q[:, self._order]  # (B, n), traversal order
@@ -626,7 +635,7 @@ class FastChain:
 
     def fk(self, q: Any) -> np.ndarray:
         """The tool frame's pose in the world (base pose applied), 4x4."""
-        rot, pos = self.forward(np.asarray(q, dtype=float).reshape(1, self.dof))
+        rot, pos = self.forward(_rows(q, self.dof))
         r, p = self.tool(rot, pos)
         out = np.eye(4)
         out[:3, :3], out[:3, 3] = r[0], p[0]
@@ -634,7 +643,7 @@ class FastChain:
 
     def frame_poses(self, q: Any) -> dict[str, np.ndarray]:
         """Every link frame's pose in the base frame (the full build's world), 4x4."""
-        rot, pos = self.forward(np.asarray(q, dtype=float).reshape(1, self.dof))
+        rot, pos = self.forward(_rows(q, self.dof))
         out = {}
         for name, (body, place) in self.frames.items():
             pose = np.eye(4)

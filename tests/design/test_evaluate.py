@@ -221,3 +221,33 @@ def test_ik_results_do_not_depend_on_the_batch(monkeypatch: pytest.MonkeyPatch) 
         for sol in batch:
             assert np.array_equal(sol.q, alone.q) and np.array_equal(sol.error, alone.error)
     assert retried > 0  # the retries were exercised
+
+
+def test_a_chain_without_joints_is_evaluated() -> None:
+    """A chain of a base, a tube and a tool (no joint) is evaluated, not a crash: it
+    reaches the one point its tool is at, within every other constraint, and misses any
+    other point by the distance; a batch gives what one by one gives."""
+    rigid = Candidate.of(
+        [("fixed_base", {"height": 0.1}), ("link", {"length": 0.2}), "tool_flange"]
+    )
+    chain = FastChain.of(rigid)
+    assert chain.dof == 0
+    tip = chain.fk(np.zeros(0))[:3, 3]
+    data = {
+        "inventory": [{"module": "fixed_base", "params": {"height": 0.1}}, "link", "tool_flange"],
+        "obstacles": [{"shape": "sphere", "size": 0.05, "position": [0.4, 0.4, 0.4]}],
+        "constraints": {"collisions": True, "torque_margin": 1.5},
+        "objective": {"mass": 1.0, "manipulability": 1.0, "torque": 1.0},
+    }
+    at = evaluate(parse_task({**data, "goals": [tip.tolist(), tip.tolist()]}), rigid)
+    assert at.feasible and at.dof == 0 and all(q is not None and q.shape == (0,) for q in at.q)
+    assert at.manipulability == (0.0, 0.0) and at.torque == (0.0, 0.0)
+    assert {"collision[1]", "torque[1]", "limits[1]"} <= set(at.margins)
+    away = (tip + [0.0, 0.0, 0.01]).tolist()
+    miss = Evaluator(parse_task({**data, "goals": [tip.tolist(), away]}))
+    ev = miss(rigid)
+    assert not ev.feasible and ev.tightest == "reach[1]" and ev.q[1] is None
+    assert ev.errors[1] == pytest.approx(0.01)
+    for other in miss.many([rigid, ARM, rigid]):
+        if other.candidate == rigid:
+            _same(other, ev)
