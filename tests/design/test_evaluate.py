@@ -243,7 +243,7 @@ def test_a_chain_without_joints_is_evaluated() -> None:
     assert at.feasible and at.dof == 0 and all(q is not None and q.shape == (0,) for q in at.q)
     assert at.manipulability == (0.0, 0.0) and at.torque == (0.0, 0.0)
     assert {"collision[1]", "torque[1]", "limits[1]"} <= set(at.margins)
-    away = (tip + [0.0, 0.0, 0.01]).tolist()
+    away = (tip + np.array([0.0, 0.0, 0.01])).tolist()
     miss = Evaluator(parse_task({**data, "goals": [tip.tolist(), away]}))
     ev = miss(rigid)
     assert not ev.feasible and ev.tightest == "reach[1]" and ev.q[1] is None
