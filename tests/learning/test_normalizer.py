@@ -169,3 +169,12 @@ def test_pretrained_evaluates_as_before_the_floor(
     text = capsys.readouterr().out
     data = json.loads(text[: text.rindex("}") + 1])
     assert {t["task"]: t["distance_mm_mean"] for t in data["tasks"]} == PRETRAINED_MM
+
+
+def test_a_floor_outside_0_to_1_is_refused() -> None:
+    """obs_std_floor -0.1 or 2: an error naming the setting and the range."""
+    from modrobot.errors import LearningError
+
+    for bad in (-0.1, 2.0):
+        with pytest.raises(LearningError, match=r"obs_std_floor: expected a number in \[0, 1\]"):
+            TrainConfig(obs_std_floor=bad)

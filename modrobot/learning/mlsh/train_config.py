@@ -187,6 +187,8 @@ class TrainConfig:
         for name in ("gamma", "gae_lambda", "master_gae_lambda", "random_subpolicy"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise bad(name, "a number in [0, 1]")
+        if not 0.0 <= self.obs_std_floor <= 1.0:
+            raise bad("obs_std_floor", "a number in [0, 1] (0: no floor)")
         for name in ("sub_lr", "master_lr", "clip", "max_grad_norm"):
             if not getattr(self, name) > 0:
                 raise bad(name, "a positive number")
