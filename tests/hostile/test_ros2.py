@@ -128,6 +128,7 @@ def test_every_suggested_name_is_a_valid_package_name(name: str) -> None:
         (["--license", " "], "--license: expected a licence name"),
         (["--license", "MIT\nBSD"], "--license: expected a licence name"),
         (["--samples", "many"], "argument --samples: invalid int value: 'many'"),
+        (["--seed", "-1"], "collision seed: expected an integer >= 0, got -1"),
     ],
 )
 def test_a_bad_option_is_one_error_line(

@@ -163,16 +163,19 @@ def adjacent_pairs(tree: UrdfTree, with_geometry: Sequence[str]) -> set[tuple[st
     return {(a, b) if a < b else (b, a) for a in has for b in graph[a] if b in has and a != b}
 
 
-def check_search(samples: int, margin: float) -> None:
+def check_search(samples: int, margin: float, seed: int = 0) -> None:
     """Check the settings of the search for pairs never in collision.
 
     Raises:
-        Ros2Error: ``samples`` is not positive, or ``margin`` not a finite distance >= 0.
+        Ros2Error: ``samples`` is not positive, ``margin`` not a finite distance >= 0, or
+            ``seed`` negative (NumPy's generators take none).
     """
     if samples < 1:
         raise Ros2Error(f"collision samples: expected a positive number, got {samples}")
     if not margin >= 0.0 or margin == float("inf"):
         raise Ros2Error(f"collision margin: expected a distance >= 0 [m], got {margin}")
+    if seed < 0:
+        raise Ros2Error(f"collision seed: expected an integer >= 0, got {seed}")
 
 
 def disabled_pairs(
@@ -194,10 +197,10 @@ def disabled_pairs(
         margin: Distance under which two links count as in collision in that search [m].
 
     Raises:
-        Ros2Error: ``samples`` is not positive, ``margin`` is negative, or Pinocchio
-            cannot read the geometry.
+        Ros2Error: ``samples`` is not positive, ``margin`` is negative, ``seed`` is
+            negative, or Pinocchio cannot read the geometry.
     """
-    check_search(samples, margin)
+    check_search(samples, margin, seed)
     model = CollisionModel(kin, urdf)
     tree = UrdfTree.parse(urdf)
     reason: dict[tuple[str, str], str] = {}

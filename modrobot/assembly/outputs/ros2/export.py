@@ -130,12 +130,12 @@ def export_ros2(
     Raises:
         PackageNameError: The name is not a valid ROS package name.
         Ros2Error: ``out_dir`` is in the way or cannot be written, ``samples`` is not
-            positive, or the written xacro does not expand.
+            positive, ``seed`` negative, or the written xacro does not expand.
         InputFileError: A mesh file cannot be read or is too large.
     """
     where = "--name" if name is not None else f"{asm.source or 'the robot'}: name"
     pkg = check_package_name(asm.name if name is None else name, where)
-    check_search(samples, margin)  # before the work: a wrong option fails at once
+    check_search(samples, margin, seed)  # before the work: a wrong option fails at once
     check_license(license_id)
     texts, meshes, groups, disabled = package_files(
         asm,
