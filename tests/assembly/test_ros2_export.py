@@ -242,6 +242,37 @@ def test_the_controllers_drive_every_moving_joint_once(exported: Exported) -> No
 
 
 # --------------------------------------------------------------------------- MoveIt
+def test_joint_limits_let_every_moveit_2_time_a_plan(exported: Exported) -> None:
+    """joint_limits.yaml: each moving joint once, with the URDF's position limits (none when
+    continuous) and velocity limit, and an acceleration limit (MoveIt 2 on Jazzy refuses
+    to time a plan without one): every value a double,
+    as MoveIt's parameters are declared."""
+    from modrobot.assembly.outputs.ros2.moveit import ACCELERATION_TIME
+
+    doc = yaml.safe_load(exported.file("config/joint_limits.yaml").read_text())
+    assert 0 < doc["default_velocity_scaling_factor"] <= 1
+    assert 0 < doc["default_acceleration_scaling_factor"] <= 1
+    _, joints = _links_and_joints(exported.expanded())
+    moving = {n: el for n, el in joints.items() if el.get("type") in MOVABLE}
+    limits = doc["joint_limits"]
+    assert sorted(limits) == sorted(moving)
+    for name, entry in limits.items():
+        urdf = moving[name].find("limit")
+        bounded = moving[name].get("type") != "continuous"
+        assert entry["has_position_limits"] is bounded
+        if bounded:
+            assert entry["min_position"] == float(urdf.get("lower"))
+            assert entry["max_position"] == float(urdf.get("upper"))
+        assert entry["has_velocity_limits"] is True
+        assert entry["max_velocity"] == float(urdf.get("velocity")) > 0
+        assert entry["has_acceleration_limits"] is True
+        assert entry["max_acceleration"] == pytest.approx(
+            entry["max_velocity"] / ACCELERATION_TIME, rel=1e-12
+        )
+        floats = [v for k, v in entry.items() if not k.startswith("has_")]
+        assert all(isinstance(v, float) for v in floats), entry
+
+
 def _srdf(ex: Exported) -> ET._Element:
     return ET.parse(str(ex.file(f"config/{ex.package.name}.srdf"))).getroot()
 

@@ -2,12 +2,15 @@
 the SRDF (``config/<name>.srdf``: a fixed virtual joint to ``world``, the planning groups
 (an arm chain per branch, a group per end effector), a ``home`` state of each group with
 joints, the end effectors, and the link pairs whose collisions need not be checked),
-``config/joint_limits.yaml`` (velocity limits from the modules, the scaling factors) and
-``config/kinematics.yaml`` (KDL for each arm).
+``config/joint_limits.yaml`` (position and velocity limits from the modules, acceleration
+limits, the scaling factors) and ``config/kinematics.yaml`` (KDL for each arm).
 
 The SRDF names the links and joints without prefix (``prefix`` empty, as the launch files
-expand the description). The modules give no acceleration limits: ``joint_limits.yaml``
-says so (``has_acceleration_limits: false``), as the Setup Assistant writes it from a URDF.
+expand the description). The modules give no acceleration limits, and MoveIt 2's time
+parameterization on Jazzy refuses to time a plan without them (``No acceleration limit was
+defined for joint``; Humble's falls back to a default): ``joint_limits.yaml`` gives each
+joint the acceleration that reaches its velocity limit in :data:`ACCELERATION_TIME`,
+scaled by the default factor as the velocity is.
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ if TYPE_CHECKING:
 SCALING = 0.1
 """Default velocity and acceleration scaling factors (the Setup Assistant's)."""
 
+ACCELERATION_TIME = 0.5
+"""Time a joint's acceleration limit takes to reach its velocity limit from rest [s]."""
+
 KDL = "kdl_kinematics_plugin/KDLKinematicsPlugin"
 """The kinematics solver of each arm."""
 
@@ -44,8 +50,8 @@ def joint_limits_yaml(asm: Assembly) -> str:
             entry["max_position"] = float(joint.limits.upper or 0.0)
         entry["has_velocity_limits"] = True
         entry["max_velocity"] = float(joint.limits.velocity)
-        entry["has_acceleration_limits"] = False
-        entry["max_acceleration"] = 0.0
+        entry["has_acceleration_limits"] = True
+        entry["max_acceleration"] = float(joint.limits.velocity) / ACCELERATION_TIME
         limits[joint.name] = entry
     doc = {
         "default_velocity_scaling_factor": SCALING,
@@ -54,7 +60,8 @@ def joint_limits_yaml(asm: Assembly) -> str:
     }
     head = (
         "# Joint limits for MoveIt, from the modules (positions [rad or m], velocities\n"
-        "# [rad/s or m/s]); the modules give no acceleration limits.\n"
+        "# [rad/s or m/s]); the modules give no acceleration limits: each is the one that\n"
+        f"# reaches the velocity limit in {ACCELERATION_TIME:g} s [rad/s^2 or m/s^2].\n"
     )
     return head + yaml.safe_dump(doc, sort_keys=False, width=88)
 
