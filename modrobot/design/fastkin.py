@@ -128,10 +128,10 @@ _EYE4 = np.eye(4)
 def _rows(q: Any, dof: int) -> np.ndarray:
     """``q`` as a batch of configurations (B, dof); a chain without joints has one
     empty configuration per row (``reshape(-1, 0)`` cannot tell how many)."""
-    q = np.asarray(q, dtype=float)
+    arr: np.ndarray = np.asarray(q, dtype=float)
     if dof > 0:
-        return q.reshape(-1, dof)
-    return q.reshape(int(np.prod(q.shape[:-1])) if q.ndim > 1 else 1, 0)
+        return arr.reshape(-1, dof)
+    return arr.reshape(int(np.prod(arr.shape[:-1])) if arr.ndim > 1 else 1, 0)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

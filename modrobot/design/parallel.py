@@ -1,9 +1,16 @@
 """Evaluating candidates in parallel: in this process, a process pool, or Ray actors.
 
-:func:`runner` returns a context manager that yields ``run(candidates) -> evaluations``
-(in the candidates' order, whatever finishes first). Each worker holds its own copy of
+:func:`runner` returns a context manager that yields a :class:`Run`:
+``run(candidates) -> evaluations`` (in the candidates' order, whatever finishes first),
+which counts the wall and CPU time spent evaluating. Each worker holds its own copy of
 the evaluator (picklable, with its caches), so a candidate's evaluation does not depend
 on which worker made it: a search gives the same result for any number of workers.
+
+Workers receive batches, not candidates: a search's batch is sorted by module sequence
+(:func:`split`) and cut into one contiguous share per worker, which evaluates its share
+with the evaluator's ``many`` when it has one (:meth:`~.evaluate.Evaluator.many`: the
+candidates of one module sequence in one IK batch, two to four times as many per second
+as one by one; its results are those of one-by-one calls, so the split changes nothing).
 
 ``backend="ray"`` starts Ray as training does
 (:func:`modrobot.learning.rollout.ray_backend.connect`: a local instance, or the cluster
@@ -13,7 +20,9 @@ at ``address``) and shuts it down after the search when it started it.
 from __future__ import annotations
 
 import multiprocessing
-from collections.abc import Callable, Iterator, Sequence
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -25,8 +34,36 @@ if TYPE_CHECKING:
     from .candidate import Candidate
     from .evaluate import Evaluation
 
-Run = Callable[[Sequence["Candidate"]], list["Evaluation"]]
-"""Evaluates candidates, returning their evaluations in order."""
+
+class Run:
+    """Evaluates candidates, returning their evaluations in order (``run(candidates)``),
+    and counts what it costs.
+
+    Attributes:
+        calls: Batches evaluated.
+        evaluations: Candidates evaluated.
+        seconds: Wall time spent evaluating [s] (the workers' start not counted).
+        cpu: CPU time of the processes that evaluated [s] (the workers', not this
+            process's waiting): ``evaluations / cpu`` is what one free core does,
+            whatever else runs on the machine.
+    """
+
+    def __init__(self, evaluate: Callable[[Sequence[Candidate]], tuple[list[Evaluation], float]]):
+        self._evaluate = evaluate
+        self.calls = 0
+        self.evaluations = 0
+        self.seconds = 0.0
+        self.cpu = 0.0
+
+    def __call__(self, candidates: Sequence[Candidate]) -> list[Evaluation]:
+        start = time.perf_counter()
+        out, cpu = self._evaluate(candidates)
+        self.seconds += time.perf_counter() - start
+        self.cpu += cpu
+        self.calls += 1
+        self.evaluations += len(out)
+        return out
+
 
 _WORKER: dict[str, Any] = {}
 """The evaluator of a pool worker process (set by its initializer)."""
@@ -36,9 +73,28 @@ def _init(evaluator: Any) -> None:
     _WORKER["evaluator"] = evaluator
 
 
-def _evaluate_chunk(candidates: Sequence[Candidate]) -> list[Evaluation]:
-    evaluator = _WORKER["evaluator"]
+def _ready(_: int) -> int:
+    time.sleep(0.1)  # long enough for another worker to take the next
+    return os.getpid()
+
+
+def _evaluate_chunk(candidates: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
+    return timed_batch(_WORKER["evaluator"], candidates)
+
+
+def evaluate_batch(evaluator: Any, candidates: Sequence[Candidate]) -> list[Evaluation]:
+    """``evaluator.many(candidates)`` when the evaluator has it, else one call each."""
+    many = getattr(evaluator, "many", None)
+    if many is not None:
+        return list(many(list(candidates)))
     return [evaluator(c) for c in candidates]
+
+
+def timed_batch(evaluator: Any, candidates: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
+    """:func:`evaluate_batch` and the CPU time it took this process [s]."""
+    start = time.process_time()
+    out = evaluate_batch(evaluator, candidates)
+    return out, time.process_time() - start
 
 
 def _chunks(items: Sequence[Any], n: int) -> list[Sequence[Any]]:
@@ -51,6 +107,30 @@ def _chunks(items: Sequence[Any], n: int) -> list[Sequence[Any]]:
         out.append(items[start:end])
         start = end
     return out
+
+
+def split(candidates: Sequence[Candidate], n: int) -> tuple[list[list[Candidate]], list[int]]:
+    """``candidates`` sorted by module sequence (stable) in ``n`` contiguous shares, and
+    the order that puts the shares' concatenated evaluations back in the candidates'
+    order: a share's candidates of one sequence are evaluated in one batch."""
+    order = sorted(range(len(candidates)), key=lambda i: candidates[i].modules)
+    shares = [[candidates[i] for i in part] for part in _chunks(order, n)]
+    back = [0] * len(order)
+    for at, i in enumerate(order):
+        back[i] = at
+    return shares, back
+
+
+def _gather(
+    parts: Iterable[tuple[list[Evaluation], float]], back: list[int]
+) -> tuple[list[Evaluation], float]:
+    """The shares' evaluations in the candidates' order, and their CPU time."""
+    flat: list[Evaluation] = []
+    cpu = 0.0
+    for evs, seconds in parts:
+        flat.extend(evs)
+        cpu += seconds
+    return [flat[at] for at in back], cpu
 
 
 @contextmanager
@@ -67,7 +147,7 @@ def runner(
         DesignError: An unknown backend, or Ray cannot be started or joined.
     """
     if backend == "local" and workers <= 1:
-        yield lambda cands: [evaluator(c) for c in cands]
+        yield Run(lambda cands: timed_batch(evaluator, cands))
     elif backend == "local":
         with _pool(evaluator, workers) as run:
             yield run
@@ -85,22 +165,31 @@ def _pool(evaluator: Any, workers: int) -> Iterator[Run]:
         workers, mp_context=context, initializer=_init, initargs=(evaluator,)
     )
     try:
+        try:  # start every worker now: the first batch is not slowed by their start
+            started: set[int] = set()
+            for _ in range(100):
+                started.update(pool.map(_ready, range(workers)))
+                if len(started) >= workers:
+                    break
+        except BrokenProcessPool:
+            raise DesignError(
+                "--workers: the worker processes did not start (out of memory?); run again, "
+                "or with fewer workers"
+            ) from None
 
-        def run(cands: Sequence[Candidate]) -> list[Evaluation]:
+        def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
             if len(cands) < 2:
-                return [evaluator(c) for c in cands]
-            out: list[Evaluation] = []
+                return timed_batch(evaluator, cands)
+            shares, back = split(cands, workers)
             try:
-                for part in pool.map(_evaluate_chunk, _chunks(list(cands), workers)):
-                    out.extend(part)
+                return _gather(pool.map(_evaluate_chunk, shares), back)
             except BrokenProcessPool:
                 raise DesignError(
                     "--workers: a worker process died (killed, or out of memory); run again, "
                     "or with fewer workers"
                 ) from None
-            return out
 
-        yield run
+        yield Run(run)
     finally:
         pool.shutdown(cancel_futures=True)
 
@@ -121,22 +210,21 @@ def _ray(evaluator: Any, workers: int, address: str | None) -> Iterator[Run]:
         def __init__(self, evaluator: Any) -> None:
             self.evaluator = evaluator
 
-        def run(self, cands: Sequence[Candidate]) -> list[Evaluation]:
-            return [self.evaluator(c) for c in cands]
+        def run(self, cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
+            return timed_batch(self.evaluator, cands)
 
     try:
         ref = ray.put(evaluator)
         actors = [_Worker.remote(ref) for _ in range(workers)]  # type: ignore[attr-defined]
 
-        def run(cands: Sequence[Candidate]) -> list[Evaluation]:
-            chunks = _chunks(list(cands), len(actors))
-            futures = [a.run.remote(c) for a, c in zip(actors, chunks, strict=False) if c]
-            out: list[Evaluation] = []
-            for part in ray.get(futures):
-                out.extend(part)
-            return out
+        def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
+            if not cands:
+                return [], 0.0
+            shares, back = split(cands, len(actors))
+            futures = [a.run.remote(c) for a, c in zip(actors, shares, strict=False)]
+            return _gather(ray.get(futures), back)
 
-        yield run
+        yield Run(run)
     finally:
         if started:
             ray.shutdown()

@@ -128,6 +128,17 @@ class SearchResult:
     """Distance from the base to the farthest goal, less its tolerance [m]."""
     history: tuple[tuple[int, float], ...] = field(default=(), repr=False)
     """(evaluations, best rank's objective or violation) each time the best improved."""
+    evaluating: float = 0.0
+    """Wall time spent evaluating candidates [s] (the workers' start not counted)."""
+    evaluating_cpu: float = 0.0
+    """CPU time of the processes that evaluated them [s]."""
+    batches: int = 0
+    """Batches of candidates evaluated (each split among the workers)."""
+
+    @property
+    def rate(self) -> float:
+        """Candidates evaluated per second of evaluation (wall time)."""
+        return self.evaluations / self.evaluating if self.evaluating > 0 else 0.0
 
     @property
     def feasible(self) -> bool:
@@ -300,6 +311,7 @@ def search(
             _random(space, book, seed)
         if progress is not None:  # the bar full: the rest of the budget was not needed
             progress(len(book.seen), len(book.seen), book.leader)
+        cost = (run.seconds, run.cpu, run.calls)
     ranked = book.ranked()[:top]
     tightest, margin = None, None
     if not (ranked and ranked[0].feasible):
@@ -322,6 +334,9 @@ def search(
         tightest_margin=margin,
         goal_distance=space.goal_distance,
         history=tuple(book.history),
+        evaluating=cost[0],
+        evaluating_cpu=cost[1],
+        batches=cost[2],
     )
 
 

@@ -1,0 +1,102 @@
+"""Parallel evaluation: batches to the workers, results in order, the cost counted."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Sequence
+
+import pytest
+
+from modrobot.design import search
+from modrobot.design.candidate import Candidate
+from modrobot.design.evaluate import Evaluation, Evaluator
+from modrobot.design.parallel import runner, split
+from modrobot.design.task import parse_task
+from tests.design.test_search import SMALL
+
+search_module = importlib.import_module("modrobot.design.search")
+
+
+def _arms() -> list[Candidate]:
+    return [
+        Candidate.of(
+            [
+                "fixed_base",
+                ("revolute", {"axis": axis}),
+                ("link", {"length": length}),
+                "tool_flange",
+            ]
+        )
+        for axis in ([0, 0, 1], [0, 1, 0])
+        for length in (0.1, 0.2, 0.3)
+    ] + [Candidate.of(["fixed_base", "revolute", "revolute", "tool_flange"])]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 20])
+def test_split_shares_every_candidate_once_and_gives_the_order_back(n: int) -> None:
+    """The shares hold every candidate once, sorted by module sequence, at most one
+    apart in size; ``back`` puts their concatenation in the candidates' order."""
+    cands = _arms()
+    mixed = [cands[6], *cands[:3], cands[6], *cands[3:6]]
+    shares, back = split(mixed, n)
+    assert len(shares) == min(n, len(mixed)) and all(shares)
+    assert max(map(len, shares)) - min(map(len, shares)) <= 1
+    flat = [c for share in shares for c in share]
+    assert [c.modules for c in flat] == sorted(c.modules for c in mixed)
+    assert [flat[at] for at in back] == mixed
+
+
+class _Counting(Evaluator):
+    """An evaluator that records the size of every ``many`` call."""
+
+    sizes: list[int]
+
+    def many(self, candidates: Sequence[Candidate]) -> list[Evaluation]:
+        self.sizes.append(len(candidates))
+        return super().many(candidates)
+
+
+def test_one_worker_evaluates_each_batch_in_one_call() -> None:
+    """Without worker processes, a batch is one call of ``many``; the run counts its
+    calls, evaluations and time."""
+    task = parse_task(SMALL)
+    evaluator = _Counting(task)
+    evaluator.sizes = []
+    cands = _arms()
+    with runner(evaluator) as run:
+        evs = run(cands)
+        run(cands[:2])
+    assert evaluator.sizes == [len(cands), 2]
+    assert [e.candidate for e in evs] == cands
+    assert run.calls == 2 and run.evaluations == len(cands) + 2
+    assert run.seconds > 0 and run.cpu > 0
+
+
+def test_two_workers_give_what_one_gives_in_order() -> None:
+    """Two worker processes, each with its share of a batch, return the evaluations of
+    one process, in the candidates' order; their CPU time is counted."""
+    task = parse_task(SMALL)
+    cands = _arms()
+    mixed = [cands[6], *cands[:3], cands[6], *cands[3:6]]
+    with runner(Evaluator(task)) as run:
+        one = run(mixed)
+    with runner(Evaluator(task), workers=2) as run:
+        two = run(mixed)
+        assert run.cpu > 0
+    assert [e.candidate for e in two] == mixed
+    assert [e.objective for e in two] == [e.objective for e in one]
+    assert [dict(e.margins) for e in two] == [dict(e.margins) for e in one]
+
+
+def test_the_batch_size_does_not_change_a_search(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A search in batches of 5 returns what it returns in batches of 64 (the same
+    designs, numbers and evaluations), and says what its evaluation cost."""
+    task = parse_task(SMALL)
+    wide = search(task, method="beam", budget=100, seed=2)
+    monkeypatch.setattr(search_module, "BATCH", 5)
+    narrow = search(task, method="beam", budget=100, seed=2)
+    assert [e.candidate for e in narrow.best] == [e.candidate for e in wide.best]
+    assert [e.objective for e in narrow.best] == [e.objective for e in wide.best]
+    assert narrow.evaluations == wide.evaluations
+    assert narrow.batches > wide.batches > 0
+    assert wide.evaluating > 0 and wide.evaluating_cpu > 0 and wide.rate > 0
