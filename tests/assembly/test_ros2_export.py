@@ -519,6 +519,25 @@ def test_launch_files_compile_and_name_files_of_the_package(exported: Exported) 
     assert ["joint_state_broadcaster", *started] == listed
 
 
+def test_view_launch_shows_rviz_in_the_root_link_frame_of_any_prefix(exported: Exported) -> None:
+    """view.launch.py's RViz takes its fixed frame from the prefix argument and the root
+    link (``-f <prefix><root>``: with prefix:=left_ the frame of view.rviz would not
+    exist); joint states come from the sliders, or with gui:=false from
+    joint_state_publisher (without any, the moving links have no frame)."""
+    root_link = _links_and_joints(exported.asm.to_urdf())[0][0]
+    view = ast.parse(exported.file("launch/view.launch.py").read_text())
+    nodes = {}
+    for n in ast.walk(view):
+        if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "Node":
+            keywords = {k.arg: k.value for k in n.keywords}
+            nodes[ast.literal_eval(keywords.pop("executable"))] = keywords
+    arguments = ast.unparse(nodes["rviz2"]["arguments"])
+    assert arguments == f"['-d', rviz_config, '-f', [LaunchConfiguration('prefix'), {root_link!r}]]"
+    gui = "LaunchConfiguration('gui')"
+    assert ast.unparse(nodes["joint_state_publisher_gui"]["condition"]) == f"IfCondition({gui})"
+    assert ast.unparse(nodes["joint_state_publisher"]["condition"]) == f"UnlessCondition({gui})"
+
+
 def test_every_package_path_resolves_inside_the_package(exported: Exported) -> None:
     """Every package:// path of every file names this package and a file inside it; the
     meshes are copies of the modules' files; CMakeLists.txt installs every folder."""

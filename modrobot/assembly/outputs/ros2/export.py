@@ -94,7 +94,7 @@ def package_files(
         "config/joint_limits.yaml": joint_limits_yaml(asm),
         "config/kinematics.yaml": kinematics_yaml(groups),
         RVIZ: rviz_config(tree.root),
-        "launch/view.launch.py": view_launch(name),
+        "launch/view.launch.py": view_launch(name, tree.root),
         "launch/demo.launch.py": demo_launch(name, [c.name for c in controllers(groups)]),
     }
     return texts, desc.meshes, groups, disabled

@@ -1,14 +1,17 @@
 """Launch files of a ROS 2 package, and the RViz configuration they open.
 
 ``launch/view.launch.py`` shows the robot in RViz with robot_state_publisher and sliders
-for its joints (joint_state_publisher_gui); ``launch/demo.launch.py`` runs it under
-ros2_control with mock hardware (``use_mock_hardware:=true``) and starts its controllers.
+for its joints (joint_state_publisher_gui; joint_state_publisher with ``gui:=false``), in
+the frame of its root link after the ``prefix`` argument; ``launch/demo.launch.py`` runs
+it under ros2_control with mock hardware (``use_mock_hardware:=true``) and starts its
+controllers.
 Both expand ``urdf/<name>.urdf.xacro`` with xacro at launch time, and name the package's
 files with ``PathJoinSubstitution([FindPackageShare(...), "<folder>", "<file>"])``.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 
 RVIZ = "config/view.rviz"
@@ -18,6 +21,7 @@ EXEC_DEPENDS = (
     "controller_manager",
     "hardware_interface",
     "joint_state_broadcaster",
+    "joint_state_publisher",
     "joint_state_publisher_gui",
     "joint_trajectory_controller",
     "launch",
@@ -36,7 +40,7 @@ _HEAD = '''"""{doc}
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import Command, FindExecutable, LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
@@ -74,7 +78,17 @@ def generate_launch_description():
                 executable="joint_state_publisher_gui",
                 condition=IfCondition(LaunchConfiguration("gui")),
             ),
-            Node(package="rviz2", executable="rviz2", arguments=["-d", rviz_config]),
+            Node(  # gui:=false: no sliders, and still a frame for every link
+                package="joint_state_publisher",
+                executable="joint_state_publisher",
+                condition=UnlessCondition(LaunchConfiguration("gui")),
+            ),
+            Node(
+                package="rviz2",
+                executable="rviz2",
+                # the fixed frame: the root link, with the prefix its name was given
+                arguments=["-d", rviz_config, "-f", [LaunchConfiguration("prefix"), {root}]],
+            ),
         ]
     )
 """
@@ -134,8 +148,9 @@ def generate_launch_description():
 """
 
 
-def view_launch(package: str) -> str:
-    """The text of ``launch/view.launch.py``."""
+def view_launch(package: str, root_link: str) -> str:
+    """The text of ``launch/view.launch.py``, whose RViz shows ``root_link`` (after the
+    ``prefix`` argument) as its fixed frame."""
     head = _HEAD.format(
         doc=f"Show {package} in RViz, with a slider for each joint.",
         package=package,
@@ -143,7 +158,7 @@ def view_launch(package: str) -> str:
         usage=" [prefix:=left_] [gui:=false]",
         xacro=f"{package}.urdf.xacro",
     )
-    return head + _VIEW
+    return head + _VIEW.format(root=json.dumps(root_link))
 
 
 def demo_launch(package: str, controllers: Sequence[str]) -> str:
