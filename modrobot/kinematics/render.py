@@ -16,6 +16,7 @@ import os
 import struct
 import zlib
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -42,6 +43,52 @@ FRAMING_POSES = 64
 """Most configurations of a path that :meth:`RobotRenderer.framing` poses the robot at."""
 
 _CONTEXTS: dict[str, Any] = {}
+
+_EXTRA_TYPES = {"box": 6, "sphere": 2, "cylinder": 5}
+"""MuJoCo geom types (``mjtGeom``) of :class:`ExtraGeom` shapes."""
+
+
+@dataclass(frozen=True)
+class ExtraGeom:
+    """A solid drawn in every picture of a renderer (an obstacle, say), not part of the
+    model: it neither moves nor collides.
+
+    Attributes:
+        shape: ``box`` (size: full extents), ``sphere`` (radius,) or ``cylinder`` (radius,
+            length along its z axis) [m].
+        size: Its sizes [m].
+        pose: Pose of its centre in the scene, 4x4.
+        rgba: Colour and opacity.
+    """
+
+    shape: str
+    size: tuple[float, ...]
+    pose: np.ndarray
+    rgba: tuple[float, float, float, float] = (0.8, 0.3, 0.25, 0.85)
+
+    def __post_init__(self) -> None:
+        if self.shape not in _EXTRA_TYPES:
+            raise RenderError(f"extra geom: expected box, sphere or cylinder, got {self.shape!r}")
+        wanted = {"box": 3, "sphere": 1, "cylinder": 2}[self.shape]
+        if len(self.size) != wanted:
+            raise RenderError(
+                f"extra geom: a {self.shape} has {wanted} size(s), got {len(self.size)}"
+            )
+
+    @property
+    def half_size(self) -> np.ndarray:
+        """MuJoCo's size of the geom: half extents, radius, radius and half length [m]."""
+        d = [float(v) for v in self.size]
+        if self.shape == "box":
+            return np.array([v / 2 for v in d])
+        if self.shape == "sphere":
+            return np.array([d[0]] * 3)
+        return np.array([d[0], d[1] / 2, 0.0])
+
+    @property
+    def radius(self) -> float:
+        """Radius of a sphere around it [m] (for framing)."""
+        return float(np.linalg.norm(self.half_size[: 2 if self.shape == "cylinder" else 3]))
 
 
 def gl_backend() -> str:
@@ -155,6 +202,8 @@ class RobotRenderer:
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         self._scene = mujoco.MjvScene(self.model, maxgeom=10000)
         self._robot_geoms = np.isin(self.model.geom_group, ROBOT_GROUPS)
+        self.extras: list[ExtraGeom] = []
+        """Solids drawn in every picture besides the scene (:class:`ExtraGeom`)."""
 
     def pose(self, q: Any = None) -> None:
         """Put the robot at ``q`` (default: home) and update the kinematics."""
@@ -291,6 +340,20 @@ class RobotRenderer:
         mujoco.mjv_updateScene(
             self.model, self.data, opt, None, cam, mujoco.mjtCatBit.mjCAT_ALL, self._scene
         )
+        for extra in self.extras:
+            if self._scene.ngeom >= self._scene.maxgeom:
+                break
+            geom = self._scene.geoms[self._scene.ngeom]
+            pose = np.asarray(extra.pose, dtype=float).reshape(4, 4)
+            mujoco.mjv_initGeom(
+                geom,
+                _EXTRA_TYPES[extra.shape],
+                extra.half_size,
+                pose[:3, 3],
+                pose[:3, :3].reshape(9),
+                np.asarray(extra.rgba, dtype=np.float32),
+            )
+            self._scene.ngeom += 1
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
         rect = mujoco.MjrRect(0, 0, self.width, self.height)
