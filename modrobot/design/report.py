@@ -12,7 +12,8 @@ earlier design output. It holds:
 - ``report.json`` and ``report.md``: the search (method, evaluations, exact or not) and,
   per design, every constraint's margin; when nothing is feasible, the tightest
   constraint;
-- ``design_1_goal_I.png``: the best design at each goal, the goal marked (a green ball);
+- ``design_1_goal_I.png``: the best design at each goal, the goal marked (a green ball),
+  the obstacles drawn (red);
 - ``tasks.yaml`` and ``train.yaml``: a task set of the best design at its goals and a
   PPO config over it (``modrobot train train.yaml``).
 """
@@ -217,14 +218,24 @@ def _training(result: SearchResult, asm: Assembly, tmp: Path) -> list[str]:
     return ["tasks.yaml", "train.yaml"]
 
 
+def obstacles_in_base(result: SearchResult) -> list[tuple[str, tuple[float, ...], np.ndarray]]:
+    """The task's obstacles in the robot's base frame: (shape, size, pose 4x4)."""
+    inv = np.linalg.inv(result.task.base)
+    return [(o.shape, tuple(o.size), inv @ o.pose) for o in result.task.obstacles]
+
+
 def _pictures(result: SearchResult, ev: Evaluation, asm: Assembly, tmp: Path) -> list[str]:
-    """The design at each goal it reaches, the goal marked."""
+    """The design at each goal it reaches, the goal marked, the obstacles drawn (framed
+    with the robot and the goal)."""
     import mujoco
 
     from ..assembly.outputs.scene import TARGET
-    from ..kinematics.render import RobotRenderer, encode_png
+    from ..kinematics.render import ExtraGeom, RobotRenderer, encode_png
 
     renderer = RobotRenderer(asm)
+    renderer.extras = [
+        ExtraGeom(shape, size, pose) for shape, size, pose in obstacles_in_base(result)
+    ]
     files = []
     try:
         model, data = renderer.model, renderer.data
@@ -238,9 +249,17 @@ def _pictures(result: SearchResult, ev: Evaluation, asm: Assembly, tmp: Path) ->
             q = ev.q[i] if i < len(ev.q) else None
             if q is None:
                 continue
-            data.mocap_pos[mocap] = goal_in_base(result, i)
+            goal = goal_in_base(result, i)
+            data.mocap_pos[mocap] = goal
             mujoco.mj_forward(model, data)
-            rgb = renderer.image(np.asarray(q, dtype=float))
+            q = np.asarray(q, dtype=float)
+            points = [goal] + [
+                e.pose[:3, 3] + s * e.radius
+                for e in renderer.extras
+                for s in (np.ones(3), -np.ones(3))
+            ]
+            framing = renderer.framing([q], points)
+            rgb = renderer.image(q, framing=framing)
             name = f"design_1_goal_{i}.png"
             write_atomic(tmp / name, encode_png(rgb))
             files.append(name)

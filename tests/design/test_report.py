@@ -167,3 +167,32 @@ def test_training_targets_are_in_the_base_frame(tmp_path: Path) -> None:
     targets = [t["target"] for t in tasks["tasks"]]
     assert targets[0] == pytest.approx([0.2017, 0.0853, 0.52])
     assert targets[1] == pytest.approx([0.1712, -0.2667, 0.3832])
+
+
+def _red_pixels(png: Path) -> int:
+    image = pytest.importorskip("PIL.Image")
+    import numpy as np
+
+    rgb = np.asarray(image.open(png).convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return int(np.count_nonzero((r > g + 60) & (r > b + 60)))
+
+
+def test_pictures_show_the_obstacles(result: Any, written: dict[str, Any], tmp_path: Path) -> None:
+    """The obstacles of the task are drawn (red) in the picture at each goal: the
+    picture of the same design with a ball beside the goal has hundreds more red pixels
+    than without it."""
+    import dataclasses
+
+    import numpy as np
+
+    from modrobot.design.task import Obstacle
+
+    if not list(written["out"].glob("design_1_goal_*.png")):
+        pytest.skip(f"no pictures here: {written['warnings']}")
+    pose = np.eye(4)
+    pose[:3, 3] = np.asarray(result.task.goals[0].position) + np.array([0.0, 0.0, 0.12])
+    task = dataclasses.replace(result.task, obstacles=(Obstacle("sphere", (0.04,), pose),))
+    with_ball = write_report(dataclasses.replace(result, task=task), tmp_path / "out")
+    before = _red_pixels(written["out"] / "design_1_goal_0.png")
+    assert _red_pixels(with_ball["out"] / "design_1_goal_0.png") > before + 500
