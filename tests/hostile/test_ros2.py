@@ -264,6 +264,41 @@ def test_a_mesh_file_name_that_looks_like_xacro_is_kept_literally(
     assert (tmp_path / "odd" / "meshes" / f"meshlink_{name}").is_file()
 
 
+@pytest.mark.parametrize("kind", ["a pipe", "a folder", "missing"])
+def test_a_mesh_that_is_no_regular_file_is_one_error_line(kind: str, tmp_path: Path) -> None:
+    """A module whose mesh is a named pipe (MuJoCo would wait on it forever), a folder,
+    or missing: exit 2 at once, one line naming the file; nothing is written."""
+    import os
+    import subprocess
+    import sys
+
+    folder = tmp_path / "catalog" / "meshlink"
+    (folder / "meshes").mkdir(parents=True)
+    mesh = folder / "meshes" / "body.stl"
+    if kind == "a pipe":
+        os.mkfifo(mesh)
+    elif kind == "a folder":
+        mesh.mkdir()
+    (folder / "module.yaml").write_text(MODULE)
+    (folder / "meshlink.urdf.xacro").write_text(XACRO.format(file="body.stl"))
+    spec = tmp_path / "odd.yaml"
+    spec.write_text(
+        "name: odd\ncatalogs: [catalog]\nmodules:\n  - fixed_base\n  - revolute\n"
+        "  - meshlink\n  - tool_flange\n"
+    )
+    argv = ["export-ros2", str(spec), "-o", str(tmp_path / "odd"), "--samples", "20"]
+    run = subprocess.run(
+        [sys.executable, "-m", "modrobot", *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
+    line = one_error(run.stderr)
+    assert run.returncode == 2 and str(mesh) in line and "expected a regular file" in line
+    assert not (tmp_path / "odd").exists()
+
+
 def test_a_description_with_markup_keeps_package_xml_valid(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -130,13 +130,15 @@ def export_ros2(
     Raises:
         PackageNameError: The name is not a valid ROS package name.
         Ros2Error: ``out_dir`` is in the way or cannot be written, ``samples`` is not
-            positive, ``seed`` negative, or the written xacro does not expand.
+            positive, ``seed`` negative, a mesh file is not a regular file, or the
+            written xacro does not expand.
         InputFileError: A mesh file cannot be read or is too large.
     """
     where = "--name" if name is not None else f"{asm.source or 'the robot'}: name"
     pkg = check_package_name(asm.name if name is None else name, where)
     check_search(samples, margin, seed)  # before the work: a wrong option fails at once
     check_license(license_id)
+    check_meshes(asm)
     texts, meshes, groups, disabled = package_files(
         asm,
         pkg,
@@ -146,9 +148,6 @@ def export_ros2(
         maintainer=maintainer,
         license_id=license_id,
     )
-    for src in meshes.values():
-        if not src.is_file():
-            raise Ros2Error(f"mesh file {src} does not exist")
     data = {path: read_bounded(src, MAX_MESH_BYTES, "mesh file") for path, src in meshes.items()}
     files = sorted([*texts, *data])
     out = Path(out_dir)
@@ -161,6 +160,29 @@ def export_ros2(
             (tmp / path).write_bytes(blob)
         check_expands(tmp / f"urdf/{pkg}.urdf.xacro", asm, pkg)
     return Ros2Package(out, pkg, tuple(files), groups, disabled, samples, margin)
+
+
+def check_meshes(asm: Assembly) -> None:
+    """Check that every mesh file of ``asm`` is a regular file, before MuJoCo, Pinocchio or
+    a copy opens it (MuJoCo would wait forever on a named pipe).
+
+    Raises:
+        Ros2Error: A mesh file is missing, a folder, or another kind of file.
+    """
+    import stat
+
+    from ...urdf import mesh_files
+
+    for name in mesh_files(asm.to_urdf()):
+        try:
+            mode = Path(name).stat().st_mode
+        except OSError:
+            found = "nothing there"
+        else:
+            if stat.S_ISREG(mode):
+                continue
+            found = "a folder" if stat.S_ISDIR(mode) else "a pipe, device or socket"
+        raise Ros2Error(f"mesh file {name}: expected a regular file, found {found}")
 
 
 def expand(path: Path, **arguments: str) -> str:
