@@ -36,6 +36,7 @@ from _report import machine, write_section
 
 from modrobot.design import search
 from modrobot.design.candidate import Candidate
+from modrobot.design.search import BATCH
 from modrobot.design.space import Space
 from modrobot.design.task import DesignTask, parse_task
 
@@ -165,33 +166,86 @@ def suite(seed: int = 0) -> list[tuple[str, DesignTask]]:
 
 
 # ----------------------------------------------------------------------------- measures
-def throughput(workers: int, n: int, seed: int = 0) -> float:
-    """Candidates evaluated per second: random 6-module generic arms (4 joints, a tube,
-    the tool), ``n`` of them, with ``workers`` processes."""
-    from modrobot.design.evaluate import Evaluator
-    from modrobot.design.parallel import runner
+ARM6: tuple[str, str, list[Any], int, bool, bool] = (
+    "arm6",
+    "small",  # goals from a design of at least 2 DoF
+    [
+        {"module": "fixed_base", "params": {"height": 0.1}},
+        {
+            "module": "revolute",
+            "count": 3,
+            "params": {"axis": {"choice": [[0, 0, 1], [0, 1, 0], [1, 0, 0]]}},
+        },
+        {"module": "link", "params": {"length": {"range": [0.1, 0.4], "step": 0.025}}},
+        {"module": "tool_flange", "params": {"length": 0.05}},
+    ],
+    3,
+    True,
+    False,
+)
+"""The speed task: 6-module arms (pedestal, 3 joints, a tube, the tool), 3 goals, an
+obstacle, collisions and torques checked."""
 
-    task = make_task(SPECS[15], seed)  # g6_2r: 6 joints, 3 tubes, orientation goals
+
+def throughput(workers: int, budget: int, seed: int = 0) -> dict[str, Any]:
+    """Candidates evaluated per second through the search itself, on the 6-module arms
+    of :data:`ARM6` (every candidate: kinematics, IK at every goal, collisions, torques),
+    with ``workers`` processes: the enumeration and the heuristic (beam levels, local
+    search, CMA-ES generations), each in batches split among the workers."""
+    task = make_task(ARM6, seed)
+    task = parse_task(
+        {
+            "name": "arm6",
+            "inventory": ARM6[2],
+            "goals": [{"position": list(g.position), "tolerance": g.tolerance} for g in task.goals],
+            "obstacles": [
+                {"shape": o.shape, "size": list(o.size), "position": o.pose[:3, 3].tolist()}
+                for o in task.obstacles
+            ],
+            "constraints": {
+                "collisions": True,
+                "min_dof": 3,
+                "max_modules": 6,
+                "torque_margin": 1.5,
+            },
+            "objective": {"mass": 1.0, "modules": 0.02},
+        }
+    )
+    out: dict[str, Any] = {"space": Space(task).size()}
+    for method in ("enumerate", "beam"):
+        result = search(task, method=method, budget=budget, seed=seed, workers=workers)
+        out[method] = {
+            "evaluations": result.evaluations,
+            "batches": result.batches,
+            "per_second": result.rate,
+            "per_cpu_second": result.evaluations / max(result.evaluating_cpu, 1e-9),
+            "elapsed": result.elapsed,
+            "best": _score(result),
+        }
+    return out
+
+
+def baseline(seed: int = 0) -> dict[str, float]:
+    """The full build's kinematics of 6-module arms (xacro, URDF, Pinocchio; no checks)
+    per CPU second, in this run: the ratio's denominator."""
+    from modrobot.design.evaluate import full_build_rate
+
+    task = make_task(ARM6, seed)
     space = Space(task)
     rng = np.random.default_rng(seed)
     cands: list[Candidate] = []
-    seen: set[Any] = set()
-    while len(cands) < n:
+    while len(cands) < 10:
         c = space.random(rng)
-        if c is not None and len(c.parts) == 6 and c.key() not in seen:
-            seen.add(c.key())
+        if c is not None and len(c.parts) == 6:
             cands.append(c)
-    evaluator = Evaluator(task, seed=seed)
-    with runner(evaluator, workers=workers) as run:
-        run(cands[: 2 * workers])  # start the workers and warm their caches
-        start = time.perf_counter()
-        run(cands)
-        return n / (time.perf_counter() - start)
+    return full_build_rate(cands, limit=10)
 
 
-def measure(quick: bool, offline: int, budget: int, seed: int) -> dict[str, Any]:
+def measure(
+    quick: bool, offline: int, budget: int, seed: int, speed_only: bool = False
+) -> dict[str, Any]:
     rows: list[dict[str, Any]] = []
-    for size_class, task in suite(seed):
+    for size_class, task in [] if speed_only else suite(seed):
         size = Space(task).size()
         row: dict[str, Any] = {
             "task": task.name,
@@ -226,8 +280,10 @@ def measure(quick: bool, offline: int, budget: int, seed: int) -> dict[str, Any]
         )
         rows.append(row)
         print(_line(row), flush=True)
-    rates = {w: throughput(w, 200 if quick else 1000, seed) for w in (1, 2)}
-    return {"rows": rows, "rates": rates}
+    rates = {w: throughput(w, 400 if quick else 1200, seed) for w in (1, 2)}
+    for w, rate in rates.items():
+        print(f"{w} worker(s): {rate}", flush=True)
+    return {"rows": rows, "rates": rates, "full_build": baseline(seed)}
 
 
 def _score(result: Any) -> tuple[bool, float]:
@@ -296,8 +352,7 @@ def markdown(data: dict[str, Any], seconds: float) -> str:
         f"{100 * statistics.median(needed):.3g} % (largest {100 * max(needed):.3g} %)."
         if fractions
         else "",
-        f"- Candidates evaluated per second (6-module arms): {data['rates'][1]:,.0f} with 1 "
-        f"worker, {data['rates'][2]:,.0f} with 2.",
+        *speed_lines(data),
         "",
         "| task | class | goals | space | enum best | beam best | beam evals | found at | "
         "random best |",
@@ -318,6 +373,31 @@ def markdown(data: dict[str, Any], seconds: float) -> str:
     return "\n".join(line for line in lines if line is not None) + "\n"
 
 
+def speed_lines(data: dict[str, Any]) -> list[str]:
+    """The speed part of the section: candidates per second through the search."""
+    rates, full = data["rates"], data["full_build"]["per_cpu_second"]
+    one, two = rates[1], rates[2]
+
+    def cell(r: dict[str, Any]) -> str:
+        return f"{r['per_second']:,.0f}/s ({r['per_cpu_second']:,.0f} per CPU second)"
+
+    return [
+        f"- Candidates evaluated per second through the search, 6-module arms (`arm6`: "
+        f"pedestal, 3 joints, a tube, the tool; {one['space']:,} candidates; 3 goals, an "
+        "obstacle; kinematics, IK at every goal, collisions and torques), in batches of "
+        f"{BATCH} split among the workers: enumeration {cell(one['enumerate'])} with 1 "
+        f"worker, {cell(two['enumerate'])} with 2; heuristic (beam levels, local search, "
+        f"CMA-ES generations) {cell(one['beam'])} with 1, {cell(two['beam'])} with 2. "
+        f"The full build's kinematics alone (xacro, URDF, Pinocchio; no IK, no checks): "
+        f"{full:,.0f} per CPU second, so the search evaluates "
+        f"{one['enumerate']['per_cpu_second'] / full:,.0f}x (enumeration) and "
+        f"{one['beam']['per_cpu_second'] / full:,.0f}x (heuristic) as many candidates per "
+        "CPU second as the full build makes models (Timor-python generates a 4-joint model "
+        "in 15-22 ms, about 50/s, before any check). Wall-clock rates depend on what else "
+        "runs on the machine; per CPU second they do not.",
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--markdown", type=Path, help="write the results into this file")
@@ -327,9 +407,10 @@ def main() -> None:
         "--offline", type=int, default=20_000, help="enumerate large spaces up to this size"
     )
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--speed", action="store_true", help="the speed measures only")
     args = parser.parse_args()
     start = time.perf_counter()
-    data = measure(args.quick, args.offline, args.budget, args.seed)
+    data = measure(args.quick, args.offline, args.budget, args.seed, args.speed)
     text = markdown(data, time.perf_counter() - start)
     print(text)
     if args.markdown:
