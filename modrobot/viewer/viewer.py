@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import re
 import socket
 import threading
 import time
@@ -207,7 +208,7 @@ class Viewer:
                     self._apply(step.q)
                 distance = step.distance
                 self.policy_status.content = (
-                    f"{name}: step {i + 1}, sub-policy {step.subpolicy}, "
+                    f"{_text(name)}: step {i + 1}, sub-policy {step.subpolicy}, "
                     f"{1000 * distance:.1f} mm from the target"
                 )
                 if realtime:
@@ -271,7 +272,7 @@ class Viewer:
         roll, pitch, yaw = np.degrees(pin.rpy.matrixToRpy(pose[:3, :3]))
         distance = np.linalg.norm(pose[:3, 3] - self.target)
         return (
-            f"**{self.kin.ee_frames[0]}** in {self.kin.base_frame}\n\n"
+            f"**{_text(self.kin.ee_frames[0])}** in {_text(self.kin.base_frame)}\n\n"
             f"position [m]: {x:.4f}, {y:.4f}, {z:.4f}\n\n"
             f"roll, pitch, yaw [deg]: {roll:.2f}, {pitch:.2f}, {yaw:.2f}\n\n"
             f"to the target: {1000 * distance:.3f} mm"
@@ -314,7 +315,7 @@ class Viewer:
 
     def _build_gui(self) -> None:
         gui = self.server.gui
-        gui.add_markdown(f"**{self.asm.name}**: {self.asm.dof} joints")
+        gui.add_markdown(f"**{_text(self.asm.name)}**: {self.asm.dof} joints")
         self.sliders = []
         with gui.add_folder("Joints"):
             for i, name in enumerate(self.kin.joint_names):
@@ -411,6 +412,16 @@ def _colormap(shade: np.ndarray) -> np.ndarray:
     low, high = np.array([40.0, 30.0, 110.0]), np.array([250.0, 220.0, 40.0])
     rgb = low + np.clip(shade, 0.0, 1.0)[:, None] * (high - low)
     return np.asarray(rgb, dtype=np.uint8)
+
+
+_MARKUP = re.compile(r"([\\`*_{}\[\]()#+\-.!<>&|~$])")
+"""Characters markdown or HTML would read as markup."""
+
+
+def _text(name: str) -> str:
+    """``name`` escaped for viser's markdown: shown as written (a task name from a run
+    folder, which may come from elsewhere, is never an image, a link or an element)."""
+    return _MARKUP.sub(r"\\\1", name)
 
 
 def _set(handle: Any, value: Any) -> None:

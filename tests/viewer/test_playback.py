@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -41,7 +43,7 @@ def test_an_episode_reaches_the_task_target_and_is_drawn(viewer: Viewer) -> None
     assert distance < 0.005
     assert viewer.updates - drawn == viewer.playback.horizon
     assert np.linalg.norm(viewer.ee_pose()[:3, 3] - target) == pytest.approx(distance, abs=1e-3)
-    assert "4dof_H: step 200" in viewer.policy_status.content
+    assert r"4dof\_H: step 200" in viewer.policy_status.content
 
 
 def test_a_run_on_other_robots_is_refused_naming_them() -> None:
@@ -56,3 +58,19 @@ def test_a_missing_run_is_refused_naming_it(tmp_path) -> None:
     asm = Assembly.from_yaml(EXAMPLES / "scara_4dof.yaml")
     with pytest.raises(ViewerError, match="no such run folder"):
         Viewer(asm, port=0, run=tmp_path / "missing")
+
+
+def test_a_task_name_with_markup_is_shown_as_text(viewer: Viewer) -> None:
+    """A task named with markdown and HTML (a run folder from elsewhere) reaches the page's
+    status line escaped: shown as written, never an image, a link or an element."""
+    assert viewer.playback is not None
+    name = "<img src=x onerror=alert(1)> ![t](http://example.com/t.png) [a](javascript:x)"
+    envs = viewer.playback._envs
+    envs[name] = envs["4dof_H"]
+    try:
+        viewer.play(name, realtime=False)
+    finally:
+        del envs[name]
+    shown, _, rest = viewer.policy_status.content.partition(": step ")
+    assert rest and re.search(r"(?<!\\)[<>!\[\]()]", shown) is None  # each one escaped
+    assert re.sub(r"\\(.)", r"\1", shown) == name  # and shown as written
