@@ -304,6 +304,9 @@ class Viewer:
                 return
             with self._lock:
                 p = np.array(self.target_handle.position, dtype=float)
+                if not np.isfinite(p).all():  # a page can send any number
+                    self._show_target(np.asarray(self.target_input.value, dtype=float))
+                    return
                 self._show_target(p, gizmo=False)
                 if self.follow.value:
                     self._goal = p
@@ -336,8 +339,14 @@ class Viewer:
 
             @self.target_input.on_update
             def _(_: Any) -> None:
-                if not self._syncing:
-                    self.move_target(self.target_input.value)
+                if self._syncing:
+                    return
+                typed = np.asarray(self.target_input.value, dtype=float)
+                if np.isfinite(typed).all():
+                    self.move_target(typed)
+                else:  # NaN or infinity from a page: the field back to the target
+                    with self._lock:
+                        self._show_target(self.target, gizmo=False)
 
         with gui.add_folder("End effector"):
             self.readout = gui.add_markdown("")
@@ -382,9 +391,11 @@ class Viewer:
             if self._syncing:
                 return
             with self._lock:
-                q = self.robot.q.copy()
-                q[index] = float(self.sliders[index].value)
-                self._apply(q)
+                slider, q = self.sliders[index], self.robot.q.copy()
+                value = float(slider.value)
+                if math.isfinite(value):  # a page can send any number: kept in the range
+                    q[index] = min(max(value, slider.min), slider.max)
+                self._apply(q)  # the slider back to the value drawn
 
         return moved
 

@@ -293,6 +293,7 @@ def test_a_mesh_that_is_no_regular_file_is_one_error_line(kind: str, tmp_path: P
         text=True,
         timeout=60,
         cwd=ROOT,
+        check=False,
     )
     line = one_error(run.stderr)
     assert run.returncode == 2 and str(mesh) in line and "expected a regular file" in line

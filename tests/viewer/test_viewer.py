@@ -204,3 +204,23 @@ def test_it_starts_at_given_joint_values_the_target_on_the_end_effector(asm: Ass
         assert "to the target: 0.000 mm" in v.readout.content
     finally:
         v.stop()
+
+
+def test_a_page_value_out_of_range_or_not_finite_is_not_drawn(viewer: Viewer) -> None:
+    """A slider sent past its limit draws the joint at the limit; a slider or target field
+    sent NaN or infinity (a page can send any number) changes nothing, and the inputs go
+    back to what is drawn."""
+    from modrobot.viewer.viewer import _set
+
+    viewer.set_q(viewer.asm.home)
+    viewer.move_target(viewer.ee_pose()[:3, 3], solve=False)
+    slider = viewer.sliders[0]
+    _set(slider, slider.max + 100.0)
+    assert viewer.q[0] == pytest.approx(slider.max) and slider.value == pytest.approx(slider.max)
+    before, target = viewer.q, viewer.target
+    for bad in (float("nan"), float("inf")):
+        _set(slider, bad)
+        assert np.array_equal(viewer.q, before) and slider.value == pytest.approx(before[0])
+        _set(viewer.target_input, (bad, 0.0, 0.3))
+        assert np.array_equal(viewer.target, target) and np.array_equal(viewer.q, before)
+        assert np.allclose(viewer.target_input.value, target, atol=1e-6)
