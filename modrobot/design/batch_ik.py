@@ -363,6 +363,27 @@ def solve_from(
     return q.reshape(n_goals, per, dof), ok.reshape(n_goals, per)
 
 
+def solve_pairs(
+    chains: Sequence[FastChain],
+    goals: GoalSet,
+    goal_of: np.ndarray,
+    starts: np.ndarray,
+    *,
+    limits: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every start's solution of several (candidate, goal) pairs in one batch: pair ``p``
+    is candidate ``chains[p]`` (all of one topology) at goal ``goal_of[p]`` from
+    ``starts[p]`` (P, k, dof). Returns the configurations (P, k, dof) and which are within
+    both tolerances (P, k): for each pair, what :func:`solve_from` gives it alone."""
+    n_pairs, per, dof = starts.shape
+    project = Projector(chains[0], limits)
+    rows = np.repeat(goal_of, per)
+    chain = FastChain.stack(chains, np.repeat(np.arange(n_pairs), per))
+    q, err, ang = _descend(chain, project, goals, rows, starts.reshape(-1, dof), per)
+    ok = (err <= goals.tolerance[rows]) & (ang <= goals.angle_tolerance[rows])
+    return q.reshape(n_pairs, per, dof), ok.reshape(n_pairs, per)
+
+
 def random_starts(chain: FastChain, n: int, *, seed: int = 0, limits: bool = True) -> np.ndarray:
     """``n`` configurations drawn within the limits from ``seed`` (the same for a given
     seed and number of joints)."""

@@ -12,12 +12,14 @@
 5. at every goal's configuration (the best one found, reached or not): collisions with the
    obstacles and between the candidate's own links (a goal whose solution collides is
    judged on another contact-free solution when one exists: the other seeds', else from
-   random starts and the other goals' solutions), gravity torques against the effort
+   random starts and the other goals' contact-free solutions, then from those found so
+   for the other goals), gravity torques against the effort
    limits, and the manipulability ``sqrt(det(J J^T))`` of the position rows.
 
 :meth:`Evaluator.many` evaluates the candidates of one module sequence together: one IK
-batch, one pass for poses, torques and Jacobians (about twice as many candidates per second
-as one by one); its results are those of one-by-one calls.
+batch, one pass for poses, torques and Jacobians, one IK batch for the random starts of
+every goal in contact (two to four times as many candidates per second as one by one);
+its results are those of one-by-one calls.
 
 Margins (``>= 0`` satisfied; normalised, so that the smallest is the tightest):
 ``reach[i]`` ``(tol - error) / tol`` (the smaller with the angle's), ``limits[i]`` the
@@ -34,7 +36,7 @@ from __future__ import annotations
 import math
 from collections import Counter, OrderedDict
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -156,6 +158,22 @@ def goal_set(task: DesignTask) -> GoalSet:
     )
 
 
+@dataclass
+class _Contacts:
+    """A candidate's collisions at its goals' solutions, while its evaluation is made:
+    margins and closest pairs per goal; per goal in contact, the contact-free branch
+    found (``free``: configuration, margin, pair, torque ratios, manipulability, errors)
+    or the starts still to try (``starts``)."""
+
+    collider: Collider
+    col: np.ndarray
+    closest: tuple[str, ...]
+    free: dict[int, tuple[np.ndarray, float, str, np.ndarray, float, float, float]] = field(
+        default_factory=dict
+    )
+    starts: dict[int, np.ndarray] = field(default_factory=dict)
+
+
 class Evaluator:
     """Evaluates candidates for one task (caches their fast models).
 
@@ -237,17 +255,19 @@ class Evaluator:
             homes = FastChain.stack(chains, np.arange(len(chains))).forward(
                 np.tile(home_q, (len(chains), 1))
             )
-            for k, ((i, chain, margins), sol) in enumerate(zip(group, sols, strict=True)):
-                at = slice(k * n_goals, (k + 1) * n_goals)
-                home = (homes[0][k : k + 1], homes[1][k : k + 1])
-                out[i] = self._at_goals(
-                    candidates[i],
-                    chain,
-                    margins,
-                    sol,
-                    (rot[at], pos[at], ratios[at], manip[at]),
-                    home,
-                )
+            ats = [
+                (rot[at], pos[at], ratios[at], manip[at])
+                for at in (slice(k * n_goals, (k + 1) * n_goals) for k in range(len(group)))
+            ]
+            contacts = [
+                self._contacts(chain, sol, at, (homes[0][k : k + 1], homes[1][k : k + 1]))
+                for k, (chain, sol, at) in enumerate(zip(chains, sols, ats, strict=True))
+            ]
+            self._restart(chains, contacts)  # every goal in contact of the group at once
+            for (i, chain, margins), sol, at, contact in zip(
+                group, sols, ats, contacts, strict=True
+            ):
+                out[i] = self._at_goals(candidates[i], chain, margins, sol, at, contact=contact)
         return [ev for ev in out if ev is not None]
 
     def _prune(
@@ -281,9 +301,12 @@ class Evaluator:
         sol: Solutions,
         at: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         home: tuple[np.ndarray, np.ndarray] | None = None,
+        contact: _Contacts | None = None,
     ) -> Evaluation:
         """The margins at the IK solutions: reach, limits, torques, collisions (``at``:
-        body rotations and positions, torque ratios and manipulability at them)."""
+        body rotations and positions, torque ratios and manipulability at them;
+        ``contact``: the collisions there and the free branches found, from
+        :meth:`_contacts` and :meth:`_restart`, else found here)."""
         task, cons = self.task, self.task.constraints
         n_goals = len(task.goals)
         q_out: list[np.ndarray | None] = [None] * n_goals
@@ -291,22 +314,22 @@ class Evaluator:
             margins[f"reach[{i}]"] = self._reach_margin(i, sol.error[i], sol.angle[i])
             if sol.reached[i]:
                 q_out[i] = sol.q[i]
-        rot, pos, ratios, manip = at
+        _, _, ratios, manip = at
         used = sol.q
         errors, angles = sol.error.copy(), sol.angle.copy()
         closest: tuple[str, ...] = ("",) * n_goals
-        if cons.collisions:
-            collider = Collider(chain, self.obstacles, home=home)
-            col, closest_list = collider.margins(rot, pos)
+        if cons.collisions and contact is None:
+            contact = self._contacts(chain, sol, at, home)
+            self._restart([chain], [contact])
+        if contact is not None:  # collisions checked
+            col, closest_list = contact.col.copy(), list(contact.closest)
             if np.any(col < 0):
                 ratios, manip, used = ratios.copy(), manip.copy(), used.copy()
-            for g in np.nonzero(col < 0)[0].tolist():  # another IK branch may be free
-                alt = self._other_branch(chain, collider, sol, g, used[col >= 0])
-                if alt is not None:
-                    used[g], col[g], closest_list[g], ratios[g], manip[g], error, angle = alt
-                    errors[g], angles[g] = error, angle
-                    margins[f"reach[{g}]"] = self._reach_margin(g, error, angle)
-                    q_out[g] = used[g]
+            for g, alt in sorted(contact.free.items()):  # another IK branch is free
+                used[g], col[g], closest_list[g], ratios[g], manip[g], error, angle = alt
+                errors[g], angles[g] = error, angle
+                margins[f"reach[{g}]"] = self._reach_margin(g, error, angle)
+                q_out[g] = used[g]
             closest = tuple(closest_list)
             for i, m in enumerate(col):
                 margins[f"collision[{i}]"] = float(m)
@@ -354,33 +377,95 @@ class Evaluator:
             for c in range(len(chains))
         ]
 
-    def _other_branch(
-        self, chain: FastChain, collider: Collider, sol: Solutions, i: int, free: np.ndarray
-    ) -> tuple[np.ndarray, float, str, np.ndarray, float, float, float] | None:
-        """Another solution of goal ``i`` that reaches it without contact: among the other
-        seeds' first, else from random starts and the contact-free solutions of the other
-        goals (``free``). Returns its configuration, collision margin, closest pair,
-        torque ratios and manipulability."""
-        if sol.others is None or sol.others_reached is None or not sol.reached[i]:
+    def _contacts(
+        self,
+        chain: FastChain,
+        sol: Solutions,
+        at: tuple[np.ndarray, ...],
+        home: tuple[np.ndarray, np.ndarray] | None,
+    ) -> _Contacts | None:
+        """The collision margins at the goals' solutions; for a goal in contact, another
+        seed's solution that reaches it without contact, else the random starts to try
+        (:data:`BRANCHES` of them after the contact-free solutions of the other goals:
+        IK knows nothing of obstacles, so other branches are looked for from afar).
+        ``None`` when collisions are not checked."""
+        if not self.task.constraints.collisions:
             return None
-        options = sol.others[i][sol.others_reached[i]]
-        found = self._free_among(chain, collider, options)
-        if found is None:  # IK knows nothing of obstacles: other branches, from afar
-            starts = batch_ik.random_starts(chain, BRANCHES, seed=self.seed, limits=self._limited)
-            starts = np.concatenate([free.reshape(-1, chain.dof), starts])
-            q, ok = batch_ik.solve_from(
-                chain, _subset(self.goals, i), starts[None], limits=self._limited
+        collider = Collider(chain, self.obstacles, home=home)
+        col, closest = collider.margins(at[0], at[1])
+        contact = _Contacts(collider, col, tuple(closest))
+        free = sol.q[col >= 0]
+        for g in np.nonzero(col < 0)[0].tolist():
+            if sol.others is None or sol.others_reached is None or not sol.reached[g]:
+                continue
+            found = self._free_among(chain, collider, sol.others[g][sol.others_reached[g]])
+            if found is not None:
+                contact.free[g] = self._branch(chain, g, found)
+            else:
+                starts = batch_ik.random_starts(
+                    chain, BRANCHES, seed=self.seed, limits=self._limited
+                )
+                contact.starts[g] = np.concatenate([free, starts])
+        return contact
+
+    def _restart(self, chains: Sequence[FastChain], contacts: Sequence[_Contacts | None]) -> None:
+        """IK from the starts of every goal in contact of ``contacts`` (chains of one
+        topology), in one batch; the contact-free solutions found go into
+        ``contact.free``. A goal still in contact then gets a second batch from the
+        contact-free solutions just found for the candidate's other goals (two picks side
+        by side: one's way over an obstacle is the other's). Each (candidate, goal) is a
+        pair of rows of its own, padded to the longest with copies of its last start:
+        the same solutions as alone, whatever else is in the batch."""
+        for _round in range(2):
+            wanted = [
+                (k, g, starts, contact)
+                for k, contact in enumerate(contacts)
+                if contact is not None
+                for g, starts in sorted(contact.starts.items())
+            ]
+            if not wanted:
+                return
+            per = max(len(w[2]) for w in wanted)
+            padded = np.stack(
+                [
+                    np.concatenate([w[2], np.repeat(w[2][-1:], per - len(w[2]), axis=0)])
+                    for w in wanted
+                ]
             )
-            found = self._free_among(chain, collider, q[0][ok[0]])
-        if found is None:
-            return None
+            goal_of = np.array([w[1] for w in wanted])
+            q, ok = batch_ik.solve_pairs(
+                [chains[w[0]] for w in wanted], self.goals, goal_of, padded, limits=self._limited
+            )
+            missed: list[tuple[int, int, _Contacts]] = []
+            fixed: dict[int, list[np.ndarray]] = {}
+            for n, (k, g, starts, contact) in enumerate(wanted):
+                rows = slice(0, len(starts))
+                found = self._free_among(chains[k], contact.collider, q[n, rows][ok[n, rows]])
+                contact.starts.pop(g)
+                if found is not None:
+                    contact.free[g] = self._branch(chains[k], g, found)
+                    fixed.setdefault(k, []).append(contact.free[g][0])
+                else:
+                    missed.append((k, g, contact))
+            for k, g, contact in missed:  # the second round's starts
+                if fixed.get(k):
+                    contact.starts[g] = np.stack(fixed[k])
+
+    def _branch(
+        self,
+        chain: FastChain,
+        i: int,
+        found: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], int],
+    ) -> tuple[np.ndarray, float, str, np.ndarray, float, float, float]:
+        """Goal ``i`` at the contact-free solution ``found`` (:meth:`_free_among`): its
+        configuration, collision margin, closest pair, torque ratios, manipulability,
+        position and angle errors."""
         options, rot, pos, col, closest, k = found
         ratios = torque_ratios(chain, rot[k : k + 1], pos[k : k + 1], self.gravity)[0]
-        _, p_tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
+        r_tool, p_tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
         jac = chain.jacobian(rot[k : k + 1], pos[k : k + 1], p_tool)[0, :3]
         manip = float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))
-        r_tool, tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
-        error = float(np.linalg.norm(tool[0] - self.goals.position[i]))
+        error = float(np.linalg.norm(p_tool[0] - self.goals.position[i]))
         angle = 0.0
         if self.goals.oriented[i]:
             angle = float(np.linalg.norm(rotation_error(self.goals.rotation[i : i + 1], r_tool)))

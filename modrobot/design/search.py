@@ -65,7 +65,7 @@ SAMPLE = 0.2
 """Share of a heuristic search's budget spent first on random candidates."""
 KEEP = 16
 """Best designs kept during a search (the local search climbs from them)."""
-BATCH = 64
+BATCH = 128
 """Candidates evaluated per batch (the progress bar moves per batch)."""
 METHODS = ("auto", "enumerate", "beam", "random")
 BACKENDS = ("local", "ray")

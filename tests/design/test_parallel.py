@@ -89,7 +89,7 @@ def test_two_workers_give_what_one_gives_in_order() -> None:
 
 
 def test_the_batch_size_does_not_change_a_search(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A search in batches of 5 returns what it returns in batches of 64 (the same
+    """A search in batches of 5 returns what it returns in batches of BATCH (the same
     designs, numbers and evaluations), and says what its evaluation cost."""
     task = parse_task(SMALL)
     wide = search(task, method="beam", budget=100, seed=2)
