@@ -93,6 +93,12 @@ def test_adapt_freezes_the_subpolicies_and_writes_a_run(
         main(["adapt", "--resume", "--out", str(out), "--steps", str(steps + 40), "--quiet"]) == 0
     )
     assert load_checkpoint(out / "checkpoint.pt")["env_steps"] > steps
+    capsys.readouterr()
+    # as the first command line, with --resume: the same run and tasks, or refused
+    same = ["adapt", str(source), "--tasks", str(tasks), "--out", str(out), "--resume"]
+    assert main([*same, "--steps", str(steps + 80), "--quiet"]) == 0
+    assert main(["adapt", str(again), *same[2:], "--steps", str(steps + 120)]) == 2
+    assert "was adapted from" in capsys.readouterr().err
 
 
 def test_fine_tune_trains_the_subpolicies(source: Path, tmp_path: Path) -> None:
@@ -137,9 +143,11 @@ def test_adapt_errors_are_one_line(
 def test_resume_takes_no_other_settings(
     source: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """adapt --resume with a task set or --fine-tune: refused, naming the flag."""
+    """adapt --resume with --fine-tune or --seed (even 0): refused, naming the flag."""
     assert main(["adapt", "--resume", "--out", str(tmp_path), "--fine-tune"]) == 2
     assert "--fine-tune not allowed" in capsys.readouterr().err
+    assert main(["adapt", "--resume", "--out", str(tmp_path), "--seed", "0"]) == 2
+    assert "--seed not allowed" in capsys.readouterr().err
 
 
 def test_control_runs_one_robot_and_renders(

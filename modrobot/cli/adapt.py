@@ -93,17 +93,27 @@ def _adapt(args: argparse.Namespace) -> int:
     if opts.steps is not None and opts.steps < 1:
         raise UsageError(f"--steps: expected a positive number, got {opts.steps}")
     if opts.resume:
-        given = [f for f in ("run_dir", "tasks", "seed", "obs_std_floor") if getattr(opts, f)]
-        if given or opts.fine_tune:
-            name = "RUN" if given[:1] == ["run_dir"] else "--" + (given or ["fine-tune"])[0]
+        given = [f for f in ("seed", "obs_std_floor") if getattr(opts, f) is not None]
+        given += ["fine_tune"] if opts.fine_tune else []
+        if given:
             raise UsageError(
-                f"--resume: {name.replace('_', '-')} not allowed: an adapted run continues "
-                f"with its own settings ({out / 'config.yaml'}); only --steps may change"
+                f"--resume: --{given[0].replace('_', '-')} not allowed: an adapted run "
+                f"continues with its own settings ({out / 'config.yaml'}); only --steps may "
+                "change"
             )
         flags = {} if opts.steps is None else {"total_steps": opts.steps}
         cfg, _ = resume_settings(
             out, config=None, flags=flags, sets=[], resumable=RESUMABLE_CHANGES
         )
+        if opts.run_dir and str(Path(opts.run_dir).resolve()) != cfg.init_from:
+            raise UsageError(
+                f"--resume: {out} was adapted from {cfg.init_from or 'no run'}, not from "
+                f"{opts.run_dir}"
+            )
+        if opts.tasks and Path(opts.tasks).name != Path(cfg.tasks).name:
+            raise UsageError(
+                f"--resume: {out} adapts to {Path(cfg.tasks).name}, not to {opts.tasks}"
+            )
         summary = Trainer(cfg, out, resume=True, progress=not opts.quiet).train()
         _print_summary(summary, out)
         return 0
