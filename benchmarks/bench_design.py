@@ -273,7 +273,7 @@ def measure(
         row.update(
             beam_best=_score(heur),
             beam_evals=heur.evaluations,
-            beam_needed=heur.history[-1][0] if heur.history else heur.evaluations,
+            beam_needed=heur.found_at,
             random_best=_score(rand),
             random_evals=rand.evaluations,
             beam_time=heur.elapsed,
@@ -348,7 +348,8 @@ def markdown(data: dict[str, Any], seconds: float) -> str:
         f"with the same evaluations on {vs_random}/{len(large)} (better on {strictly}).",
         "- Evaluations against exhaustive enumeration, large tasks: the budget spent is a "
         f"median {100 * statistics.median(fractions):.3g} % of the space (largest "
-        f"{100 * max(fractions):.3g} %); the best design was first found after a median "
+        f"{100 * max(fractions):.3g} %); a design as good as the best (its objective "
+        f"within 1e-9) was first found after a median "
         f"{100 * statistics.median(needed):.3g} % (largest {100 * max(needed):.3g} %)."
         if fractions
         else "",

@@ -134,6 +134,10 @@ class SearchResult:
     """CPU time of the processes that evaluated them [s]."""
     batches: int = 0
     """Batches of candidates evaluated (each split among the workers)."""
+    found_at: int = 0
+    """Evaluations made when a design as good as the best (as feasible, its objective
+    within 1e-9) was first evaluated: what the search needed (designs of equal objective
+    rank by their description, so the best itself may come later)."""
 
     @property
     def rate(self) -> float:
@@ -313,6 +317,7 @@ def search(
             progress(len(book.seen), len(book.seen), book.leader)
         cost = (run.seconds, run.cpu, run.calls)
     ranked = book.ranked()[:top]
+    found_at = _found_at(book, ranked[0]) if ranked else len(book.seen)
     tightest, margin = None, None
     if not (ranked and ranked[0].feasible):
         if ranked:
@@ -337,7 +342,20 @@ def search(
         evaluating=cost[0],
         evaluating_cpu=cost[1],
         batches=cost[2],
+        found_at=found_at,
     )
+
+
+def _found_at(book: _Book, best: Evaluation) -> int:
+    """How many evaluations were made when one as good as ``best`` was first made."""
+    tol = 1e-9 * (1.0 + abs(_finite(best.objective)))
+    for n, ev in enumerate(book.seen.values(), start=1):
+        if (
+            ev.feasible == best.feasible
+            and abs(_finite(ev.objective) - _finite(best.objective)) <= tol
+        ):
+            return n
+    return len(book.seen)
 
 
 def _farthest(task: DesignTask) -> str:

@@ -71,6 +71,20 @@ def test_the_known_optimum_is_found_by_the_heuristic_search() -> None:
     assert result.best[0].candidate == OPTIMUM
 
 
+def test_found_at_counts_the_evaluations_until_the_best_was_first_matched() -> None:
+    """``found_at``: the enumeration of a fixed budget finds its best no sooner and no
+    later than the search with the budget cut right there."""
+    task = parse_task(KNOWN)
+    full = search(task, method="enumerate")
+    assert 1 <= full.found_at <= full.evaluations
+    cut = search(task, method="enumerate", budget=full.found_at)
+    assert cut.best[0].objective == pytest.approx(full.best[0].objective, abs=1e-9)
+    assert cut.found_at == full.found_at
+    if full.found_at > 1:
+        short = search(task, method="enumerate", budget=full.found_at - 1)
+        assert short.best[0].objective > full.best[0].objective + 1e-9
+
+
 def test_beam_search_finds_the_enumerations_optimum_on_a_small_task() -> None:
     """On a few hundred candidates, the heuristic's best equals the exhaustive one."""
     task = parse_task(SMALL)
