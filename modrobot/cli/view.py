@@ -55,7 +55,7 @@ def _view(args: argparse.Namespace) -> int:
     from ..kinematics.render import view
 
     asm = load_assembly(args)
-    view(asm, parse_floats(args.q, "--q") if args.q else None)
+    view(asm, _joint_values(args, asm))
     return 0
 
 
@@ -74,7 +74,7 @@ def _web(args: argparse.Namespace) -> int:
         host=args.host if args.host is not None else HOST,
         port=args.port if args.port is not None else PORT,
         run=args.run,
-        q=parse_floats(args.q, "--q") if args.q else None,
+        q=_joint_values(args, asm),
     )
     try:
         print(f"viewer of {asm.name} at {viewer.url} (Ctrl-C stops)", flush=True)
@@ -85,6 +85,27 @@ def _web(args: argparse.Namespace) -> int:
         _ignore_interrupts()  # a second Ctrl-C while stopping: stop anyway
         viewer.stop()
     return 0
+
+
+def _joint_values(args: argparse.Namespace, asm: Any) -> list[float] | None:
+    """The joint values of ``--q`` (``None``: home), one finite value per joint.
+
+    Raises:
+        UsageError: Not numbers, not one per joint, or not finite.
+    """
+    import math
+
+    if not args.q:
+        return None
+    q = parse_floats(args.q, "--q")
+    if len(q) != asm.dof:
+        raise UsageError(
+            f"--q: expected {asm.dof} values (one per joint: {', '.join(asm.joint_names)}), "
+            f"got {len(q)}"
+        )
+    if not all(math.isfinite(v) for v in q):
+        raise UsageError(f"--q: expected finite values, got {' '.join(f'{v:g}' for v in q)}")
+    return q
 
 
 def _ignore_interrupts() -> None:

@@ -67,8 +67,21 @@ def test_it_prints_its_address_serves_and_stops_on_ctrl_c() -> None:
     assert err.strip().endswith("stopped")
 
 
-def test_wrong_joint_values_are_refused_before_serving(capsys: pytest.CaptureFixture[str]) -> None:
-    """--q with the wrong count is one error line naming the joints, exit 2."""
-    assert main(["view", ARM, "--web", "--port", "0", "--q", "0.1"]) == 2
+@pytest.mark.parametrize(
+    ("values", "says"),
+    [
+        (["0.1"], "error: --q: expected 6 values (one per joint: "),
+        (["0", "0", "nan", "0", "0", "0"], "error: --q: expected finite values, got "),
+        (["0", "0", "inf", "0", "0", "0"], "error: --q: expected finite values, got "),
+    ],
+)
+@pytest.mark.parametrize("web", [True, False])
+def test_wrong_joint_values_are_refused_before_serving(
+    values: list[str], says: str, web: bool, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--q with the wrong count (the line names the joints) or a value not finite: one
+    error line naming --q, exit 2, for the browser viewer and MuJoCo's."""
+    argv = ["view", ARM, *(["--web", "--port", "0"] if web else []), "--q", *values]
+    assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: q: expected 6 values (one per joint: ") and err.count("\n") == 1
+    assert err.startswith(says) and err.count("\n") == 1
