@@ -4,6 +4,7 @@ among the given choices, groups of a slot drawn whole, reachable targets."""
 from __future__ import annotations
 
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -92,3 +93,16 @@ def test_arm_6dof_targets_are_reachable_and_0_21_to_0_24_m_from_home() -> None:
         d = float(np.linalg.norm(task.target - kin.position(home)))
         assert 0.21 <= d <= 0.24
         assert solve_ik(kin, task.target, home, tol=1e-4).success
+
+
+def test_the_mixed_config_trains_over_both_families(tmp_path: Path) -> None:
+    """examples/mlsh_mixed.yaml: joint-by-joint sub-policies over the mixed set, padded to
+    7 joints, the normalizer's floor on."""
+    from modrobot.learning.mlsh.train_config import TrainConfig
+    from modrobot.learning.mlsh.trainer import Trainer
+
+    cfg = TrainConfig.from_yaml(EXAMPLES / "mlsh_mixed.yaml")
+    assert Path(cfg.tasks) == (TASKS / "mixed_train.yaml").resolve()
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    assert trainer.act_dim == 7 and len(trainer.task_names) == 20
+    assert trainer.policy.normalizer.std_floor == 0.5
