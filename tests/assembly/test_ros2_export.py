@@ -242,6 +242,19 @@ def test_the_controllers_drive_every_moving_joint_once(exported: Exported) -> No
 
 
 # --------------------------------------------------------------------------- MoveIt
+def test_kinematics_gives_each_arm_kdl_position_only_below_6_joints(exported: Exported) -> None:
+    """kinematics.yaml: KDL for each arm of the SRDF; an arm of fewer than 6 joints cannot
+    reach most orientations, so KDL solves its position only (``position_only_ik``), as
+    MoveIt's interactive marker and pose goals need."""
+    doc = yaml.safe_load(exported.file("config/kinematics.yaml").read_text())
+    arms = {arm.name: arm for arm in exported.package.groups.arms}
+    assert sorted(doc) == sorted(arms)
+    for name, entry in doc.items():
+        assert entry["kinematics_solver"] == "kdl_kinematics_plugin/KDLKinematicsPlugin"
+        assert entry["kinematics_solver_timeout"] > 0
+        assert entry.get("position_only_ik", False) is (len(arms[name].joints) < 6)
+
+
 def test_joint_limits_let_every_moveit_2_time_a_plan(exported: Exported) -> None:
     """joint_limits.yaml: each moving joint once, with the URDF's position limits (none when
     continuous) and velocity limit, and an acceleration limit (MoveIt 2 on Jazzy refuses

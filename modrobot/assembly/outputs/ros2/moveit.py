@@ -3,7 +3,8 @@ the SRDF (``config/<name>.srdf``: a fixed virtual joint to ``world``, the planni
 (an arm chain per branch, a group per end effector), a ``home`` state of each group with
 joints, the end effectors, and the link pairs whose collisions need not be checked),
 ``config/joint_limits.yaml`` (position and velocity limits from the modules, acceleration
-limits, the scaling factors) and ``config/kinematics.yaml`` (KDL for each arm).
+limits, the scaling factors) and ``config/kinematics.yaml`` (KDL for each arm, position
+only below 6 joints).
 
 The SRDF names the links and joints without prefix (``prefix`` empty, as the launch files
 expand the description). The modules give no acceleration limits, and MoveIt 2's time
@@ -37,6 +38,9 @@ ACCELERATION_TIME = 0.5
 KDL = "kdl_kinematics_plugin/KDLKinematicsPlugin"
 """The kinematics solver of each arm."""
 
+FULL_POSE_JOINTS = 6
+"""Joints an arm needs for KDL to solve full poses (fewer: position only)."""
+
 
 def joint_limits_yaml(asm: Assembly) -> str:
     """The text of ``config/joint_limits.yaml``: every moving joint's limits."""
@@ -67,15 +71,19 @@ def joint_limits_yaml(asm: Assembly) -> str:
 
 
 def kinematics_yaml(groups: Groups) -> str:
-    """The text of ``config/kinematics.yaml``: the KDL solver for each arm."""
-    doc = {
-        arm.name: {
+    """The text of ``config/kinematics.yaml``: the KDL solver for each arm, solving the
+    position only for an arm of fewer than :data:`FULL_POSE_JOINTS` joints (it cannot
+    reach most orientations: pose goals would fail)."""
+    doc: dict[str, dict[str, object]] = {}
+    for arm in groups.arms:
+        entry: dict[str, object] = {
             "kinematics_solver": KDL,
             "kinematics_solver_search_resolution": 0.005,
             "kinematics_solver_timeout": 0.005,
         }
-        for arm in groups.arms
-    }
+        if len(arm.joints) < FULL_POSE_JOINTS:
+            entry["position_only_ik"] = True
+        doc[arm.name] = entry
     return yaml.safe_dump(doc, sort_keys=False, width=88) if doc else "{}\n"
 
 
