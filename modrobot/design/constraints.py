@@ -200,9 +200,14 @@ class Collider:
         if not near_pairs and not near_obstacles:
             return out, what
         req, res = coal.DistanceRequest(), coal.DistanceResult()
+        r_shape = r_body @ self.rot_local[None]  # (B, S, 3, 3)
+        placed: dict[tuple[int, int], object] = {}  # a shape is in several near pairs
 
         def place(b: int, i: int) -> object:
-            return _transform(r_body[b, i] @ self.rot_local[i], centre[b, i])
+            hit = placed.get((b, i))
+            if hit is None:
+                hit = placed[(b, i)] = _transform(r_shape[b, i], centre[b, i])
+            return hit
 
         for b, a, c in near_pairs:
             d = coal.distance(self.geom(a), place(b, a), self.geom(c), place(b, c), req, res)
