@@ -415,7 +415,7 @@ def main() -> None:
     text = markdown(data, time.perf_counter() - start)
     print(text)
     if args.markdown:
-        write_section(args.markdown, "bench_design", text)
+        write_section(args.markdown, "bench-design", text)
 
 
 if __name__ == "__main__":
