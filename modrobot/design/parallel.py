@@ -7,7 +7,7 @@ the evaluator (picklable, with its caches), so a candidate's evaluation does not
 on which worker made it: a search gives the same result for any number of workers.
 
 Workers receive batches, not candidates: a search's batch is sorted by module sequence
-(:func:`split`) and cut into one contiguous share per worker, which evaluates its share
+and dealt into one share per worker (:func:`split`), which evaluates its share
 with the evaluator's ``many`` when it has one (:meth:`~.evaluate.Evaluator.many`: the
 candidates of one module sequence in one IK batch, two to four times as many per second
 as one by one; its results are those of one-by-one calls, so the split changes nothing).
@@ -97,26 +97,18 @@ def timed_batch(evaluator: Any, candidates: Sequence[Candidate]) -> tuple[list[E
     return out, time.process_time() - start
 
 
-def _chunks(items: Sequence[Any], n: int) -> list[Sequence[Any]]:
-    """``items`` in ``n`` contiguous chunks (sizes differing by at most one; none empty)."""
-    n = max(1, min(n, len(items)))
-    size, extra = divmod(len(items), n)
-    out, start = [], 0
-    for k in range(n):
-        end = start + size + (k < extra)
-        out.append(items[start:end])
-        start = end
-    return out
-
-
 def split(candidates: Sequence[Candidate], n: int) -> tuple[list[list[Candidate]], list[int]]:
-    """``candidates`` sorted by module sequence (stable) in ``n`` contiguous shares, and
-    the order that puts the shares' concatenated evaluations back in the candidates'
-    order: a share's candidates of one sequence are evaluated in one batch."""
+    """``candidates`` in ``n`` shares, and the order that puts the shares' concatenated
+    evaluations back in the candidates' order. Sorted by module sequence (stable), dealt
+    one by one: each share holds about ``1/n`` of every sequence's candidates, evaluated
+    in one batch per sequence, and the shares cost about the same (a sequence's
+    candidates cost alike; sequences do not)."""
     order = sorted(range(len(candidates)), key=lambda i: candidates[i].modules)
-    shares = [[candidates[i] for i in part] for part in _chunks(order, n)]
+    n = max(1, min(n, len(order)))
+    dealt = [order[w::n] for w in range(n)]
+    shares = [[candidates[i] for i in part] for part in dealt]
     back = [0] * len(order)
-    for at, i in enumerate(order):
+    for at, i in enumerate(i for part in dealt for i in part):
         back[i] = at
     return shares, back
 

@@ -34,15 +34,20 @@ def _arms() -> list[Candidate]:
 
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 20])
 def test_split_shares_every_candidate_once_and_gives_the_order_back(n: int) -> None:
-    """The shares hold every candidate once, sorted by module sequence, at most one
-    apart in size; ``back`` puts their concatenation in the candidates' order."""
+    """The shares hold every candidate once, each sorted by module sequence, at most one
+    apart in size and in their count of every sequence; ``back`` puts their
+    concatenation in the candidates' order."""
     cands = _arms()
     mixed = [cands[6], *cands[:3], cands[6], *cands[3:6]]
     shares, back = split(mixed, n)
     assert len(shares) == min(n, len(mixed)) and all(shares)
     assert max(map(len, shares)) - min(map(len, shares)) <= 1
+    for share in shares:
+        assert [c.modules for c in share] == sorted(c.modules for c in share)
+    for modules in {c.modules for c in mixed}:
+        counts = [sum(c.modules == modules for c in share) for share in shares]
+        assert max(counts) - min(counts) <= 1
     flat = [c for share in shares for c in share]
-    assert [c.modules for c in flat] == sorted(c.modules for c in mixed)
     assert [flat[at] for at in back] == mixed
 
 
