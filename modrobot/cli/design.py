@@ -124,46 +124,18 @@ class _Bar:
     on a line below it (off when not a terminal, or with ``--quiet``)."""
 
     def __init__(self, budget: int | None, enabled: bool, console: Any) -> None:
-        self.enabled = enabled
-        self.info = ""
-        if not enabled:
-            return
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
+        from .._progress import InfoBar
+
+        self._bar = InfoBar(
+            "design", budget, enabled=enabled, console=console, refresh_per_second=4
         )
-        from rich.text import Text
-
-        outer = self
-
-        class _Progress(Progress):
-            def get_renderables(self) -> Any:
-                yield self.make_tasks_table(self.tasks)
-                if outer.info:
-                    yield Text(outer.info, no_wrap=True, overflow="ellipsis")
-
-        self.bar = _Progress(
-            TextColumn("[bold]design"),
-            BarColumn(bar_width=30),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            refresh_per_second=4,
-            console=console,
-        )
-        self.task = self.bar.add_task("design", total=budget)
-        self.bar.start()
 
     def update(self, done: int, total: int, best: Any) -> None:
-        if not self.enabled:
-            return
+        info = None
         if best is not None:
             state = "feasible" if best.feasible else f"closest, {best.tightest}"
-            self.info = f"best {best.objective:.4g} ({state}): {best.candidate.describe()}"
-        self.bar.update(self.task, completed=done, total=total)
+            info = f"best {best.objective:.4g} ({state}): {best.candidate.describe()}"
+        self._bar.update(done, info, total=total)
 
     def close(self) -> None:
-        if self.enabled:
-            self.bar.stop()
+        self._bar.close()

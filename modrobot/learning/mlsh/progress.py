@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from ..._progress import InfoBar
+
 if TYPE_CHECKING:
     from ..results.evaluate import EvalResult
 
@@ -14,38 +16,9 @@ class Progress:
 
     def __init__(self, total: int, done: int, enabled: bool, console: Any = None) -> None:
         self.enabled = enabled
-        self.info = ""
-        if not enabled:
-            return
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
+        self._bar = InfoBar(
+            "train", total, done=done, enabled=enabled, console=console, remaining=True
         )
-        from rich.text import Text
-
-        outer = self
-
-        class _Bar(Progress):
-            def get_renderables(self) -> Any:
-                yield self.make_tasks_table(self.tasks)
-                if outer.info:
-                    yield Text(outer.info, no_wrap=True, overflow="ellipsis")
-
-        self.bar = _Bar(
-            TextColumn("[bold]train"),
-            BarColumn(bar_width=30),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            refresh_per_second=2,
-            console=console,
-        )
-        self.task = self.bar.add_task("train", total=total, completed=done)
-        self.bar.start()
 
     def update(self, row: dict[str, Any], ev: EvalResult | None) -> None:
         if not self.enabled:
@@ -58,9 +31,7 @@ class Progress:
             info += f"  eval@{ev.iteration} " + " ".join(
                 f"{n}:{d:.2f}" for n, d in ev.per_task_mm().items()
             )
-        self.info = info
-        self.bar.update(self.task, completed=row["iteration"])
+        self._bar.update(row["iteration"], info)
 
     def close(self) -> None:
-        if self.enabled:
-            self.bar.stop()
+        self._bar.close()
