@@ -28,21 +28,7 @@ MOVABLE = ("revolute", "continuous", "prismatic")
 EXPORT_SAMPLES = 1000  # the Setup Assistant's 10,000 take ~5 s on Daisy; 1,000 prove the rule
 CHECK_SAMPLES = 2000
 
-DUAL_ARM = """name: dual_arm
-modules:
-  - {module: fixed_base, height: 0.6}
-  - {module: revolute, id: waist}
-  - {module: torso, id: torso}
-  - {module: revolute, id: l_shoulder, axis: [1, 0, 0]}
-  - {module: link, id: l_arm, length: 0.25}
-  - {module: revolute, id: l_elbow, axis: [1, 0, 0]}
-  - {module: tool_flange, id: l_hand}
-  - {module: revolute, id: r_shoulder, axis: [1, 0, 0], attach: torso.right}
-  - {module: link, id: r_arm, length: 0.25}
-  - {module: revolute, id: r_elbow, axis: [1, 0, 0]}
-  - {module: tool_flange, id: r_hand}
-  - {module: gripper, id: r_grip}
-"""
+DUAL_ARM = Path(__file__).resolve().parents[1] / "data" / "dual_arm.yaml"
 """A tree: a torso on a waist carrying two arms, a gripper on the right one."""
 
 MESH_MODULE = """name: meshlink
@@ -103,7 +89,7 @@ def _mesh_robot(root: Path) -> Assembly:
 
 def _robot(name: str, tmp: Path) -> Assembly:
     if name == "dual_arm":
-        return Assembly.from_spec(Spec.from_text(DUAL_ARM, "dual_arm.yaml"))
+        return Assembly.from_yaml(DUAL_ARM)
     if name == "meshy":
         return _mesh_robot(tmp / "catalog")
     return Assembly.from_yaml(ROOT / "examples" / "hebi" / f"{name}.yaml")
@@ -339,7 +325,7 @@ def test_the_groups_of_an_arm_and_of_a_tree(tmp_path: Path) -> None:
     groups = export_ros2(arm, tmp_path / "a2085_06", samples=50).groups
     assert [(a.name, a.joints) for a in groups.arms] == [("arm", arm.joint_names)]
     assert [(e.name, e.parent_group) for e in groups.end_effectors] == [("ee1", "arm")]
-    dual = Assembly.from_spec(Spec.from_text(DUAL_ARM, "dual_arm.yaml"))
+    dual = Assembly.from_yaml(DUAL_ARM)
     out = tmp_path / "dual_arm"
     groups = export_ros2(dual, out, samples=50).groups
     assert [(a.name, a.joints) for a in groups.arms] == [

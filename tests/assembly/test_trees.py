@@ -12,28 +12,13 @@ import pytest
 from modrobot import Assembly, AssemblyError, ConnectorError, SpecError
 from modrobot.assembly.outputs.validate import cross_check
 
-DUAL_ARM = """name: dual_arm
-modules:
-  - {module: fixed_base, height: 0.6}
-  - {module: revolute, id: waist}
-  - {module: torso, id: torso}
-  - {module: revolute, id: l_shoulder, axis: [1, 0, 0]}
-  - {module: link, id: l_arm, length: 0.25}
-  - {module: revolute, id: l_elbow, axis: [1, 0, 0]}
-  - {module: tool_flange, id: l_hand}
-  - {module: revolute, id: r_shoulder, axis: [1, 0, 0], attach: torso.right}
-  - {module: link, id: r_arm, length: 0.25}
-  - {module: revolute, id: r_elbow, axis: [1, 0, 0]}
-  - {module: tool_flange, id: r_hand}
-  - {module: gripper, id: r_grip}
-"""
+DUAL_ARM = Path(__file__).resolve().parents[1] / "data" / "dual_arm.yaml"
+"""A tree: a torso on a waist carrying two arms, a gripper on the right one."""
 
 
 @pytest.fixture(scope="module")
 def dual() -> Assembly:
-    from modrobot import Spec
-
-    return Assembly.from_spec(Spec.from_text(DUAL_ARM, "dual_arm.yaml"))
+    return Assembly.from_yaml(DUAL_ARM)
 
 
 def test_a_torso_carries_two_arms_on_its_named_connectors(dual: Assembly) -> None:
