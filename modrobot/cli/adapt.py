@@ -14,7 +14,7 @@ import argparse
 from typing import Any
 
 from . import command
-from .learning import need_learning
+from .learning import need_learning, print_summary
 
 
 def register(sub: Any) -> None:
@@ -115,7 +115,7 @@ def _adapt(args: argparse.Namespace) -> int:
                 f"--resume: {out} adapts to {Path(cfg.tasks).name}, not to {opts.tasks}"
             )
         summary = Trainer(cfg, out, resume=True, progress=not opts.quiet).train()
-        _print_summary(summary, out)
+        print_summary(summary, "adapted", out, kept=False)
         return 0
     missing = [f for f, v in (("RUN", opts.run_dir), ("--tasks", opts.tasks)) if not v]
     missing += ["--steps"] if opts.steps is None else []
@@ -149,20 +149,8 @@ def _adapt(args: argparse.Namespace) -> int:
             data["seed"] = opts.seed
         cfg = TrainConfig.from_dict(data, where="adapt")
         summary = Trainer(cfg, out, progress=not opts.quiet).train()
-    _print_summary(summary, out)
+    print_summary(summary, "adapted", out, kept=False)
     return 0
-
-
-def _print_summary(summary: dict[str, Any], out: Any) -> None:
-    final = summary.get("final") or {}
-    per_task = final.get("per_task_mm", {})
-    print(
-        f"adapted {summary['iterations']} iterations, {summary['env_steps']:,} env steps in "
-        f"{summary['wall_s']:.0f} s; run folder {out}"
-    )
-    if per_task:
-        print("final distance (mm): " + ", ".join(f"{k} {v:.3f}" for k, v in per_task.items()))
-        print(f"best evaluated worst-task distance: {summary['best_worst_task_mm']:.3f} mm")
 
 
 def _control_parser() -> argparse.ArgumentParser:

@@ -8,6 +8,7 @@ file and must not import them.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from . import command
@@ -152,7 +153,6 @@ def _train_parser() -> argparse.ArgumentParser:
 
 @command("train")
 def _train(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
     parser = _train_parser()
     opts = parser.parse_args(args.rest)
@@ -208,21 +208,26 @@ def _train(args: argparse.Namespace) -> int:
     finally:
         if collector is not None:
             collector.close()
+    print_summary(summary, "trained", run_dir, kept=True)
+    if opts.profile:
+        print(trainer.profile.table())
+    return 0
+
+
+def print_summary(summary: dict[str, Any], verb: str, run_dir: Any, *, kept: bool) -> None:
+    """What a finished training (``verb``: trained, adapted) prints: iterations, steps,
+    time, the run folder, the final distance per task and the best evaluated one (with
+    where it is kept, when ``kept``)."""
     final = summary.get("final") or {}
     per_task = final.get("per_task_mm", {})
     print(
-        f"trained {summary['iterations']} iterations, {summary['env_steps']:,} env steps in "
+        f"{verb} {summary['iterations']} iterations, {summary['env_steps']:,} env steps in "
         f"{summary['wall_s']:.0f} s; run folder {run_dir}"
     )
     if per_task:
         print("final distance (mm): " + ", ".join(f"{k} {v:.3f}" for k, v in per_task.items()))
-        print(
-            f"best evaluated worst-task distance: {summary['best_worst_task_mm']:.3f} mm "
-            f"(kept as {run_dir / 'best.pt'})"
-        )
-    if opts.profile:
-        print(trainer.profile.table())
-    return 0
+        best = f"best evaluated worst-task distance: {summary['best_worst_task_mm']:.3f} mm"
+        print(f"{best} (kept as {Path(run_dir) / 'best.pt'})" if kept else best)
 
 
 def _evaluate_parser() -> argparse.ArgumentParser:
