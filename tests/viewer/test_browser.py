@@ -12,7 +12,6 @@ import io
 import os
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from modrobot import Assembly
@@ -31,6 +30,7 @@ from tests.viewer.chromium import (
     start_browser,
     wait_for,
 )
+from tests.viewer.oracle import pinocchio_position
 
 pytestmark = pytest.mark.slow
 
@@ -64,18 +64,6 @@ def page(viewer: Viewer):
         yield driver
     finally:
         quit_browser(driver)
-
-
-def _pinocchio_position(asm: Assembly, q: np.ndarray) -> np.ndarray:
-    """The end effector's position at ``q`` by a Pinocchio model built here from the URDF
-    (not the viewer's)."""
-    model = pin.buildModelFromXML(asm.to_urdf())
-    data = model.createData()
-    v = np.zeros(model.nv)
-    for name, value in zip(asm.joint_names, q, strict=True):
-        v[model.joints[model.getJointId(name)].idx_v] = value
-    pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), v))
-    return np.array(data.oMf[model.getFrameId(asm.ee_frame)].translation)
 
 
 def test_the_page_draws_the_robot(viewer: Viewer, page) -> None:
@@ -112,7 +100,7 @@ def test_a_joint_set_through_the_page_moves_the_drawn_robot(viewer: Viewer, page
     assert np.allclose(np.delete(q, 1), 0.0)
     after = redrawn(page, before)
     assert changed(after, before) > 0.002
-    x, y, z = _pinocchio_position(viewer.asm, q)
+    x, y, z = pinocchio_position(viewer.asm, q)
     text = f"{x:.4f}, {y:.4f}, {z:.4f}"
     wait_for(lambda: text in page.find_element("tag name", "body").text, what="the readout")
 
@@ -136,7 +124,7 @@ def test_a_target_typed_in_the_page_is_reached(viewer: Viewer, asm: Assembly, pa
     wait_for(
         lambda: (
             np.allclose(viewer.target, goal)
-            and np.linalg.norm(_pinocchio_position(asm, viewer.q) - goal) < 1e-4
+            and np.linalg.norm(pinocchio_position(asm, viewer.q) - goal) < 1e-4
         ),
         what="the end effector to reach the target",
     )
@@ -160,7 +148,7 @@ def test_the_target_dragged_with_the_mouse_is_reached(viewer: Viewer, asm: Assem
     wait_for(
         lambda: (
             viewer.target[2] > start[2] + 0.03
-            and np.linalg.norm(_pinocchio_position(asm, viewer.q) - viewer.target) < 1e-4
+            and np.linalg.norm(pinocchio_position(asm, viewer.q) - viewer.target) < 1e-4
         ),
         what="the target to rise and the end effector to reach it",
     )

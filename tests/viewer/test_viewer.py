@@ -7,13 +7,13 @@ import socket
 import urllib.request
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from modrobot import Assembly
 from modrobot.errors import ConfigurationError, ViewerError
 from modrobot.viewer import Viewer
 from tests.conftest import EXAMPLES
+from tests.viewer.oracle import pinocchio_pose, pinocchio_position
 
 
 @pytest.fixture(scope="module")
@@ -26,21 +26,6 @@ def viewer(asm: Assembly):
     v = Viewer(asm, port=0)
     yield v
     v.stop()
-
-
-def _pinocchio_pose(asm: Assembly, q: np.ndarray) -> np.ndarray:
-    """The end effector's pose at ``q`` by a Pinocchio model built here from the URDF."""
-    model = pin.buildModelFromXML(asm.to_urdf())
-    data = model.createData()
-    v = np.zeros(model.nv)
-    for name, value in zip(asm.joint_names, q, strict=True):
-        v[model.joints[model.getJointId(name)].idx_v] = value
-    pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), v))
-    return np.array(data.oMf[model.getFrameId(asm.ee_frame)].homogeneous)
-
-
-def _pinocchio_position(asm: Assembly, q: np.ndarray) -> np.ndarray:
-    return _pinocchio_pose(asm, q)[:3, 3]
 
 
 def test_it_serves_its_page_on_this_machine_only(viewer: Viewer) -> None:
@@ -80,7 +65,7 @@ def test_a_slider_moves_its_joint_only_and_the_drawing(viewer: Viewer, asm: Asse
     expected[2] = 0.7
     assert viewer.q == pytest.approx(expected)
     assert not np.allclose(viewer.robot.drawn_pose(asm.ee_frame), before)
-    x, y, z = _pinocchio_position(asm, expected)
+    x, y, z = pinocchio_position(asm, expected)
     assert f"{x:.4f}, {y:.4f}, {z:.4f}" in viewer.readout.content
 
 
@@ -96,7 +81,7 @@ def test_the_drawn_pose_is_pinocchios(example: str) -> None:
             q = v.kin.random_configuration(rng)
             v.set_q(q)
             drawn = v.robot.drawn_pose(asm.ee_frame)
-            assert drawn == pytest.approx(_pinocchio_pose(asm, q), abs=1e-9)
+            assert drawn == pytest.approx(pinocchio_pose(asm, q), abs=1e-9)
     finally:
         v.stop()
 
@@ -115,10 +100,10 @@ def test_the_target_is_followed_by_inverse_kinematics(viewer: Viewer, asm: Assem
     puts the end effector on the target to 1e-4 m (Pinocchio); the page's target fields
     and status follow."""
     viewer.set_q(asm.home)
-    goal = _pinocchio_position(asm, np.full(asm.dof, 0.3))
+    goal = pinocchio_position(asm, np.full(asm.dof, 0.3))
     result = viewer.move_target(goal)
     assert result is not None and result.success
-    assert np.linalg.norm(_pinocchio_position(asm, viewer.q) - goal) < 1e-4
+    assert np.linalg.norm(pinocchio_position(asm, viewer.q) - goal) < 1e-4
     assert viewer.target == pytest.approx(goal)
     assert viewer.target_input.value == pytest.approx(goal, abs=1e-6)
     assert viewer.ik_status.content.startswith("IK: reached")
@@ -153,7 +138,7 @@ def test_the_workspace_cloud_is_drawn_on_demand(viewer: Viewer, asm: Assembly) -
     assert count == 400 and viewer.cloud is not None and viewer.cloud.visible
     points = np.asarray(viewer.cloud.points, dtype=float)
     assert points.shape == (400, 3)
-    reach = np.linalg.norm(_pinocchio_position(asm, asm.home)) + 0.5
+    reach = np.linalg.norm(pinocchio_position(asm, asm.home)) + 0.5
     assert np.linalg.norm(points, axis=1).max() < reach
     viewer.workspace_toggle.value = False
     assert not viewer.cloud.visible
@@ -200,7 +185,7 @@ def test_it_starts_at_given_joint_values_the_target_on_the_end_effector(asm: Ass
     try:
         assert v.q == pytest.approx(q)
         assert [s.value for s in v.sliders] == pytest.approx(q)
-        assert v.target == pytest.approx(_pinocchio_position(asm, q), abs=1e-9)
+        assert v.target == pytest.approx(pinocchio_position(asm, q), abs=1e-9)
         assert "to the target: 0.000 mm" in v.readout.content
     finally:
         v.stop()
