@@ -13,6 +13,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from ..modules.parameters import show_value
+
 if TYPE_CHECKING:
     from ..assembly.assembly import Assembly
     from ..modules.catalog import Catalog
@@ -124,15 +126,7 @@ class Candidate:
         def one(p: Part) -> str:
             if not p.params:
                 return p.module
-            shown = ", ".join(f"{k}={_show(v)}" for k, v in p.params)
+            shown = ", ".join(f"{k}={show_value(v)}" for k, v in p.params)
             return f"{p.module}({shown})"
 
         return " -> ".join(one(p) for p in self.parts)
-
-
-def _show(value: Any) -> str:
-    if isinstance(value, tuple):
-        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)

@@ -30,6 +30,7 @@ import numpy as np
 from .._files import write_atomic
 from .._marked import FolderKind
 from ..errors import DesignError, RenderError
+from ..modules.parameters import show_value
 
 if TYPE_CHECKING:
     from ..assembly.assembly import Assembly
@@ -369,7 +370,7 @@ def report_markdown(data: dict[str, Any]) -> str:
     for d in data["designs"]:
         lines += ["", f"## Design {d['rank']}: {d['name']}", ""]
         for k, m in enumerate(d["modules"]):
-            params = ", ".join(f"{n}={_show(v)}" for n, v in m.items() if n != "module")
+            params = ", ".join(f"{n}={show_value(v)}" for n, v in m.items() if n != "module")
             lines += _wrap(f"{k + 1}. {m['module']}" + (f" ({params})" if params else ""))
         lines += [""]
         margin_rows = [
@@ -387,11 +388,3 @@ def report_markdown(data: dict[str, Any]) -> str:
 
 def _count(size: int | None) -> str:
     return "a space too large to count" if size is None else f"a space of {size:,} candidates"
-
-
-def _show(value: Any) -> str:
-    if isinstance(value, list):
-        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)

@@ -34,6 +34,15 @@ def format_float(value: float) -> str:
     return "0" if text == "-0" else text
 
 
+def show_value(value: Any) -> str:
+    """A parameter value as a report shows it: numbers in ``%g``, vectors in brackets."""
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
 def escape_xacro_text(text: str) -> str:
     """Escape ``${`` and ``$(`` so that xacro outputs ``text`` literally."""
     return _XACRO_SUBST.sub(lambda m: "$" + m.group(1) + m.group(2), text)

@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..._version import __version__
 from ...kinematics.workspace import estimate_reach, workspace_summary
+from ...modules.parameters import show_value
 
 if TYPE_CHECKING:
     from ..assembly import Assembly
@@ -100,7 +101,7 @@ def report_markdown(report: dict[str, Any]) -> str:
     ]
     for m in report["modules"]:
         mount = "-" if m["parent"] is None else f"`{m['parent']}.{m['connector']}`"
-        params = ", ".join(f"{k}={_short(v)}" for k, v in m["params"].items()) or "-"
+        params = ", ".join(f"{k}={show_value(v)}" for k, v in m["params"].items()) or "-"
         lines.append(f"| `{m['id']}` | {m['module']} | {mount} | {params} |")
     return "\n".join(lines) + "\n"
 
@@ -122,11 +123,3 @@ def _workspace_rows(ws: dict[str, Any] | None) -> list[str]:
         f"| manipulability (min / median / max) | {manip['min']:.3g} / {manip['median']:.3g} / "
         f"{manip['max']:.3g} {manip['unit']} |",
     ]
-
-
-def _short(value: Any) -> str:
-    if isinstance(value, list):
-        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
