@@ -17,8 +17,9 @@ spreads evaluations over processes or Ray, :mod:`.report` writes the results.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from .._lazy import lazy_names
 from .candidate import Candidate, Part
 from .search import SearchResult, search
 from .space import Space
@@ -37,15 +38,7 @@ _LAZY = {
 """Names imported on first use (Pinocchio and MuJoCo load with them)."""
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'modrobot.design' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_names(__name__, _LAZY, globals())
 
 
 __all__ = [
