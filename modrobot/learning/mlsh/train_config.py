@@ -33,7 +33,7 @@ RESUMABLE_CHANGES = (
 """Settings that may differ when a run is resumed (they do not change what was learnt);
 ``modrobot train --resume RUN`` takes them as flags only, and records the change."""
 
-SAVED_DEFAULTS: dict[str, Any] = {"obs_std_floor": 0.0}
+SAVED_DEFAULTS: dict[str, Any] = {"obs_std_floor": 0.0, "overlap_collect": False}
 """The value of a setting absent from a saved run's config (the run predates it and ran
 without it) where that differs from the default of new runs."""
 
@@ -146,6 +146,11 @@ class TrainConfig:
     overlap_eval: bool = True
     """Collect the next iteration's episodes while an evaluation runs (on a thread; both
     act with the same policy, so the numbers are those without it)."""
+    overlap_collect: bool = False
+    """Collect the next iteration's episodes while this iteration's updates run (on a
+    thread), by the policy and masters before those updates: every batch is collected by
+    the policy one update old, which changes what is learnt (PPO's ratios start away from
+    1); see docs/learning.md, "Speed"."""
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> LearningError:

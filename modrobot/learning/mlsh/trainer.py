@@ -21,11 +21,12 @@ Flat PPO is the same loop with one sub-policy and no master.
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import math
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -162,8 +163,13 @@ class Trainer:
         self.last_eval: EvalResult | None = None
         self._evaluator: Evaluator | None = None
         self._eval_key = ""  # fingerprint of the policy last evaluated
-        # (iteration, episodes) collected during the last evaluation, for that iteration
-        self._prefetched: tuple[int, dict[str, np.ndarray]] | None = None
+        # (iteration, episodes) collected ahead: during the last evaluation (overlap_eval,
+        # by the policy as it is), or during the last update (overlap_collect, by the
+        # policy before it; a future until it is taken or saved)
+        self._prefetched: (
+            tuple[int, dict[str, np.ndarray] | Future[dict[str, np.ndarray]]] | None
+        ) = None
+        self._pool: ThreadPoolExecutor | None = None  # overlap_collect's collecting thread
         self.resumes: list[dict[str, Any]] = []
         self.task_files: dict[str, str] = {}
         self._csv_rows: list[dict[str, Any]] = []
@@ -252,6 +258,9 @@ class Trainer:
             with prof.part("other"):
                 bar.close()
                 writer.close()
+            if self._pool is not None:  # a collection still running ends first
+                self._pool.shutdown(wait=True)
+                self._pool = None
         if self.last_eval is None or self.last_eval.iteration != self.iteration:
             result = self._evaluate()  # stopped early (on_iteration): into the last row too
             last = self._csv_rows[-1] if self._csv_rows else None
@@ -301,6 +310,8 @@ class Trainer:
             batch = self._rollout()
         self.steps += cfg.num_envs * self.horizon
         self.iteration += 1
+        if cfg.overlap_collect and self._can_prefetch():
+            self._collect_beside_update()
 
         # ---------------------------------------------------------------- master update
         with prof.part("master update"):
@@ -366,6 +377,74 @@ class Trainer:
             self._env_tasks(), actor, masters, pol.normalizer, self.iteration
         )
 
+    def _collect_beside_update(self) -> None:
+        """Start collecting the next iteration's episodes on a thread, by the policy and
+        masters as they are now (before this iteration's updates) and the normalizer as
+        it is after this batch (``overlap_collect``): the networks are snapshot here, so
+        the updates on this thread do not reach the collection."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="modrobot-collect")
+        pol, per = self.policy, self.cfg.envs_per_task
+        actor = NumpyActor(pol.subs, pol.critic)
+        masters = [
+            NumpyMaster(w.master) if w.master is not None else None
+            for w in self.workers
+            for _ in range(per)
+        ]
+        normalizer = copy.deepcopy(pol.normalizer)
+        future = self._pool.submit(
+            self.collector.collect, self._env_tasks(), actor, masters, normalizer, self.iteration
+        )
+        self._prefetched = (self.iteration, future)
+
+    def _take_prefetched(self) -> dict[str, np.ndarray] | None:
+        """The episodes collected ahead for this iteration (waiting for a collection
+        still running), else ``None``."""
+        prefetched, self._prefetched = self._prefetched, None
+        if prefetched is None or prefetched[0] != self.iteration:
+            if prefetched is not None and isinstance(prefetched[1], Future):
+                prefetched[1].result()  # not for this iteration: let it end, raise its error
+            return None
+        raw = prefetched[1]
+        return raw.result() if isinstance(raw, Future) else raw
+
+    def _refresh_old_policy(self, raw: dict[str, np.ndarray]) -> None:
+        """Log-probabilities and values of episodes collected by the policy one update
+        old (``overlap_collect``), computed again by the networks as they are now: PPO's
+        ratios then start at 1 and its clipping bounds the step from the current policy
+        (the actions stay those of the older one, which differs little)."""
+        pol, per = self.policy, self.cfg.envs_per_task
+        horizon, n = raw["logp"].shape
+        with torch.no_grad():
+            x = torch.as_tensor(raw["x"].reshape(horizon * n, -1))
+            act = torch.as_tensor(raw["act"].reshape(horizon * n, -1))
+            which = torch.as_tensor(raw["which"].reshape(horizon * n))
+            mask = torch.as_tensor(raw["amask"]).expand(horizon, n, -1).reshape(horizon * n, -1)
+            logp, _ = pol.subs.log_prob(x, which, act, mask)
+            raw["logp"] = logp.double().numpy().reshape(horizon, n)
+            raw["value"] = pol.critic(x).double().numpy().reshape(horizon, n)
+            for w, worker in enumerate(self.workers):
+                if worker.master is None:
+                    continue
+                cols = slice(w * per, (w + 1) * per)
+                m_x = torch.as_tensor(raw["m_x"][:, cols])
+                logp_all = torch.log_softmax(worker.master.logits(m_x), -1)
+                chosen = torch.as_tensor(raw["m_k"][:, cols])[..., None]
+                raw["m_logp"][:, cols] = logp_all.gather(-1, chosen)[..., 0].double().numpy()
+                raw["m_val"][:, cols] = worker.master.value(m_x).double().numpy()
+
+    def _pending_state(self) -> dict[str, Any] | None:
+        """The episodes collected ahead by the policy before the last update
+        (``overlap_collect``), for the checkpoint: that policy is not saved, so a resumed
+        run could not collect them again."""
+        if self._prefetched is None or not self.cfg.overlap_collect:
+            return None
+        iteration, raw = self._prefetched
+        if isinstance(raw, Future):
+            raw = raw.result()
+            self._prefetched = (iteration, raw)
+        return {"iteration": iteration, "arrays": {k: torch.from_numpy(v) for k, v in raw.items()}}
+
     def _can_prefetch(self) -> bool:
         """Whether the next iteration's episodes may be collected now: it starts no new
         period (which draws tasks and masters) and the run goes on to it, as far as known
@@ -376,11 +455,11 @@ class Trainer:
 
     def _rollout(self) -> Batch:
         cfg, pol = self.cfg, self.policy
-        prefetched, self._prefetched = self._prefetched, None
-        if prefetched is not None and prefetched[0] == self.iteration:
-            raw = prefetched[1]  # collected during the last evaluation, by this policy
-        else:
+        raw = self._take_prefetched()  # collected during the last evaluation or update
+        if raw is None:
             raw = self._collect()
+        elif cfg.overlap_collect:
+            self._refresh_old_policy(raw)
         horizon, macro = self.horizon, cfg.macro_duration
         # rewards are scaled here, in step order, so that every backend scales alike
         rewards = np.empty_like(raw["reward"])
@@ -554,7 +633,7 @@ class Trainer:
         if self.last_eval is not None and key == self._eval_key and self.last_eval.episodes:
             # nothing the evaluation reads changed since the last one: the same episodes
             result = replace(self.last_eval, iteration=self.iteration)
-        elif prefetch and self._can_prefetch():
+        elif prefetch and self._can_prefetch() and self._prefetched is None:
             result = self._evaluate_beside_rollout(acting)
         else:
             result = self._evaluator.run(acting, seed=10_000 + self.cfg.seed)
@@ -643,7 +722,11 @@ class Trainer:
         return {**self.cfg.to_dict(), "tasks": self._tasks_rel}
 
     def _save(self, name: str) -> None:
-        save_checkpoint(self.run_dir / name, self._state())
+        state = self._state()
+        pending = self._pending_state() if name == "checkpoint.pt" else None
+        if pending is not None:  # only the checkpoint resumes
+            state["pending"] = pending
+        save_checkpoint(self.run_dir / name, state)
 
     def _restore(self, state: dict[str, Any]) -> None:
         path = self.run_dir / "checkpoint.pt"
@@ -688,6 +771,10 @@ class Trainer:
         self.best = float(state["best"])
         if state.get("eval"):
             self.last_eval = EvalResult.from_dict(state["eval"])
+        pending = state.get("pending")
+        if pending is not None:  # episodes collected ahead (overlap_collect)
+            arrays = {k: v.numpy() for k, v in pending["arrays"].items()}
+            self._prefetched = (int(pending["iteration"]), arrays)
 
 
 def _eval_fields(row: dict[str, Any], result: EvalResult) -> None:
