@@ -1,0 +1,353 @@
+"""The PPO losses of every network and their gradients, written out by hand.
+
+The networks are small (two hidden layers of 64 or 32, tanh), so torch's autograd costs
+more than the arithmetic: recording a graph, then a backward pass of many tiny kernels.
+Here each loss and its gradient are a few matrix products per minibatch, with no graph
+(``torch.no_grad``), on the parameters as :class:`~modrobot.learning.mlsh.flat.FlatParams`
+holds them. The losses are those of the autograd versions, term by term:
+
+- the critic's and the masters' value loss ``0.5 * mean((v - target) ** 2)``;
+- the Gaussian sub-policies' clipped surrogate
+  (:func:`~modrobot.learning.mlsh.ppo.clipped_surrogate`) with
+  :meth:`~modrobot.learning.mlsh.networks.SubPolicies.log_prob` and its entropy bonus,
+  for every sharing (``none``, ``trunk``, ``residual``) and for
+  :class:`~modrobot.learning.mlsh.networks.JointSubPolicies` (per-joint network, the
+  masked mean over the real joints as context, the odd pair of branches);
+- the categorical masters' clipped surrogate, entropy bonus and value loss.
+
+Where torch's backward rules pick a side (``minimum`` on a tie, ``clamp`` at its bounds)
+the gradient is theirs. tests/learning/test_gradients.py checks every gradient against
+autograd on the same parameters and minibatch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+
+from .forward import ERROR_SATURATION
+from .ppo import MAX_LOG_RATIO
+
+LOG_2PI = math.log(2 * math.pi)
+
+
+@dataclass(frozen=True)
+class Surrogate:
+    """PPO's clipped surrogate at a minibatch: loss, clipped fraction, d loss / d logp."""
+
+    loss: torch.Tensor
+    fraction: torch.Tensor
+    dlogp: torch.Tensor
+
+
+def surrogate(
+    logp: torch.Tensor, old_logp: torch.Tensor, advantages: torch.Tensor, clip: float
+) -> Surrogate:
+    """:func:`~modrobot.learning.mlsh.ppo.clipped_surrogate` over the last axis (the
+    samples; leading axes: owners) and its gradient in ``logp``."""
+    n = logp.shape[-1]
+    log_ratio = logp - old_logp
+    ratio = torch.exp(torch.clamp(log_ratio, -MAX_LOG_RATIO, MAX_LOG_RATIO))
+    unclipped = ratio * advantages
+    clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages
+    loss = -torch.minimum(unclipped, clipped).mean(-1)
+    fraction = ((ratio - 1.0).abs() > clip).float().mean(-1)
+    # minimum's gradient goes to the smaller side (half each on a tie, where clamp passes
+    # its half too: the whole); clamp passes it within its bounds, both included
+    live = (unclipped <= clipped) & (log_ratio.abs() <= MAX_LOG_RATIO)
+    dlogp = torch.where(live, unclipped, 0.0).mul_(-1.0 / n)
+    return Surrogate(loss, fraction, dlogp)
+
+
+def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return torch.tanh(torch.matmul(x, w) + b.unsqueeze(-2))
+
+
+def _tanh_back(dh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+    """d pre-activation from d activation of ``h = tanh(.)``."""
+    return dh - dh * h * h
+
+
+def _t(x: torch.Tensor) -> torch.Tensor:
+    return x.transpose(-1, -2)
+
+
+# ---------------------------------------------------------------------- value MLPs
+def value_grads(
+    p: Sequence[torch.Tensor], x: torch.Tensor, target: torch.Tensor
+) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Value loss ``0.5 * mean((v(x) - target) ** 2)`` of :func:`networks.mlp`'s
+    ``(w1, b1, w2, b2, w3, b3)`` (``nn.Linear`` layout, optional leading owner axis as on
+    ``x`` (owners, n, in) and ``target`` (owners, n)) and its gradients."""
+    w1, b1, w2, b2, w3, b3 = p
+    h1 = _tanh_layer(x, _t(w1), b1)
+    h2 = _tanh_layer(h1, _t(w2), b2)
+    v = (torch.matmul(h2, _t(w3)) + b3.unsqueeze(-2))[..., 0]
+    err = v - target
+    loss = 0.5 * (err * err).mean(-1)
+    dv = (err / err.shape[-1]).unsqueeze(-1)  # (.., n, 1)
+    return loss, _mlp_back(x, h1, h2, p, dv)
+
+
+def _mlp_back(
+    x: torch.Tensor,
+    h1: torch.Tensor,
+    h2: torch.Tensor,
+    p: Sequence[torch.Tensor],
+    dout: torch.Tensor,
+) -> list[torch.Tensor]:
+    """Gradients of an ``nn.Linear``-layout MLP from d output (.., n, out)."""
+    _, _, w2, _, w3, _ = p
+    dz2 = _tanh_back(torch.matmul(dout, w3), h2)
+    dz1 = _tanh_back(torch.matmul(dz2, w2), h1)
+    return [
+        torch.matmul(_t(dz1), x),
+        dz1.sum(-2),
+        torch.matmul(_t(dz2), h1),
+        dz2.sum(-2),
+        torch.matmul(_t(dout), h2),
+        dout.sum(-2),
+    ]
+
+
+# ---------------------------------------------------------------------- Gaussian policies
+@dataclass(frozen=True)
+class PolicyLoss:
+    """A sub-policy minibatch's surrogate loss, clipped fraction and gradients (the
+    entropy bonus included)."""
+
+    loss: torch.Tensor
+    fraction: torch.Tensor
+    grads: dict[str, torch.Tensor]
+
+
+def _gaussian(
+    mu: torch.Tensor,
+    log_std: torch.Tensor,
+    which: torch.Tensor,
+    action: torch.Tensor,
+    mask: torch.Tensor,
+    old_logp: torch.Tensor,
+    advantages: torch.Tensor,
+    clip: float,
+    ent_coef: float,
+) -> tuple[Surrogate, torch.Tensor, torch.Tensor]:
+    """The surrogate of ``N(mu, exp(log_std[which]))`` over the unmasked dimensions
+    (log-probability as :meth:`networks._Gaussian.log_prob`), d loss / d mu and
+    d loss / d log_std (k, a), the entropy bonus included."""
+    n = mu.shape[0]
+    ls = log_std[which]  # (n, a) or (n, 1)
+    inv = torch.exp(-ls)
+    z = (action - mu) * inv
+    per_dim = -0.5 * z * z - ls - 0.5 * LOG_2PI
+    logp = (per_dim * mask).sum(-1)
+    entropy = ((ls + 0.5 * (1.0 + LOG_2PI)) * mask).sum(-1)
+    s = surrogate(logp, old_logp, advantages, clip)
+    loss = s.loss - ent_coef * entropy.mean()
+    dl = s.dlogp.unsqueeze(1) * mask  # (n, a)
+    dmu = dl * z * inv
+    dls = dl * (z * z - 1.0) - (ent_coef / n) * mask
+    if dls.shape[1] != log_std.shape[1]:  # one std for every joint slot
+        dls = dls.sum(1, keepdim=True)
+    dlog_std = torch.zeros_like(log_std).index_add_(0, which, dls)
+    return Surrogate(loss, s.fraction, s.dlogp), dmu, dlog_std
+
+
+def subpolicy_grads(
+    p: dict[str, torch.Tensor],
+    sharing: str,
+    x: torch.Tensor,
+    which: torch.Tensor,
+    onehot: torch.Tensor,
+    action: torch.Tensor,
+    mask: torch.Tensor,
+    old_logp: torch.Tensor,
+    advantages: torch.Tensor,
+    clip: float,
+    ent_coef: float,
+) -> PolicyLoss:
+    """:class:`~modrobot.learning.mlsh.networks.SubPolicies`' PPO loss and gradients.
+
+    Args:
+        p: Its parameters by name (``w1`` (T, obs, h) ... ``log_std`` (k, a)).
+        sharing: ``"none"``, ``"trunk"`` or ``"residual"``.
+        x: Normalized observations, (n, obs).
+        which: Sub-policy of each sample, (n,); ``onehot`` the same, (n, k) float.
+        action, mask: Actions and action masks, (n, a).
+        old_logp, advantages: Log-probabilities when acting, normalized advantages, (n,).
+    """
+    w1, b1, w2, b2, w3, b3 = (p[k] for k in ("w1", "b1", "w2", "b2", "w3", "b3"))
+    k, h, a = w3.shape
+    n = x.shape[0]
+    h1 = _tanh_layer(x, w1, b1)  # (T, n, h)
+    h2 = _tanh_layer(h1, w2, b2)
+    if sharing == "none":  # each sub-policy on its own trunk, kept where it acted
+        out = torch.baddbmm(b3.unsqueeze(1), h2, w3)  # (k, n, a)
+        mu = out.gather(0, which.view(1, n, 1).expand(1, n, a))[0]
+    else:
+        heads_w = w3 + p["w3_base"] if sharing == "residual" else w3
+        heads_b = b3 + p["b3_base"] if sharing == "residual" else b3
+        flat_w = heads_w.permute(1, 0, 2).reshape(h, k * a)
+        out = torch.addmm(heads_b.reshape(k * a), h2[0], flat_w).view(n, k, a)
+        mu = out[:, 0] if k == 1 else out.gather(1, which.view(n, 1, 1).expand(n, 1, a))[:, 0]
+    s, dmu, dlog_std = _gaussian(
+        mu, p["log_std"], which, action, mask, old_logp, advantages, clip, ent_coef
+    )
+    grads: dict[str, torch.Tensor] = {"log_std": dlog_std}
+    if sharing == "none":
+        dout = _t(onehot).unsqueeze(2) * dmu  # (k, n, a)
+        grads["w3"] = torch.bmm(_t(h2), dout)
+        grads["b3"] = dout.sum(1)
+        dh2 = torch.bmm(dout, _t(w3))
+    else:
+        dout = (onehot.unsqueeze(2) * dmu.unsqueeze(1)).view(n, k * a)
+        dw = torch.mm(_t(h2[0]), dout).view(h, k, a).permute(1, 0, 2)
+        db = dout.sum(0).view(k, a)
+        grads["w3"], grads["b3"] = dw, db
+        if sharing == "residual":
+            grads["w3_base"] = dw.sum(0, keepdim=True)
+            grads["b3_base"] = db.sum(0, keepdim=True)
+        dh2 = torch.mm(dout, _t(flat_w)).unsqueeze(0)
+    dz2 = _tanh_back(dh2, h2)
+    dz1 = _tanh_back(torch.matmul(dz2, _t(w2)), h1)
+    grads["w1"] = torch.matmul(_t(x), dz1)
+    grads["b1"] = dz1.sum(1)
+    grads["w2"] = torch.matmul(_t(h1), dz2)
+    grads["b2"] = dz2.sum(1)
+    return PolicyLoss(s.loss, s.fraction, grads)
+
+
+# ---------------------------------------------------------------------- joint by joint
+def joint_features(
+    x: torch.Tensor,
+    joint_index: torch.Tensor,
+    global_index: torch.Tensor,
+    sign: torch.Tensor,
+    scaled: torch.Tensor,
+    error_inputs: torch.Tensor,
+) -> torch.Tensor:
+    """The two branches' inputs of every joint slot, (2, n, a, F + G): as
+    :func:`~modrobot.learning.mlsh.forward.joint_inputs`, then with the odd inputs' signs
+    flipped. They hold no parameter: computed once per update."""
+    own = x[:, joint_index]
+    shared = x[:, global_index]
+    z = torch.cat((own, shared.unsqueeze(1).expand(*own.shape[:2], shared.shape[1])), -1)
+    length = torch.linalg.vector_norm(z[:, 0, error_inputs], dim=-1)
+    factor = ERROR_SATURATION / torch.clamp(length, min=ERROR_SATURATION)
+    z = z * (1.0 + scaled * (factor[:, None, None] - 1.0))
+    return torch.stack((z, z * sign))
+
+
+def joint_grads(
+    p: dict[str, torch.Tensor],
+    z: torch.Tensor,
+    which: torch.Tensor,
+    onehot: torch.Tensor,
+    action: torch.Tensor,
+    mask: torch.Tensor,
+    old_logp: torch.Tensor,
+    advantages: torch.Tensor,
+    clip: float,
+    ent_coef: float,
+) -> PolicyLoss:
+    """:class:`~modrobot.learning.mlsh.networks.JointSubPolicies`' PPO loss and gradients.
+
+    Every slot runs (padded ones too: they add nothing to the context, and their actions
+    count for nothing, so they get no gradient); the second layer's product with the
+    context is taken once per sample, not once per slot.
+
+    Args:
+        p: Its parameters by name.
+        z: :func:`joint_features` of the minibatch, (2, n, a, F + G).
+        which, onehot: Sub-policy of each sample, (n,) and (n, k) float.
+        action, mask: Actions and real-joint masks, (n, a).
+        old_logp, advantages: Log-probabilities when acting, normalized advantages, (n,).
+    """
+    w1, b1, w2, b2 = p["w1"][0], p["b1"][0], p["w2"][0], p["b2"][0]
+    hid = w1.shape[1]
+    w2_own, w2_ctx = w2[:hid], w2[hid:]
+    heads_w = (p["w3"] + p["w3_base"])[..., 0]  # (k, h)
+    heads_b = (p["b3"] + p["b3_base"])[:, 0]  # (k,)
+    _, n, a, f = z.shape
+    rows = 2 * n * a
+    m = mask.unsqueeze(-1)  # (n, a, 1)
+    count = torch.clamp(mask.sum(1, keepdim=True), min=1.0)  # (n, 1)
+    h = torch.tanh(torch.addmm(b1, z.reshape(rows, f), w1)).view(2, n, a, hid)
+    context = (h * m).sum(2) / count  # (2, n, h)
+    pre = torch.mm(h.view(rows, hid), w2_own).view(2, n, a, hid)
+    g = torch.tanh(pre + torch.addmm(b2, context.view(2 * n, hid), w2_ctx).view(2, n, 1, hid))
+    g_rows = g.view(rows, hid)
+    out = torch.addmm(heads_b, g_rows, _t(heads_w)).view(2, n, a, -1)  # every head
+    o = out.gather(3, which.view(1, n, 1, 1).expand(2, n, a, 1))[..., 0]  # (2, n, a)
+    mu = 0.5 * (o[0] - o[1])
+    s, dmu, dlog_std = _gaussian(
+        mu, p["log_std"], which, action, mask, old_logp, advantages, clip, ent_coef
+    )
+    half = 0.5 * dmu
+    do = torch.stack((half, -half))  # (2, n, a)
+    dout = (do.unsqueeze(-1) * onehot.view(1, n, 1, -1)).view(rows, -1)  # (rows, k)
+    dheads_w = torch.mm(_t(dout), g_rows)  # (k, h)
+    dheads_b = dout.sum(0)
+    dz2 = _tanh_back(torch.mm(dout, heads_w), g_rows)  # (rows, h)
+    dz2_ctx = dz2.view(2, n, a, hid).sum(2).view(2 * n, hid)
+    dh = torch.mm(dz2, _t(w2_own)).view(2, n, a, hid)
+    dh = dh + (torch.mm(dz2_ctx, _t(w2_ctx)).view(2, n, hid) / count).unsqueeze(2) * m
+    dz1 = _tanh_back(dh, h).view(rows, hid)
+    dw2 = torch.cat(
+        (torch.mm(_t(h.view(rows, hid)), dz2), torch.mm(_t(context.view(2 * n, hid)), dz2_ctx))
+    )
+    grads = {
+        "w1": torch.mm(_t(z.reshape(rows, f)), dz1).unsqueeze(0),
+        "b1": dz1.sum(0, keepdim=True),
+        "w2": dw2.unsqueeze(0),
+        "b2": dz2_ctx.sum(0, keepdim=True),
+        "w3": dheads_w.unsqueeze(-1),
+        "b3": dheads_b.unsqueeze(-1),
+        "w3_base": dheads_w.sum(0, keepdim=True).unsqueeze(-1),
+        "b3_base": dheads_b.sum().view(1, 1),
+        "log_std": dlog_std,
+    }
+    return PolicyLoss(s.loss, s.fraction, grads)
+
+
+# ---------------------------------------------------------------------- masters
+def master_grads(
+    p: Sequence[torch.Tensor],
+    x: torch.Tensor,
+    choices: torch.Tensor,
+    old_logp: torch.Tensor,
+    advantages: torch.Tensor,
+    returns: torch.Tensor,
+    clip: float,
+    ent_coef: float,
+) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """The masters' PPO loss (surrogate + value loss - entropy bonus, per owner) and its
+    gradients, on stacked weights.
+
+    Args:
+        p: Their 12 parameters (``pi``'s then ``v``'s weights and biases, ``nn.Linear``
+            layout), each (W, *shape).
+        x: Observations of the decisions, (W, n, obs).
+        choices: The sub-policies chosen, (W, n).
+        old_logp, advantages, returns: (W, n).
+    """
+    pi = p[:6]
+    h1 = _tanh_layer(x, _t(pi[0]), pi[1])
+    h2 = _tanh_layer(h1, _t(pi[2]), pi[3])
+    logits = torch.baddbmm(pi[5].unsqueeze(1), h2, _t(pi[4]))  # (W, n, k)
+    log_pmf = logits - logits.logsumexp(-1, keepdim=True)
+    probs = torch.exp(log_pmf)
+    logp = log_pmf.gather(-1, choices.unsqueeze(-1))[..., 0]
+    entropy = -(probs * log_pmf).sum(-1)  # (W, n)
+    s = surrogate(logp, old_logp, advantages, clip)
+    vloss, vgrads = value_grads(p[6:], x, returns)
+    n = x.shape[1]
+    picked = torch.zeros_like(logits).scatter_(-1, choices.unsqueeze(-1), 1.0)
+    # d logp / d logits = onehot - p; d entropy / d logits = -p (log p + H)
+    dlogits = s.dlogp.unsqueeze(-1) * (picked - probs)
+    dlogits = dlogits + (ent_coef / n) * probs * (log_pmf + entropy.unsqueeze(-1))
+    loss = s.loss + vloss - ent_coef * entropy.mean(-1)
+    return loss, _mlp_back(x, h1, h2, pi, dlogits) + vgrads

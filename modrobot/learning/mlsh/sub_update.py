@@ -1,0 +1,134 @@
+"""PPO for the sub-policies and the low-level critic on one iteration's steps.
+
+Each epoch shuffles the samples (``torch.randperm`` on the update's generator) and walks
+them in minibatches; each minibatch steps the critic on its value loss and, with
+``train_policy``, the sub-policies on the clipped surrogate (minus the entropy bonus),
+each network's gradient clipped to ``max_grad_norm`` first. The gradients are written out
+by hand (:mod:`~modrobot.learning.mlsh.gradients`) and the steps are taken on flat copies
+of the parameters (:class:`~modrobot.learning.mlsh.flat.FlatParams`), written back at
+the end: the numbers of autograd, ``clip_grad_norm_`` and
+:class:`~modrobot.learning.mlsh.adam.Adam` per minibatch, up to float rounding, at a
+fraction of their cost. Everything a minibatch reads is laid out once per epoch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch.nn import functional as F
+
+from .adam import Adam
+from .flat import FlatParams
+from .gradients import joint_features, joint_grads, subpolicy_grads, value_grads
+from .networks import Critic, JointSubPolicies, SubPolicies
+from .ppo import normalize
+
+
+@dataclass(frozen=True)
+class UpdateSettings:
+    """What :func:`update_subpolicies` runs (``TrainConfig``'s fields of the same name)."""
+
+    epochs: int
+    minibatch_size: int
+    clip: float
+    ent_coef: float
+    max_grad_norm: float
+
+
+@torch.no_grad()
+def update_subpolicies(
+    subs: SubPolicies | JointSubPolicies,
+    critic: Critic,
+    sub_opt: Adam,
+    critic_opt: Adam,
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    old_logp: torch.Tensor,
+    which: torch.Tensor,
+    mask: torch.Tensor,
+    advantages: torch.Tensor,
+    returns: torch.Tensor,
+    settings: UpdateSettings,
+    generator: torch.Generator,
+    train_policy: bool,
+) -> dict[str, float]:
+    """``settings.epochs`` of PPO on the samples; the networks and optimizers are updated
+    in place.
+
+    Args:
+        subs, critic: The networks; ``sub_opt``, ``critic_opt`` their optimizers.
+        obs: Normalized observations, (n, obs_dim) float32.
+        actions: Actions taken, (n, act_dim); ``mask`` 1 for the real joints, same shape.
+        old_logp: Their log-probabilities when taken, (n,).
+        which: Sub-policy that acted, (n,) int64.
+        advantages, returns: GAE advantages (normalized per minibatch here) and value
+            targets, (n,).
+        generator: Draws each epoch's order.
+        train_policy: Train the sub-policies too (else the critic only).
+
+    Returns:
+        Mean ``policy_loss`` and ``clip_fraction`` (0 without ``train_policy``) and
+        ``value_loss`` over the minibatches.
+    """
+    s = settings
+    names = [name for name, _ in subs.named_parameters()]
+    crit = FlatParams([list(critic.parameters())], [critic_opt])
+    pol = FlatParams([list(subs.parameters())], [sub_opt]) if train_policy else None
+    joint = isinstance(subs, JointSubPolicies)
+    onehot = F.one_hot(which, subs.k).to(obs.dtype)
+    feats = (
+        joint_features(
+            obs, subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
+        )
+        if joint and train_policy
+        else None
+    )
+    n = obs.shape[0]
+    crit_p = [v[0] for v in crit.views]
+    pol_p = dict(zip(names, (v[0] for v in pol.views), strict=True)) if pol is not None else {}
+    pg_losses: list[torch.Tensor] = []
+    v_losses: list[torch.Tensor] = []
+    clips: list[torch.Tensor] = []
+    for _ in range(s.epochs):
+        order = torch.randperm(n, generator=generator)
+        e_x, e_ret = obs[order], returns[order]
+        if pol is not None:
+            e_act, e_old, e_adv = actions[order], old_logp[order], advantages[order]
+            e_which, e_hot, e_mask = which[order], onehot[order], mask[order]
+            e_feats = feats[:, order] if feats is not None else None
+        for start in range(0, n, s.minibatch_size):
+            mb = slice(start, start + s.minibatch_size)
+            vloss, vgrads = value_grads(crit_p, e_x[mb], e_ret[mb])
+            v_losses.append(vloss)
+            crit.clip_and_step(crit.flatten([g.unsqueeze(0) for g in vgrads]), s.max_grad_norm)
+            if pol is None:
+                continue
+            adv = normalize(e_adv[mb])
+            if e_feats is not None:
+                out = joint_grads(
+                    pol_p, e_feats[:, mb], e_which[mb], e_hot[mb], e_act[mb], e_mask[mb],
+                    e_old[mb], adv, s.clip, s.ent_coef,
+                )  # fmt: skip
+            else:
+                out = subpolicy_grads(
+                    pol_p, subs.sharing, e_x[mb], e_which[mb], e_hot[mb], e_act[mb],
+                    e_mask[mb], e_old[mb], adv, s.clip, s.ent_coef,
+                )  # fmt: skip
+            pg_losses.append(out.loss)
+            clips.append(out.fraction)
+            pol.clip_and_step(
+                pol.flatten([out.grads[name].unsqueeze(0) for name in names]), s.max_grad_norm
+            )
+    crit.scatter()
+    if pol is not None:
+        pol.scatter()
+    return {
+        "policy_loss": _mean(pg_losses),
+        "value_loss": _mean(v_losses),
+        "clip_fraction": _mean(clips),
+    }
+
+
+def _mean(values: list[torch.Tensor]) -> float:
+    return float(torch.stack(values).double().mean()) if values else 0.0
