@@ -191,6 +191,30 @@ def mesh_files(text: str) -> list[str]:
     )
 
 
+def mesh_file_problem(text: str) -> str | None:
+    """What is wrong with the first local mesh file of a URDF document that is not a
+    regular file (``"mesh file F: expected a regular file, found a pipe, ..."``), or None.
+
+    MuJoCo, Pinocchio and a copy would wait forever on a named pipe, so every path that
+    opens the meshes checks them first.
+    """
+    import stat
+
+    for name in mesh_files(text):
+        if "://" in name:  # package:// and file:// URIs are resolved by others
+            continue
+        try:
+            mode = Path(name).stat().st_mode
+        except OSError:
+            found = "nothing there"
+        else:
+            if stat.S_ISREG(mode):
+                continue
+            found = "a folder" if stat.S_ISDIR(mode) else "a pipe, device or socket"
+        return f"mesh file {name}: expected a regular file, found {found}"
+    return None
+
+
 def _set_limits(el: Any, jtype: str, lim: JointLimits, act: ActuatorGains, name: str) -> None:
     """Give joint ``el`` (assembly-wide ``name``) the limits and dynamics in effect."""
     for old in el.findall("limit") + el.findall("dynamics"):

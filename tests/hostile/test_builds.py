@@ -469,6 +469,65 @@ def test_an_endless_input_exits_2_quickly_with_one_line(
     assert time.monotonic() - start < 60
 
 
+MESH_MODULE = """name: meshlink
+kind: link
+description: A link drawn with a mesh.
+connectors:
+  in: {role: input, link: body, type: iso_flange, size: 63, gender: female}
+  out: {role: output, link: body, type: iso_flange, size: 63, gender: male}
+"""
+
+MESH_XACRO = """<robot xmlns:xacro="http://www.ros.org/wiki/xacro">
+<xacro:macro name="meshlink" params="">
+  <link name="body">
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>
+    </inertial>
+    <visual><geometry><mesh filename="meshes/body.stl"/></geometry></visual>
+  </link>
+</xacro:macro>
+</robot>
+"""
+
+# every command that compiles the robot (and so opens its meshes), {spec} = the spec
+MESH_COMMANDS: list[list[str]] = [
+    ["build", "{spec}", "-o", "{tmp}/out"],
+    ["validate", "{spec}"],
+    ["info", "{spec}"],
+    ["fk", "{spec}", "--q", "0"],
+    ["render", "{spec}", "-o", "{tmp}/robot.png"],
+]
+
+
+@pytest.mark.parametrize("kind", ["a pipe", "a folder"])
+@pytest.mark.parametrize("argv", MESH_COMMANDS, ids=[a[0] for a in MESH_COMMANDS])
+def test_a_mesh_that_is_no_regular_file_is_one_error_line(
+    tmp_path: Path, kind: str, argv: list[str]
+) -> None:
+    """A module whose mesh is a named pipe with no writer (MuJoCo would wait on it
+    forever) or a folder: exit 2 at once, one line naming the file; nothing written."""
+    folder = tmp_path / "catalog" / "meshlink"
+    (folder / "meshes").mkdir(parents=True)
+    mesh = folder / "meshes" / "body.stl"
+    if kind == "a pipe":
+        os.mkfifo(mesh)
+    else:
+        mesh.mkdir()
+    (folder / "module.yaml").write_text(MESH_MODULE)
+    (folder / "meshlink.urdf.xacro").write_text(MESH_XACRO)
+    spec = tmp_path / "odd.yaml"
+    spec.write_text(
+        "name: odd\ncatalogs: [catalog]\nmodules:\n  - fixed_base\n  - revolute\n"
+        "  - meshlink\n  - tool_flange\n"
+    )
+    before = sorted(p.name for p in tmp_path.iterdir())
+    run = _cli(*(w.format(spec=spec, tmp=tmp_path) for w in argv), cwd=tmp_path, timeout=60)
+    lines = run.stderr.strip().splitlines()
+    assert run.returncode == 2, (run.stdout, run.stderr)
+    assert len(lines) == 1 and lines[0].startswith("error: "), run.stderr
+    assert str(mesh) in lines[0] and "expected a regular file" in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
 # Every call that reads a file, by (module path, enclosing function, call): why it is
 # bounded. Any other read in modrobot/ fails test_every_read_of_modrobot_is_bounded.
 ALLOWED: dict[tuple[str, str, str], str] = {

@@ -24,7 +24,7 @@ from lxml import etree as ET
 
 from ...errors import BuildError
 from ...modules.parameters import format_float
-from ..urdf import UrdfModel
+from ..urdf import UrdfModel, mesh_file_problem
 
 TIMESTEP = 0.002
 """Physics time step [s]."""
@@ -100,6 +100,9 @@ def robot_spec(
         BuildError: MuJoCo rejects the URDF, or a moving part has no mass (two bare
             joints next to each other); the message names the instances.
     """
+    problem = mesh_file_problem(urdf.text)
+    if problem is not None:  # before MuJoCo opens it (it would wait on a pipe forever)
+        raise BuildError(problem)
     text = urdf.text.replace("</robot>", _IMPORT_OPTIONS + "</robot>", 1)
     try:
         spec = mujoco.MjSpec.from_string(text)

@@ -169,20 +169,11 @@ def check_meshes(asm: Assembly) -> None:
     Raises:
         Ros2Error: A mesh file is missing, a folder, or another kind of file.
     """
-    import stat
+    from ...urdf import mesh_file_problem
 
-    from ...urdf import mesh_files
-
-    for name in mesh_files(asm.to_urdf()):
-        try:
-            mode = Path(name).stat().st_mode
-        except OSError:
-            found = "nothing there"
-        else:
-            if stat.S_ISREG(mode):
-                continue
-            found = "a folder" if stat.S_ISDIR(mode) else "a pipe, device or socket"
-        raise Ros2Error(f"mesh file {name}: expected a regular file, found {found}")
+    problem = mesh_file_problem(asm.to_urdf())
+    if problem is not None:
+        raise Ros2Error(problem)
 
 
 def expand(path: Path, **arguments: str) -> str:
