@@ -84,8 +84,14 @@ def load_checkpoint(
 
             state = read_arrays(data)
         else:
+            import zipfile
+
             import torch
 
+            from .ptfile import check_archive
+
+            with zipfile.ZipFile(io.BytesIO(data)) as archive:  # torch would inflate a bomb
+                check_archive(archive, len(data))
             with warnings.catch_warnings():  # torch warns about foreign pickle protocols
                 warnings.simplefilter("ignore")
                 state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)

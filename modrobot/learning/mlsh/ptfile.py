@@ -101,6 +101,22 @@ class _Unpickler(pickle.Unpickler):
         return np.frombuffer(raw, dtype=kind.dtype.newbyteorder("<"), count=int(numel))
 
 
+def check_archive(archive: zipfile.ZipFile, size: int) -> str:
+    """Check that ``archive`` (``size`` bytes) has the shape of ``torch.save``'s output,
+    before anything in it is inflated or unpickled; returns the prefix of its entries.
+
+    Raises:
+        pickle.UnpicklingError: No single ``data.pkl``, or entries larger than the archive
+            (``torch.save`` stores them uncompressed: a zip bomb).
+    """
+    names = [n for n in archive.namelist() if n.endswith("data.pkl")]
+    if len(names) != 1:
+        raise pickle.UnpicklingError("no single data.pkl in the archive")
+    if sum(info.file_size for info in archive.infolist()) > size:
+        raise pickle.UnpicklingError("entries larger than the archive: not torch's format")
+    return names[0][: -len("data.pkl")]
+
+
 def read_arrays(data: bytes) -> Any:
     """The state ``torch.save`` wrote into ``data``, tensors as NumPy arrays.
 
@@ -110,15 +126,8 @@ def read_arrays(data: bytes) -> Any:
         zipfile.BadZipFile: Not a zip archive (torch's format).
     """
     with zipfile.ZipFile(io.BytesIO(data)) as archive:
-        names = [n for n in archive.namelist() if n.endswith("data.pkl")]
-        if len(names) != 1:
-            raise pickle.UnpicklingError("no single data.pkl in the archive")
-        # torch.save stores its entries uncompressed: entries larger than the archive
-        # itself (a zip bomb) are refused before anything is inflated
-        if sum(info.file_size for info in archive.infolist()) > len(data):
-            raise pickle.UnpicklingError("entries larger than the archive: not torch's format")
-        prefix = names[0][: -len("data.pkl")]
+        prefix = check_archive(archive, len(data))
         order = f"{prefix}byteorder"
         if order in archive.namelist() and archive.read(order).strip() != b"little":
             raise pickle.UnpicklingError("a big-endian checkpoint")
-        return _Unpickler(archive.read(names[0]), archive, prefix).load()
+        return _Unpickler(archive.read(f"{prefix}data.pkl"), archive, prefix).load()
