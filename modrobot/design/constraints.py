@@ -21,9 +21,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from .capsules import SLACK, capsule_axes, segment_distance
 from .fastkin import FastChain
 from .task import Obstacle
 
@@ -49,6 +51,16 @@ def _obstacle_radius(o: Obstacle) -> float:
     return float(o.size[0])
 
 
+def _distance(a: object, ta: object, b: object, tb: object, req: object, res: Any) -> float:
+    """The signed distance of two placed coal shapes [m]. ``res`` is cleared first: coal
+    returns the smallest distance its result has held, so a reused result would report
+    the depth of an earlier pair in contact for every pair after it."""
+    import coal
+
+    res.clear()
+    return float(coal.distance(a, ta, b, tb, req, res))
+
+
 def _transform(rot: np.ndarray, pos: np.ndarray) -> object:
     import coal
 
@@ -58,23 +70,31 @@ def _transform(rot: np.ndarray, pos: np.ndarray) -> object:
 @dataclass(frozen=True, eq=False)
 class PlacedObstacles:
     """A task's obstacles in a robot's base frame, ready for coal: shapes, transforms,
-    centres (K, 3) and bounding radii (K,)."""
+    centres (K, 3), bounding radii (K,), and the capsules that hold them
+    (:mod:`~modrobot.design.capsules`): half segments (K, 3) and radii (K,)."""
 
     geoms: tuple[object, ...]
     transforms: tuple[object, ...]
     centres: np.ndarray
     radii: np.ndarray
+    halves: np.ndarray
+    capsule_radii: np.ndarray
 
     @classmethod
     def of(cls, obstacles: Sequence[Obstacle], base: np.ndarray) -> PlacedObstacles:
         """The obstacles (given in the world) in the frame of a base at ``base`` (4x4)."""
         inv = np.linalg.inv(base)
         poses = [inv @ o.pose for o in obstacles]
+        dims = np.array([[*o.size, 0.0, 0.0, 0.0][:3] for o in obstacles], dtype=float)
+        rots = np.array([p[:3, :3] for p in poses], dtype=float).reshape(-1, 3, 3)
+        halves, capsule_radii = capsule_axes(tuple(o.shape for o in obstacles), dims, rots)
         return cls(
             tuple(_coal_shape(o.shape, o.size) for o in obstacles),
             tuple(_transform(p[:3, :3], p[:3, 3]) for p in poses),
             np.array([p[:3, 3] for p in poses]).reshape(-1, 3),
             np.array([_obstacle_radius(o) for o in obstacles], dtype=float),
+            halves.reshape(-1, 3),
+            capsule_radii,
         )
 
 
@@ -98,7 +118,9 @@ def self_pairs(body: np.ndarray, parents: np.ndarray) -> np.ndarray:
 
 
 class Collider:
-    """Collision margins of one candidate at many configurations.
+    """Collision margins of candidates at many configurations: one candidate, or several
+    whose shapes sit on the same bodies (:meth:`group`: one module sequence), each row
+    of a batch naming its candidate.
 
     Args:
         chain: The candidate's fast model.
@@ -116,61 +138,135 @@ class Collider:
         self_collisions: bool = True,
         home: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
+        self._setup([chain], obstacles, self_collisions, home)
+
+    @classmethod
+    def group(
+        cls,
+        chains: Sequence[FastChain],
+        obstacles: PlacedObstacles,
+        self_collisions: bool = True,
+        homes: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Collider:
+        """One collider of several candidates of one module sequence (their shapes on the
+        same bodies): row ``r`` of :meth:`margins` is candidate ``which[r]``, checked as
+        its own collider would check it.
+
+        Args:
+            homes: Body rotations and positions (C, n + 1, ...) of each at its home
+                configuration, if already computed.
+        """
+        out = object.__new__(cls)
+        out._setup(chains, obstacles, self_collisions, homes)
+        return out
+
+    def _setup(
+        self,
+        chains: Sequence[FastChain],
+        obstacles: Sequence[Obstacle] | PlacedObstacles,
+        self_collisions: bool,
+        homes: tuple[np.ndarray, np.ndarray] | None,
+    ) -> None:
+        chain = chains[0]
         self.chain = chain
-        body, self.kinds, self.dims, place, self.radius, self.links = chain.shape_arrays
+        arrays = [c.shape_arrays for c in chains]
+        body, self.kinds, _, _, _, self.links = arrays[0]
         self.body = body
         self.n = len(body)
-        self.rot_local = place[:, :3, :3]
-        self.pos_local = place[:, :3, 3]
-        self._geoms: dict[int, object] = {}
+        self.dims = np.stack([a[2] for a in arrays]).reshape(len(chains), self.n, 3)
+        place = np.stack([a[3] for a in arrays]).reshape(len(chains), self.n, 4, 4)
+        self.radius = np.stack([a[4] for a in arrays]).reshape(len(chains), self.n)
+        self.rot_local = place[:, :, :3, :3]
+        self.pos_local = place[:, :, :3, 3]
+        caps = [
+            capsule_axes(self.kinds, self.dims[c], self.rot_local[c]) for c in range(len(chains))
+        ]
+        self.half_local = np.stack([h for h, _ in caps]).reshape(len(chains), self.n, 3)
+        self.capsule_radius = np.stack([r for _, r in caps]).reshape(len(chains), self.n)
+        self._geoms: dict[tuple[int, int], object] = {}
         if not isinstance(obstacles, PlacedObstacles):
             obstacles = PlacedObstacles.of(obstacles, chain.base)
         self.obstacles = obstacles
         self.pairs = np.zeros((0, 2), dtype=int)
+        self.active = np.ones((len(chains), 0), dtype=bool)
         if self_collisions and self.n > 1:
             self.pairs = self_pairs(body, chain.parents)
-            self.pairs = self._apart_at_home(home)
+            self.active = np.ones((len(chains), len(self.pairs)), dtype=bool)
+            self.active = self._apart_at_home(chains, homes)
 
-    def _apart_at_home(self, home: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
-        """The pairs not already in contact at the home configuration (zero, clipped into
-        the limits): those that are touch by design (coarse shapes overlapping near a
-        joint), as the 'default' pairs MoveIt's setup assistant disables."""
+    def _apart_at_home(
+        self, chains: Sequence[FastChain], homes: tuple[np.ndarray, np.ndarray] | None
+    ) -> np.ndarray:
+        """Per candidate, which pairs are not already in contact at the home
+        configuration (zero, clipped into the limits): those that are touch by design
+        (coarse shapes overlapping near a joint), as the 'default' pairs MoveIt's setup
+        assistant disables."""
         import coal
 
-        chain = self.chain
-        if home is None:
-            q = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
-            home = chain.forward(q[None])
-        rot, pos = home
-        r_body = rot[0, self.body]
-        centre = pos[0, self.body] + (r_body @ self.pos_local[:, :, None])[..., 0]
-        i, j = self.pairs[:, 0], self.pairs[:, 1]
-        gap = np.linalg.norm(centre[i] - centre[j], axis=1) - self.radius[i] - self.radius[j]
-        keep = np.ones(len(self.pairs), dtype=bool)
+        active = self.active.copy()
+        if homes is None:
+            q = np.clip(np.zeros(self.chain.dof), self.chain.limits[:, 0], self.chain.limits[:, 1])
+            per = [c.forward(q[None]) for c in chains]
+            homes = (np.concatenate([r for r, _ in per]), np.concatenate([p for _, p in per]))
+        which = np.arange(len(chains))
+        centre, half, r_body = self._placed(homes[0], homes[1], which)
+        near = self._near_pairs(centre, half, which, 0.0)
+        if not near[0].size:
+            return active
         req, res = coal.DistanceRequest(), coal.DistanceResult()
-        for k in np.nonzero(gap < 0.0)[0].tolist():
-            a, c = int(i[k]), int(j[k])
-            ta = _transform(r_body[a] @ self.rot_local[a], centre[a])
-            tc = _transform(r_body[c] @ self.rot_local[c], centre[c])
-            if coal.distance(self.geom(a), ta, self.geom(c), tc, req, res) < 0.0:
-                keep[k] = False
-        return np.asarray(self.pairs[keep])
+        r_shape = r_body @ self.rot_local
+        for b, k, a, c in zip(*(v.tolist() for v in near), strict=True):
+            ta = _transform(r_shape[b, a], centre[b, a])
+            tc = _transform(r_shape[b, c], centre[b, c])
+            if _distance(self.geom(b, a), ta, self.geom(b, c), tc, req, res) < 0.0:
+                active[b, k] = False
+        return active
 
-    def geom(self, i: int) -> object:
-        """The coal shape of shape ``i`` (made on first use)."""
-        g = self._geoms.get(i)
+    def _placed(
+        self, rot: np.ndarray, pos: np.ndarray, which: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Shape centres (B, S, 3), capsule half segments (B, S, 3) and body rotations
+        (B, S, 3, 3) at body poses ``rot``, ``pos`` of the candidates ``which`` (B,)."""
+        r_body = rot[:, self.body]
+        centre = pos[:, self.body] + (r_body @ self.pos_local[which][..., None])[..., 0]
+        half = (r_body @ self.half_local[which][..., None])[..., 0]
+        return centre, half, r_body
+
+    def _near_pairs(
+        self, centre: np.ndarray, half: np.ndarray, which: np.ndarray, within: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The (row, pair, shape, shape) whose shapes may be closer than ``within``: the
+        bounding spheres first, then the capsules of the pairs they leave."""
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        radius = self.radius[which]
+        gap = np.linalg.norm(centre[:, i] - centre[:, j], axis=2)
+        gap -= radius[:, i] + radius[:, j]
+        bs, ks = np.nonzero((gap < within) & self.active[which])
+        a, c = i[ks], j[ks]
+        cap = self.capsule_radius[which[bs]]
+        rows = np.arange(len(bs))
+        bound = segment_distance(centre[bs, a], half[bs, a], centre[bs, c], half[bs, c])
+        keep = bound - cap[rows, a] - cap[rows, c] < within + SLACK
+        return bs[keep], ks[keep], a[keep], c[keep]
+
+    def geom(self, which: int, i: int) -> object:
+        """The coal shape of shape ``i`` of candidate ``which`` (made on first use)."""
+        g = self._geoms.get((which, i))
         if g is None:
             n = {"box": 3, "cylinder": 2}.get(self.kinds[i], 1)
-            g = self._geoms[i] = _coal_shape(self.kinds[i], self.dims[i][:n])
+            g = self._geoms[(which, i)] = _coal_shape(self.kinds[i], self.dims[which, i][:n])
         return g
 
-    def margins(self, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    def margins(
+        self, rot: np.ndarray, pos: np.ndarray, which: np.ndarray | None = None
+    ) -> tuple[np.ndarray, list[str]]:
         """The collision margin at each configuration (B,) and, per configuration, what
         comes closest (``"a_link / b_link"``, or ``""``).
 
         Args:
             rot: Body rotations (B, n + 1, 3, 3) from :meth:`FastChain.forward`.
             pos: Body positions (B, n + 1, 3).
+            which: The candidate of each row (B,) (default: the first).
         """
         import coal
 
@@ -179,28 +275,30 @@ class Collider:
         what = [""] * batch
         if self.n == 0:
             return out, what
-        r_body = rot[:, self.body]  # (B, S, 3, 3)
-        centre = pos[:, self.body] + (r_body @ self.pos_local[:, :, None])[..., 0]
+        which = np.zeros(batch, dtype=int) if which is None else np.asarray(which, dtype=int)
+        centre, half, r_body = self._placed(rot, pos, which)
         best = np.full(batch, np.inf)
         names = self.links
         near_pairs: list[tuple[int, int, int]] = []  # (configuration, shape, shape)
         if len(self.pairs):
-            i, j = self.pairs[:, 0], self.pairs[:, 1]
-            gap = np.linalg.norm(centre[:, i] - centre[:, j], axis=2)
-            gap -= self.radius[i] + self.radius[j]
-            for b, k in zip(*np.nonzero(gap < CLEARANCE), strict=True):
-                near_pairs.append((int(b), int(i[k]), int(j[k])))
+            bs, _, a, c = self._near_pairs(centre, half, which, CLEARANCE)
+            near_pairs = list(zip(bs.tolist(), a.tolist(), c.tolist(), strict=True))
         near_obstacles: list[tuple[int, int, int]] = []  # (configuration, shape, obstacle)
         obs = self.obstacles
         if len(obs.geoms):
             gap = np.linalg.norm(centre[:, :, None, :] - obs.centres[None, None], axis=3)
-            gap -= self.radius[None, :, None] + obs.radii[None, None, :]
-            for b, a, o in zip(*np.nonzero(gap < CLEARANCE), strict=True):
-                near_obstacles.append((int(b), int(a), int(o)))
+            gap -= self.radius[which][:, :, None] + obs.radii[None, None, :]
+            bs, a, o = np.nonzero(gap < CLEARANCE)
+            bound = segment_distance(centre[bs, a], half[bs, a], obs.centres[o], obs.halves[o])
+            cap = self.capsule_radius[which[bs], a]
+            keep = bound - cap - obs.capsule_radii[o] < CLEARANCE + SLACK
+            near_obstacles = list(
+                zip(bs[keep].tolist(), a[keep].tolist(), o[keep].tolist(), strict=True)
+            )
         if not near_pairs and not near_obstacles:
             return out, what
         req, res = coal.DistanceRequest(), coal.DistanceResult()
-        r_shape = r_body @ self.rot_local[None]  # (B, S, 3, 3)
+        r_shape = r_body @ self.rot_local[which]  # (B, S, 3, 3)
         placed: dict[tuple[int, int], object] = {}  # a shape is in several near pairs
 
         def place(b: int, i: int) -> object:
@@ -209,13 +307,17 @@ class Collider:
                 hit = placed[(b, i)] = _transform(r_shape[b, i], centre[b, i])
             return hit
 
+        cand = which.tolist()
         for b, a, c in near_pairs:
-            d = coal.distance(self.geom(a), place(b, a), self.geom(c), place(b, c), req, res)
+            w = cand[b]
+            d = _distance(self.geom(w, a), place(b, a), self.geom(w, c), place(b, c), req, res)
             if d < best[b]:
                 best[b] = d
                 what[b] = f"{names[a]} / {names[c]}" if d < CLEARANCE else ""
         for b, a, o in near_obstacles:
-            d = coal.distance(self.geom(a), place(b, a), obs.geoms[o], obs.transforms[o], req, res)
+            d = _distance(
+                self.geom(cand[b], a), place(b, a), obs.geoms[o], obs.transforms[o], req, res
+            )
             if d < best[b]:
                 best[b] = d
                 what[b] = f"{names[a]} / obstacles[{o}]" if d < CLEARANCE else ""

@@ -161,11 +161,13 @@ def goal_set(task: DesignTask) -> GoalSet:
 @dataclass
 class _Contacts:
     """A candidate's collisions at its goals' solutions, while its evaluation is made:
-    margins and closest pairs per goal; per goal in contact, the contact-free branch
+    margins and closest pairs per goal (``index``: the candidate in its group's
+    collider); per goal in contact, the contact-free branch
     found (``free``: configuration, margin, pair, torque ratios, manipulability, errors)
     or the starts still to try (``starts``)."""
 
     collider: Collider
+    index: int
     col: np.ndarray
     closest: tuple[str, ...]
     free: dict[int, tuple[np.ndarray, float, str, np.ndarray, float, float, float]] = field(
@@ -238,7 +240,8 @@ class Evaluator:
             if pruned is not None:
                 out[i] = pruned
             else:
-                groups.setdefault(chain.topology(), []).append((i, chain, margins))
+                key = (chain.topology(), chain.layout_key)
+                groups.setdefault(key, []).append((i, chain, margins))
         n_goals = len(self.goals)
         for group in groups.values():
             chains = [chain for _, chain, _ in group]
@@ -250,19 +253,11 @@ class Evaluator:
             _, p_tool = stacked.tool(rot, pos)
             jac = stacked.jacobian(rot, pos, p_tool)[:, :3]
             manip = np.sqrt(np.maximum(np.linalg.det(jac @ np.swapaxes(jac, 1, 2)), 0.0))
-            first = chains[0]
-            home_q = np.clip(np.zeros(first.dof), first.limits[:, 0], first.limits[:, 1])
-            homes = FastChain.stack(chains, np.arange(len(chains))).forward(
-                np.tile(home_q, (len(chains), 1))
-            )
             ats = [
                 (rot[at], pos[at], ratios[at], manip[at])
                 for at in (slice(k * n_goals, (k + 1) * n_goals) for k in range(len(group)))
             ]
-            contacts = [
-                self._contacts(chain, sol, at, (homes[0][k : k + 1], homes[1][k : k + 1]))
-                for k, (chain, sol, at) in enumerate(zip(chains, sols, ats, strict=True))
-            ]
+            contacts = self._contacts(chains, sols, rot, pos)
             self._restart(chains, contacts)  # every goal in contact of the group at once
             for (i, chain, margins), sol, at, contact in zip(
                 group, sols, ats, contacts, strict=True
@@ -319,7 +314,8 @@ class Evaluator:
         errors, angles = sol.error.copy(), sol.angle.copy()
         closest: tuple[str, ...] = ("",) * n_goals
         if cons.collisions and contact is None:
-            contact = self._contacts(chain, sol, at, home)
+            rot, pos = chain.forward(sol.q)
+            contact = self._contacts([chain], [sol], rot, pos)[0]
             self._restart([chain], [contact])
         if contact is not None:  # collisions checked
             col, closest_list = contact.col.copy(), list(contact.closest)
@@ -379,34 +375,50 @@ class Evaluator:
 
     def _contacts(
         self,
-        chain: FastChain,
-        sol: Solutions,
-        at: tuple[np.ndarray, ...],
-        home: tuple[np.ndarray, np.ndarray] | None,
-    ) -> _Contacts | None:
-        """The collision margins at the goals' solutions; for a goal in contact, another
-        seed's solution that reaches it without contact, else the random starts to try
-        (:data:`BRANCHES` of them after the contact-free solutions of the other goals:
-        IK knows nothing of obstacles, so other branches are looked for from afar).
-        ``None`` when collisions are not checked."""
+        chains: Sequence[FastChain],
+        sols: Sequence[Solutions],
+        rot: np.ndarray,
+        pos: np.ndarray,
+    ) -> list[_Contacts | None]:
+        """The collision margins of candidates of one module sequence at their goals'
+        solutions (``rot``, ``pos``: body poses, goal after goal of each candidate); for a
+        goal in contact, another seed's solution that reaches it without contact, else the
+        random starts to try (:data:`BRANCHES` of them after the contact-free solutions of
+        the other goals: IK knows nothing of obstacles, so other branches are looked for
+        from afar). ``None`` each when collisions are not checked."""
         if not self.task.constraints.collisions:
-            return None
-        collider = Collider(chain, self.obstacles, home=home)
-        col, closest = collider.margins(at[0], at[1])
-        contact = _Contacts(collider, col, tuple(closest))
-        free = sol.q[col >= 0]
-        for g in np.nonzero(col < 0)[0].tolist():
-            if sol.others is None or sol.others_reached is None or not sol.reached[g]:
-                continue
-            found = self._free_among(chain, collider, sol.others[g][sol.others_reached[g]])
-            if found is not None:
-                contact.free[g] = self._branch(chain, g, found)
+            return [None] * len(chains)
+        n_goals = len(self.goals)
+        first = chains[0]
+        home_q = np.clip(np.zeros(first.dof), first.limits[:, 0], first.limits[:, 1])
+        homes = FastChain.stack(chains, np.arange(len(chains))).forward(
+            np.tile(home_q, (len(chains), 1))
+        )
+        collider = Collider.group(chains, self.obstacles, homes=homes)
+        col, closest = collider.margins(rot, pos, np.repeat(np.arange(len(chains)), n_goals))
+        contacts: list[_Contacts | None] = []
+        tries: list[tuple[int, int, np.ndarray]] = []  # (candidate, goal, other solutions)
+        for k, sol in enumerate(sols):
+            at = slice(k * n_goals, (k + 1) * n_goals)
+            contact = _Contacts(collider, k, col[at], tuple(closest[at]))
+            contacts.append(contact)
+            for g in np.nonzero(contact.col < 0)[0].tolist():
+                if sol.others is None or sol.others_reached is None or not sol.reached[g]:
+                    continue
+                tries.append((k, g, sol.others[g][sol.others_reached[g]]))
+        found = self._free_among(chains, collider, [(k, options) for k, _, options in tries])
+        for (k, g, _), hit in zip(tries, found, strict=True):
+            contact = contacts[k]
+            assert contact is not None
+            if hit is not None:
+                contact.free[g] = self._branch(chains[k], g, hit)
             else:
+                free = sols[k].q[contact.col >= 0]
                 starts = batch_ik.random_starts(
-                    chain, BRANCHES, seed=self.seed, limits=self._limited
+                    chains[k], BRANCHES, seed=self.seed, limits=self._limited
                 )
                 contact.starts[g] = np.concatenate([free, starts])
-        return contact
+        return contacts
 
     def _restart(self, chains: Sequence[FastChain], contacts: Sequence[_Contacts | None]) -> None:
         """IK from the starts of every goal in contact of ``contacts`` (chains of one
@@ -438,9 +450,12 @@ class Evaluator:
             )
             missed: list[tuple[int, int, _Contacts]] = []
             fixed: dict[int, list[np.ndarray]] = {}
-            for n, (k, g, starts, contact) in enumerate(wanted):
-                rows = slice(0, len(starts))
-                found = self._free_among(chains[k], contact.collider, q[n, rows][ok[n, rows]])
+            collider = next(c for c in contacts if c is not None).collider
+            options = [
+                (w[3].index, q[n, : len(w[2])][ok[n, : len(w[2])]]) for n, w in enumerate(wanted)
+            ]
+            hits = self._free_among(chains, collider, options)
+            for (k, g, _starts, contact), found in zip(wanted, hits, strict=True):
                 contact.starts.pop(g)
                 if found is not None:
                     contact.free[g] = self._branch(chains[k], g, found)
@@ -481,17 +496,29 @@ class Evaluator:
 
     @staticmethod
     def _free_among(
-        chain: FastChain, collider: Collider, options: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], int] | None:
-        """The contact-free configuration with the largest margin among ``options``."""
-        if not len(options):
-            return None
-        rot, pos = chain.forward(options)
-        col, closest = collider.margins(rot, pos)
-        k = int(np.argmax(col))
-        if col[k] < 0:
-            return None
-        return options, rot, pos, col, closest, k
+        chains: Sequence[FastChain], collider: Collider, options: Sequence[tuple[int, np.ndarray]]
+    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], int] | None]:
+        """For each ``(candidate, configurations)`` of ``options`` (candidates of
+        ``collider``'s group), the contact-free configuration with the largest margin
+        among them (``None``: none is free), all in one batch."""
+        out: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], int] | None]
+        out = [None] * len(options)
+        sizes = [len(q) for _, q in options]
+        if not sum(sizes):
+            return out
+        which = np.repeat([k for k, _ in options], sizes)
+        stacked = FastChain.stack(chains, which)
+        rot, pos = stacked.forward(np.concatenate([q for _, q in options if len(q)]))
+        col, closest = collider.margins(rot, pos, which)
+        start = 0
+        for n, ((_, q), size) in enumerate(zip(options, sizes, strict=True)):
+            if size:
+                at = slice(start, start + size)
+                k = int(np.argmax(col[at]))
+                if col[at][k] >= 0:
+                    out[n] = (q, rot[at], pos[at], col[at], closest[at], k)
+                start += size
+        return out
 
     def _static(self, candidate: Candidate, chain: FastChain, margins: dict[str, float]) -> None:
         cons = self.task.constraints

@@ -518,6 +518,12 @@ class FastChain:
     )
     """What differs between chains of one topology (one module sequence)."""
 
+    @property
+    def layout_key(self) -> tuple[Any, ...] | None:
+        """The module sequence (with the catalog's roots): chains of one key have their
+        shapes on the same bodies (:class:`~modrobot.design.constraints.Collider.group`)."""
+        return self._static_key
+
     def topology(self) -> tuple[Any, ...]:
         """What :meth:`stack` needs equal: bodies, joints and their types, the tool."""
         return (

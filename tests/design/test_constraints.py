@@ -299,3 +299,48 @@ def test_a_goal_behind_a_board_is_reached_over_it() -> None:
     chain = FastChain.of(wrist)
     rot, pos = chain.forward(np.array(ev.q))
     assert (Collider(chain, task.obstacles).margins(rot, pos)[0] >= 0).all()
+
+
+def test_a_group_collider_checks_each_row_as_its_candidates_own() -> None:
+    """Candidates of one module sequence in one collider, rows of several candidates and
+    configurations mixed (contacts among them): each row's margin and closest pair are
+    those of the candidate's own collider at that configuration alone."""
+    from modrobot.design.constraints import PlacedObstacles
+
+    obstacles = PlacedObstacles.of(
+        parse_task(
+            {
+                **{"inventory": INVENTORY, "goals": [GOAL]},
+                "obstacles": [{"shape": "box", "size": [0.1, 0.1, 0.1], "position": [0.3, 0, 0.4]}],
+            }
+        ).obstacles,
+        np.eye(4),
+    )
+    chains = [
+        FastChain.of(
+            Candidate.of(
+                [
+                    "fixed_base",
+                    ("revolute", {"axis": [0, 0, 1]}),
+                    ("revolute", {"axis": [0, 1, 0]}),
+                    ("link", {"length": a}),
+                    ("revolute", {"axis": [0, 1, 0]}),
+                    ("link", {"length": b}),
+                    "tool_flange",
+                ]
+            )
+        )
+        for a, b in ((0.3, 0.25), (0.2, 0.4), (0.35, 0.1))
+    ]
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-3.0, 3.0, (24, 3))
+    which = rng.integers(0, len(chains), 24)
+    group = Collider.group(chains, obstacles)
+    rot, pos = FastChain.stack(chains, which).forward(q)
+    margins, closest = group.margins(rot, pos, which)
+    assert (margins < 0).any() and (margins > 0).any()
+    for r in range(len(q)):
+        chain = chains[which[r]]
+        one_rot, one_pos = chain.forward(q[r : r + 1])
+        alone, named = Collider(chain, obstacles).margins(one_rot, one_pos)
+        assert margins[r] == alone[0] and closest[r] == named[0]
