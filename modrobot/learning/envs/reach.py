@@ -37,6 +37,7 @@ the joint ranges.
 
 from __future__ import annotations
 
+import copy
 import math
 import weakref
 from collections import deque
@@ -192,6 +193,33 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._steps = 0
         self._resets = 0  # episodes started: a batch stepping the task reloads on change
         self._renderer: Any = None
+
+    def twin(self) -> ReachTask:
+        """A task equal to this one in everything but its state: the same robot, target,
+        configuration, spaces and compiled model (shared: only for an unperturbed task,
+        which never writes it), its own simulation data, random generator and episode
+        state, as a new :class:`ReachTask` of the same arguments would be (without
+        building it again: an evaluation holds 80 of them).
+
+        Raises:
+            LearningError: A perturbed task (it writes its model on every reset).
+        """
+        if self.perturbation is not None:
+            raise LearningError(f"{self.name}: a perturbed task writes its model: no twin")
+        twin = copy.copy(self)
+        twin.data = mujoco.MjData(self.model)
+        twin.reference = dict(self.reference)
+        twin._np_random = None
+        twin._np_random_seed = None
+        twin._latency = deque()
+        twin._ctrl = np.zeros(self.dof)
+        twin._target = np.zeros(3)
+        twin._vel = np.zeros(6)
+        twin._jac = np.zeros_like(self._jac)
+        twin._steps = 0
+        twin._resets = 0
+        twin._renderer = None
+        return twin
 
     def _bounds(self, linear: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Observation bounds: joint ranges widened by 10 %, velocities 4x their limits,

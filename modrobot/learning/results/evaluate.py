@@ -329,17 +329,13 @@ def one_task_set(taskset: TaskSet, index: int) -> TaskSet:
     from ..envs.reach import ReachTask
 
     t = taskset.tasks[index]
-    # an unperturbed task never writes its model: the copies share it (copying a compiled
-    # scene took most of an evaluator's start, 80 of them for a run's evaluation)
-    task = ReachTask(
-        t.assembly,
-        t.target_fn,
-        config=t.config,
-        perturbation=t.perturbation,
-        name=t.name,
-        model=t.model if t.perturbation is None else None,
-    )
-    task.reference = dict(t.reference)
+    if t.perturbation is None:  # the model shared, nothing built again (80 for a run's)
+        task = t.twin()
+    else:  # a perturbed task writes its own model
+        task = ReachTask(
+            t.assembly, t.target_fn, config=t.config, perturbation=t.perturbation, name=t.name
+        )
+        task.reference = dict(t.reference)
     return TaskSet(
         [task],
         descriptor=taskset.descriptor,
