@@ -531,13 +531,85 @@ def training(args: argparse.Namespace) -> list[str]:
     return lines
 
 
+# ---------------------------------------------------------------------- overlap
+OVERLAP_RUNS: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("MLSH, joint by joint", "mlsh_scara_joint.yaml", {"total_steps": 48_000}),
+    ("flat PPO", "mlsh_scara.yaml", {"algorithm": "ppo", "total_steps": 96_000, "eval_every": 5}),
+)
+"""(label, config, changes): the runs of :func:`overlap_curves`."""
+
+
+def overlap_curves(seeds: list[int], work: Path) -> list[str]:
+    """The ``overlap`` section: learning curves (worst task's distance at each periodic
+    evaluation) over ``seeds``, with and without ``overlap_collect``, the same budget of
+    env steps, each pair one after the other; and their wall times."""
+    import csv
+
+    before = os.getloadavg()[0]
+    start_all = time.perf_counter()
+    curves: dict[tuple[str, bool], list[list[float]]] = {}
+    walls: dict[tuple[str, bool], list[float]] = {}
+    steps: dict[str, list[int]] = {}
+    for label, name, changes in OVERLAP_RUNS:
+        for seed in seeds:
+            for overlap in (False, True):
+                cfg = _config(name, **changes, seed=seed, overlap_collect=overlap)
+                run = work / "overlap"
+                summary = _train(cfg, run)
+                with (run / "metrics.csv").open(newline="") as f:
+                    rows = [r for r in csv.DictReader(f) if r["eval_worst_mm"]]
+                steps[label] = [int(r["env_steps"]) for r in rows]
+                curve = [float(r["eval_worst_mm"]) for r in rows]
+                curves.setdefault((label, overlap), []).append(curve)
+                walls.setdefault((label, overlap), []).append(float(summary["wall_s"]))
+    minutes = (time.perf_counter() - start_all) / 60
+    after = os.getloadavg()[0]
+    seed_text = ", ".join(map(str, seeds))
+    lines = [
+        "## Collection beside the update",
+        "",
+        "Measured with `python benchmarks/bench_speed.py --only overlap --markdown "
+        f"docs/benchmarks.md` on {machine()}, {time.strftime('%Y-%m-%d')} ({minutes:.1f} "
+        f"min, load average {before:.1f} before, {after:.1f} after). Worst task's distance "
+        "[mm] at the periodic evaluations, the median over seeds "
+        f"{seed_text} (in brackets the worst seed), without and with `overlap_collect` "
+        "(each batch collected during the previous update, by the policy one update "
+        "old); the same env steps; wall time of each run (median):",
+        "",
+    ]
+    for label, _name, _changes in OVERLAP_RUNS:
+        keep = [i for i in range(len(steps[label])) if i % 2 == 1 or i == len(steps[label]) - 1]
+        lines += [
+            f"{label}:",
+            "",
+            "| env steps | " + " | ".join(f"{steps[label][i]:,}" for i in keep) + " | wall |",
+            "| --- |" + " ---: |" * (len(keep) + 1),
+        ]
+        for overlap in (False, True):
+            runs = curves[(label, overlap)]
+            cells = []
+            for i in keep:
+                values = [c[i] for c in runs]
+                cells.append(f"{statistics.median(values):.3g} ({max(values):.3g})")
+            wall = statistics.median(walls[(label, overlap)])
+            lines.append(
+                f"| {'with' if overlap else 'without'} | "
+                + " | ".join(cells)
+                + f" | {wall:.1f} s |"
+            )
+        lines.append("")
+    return lines
+
+
 # ---------------------------------------------------------------------- main
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--markdown", type=Path, help="write the results into this file")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument(
-        "--only", choices=["collection", "training"], help="run one section (default both)"
+        "--only",
+        choices=["collection", "training", "overlap"],
+        help="run one section (default: collection and training; overlap only when named)",
     )
     parser.add_argument("--iterations", type=int, default=10, help="training: per run")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -549,6 +621,11 @@ def main() -> int:
         sections.append(("collection", collection(args.rounds)))
     if args.only in (None, "training"):
         sections.append(("training", training(args)))
+    if args.only == "overlap":
+        import tempfile
+
+        work = Path(tempfile.mkdtemp(prefix="bench_speed_"))
+        sections.append(("overlap", overlap_curves(args.seeds, work)))
     for name, lines in sections:
         print("\n".join(lines))
         if args.markdown:
