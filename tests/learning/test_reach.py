@@ -253,3 +253,31 @@ def test_episodes_start_within_half_a_radian_of_home_by_default(scara4) -> None:
         wide.reset(seed=seed)
         spread.append(wide.data.qpos[: len(home)].copy())
     assert np.max(np.abs(np.array(spread) - home)) > 0.5
+
+
+def test_a_twin_steps_as_a_task_built_anew_and_leaves_its_original_alone(
+    scara4: Assembly,
+) -> None:
+    """A twin (the model shared) gives the episode of a task built from the same
+    arguments, to the bit, while the original keeps its own state; a perturbed task has
+    no twin."""
+    cfg = ReachConfig(joint_features=True)
+    original = ReachTask(scara4, target="random", config=cfg)
+    original.reset(seed=3)
+    before = original.data.qpos.copy()
+    twin, fresh = original.twin(), ReachTask(scara4, target="random", config=cfg)
+    assert twin.model is original.model and twin.data is not original.data
+    actions = np.random.default_rng(0).uniform(-1, 1, (20, 4))
+    runs = []
+    for env in (twin, fresh):
+        obs, info = env.reset(seed=7)
+        steps = [obs, info["ee_position"]]
+        for a in actions:
+            obs, reward, _, _, info = env.step(a)
+            steps += [obs, np.array(reward), info["ee_position"]]
+        runs.append(steps)
+    for a, b in zip(*runs, strict=True):
+        assert np.array_equal(a, b)
+    assert np.array_equal(original.data.qpos, before)
+    with pytest.raises(LearningError, match="perturbed"):
+        ReachTask(scara4, perturbation=Perturbation(obs_noise=0.01)).twin()
