@@ -12,6 +12,7 @@ import fcntl
 import os
 import re
 import secrets
+import select
 import shutil
 import stat
 import tempfile
@@ -81,6 +82,10 @@ def write_atomic(path: Path, data: str | bytes) -> None:
         raise
 
 
+PIPE_WAIT = 10.0
+"""Seconds a named pipe given as input may stay without a writer [s]."""
+
+
 def read_bounded(path: str | Path, limit: int, what: str = "file") -> bytes:
     """The bytes of ``path``, reading at most ``limit + 1`` bytes.
 
@@ -94,9 +99,20 @@ def read_bounded(path: str | Path, limit: int, what: str = "file") -> bytes:
             device or pipe).
         InputFileError: The file does not exist, is a folder, or cannot be read.
     """
-    p = Path(path)
     try:
-        with p.open("rb") as f:
+        # O_NONBLOCK: a named pipe opens at once, without waiting for a writer; then a
+        # writer has PIPE_WAIT seconds to come (a pipe nothing writes to would otherwise
+        # block for ever)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as f:
+            if stat.S_ISFIFO(os.fstat(fd).st_mode):
+                poller = select.poll()
+                poller.register(fd, select.POLLIN)
+                if not poller.poll(PIPE_WAIT * 1000):
+                    raise InputFileError(
+                        str(path), f"a named pipe that nothing wrote to within {PIPE_WAIT:g} s"
+                    )
+            os.set_blocking(fd, True)
             data = f.read(limit + 1)
     except FileNotFoundError:
         raise InputFileError(str(path), "no such file") from None

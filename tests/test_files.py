@@ -75,3 +75,49 @@ def test_atomic_writes_follow_the_umask(tmp_path: Path, umask: int) -> None:
     mode = stat.S_IMODE((tmp_path / "out.txt").stat().st_mode)
     assert mode == 0o666 & ~umask
     assert (tmp_path / "out.txt").read_text() == "hello"
+
+
+@pytest.mark.parametrize("command", ["build", "info", "import-hrdf", "train"])
+def test_a_pipe_nothing_writes_to_is_one_error_line_after_the_wait(
+    tmp_path: Path,
+    command: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A named pipe with no writer (open() alone would block for ever): exit 2 once the
+    wait is over, one line naming the pipe; nothing is written."""
+    import time
+
+    from modrobot import _files
+    from modrobot.cli import main
+
+    monkeypatch.setattr(_files, "PIPE_WAIT", 0.3)
+    fifo = tmp_path / "input"
+    os.mkfifo(fifo)
+    out = ["--out", str(tmp_path / "run")] if command == "train" else []
+    if command in ("build", "import-hrdf"):
+        out = ["-o", str(tmp_path / "out")]
+    start = time.monotonic()
+    assert main([command, str(fifo), *out]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {fifo}: a named pipe that nothing wrote to within 0.3 s"]
+    assert time.monotonic() - start < 5
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["input"]
+
+
+def test_a_pipe_whose_writer_comes_late_is_read(tmp_path: Path) -> None:
+    """A writer that opens the pipe after the reader did (within the wait) is read whole."""
+    fifo = tmp_path / "late.yaml"
+    os.mkfifo(fifo)
+
+    def feed() -> None:
+        import time
+
+        time.sleep(0.3)
+        with fifo.open("wb") as f:
+            f.write(b"name: late\n")
+
+    t = threading.Thread(target=feed, daemon=True)
+    t.start()
+    assert read_bounded(fifo, 1000, "spec") == b"name: late\n"
+    t.join(5)

@@ -531,7 +531,12 @@ def test_a_mesh_that_is_no_regular_file_is_one_error_line(
 # Every call that reads a file, by (module path, enclosing function, call): why it is
 # bounded. Any other read in modrobot/ fails test_every_read_of_modrobot_is_bounded.
 ALLOWED: dict[tuple[str, str, str], str] = {
-    ("modrobot/_files.py", "read_bounded", "open"): "the bounded read itself: read(limit + 1)",
+    ("modrobot/_files.py", "read_bounded", "os.open"): "the bounded read itself: opened here",
+    (
+        "modrobot/_files.py",
+        "read_bounded",
+        "fdopen",
+    ): "the bounded read itself: read(limit + 1), a pipe waited for PIPE_WAIT at most",
     (
         "modrobot/_files.py",
         "_open_lock",
