@@ -339,7 +339,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     opts = _evaluate_parser().parse_args(args.rest)
     need_learning("modrobot evaluate", ("gymnasium", "torch", "matplotlib"))
     video = _video_options(opts)
-    from ..learning.results.report import evaluate_run
+    from ..learning.results.report import evaluate_run, results_text
 
     results = evaluate_run(
         opts.run_dir,
@@ -357,8 +357,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         print(f"warning: {warning}", file=sys.stderr)
     if opts.json:
         print(json.dumps(results["json"], indent=2))
-    else:
-        print(results["markdown"])
+    else:  # the table for 80 columns; results.md has every column
+        print(results_text(results["json"]))
     written = results["written"]
     listing = f"wrote {results['out']}: " + ", ".join(p.name for p in written)
     print(listing, file=sys.stderr if opts.json else sys.stdout)  # stdout: the JSON only

@@ -517,3 +517,64 @@ def results_markdown(data: dict[str, Any]) -> str:
             cells += [f"`{seq}`", f"{100 * t['sequence_consistency']:.0f} %"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def results_text(data: dict[str, Any], width: int = 80) -> str:
+    """The results table for a terminal: at most ``width`` columns (the full table, with
+    every reference and the sub-policy sequences, is ``results.md``)."""
+    tasks = data["tasks"]
+    has_pert = any("perturbed" in t for t in tasks)
+    mlsh = data["algorithm"] == "mlsh"
+    head = ["robot", "task", "mean", "± std", "worst", "<=5mm", "<=1mm"]
+    if has_pert:
+        head.append("perturb.")
+    has_ref = any("paper_sim_mm" in t["reference"] for t in tasks)
+    if has_ref:
+        head.append("paper")
+    if mlsh:
+        head.append("consist.")
+    rows = []
+    for t in tasks:
+        row = [
+            f"{t['configuration']} ({t['dof']})",
+            t["task"],
+            f"{t['distance_mm_mean']:.3f}",
+            f"{t['distance_mm_std']:.3f}",
+            f"{t['distance_mm_max']:.3f}",
+            f"{100 * t['success_5mm']:.0f} %",
+            f"{100 * t['success_1mm']:.0f} %",
+        ]
+        if has_pert:
+            pert = t.get("perturbed", {}).get("distance_mm_mean")
+            row.append("-" if pert is None else f"{pert:.3f}")
+        if has_ref:
+            sim = t["reference"].get("paper_sim_mm")
+            row.append("-" if sim is None else f"{sim:.2f}")
+        if mlsh:
+            row.append(f"{100 * t['sequence_consistency']:.0f} %")
+        rows.append(row)
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
+    spare = width - (sum(widths) + 2 * (len(widths) - 1))
+    while spare < 0 and max(widths[:2]) > 7:  # the longer name gives way, cut with "…"
+        widths[0 if widths[0] >= widths[1] else 1] -= 1
+        spare += 1
+
+    def cell(text: str, i: int) -> str:
+        text = text if len(text) <= widths[i] else text[: widths[i] - 1] + "…"
+        return text.ljust(widths[i]) if i < 2 else text.rjust(widths[i])
+
+    def line(row: list[str]) -> str:
+        return "  ".join(cell(c, i) for i, c in enumerate(row)).rstrip()
+
+    episodes = max((int(t.get("episodes", 0)) for t in tasks), default=0)
+    lines = [
+        f"{data['algorithm']}, {data['env_steps']:,} env steps "
+        f"({data['train_wall_s'] / 60:.1f} min), seed {data['seed']}",
+        f"final distance [mm], {episodes} episodes per task"
+        + ("; paper: the paper's simulation" if has_ref else ""),
+        "",
+        line(head),
+        line(["-" * w for w in widths]),
+        *(line(r) for r in rows),
+    ]
+    return "\n".join(lines) + "\n"
