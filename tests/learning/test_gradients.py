@@ -25,7 +25,7 @@ from modrobot.learning.mlsh.train_config import TrainConfig
 from modrobot.learning.mlsh.trainer import make_taskset
 from tests.conftest import EXAMPLES
 
-TOL = {torch.float32: 2e-5, torch.float64: 1e-12}
+TOL = {torch.float32: 1e-4, torch.float64: 1e-12}
 """Relative errors allowed: float64 shows the formulas are autograd's; float32 allows
 the rounding of a different order of operations (autograd's own float32 gradients are
 as far from the float64 ones)."""
@@ -92,15 +92,27 @@ def _policy_check(
     (pg - ent * entropy.mean()).backward()
     p = {name: q.detach() for name, q in subs.named_parameters()}
     onehot = nn.functional.one_hot(which, k).to(dtype)
+    critic = None
     if isinstance(subs, JointSubPolicies):
         z = joint_features(
             d["x"], subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
         )
         out = joint_grads(p, z, which, onehot, action, mask, old, d["adv"], 0.2, ent)
-    else:
-        out = subpolicy_grads(
-            p, subs.sharing, d["x"], which, onehot, action, mask, old, d["adv"], 0.2, ent
-        )
+    else:  # with the critic beside the trunks
+        critic = Critic(obs, int(subs.w1.shape[2])).to(dtype)
+        _perturbed(critic, 3)
+        target = d["noise"].flip(0)
+        ref = 0.5 * ((critic(d["x"]) - target) ** 2).mean()
+        ref.backward()
+        cp = [q.detach() for q in critic.parameters()]
+        vloss, vgrads, out = subpolicy_grads(
+            p, cp, subs.sharing, d["x"], target, which, onehot, action, mask, old, d["adv"],
+            0.2, ent,
+        )  # fmt: skip
+        _close(vloss, ref.detach(), dtype)
+        for g, q in zip(vgrads, critic.parameters(), strict=True):
+            assert q.grad is not None
+            _close(g, q.grad, dtype)
     _close(out.loss, (pg - ent * entropy.mean()).detach(), dtype)
     assert float(out.fraction) == float(frac)
     assert set(out.grads) == set(p)
@@ -193,7 +205,9 @@ def test_master_gradients_are_autograds(dtype: torch.dtype) -> None:
             vloss = 0.5 * ((m.value(x[i]) - ret[i]) ** 2).mean()
             refs.append(pg + vloss - 0.01 * dist.entropy().mean())
         torch.stack(refs).sum().backward()
-        stacked = [torch.stack([p.detach() for p in ps]) for ps in zip(*map(_params, masters))]
+        stacked = [
+            torch.stack([p.detach() for p in ps]) for ps in zip(*map(_params, masters), strict=True)
+        ]
         loss, grads = master_grads(stacked, x, choices, torch.stack(olds), adv, ret, 0.2, 0.01)
         _close(loss, torch.stack(refs).detach(), dtype)
         for j, g in enumerate(grads):

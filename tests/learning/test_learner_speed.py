@@ -84,8 +84,9 @@ def _loop_update(masters, opts, x, c, old, adv, ret) -> None:  # the update befo
 
 
 def test_batched_master_update_is_the_loop_over_masters() -> None:
-    """Stacked weights, one pass: each master ends as its own PPO update would leave it
-    (weights and Adam moments to the bit), twice in a row (moments carried)."""
+    """Stacked weights, one pass: each master ends as its own PPO update with autograd
+    would leave it (weights and Adam moments to float rounding), twice in a row (moments
+    carried)."""
     torch.manual_seed(0)
     w, n, obs, k = 3, 40, 11, 4
     masters = [Master(obs, k, 8) for _ in range(w)]
@@ -115,7 +116,7 @@ def test_batched_master_update_is_the_loop_over_masters() -> None:
         )
     for m, t, o, to in zip(masters, twins, opts, twin_opts, strict=True):
         for p, q in zip(m.parameters(), t.parameters(), strict=True):
-            assert torch.equal(p, q)
-            assert torch.equal(o.state[p]["exp_avg"], to.state[q]["exp_avg"])
-            assert torch.equal(o.state[p]["exp_avg_sq"], to.state[q]["exp_avg_sq"])
+            torch.testing.assert_close(q, p, rtol=1e-5, atol=1e-6)
+            torch.testing.assert_close(to.state[q]["exp_avg"], o.state[p]["exp_avg"])
+            torch.testing.assert_close(to.state[q]["exp_avg_sq"], o.state[p]["exp_avg_sq"])
             assert float(o.state[p]["step"]) == float(to.state[q]["step"]) == 6.0

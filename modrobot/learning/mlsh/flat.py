@@ -39,7 +39,9 @@ class FlatParams:
         self.sizes = [p.numel() for p in self.params[0]]
         with torch.no_grad():
             self.flat = torch.stack([_cat([p.detach() for p in ps]) for ps in self.params])
-            states = [[opt.state.get(p) for p in ps] for opt, ps in zip(optimizers, params)]
+            states = [
+                [opt.state.get(p) for p in ps] for opt, ps in zip(optimizers, params, strict=True)
+            ]
             fresh = any(st is None for sts in states for st in sts)
             if fresh:
                 self.exp_avg = torch.zeros_like(self.flat)

@@ -62,13 +62,21 @@ def surrogate(
     return Surrogate(loss, fraction, dlogp)
 
 
+def tanh_(z: torch.Tensor) -> torch.Tensor:
+    """``tanh`` in place, as ``2 sigmoid(2 z) - 1``: twice as fast as ``torch.tanh`` on
+    CPU, and within a few float32 units in the last place of 1 of it."""
+    return z.mul_(2.0).sigmoid_().mul_(2.0).sub_(1.0)
+
+
 def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    return torch.tanh(torch.matmul(x, w) + b.unsqueeze(-2))
+    if x.dim() == 2 and w.dim() == 2:
+        return tanh_(torch.addmm(b, x, w))
+    return tanh_(torch.matmul(x, w).add_(b.unsqueeze(-2)))
 
 
 def _tanh_back(dh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
     """d pre-activation from d activation of ``h = tanh(.)``."""
-    return dh - dh * h * h
+    return torch.addcmul(dh, dh * h, h, value=-1.0)
 
 
 def _t(x: torch.Tensor) -> torch.Tensor:
@@ -158,8 +166,10 @@ def _gaussian(
 
 def subpolicy_grads(
     p: dict[str, torch.Tensor],
+    critic: Sequence[torch.Tensor],
     sharing: str,
     x: torch.Tensor,
+    returns: torch.Tensor,
     which: torch.Tensor,
     onehot: torch.Tensor,
     action: torch.Tensor,
@@ -168,24 +178,41 @@ def subpolicy_grads(
     advantages: torch.Tensor,
     clip: float,
     ent_coef: float,
-) -> PolicyLoss:
-    """:class:`~modrobot.learning.mlsh.networks.SubPolicies`' PPO loss and gradients.
+) -> tuple[torch.Tensor, list[torch.Tensor], PolicyLoss]:
+    """:class:`~modrobot.learning.mlsh.networks.SubPolicies`' PPO loss and gradients, and
+    the critic's value loss and gradients: the critic's hidden layers run as one more
+    trunk beside the sub-policies' (one batched product per layer).
 
     Args:
-        p: Its parameters by name (``w1`` (T, obs, h) ... ``log_std`` (k, a)).
-        sharing: ``"none"``, ``"trunk"`` or ``"residual"``.
-        x: Normalized observations, (n, obs).
+        p: The sub-policies' parameters by name (``w1`` (T, obs, h) ... ``log_std`` (k, a)).
+        critic: The critic's ``(w1, b1, w2, b2, w3, b3)`` (``nn.Linear`` layout, hidden
+            layers as wide as the sub-policies').
+        sharing: ``"none"`` (T = k trunks), ``"trunk"`` or ``"residual"`` (T = 1).
+        x: Normalized observations, (n, obs); ``returns`` the critic's targets, (n,).
         which: Sub-policy of each sample, (n,); ``onehot`` the same, (n, k) float.
         action, mask: Actions and action masks, (n, a).
         old_logp, advantages: Log-probabilities when acting, normalized advantages, (n,).
+
+    Returns:
+        The critic's loss and gradients (:func:`value_grads`), the sub-policies'.
     """
-    w1, b1, w2, b2, w3, b3 = (p[k] for k in ("w1", "b1", "w2", "b2", "w3", "b3"))
+    cw1, cb1, cw2, cb2, cw3, cb3 = critic
+    w3, b3 = p["w3"], p["b3"]
     k, h, a = w3.shape
     n = x.shape[0]
-    h1 = _tanh_layer(x, w1, b1)  # (T, n, h)
-    h2 = _tanh_layer(h1, w2, b2)
+    trunks = p["w1"].shape[0]  # the critic's is the last
+    w1 = torch.cat((p["w1"], _t(cw1).unsqueeze(0)))
+    b1 = torch.cat((p["b1"], cb1.unsqueeze(0)))
+    w2 = torch.cat((p["w2"], _t(cw2).unsqueeze(0)))
+    b2 = torch.cat((p["b2"], cb2.unsqueeze(0)))
+    h1 = tanh_(torch.baddbmm(b1.unsqueeze(1), x.expand(trunks + 1, *x.shape), w1))
+    h2 = tanh_(torch.baddbmm(b2.unsqueeze(1), h1, w2))  # (T + 1, n, h)
+    hc = h2[trunks]
+    err = torch.addmm(cb3, hc, _t(cw3))[:, 0] - returns
+    vloss = 0.5 * (err * err).mean()
+    dv = (err / n).unsqueeze(1)  # (n, 1)
     if sharing == "none":  # each sub-policy on its own trunk, kept where it acted
-        out = torch.baddbmm(b3.unsqueeze(1), h2, w3)  # (k, n, a)
+        out = torch.baddbmm(b3.unsqueeze(1), h2[:trunks], w3)  # (k, n, a)
         mu = out.gather(0, which.view(1, n, 1).expand(1, n, a))[0]
     else:
         heads_w = w3 + p["w3_base"] if sharing == "residual" else w3
@@ -197,27 +224,39 @@ def subpolicy_grads(
         mu, p["log_std"], which, action, mask, old_logp, advantages, clip, ent_coef
     )
     grads: dict[str, torch.Tensor] = {"log_std": dlog_std}
+    dh2 = torch.empty_like(h2)
+    torch.mm(dv, cw3, out=dh2[trunks])
     if sharing == "none":
         dout = _t(onehot).unsqueeze(2) * dmu  # (k, n, a)
-        grads["w3"] = torch.bmm(_t(h2), dout)
+        grads["w3"] = torch.bmm(_t(h2[:trunks]), dout)
         grads["b3"] = dout.sum(1)
-        dh2 = torch.bmm(dout, _t(w3))
+        torch.bmm(dout, _t(w3), out=dh2[:trunks])
     else:
-        dout = (onehot.unsqueeze(2) * dmu.unsqueeze(1)).view(n, k * a)
+        dout = dmu if k == 1 else (onehot.unsqueeze(2) * dmu.unsqueeze(1)).view(n, k * a)
         dw = torch.mm(_t(h2[0]), dout).view(h, k, a).permute(1, 0, 2)
         db = dout.sum(0).view(k, a)
         grads["w3"], grads["b3"] = dw, db
         if sharing == "residual":
             grads["w3_base"] = dw.sum(0, keepdim=True)
             grads["b3_base"] = db.sum(0, keepdim=True)
-        dh2 = torch.mm(dout, _t(flat_w)).unsqueeze(0)
+        torch.mm(dout, _t(flat_w), out=dh2[0])
     dz2 = _tanh_back(dh2, h2)
-    dz1 = _tanh_back(torch.matmul(dz2, _t(w2)), h1)
-    grads["w1"] = torch.matmul(_t(x), dz1)
-    grads["b1"] = dz1.sum(1)
-    grads["w2"] = torch.matmul(_t(h1), dz2)
-    grads["b2"] = dz2.sum(1)
-    return PolicyLoss(s.loss, s.fraction, grads)
+    dz1 = _tanh_back(torch.bmm(dz2, _t(w2)), h1)
+    dw1 = torch.matmul(_t(x), dz1)  # (T + 1, obs, h)
+    db1 = dz1.sum(1)
+    dw2 = torch.bmm(_t(h1), dz2)
+    db2 = dz2.sum(1)
+    grads["w1"], grads["b1"] = dw1[:trunks], db1[:trunks]
+    grads["w2"], grads["b2"] = dw2[:trunks], db2[:trunks]
+    critic_grads = [
+        _t(dw1[trunks]),
+        db1[trunks],
+        _t(dw2[trunks]),
+        db2[trunks],
+        torch.mm(_t(dv), hc),
+        dv.sum(0),
+    ]
+    return vloss, critic_grads, PolicyLoss(s.loss, s.fraction, grads)
 
 
 # ---------------------------------------------------------------------- joint by joint
@@ -275,10 +314,10 @@ def joint_grads(
     rows = 2 * n * a
     m = mask.unsqueeze(-1)  # (n, a, 1)
     count = torch.clamp(mask.sum(1, keepdim=True), min=1.0)  # (n, 1)
-    h = torch.tanh(torch.addmm(b1, z.reshape(rows, f), w1)).view(2, n, a, hid)
+    h = tanh_(torch.addmm(b1, z.reshape(rows, f), w1)).view(2, n, a, hid)
     context = (h * m).sum(2) / count  # (2, n, h)
     pre = torch.mm(h.view(rows, hid), w2_own).view(2, n, a, hid)
-    g = torch.tanh(pre + torch.addmm(b2, context.view(2 * n, hid), w2_ctx).view(2, n, 1, hid))
+    g = tanh_(pre.add_(torch.addmm(b2, context.view(2 * n, hid), w2_ctx).view(2, n, 1, hid)))
     g_rows = g.view(rows, hid)
     out = torch.addmm(heads_b, g_rows, _t(heads_w)).view(2, n, a, -1)  # every head
     o = out.gather(3, which.view(1, n, 1, 1).expand(2, n, a, 1))[..., 0]  # (2, n, a)

@@ -75,15 +75,16 @@ def update_subpolicies(
     names = [name for name, _ in subs.named_parameters()]
     crit = FlatParams([list(critic.parameters())], [critic_opt])
     pol = FlatParams([list(subs.parameters())], [sub_opt]) if train_policy else None
-    joint = isinstance(subs, JointSubPolicies)
     onehot = F.one_hot(which, subs.k).to(obs.dtype)
-    feats = (
-        joint_features(
+    feats = None
+    if isinstance(subs, JointSubPolicies) and train_policy:
+        feats = joint_features(
             obs, subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
         )
-        if joint and train_policy
-        else None
-    )
+        # the slots no arm of the batch has add nothing anywhere: left out
+        used = torch.nonzero(mask.any(0)).squeeze(1)
+        if used.numel() < mask.shape[1]:
+            feats, actions, mask = feats[:, :, used], actions[:, used], mask[:, used]
     n = obs.shape[0]
     crit_p = [v[0] for v in crit.views]
     pol_p = dict(zip(names, (v[0] for v in pol.views), strict=True)) if pol is not None else {}
@@ -93,16 +94,19 @@ def update_subpolicies(
     for _ in range(s.epochs):
         order = torch.randperm(n, generator=generator)
         e_x, e_ret = obs[order], returns[order]
+        e_feats = None
         if pol is not None:
             e_act, e_old, e_adv = actions[order], old_logp[order], advantages[order]
             e_which, e_hot, e_mask = which[order], onehot[order], mask[order]
-            e_feats = feats[:, order] if feats is not None else None
+            if feats is not None:
+                e_feats = feats[:, order]
         for start in range(0, n, s.minibatch_size):
             mb = slice(start, start + s.minibatch_size)
-            vloss, vgrads = value_grads(crit_p, e_x[mb], e_ret[mb])
-            v_losses.append(vloss)
-            crit.clip_and_step(crit.flatten([g.unsqueeze(0) for g in vgrads]), s.max_grad_norm)
+            if pol is None or e_feats is not None:
+                vloss, vgrads = value_grads(crit_p, e_x[mb], e_ret[mb])
             if pol is None:
+                crit.clip_and_step(_rows(vgrads), s.max_grad_norm)
+                v_losses.append(vloss)
                 continue
             adv = normalize(e_adv[mb])
             if e_feats is not None:
@@ -111,15 +115,15 @@ def update_subpolicies(
                     e_old[mb], adv, s.clip, s.ent_coef,
                 )  # fmt: skip
             else:
-                out = subpolicy_grads(
-                    pol_p, subs.sharing, e_x[mb], e_which[mb], e_hot[mb], e_act[mb],
-                    e_mask[mb], e_old[mb], adv, s.clip, s.ent_coef,
+                vloss, vgrads, out = subpolicy_grads(
+                    pol_p, crit_p, subs.sharing, e_x[mb], e_ret[mb], e_which[mb], e_hot[mb],
+                    e_act[mb], e_mask[mb], e_old[mb], adv, s.clip, s.ent_coef,
                 )  # fmt: skip
+            v_losses.append(vloss)
+            crit.clip_and_step(_rows(vgrads), s.max_grad_norm)
             pg_losses.append(out.loss)
             clips.append(out.fraction)
-            pol.clip_and_step(
-                pol.flatten([out.grads[name].unsqueeze(0) for name in names]), s.max_grad_norm
-            )
+            pol.clip_and_step(_rows([out.grads[name] for name in names]), s.max_grad_norm)
     crit.scatter()
     if pol is not None:
         pol.scatter()
@@ -128,6 +132,11 @@ def update_subpolicies(
         "value_loss": _mean(v_losses),
         "clip_fraction": _mean(clips),
     }
+
+
+def _rows(grads: list[torch.Tensor]) -> torch.Tensor:
+    """One owner's gradients as :class:`FlatParams` takes them, (1, size)."""
+    return torch.cat([g.reshape(1, -1) for g in grads], 1)
 
 
 def _mean(values: list[torch.Tensor]) -> float:

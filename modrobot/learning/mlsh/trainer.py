@@ -50,10 +50,11 @@ from .networks import Master, RunningMeanStd
 from .normalizer import floor_groups
 from .numpy_policy import NumpyPolicy
 from .policy import Hierarchy
-from .ppo import clipped_surrogate, gae, normalize
+from .ppo import gae, normalize
 from .profile import Profile
 from .progress import Progress
 from .runs import check_task_files, prepare_new_run, task_files
+from .sub_update import UpdateSettings, update_subpolicies
 from .train_config import TrainConfig
 
 
@@ -551,48 +552,33 @@ class Trainer:
         )
 
     def _update_subpolicies(self, batch: Batch, train_policy: bool) -> dict[str, Any]:
-        """PPO for the sub-policies on every step (``train_policy``) and for the critic."""
+        """PPO for the sub-policies on every step (``train_policy``) and for the critic
+        (:func:`~modrobot.learning.mlsh.sub_update.update_subpolicies`)."""
         cfg, pol, b = self.cfg, self.policy, batch.steps
         adv, ret = gae(b.rewards, b.values, b.dones, b.last_value, cfg.gamma, cfg.gae_lambda)
         n = adv.size
-        x = torch.as_tensor(b.obs.reshape(n, -1))
-        act = torch.as_tensor(b.actions.reshape(n, -1))
-        old = torch.as_tensor(b.logprobs.reshape(n), dtype=torch.float32)
-        which = torch.as_tensor(b.subpolicy.reshape(n))
-        mask = torch.as_tensor(
-            np.broadcast_to(b.action_mask, b.actions.shape).reshape(n, -1).copy()
+        losses = update_subpolicies(
+            pol.subs,
+            pol.critic,
+            self.sub_opt,
+            self.critic_opt,
+            torch.as_tensor(b.obs.reshape(n, -1)),
+            torch.as_tensor(b.actions.reshape(n, -1)),
+            torch.as_tensor(b.logprobs.reshape(n), dtype=torch.float32),
+            torch.as_tensor(b.subpolicy.reshape(n)),
+            torch.as_tensor(np.broadcast_to(b.action_mask, b.actions.shape).reshape(n, -1).copy()),
+            torch.as_tensor(adv.reshape(n), dtype=torch.float32),
+            torch.as_tensor(ret.reshape(n), dtype=torch.float32),
+            UpdateSettings(
+                cfg.epochs, cfg.minibatch_size, cfg.clip, cfg.ent_coef, cfg.max_grad_norm
+            ),
+            torch.Generator().manual_seed(cfg.seed * 100_003 + self.iteration),
+            train_policy,
         )
-        advantages = torch.as_tensor(adv.reshape(n), dtype=torch.float32)
-        returns = torch.as_tensor(ret.reshape(n), dtype=torch.float32)
-        gen = torch.Generator().manual_seed(cfg.seed * 100_003 + self.iteration)
-        pg_losses, v_losses, clips = [], [], []
-        for _ in range(cfg.epochs):
-            order = torch.randperm(n, generator=gen)
-            for start in range(0, n, cfg.minibatch_size):
-                idx = order[start : start + cfg.minibatch_size]
-                vloss = 0.5 * ((pol.critic(x[idx]) - returns[idx]) ** 2).mean()
-                loss = vloss
-                if train_policy:
-                    logp, entropy = pol.subs.log_prob(x[idx], which[idx], act[idx], mask[idx])
-                    pg, frac = clipped_surrogate(
-                        logp, old[idx], normalize(advantages[idx]), cfg.clip
-                    )
-                    loss = loss + pg - cfg.ent_coef * entropy.mean()
-                    pg_losses.append(float(pg.detach()))
-                    clips.append(float(frac))
-                    self.sub_opt.zero_grad()
-                self.critic_opt.zero_grad()
-                loss.backward()
-                nn.utils.clip_grad_norm_(pol.critic.parameters(), cfg.max_grad_norm, foreach=True)
-                self.critic_opt.step()
-                if train_policy:
-                    nn.utils.clip_grad_norm_(pol.subs.parameters(), cfg.max_grad_norm, foreach=True)
-                    self.sub_opt.step()
-                v_losses.append(float(vloss.detach()))
         return {
-            "policy_loss": round(float(np.mean(pg_losses)), 6) if pg_losses else 0.0,
-            "value_loss": round(float(np.mean(v_losses)), 6),
-            "clip_fraction": round(float(np.mean(clips)), 4) if clips else 0.0,
+            "policy_loss": round(losses["policy_loss"], 6),
+            "value_loss": round(losses["value_loss"], 6),
+            "clip_fraction": round(losses["clip_fraction"], 4),
         }
 
     def _current_masters(self) -> dict[str, Master]:
