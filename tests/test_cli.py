@@ -262,6 +262,27 @@ def test_catalog_list_show_and_unknown(capsys: pytest.CaptureFixture[str]) -> No
     assert code == 2 and "did you mean 'revolute'" in err
 
 
+@pytest.mark.parametrize("name", ["hebi_rigid_body", "revolute", "hebi_x5_link"])
+def test_catalog_show_fits_80_columns_and_keeps_every_word(
+    name: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Every parameter's name, range and whole description (brackets included, not taken
+    for markup) in 80 columns; nothing cut with an ellipsis."""
+    from modrobot.modules.catalog import Catalog
+
+    code, out, _ = _run(capsys, "catalog", "show", name)
+    assert code == 0
+    assert max(len(line.rstrip()) for line in out.splitlines()) <= 80
+    assert "…" not in out
+    words = " ".join(out.split())
+    module = Catalog.default()[name]
+    assert " ".join(module.description.split()) in words
+    for p in module.parameters:
+        assert p.name in words and " ".join(p.description.split()) in words
+        if p.range is not None and not p.choices:
+            assert f"in [{p.range[0]:g}, {p.range[1]:g}]" in words
+
+
 def test_cache_clear_and_info(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """cache info reports the folder; cache clear empties it."""
     assert _run(capsys, "build", SCARA4, "-o", str(tmp_path / "b"))[0] == 0

@@ -301,21 +301,25 @@ def _show_module(m: Any, as_json: bool) -> int:
     if as_json:
         print(json.dumps(_module_json(m), indent=2))
         return 0
+    from rich.markup import escape
+
     console = new_console()
     console.print(f"[bold]{m.name}[/bold] ({m.kind}{', ' + m.family if m.family else ''})")
-    console.print(m.description)
-    console.print(f"folder: {m.path}")
+    console.print(escape(m.description))
+    console.print(escape(f"folder: {m.path}"))
     if m.parameters:
-        table = new_table(
-            "parameter", "type", "default", "range", "unit", "description", title="parameters"
-        )
+        # two columns (the name; what it is, then its description) so that the
+        # descriptions get the width of the terminal
+        table = new_table("parameter", "type, default, range; description", title="parameters")
         for p in m.parameters:
-            rng = "-" if p.range is None else f"[{p.range[0]:g}, {p.range[1]:g}]"
+            unit = f" {p.unit}" if p.unit else ""
+            facts = [p.type, f"default {short(p.to_json()['default'])}{unit}"]
             if p.choices:
-                rng = ", ".join(p.choices)
-            table.add_row(
-                p.name, p.type, str(p.to_json()["default"]), rng, p.unit or "-", p.description
-            )
+                facts.append("one of " + ", ".join(p.choices))
+            elif p.range is not None:
+                facts.append(f"in [{p.range[0]:g}, {p.range[1]:g}]{unit}")
+            table.add_row(p.name, ", ".join(facts) + "\n[dim]" + escape(p.description) + "[/dim]")
+            table.add_section()
         console.print(table)
     table = new_table("connector", "role", "link", "type", "size", "gender", title="connectors")
     for c in m.connectors:
