@@ -22,6 +22,7 @@ NumPy (``modrobot evaluate``) never loads it.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -92,6 +93,12 @@ class _Torch:
         """``g`` (b, a, h) times each sample's column ``w`` (b, h, 1): (b, a)."""
         return (g @ w)[..., 0]
 
+    @staticmethod
+    def odd(f: Callable[..., Any], x: Any, flipped: Any, *rows: Any) -> Any:
+        """``f(x, *rows) - f(flipped, *rows)``, two calls (torch folds a batch into one
+        product, whose rows may round otherwise for another batch size)."""
+        return f(x, *rows) - f(flipped, *rows)
+
 
 class _Numpy:
     """The operations of :func:`joint_mean` in NumPy."""
@@ -127,6 +134,15 @@ class _Numpy:
         """``g`` (b, a, h) times each sample's column ``w`` (b, h, 1): (b, a)."""
         out: np.ndarray = np.einsum("bah,bh->ba", g, w[..., 0])
         return out
+
+    @staticmethod
+    def odd(f: Callable[..., Any], x: Any, flipped: Any, *rows: Any) -> Any:
+        """``f(x, *rows) - f(flipped, *rows)`` in one call on both stacked (NumPy's
+        products and sums run sample by sample: the numbers of two calls, with half the
+        Python)."""
+        b = x.shape[0]
+        out = f(np.concatenate((x, flipped)), *(np.concatenate((r, r)) for r in rows))
+        return out[:b] - out[b:]
 
 
 NUMPY = _Numpy()
@@ -175,7 +191,7 @@ def joint_mean(xp: Any, p: JointWeights, obs: Any, which: Any, mask: Any | None 
     x = joint_inputs(xp, p, obs)
     m = xp.mask(mask, x.shape[:2])
 
-    def branch(z: Any) -> Any:
+    def branch(z: Any, m: Any, which: Any) -> Any:
         h = xp.tanh(z @ p.w1[0] + p.b1[0])  # (b, a, h)
         context = xp.total(h * m[..., None], 1) / xp.at_least(xp.total(m, 1, True), 1.0)
         both = xp.cat(h, xp.expand(context[:, None, :], h.shape))
@@ -183,7 +199,7 @@ def joint_mean(xp: Any, p: JointWeights, obs: Any, which: Any, mask: Any | None 
         w3, b3 = p.heads()
         return xp.dot_last(g, w3[which]) + b3[which]
 
-    return 0.5 * (branch(x) - branch(x * p.sign))
+    return 0.5 * xp.odd(branch, x, x * p.sign, m, which)
 
 
 def joint_mean_real(

@@ -3,6 +3,7 @@ of a run normalizes its observations without loading torch)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -182,8 +183,17 @@ class ObsNormalizer:
 
     def __call__(self, obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Normalized observations (float32), zero where masked."""
-        out = (np.asarray(obs, dtype=np.float64) - self.mean) / self.std()
-        return (np.clip(out, -self.clip, self.clip) * mask).astype(np.float32)
+        return _normalize(obs, mask, self.mean, self.std(), self.clip)
+
+    def frozen(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """This normalizer as it is now (a rollout's: the statistics do not change during
+        it), with the standard deviations computed once: the numbers of :meth:`__call__`."""
+        mean, std, clip = self.mean, self.std(), self.clip
+
+        def normalize(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
+            return _normalize(obs, mask, mean, std, clip)
+
+        return normalize
 
     def state(self) -> dict[str, object]:
         """The statistics as plain lists, for checkpoints."""
@@ -223,3 +233,11 @@ class ObsNormalizer:
             )
         else:  # statistics saved without a floor: none
             self.set_floor(0.0, np.zeros(0, dtype=np.int64))
+
+
+def _normalize(
+    obs: np.ndarray, mask: np.ndarray, mean: np.ndarray, std: np.ndarray, clip: float | np.ndarray
+) -> np.ndarray:
+    """``(obs - mean) / std`` clipped to ``clip``, zero where masked, as float32."""
+    out = (np.asarray(obs, dtype=np.float64) - mean) / std
+    return (np.clip(out, -clip, clip) * mask).astype(np.float32)

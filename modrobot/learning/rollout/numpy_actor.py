@@ -289,7 +289,8 @@ def collect(
     }
     current = np.zeros(n, dtype=np.int64)
     recent = []
-    x = normalizer(obs, omask)
+    normalize = normalizer.frozen()  # the statistics do not change during the rollout
+    x = normalize(obs, omask)
     final = obs
     for t in range(horizon):
         if t % macro == 0:
@@ -321,8 +322,8 @@ def collect(
         out["done"][t] = term | trunc
         if t >= horizon - 10:
             recent.append(dist)
-        x = normalizer(obs, omask)
-    xf = normalizer(final, omask)
+        x = normalize(obs, omask)
+    xf = normalize(final, omask)
     out["last_value"] = actor.value(xf)
     out["last_mvalue"] = np.array(
         [nm.value(xf[i : i + 1])[0] if nm is not None else 0.0 for i, nm in enumerate(masters)]
