@@ -50,15 +50,17 @@ def surrogate(
     samples; leading axes: owners) and its gradient in ``logp``."""
     n = logp.shape[-1]
     log_ratio = logp - old_logp
-    ratio = torch.exp(torch.clamp(log_ratio, -MAX_LOG_RATIO, MAX_LOG_RATIO))
+    bounded = torch.clamp(log_ratio, -MAX_LOG_RATIO, MAX_LOG_RATIO)
+    ratio = torch.exp(bounded)
+    ratio_clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip)
     unclipped = ratio * advantages
-    clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages
-    loss = -torch.minimum(unclipped, clipped).mean(-1)
-    fraction = ((ratio - 1.0).abs() > clip).float().mean(-1)
+    clipped = ratio_clipped * advantages
+    loss = torch.minimum(unclipped, clipped).mean(-1).neg_()
+    fraction = (ratio_clipped != ratio).float().mean(-1)
     # minimum's gradient goes to the smaller side (half each on a tie, where clamp passes
     # its half too: the whole); clamp passes it within its bounds, both included
-    live = (unclipped <= clipped) & (log_ratio.abs() <= MAX_LOG_RATIO)
-    dlogp = torch.where(live, unclipped, 0.0).mul_(-1.0 / n)
+    live = (unclipped <= clipped).logical_and_(bounded == log_ratio)
+    dlogp = unclipped.mul_(live).mul_(-1.0 / n)
     return Surrogate(loss, fraction, dlogp)
 
 
@@ -147,20 +149,26 @@ def _gaussian(
     (log-probability as :meth:`networks._Gaussian.log_prob`), d loss / d mu and
     d loss / d log_std (k, a), the entropy bonus included."""
     n = mu.shape[0]
-    ls = log_std[which]  # (n, a) or (n, 1)
+    single = log_std.shape[0] == 1
+    ls = log_std if single else log_std[which]  # (n or 1, a or 1)
     inv = torch.exp(-ls)
     z = (action - mu) * inv
-    per_dim = -0.5 * z * z - ls - 0.5 * LOG_2PI
-    logp = (per_dim * mask).sum(-1)
+    per_dim = torch.addcmul(ls + 0.5 * LOG_2PI, z, z, value=0.5)  # minus the log-density
+    logp = (per_dim * mask).sum(-1).neg_()
     entropy = ((ls + 0.5 * (1.0 + LOG_2PI)) * mask).sum(-1)
     s = surrogate(logp, old_logp, advantages, clip)
     loss = s.loss - ent_coef * entropy.mean()
     dl = s.dlogp.unsqueeze(1) * mask  # (n, a)
     dmu = dl * z * inv
-    dls = dl * (z * z - 1.0) - (ent_coef / n) * mask
+    dls = (z * z).sub_(1.0).mul_(dl)
+    if ent_coef:
+        dls.sub_(mask, alpha=ent_coef / n)
     if dls.shape[1] != log_std.shape[1]:  # one std for every joint slot
         dls = dls.sum(1, keepdim=True)
-    dlog_std = torch.zeros_like(log_std).index_add_(0, which, dls)
+    if single:
+        dlog_std = dls.sum(0, keepdim=True)
+    else:
+        dlog_std = torch.zeros_like(log_std).index_add_(0, which, dls)
     return Surrogate(loss, s.fraction, s.dlogp), dmu, dlog_std
 
 

@@ -98,6 +98,7 @@ def update_subpolicies(
         if pol is not None:
             e_act, e_old, e_adv = actions[order], old_logp[order], advantages[order]
             e_which, e_hot, e_mask = which[order], onehot[order], mask[order]
+            e_norm = _normalized(e_adv, s.minibatch_size)
             if feats is not None:
                 e_feats = feats[:, order]
         for start in range(0, n, s.minibatch_size):
@@ -108,7 +109,7 @@ def update_subpolicies(
                 crit.clip_and_step(_rows(vgrads), s.max_grad_norm)
                 v_losses.append(vloss)
                 continue
-            adv = normalize(e_adv[mb])
+            adv = e_norm[start // s.minibatch_size] if e_norm is not None else normalize(e_adv[mb])
             if e_feats is not None:
                 out = joint_grads(
                     pol_p, e_feats[:, mb], e_which[mb], e_hot[mb], e_act[mb], e_mask[mb],
@@ -132,6 +133,16 @@ def update_subpolicies(
         "value_loss": _mean(v_losses),
         "clip_fraction": _mean(clips),
     }
+
+
+def _normalized(adv: torch.Tensor, size: int) -> torch.Tensor | None:
+    """Each minibatch's advantages normalized as :func:`~modrobot.learning.mlsh.ppo.normalize`
+    does, all at once, (minibatches, size); ``None`` unless ``size`` divides the samples."""
+    n = adv.shape[0]
+    if n % size or size < 2:
+        return None
+    rows = adv.view(n // size, size)
+    return (rows - rows.mean(1, keepdim=True)) / (rows.std(1, keepdim=True) + 1e-8)
 
 
 def _rows(grads: list[torch.Tensor]) -> torch.Tensor:
