@@ -31,6 +31,7 @@ Needs ``mujoco.batch`` (MuJoCo 4.1); :func:`available` says whether it is there.
 from __future__ import annotations
 
 import math
+import weakref
 from collections import deque
 from collections.abc import Hashable, Sequence
 
@@ -53,10 +54,21 @@ def available() -> bool:
     return True
 
 
+_SIZES: weakref.WeakKeyDictionary[mujoco.MjModel, tuple[tuple[str, int], ...]] = (
+    weakref.WeakKeyDictionary()
+)
+"""The sizes of each model seen (a compiled model's sizes never change): an evaluation
+groups 80 tasks of a few shared models."""
+
+
 def _sizes(model: mujoco.MjModel) -> tuple[tuple[str, int], ...]:
     """Every size of a model (``nq``, ``nv``, ``nbody``, ...): equal sizes, equal MjData."""
-    names = sorted(a for a in dir(model) if a.startswith("n") and not a.startswith("name"))
-    return tuple((a, v) for a in names if isinstance(v := getattr(model, a), int))
+    sizes = _SIZES.get(model)
+    if sizes is None:
+        names = sorted(a for a in dir(model) if a.startswith("n") and not a.startswith("name"))
+        sizes = tuple((a, v) for a in names if isinstance(v := getattr(model, a), int))
+        _SIZES[model] = sizes
+    return sizes
 
 
 def _indices(index: slice | np.ndarray) -> tuple[int, ...]:
