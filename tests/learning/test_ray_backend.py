@@ -3,6 +3,7 @@ backends, the CLI options and their errors. One local Ray instance (2 CPUs) for 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import re
@@ -182,6 +183,21 @@ class TestTwoWorkers:
         assert_same_training(tmp_path, local_run)
         for column in ("train_distance_mm", "policy_loss", "value_loss", "eval_worst_mm"):
             assert metrics_column(tmp_path, column) == metrics_column(local_run, column), column
+
+    def test_a_run_collecting_beside_the_update_ends_as_the_local_one(
+        self, collector: RayCollector, tmp_path: Path
+    ) -> None:
+        """With overlap_collect (each batch collected on a thread during the previous
+        update, by the policy one update old), a run on 2 Ray workers ends with the local
+        run's learnt state and metrics, to the bit."""
+        cfg = dataclasses.replace(config(), overlap_collect=True)
+        Trainer(cfg, tmp_path / "local", progress=False).train()
+        Trainer(cfg, tmp_path / "ray", progress=False, collector=collector).train()
+        assert_same_training(tmp_path / "ray", tmp_path / "local")
+        for column in ("train_distance_mm", "policy_loss", "eval_worst_mm"):
+            assert metrics_column(tmp_path / "ray", column) == metrics_column(
+                tmp_path / "local", column
+            )
 
     def test_dead_workers_are_replaced_and_the_run_is_unchanged(
         self,
