@@ -22,6 +22,7 @@ autograd on the same parameters and minibatch.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -64,16 +65,27 @@ def surrogate(
     return Surrogate(loss, fraction, dlogp)
 
 
-def tanh_(z: torch.Tensor) -> torch.Tensor:
-    """``tanh`` in place, as ``2 sigmoid(2 z) - 1``: twice as fast as ``torch.tanh`` on
-    CPU, and within a few float32 units in the last place of 1 of it."""
-    return z.mul_(2.0).sigmoid_().mul_(2.0).sub_(1.0)
+def tanh2_(z2: torch.Tensor) -> torch.Tensor:
+    """``tanh(z)`` from ``z2 = 2 z``, in place, as ``2 sigmoid(2 z) - 1``: twice as fast
+    as ``torch.tanh`` on CPU, within a few float32 units in the last place of 1 of it (the
+    products before it compute ``2 z`` at no cost, with ``alpha`` and ``beta``)."""
+    return torch.add(_minus_one(z2), z2.sigmoid_(), alpha=2.0, out=z2)
+
+
+@functools.cache
+def _minus_one_of(dtype: torch.dtype) -> torch.Tensor:
+    return torch.tensor(-1.0, dtype=dtype)
+
+
+def _minus_one(like: torch.Tensor) -> torch.Tensor:
+    return _minus_one_of(like.dtype)
 
 
 def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``tanh(x @ w + b)``; ``x`` (n, in) and ``w`` (in, out), or both batched."""
     if x.dim() == 2 and w.dim() == 2:
-        return tanh_(torch.addmm(b, x, w))
-    return tanh_(torch.matmul(x, w).add_(b.unsqueeze(-2)))
+        return tanh2_(torch.addmm(b, x, w, beta=2.0, alpha=2.0))
+    return tanh2_(torch.baddbmm(b.unsqueeze(-2), x, w, beta=2.0, alpha=2.0))
 
 
 def _tanh_back(dh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
@@ -213,8 +225,8 @@ def subpolicy_grads(
     b1 = torch.cat((p["b1"], cb1.unsqueeze(0)))
     w2 = torch.cat((p["w2"], _t(cw2).unsqueeze(0)))
     b2 = torch.cat((p["b2"], cb2.unsqueeze(0)))
-    h1 = tanh_(torch.baddbmm(b1.unsqueeze(1), x.expand(trunks + 1, *x.shape), w1))
-    h2 = tanh_(torch.baddbmm(b2.unsqueeze(1), h1, w2))  # (T + 1, n, h)
+    h1 = _tanh_layer(x.expand(trunks + 1, *x.shape), w1, b1)
+    h2 = _tanh_layer(h1, w2, b2)  # (T + 1, n, h)
     hc = h2[trunks]
     err = torch.addmm(cb3, hc, _t(cw3))[:, 0] - returns
     vloss = 0.5 * (err * err).mean()
@@ -322,10 +334,11 @@ def joint_grads(
     rows = 2 * n * a
     m = mask.unsqueeze(-1)  # (n, a, 1)
     count = torch.clamp(mask.sum(1, keepdim=True), min=1.0)  # (n, 1)
-    h = tanh_(torch.addmm(b1, z.reshape(rows, f), w1)).view(2, n, a, hid)
+    h = _tanh_layer(z.reshape(rows, f), w1, b1).view(2, n, a, hid)
     context = (h * m).sum(2) / count  # (2, n, h)
     pre = torch.mm(h.view(rows, hid), w2_own).view(2, n, a, hid)
-    g = tanh_(pre.add_(torch.addmm(b2, context.view(2 * n, hid), w2_ctx).view(2, n, 1, hid)))
+    own = torch.addmm(b2, context.view(2 * n, hid), w2_ctx, beta=2.0, alpha=2.0)
+    g = tanh2_(torch.add(own.view(2, n, 1, hid), pre, alpha=2.0, out=pre))
     g_rows = g.view(rows, hid)
     out = torch.addmm(heads_b, g_rows, _t(heads_w)).view(2, n, a, -1)  # every head
     o = out.gather(3, which.view(1, n, 1, 1).expand(2, n, a, 1))[..., 0]  # (2, n, a)
@@ -341,7 +354,7 @@ def joint_grads(
     dz2 = _tanh_back(torch.mm(dout, heads_w), g_rows)  # (rows, h)
     dz2_ctx = dz2.view(2, n, a, hid).sum(2).view(2 * n, hid)
     dh = torch.mm(dz2, _t(w2_own)).view(2, n, a, hid)
-    dh = dh + (torch.mm(dz2_ctx, _t(w2_ctx)).view(2, n, hid) / count).unsqueeze(2) * m
+    dh.addcmul_((torch.mm(dz2_ctx, _t(w2_ctx)).view(2, n, hid) / count).unsqueeze(2), m)
     dz1 = _tanh_back(dh, h).view(rows, hid)
     dw2 = torch.cat(
         (torch.mm(_t(h.view(rows, hid)), dz2), torch.mm(_t(context.view(2 * n, hid)), dz2_ctx))
