@@ -72,6 +72,8 @@ def update_subpolicies(
         ``value_loss`` over the minibatches.
     """
     s = settings
+    if isinstance(subs, SubPolicies) and next(critic.parameters()).shape[0] != subs.w1.shape[2]:
+        raise ValueError("the critic's hidden layers must be as wide as the sub-policies'")
     names = [name for name, _ in subs.named_parameters()]
     crit = FlatParams([list(critic.parameters())], [critic_opt])
     pol = FlatParams([list(subs.parameters())], [sub_opt]) if train_policy else None
