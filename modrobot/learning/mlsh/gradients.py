@@ -89,8 +89,10 @@ def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tens
 
 
 def _tanh_back(dh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
-    """d pre-activation from d activation of ``h = tanh(.)``."""
-    return torch.addcmul(dh, dh * h, h, value=-1.0)
+    """d pre-activation from d activation of ``h = tanh(.)``: ``dh (1 - h^2)``, torch's
+    own fused kernel (that of ``tanh``'s backward pass)."""
+    out: torch.Tensor = torch.ops.aten.tanh_backward(dh, h)
+    return out
 
 
 def _t(x: torch.Tensor) -> torch.Tensor:
@@ -351,7 +353,8 @@ def joint_grads(
     dout = (do.unsqueeze(-1) * onehot.view(1, n, 1, -1)).view(rows, -1)  # (rows, k)
     dheads_w = torch.mm(_t(dout), g_rows)  # (k, h)
     dheads_b = dout.sum(0)
-    dz2 = _tanh_back(torch.mm(dout, heads_w), g_rows)  # (rows, h)
+    picked = heads_w[which].view(1, n, 1, hid)  # each sample's head
+    dz2 = _tanh_back((do.unsqueeze(-1) * picked).view(rows, hid), g_rows)  # (rows, h)
     dz2_ctx = dz2.view(2, n, a, hid).sum(2).view(2 * n, hid)
     dh = torch.mm(dz2, _t(w2_own)).view(2, n, a, hid)
     dh.addcmul_((torch.mm(dz2_ctx, _t(w2_ctx)).view(2, n, hid) / count).unsqueeze(2), m)
