@@ -5,6 +5,11 @@ Building a ``torch.optim.Optimizer`` imports ``torch._dynamo`` (about 1.5-2 s at
 same order as torch's multi-tensor Adam (no weight decay, no AMSGrad, not capturable),
 so the weights are those of ``torch.optim.Adam`` to the bit, and its ``state_dict`` has
 torch's layout: checkpoints written with either load into either.
+
+Training's updates hold the parameters and this optimizer's moments as flat vectors for
+the length of an update and step them there with the same kernels
+(:class:`~modrobot.learning.mlsh.flat.FlatParams`); this class keeps the state between
+updates and in checkpoints.
 """
 
 from __future__ import annotations
