@@ -125,7 +125,9 @@ def _mlp_back(
 ) -> list[torch.Tensor]:
     """Gradients of an ``nn.Linear``-layout MLP from d output (.., n, out)."""
     _, _, w2, _, w3, _ = p
-    dz2 = _tanh_back(torch.matmul(dout, w3), h2)
+    # one output (a value): d h2 is an outer product, a broadcast, not a matrix product
+    dh2 = dout * w3 if w3.shape[-2] == 1 else torch.matmul(dout, w3)
+    dz2 = _tanh_back(dh2, h2)
     dz1 = _tanh_back(torch.matmul(dz2, w2), h1)
     return [
         torch.matmul(_t(dz1), x),
@@ -247,7 +249,7 @@ def subpolicy_grads(
     )
     grads: dict[str, torch.Tensor] = {"log_std": dlog_std}
     dh2 = torch.empty_like(h2)
-    torch.mm(dv, cw3, out=dh2[trunks])
+    torch.mul(dv, cw3, out=dh2[trunks])  # an outer product
     if sharing == "none":
         dout = _t(onehot).unsqueeze(2) * dmu  # (k, n, a)
         grads["w3"] = torch.bmm(_t(h2[:trunks]), dout)
