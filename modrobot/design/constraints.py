@@ -169,6 +169,7 @@ class Collider:
     ) -> None:
         chain = chains[0]
         self.chain = chain
+        self.chains = list(chains)
         arrays = [c.shape_arrays for c in chains]
         body, self.kinds, _, _, _, self.links = arrays[0]
         self.body = body

@@ -240,8 +240,7 @@ class Evaluator:
             if pruned is not None:
                 out[i] = pruned
             else:
-                key = (chain.topology(), chain.layout_key)
-                groups.setdefault(key, []).append((i, chain, margins))
+                groups.setdefault(chain.topology(), []).append((i, chain, margins))
         n_goals = len(self.goals)
         for group in groups.values():
             chains = [chain for _, chain, _ in group]
@@ -380,12 +379,13 @@ class Evaluator:
         rot: np.ndarray,
         pos: np.ndarray,
     ) -> list[_Contacts | None]:
-        """The collision margins of candidates of one module sequence at their goals'
-        solutions (``rot``, ``pos``: body poses, goal after goal of each candidate); for a
-        goal in contact, another seed's solution that reaches it without contact, else the
-        random starts to try (:data:`BRANCHES` of them after the contact-free solutions of
-        the other goals: IK knows nothing of obstacles, so other branches are looked for
-        from afar). ``None`` each when collisions are not checked."""
+        """The collision margins of candidates of one topology at their goals' solutions
+        (``rot``, ``pos``: body poses, goal after goal of each candidate), one collider per
+        module sequence; for a goal in contact, another seed's solution that reaches it
+        without contact, else the random starts to try (:data:`BRANCHES` of them after the
+        contact-free solutions of the other goals: IK knows nothing of obstacles, so other
+        branches are looked for from afar). ``None`` each when collisions are not
+        checked."""
         if not self.task.constraints.collisions:
             return [None] * len(chains)
         n_goals = len(self.goals)
@@ -394,19 +394,31 @@ class Evaluator:
         homes = FastChain.stack(chains, np.arange(len(chains))).forward(
             np.tile(home_q, (len(chains), 1))
         )
-        collider = Collider.group(chains, self.obstacles, homes=homes)
-        col, closest = collider.margins(rot, pos, np.repeat(np.arange(len(chains)), n_goals))
-        contacts: list[_Contacts | None] = []
+        layouts: dict[Any, list[int]] = {}
+        for k, chain in enumerate(chains):
+            layouts.setdefault(chain.layout_key, []).append(k)
+        contacts: list[_Contacts | None] = [None] * len(chains)
+        for ks in layouts.values():
+            at = np.array(ks)
+            collider = Collider.group(
+                [chains[k] for k in ks], self.obstacles, homes=(homes[0][at], homes[1][at])
+            )
+            rows = (at[:, None] * n_goals + np.arange(n_goals)[None, :]).reshape(-1)
+            col, closest = collider.margins(
+                rot[rows], pos[rows], np.repeat(np.arange(len(ks)), n_goals)
+            )
+            for local, k in enumerate(ks):
+                goals = slice(local * n_goals, (local + 1) * n_goals)
+                contacts[k] = _Contacts(collider, local, col[goals], tuple(closest[goals]))
         tries: list[tuple[int, int, np.ndarray]] = []  # (candidate, goal, other solutions)
         for k, sol in enumerate(sols):
-            at = slice(k * n_goals, (k + 1) * n_goals)
-            contact = _Contacts(collider, k, col[at], tuple(closest[at]))
-            contacts.append(contact)
+            contact = contacts[k]
+            assert contact is not None
             for g in np.nonzero(contact.col < 0)[0].tolist():
                 if sol.others is None or sol.others_reached is None or not sol.reached[g]:
                     continue
                 tries.append((k, g, sol.others[g][sol.others_reached[g]]))
-        found = self._free_among(chains, collider, [(k, options) for k, _, options in tries])
+        found = self._free_among([(contacts[k], options) for k, _, options in tries])
         for (k, g, _), hit in zip(tries, found, strict=True):
             contact = contacts[k]
             assert contact is not None
@@ -450,11 +462,9 @@ class Evaluator:
             )
             missed: list[tuple[int, int, _Contacts]] = []
             fixed: dict[int, list[np.ndarray]] = {}
-            collider = next(c for c in contacts if c is not None).collider
-            options = [
-                (w[3].index, q[n, : len(w[2])][ok[n, : len(w[2])]]) for n, w in enumerate(wanted)
-            ]
-            hits = self._free_among(chains, collider, options)
+            hits = self._free_among(
+                [(w[3], q[n, : len(w[2])][ok[n, : len(w[2])]]) for n, w in enumerate(wanted)]
+            )
             for (k, g, _starts, contact), found in zip(wanted, hits, strict=True):
                 contact.starts.pop(g)
                 if found is not None:
@@ -496,27 +506,30 @@ class Evaluator:
 
     @staticmethod
     def _free_among(
-        chains: Sequence[FastChain], collider: Collider, options: Sequence[tuple[int, np.ndarray]]
+        options: Sequence[tuple[_Contacts | None, np.ndarray]],
     ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], int] | None]:
-        """For each ``(candidate, configurations)`` of ``options`` (candidates of
-        ``collider``'s group), the contact-free configuration with the largest margin
-        among them (``None``: none is free), all in one batch."""
+        """For each ``(contacts, configurations)`` of ``options``, the contact-free
+        configuration of that candidate with the largest margin among them (``None``:
+        none is free), in one batch per collider."""
         out: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str], int] | None]
         out = [None] * len(options)
-        sizes = [len(q) for _, q in options]
-        if not sum(sizes):
-            return out
-        which = np.repeat([k for k, _ in options], sizes)
-        stacked = FastChain.stack(chains, which)
-        rot, pos = stacked.forward(np.concatenate([q for _, q in options if len(q)]))
-        col, closest = collider.margins(rot, pos, which)
-        start = 0
-        for n, ((_, q), size) in enumerate(zip(options, sizes, strict=True)):
-            if size:
+        by_collider: dict[int, list[int]] = {}
+        for n, (contact, q) in enumerate(options):
+            if contact is not None and len(q):
+                by_collider.setdefault(id(contact.collider), []).append(n)
+        for ns in by_collider.values():
+            collider = options[ns[0]][0].collider  # type: ignore[union-attr]
+            sizes = [len(options[n][1]) for n in ns]
+            which = np.repeat([options[n][0].index for n in ns], sizes)  # type: ignore[union-attr]
+            stacked = FastChain.stack(collider.chains, which)
+            rot, pos = stacked.forward(np.concatenate([options[n][1] for n in ns]))
+            col, closest = collider.margins(rot, pos, which)
+            start = 0
+            for n, size in zip(ns, sizes, strict=True):
                 at = slice(start, start + size)
                 k = int(np.argmax(col[at]))
                 if col[at][k] >= 0:
-                    out[n] = (q, rot[at], pos[at], col[at], closest[at], k)
+                    out[n] = (options[n][1], rot[at], pos[at], col[at], closest[at], k)
                 start += size
         return out
 

@@ -5,9 +5,14 @@
 which counts the wall and CPU time spent evaluating. Each worker holds its own copy of
 the evaluator (picklable, with its caches), so a candidate's evaluation does not depend
 on which worker made it: a search gives the same result for any number of workers.
+With ``workers=N`` on this machine, this process is one of the workers (its evaluator
+already warm, its share not sent anywhere) and a pool of ``N - 1`` processes, started
+once and kept for the whole search, the others.
 
 Workers receive batches, not candidates: a search's batch is sorted by module sequence
-and dealt into one share per worker (:func:`split`), which evaluates its share
+and shared among the workers (:func:`split`: a module sequence's candidates dealt
+among them when they are many, else sent whole to one; a batch of one small sequence
+stays in this process), which evaluates its share
 with the evaluator's ``many`` when it has one (:meth:`~.evaluate.Evaluator.many`: the
 candidates of one module sequence in one IK batch, two to four times as many per second
 as one by one; its results are those of one-by-one calls, so the split changes nothing).
@@ -33,6 +38,11 @@ from ..errors import DesignError
 if TYPE_CHECKING:
     from .candidate import Candidate
     from .evaluate import Evaluation
+
+
+MIN_SHARE = 16
+"""A batch's fixed cost, in candidates: a module sequence of fewer than this many
+candidates per worker goes whole to one worker (see :func:`split`)."""
 
 
 class Run:
@@ -99,18 +109,36 @@ def timed_batch(evaluator: Any, candidates: Sequence[Candidate]) -> tuple[list[E
 
 def split(candidates: Sequence[Candidate], n: int) -> tuple[list[list[Candidate]], list[int]]:
     """``candidates`` in ``n`` shares, and the order that puts the shares' concatenated
-    evaluations back in the candidates' order. Sorted by module sequence (stable), dealt
-    one by one: each share holds about ``1/n`` of every sequence's candidates, evaluated
-    in one batch per sequence, and the shares cost about the same (a sequence's
-    candidates cost alike; sequences do not)."""
-    order = sorted(range(len(candidates)), key=lambda i: candidates[i].modules)
-    n = max(1, min(n, len(order)))
-    dealt = [order[w::n] for w in range(n)]
-    shares = [[candidates[i] for i in part] for part in dealt]
-    back = [0] * len(order)
+    evaluations back in the candidates' order. A share is evaluated in one batch per
+    module sequence, and a batch's cost is about :data:`MIN_SHARE` candidates' worth
+    fixed plus its candidates: a sequence of at least ``n * MIN_SHARE`` candidates is
+    dealt one by one among the shares (about ``1/n`` of it each); a smaller one goes
+    whole to the share that costs least so far (largest first), rather than being cut
+    into batches that each pay the fixed part. Each share is sorted by module sequence
+    (stable); empty shares are left out (a batch of one small sequence is one share)."""
+    n = max(1, min(n, len(candidates)))
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for i, c in enumerate(candidates):
+        groups.setdefault(c.modules, []).append(i)
+    dealt: list[list[int]] = [[] for _ in range(n)]
+    cost = [0.0] * n
+    ordered = sorted(groups.items(), key=lambda kv: (-len(kv[1]), kv[0]))
+    for _, members in ordered:
+        if len(members) >= n * MIN_SHARE:
+            for w in range(n):
+                dealt[w] += members[w::n]
+                cost[w] += MIN_SHARE + len(members[w::n])
+        else:
+            w = min(range(n), key=lambda k: (cost[k], k))
+            dealt[w] += members
+            cost[w] += MIN_SHARE + len(members)
+    dealt = [sorted(part, key=lambda i: (candidates[i].modules, i)) for part in dealt]
+    dealt = [part for part in dealt if part]
+    parts = [[candidates[i] for i in part] for part in dealt]
+    back = [0] * len(candidates)
     for at, i in enumerate(i for part in dealt for i in part):
         back[i] = at
-    return shares, back
+    return parts, back
 
 
 def _gather(
@@ -152,16 +180,16 @@ def runner(
 
 @contextmanager
 def _pool(evaluator: Any, workers: int) -> Iterator[Run]:
+    """``workers - 1`` processes and this one (which evaluates the first share)."""
     context = multiprocessing.get_context("spawn")  # no fork of a process with threads
-    pool = ProcessPoolExecutor(
-        workers, mp_context=context, initializer=_init, initargs=(evaluator,)
-    )
+    others = workers - 1
+    pool = ProcessPoolExecutor(others, mp_context=context, initializer=_init, initargs=(evaluator,))
     try:
         try:  # start every worker now: the first batch is not slowed by their start
             started: set[int] = set()
             for _ in range(100):
-                started.update(pool.map(_ready, range(workers)))
-                if len(started) >= workers:
+                started.update(pool.map(_ready, range(others)))
+                if len(started) >= others:
                     break
         except BrokenProcessPool:
             raise DesignError(
@@ -170,11 +198,13 @@ def _pool(evaluator: Any, workers: int) -> Iterator[Run]:
             ) from None
 
         def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
-            if len(cands) < 2:
+            parts, back = split(cands, workers)
+            if len(parts) < 2:
                 return timed_batch(evaluator, cands)
-            shares, back = split(cands, workers)
             try:
-                return _gather(pool.map(_evaluate_chunk, shares), back)
+                futures = [pool.submit(_evaluate_chunk, part) for part in parts[1:]]
+                mine = timed_batch(evaluator, parts[0])
+                return _gather([mine, *(f.result() for f in futures)], back)
             except BrokenProcessPool:
                 raise DesignError(
                     "--workers: a worker process died (killed, or out of memory); run again, "
@@ -212,8 +242,8 @@ def _ray(evaluator: Any, workers: int, address: str | None) -> Iterator[Run]:
         def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
             if not cands:
                 return [], 0.0
-            shares, back = split(cands, len(actors))
-            futures = [a.run.remote(c) for a, c in zip(actors, shares, strict=False)]
+            parts, back = split(cands, len(actors))
+            futures = [a.run.remote(c) for a, c in zip(actors, parts, strict=False)]
             return _gather(ray.get(futures), back)
 
         yield Run(run)

@@ -13,11 +13,12 @@ says so (``exact``). A larger space is searched heuristically:
    with a tool (evaluated: those are candidates too), and the best extensions form the
    next beam;
 2. local search: every design one edit away (a variant changed, a module removed,
-   inserted or swapped with its neighbour) from the best ones, moving while it improves
-   (up to half the budget left);
+   inserted or swapped with its neighbour) from the best ones (:data:`CLIMB` at a time,
+   in one batch), moving while it improves (up to half the budget left);
 3. CMA-ES (the ``cma`` package) refines the ``Range`` parameters of the best module
    sequences found, each sequence's parameters in ``[0, 1]`` per range, snapped to the
-   range's ``step`` when it has one (a third of the budget left);
+   range's ``step`` when it has one (a third of the budget left; one strategy per
+   sequence, their generations evaluated in one batch);
 4. while budget is left, 1 to 3 again with a beam twice as wide (evaluations are
    cached: a wider beam spends the budget on candidates not seen yet), until a round
    finds nothing new.
@@ -65,8 +66,10 @@ SAMPLE = 0.2
 """Share of a heuristic search's budget spent first on random candidates."""
 KEEP = 16
 """Best designs kept during a search (the local search climbs from them)."""
+CLIMB = 4
+"""Best designs the local search climbs from at once (their neighbours in one batch)."""
 BATCH = 128
-"""Candidates evaluated per batch (the progress bar moves per batch)."""
+"""Candidates evaluated per batch and worker (the progress bar moves per batch)."""
 METHODS = ("auto", "enumerate", "beam", "random")
 BACKENDS = ("local", "ray")
 
@@ -190,8 +193,11 @@ class _Book:
         budget: int,
         progress: Progress | None,
         top: int,
+        batch: int = BATCH,
     ) -> None:
         self.run = run
+        self.batch = batch
+        """Candidates per batch: :data:`BATCH` per worker."""
         self.budget = budget
         self.progress = progress
         self.top = top
@@ -214,8 +220,8 @@ class _Book:
             if k not in self.seen and k not in fresh and len(new) < self.left:
                 new.append(c)
                 fresh.add(k)
-        for start in range(0, len(new), BATCH):
-            for ev in self.run(new[start : start + BATCH]):
+        for start in range(0, len(new), self.batch):
+            for ev in self.run(new[start : start + self.batch]):
                 self._add(ev)
             if self.progress is not None:
                 self.progress(len(self.seen), self.budget, self.leader)
@@ -304,7 +310,7 @@ def search(
     from .parallel import runner
 
     with runner(evaluator, workers=workers, backend=backend, address=address) as run:
-        book = _Book(run, budget, progress, max(top, KEEP))
+        book = _Book(run, budget, progress, max(top, KEEP), BATCH * workers)
         stats: dict[str, int] = {"pruned": 0}
         exact = False
         if method == "enumerate":
@@ -375,7 +381,7 @@ def _enumerate(space: Space, book: _Book, stats: dict[str, int]) -> bool:
             book.evaluate(batch)
             return False
         batch.append(c)
-        if len(batch) >= BATCH:
+        if len(batch) >= book.batch:
             book.evaluate(batch)
             batch = []
     book.evaluate(batch)
@@ -434,8 +440,8 @@ def _beam(space: Space, book: _Book, stats: dict[str, int], width: int) -> None:
                     continue
                 children.append((parent_key, child))
         scored: list[tuple[tuple[Any, ...], list[Part]]] = []
-        for start in range(0, len(children), BATCH):
-            group = children[start : start + BATCH]
+        for start in range(0, len(children), book.batch):
+            group = children[start : start + book.batch]
             comps = [_completions(space, chain) for _, chain in group]
             flat = [c for cs in comps for c in cs]
             evs = dict(zip([c.key() for c in flat], book.evaluate(flat), strict=True))
@@ -452,24 +458,31 @@ def _beam(space: Space, book: _Book, stats: dict[str, int], width: int) -> None:
 
 # ----------------------------------------------------------------------------- local
 def _local(space: Space, book: _Book, budget: int) -> None:
-    """Hill climbing: every neighbour (:meth:`Space.neighbours`) of the best design not
-    yet climbed from, until none of the best designs kept has an untried neighbourhood or
-    ``budget`` evaluations are spent."""
+    """Hill climbing: every neighbour (:meth:`Space.neighbours`) of the :data:`CLIMB` best
+    designs not yet climbed from, in one batch, until none of the best designs kept has
+    an untried neighbourhood or ``budget`` evaluations are spent."""
     stop = len(book.seen) + budget
     climbed: set[tuple[Part, ...]] = set()
     while book.left > 0 and len(book.seen) < stop:
-        current = next((e for e in book.ranked() if e.candidate.key() not in climbed), None)
-        if current is None:
+        current = [e for e in book.ranked() if e.candidate.key() not in climbed][:CLIMB]
+        if not current:
             return
-        climbed.add(current.candidate.key())
-        fresh = [n for n in space.neighbours(current.candidate) if n.key() not in book.seen]
+        fresh: list[Candidate] = []
+        keys: set[tuple[Part, ...]] = set()
+        for ev in current:
+            climbed.add(ev.candidate.key())
+            for n in space.neighbours(ev.candidate):
+                if n.key() not in book.seen and n.key() not in keys:
+                    keys.add(n.key())
+                    fresh.append(n)
         book.evaluate(fresh[: max(0, min(stop - len(book.seen), book.left))])
 
 
 # ----------------------------------------------------------------------------- CMA-ES
 def _refine(space: Space, book: _Book, seed: int, budget: int) -> None:
     """CMA-ES over the ``Range`` parameters of the best module sequences so far, within
-    ``budget`` evaluations."""
+    ``budget`` evaluations: one strategy per sequence, their generations evaluated
+    together (one batch per round)."""
     if budget <= 0:
         return
     sequences: list[Candidate] = []
@@ -481,12 +494,30 @@ def _refine(space: Space, book: _Book, seed: int, budget: int) -> None:
             sequences.append(ev.candidate)
         if len(sequences) >= REFINE:
             break
-    stop = len(book.seen) + budget
-    for k, start in enumerate(sequences):
-        share = min(stop - len(book.seen), book.left) // (len(sequences) - k)
-        if share < 4:
+    if not sequences:
+        return
+    share = min(budget, book.left) // len(sequences)
+    if share < 4:
+        return
+    runs = [_Cma(space, start, share, seed + 1000 * k) for k, start in enumerate(sequences)]
+    while book.left > 0:
+        live = [r for r in runs if not r.done()]
+        if not live:
             return
-        _cma(space, book, start, share, seed + 1000 * k)
+        asked = [(r, *r.ask()) for r in live]
+        new: set[tuple[Part, ...]] = set()
+        for r, _, cands in asked:  # each strategy counts the candidates it adds
+            for c in cands:
+                if c.key() not in book.seen and c.key() not in new:
+                    new.add(c.key())
+                    r.spent += 1
+        evs = book.evaluate([c for _, _, cands in asked for c in cands])
+        if any(e is None for e in evs):
+            return
+        at = 0
+        for r, xs, cands in asked:
+            r.tell(xs, [e for e in evs[at : at + len(cands)] if e is not None])
+            at += len(cands)
 
 
 def _ranges(space: Space, cand: Candidate) -> list[tuple[int, str, Range]]:
@@ -523,36 +554,48 @@ def _decode(
     return Candidate(tuple(Part.of(p.module, d) for p, d in zip(cand.parts, parts, strict=True)))
 
 
-def _cma(space: Space, book: _Book, start: Candidate, budget: int, seed: int) -> None:
-    try:
-        import cma
-    except ImportError:
-        raise MissingExtraError("design", "cma", "the heuristic design search") from None
+class _Cma:
+    """One CMA-ES strategy over the ``Range`` parameters of ``start``'s sequence, within
+    ``budget`` new evaluations."""
 
-    ranges = _ranges(space, start)
-    x0 = []
-    for i, name, spec in ranges:
-        value = float(dict(start.parts[i].params)[name])
-        x0.append((value - spec.lo) / (spec.hi - spec.lo))
-    spent = len(book.seen)
-    options = {
-        "seed": seed % (2**31 - 1) + 1,
-        "bounds": [0.0, 1.0],
-        "verbose": -9,
-        "maxfevals": budget,
-        "popsize": max(6, 4 + int(3 * math.log(max(len(x0), 1)))),
-    }
-    x0 = [min(max(v, 0.0), 1.0) for v in x0]
-    if len(x0) == 1:  # cma needs two dimensions: a dummy coordinate
-        x0 = [*x0, 0.5]
-    es = cma.CMAEvolutionStrategy(x0, 0.25, options)
-    while not es.stop() and len(book.seen) - spent < budget and book.left > 0:
-        xs = es.ask()
-        cands = [_decode(start, ranges, x[: len(ranges)]) for x in xs]
-        evs = book.evaluate(cands)
-        if any(e is None for e in evs):
-            return
-        es.tell(xs, [_scalar(e) for e in evs if e is not None])
+    def __init__(self, space: Space, start: Candidate, budget: int, seed: int) -> None:
+        try:
+            import cma
+        except ImportError:
+            raise MissingExtraError("design", "cma", "the heuristic design search") from None
+
+        self.start = start
+        self.ranges = _ranges(space, start)
+        self.budget = budget
+        self.spent = 0
+        x0 = []
+        for i, name, spec in self.ranges:
+            value = float(dict(start.parts[i].params)[name])
+            x0.append((value - spec.lo) / (spec.hi - spec.lo))
+        options = {
+            "seed": seed % (2**31 - 1) + 1,
+            "bounds": [0.0, 1.0],
+            "verbose": -9,
+            "maxfevals": budget,
+            "popsize": max(6, 4 + int(3 * math.log(max(len(x0), 1)))),
+        }
+        x0 = [min(max(v, 0.0), 1.0) for v in x0]
+        if len(x0) == 1:  # cma needs two dimensions: a dummy coordinate
+            x0 = [*x0, 0.5]
+        self.es = cma.CMAEvolutionStrategy(x0, 0.25, options)
+
+    def done(self) -> bool:
+        """Whether the strategy has stopped or spent its budget."""
+        return bool(self.es.stop()) or self.spent >= self.budget
+
+    def ask(self) -> tuple[list[Any], list[Candidate]]:
+        """A generation: its points and their candidates."""
+        xs = self.es.ask()
+        return xs, [_decode(self.start, self.ranges, x[: len(self.ranges)]) for x in xs]
+
+    def tell(self, xs: list[Any], evs: Sequence[Evaluation]) -> None:
+        """The generation's evaluations."""
+        self.es.tell(xs, [_scalar(e) for e in evs])
 
 
 def _scalar(ev: Evaluation) -> float:
@@ -573,7 +616,7 @@ def _random(
     while len(book.seen) < stop and misses < 20:
         batch: list[Candidate] = []
         keys: set[tuple[Part, ...]] = set()
-        want = min(BATCH, stop - len(book.seen))
+        want = min(book.batch, stop - len(book.seen))
         for _ in range(want * 4):
             c = space.random(rng)
             if c is None:

@@ -10,7 +10,7 @@ import pytest
 from modrobot.design import search
 from modrobot.design.candidate import Candidate
 from modrobot.design.evaluate import Evaluation, Evaluator
-from modrobot.design.parallel import runner, split
+from modrobot.design.parallel import MIN_SHARE, runner, split
 from modrobot.design.task import parse_task
 from tests.design.test_search import SMALL
 
@@ -34,21 +34,39 @@ def _arms() -> list[Candidate]:
 
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 20])
 def test_split_shares_every_candidate_once_and_gives_the_order_back(n: int) -> None:
-    """The shares hold every candidate once, each sorted by module sequence, at most one
-    apart in size and in their count of every sequence; ``back`` puts their
-    concatenation in the candidates' order."""
+    """The shares hold every candidate once, each sorted by module sequence; a sequence
+    of fewer than ``n * MIN_SHARE`` candidates is whole in one share, a larger one dealt
+    (its counts at most one apart); ``back`` puts the shares' concatenation in the
+    candidates' order."""
     cands = _arms()
     mixed = [cands[6], *cands[:3], cands[6], *cands[3:6]]
-    shares, back = split(mixed, n)
-    assert len(shares) == min(n, len(mixed)) and all(shares)
-    assert max(map(len, shares)) - min(map(len, shares)) <= 1
+    many = [cands[i % 6] for i in range(n * MIN_SHARE)]  # one sequence, dealt
+    batch = [*mixed, *many]
+    shares, back = split(batch, n)
+    assert 1 <= len(shares) <= n and all(shares)
     for share in shares:
         assert [c.modules for c in share] == sorted(c.modules for c in share)
-    for modules in {c.modules for c in mixed}:
+    for modules in {c.modules for c in batch}:
         counts = [sum(c.modules == modules for c in share) for share in shares]
-        assert max(counts) - min(counts) <= 1
+        total = sum(c.modules == modules for c in batch)
+        if total >= n * MIN_SHARE:
+            assert len(shares) == n and max(counts) - min(counts) <= 1
+        else:
+            assert sorted(counts)[-1] == total  # whole in one share
     flat = [c for share in shares for c in share]
-    assert [flat[at] for at in back] == mixed
+    assert [flat[at] for at in back] == batch
+
+
+def test_split_sends_small_sequences_whole_to_the_cheapest_share() -> None:
+    """Small sequences go whole to the share that costs least so far, largest first: two
+    workers and sequences of 5, 4 and 3 candidates give shares of 5 and 4 + 3."""
+    a = Candidate.of(["fixed_base", "revolute", "tool_flange"])
+    b = Candidate.of(["fixed_base", "revolute", "revolute", "tool_flange"])
+    c = Candidate.of(["fixed_base", "revolute", "revolute", "revolute", "tool_flange"])
+    shares, _ = split([a] * 5 + [b] * 4 + [c] * 3, 2)
+    assert sorted(len(s) for s in shares) == [5, 7]
+    single, back = split([a] * 5, 2)
+    assert len(single) == 1 and back == list(range(5))
 
 
 class _Counting(Evaluator):
