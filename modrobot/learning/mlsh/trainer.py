@@ -144,6 +144,7 @@ class Trainer:
         self.obs_dim = int(proto.layout.size)
         self.act_dim = int(proto.max_dof)
         self.layout = proto.layout
+        self._proto = proto  # the evaluator's tasks (copied there, never stepped)
         self.collector: Collector = (
             collector if collector is not None else LocalCollector(cfg, self.horizon)
         )
@@ -613,7 +614,7 @@ class Trainer:
 
     def _evaluate_now(self, prefetch: bool = False) -> EvalResult:
         if self._evaluator is None:  # built once: the task file is read at start only
-            self._evaluator = Evaluator(make_taskset(self.cfg), self.cfg.eval_episodes)
+            self._evaluator = Evaluator(self._proto, self.cfg.eval_episodes)
         acting = NumpyPolicy.from_hierarchy(self.policy, self._current_masters())
         key = acting.fingerprint()
         if self.last_eval is not None and key == self._eval_key and self.last_eval.episodes:

@@ -50,7 +50,8 @@ class TaskVector:
     def __init__(
         self, factory: Callable[[], TaskSet], n: int, *, threads: int = 1, batched: bool = True
     ) -> None:
-        self.sets = [factory() for _ in range(n)]
+        first = factory()
+        self.sets = [first] + [_twin_set(first) or factory() for _ in range(n - 1)]
         self.n = n
         first = self.sets[0]
         self.obs_dim = int(first.layout.size)
@@ -111,6 +112,23 @@ class TaskVector:
         """Release the MuJoCo batches' threads."""
         if self.batch is not None:
             self.batch.close()
+
+
+def _twin_set(ts: TaskSet) -> TaskSet | None:
+    """A task set of twins of ``ts``'s tasks (:meth:`ReachTask.twin`: the compiled models,
+    spaces and bounds shared, nothing built again), as the factory would build it; ``None``
+    when a task is perturbed (it writes its own model)."""
+    if any(t.perturbation is not None for t in ts.tasks):
+        return None
+    twin = TaskSet(
+        [t.twin() for t in ts.tasks],
+        descriptor=ts.descriptor,
+        schedule=ts.schedule,
+        name=ts.name,
+        max_dof=ts.max_dof,
+    )
+    twin.weights = ts.weights
+    return twin
 
 
 def _np(t: torch.Tensor) -> np.ndarray:
