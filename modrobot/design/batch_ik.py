@@ -158,7 +158,7 @@ def _errors(
     """Weighted error vectors (B, m), Jacobians (B, m, dof), position and angle errors."""
     rot, pos = chain.forward(q)
     r_tool, p_tool = chain.tool(rot, pos)
-    jac = chain.jacobian(rot, pos, p_tool)
+    jac = chain.jacobian(rot, pos, p_tool, linear=not goals.oriented.any())
     e_pos = goals.position[rows] - p_tool
     oriented = goals.oriented[rows]
     if goals.oriented.any():
@@ -169,7 +169,6 @@ def _errors(
         angle = np.where(oriented, np.linalg.norm(e_rot, axis=1), 0.0)
     else:
         e = e_pos
-        jac = jac[:, :3]
         angle = np.zeros(len(rows))
     return e, jac, np.linalg.norm(e_pos, axis=1), angle
 

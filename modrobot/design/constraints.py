@@ -309,19 +309,21 @@ class Collider:
             return hit
 
         cand = which.tolist()
-        for b, a, c in near_pairs:
-            w = cand[b]
-            d = _distance(self.geom(w, a), place(b, a), self.geom(w, c), place(b, c), req, res)
-            if d < best[b]:
-                best[b] = d
-                what[b] = f"{names[a]} / {names[c]}" if d < CLEARANCE else ""
-        for b, a, o in near_obstacles:
+        for row, s1, s2 in near_pairs:
+            w = cand[row]
             d = _distance(
-                self.geom(cand[b], a), place(b, a), obs.geoms[o], obs.transforms[o], req, res
+                self.geom(w, s1), place(row, s1), self.geom(w, s2), place(row, s2), req, res
             )
-            if d < best[b]:
-                best[b] = d
-                what[b] = f"{names[a]} / obstacles[{o}]" if d < CLEARANCE else ""
+            if d < best[row]:
+                best[row] = d
+                what[row] = f"{names[s1]} / {names[s2]}" if d < CLEARANCE else ""
+        for row, s1, k in near_obstacles:
+            d = _distance(
+                self.geom(cand[row], s1), place(row, s1), obs.geoms[k], obs.transforms[k], req, res
+            )
+            if d < best[row]:
+                best[row] = d
+                what[row] = f"{names[s1]} / obstacles[{k}]" if d < CLEARANCE else ""
         return np.minimum(1.0, best / CLEARANCE), what
 
 

@@ -250,7 +250,7 @@ class Evaluator:
             rot, pos = stacked.forward(np.concatenate([s.q for s in sols]))
             ratios = torque_ratios(stacked, rot, pos, self.gravity)
             _, p_tool = stacked.tool(rot, pos)
-            jac = stacked.jacobian(rot, pos, p_tool)[:, :3]
+            jac = stacked.jacobian(rot, pos, p_tool, linear=True)
             manip = np.sqrt(np.maximum(np.linalg.det(jac @ np.swapaxes(jac, 1, 2)), 0.0))
             ats = [
                 (rot[at], pos[at], ratios[at], manip[at])
@@ -488,7 +488,7 @@ class Evaluator:
         options, rot, pos, col, closest, k = found
         ratios = torque_ratios(chain, rot[k : k + 1], pos[k : k + 1], self.gravity)[0]
         r_tool, p_tool = chain.tool(rot[k : k + 1], pos[k : k + 1])
-        jac = chain.jacobian(rot[k : k + 1], pos[k : k + 1], p_tool)[0, :3]
+        jac = chain.jacobian(rot[k : k + 1], pos[k : k + 1], p_tool, linear=True)[0]
         manip = float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))
         error = float(np.linalg.norm(p_tool[0] - self.goals.position[i]))
         angle = 0.0

@@ -599,10 +599,12 @@ class FastChain:
         r = rot[:, b]
         return r @ place[..., :3, :3], pos[:, b] + (r @ place[..., :3, 3:])[..., 0]
 
-    def jacobian(self, rot: np.ndarray, pos: np.ndarray, tool_pos: np.ndarray) -> np.ndarray:
+    def jacobian(
+        self, rot: np.ndarray, pos: np.ndarray, tool_pos: np.ndarray, *, linear: bool = False
+    ) -> np.ndarray:
         """The tool frame's geometric Jacobian (B, 6, dof) in the base frame: linear rows
         first (velocity of the frame origin), then angular (as Pinocchio's
-        ``LOCAL_WORLD_ALIGNED``)."""
+        ``LOCAL_WORLD_ALIGNED``); only the linear rows (B, 3, dof) with ``linear``."""
         batch = rot.shape[0]
         w = (rot[:, 1:] @ self._axis[..., None])[..., 0]  # (B, n, 3) joint axes
         d = tool_pos[:, None, :] - pos[:, 1:]
@@ -610,12 +612,13 @@ class FastChain:
         pris = self._prismatic
         if pris.any():
             lin[:, pris] = w[:, pris]
-        ang = w * (~pris)[None, :, None]
-        jac = np.zeros((batch, 6, self.dof))
+        jac = np.zeros((batch, 3 if linear else 6, self.dof))
         sel = self._on_path
         cols = self._order[sel]
         jac[:, :3, cols] = lin[:, sel].transpose(0, 2, 1)
-        jac[:, 3:, cols] = ang[:, sel].transpose(0, 2, 1)
+        if not linear:
+            ang = w * (~pris)[None, :, None]
+            jac[:, 3:, cols] = ang[:, sel].transpose(0, 2, 1)
         return jac
 
     def gravity(self, rot: np.ndarray, pos: np.ndarray, gravity: np.ndarray) -> np.ndarray:
