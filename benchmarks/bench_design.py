@@ -23,6 +23,7 @@ Run: ``python benchmarks/bench_design.py [--markdown docs/benchmarks.md] [--quic
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -280,10 +281,12 @@ def measure(
         )
         rows.append(row)
         print(_line(row), flush=True)
+    before = os.getloadavg()[0]
     rates = {w: throughput(w, 400 if quick else 1200, seed) for w in (1, 2)}
     for w, rate in rates.items():
         print(f"{w} worker(s): {rate}", flush=True)
-    return {"rows": rows, "rates": rates, "full_build": baseline(seed)}
+    load = f"{before:.1f} before the speed runs, {os.getloadavg()[0]:.1f} after"
+    return {"rows": rows, "rates": rates, "full_build": baseline(seed), "load": load}
 
 
 def _score(result: Any) -> tuple[bool, float]:
@@ -386,7 +389,8 @@ def speed_lines(data: dict[str, Any]) -> list[str]:
         f"- Candidates evaluated per second through the search, 6-module arms (`arm6`: "
         f"pedestal, 3 joints, a tube, the tool; {one['space']:,} candidates; 3 goals, an "
         "obstacle; kinematics, IK at every goal, collisions and torques), in batches of "
-        f"{BATCH} split among the workers: enumeration {cell(one['enumerate'])} with 1 "
+        f"{BATCH} per worker (this process one of them): enumeration "
+        f"{cell(one['enumerate'])} with 1 "
         f"worker, {cell(two['enumerate'])} with 2; heuristic (beam levels, local search, "
         f"CMA-ES generations) {cell(one['beam'])} with 1, {cell(two['beam'])} with 2. "
         f"The full build's kinematics alone (xacro, URDF, Pinocchio; no IK, no checks): "
@@ -395,7 +399,8 @@ def speed_lines(data: dict[str, Any]) -> list[str]:
         f"{one['beam']['per_cpu_second'] / full:,.0f}x (heuristic) as many candidates per "
         "CPU second as the full build makes models (Timor-python generates a 4-joint model "
         "in 15-22 ms, about 50/s, before any check). Wall-clock rates depend on what else "
-        "runs on the machine; per CPU second they do not.",
+        f"runs on the machine (1-minute load average {data.get('load', '?')}); per CPU "
+        "second they depend less.",
     ]
 
 
