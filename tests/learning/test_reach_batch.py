@@ -103,9 +103,20 @@ def test_task_files_roll_out_as_per_env(path: Path, features: bool) -> None:
     check(cfg)
 
 
-def twins(path: Path, seeds: list[int]) -> tuple[list[ReachTask], list[ReachTask]]:
-    """Two identical sets of perturbed tasks with joint features, reset alike."""
-    config = {"joint_features": True, "max_steps": MAX_STEPS}
+def test_joint_frames_roll_out_as_per_env() -> None:
+    """The paper's tasks with env.joint_frames and the joint-by-joint sub-policies that
+    read them: whole rollouts as the per-env path's (the spatial arms' frames: the
+    robot test above)."""
+    cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml")
+    check(TrainConfig.from_dict({**cfg.to_dict(), "env": {**cfg.env, "joint_frames": True}}))
+
+
+def twins(
+    path: Path, seeds: list[int], frames: bool = False
+) -> tuple[list[ReachTask], list[ReachTask]]:
+    """Two identical sets of perturbed tasks with joint features (in joint frames with
+    ``frames``), reset alike."""
+    config = {"joint_features": True, "joint_frames": frames, "max_steps": MAX_STEPS}
     made = []
     for _ in range(2):
         tasks = [ReachTask(path, config=config, perturbation=Perturbation()) for _ in seeds]
@@ -130,13 +141,14 @@ def recording(obj: Any, method: str) -> list[np.ndarray]:
 
 @pytest.mark.parametrize("path", ROBOT_EXAMPLES, ids=lambda p: p.stem)
 def test_reach_batch_steps_every_robot_as_reach_task(path: Path) -> None:
-    """Every example robot, perturbed, with joint features: ReachBatch.step gives what
-    ReachTask.step gives each task, through resets: the float64 measurements before the
-    float32 observation (end-effector velocity, Jacobian columns, their products, the
+    """Every example robot, perturbed, with joint features (every other robot with them
+    in joint frames, env.joint_frames): ReachBatch.step gives what ReachTask.step gives
+    each task, through resets: the float64 measurements before the float32 observation
+    (end-effector velocity, Jacobian columns, their products, the joint frames, the
     noise), the MuJoCo state, the servo targets, rewards and episode ends, to the bit;
     after store() the tasks continue on their own exactly as their twins do."""
     seeds = [0, 1, 2]
-    alone, batched = twins(path, seeds)
+    alone, batched = twins(path, seeds, frames=ROBOT_EXAMPLES.index(path) % 2 == 0)
     batch = ReachBatch(batched, threads=2)
     for i in range(len(seeds)):
         batch.load(i)

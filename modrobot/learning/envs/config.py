@@ -96,6 +96,14 @@ class ReachConfig:
             that would bring the end effector onto the target,
             ``-Jᵀ(JJᵀ + λ²I)⁻¹ error`` with ``λ = ik_damping``. They let a policy that acts
             joint by joint (``sharing: joint``) carry over to other joint counts.
+        joint_frames: With ``joint_features``: each joint's Jacobian column in a frame
+            attached to the joint (its axis, the direction it moves the end effector),
+            and two more per-joint fields, ``frame_error`` and ``frame_velocity``, the
+            end-effector error and velocity in that frame
+            (:mod:`~modrobot.learning.envs.frames`): per-joint features that do not
+            depend on the world axes, so that a joint means the same on a planar SCARA
+            and on a spatial arm. The joint-by-joint sub-policies (``sharing: joint``)
+            then read those instead of the world-frame ``ee_error`` and ``ee_velocity``.
         ik_damping: Damping ``λ`` of ``ik_step`` [m]: the step stays below
             ``|error| / (2λ)`` near singular poses.
         gravity_compensation: How gravity is held: ``"passive"`` (default): cancelled on
@@ -120,6 +128,7 @@ class ReachConfig:
     action_curve: str = "linear"
     ee_frame: str | None = None
     joint_features: bool = False
+    joint_frames: bool = False
     ik_damping: float = 0.01
     gravity_compensation: str = "passive"
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -133,6 +142,11 @@ class ReachConfig:
             raise LearningError(
                 f"gravity_compensation: expected one of {GRAVITY_COMPENSATION}, "
                 f"got {self.gravity_compensation!r}"
+            )
+        if self.joint_frames and not self.joint_features:
+            raise LearningError(
+                "joint_frames: expected joint_features: true too (the frames are those of "
+                "the joint features), got joint_features: false"
             )
         if self.init not in ("random", "home"):
             raise LearningError(f"init: expected 'random' or 'home', got {self.init!r}")
@@ -190,9 +204,12 @@ class ReachConfig:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """This config as plain data. ``gravity_compensation`` at its default is left
-        out: task sets recorded before the setting existed keep their fingerprints."""
+        """This config as plain data. ``gravity_compensation`` and ``joint_frames`` at
+        their defaults are left out: task sets recorded before the settings existed keep
+        their fingerprints."""
         data = dataclasses.asdict(self)
         if data["gravity_compensation"] == "passive":
             del data["gravity_compensation"]
+        if not data["joint_frames"]:
+            del data["joint_frames"]
         return data

@@ -97,11 +97,15 @@ class ObservationLayout:
 
 
 def observation_parts(
-    joints: Sequence[str], joint_features: bool = False, padded: bool = False
+    joints: Sequence[str],
+    joint_features: bool = False,
+    padded: bool = False,
+    joint_frames: bool = False,
 ) -> list[tuple[str, list[str], str, str]]:
     """Layout parts of a reach observation for joints (or joint slots) labelled ``joints``:
     ``q``, ``qdot``, ``ctrl``, ``ee_error``, ``ee_velocity``, then the joint features when
-    ``joint_features``. ``padded``: the joint entries are padded slots (a task set)."""
+    ``joint_features`` (in joint frames with ``joint_frames``). ``padded``: the joint
+    entries are padded slots (a task set)."""
     xyz = ("x", "y", "z")
     parts = [
         (
@@ -116,19 +120,23 @@ def observation_parts(
         ("ee_velocity", [f"ee_velocity[{a}]" for a in xyz], "m/s", "end-effector linear velocity"),
     ]
     if joint_features:
-        parts += joint_feature_parts(joints)
+        parts += joint_feature_parts(joints, joint_frames)
     return parts
 
 
-def joint_feature_parts(joints: Sequence[str]) -> list[tuple[str, list[str], str, str]]:
+def joint_feature_parts(
+    joints: Sequence[str], joint_frames: bool = False
+) -> list[tuple[str, list[str], str, str]]:
     """Layout parts of the per-joint features (``ReachConfig.joint_features``), for joints
-    (or joint slots) labelled ``joints``."""
-    return [
+    (or joint slots) labelled ``joints``; ``joint_frames``: the Jacobian columns in joint
+    frames, and the error and velocity in them (:mod:`~modrobot.learning.envs.frames`)."""
+    parts = [
         (
             "jacobian",
             [f"jacobian[{j}][{a}]" for j in joints for a in "xyz"],
             "m/rad or 1",
-            "end-effector linear Jacobian, column by column (joint by joint)",
+            "end-effector linear Jacobian, column by column (joint by joint)"
+            + (", each in its joint's frame" if joint_frames else ""),
         ),
         (
             "error_gradient",
@@ -149,3 +157,19 @@ def joint_feature_parts(joints: Sequence[str]) -> list[tuple[str, list[str], str
             "damped least-squares joint step onto the target",
         ),
     ]
+    if joint_frames:
+        parts += [
+            (
+                "frame_error",
+                [f"frame_error[{j}][{a}]" for j in joints for a in "xyz"],
+                "m",
+                "end effector minus target, in each joint's frame",
+            ),
+            (
+                "frame_velocity",
+                [f"frame_velocity[{j}][{a}]" for j in joints for a in "xyz"],
+                "m/s",
+                "end-effector linear velocity, in each joint's frame",
+            ),
+        ]
+    return parts

@@ -29,6 +29,16 @@ ik_step        the joint's share of the damped least-squares step
                onto the target                                        rad, m
 ============== ====================================================== ============
 
+With ``joint_frames`` too, ``jacobian`` holds each column in its joint's frame and two
+per-joint fields follow (:mod:`~modrobot.learning.envs.frames`):
+
+============== ====================================================== ============
+field          entries                                                unit
+============== ====================================================== ============
+frame_error    ``ee_error`` in the joint's frame (x, y, z per joint)  m
+frame_velocity ``ee_velocity`` in the joint's frame                   m/s
+============== ====================================================== ============
+
 Action (``float32`` in [-1, 1], one per joint): in ``delta`` mode (default) a bounded
 increment of each joint's target (``max_delta`` rad or ``max_delta_linear`` m per control
 step, clipped to the limits); in ``absolute`` mode the targets themselves, mapped onto
@@ -53,6 +63,7 @@ from ...assembly.outputs.mjcf import SimOptions
 from ...errors import LearningError
 from ...spec import Spec
 from .config import ReachConfig
+from .frames import columns_in_frames, frames, in_frames, joint_axes
 from .layout import ObservationLayout, observation_parts
 from .perturb import Perturbation, Perturber
 from .sim import scene_model
@@ -174,9 +185,12 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._square = cfg.action_curve == "square"
         self._half_range = 0.5 * (self.upper - self.lower)
         self._features = cfg.joint_features
+        self._frames = cfg.joint_frames
         self._jac = np.zeros((3, m.nv))
         self._damping = np.eye(3) * cfg.ik_damping**2
-        self.layout = ObservationLayout.build(observation_parts(names, self._features))
+        self.layout = ObservationLayout.build(
+            observation_parts(names, self._features, joint_frames=self._frames)
+        )
         self._obs_low, self._obs_high = self._bounds(linear)
         self.observation_space = gym.spaces.Box(
             self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
@@ -255,6 +269,9 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             high[lay["servo_error"].slice] = self.upper - self.lower + 0.1 * span
             step = extent / (2.0 * self.config.ik_damping)  # |DLS step| <= |error| / 2λ
             low[lay["ik_step"].slice], high[lay["ik_step"].slice] = -step, step
+        if self._frames:
+            low[lay["frame_error"].slice], high[lay["frame_error"].slice] = -extent, extent
+            low[lay["frame_velocity"].slice], high[lay["frame_velocity"].slice] = -speed, speed
         return low, high
 
     # ------------------------------------------------------------------ gym API
@@ -355,7 +372,14 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             mujoco.mj_jacSite(self.model, d, self._jac, None, self._site)
             columns = self._jac[:, self._vadr]
             dls = columns.T @ np.linalg.inv(columns @ columns.T + self._damping)
-            parts += [columns.T.ravel(), error @ columns, self._ctrl - parts[0], -dls @ error]
+            jac = columns.T.ravel()
+            if self._frames:  # (mj_comPos has run: cdof is current)
+                t_columns = np.ascontiguousarray(columns.T)
+                frame = frames(joint_axes(d.cdof[self._vadr], t_columns), t_columns)
+                jac = columns_in_frames(frame, t_columns).ravel()
+            parts += [jac, error @ columns, self._ctrl - parts[0], -dls @ error]
+            if self._frames:
+                parts += [in_frames(frame, error).ravel(), in_frames(frame, parts[4]).ravel()]
         obs = np.concatenate(parts)
         if self.perturbation is not None and self.perturbation.obs_noise > 0:
             obs += self._noise(obs.size)
@@ -365,6 +389,10 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
                 obs[lay["error_gradient"].slice] = noisy @ columns
                 obs[lay["servo_error"].slice] = self._ctrl - obs[lay["q"].slice]
                 obs[lay["ik_step"].slice] = -dls @ noisy
+                if self._frames:
+                    velocity = obs[lay["ee_velocity"].slice]
+                    obs[lay["frame_error"].slice] = in_frames(frame, noisy).ravel()
+                    obs[lay["frame_velocity"].slice] = in_frames(frame, velocity).ravel()
         return obs
 
     def _noise(self, size: int) -> np.ndarray:
@@ -379,6 +407,9 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         std[lay["ctrl"].slice] = 0.0
         if self._features:  # computed from the model, not measured
             std[lay["jacobian"].slice] = 0.0
+        if self._frames:  # derived from the noisy error and velocity
+            std[lay["frame_error"].slice] = 0.0
+            std[lay["frame_velocity"].slice] = 0.0
         return std
 
     def _info(self, distance: float | None = None, ee: np.ndarray | None = None) -> dict[str, Any]:

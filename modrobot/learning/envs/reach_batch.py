@@ -39,6 +39,7 @@ import mujoco
 import numpy as np
 
 from ...errors import LearningError
+from .frames import columns_in_frames, frames, in_frames, joint_axes
 from .reach import ReachTask, reward_of
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -130,6 +131,7 @@ class ReachBatch:
         joints = list(_indices(self._vadr))
         self._joints_moved = np.array(joints) if set(joints) <= set(self._chain) else None
         self._features = first._features
+        self._frames = first._frames
         self._delta, self._square = first._delta, first._square
         self._substeps = cfg.substeps
         self.layout = first.layout
@@ -293,6 +295,13 @@ class ReachBatch:
             obs[:, sl["error_gradient"]] = (error[:, None, :] @ columns)[:, 0]
             obs[:, sl["servo_error"]] = self.ctrl - q
             obs[:, sl["ik_step"]] = (-dls @ error[:, :, None])[..., 0]
+            if self._frames:  # as ReachTask._measure, row by row (envs/frames.py)
+                t_columns = np.ascontiguousarray(t_columns)
+                frame = frames(joint_axes(self._cdof[:, self._vadr], t_columns), t_columns)
+                obs[:, sl["jacobian"]] = columns_in_frames(frame, t_columns).reshape(n, -1)
+                obs[:, sl["frame_error"]] = in_frames(frame, error).reshape(n, -1)
+                velocity = obs[:, sl["ee_velocity"]]
+                obs[:, sl["frame_velocity"]] = in_frames(frame, velocity).reshape(n, -1)
         if self._noise:
             obs += (
                 np.stack([t.np_random.normal(0.0, 1.0, self._size) for t in self.tasks]) * self._std
@@ -302,6 +311,10 @@ class ReachBatch:
                 obs[:, sl["error_gradient"]] = (noisy[:, None, :] @ columns)[:, 0]
                 obs[:, sl["servo_error"]] = self.ctrl - obs[:, sl["q"]]
                 obs[:, sl["ik_step"]] = (-dls @ noisy[:, :, None])[..., 0]
+                if self._frames:
+                    velocity = obs[:, sl["ee_velocity"]]
+                    obs[:, sl["frame_error"]] = in_frames(frame, noisy).reshape(n, -1)
+                    obs[:, sl["frame_velocity"]] = in_frames(frame, velocity).reshape(n, -1)
         return obs
 
     def close(self) -> None:

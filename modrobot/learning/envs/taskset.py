@@ -96,6 +96,10 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         if len(features) > 1:
             raise LearningError("joint_features: every task of a task set must have the same")
         self.joint_features = features.pop()
+        frames = {t.config.joint_frames for t in tasks}
+        if len(frames) > 1:
+            raise LearningError("joint_frames: every task of a task set must have the same")
+        self.joint_frames = frames.pop()
         self.layout = self._layout()
         low = np.full(self.layout.size, -1.0, dtype=np.float32)
         high = np.ones(self.layout.size, dtype=np.float32)
@@ -117,7 +121,9 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
     def _layout(self) -> ObservationLayout:
         n = self.max_dof
         slots = [f"slot{i}" for i in range(n)]
-        parts = observation_parts(slots, self.joint_features, padded=True)
+        parts = observation_parts(
+            slots, self.joint_features, padded=True, joint_frames=self.joint_frames
+        )
         if self.descriptor:
             parts.append(
                 (

@@ -60,6 +60,10 @@ NORMALIZER_CLIP = 10.0
 EVEN_FIELDS = ("jacobian",)
 """Inputs that describe the arm's geometry; the others are errors and velocities, whose
 sign the policy is odd in."""
+FRAME_FIELDS = ("frame_error", "frame_velocity")
+"""With ``env.joint_frames``: each joint's own end-effector error and velocity in its
+frame, read by :class:`JointSubPolicies` instead of the world-frame :data:`GLOBAL_FIELDS`
+(``frame_error`` is then the error its saturation measures)."""
 
 
 JOINT_INPUTS = ("joint_index", "global_index", "sign", "scaled", "error_inputs")
@@ -328,11 +332,15 @@ def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:
         raise LearningError(
             f"sharing: joint: the observation lacks {missing} (needs env.joint_features: true)"
         )
+    framed = all(n in layout for n in FRAME_FIELDS)  # env.joint_frames
+    joint_fields = (*JOINT_FIELDS, *FRAME_FIELDS) if framed else JOINT_FIELDS
+    global_fields = () if framed else GLOBAL_FIELDS
+    error_fields = (*ERROR_FIELDS, "frame_error") if framed else ERROR_FIELDS
     rows: list[list[int]] = [[] for _ in range(slots)]
     sign: list[float] = []
     groups = np.arange(layout.size)
     center = np.ones(layout.size, dtype=bool)
-    for name in JOINT_FIELDS:
+    for name in joint_fields:
         f = layout[name]
         per = f.size // slots
         for i in range(slots):
@@ -341,7 +349,7 @@ def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:
             groups[f.start + j : f.start + f.size : per] = f.start + j
         sign += [1.0 if name in EVEN_FIELDS else -1.0] * per
     glob: list[int] = []
-    for name in GLOBAL_FIELDS:
+    for name in global_fields:
         glob += list(range(layout[name].start, layout[name].slice.stop))
         sign += [1.0 if name in EVEN_FIELDS else -1.0] * layout[name].size
     joint_index = np.array(rows, dtype=np.int64)
@@ -349,11 +357,11 @@ def joint_indices(layout: Any, slots: int) -> dict[str, np.ndarray]:
     inputs = np.concatenate((joint_index[0], global_index))
     for index in inputs[np.array(sign) < 0]:
         center[groups == groups[index]] = False
-    error_fields = [layout[n].slice for n in ERROR_FIELDS]
-    scaled = np.array([any(i in range(f.start, f.stop) for f in error_fields) for i in inputs])
-    error = layout["ee_error"].slice
+    error_slices = [layout[n].slice for n in error_fields]
+    scaled = np.array([any(i in range(f.start, f.stop) for f in error_slices) for i in inputs])
+    error = layout["frame_error" if framed else "ee_error"].slice
     clip = np.full(layout.size, NORMALIZER_CLIP)
-    for f in error_fields:  # bounded by the policy's saturation instead, direction kept
+    for f in error_slices:  # bounded by the policy's saturation instead, direction kept
         clip[f] = np.inf
     return {
         "joint_index": joint_index,

@@ -8,7 +8,14 @@ from typing import Any
 
 import numpy as np
 
-FLOORED_FIELDS = ("ee_error", "ee_velocity", "jacobian", "descriptor")
+FLOORED_FIELDS = (
+    "ee_error",
+    "ee_velocity",
+    "jacobian",
+    "descriptor",
+    "frame_error",
+    "frame_velocity",
+)
 """Observation fields whose entries get a standard deviation floor (:func:`floor_groups`):
 the spatial vectors, whose axes are constant on planar arms (``ee_error[z]``,
 ``jacobian[*][z]``), and the configuration descriptor, constant on a run of one joint

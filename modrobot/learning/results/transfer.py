@@ -4,9 +4,10 @@ adapt``, ``modrobot control``).
 
 The observation settings are those that decide what the policy reads: the padding
 (``max_dof``: the run's action size), the configuration ``descriptor``, and the
-environment's ``joint_features`` and ``ik_damping``. Everything else (robots, targets,
-episode length, control period, starts, rewards) comes from the task set, so a run is
-evaluated zero-shot on robots and joint counts it never saw, up to its padding.
+environment's ``joint_features``, ``joint_frames`` and ``ik_damping``. Everything else
+(robots, targets, episode length, control period, starts, rewards) comes from the task
+set, so a run is evaluated zero-shot on robots and joint counts it never saw, up to its
+padding.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from ...errors import LearningError, did_you_mean
 from ..envs.perturb import Perturbation
 from ..envs.taskset import TaskSet
 
-OBSERVATION_ENV = ("joint_features", "ik_damping")
+OBSERVATION_ENV = ("joint_features", "joint_frames", "ik_damping")
 """Environment settings that shape the observation: a run's, whatever the task set says."""
 
 
