@@ -2,10 +2,11 @@
 and ``modrobot control`` (a run's policy on one robot and target).
 
 ``adapt`` starts a new run from a trained one (``init_from``): its sub-policies (frozen,
-unless ``--fine-tune``), critic and observation normalization, fresh masters, on the task
-set given, with the trained run's observation settings (padding, descriptor, joint
-features). The output folder is a run as ``train`` writes it (config, checkpoints,
-metrics, its own copy of the tasks), which ``evaluate`` and ``adapt`` take in turn.
+unless ``--fine-tune``), critic and observation normalization, fresh masters (a run with
+``master: shared``: its shared master, which goes on learning), on the task set given,
+with the trained run's observation settings (padding, descriptor, joint features). The
+output folder is a run as ``train`` writes it (config, checkpoints, metrics, its own copy
+of the tasks), which ``evaluate`` and ``adapt`` take in turn.
 """
 
 from __future__ import annotations
@@ -38,7 +39,8 @@ def _adapt_parser() -> argparse.ArgumentParser:
     p = Parser(
         prog="modrobot adapt",
         description="Fast adaptation: a new run that starts from RUN's sub-policies, critic "
-        "and observation normalization, with fresh masters, on the tasks of TASKS.yaml "
+        "and observation normalization, with fresh masters (or RUN's shared master), on "
+        "the tasks of TASKS.yaml "
         "(RUN's observation settings: padding, descriptor, joint features). The sub-"
         "policies stay frozen unless --fine-tune. The output is a run folder, as train's.",
     )
@@ -170,7 +172,8 @@ def _control_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--master",
         metavar="TASK",
-        help="act with the master of this trained task (default: sub-policy 0 throughout)",
+        help="act with the master of this trained task (default: the run's shared master, "
+        "master: shared, else sub-policy 0 throughout)",
     )
     p.add_argument("--steps", type=int, help="control steps (default: the run's episode length)")
     p.add_argument(
@@ -195,6 +198,7 @@ def _control(args: argparse.Namespace) -> int:
     from ..learning.envs.config import ReachConfig
     from ..learning.envs.reach import ReachTask
     from ..learning.envs.taskset import TaskSet
+    from ..learning.mlsh.numpy_policy import SHARED
     from ..learning.results.evaluate import evaluate
     from ..learning.results.report import load_run_numpy
     from ..learning.results.transfer import masters_for, run_env, run_observation
@@ -265,7 +269,8 @@ def _control(args: argparse.Namespace) -> int:
                     "final_distance_mm": round(distance_mm, 4),
                     "final_position": [round(float(v), 6) for v in episode.ee[-1]],
                     "steps": int(episode.ee.shape[0]),
-                    "master": opts.master,
+                    "master": opts.master
+                    or ("shared" if policy.driver("control") == SHARED else None),
                 },
                 indent=2,
             )

@@ -263,7 +263,8 @@ def _evaluate_parser() -> argparse.ArgumentParser:
         "--master",
         metavar="TASK",
         help="with --tasks: act on every task with the master of this trained task "
-        "(default: a task's own master where the run has one, else sub-policy 0)",
+        "(default: a task's own master where the run has one, else the run's shared "
+        "master, master: shared, else sub-policy 0)",
     )
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")

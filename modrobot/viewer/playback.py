@@ -93,7 +93,7 @@ class Playback:
         )
         omask = info["obs_mask"][None].astype(np.float32)
         amask = info["action_mask"][None].astype(np.float32)
-        driver = [task if self.policy.k > 1 and task in self.policy.masters else None]
+        driver = [self.policy.driver(task)]
         current = np.zeros(1, dtype=np.int64)
         reach = env.tasks[0]
         for t in range(self.horizon):

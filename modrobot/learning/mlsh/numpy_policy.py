@@ -27,6 +27,10 @@ if TYPE_CHECKING:
 
 JOINT_BUFFERS = ("joint_index", "global_index", "sign", "scaled", "error_inputs")
 
+SHARED = "\x00shared"
+"""The driver name of the shared master in :meth:`NumpyPolicy.act` (no task is called
+that: a NUL character)."""
+
 
 def _f32(x: Any) -> np.ndarray:
     """A tensor or array as float32 (the dtype the networks train in)."""
@@ -92,6 +96,8 @@ class NumpyPolicy:
             sub-policy's effective output layer).
         joint: The joint-by-joint sub-policies' inputs and weights (``None``: an MLP).
         masters: Each task's master: its policy network's layers, by task name.
+        shared: The shared master's layers (``master: shared``): it acts on every task
+            without a master of its own; ``None``: none.
     """
 
     obs_dim: int
@@ -107,6 +113,7 @@ class NumpyPolicy:
     b3: np.ndarray
     joint: JointWeights | None = None
     masters: dict[str, Layers] = field(default_factory=dict)
+    shared: Layers | None = None
 
     @classmethod
     def from_state(
@@ -150,6 +157,8 @@ class NumpyPolicy:
             )
         chosen = state["masters"] if masters is None else masters
         policy.masters = {name: _mlp(sd, "pi") for name, sd in chosen.items()}
+        if state.get("shared_master") is not None:
+            policy.shared = _mlp(state["shared_master"], "pi")
         return policy
 
     @classmethod
@@ -171,10 +180,22 @@ class NumpyPolicy:
         for name in sorted(self.masters):
             h.update(name.encode())
             arrays += [a for layer in self.masters[name] for a in layer]
+        if self.shared is not None:
+            h.update(b"shared master")
+            arrays += [a for layer in self.shared for a in layer]
         for a in arrays:
             h.update(np.ascontiguousarray(a).tobytes())
         h.update(repr((self.k, self.macro, self.joint is not None)).encode())
         return h.hexdigest()
+
+    def driver(self, task: str) -> str | None:
+        """The master that acts on ``task`` in :meth:`act`: the task's own, else the
+        shared master (:data:`SHARED`), else ``None`` (sub-policy 0; flat PPO)."""
+        if self.k == 1:
+            return None
+        if task in self.masters:
+            return task
+        return SHARED if self.shared is not None else None
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at normalized ``x[i]``, (n, act_dim)."""
@@ -206,7 +227,8 @@ class NumpyPolicy:
             obs_mask: Observation masks, (n, obs_dim).
             action_mask: Action masks, (n, act_dim).
             masters: The task whose master drives each environment (``None``: sub-policy
-                0); at macro steps each master takes its most likely choice.
+                0; :data:`SHARED`: the shared master, as :meth:`driver` names it); at
+                macro steps each master takes its most likely choice.
             current: The sub-policy each environment runs (updated at macro steps).
 
         Returns:
@@ -218,7 +240,9 @@ class NumpyPolicy:
             names = np.array([m if m is not None else "" for m in masters], dtype=object)
             for name in dict.fromkeys(m for m in masters if m is not None):
                 rows = np.flatnonzero(names == name)
-                logits = mlp_forward(self.masters[name], x[rows])
+                shared = self.shared if name == SHARED else None
+                layers = shared if shared is not None else self.masters[name]
+                logits = mlp_forward(layers, x[rows])
                 current[rows] = logits.argmax(-1)
         mask = action_mask.astype(np.float32)
         action = self.mean(x, current, mask) * mask  # x float32, as the rollouts pass it

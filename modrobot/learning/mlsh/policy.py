@@ -40,6 +40,8 @@ class Hierarchy:
         normalizer: Observation normalizer.
         masters: The latest master trained on each task, by task name (MLSH only).
         master_hidden: Width of the masters' hidden layers.
+        shared_master: The one master of every task (``master: shared``), which acts
+            on any task without a master of its own; ``None``: per-task masters only.
     """
 
     obs_dim: int
@@ -51,6 +53,7 @@ class Hierarchy:
     normalizer: ObsNormalizer
     masters: dict[str, Master] = field(default_factory=dict)
     master_hidden: int = 32
+    shared_master: Master | None = None
 
     @classmethod
     def create(
@@ -203,6 +206,12 @@ class Hierarchy:
             "critic": self.critic.state_dict(),
             "normalizer": self.normalizer.state(),
             "masters": {name: m.state_dict() for name, m in self.masters.items()},
+            # only when there is one: the state of a run without it is as it was
+            **(
+                {"shared_master": self.shared_master.state_dict()}
+                if self.shared_master is not None
+                else {}
+            ),
         }
 
     @classmethod
@@ -227,7 +236,15 @@ class Hierarchy:
             m = h.new_master()
             m.load_state_dict(sd)
             h.masters[name] = m
+        if state.get("shared_master") is not None:
+            h.shared_master = h.new_master()
+            h.shared_master.load_state_dict(state["shared_master"])
         return h
+
+    def master_of(self, task: str) -> Master | None:
+        """The master acting on ``task``: its own, else the shared one, else ``None``
+        (sub-policy 0)."""
+        return self.masters.get(task, self.shared_master)
 
     def clone_master(self, master: Master) -> Master:
         """An independent copy of ``master``."""

@@ -20,6 +20,9 @@ SHARING = ("none", "trunk", "residual", "joint")
 
 ALGORITHMS = ("mlsh", "ppo")
 
+MASTERS = ("per_task", "shared")
+"""What masters a run trains (see :attr:`TrainConfig.master`)."""
+
 RESUMABLE_CHANGES = (
     "total_steps",
     "max_minutes",
@@ -33,9 +36,14 @@ RESUMABLE_CHANGES = (
 """Settings that may differ when a run is resumed (they do not change what was learnt);
 ``modrobot train --resume RUN`` takes them as flags only, and records the change."""
 
-SAVED_DEFAULTS: dict[str, Any] = {"obs_std_floor": 0.0, "overlap_collect": False}
+SAVED_DEFAULTS: dict[str, Any] = {
+    "obs_std_floor": 0.0,
+    "overlap_collect": False,
+    "master": "per_task",
+}
 """The value of a setting absent from a saved run's config (the run predates it and ran
-without it) where that differs from the default of new runs."""
+without it) where that differs from the default of new runs, or where a checkpoint's
+check (:func:`~modrobot.learning.mlsh.checkpoint.check_state`) needs it (``master``)."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +112,14 @@ class TrainConfig:
     sub-policy adds a residual output layer and has its own standard deviation), ``joint``
     (as ``residual``, with one network acting joint by joint on each joint's own features:
     carries over to other joint counts; needs ``env.joint_features``)."""
+    master: str = "per_task"
+    """``per_task`` (the paper's): each worker's master is re-initialised for every task it
+    draws, and the last one trained on a task acts on it; a task the run never trained
+    on has none (sub-policy 0). ``shared``: one master for every task, never
+    re-initialised, trained on every worker's decisions; it reads what the masters read
+    (the whole observation: the end-effector error, so the target, and the configuration
+    descriptor), and it acts on any task, trained on or not (``evaluate --tasks``,
+    ``control``; ``adapt`` starts from it). See docs/learning.md, "A shared master"."""
     master_hidden: int = 32
     """Width of the master's two hidden layers."""
     log_std_init: float = -0.5
@@ -160,6 +176,8 @@ class TrainConfig:
             raise bad("algorithm", f"one of {ALGORITHMS}")
         if self.sharing not in SHARING:
             raise bad("sharing", "one of " + ", ".join(repr(v) for v in SHARING))
+        if self.master not in MASTERS:
+            raise bad("master", "one of " + ", ".join(repr(v) for v in MASTERS))
         if self.task_sampling not in ("stratified", "random"):
             raise bad("task_sampling", "'stratified' or 'random'")
         for name in (

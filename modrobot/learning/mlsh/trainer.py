@@ -15,7 +15,9 @@ and a freshly initialised master. An iteration:
    joint states); the best evaluated policy is kept as ``best.pt``;
 5. checkpoint every ``checkpoint_every`` iterations (``checkpoint.pt``, atomic).
 
-Flat PPO is the same loop with one sub-policy and no master.
+Flat PPO is the same loop with one sub-policy and no master. With ``master: shared``
+every worker acts with one master, never re-initialised, and the master update is one
+PPO update of it on every worker's macro steps.
 """
 
 from __future__ import annotations
@@ -156,6 +158,7 @@ class Trainer:
         if cfg.init_from and not resume:  # a resumed run restores its own networks
             self._init_from(cfg.init_from)
         self.workers = [Worker(0, None, None) for _ in range(cfg.workers)]
+        self.shared_opt: Adam | None = None  # the shared master's (master: shared)
         self.ret_rms = RunningMeanStd()
         self.returns = np.zeros(cfg.num_envs)
         self.iteration = 0
@@ -345,10 +348,12 @@ class Trainer:
 
     # ------------------------------------------------------------------ pieces
     def _new_period(self) -> None:
-        """Each worker draws a task; MLSH workers get a fresh master."""
+        """Each worker draws a task; MLSH workers get a fresh master (``master: shared``:
+        all of them the one shared master, made at the first period)."""
         cfg, n = self.cfg, len(self.task_names)
+        shared = cfg.algorithm == "mlsh" and cfg.master == "shared"
         for w in self.workers:  # keep what each master learnt, for evaluation
-            if w.master is not None:
+            if w.master is not None and not shared:
                 self.policy.masters[self.task_names[w.task]] = self.policy.clone_master(w.master)
         if cfg.task_sampling == "stratified":
             order = np.concatenate(
@@ -357,9 +362,16 @@ class Trainer:
             tasks = order[: len(self.workers)]
         else:
             tasks = self.rng.integers(n, size=len(self.workers))
+        if shared and self.shared_opt is None:  # made once (or started from init_from)
+            pol = self.policy
+            if pol.shared_master is None:
+                pol.shared_master = pol.new_master()
+            self.shared_opt = make_adam(pol.shared_master.parameters(), cfg.master_lr)
         for w, task in zip(self.workers, tasks, strict=True):
             w.task = int(task)
-            if cfg.algorithm == "mlsh":
+            if shared:  # every worker acts with the one master, which keeps learning
+                w.master, w.optimizer = self.policy.shared_master, self.shared_opt
+            elif cfg.algorithm == "mlsh":
                 w.master = self.policy.new_master()
                 w.optimizer = make_adam(w.master.parameters(), cfg.master_lr)
 
@@ -537,6 +549,8 @@ class Trainer:
         def stacked(a: np.ndarray, dtype: torch.dtype | None = None) -> torch.Tensor:
             return torch.as_tensor(np.stack([by_worker(a, i) for i, _, _ in live]), dtype=dtype)
 
+        if cfg.master == "shared":  # one master, every worker's decisions
+            return self._update_shared_master(b, adv, ret)
         adv_t = stacked(adv, torch.float32)
         return update_masters(
             [m for _, m, _ in live],
@@ -546,6 +560,31 @@ class Trainer:
             stacked(b.logprobs, torch.float32),
             torch.stack([normalize(a) for a in adv_t]),
             stacked(ret, torch.float32),
+            epochs=cfg.master_epochs,
+            clip=cfg.clip,
+            ent_coef=cfg.master_ent_coef,
+            max_grad_norm=cfg.max_grad_norm,
+        )
+
+    def _update_shared_master(self, b: MasterBatch, adv: np.ndarray, ret: np.ndarray) -> float:
+        """PPO for the shared master on every worker's macro steps (``master: shared``):
+        :func:`~modrobot.learning.mlsh.masters.update_masters` on a stack of one, its
+        advantages normalized over all of them."""
+        cfg, pol = self.cfg, self.policy
+        if pol.shared_master is None or self.shared_opt is None:
+            return 0.0
+
+        def one(a: np.ndarray, dtype: torch.dtype | None = None) -> torch.Tensor:
+            return torch.as_tensor(a.reshape(1, -1, *a.shape[2:]), dtype=dtype)
+
+        return update_masters(
+            [pol.shared_master],
+            [self.shared_opt],
+            one(b.obs),
+            one(b.choices),
+            one(b.logprobs, torch.float32),
+            normalize(one(adv, torch.float32)[0])[None],
+            one(ret, torch.float32),
             epochs=cfg.master_epochs,
             clip=cfg.clip,
             ent_coef=cfg.master_ent_coef,
@@ -585,6 +624,8 @@ class Trainer:
     def _current_masters(self) -> dict[str, Master]:
         """For each task: the master of a worker on it now, else the stored one."""
         out = dict(self.policy.masters)
+        if self.cfg.master == "shared":  # the shared master acts on every task
+            return out
         for w in self.workers:
             if w.master is not None:
                 out[self.task_names[w.task]] = w.master
@@ -654,6 +695,9 @@ class Trainer:
             # statistics of a run without the floor, as this run's normalizer would have it
             trained.normalizer.set_floor(self.cfg.obs_std_floor, *floor_groups(self.layout))
         self._load_shared(trained)
+        if self.cfg.algorithm == "mlsh" and self.cfg.master == "shared":
+            # a shared master serves any task: this run's starts from the source's, if any
+            self.policy.shared_master = trained.shared_master
 
     def _load_shared(self, source: Hierarchy) -> None:
         """Take the sub-policies, critic and normalizer of ``source`` (not its masters)."""
@@ -671,6 +715,7 @@ class Trainer:
         pol = self.policy
         # the saved policy acts with the workers' current masters; pol itself is unchanged
         policy_state = replace(pol, masters=self._current_masters()).state()
+        own = self.cfg.master != "shared"  # workers with masters of their own
         return {
             "config": self._saved_config(),
             "fingerprint": self.fingerprint,
@@ -686,11 +731,15 @@ class Trainer:
             "workers": [
                 {
                     "task": w.task,
-                    "master": w.master.state_dict() if w.master is not None else None,
-                    "optimizer": w.optimizer.state_dict() if w.optimizer is not None else None,
+                    "master": w.master.state_dict() if w.master is not None and own else None,
+                    "optimizer": (
+                        w.optimizer.state_dict() if w.optimizer is not None and own else None
+                    ),
                 }
                 for w in self.workers
             ],
+            # master: shared: its weights are the policy's, its optimizer here (once)
+            **({"shared_opt": self.shared_opt.state_dict()} if self.shared_opt is not None else {}),
             "ret_rms": {
                 "mean": float(self.ret_rms.mean),
                 "var": float(self.ret_rms.var),
@@ -734,7 +783,12 @@ class Trainer:
                 "changed": changed,
             },
         ]
-        self._load_shared(Hierarchy.from_state(state["policy"]))
+        restored = Hierarchy.from_state(state["policy"])
+        self._load_shared(restored)
+        self.policy.shared_master = restored.shared_master
+        if state.get("shared_opt") is not None and restored.shared_master is not None:
+            self.shared_opt = make_adam(restored.shared_master.parameters(), self.cfg.master_lr)
+            self.shared_opt.load_state_dict(state["shared_opt"])
         self.policy.masters = {
             name: self._master_from(sd) for name, sd in state["stored_masters"].items()
         }
@@ -742,7 +796,9 @@ class Trainer:
         self.critic_opt.load_state_dict(state["critic_opt"])
         for w, ws in zip(self.workers, state["workers"], strict=True):
             w.task = ws["task"]
-            if ws["master"] is not None:
+            if self.shared_opt is not None:  # master: shared, past the first period
+                w.master, w.optimizer = self.policy.shared_master, self.shared_opt
+            elif ws["master"] is not None:
                 w.master = self._master_from(ws["master"])
                 w.optimizer = make_adam(w.master.parameters(), self.cfg.master_lr)
                 w.optimizer.load_state_dict(ws["optimizer"])

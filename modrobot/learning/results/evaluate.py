@@ -235,7 +235,7 @@ class Evaluator:
             obs.append(o)
             omask.append(info["obs_mask"])
             amask.append(info["action_mask"])
-            drivers.append(name if acting.k > 1 and name in acting.masters else None)
+            drivers.append(acting.driver(name))
         n = len(self.envs)
         horizon = self.envs[0].task.config.max_steps
         ee = np.zeros((n, horizon, 3))

@@ -86,7 +86,7 @@ class ExportedPolicy(nn.Module):
             w3, b3 = subs.heads()
             self.register_buffer("w3", w3.detach().clone())
             self.register_buffer("b3", b3.detach().clone())
-        masters = [policy.masters.get(t) for t in task_names]
+        masters = [policy.master_of(t) for t in task_names]
         template = policy.new_master()
         stacks: dict[str, list[torch.Tensor]] = {
             n: [] for n in ("mw1", "mb1", "mw2", "mb2", "mw3", "mb3")

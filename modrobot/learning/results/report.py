@@ -85,6 +85,15 @@ def taskset_of(cfg: TrainConfig, perturbed: bool = False) -> TaskSet:
     )
 
 
+def _driver_name(policy: NumpyPolicy, task: str) -> str | None:
+    """The master that acts on ``task``, as results name it: the task's own, ``shared``,
+    or ``None`` (sub-policy 0 throughout)."""
+    from ..mlsh.numpy_policy import SHARED
+
+    driver = policy.driver(task)
+    return "shared" if driver == SHARED else driver
+
+
 def evaluate_run(
     run_dir: str | Path,
     *,
@@ -110,7 +119,8 @@ def evaluate_run(
     episode settings, the run's observation settings:
     :func:`~modrobot.learning.results.transfer.taskset_for_run`); a task acts with the
     master trained under its name, or with ``master``'s (a trained task) when given, else
-    with sub-policy 0. Default ``out_dir``: ``build/eval/<run>-<task set name>``.
+    with the run's shared master (``master: shared``), else with sub-policy 0. Default
+    ``out_dir``: ``build/eval/<run>-<task set name>``.
 
     Returns:
         ``{"json": ..., "markdown": ..., "out": folder, "written": [paths],
@@ -172,11 +182,7 @@ def evaluate_run(
     if tasks is not None:
         data["task_set"] = str(tasks)
         for row in data["tasks"]:  # the master that acted (None: sub-policy 0 throughout)
-            row["master"] = (
-                master
-                if master is not None
-                else (row["task"] if row["task"] in policy.masters else None)
-            )
+            row["master"] = master if master is not None else _driver_name(policy, row["task"])
     md = results_markdown(data)
 
     def refuse(problem: str) -> LearningError:
