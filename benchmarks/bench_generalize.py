@@ -1,0 +1,399 @@
+"""MLSH across configurations: the targets of the mixed-family work, one section each.
+
+Sections (``--only NAME ...`` runs some; each trains what it needs, or reuses a finished
+run of an earlier section or invocation from ``runs/bench_generalize/``):
+
+``train``
+    Joint-by-joint MLSH over ``examples/tasks/mixed_train.yaml`` (the paper's four tasks,
+    8 SCARAs, 8 spatial arms of 2-7 joints), in each ``--variant``: ``base`` (per-task
+    masters, world-frame features: ``examples/mlsh_mixed.yaml``) and ``shared_frames``
+    (``master: shared``, ``env.joint_frames``). The first variant of a seed trains for
+    ``--minutes``; the others for the same environment steps (same seed). Mean final
+    distance per task. Target: <= 1 mm on every training task within 20 minutes.
+``zeroshot``
+    Each ``train`` run on the held-out robots (``heldout_arms``, ``heldout_scara``: seed
+    100 of the families, never trained on) and on ``arm_6dof``, zero-shot (its shared
+    master, or sub-policy 0 for per-task runs). Mean final distance per robot. Target:
+    <= 5 mm on every robot; aim <= 1 mm.
+``adapt``
+    Fast adaptation of each ``train`` run to ``heldout_arms`` (sub-policies frozen) until
+    its worst task is within 1 mm (``stop_at_mm``), against flat PPO from scratch with the
+    same observation; the step ratio. Target: <= 1 mm within 20,000 steps, >= 10x.
+``arm6``
+    ``arm_6dof`` from scratch: flat PPO and joint-by-joint MLSH (each variant) for
+    ``--arm6-steps`` steps (300,000 by default). Target: <= 1 mm.
+``robust``
+    Every ``train`` run evaluated nominal and under the perturbation model on its own
+    tasks (the paper's tasks and the spatial arms among them). Target: <= 1 mm on both.
+``consistency``
+    The masters' sequence consistency of every run the other sections made (as the
+    paper reports it).
+
+``--quick``: a smoke run (a few iterations, a few episodes; numbers meaningless), into
+``runs/bench_generalize_quick/``. ``--markdown docs/results.md``: writes (or replaces)
+this benchmark's own section of that file only. Heavy: run under the shared lock,
+``flock /tmp/modrobot-heavy.lock python benchmarks/bench_generalize.py ...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import machine, write_section
+
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.results.report import evaluate_run
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+TASKS = EXAMPLES / "tasks"
+BASE_CONFIG = EXAMPLES / "mlsh_mixed.yaml"
+VARIANTS: dict[str, list[str]] = {
+    "base": [],
+    "shared": ["master=shared"],
+    "frames": ["env.joint_frames=true"],
+    "shared_frames": ["master=shared", "env.joint_frames=true"],
+}
+"""The configurations compared: overrides of ``examples/mlsh_mixed.yaml``."""
+HELDOUT = {
+    "heldout_arms": TASKS / "heldout_arms.yaml",
+    "heldout_scara": TASKS / "heldout_scara.yaml",
+}
+ARM6 = TASKS / "arm_6dof.yaml"
+SECTIONS = ("train", "zeroshot", "adapt", "arm6", "robust", "consistency")
+
+
+def log(text: str) -> None:
+    print(time.strftime("%H:%M:%S"), text, flush=True)
+
+
+def load() -> str:
+    """The load average, for every number (the machine is shared)."""
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.2f} {five:.2f} {fifteen:.2f}"
+
+
+class Bench:
+    """The runs and numbers of one invocation."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.quick = bool(args.quick)
+        self.root = ROOT / "runs" / ("bench_generalize_quick" if self.quick else "bench_generalize")
+        self.out: dict[str, Any] = {"machine": machine(), "quick": self.quick, "sections": {}}
+        self.evaluated: dict[str, dict[str, Any]] = {}  # run label -> evaluation json
+
+    # ------------------------------------------------------------------ runs
+    def config(self, variant: str, seed: int, **changes: Any) -> TrainConfig:
+        cfg = TrainConfig.from_yaml(BASE_CONFIG).with_overrides(VARIANTS[variant])
+        data = {**cfg.to_dict(), "seed": seed, "max_minutes": 0.0, **changes}
+        if self.quick:
+            data.update(num_envs=4, warmup=1, joint_updates=2, eval_every=2, eval_episodes=1)
+            data["env"] = {**data["env"], "max_steps": 20}
+        return TrainConfig.from_dict(data)
+
+    def train(self, cfg: TrainConfig, run: Path) -> dict[str, Any]:
+        """Train into ``run`` (a finished run there is reused)."""
+        summary = run / "summary.json"
+        if summary.exists():
+            log(f"{run.name}: done before, reused")
+            return dict(json.loads(summary.read_text()))
+        if run.exists():
+            shutil.rmtree(run)  # an interrupted run of this benchmark: started again
+        log(f"{run.name}: training (load {load()})")
+        out = Trainer(cfg, run, progress=False).train()
+        out["load_after"] = load()
+        log(
+            f"{run.name}: {out['env_steps']} steps in {out['wall_s']} s, best worst task "
+            f"{out['best_worst_task_mm']:.3f} mm (load {out['load_after']})"
+        )
+        return out
+
+    def evaluate(self, run: Path, tasks: Path | None = None, perturbed: bool = False) -> Any:
+        episodes = 1 if self.quick else self.args.episodes
+        label = f"{run.name}:{tasks.stem if tasks else 'own'}:{perturbed}"
+        if label not in self.evaluated:
+            self.evaluated[label] = evaluate_run(
+                run,
+                episodes=episodes,
+                tasks=tasks,
+                perturbed=perturbed,
+                plots=False,
+                out_dir=self.root / "eval" / label.replace(":", "-"),
+            )["json"]
+        return self.evaluated[label]
+
+    def train_runs(self) -> dict[str, Path]:
+        """The ``train`` section's runs, by label (trained here if not there yet)."""
+        runs: dict[str, Path] = {}
+        for seed in self.args.seeds:
+            steps = 0
+            for i, variant in enumerate(self.args.variant):
+                run = self.root / f"mixed_{variant}_s{seed}"
+                if i == 0:
+                    minutes = 0.5 if self.quick else self.args.minutes
+                    cfg = self.config(variant, seed, max_minutes=minutes)
+                    if self.quick:
+                        cfg = self.config(variant, seed, total_steps=4 * 20 * 4)
+                else:  # the same env steps as the first (a time cap as a guard only)
+                    cfg = self.config(
+                        variant, seed, total_steps=steps, max_minutes=1.15 * self.args.minutes
+                    )
+                summary = self.train(cfg, run)
+                steps = steps or int(summary["env_steps"])
+                runs[f"{variant}_s{seed}"] = run
+        return runs
+
+    # ------------------------------------------------------------------ sections
+    def section_train(self) -> dict[str, Any]:
+        rows = {}
+        for label, run in self.train_runs().items():
+            data = self.evaluate(run)
+            summary = json.loads((run / "summary.json").read_text())
+            rows[label] = {
+                "env_steps": summary["env_steps"],
+                "wall_s": summary["wall_s"],
+                "load_after": summary.get("load_after", ""),
+                "mean_mm": {t["task"]: t["distance_mm_mean"] for t in data["tasks"]},
+            }
+        return rows
+
+    def section_zeroshot(self) -> dict[str, Any]:
+        rows: dict[str, Any] = {}
+        for label, run in self.train_runs().items():
+            rows[label] = {}
+            for name, path in {**HELDOUT, "arm_6dof": ARM6}.items():
+                data = self.evaluate(run, path)
+                rows[label][name] = {t["task"]: t["distance_mm_mean"] for t in data["tasks"]}
+            rows[label]["load"] = load()
+        return rows
+
+    def section_adapt(self) -> dict[str, Any]:
+        budget = 4 * 20 * 4 if self.quick else self.args.adapt_steps
+        tasks = HELDOUT["heldout_arms"]
+        rows: dict[str, Any] = {}
+        for label, run in self.train_runs().items():
+            source = TrainConfig.from_dict(
+                {**json.loads(json.dumps(_saved_config(run))), "tasks": str(_run_tasks(run))}
+            )
+            cfg = _adapted(source, run, tasks, budget, self.quick)
+            summary = self.train(cfg, self.root / f"adapt_{label}")
+            rows[label] = _steps_to(self.root / f"adapt_{label}", 1.0) | {
+                "best_worst_mm": summary["best_worst_task_mm"]
+            }
+        for seed in self.args.seeds:
+            ppo = self.config(
+                self.args.variant[0], seed, algorithm="ppo", total_steps=budget, stop_at_mm=1.0
+            )
+            ppo = TrainConfig.from_dict({**ppo.to_dict(), "tasks": str(tasks)})
+            summary = self.train(ppo, self.root / f"adapt_ppo_s{seed}")
+            rows[f"ppo_s{seed}"] = _steps_to(self.root / f"adapt_ppo_s{seed}", 1.0) | {
+                "best_worst_mm": summary["best_worst_task_mm"]
+            }
+        rows["load"] = load()
+        return rows
+
+    def section_arm6(self) -> dict[str, Any]:
+        steps = 4 * 20 * 4 if self.quick else self.args.arm6_steps
+        rows: dict[str, Any] = {}
+        for seed in self.args.seeds:
+            for variant in ("ppo", *self.args.variant):
+                algorithm = "ppo" if variant == "ppo" else "mlsh"
+                cfg = self.config(
+                    self.args.variant[0] if variant == "ppo" else variant,
+                    seed,
+                    algorithm=algorithm,
+                    total_steps=steps,
+                    stop_at_mm=0.0,
+                )
+                cfg = TrainConfig.from_dict({**cfg.to_dict(), "tasks": str(ARM6)})
+                run = self.root / f"arm6_{variant}_s{seed}"
+                summary = self.train(cfg, run)
+                data = self.evaluate(run)
+                rows[f"{variant}_s{seed}"] = {
+                    "env_steps": summary["env_steps"],
+                    "mean_mm": {t["task"]: t["distance_mm_mean"] for t in data["tasks"]},
+                }
+        rows["load"] = load()
+        return rows
+
+    def section_robust(self) -> dict[str, Any]:
+        rows: dict[str, Any] = {}
+        for label, run in self.train_runs().items():
+            data = self.evaluate(run, perturbed=True)
+            rows[label] = {
+                t["task"]: [t["distance_mm_mean"], t["perturbed"]["distance_mm_mean"]]
+                for t in data["tasks"]
+            }
+        rows["load"] = load()
+        return rows
+
+    def section_consistency(self) -> dict[str, Any]:
+        if not self.evaluated:  # alone: the train runs' own evaluations
+            for run in self.train_runs().values():
+                self.evaluate(run)
+        rows = {}
+        for label, data in self.evaluated.items():
+            if data["algorithm"] != "mlsh":
+                continue
+            values = [t["sequence_consistency"] for t in data["tasks"]]
+            rows[label] = {"mean": round(sum(values) / len(values), 4), "min": min(values)}
+        return rows
+
+    def run(self) -> dict[str, Any]:
+        for name in self.args.only or SECTIONS:
+            log(f"section {name} (load {load()})")
+            self.out["sections"][name] = getattr(self, f"section_{name}")()
+        self.out["load_at_end"] = load()
+        return self.out
+
+
+def _saved_config(run: Path) -> dict[str, Any]:
+    import yaml
+
+    return dict(yaml.safe_load((run / "config.yaml").read_text()))
+
+
+def _run_tasks(run: Path) -> Path:
+    return run / _saved_config(run)["tasks"]
+
+
+def _adapted(source: TrainConfig, run: Path, tasks: Path, steps: int, quick: bool) -> TrainConfig:
+    """``modrobot adapt RUN --tasks TASKS --steps N``'s config, stopping at 1 mm."""
+    from modrobot.learning.results.report import load_run_numpy
+    from modrobot.learning.results.transfer import run_observation, write_taskset_for_run
+
+    _, policy, _ = load_run_numpy(run)
+    settings = run_observation(source, policy.act_dim)
+    folder = run.parent / f"tasks_for_{run.name}"
+    folder.mkdir(parents=True, exist_ok=True)
+    copy = write_taskset_for_run(tasks, settings, folder)
+    data = {
+        **source.to_dict(),
+        "tasks": str(copy),
+        "env": {"max_steps": 20} if quick else {},
+        "init_from": str(run.resolve()),
+        "freeze_subpolicies": True,
+        "total_steps": steps,
+        "max_minutes": 0.0,
+        "stop_at_mm": 1.0,
+        "eval_every": 1,
+    }
+    return TrainConfig.from_dict(data)
+
+
+def _steps_to(run: Path, mm: float) -> dict[str, Any]:
+    """Environment steps at the first evaluation whose worst task is within ``mm``."""
+    import csv
+
+    with (run / "metrics.csv").open() as f:
+        for row in csv.DictReader(f):
+            if row["eval_worst_mm"] and float(row["eval_worst_mm"]) <= mm:
+                return {"steps_to_mm": int(row["env_steps"])}
+    return {"steps_to_mm": None}
+
+
+def _spread(values: dict[str, float]) -> str:
+    """``mean / worst (n <= 1 mm, n <= 5 mm of N)`` of per-task means [mm]."""
+    v = list(values.values())
+    if not v:
+        return ""
+    within = sum(x <= 1.0 for x in v), sum(x <= 5.0 for x in v)
+    return f"{sum(v) / len(v):.2f} / {max(v):.2f} ({within[0]}, {within[1]} of {len(v)})"
+
+
+def _table(head: list[str], rows: list[list[Any]]) -> list[str]:
+    out = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return [*out, ""]
+
+
+def markdown(out: dict[str, Any]) -> str:
+    """This benchmark's section of docs/results.md: a table per section run."""
+    lines = [
+        "## Across configurations (benchmarks/bench_generalize.py)",
+        "",
+        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
+        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+        "Distances: mean final distance per task [mm] over the evaluation episodes; a cell "
+        "reads mean over tasks / worst task (tasks <= 1 mm, tasks <= 5 mm of all).",
+        "",
+    ]
+    sec = out["sections"]
+    if "train" in sec:
+        lines += ["Training over mixed_train (its own tasks):", ""]
+        rows = [
+            [k, r["env_steps"], r["wall_s"], _spread(r["mean_mm"]), r["load_after"]]
+            for k, r in sec["train"].items()
+        ]
+        lines += _table(["run", "env steps", "wall [s]", "final [mm]", "load after"], rows)
+    if "zeroshot" in sec:
+        lines += ["Zero-shot on robots never trained on (mean per robot or target):", ""]
+        names = ("heldout_arms", "heldout_scara", "arm_6dof")
+        rows = [[k, *(_spread(r[n]) for n in names), r["load"]] for k, r in sec["zeroshot"].items()]
+        lines += _table(["run", *names, "load"], rows)
+    if "adapt" in sec:
+        lines += ["Fast adaptation to heldout_arms (steps until the worst task <= 1 mm):", ""]
+        rows = [
+            [k, r["steps_to_mm"], r["best_worst_mm"]]
+            for k, r in sec["adapt"].items()
+            if k != "load"
+        ]
+        lines += _table(["run", "steps to 1 mm", "best worst [mm]"], rows)
+    if "arm6" in sec:
+        lines += ["arm_6dof from scratch:", ""]
+        arm6 = {k: r for k, r in sec["arm6"].items() if k != "load"}
+        rows = [[k, r["env_steps"], _spread(r["mean_mm"])] for k, r in arm6.items()]
+        lines += _table(["run", "env steps", "final [mm]"], rows)
+    if "robust" in sec:
+        lines += ["Nominal and perturbed (own tasks):", ""]
+        rows = []
+        for k, r in sec["robust"].items():
+            if k == "load":
+                continue
+            nominal = {t: v[0] for t, v in r.items()}
+            perturbed = {t: v[1] for t, v in r.items()}
+            rows.append([k, _spread(nominal), _spread(perturbed)])
+        lines += _table(["run", "nominal [mm]", "perturbed [mm]"], rows)
+    if "consistency" in sec:
+        lines += ["Masters' sequence consistency (per evaluation: mean, lowest task):", ""]
+        rows = [[k, r["mean"], r["min"]] for k, r in sec["consistency"].items()]
+        lines += _table(["evaluation", "mean", "min"], rows)
+    return "\n".join(lines)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--only", nargs="+", choices=SECTIONS, help="these sections only")
+    p.add_argument("--quick", action="store_true", help="a small smoke run")
+    p.add_argument("--seeds", nargs="+", type=int, default=[0])
+    p.add_argument(
+        "--variant", nargs="+", choices=tuple(VARIANTS), default=["base", "shared_frames"]
+    )
+    p.add_argument("--minutes", type=float, default=20.0, help="training of each first variant")
+    p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per task")
+    p.add_argument("--adapt-steps", type=int, default=20_000)
+    p.add_argument("--arm6-steps", type=int, default=300_000)
+    p.add_argument("--markdown", type=Path, help="write this benchmark's section there")
+    p.add_argument("--json", type=Path, help="write the numbers there")
+    args = p.parse_args()
+    out = Bench(args).run()
+    text = json.dumps(out, indent=1)
+    print(text)
+    if args.json:
+        args.json.write_text(text + "\n")
+    if args.markdown:
+        write_section(args.markdown, "bench_generalize", markdown(out))
+
+
+if __name__ == "__main__":
+    main()
