@@ -8,8 +8,9 @@ descriptor (the joint-slot mask) tells configurations apart beyond it.
 Padded observation: ``q``, ``qdot``, ``ctrl`` (``max_dof`` each, zeros past the active
 task's DoF), ``ee_error`` (3), ``ee_velocity`` (3); with ``joint_features``, the joint
 features padded the same way: ``jacobian`` (3 per slot), ``error_gradient``,
-``servo_error`` and ``ik_step`` (``max_dof`` each; see :mod:`~modrobot.learning.envs.reach`);
-then ``descriptor`` (``max_dof``: 1 for each joint slot the active configuration has, 0
+``servo_error`` and ``ik_step`` (``max_dof`` each; see :mod:`~modrobot.learning.envs.reach`),
+with ``joint_frames`` ``frame_error`` and ``frame_velocity`` (3 per slot); then
+``descriptor`` (``max_dof``: 1 for each joint slot the active configuration has, 0
 otherwise) when enabled. :attr:`TaskSet.layout` names every slice.
 """
 
