@@ -91,6 +91,7 @@ class Bench:
         self.root = ROOT / "runs" / ("bench_generalize_quick" if self.quick else "bench_generalize")
         self.out: dict[str, Any] = {"machine": machine(), "quick": self.quick, "sections": {}}
         self.evaluated: dict[str, dict[str, Any]] = {}  # run label -> evaluation json
+        self.loads: dict[str, str] = {}  # run name -> load average after its training
 
     # ------------------------------------------------------------------ runs
     def config(self, variant: str, seed: int, **changes: Any) -> TrainConfig:
@@ -111,7 +112,7 @@ class Bench:
             shutil.rmtree(run)  # an interrupted run of this benchmark: started again
         log(f"{run.name}: training (load {load()})")
         out = Trainer(cfg, run, progress=False).train()
-        out["load_after"] = load()
+        out["load_after"] = self.loads[run.name] = load()
         log(
             f"{run.name}: {out['env_steps']} steps in {out['wall_s']} s, best worst task "
             f"{out['best_worst_task_mm']:.3f} mm (load {out['load_after']})"
@@ -162,7 +163,7 @@ class Bench:
             rows[label] = {
                 "env_steps": summary["env_steps"],
                 "wall_s": summary["wall_s"],
-                "load_after": summary.get("load_after", ""),
+                "load_after": self.loads.get(run.name, "(trained before)"),
                 "mean_mm": {t["task"]: t["distance_mm_mean"] for t in data["tasks"]},
             }
         return rows
