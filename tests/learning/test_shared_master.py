@@ -31,9 +31,10 @@ def test_master_setting_is_checked() -> None:
 
 
 def test_one_master_learns_on_every_task_and_is_saved_once(tmp_path: Path) -> None:
-    """Every worker acts with the one master, across periods; it learns (its weights move
-    from their start); the checkpoint holds it as the policy's shared master, no per-task
-    master, and the workers' entries hold none."""
+    """Every worker acts with the one master, across periods; it reads the end-effector
+    error and the descriptor; it learns (its weights move from their start); the
+    checkpoint holds it as the policy's shared master, no per-task master, and the
+    workers' entries hold none."""
     torch.manual_seed(0)
     trainer = Trainer(shared_config(num_envs=4), tmp_path / "run", progress=False)
     trainer._new_period()
@@ -41,6 +42,9 @@ def test_one_master_learns_on_every_task_and_is_saved_once(tmp_path: Path) -> No
     assert master is not None
     start = [p.detach().clone() for p in master.parameters()]
     assert all(w.master is master for w in trainer.workers)
+    # it reads the whole observation: the end-effector error (the target) and the descriptor
+    assert {"ee_error", "descriptor"} <= {f.name for f in trainer.layout.fields}
+    assert master.pi[0].in_features == trainer.layout.size
     trainer = Trainer(shared_config(num_envs=4, total_steps=240), tmp_path / "run2", progress=False)
     trainer.train()  # 2 periods of 3 iterations: the same master throughout
     master = trainer.policy.shared_master
