@@ -135,14 +135,19 @@ class Projector:
         self.limited = limits
         if not limits:
             self.wrap = revolute
+        # the joints of each kind and their bounds, picked once
+        self._wrapped = np.nonzero(self.wrap)[0]
+        self._wrap_lo = self.lo_wrap[self._wrapped]
+        self._clipped = np.nonzero(~self.wrap)[0] if limits else np.zeros(0, dtype=int)
+        self._clip_lo, self._clip_hi = self.lo[self._clipped], self.hi[self._clipped]
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
-        if self.wrap.any():
-            w = self.wrap
-            q[:, w] = self.lo_wrap[w] + np.mod(q[:, w] - self.lo_wrap[w], TWO_PI)
-        if self.limited:
-            keep = ~self.wrap
-            q[:, keep] = np.clip(q[:, keep], self.lo[keep], self.hi[keep])
+        if len(self._wrapped):
+            w = self._wrapped
+            q[:, w] = self._wrap_lo + np.mod(q[:, w] - self._wrap_lo, TWO_PI)
+        if len(self._clipped):
+            c = self._clipped
+            q[:, c] = np.clip(q[:, c], self._clip_lo, self._clip_hi)
         return q
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -335,10 +340,12 @@ def _descend(
         e_t, jac_t, err_t, ang_t = _errors(w_chain, q_try, goals, w_rows)
         cost_t = np.einsum("bi,bi->b", e_t, e_t)
         better = (cost_t < cost) & active
-        w_q[better], w_e[better], w_jac[better] = q_try[better], e_t[better], jac_t[better]
-        w_err[better], w_ang[better] = err_t[better], ang_t[better]
+        row = better[:, None]  # the better tries kept (selections: the same numbers)
+        w_q, w_e = np.where(row, q_try, w_q), np.where(row, e_t, w_e)
+        w_jac = np.where(row[:, :, None], jac_t, w_jac)
+        w_err, w_ang = np.where(better, err_t, w_err), np.where(better, ang_t, w_ang)
         progress = better & (cost_t < cost * (1.0 - PROGRESS))
-        cost[better] = cost_t[better]
+        cost = np.where(better, cost_t, cost)
         mu = np.where(better, np.maximum(mu * 0.3, 1e-4), np.where(active, mu * 8.0, mu))
         stall = np.where(progress, 0, stall + active)
     q[work], err[work], ang[work] = w_q, w_err, w_ang
