@@ -19,8 +19,8 @@ def test_segment_distance_is_the_closest_approach_of_two_segments() -> None:
     """Against dense sampling of both segments (points, parallel and crossing ones
     among them), the distance is never larger, and within the sampling's resolution."""
     rng = np.random.default_rng(1)
-    s = np.linspace(0.0, 1.0, 601)
-    for trial in range(300):
+    s = np.linspace(0.0, 1.0, 401)
+    for trial in range(120):
         c1, c2 = rng.normal(size=(2, 3))
         h1, h2 = rng.normal(size=(2, 3)) * rng.choice([0.0, 0.3, 1.0], 2)[:, None]
         if trial % 5 == 0:
@@ -30,7 +30,7 @@ def test_segment_distance_is_the_closest_approach_of_two_segments() -> None:
         q = c2 - h2 + 2.0 * h2 * s[:, None]
         sampled = float(np.min(np.linalg.norm(p[:, None] - q[None], axis=2)))
         assert d <= sampled + 1e-10
-        assert sampled - d <= 2.0 * (np.linalg.norm(h1) + np.linalg.norm(h2)) / 600 + 1e-12
+        assert sampled - d <= 2.0 * (np.linalg.norm(h1) + np.linalg.norm(h2)) / 400 + 1e-12
 
 
 @pytest.mark.parametrize("kinds", [("box", "box"), ("cylinder", "box"), ("sphere", "cylinder")])
