@@ -325,8 +325,9 @@ def markdown(out: dict[str, Any]) -> str:
         "",
         f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
         + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
-        "Distances: mean final distance per task [mm] over the evaluation episodes; a cell "
-        "reads mean over tasks / worst task (tasks <= 1 mm, tasks <= 5 mm of all).",
+        "Each run evaluated at its best.pt (its best periodic evaluation). Distances: mean "
+        "final distance per task [mm] over the evaluation episodes; a cell reads mean over "
+        "tasks / worst task (tasks <= 1 mm, tasks <= 5 mm of all).",
         "",
     ]
     sec = out["sections"]
