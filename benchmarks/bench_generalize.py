@@ -8,8 +8,9 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
     8 SCARAs, 8 spatial arms of 2-7 joints), in each ``--variant``: ``base`` (per-task
     masters, world-frame features: ``examples/mlsh_mixed.yaml``) and ``shared_frames``
     (``master: shared``, ``env.joint_frames``). The first variant of a seed trains for
-    ``--minutes``; the others for the same environment steps (same seed). Mean final
-    distance per task. Target: <= 1 mm on every training task within 20 minutes.
+    ``--minutes``; the others for the same environment steps (same seed); with ``--steps
+    N`` every run trains for N environment steps (seeds compare however busy the machine
+    is). Mean final distance per task. Target: <= 1 mm on every training task within 20 minutes.
 ``zeroshot``
     Each ``train`` run on the held-out robots (``heldout_arms``, ``heldout_scara``: seed
     100 of the families, never trained on) and on ``arm_6dof``, zero-shot (its shared
@@ -58,9 +59,9 @@ EXAMPLES = ROOT / "examples"
 TASKS = EXAMPLES / "tasks"
 BASE_CONFIG = EXAMPLES / "mlsh_mixed.yaml"
 VARIANTS: dict[str, list[str]] = {
-    "base": [],
-    "shared": ["master=shared"],
-    "frames": ["env.joint_frames=true"],
+    "base": ["master=per_task", "env.joint_frames=false"],
+    "shared": ["master=shared", "env.joint_frames=false"],
+    "frames": ["master=per_task", "env.joint_frames=true"],
     "shared_frames": ["master=shared", "env.joint_frames=true"],
 }
 """The configurations compared: overrides of ``examples/mlsh_mixed.yaml``."""
@@ -140,7 +141,9 @@ class Bench:
             steps = 0
             for i, variant in enumerate(self.args.variant):
                 run = self.root / f"mixed_{variant}_s{seed}"
-                if i == 0:
+                if self.args.steps and not self.quick:  # a fixed budget: seeds compare
+                    cfg = self.config(variant, seed, total_steps=self.args.steps, max_minutes=60.0)
+                elif i == 0:
                     minutes = 0.5 if self.quick else self.args.minutes
                     cfg = self.config(variant, seed, max_minutes=minutes)
                     if self.quick:
@@ -382,6 +385,12 @@ def main() -> None:
         "--variant", nargs="+", choices=tuple(VARIANTS), default=["base", "shared_frames"]
     )
     p.add_argument("--minutes", type=float, default=20.0, help="training of each first variant")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=0,
+        help="train every variant for these env steps instead (seeds compare on a busy machine)",
+    )
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per task")
     p.add_argument("--adapt-steps", type=int, default=20_000)
     p.add_argument("--arm6-steps", type=int, default=300_000)

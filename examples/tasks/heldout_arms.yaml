@@ -1,4 +1,4 @@
-# Held-out robots of examples/families/arm.yaml: 8 arms of seed 100 (mixed_train.yaml
+# Held-out robots of examples/families/arm.yaml: 12 arms of seed 100 (mixed_train.yaml
 # trains on seed 0), each reaching random targets reachable from joint values within
 # 0.5 rad of home. For zero-shot evaluation and fast adaptation:
 #   modrobot evaluate RUN --tasks examples/tasks/heldout_arms.yaml
@@ -15,4 +15,4 @@ schedule: random
 descriptor: true
 max_dof: 7
 tasks:
-  - {family: ../families/arm.yaml, n: 8, seed: 100, name: heldout_arm, target: {random_around_home: 0.5}}
+  - {family: ../families/arm.yaml, n: 12, seed: 100, name: heldout_arm, target: {random_around_home: 0.5}}
