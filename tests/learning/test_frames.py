@@ -37,7 +37,8 @@ def test_frame_features_do_not_change_when_the_world_turns() -> None:
     columns = np.cross(axes, lever)
     columns[3] = 0.0  # the end effector on this joint's axis
     cdof = np.concatenate((axes, rng.normal(size=(5, 3))), 1)
-    cdof[4, :3] = 0.0  # a prismatic joint: its column is its axis
+    cdof[4, :3] = 0.0  # a prismatic joint: its cdof and its column are its axis
+    cdof[4, 3:] = axes[4]
     columns[4] = axes[4]
     error = rng.normal(size=3)
     want = _features(cdof, columns, error)
@@ -82,3 +83,17 @@ def test_joint_frames_off_keeps_old_fingerprints() -> None:
     """A config without joint_frames writes no joint_frames key (task-set hashes stay)."""
     assert "joint_frames" not in ReachConfig().to_dict()
     assert ReachConfig(**FRAMES).to_dict()["joint_frames"] is True
+
+
+def test_a_prismatic_joint_off_the_end_effectors_branch_keeps_its_axis() -> None:
+    """A prismatic joint that does not move the end effector (another branch of a tree)
+    has a zero Jacobian column: its frame's z is still its axis (MuJoCo's cdof), and the
+    frame is a rotation, so that the error keeps its length in it."""
+    axis = np.array([[0.0, 0.6, 0.8]])
+    cdof = np.concatenate((np.zeros((1, 3)), axis), 1)
+    columns = np.zeros((1, 3))
+    frame = frames(joint_axes(cdof, columns), columns)[0]
+    assert np.allclose(frame[2], axis[0])
+    assert np.allclose(frame @ frame.T, np.eye(3))
+    error = np.array([0.3, -0.2, 0.5])
+    assert np.isclose(np.linalg.norm(in_frames(frame[None], error)), np.linalg.norm(error))

@@ -50,16 +50,17 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def joint_axes(cdof: np.ndarray, columns: np.ndarray) -> np.ndarray:
     """Each joint's unit axis in the world, (..., dof, 3): the angular part of MuJoCo's
-    ``cdof`` (a revolute joint's world axis), else the Jacobian column (a prismatic
-    joint's axis).
+    ``cdof`` (a revolute joint's world axis), else its linear part (a prismatic joint's
+    axis: its Jacobian column where it moves the end effector, to the bit, and its axis
+    still where it does not, on another branch of a tree, whose column is zero).
 
     Args:
         cdof: The joints' ``cdof`` rows, (..., dof, 6).
-        columns: The joints' Jacobian columns, (..., dof, 3).
+        columns: The joints' Jacobian columns, (..., dof, 3) (their shape only).
     """
     angular = cdof[..., :3]
     revolute = _dot(angular, angular) > 0.0
-    out: np.ndarray = np.where(revolute[..., None], angular, columns)
+    out: np.ndarray = np.where(revolute[..., None], angular, cdof[..., 3:])
     return out
 
 
