@@ -136,3 +136,19 @@ def test_adapt_starts_from_the_shared_master(tmp_path: Path) -> None:
     assert master is not None
     for key, value in master.state_dict().items():
         assert np.array_equal(value.numpy(), trained[key].numpy()), key
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [({"master_hidden": 12}, "master_hidden"), ({"hidden": 12}, "hidden")],
+)
+def test_init_from_a_run_of_other_widths_is_one_error(
+    tmp_path: Path, change: dict[str, int], named: str
+) -> None:
+    """Starting from a run whose networks are of other widths is refused at the start, in
+    one line naming the setting: the shared master taken as it is would have trained at
+    the source's width and left a checkpoint that no command loads."""
+    source = tmp_path / "source"
+    Trainer(shared_config(total_steps=60), source, progress=False).train()
+    with pytest.raises(LearningError, match=rf"init_from .*: {named}: (8|16) in that run, 12 here"):
+        Trainer(shared_config(init_from=str(source), **change), tmp_path / "b", progress=False)

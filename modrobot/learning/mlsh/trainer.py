@@ -691,11 +691,24 @@ class Trainer:
                 f"{self.obs_dim} and {self.act_dim} with {self.cfg.k} (pad both task sets to "
                 "the same max_dof)"
             )
+        shared = self.cfg.algorithm == "mlsh" and self.cfg.master == "shared"
+        widths = [
+            ("sharing", trained.subs.sharing, self.cfg.sharing),
+            ("hidden", int(trained.subs.w1.shape[2]), self.cfg.hidden),
+        ]
+        if shared and trained.shared_master is not None:  # taken as it is, below
+            widths.append(("master_hidden", trained.master_hidden, self.cfg.master_hidden))
+        for key, theirs, ours in widths:
+            if theirs != ours:
+                raise LearningError(
+                    f"init_from {path}: {key}: {theirs!r} in that run, {ours!r} here (its "
+                    f"networks are taken as they are: set {key}: {theirs!r})"
+                )
         if self.cfg.obs_std_floor > 0 and trained.normalizer.std_floor <= 0:
             # statistics of a run without the floor, as this run's normalizer would have it
             trained.normalizer.set_floor(self.cfg.obs_std_floor, *floor_groups(self.layout))
         self._load_shared(trained)
-        if self.cfg.algorithm == "mlsh" and self.cfg.master == "shared":
+        if shared:
             # a shared master serves any task: this run's starts from the source's, if any
             self.policy.shared_master = trained.shared_master
 
