@@ -88,3 +88,28 @@ def test_the_setting_is_no_change_of_a_resumed_run(tmp_path: Path) -> None:
     assert resumed.resumes[-1]["changed"] == {"total_steps": [40, 80]}
     with pytest.raises(LearningError, match="overlap_collect: False -> True"):
         Trainer(tiny_config(total_steps=80, overlap_collect=True), run, resume=True)
+
+
+def test_a_batch_collected_ahead_bootstraps_from_the_current_networks(tmp_path: Path) -> None:
+    """The episodes collected by the policy one update old are trained on with every value
+    of the current networks, the bootstrap values after their last step too (the critic's
+    and each master's): else their last steps' advantages mix two critics."""
+    trainer = Trainer(tiny_config(overlap_collect=True), tmp_path / "a", progress=False)
+    checked: list[int] = []
+    refresh = trainer._refresh_old_policy
+
+    def checking(raw: dict[str, np.ndarray]) -> None:
+        refresh(raw)
+        pol = trainer.policy
+        with torch.no_grad():
+            xf = torch.as_tensor(raw["last_x"])
+            np.testing.assert_allclose(raw["last_value"], pol.critic(xf).double().numpy())
+            for w, worker in enumerate(trainer.workers):
+                assert worker.master is not None
+                want = worker.master.value(xf[w : w + 1]).double().numpy()
+                np.testing.assert_allclose(raw["last_mvalue"][w : w + 1], want)
+        checked.append(trainer.iteration)
+
+    trainer._refresh_old_policy = checking  # type: ignore[method-assign]
+    trainer.train()
+    assert checked == [1, 2, 4, 5]

@@ -437,6 +437,10 @@ class Trainer:
             logp, _ = pol.subs.log_prob(x, which, act, mask)
             raw["logp"] = logp.double().numpy().reshape(horizon, n)
             raw["value"] = pol.critic(x).double().numpy().reshape(horizon, n)
+            # the bootstrap values too (a batch saved ahead without what they read: as is)
+            last_x = torch.as_tensor(raw["last_x"]) if "last_x" in raw else None
+            if last_x is not None:
+                raw["last_value"] = pol.critic(last_x).double().numpy()
             for w, worker in enumerate(self.workers):
                 if worker.master is None:
                     continue
@@ -446,6 +450,8 @@ class Trainer:
                 chosen = torch.as_tensor(raw["m_k"][:, cols])[..., None]
                 raw["m_logp"][:, cols] = logp_all.gather(-1, chosen)[..., 0].double().numpy()
                 raw["m_val"][:, cols] = worker.master.value(m_x).double().numpy()
+                if last_x is not None:
+                    raw["last_mvalue"][cols] = worker.master.value(last_x[cols]).double().numpy()
 
     def _pending_state(self) -> dict[str, Any] | None:
         """The episodes collected ahead by the policy before the last update

@@ -87,7 +87,7 @@ def concatenate(parts: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]
     out = {}
     for key in parts[0]:
         axis = 0 if parts[0][key].ndim == 1 or key in ("omask", "amask") else 1
-        if key in ("last_value", "last_mvalue", "final_distance"):
+        if key in ("last_x", "last_value", "last_mvalue", "final_distance"):
             axis = 0
         out[key] = np.concatenate([p[key] for p in parts], axis=axis)
     return out

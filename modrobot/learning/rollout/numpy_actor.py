@@ -275,8 +275,9 @@ def collect(
     Returns:
         Arrays indexed ``[step, env]`` (``[macro step, env]`` for the ``m_*`` ones):
         raw and normalized observations, actions, log-probabilities, values, rewards
-        (unscaled), terminations, sub-policies; master decisions; bootstrap values; the
-        mean distance over the last 10 steps.
+        (unscaled), terminations, sub-policies; master decisions; bootstrap values and
+        the normalized observations they read (``last_x``); the mean distance over the
+        last 10 steps.
     """
     n = envs.n
     gens = env_generators(seed, iteration, env_ids)
@@ -342,6 +343,7 @@ def collect(
             recent.append(dist)
         x = normalize(obs, omask)
     xf = normalize(final, omask)
+    out["last_x"] = xf  # what the bootstrap values read (recomputed: overlap_collect)
     out["last_value"] = actor.value(xf)
     out["last_mvalue"] = np.array(
         [nm.value(xf[i : i + 1])[0] if nm is not None else 0.0 for i, nm in enumerate(masters)]
