@@ -144,8 +144,10 @@ def test_subpolicy_gradients_are_autograds(sharing: str, k: int, dtype: torch.dt
         _policy_check(subs, 11, _mask(4), dtype, ent=0.01)
 
 
-def _joint(dtype: torch.dtype) -> tuple[JointSubPolicies, int]:
+def _joint(dtype: torch.dtype, frames: bool = False) -> tuple[JointSubPolicies, int]:
     cfg = TrainConfig.from_yaml(EXAMPLES / "mlsh_scara_joint.yaml")
+    if frames:  # every input a joint's own (no world-frame inputs shared by the joints)
+        cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": {**cfg.env, "joint_frames": True}})
     ts = make_taskset(cfg)
     torch.manual_seed(3)
     pol = Hierarchy.for_config(cfg, int(ts.layout.size), int(ts.max_dof), ts.layout)
@@ -163,6 +165,16 @@ def test_joint_gradients_are_autograds(dtype: torch.dtype, ent: float) -> None:
     with _dtype(dtype):
         subs, obs = _joint(dtype)
         _policy_check(subs, obs, _mask(subs.joint_index.shape[0]), dtype, ent)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_joint_gradients_in_joint_frames_are_autograds(dtype: torch.dtype) -> None:
+    """With env.joint_frames (the error saturated as the first joint's frame_error, no
+    input shared by every joint): autograd's gradients too."""
+    with _dtype(dtype):
+        subs, obs = _joint(dtype, frames=True)
+        assert subs.global_index.numel() == 0
+        _policy_check(subs, obs, _mask(subs.joint_index.shape[0]), dtype, 0.01)
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
