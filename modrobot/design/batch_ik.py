@@ -14,8 +14,12 @@ per-row ``mu`` that grows when a step fails to reduce the error (the step is the
 and shrinks when it succeeds. Steps are clipped to :data:`MAX_STEP` and projected onto the
 joint limits (revolute joints whose range spans a full turn are wrapped instead). A goal
 is done when one of its rows is within its tolerances; a row stops when it has not
-improved for :data:`PATIENCE` iterations. Seeds: per goal, the sampled configurations
-(:data:`SAMPLES`, drawn from ``seed``) whose tool frame is nearest to it.
+improved for :data:`PATIENCE` iterations, or when its squared error fell by less than
+:data:`SLOW` over the last :data:`WINDOW` iterations, its best kept (on the search's
+6-module arms, nine in ten rows still running after 15 iterations end short of their
+goal: they creep towards the closest point of a goal they cannot reach from there).
+Seeds: per goal, the sampled configurations (:data:`SAMPLES`, drawn from ``seed``) whose
+tool frame is nearest to it.
 """
 
 from __future__ import annotations
@@ -41,6 +45,14 @@ PATIENCE = 5
 
 PROGRESS = 1e-3
 """Relative decrease of the squared error that counts as progress."""
+
+WINDOW = 4
+"""Iterations over which a row must make :data:`SLOW` progress, or stop."""
+
+SLOW = 0.05
+"""Relative decrease of the squared error a row must make every :data:`WINDOW`
+iterations (the iterations counted from its batch's start): a row creeping towards the
+closest point of a goal it misses stops with its best so far."""
 
 SAMPLES = 48
 """Configurations sampled per candidate to seed the goals."""
@@ -309,12 +321,16 @@ def _descend(
     w_chain, w_rows, w_pair = chain, rows, pair
     w_q, w_e, w_jac, w_err, w_ang = q, e, jac, err, ang
     cost = np.einsum("bi,bi->b", e, e)
+    mark = cost.copy()  # each row's squared error at the start of the window
     mu = np.ones(n)
     stall = np.zeros(n, dtype=int)
     tol, atol = goals.tolerance[rows], goals.angle_tolerance[rows]
     active = np.ones(n, dtype=bool)
     eye = np.eye(e.shape[1])
-    for _ in range(MAX_ITERATIONS):
+    for it in range(MAX_ITERATIONS):
+        if it and it % WINDOW == 0:  # too slow over the window: stopped (its best kept)
+            stall = np.where(cost > (1.0 - SLOW) * mark, PATIENCE, stall)
+            mark = cost.copy()
         done[w_pair[(w_err <= 0.1 * tol) & (w_ang <= 0.1 * atol)]] = True
         active &= ~done[w_pair] & (stall < PATIENCE)
         count = int(active.sum())
@@ -328,6 +344,7 @@ def _descend(
             w_rows, w_pair = rows[work], pair[work]
             w_q, w_e, w_jac = w_q[keep], w_e[keep], w_jac[keep]
             w_err, w_ang, cost, mu = w_err[keep], w_ang[keep], cost[keep], mu[keep]
+            mark = mark[keep]
             stall, tol, atol = stall[keep], tol[keep], atol[keep]
             active = np.ones(len(work), dtype=bool)
         jt = np.swapaxes(w_jac, 1, 2)

@@ -251,3 +251,46 @@ def test_a_chain_without_joints_is_evaluated() -> None:
     for other in miss.many([rigid, ARM, rigid]):
         if other.candidate == rigid:
             _same(other, ev)
+
+
+def test_rows_creeping_towards_a_miss_stop_early(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Goals just beyond reach: the rows that creep towards the closest point stop after
+    a window without :data:`~modrobot.design.batch_ik.SLOW` progress, with fewer
+    iterations in all than without the window, the same goals reached and misses within
+    2 % of what the descent without the window finds."""
+    from modrobot.design import batch_ik
+    from modrobot.design.evaluate import goal_set
+    from modrobot.modules.catalog import Catalog
+    from tests.design.chains import random_chain
+
+    calls: list[int] = []
+    real = batch_ik._errors
+
+    def counted(*args: object) -> object:
+        calls.append(1)
+        return real(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(batch_ik, "_errors", counted)
+    rng = np.random.default_rng(3)
+    iterations = {"window": 0, "none": 0}
+    missed = 0
+    for family in ("generic", "hebi") * 10:
+        chain = FastChain.of(random_chain(rng, family, Catalog.default()))
+        lo = np.where(np.isfinite(chain.limits[:, 0]), chain.limits[:, 0], -np.pi)
+        hi = np.where(np.isfinite(chain.limits[:, 1]), chain.limits[:, 1], np.pi)
+        points = [chain.fk(q)[:3, 3] for q in rng.uniform(lo, hi, (3, chain.dof))]
+        far = [(p * (1.0 + 0.3 * rng.random())).tolist() for p in points]  # most beyond
+        goals = goal_set(parse_task({"inventory": ["fixed_base", "tool_flange"], "goals": far}))
+        sols = {}
+        for name, slow in (("window", batch_ik.SLOW), ("none", 0.0)):
+            monkeypatch.setattr(batch_ik, "SLOW", slow)
+            calls.clear()
+            sols[name] = batch_ik.solve(chain, goals, seed=2)
+            iterations[name] += len(calls)
+        a, b = sols["window"], sols["none"]
+        assert np.array_equal(a.reached, b.reached)
+        miss = ~b.reached
+        missed += int(miss.sum())
+        assert np.all(a.error[miss] <= 1.02 * b.error[miss] + 1e-5)
+    assert missed > 10
+    assert iterations["window"] < 0.95 * iterations["none"], iterations
