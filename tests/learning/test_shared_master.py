@@ -152,3 +152,19 @@ def test_init_from_a_run_of_other_widths_is_one_error(
     Trainer(shared_config(total_steps=60), source, progress=False).train()
     with pytest.raises(LearningError, match=rf"init_from .*: {named}: (8|16) in that run, 12 here"):
         Trainer(shared_config(init_from=str(source), **change), tmp_path / "b", progress=False)
+
+
+def test_master_option_on_a_shared_master_run_says_why(tmp_path: Path) -> None:
+    """evaluate --tasks T --master NAME on a shared-master run (no per-task master): one
+    line that says so and that its master acts without the option, not an empty list."""
+    run = tmp_path / "run"
+    Trainer(shared_config(total_steps=20), run, progress=False).train()
+    with pytest.raises(LearningError, match=r"no per-task master .*master: shared"):
+        evaluate_run(
+            run,
+            episodes=1,
+            tasks=EXAMPLES / "tasks" / "heldout_scara.yaml",
+            master="H",
+            plots=False,
+            out_dir=tmp_path / "eval",
+        )

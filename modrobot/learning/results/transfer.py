@@ -128,6 +128,11 @@ def masters_for(
         LearningError: ``master`` is not a trained task, with the nearest name.
     """
     if master is not None:
+        if not trained:
+            raise LearningError(
+                f"--master {master}: the run trained no per-task master (flat PPO, or "
+                "master: shared, whose one master acts on every task: leave --master out)"
+            )
         if master not in trained:
             raise LearningError(
                 f"--master {master}: the run has no master of that task"
