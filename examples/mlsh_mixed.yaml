@@ -1,21 +1,32 @@
-# MLSH over planar and spatial arms at once: the joint-by-joint config of
-# examples/mlsh_scara_joint.yaml on examples/tasks/mixed_train.yaml (the paper's four
-# tasks, 8 SCARAs and 8 spatial arms of 2 to 7 joints, padded to 7). Evaluate the result
-# zero-shot on robots it never saw:
+# MLSH over planar and spatial arms at once: joint-by-joint sub-policies (as
+# examples/mlsh_scara_joint.yaml) on examples/tasks/mixed_train.yaml (the paper's four
+# tasks, 8 SCARAs and 8 spatial arms of 2 to 7 joints, padded to 7), each joint reading
+# its Jacobian column and the end-effector error in its own frame (env.joint_frames), the
+# paper's per-task masters. 80,000 environment steps (3-5 minutes on 2 cores). Over seeds
+# 0-2 (benchmarks/bench_generalize.py, docs/results.md): every training task within
+# 0.55 mm; zero-shot (sub-policy 0) every held-out arm and arm_6dof within 0.8 mm, the
+# held-out SCARAs within 0.9 mm for 2 seeds of 3. It beat master: shared (with the same
+# frames) there. examples/pretrained_universal is this config, seed 0. The world-frame
+# features, or one shared master:
+#   modrobot train examples/mlsh_mixed.yaml --set env.joint_frames=false
+#   modrobot train examples/mlsh_mixed.yaml --master shared
+# Train, then evaluate zero-shot on robots it never saw:
 #   modrobot train examples/mlsh_mixed.yaml --out runs/mlsh_mixed
 #   modrobot evaluate runs/mlsh_mixed --tasks examples/tasks/heldout_arms.yaml
 algorithm: mlsh
 tasks: tasks/mixed_train.yaml
 env:
   joint_features: true
+  joint_frames: true
 sharing: joint
+master: per_task
 subpolicies: 4
 macro_duration: 5
 warmup: 2
 joint_updates: 200
 num_envs: 8
 envs_per_task: 2
-total_steps: 3000000
+total_steps: 80000
 max_minutes: 30
 seed: 0
 sub_lr: 0.002
