@@ -22,7 +22,7 @@ import pytest
 from modrobot import Assembly, BuildError
 from modrobot.assembly.outputs.build import FILES, MARKER
 from tests.conftest import EXAMPLES, ROOT
-from tests.hostile.folders import apply_changes, snapshot
+from tests.hostile.folders import apply_changes, mesh_spec, snapshot
 
 SCARA4 = str(EXAMPLES / "scara_4dof.yaml")
 SCARA3 = str(EXAMPLES / "scara_3dof.yaml")
@@ -469,25 +469,6 @@ def test_an_endless_input_exits_2_quickly_with_one_line(
     assert time.monotonic() - start < 60
 
 
-MESH_MODULE = """name: meshlink
-kind: link
-description: A link drawn with a mesh.
-connectors:
-  in: {role: input, link: body, type: iso_flange, size: 63, gender: female}
-  out: {role: output, link: body, type: iso_flange, size: 63, gender: male}
-"""
-
-MESH_XACRO = """<robot xmlns:xacro="http://www.ros.org/wiki/xacro">
-<xacro:macro name="meshlink" params="">
-  <link name="body">
-    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>
-    </inertial>
-    <visual><geometry><mesh filename="meshes/body.stl"/></geometry></visual>
-  </link>
-</xacro:macro>
-</robot>
-"""
-
 # every command that compiles the robot (and so opens its meshes), {spec} = the spec
 MESH_COMMANDS: list[list[str]] = [
     ["build", "{spec}", "-o", "{tmp}/out"],
@@ -505,20 +486,11 @@ def test_a_mesh_that_is_no_regular_file_is_one_error_line(
 ) -> None:
     """A module whose mesh is a named pipe with no writer (MuJoCo would wait on it
     forever) or a folder: exit 2 at once, one line naming the file; nothing written."""
-    folder = tmp_path / "catalog" / "meshlink"
-    (folder / "meshes").mkdir(parents=True)
-    mesh = folder / "meshes" / "body.stl"
+    spec, mesh = mesh_spec(tmp_path)
     if kind == "a pipe":
         os.mkfifo(mesh)
     else:
         mesh.mkdir()
-    (folder / "module.yaml").write_text(MESH_MODULE)
-    (folder / "meshlink.urdf.xacro").write_text(MESH_XACRO)
-    spec = tmp_path / "odd.yaml"
-    spec.write_text(
-        "name: odd\ncatalogs: [catalog]\nmodules:\n  - fixed_base\n  - revolute\n"
-        "  - meshlink\n  - tool_flange\n"
-    )
     before = sorted(p.name for p in tmp_path.iterdir())
     run = _cli(*(w.format(spec=spec, tmp=tmp_path) for w in argv), cwd=tmp_path, timeout=60)
     lines = run.stderr.strip().splitlines()

@@ -21,7 +21,7 @@ from modrobot import cli
 from modrobot.assembly.outputs.ros2.export import expand
 from modrobot.assembly.outputs.ros2.package import PACKAGE_NAME, suggest_name
 
-from .folders import snapshot
+from .folders import mesh_spec, snapshot
 
 ROOT = Path(__file__).resolve().parents[2]
 KIT = str(ROOT / "examples" / "hebi" / "a2085_06.yaml")
@@ -217,26 +217,6 @@ def test_an_output_that_cannot_be_a_package_folder_is_one_error_line(
 
 
 # --------------------------------------------------------------------------- text into xacro
-MODULE = """name: meshlink
-kind: link
-description: A link drawn with a mesh whose file name looks like xacro.
-connectors:
-  in: {role: input, link: body, type: iso_flange, size: 63, gender: female}
-  out: {role: output, link: body, type: iso_flange, size: 63, gender: male}
-"""
-
-XACRO = """<robot xmlns:xacro="http://www.ros.org/wiki/xacro">
-<xacro:macro name="meshlink" params="">
-  <link name="body">
-    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>
-    </inertial>
-    <visual><geometry><mesh filename="meshes/{file}"/></geometry></visual>
-  </link>
-</xacro:macro>
-</robot>
-"""
-
-
 @pytest.mark.parametrize("file", ["a$${1+1}.stl", "b$$(env HOME).stl", "c$$(arg prefix).stl"])
 def test_a_mesh_file_name_that_looks_like_xacro_is_kept_literally(
     file: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -246,16 +226,8 @@ def test_a_mesh_file_name_that_looks_like_xacro_is_kept_literally(
     import trimesh
 
     name = file.replace("$$", "$")  # the module's xacro writes $ as $$
-    folder = tmp_path / "catalog" / "meshlink"
-    (folder / "meshes").mkdir(parents=True)
-    trimesh.creation.box((0.05, 0.05, 0.1)).export(str(folder / "meshes" / name))
-    (folder / "module.yaml").write_text(MODULE)
-    (folder / "meshlink.urdf.xacro").write_text(XACRO.format(file=file))
-    spec = tmp_path / "odd.yaml"
-    spec.write_text(
-        "name: odd\ncatalogs: [catalog]\nmodules:\n  - fixed_base\n  - revolute\n"
-        "  - meshlink\n  - tool_flange\n"
-    )
+    spec, mesh = mesh_spec(tmp_path, file)
+    trimesh.creation.box((0.05, 0.05, 0.1)).export(str(mesh))
     status, err = run(capsys, str(spec), "-o", str(tmp_path / "odd"), "--samples", "20")
     assert status == 0, err
     urdf = expand(tmp_path / "odd" / "urdf" / "odd.urdf.xacro")
@@ -272,20 +244,11 @@ def test_a_mesh_that_is_no_regular_file_is_one_error_line(kind: str, tmp_path: P
     import subprocess
     import sys
 
-    folder = tmp_path / "catalog" / "meshlink"
-    (folder / "meshes").mkdir(parents=True)
-    mesh = folder / "meshes" / "body.stl"
+    spec, mesh = mesh_spec(tmp_path)
     if kind == "a pipe":
         os.mkfifo(mesh)
     elif kind == "a folder":
         mesh.mkdir()
-    (folder / "module.yaml").write_text(MODULE)
-    (folder / "meshlink.urdf.xacro").write_text(XACRO.format(file="body.stl"))
-    spec = tmp_path / "odd.yaml"
-    spec.write_text(
-        "name: odd\ncatalogs: [catalog]\nmodules:\n  - fixed_base\n  - revolute\n"
-        "  - meshlink\n  - tool_flange\n"
-    )
     argv = ["export-ros2", str(spec), "-o", str(tmp_path / "odd"), "--samples", "20"]
     run = subprocess.run(
         [sys.executable, "-m", "modrobot", *argv],
