@@ -378,17 +378,22 @@ class Trainer:
     def _env_tasks(self) -> list[int]:
         return [w.task for w in self.workers for _ in range(self.cfg.envs_per_task)]
 
-    def _collect(self) -> dict[str, np.ndarray]:
-        """This iteration's episodes, by the policy as it is now (nothing else changes)."""
+    def _actors(self) -> tuple[NumpyActor, list[NumpyMaster | None]]:
+        """NumPy copies of the sub-policies with the critic, and of each env's master, as
+        they are now."""
         pol, per = self.policy, self.cfg.envs_per_task
-        actor = NumpyActor(pol.subs, pol.critic)
         masters = [
             NumpyMaster(w.master) if w.master is not None else None
             for w in self.workers
             for _ in range(per)
         ]
+        return NumpyActor(pol.subs, pol.critic), masters
+
+    def _collect(self) -> dict[str, np.ndarray]:
+        """This iteration's episodes, by the policy as it is now (nothing else changes)."""
+        actor, masters = self._actors()
         return self.collector.collect(
-            self._env_tasks(), actor, masters, pol.normalizer, self.iteration
+            self._env_tasks(), actor, masters, self.policy.normalizer, self.iteration
         )
 
     def _collect_beside_update(self) -> None:
@@ -398,14 +403,8 @@ class Trainer:
         the updates on this thread do not reach the collection."""
         if self._pool is None:
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="modrobot-collect")
-        pol, per = self.policy, self.cfg.envs_per_task
-        actor = NumpyActor(pol.subs, pol.critic)
-        masters = [
-            NumpyMaster(w.master) if w.master is not None else None
-            for w in self.workers
-            for _ in range(per)
-        ]
-        normalizer = copy.deepcopy(pol.normalizer)
+        actor, masters = self._actors()
+        normalizer = copy.deepcopy(self.policy.normalizer)
         future = self._pool.submit(
             self.collector.collect, self._env_tasks(), actor, masters, normalizer, self.iteration
         )
