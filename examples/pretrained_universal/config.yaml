@@ -1,0 +1,46 @@
+algorithm: mlsh
+tasks: tasks/mixed_train.yaml
+env:
+  joint_features: true
+  joint_frames: true
+subpolicies: 4
+macro_duration: 5
+warmup: 2
+joint_updates: 200
+num_envs: 8
+envs_per_task: 2
+task_sampling: stratified
+total_steps: 80000
+max_minutes: 30.0
+stop_at_mm: 0.0
+gamma: 0.99
+gae_lambda: 0.95
+master_gae_lambda: 0.98
+clip: 0.2
+epochs: 10
+minibatch_size: 400
+master_epochs: 10
+sub_lr: 0.002
+sub_lr_final: 3.0e-05
+master_lr: 0.01
+hidden: 64
+sharing: joint
+master: per_task
+master_hidden: 32
+log_std_init: -0.5
+random_subpolicy: 0.1
+ent_coef: 0.0
+master_ent_coef: 0.01
+max_grad_norm: 0.5
+normalize_obs: true
+obs_std_floor: 0.5
+scale_rewards: true
+eval_every: 2
+eval_episodes: 4
+checkpoint_every: 10
+seed: 0
+init_from: ''
+freeze_subpolicies: false
+threads: 1
+overlap_eval: true
+overlap_collect: false
