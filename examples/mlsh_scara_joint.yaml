@@ -20,7 +20,8 @@ seed: 0
 # Tuned for the time to precision (docs/learning.md, "The joint-by-joint config"): the
 # sub-policies learn from the 3rd iteration and at 2e-3 (the paper's settings: W = 20,
 # 3e-4), and evaluations run every 2 iterations (an evaluation costs about a third of an
-# iteration). Every task within 1 mm after 28,800-41,600 env steps over seeds 0-2, within
-# 0.1 mm after 32,000-41,600 (before: 112,000-144,000 and 160,000-176,000).
+# iteration). Every task within 1 mm after 25,600-44,800 env steps over seeds 0-2, within
+# 0.1 mm after 28,800-48,000 (`python benchmarks/bench_speed.py`, 2026-12-23; before the
+# tuning: 112,000-144,000 and 160,000-176,000).
 sub_lr: 0.002
 eval_every: 2
