@@ -21,6 +21,7 @@ from modrobot import Assembly, Catalog, Spec
 from modrobot.assembly.outputs.ros2 import Ros2Package, export_ros2
 from modrobot.assembly.outputs.ros2.export import expand
 from modrobot.assembly.outputs.ros2.launch import EXEC_DEPENDS
+from tests.hostile.folders import MESH_MODULE
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = ROOT / "tests" / "data" / "ros2" / "package_format3.xsd"
@@ -30,14 +31,6 @@ CHECK_SAMPLES = 2000
 
 DUAL_ARM = Path(__file__).resolve().parents[1] / "data" / "dual_arm.yaml"
 """A tree: a torso on a waist carrying two arms, a gripper on the right one."""
-
-MESH_MODULE = """name: meshlink
-kind: link
-description: A link drawn and collided as a mesh.
-connectors:
-  in: {role: input, link: body, type: iso_flange, size: 63, gender: female}
-  out: {role: output, link: body, type: iso_flange, size: 63, gender: male}
-"""
 
 MESH_XACRO = """<robot xmlns:xacro="http://www.ros.org/wiki/xacro">
 <xacro:macro name="meshlink" params="">
