@@ -49,6 +49,52 @@ class Perturbation:
             raise LearningError("perturbation: obs_noise and action_latency must be >= 0")
 
     @classmethod
+    def only(cls, *components: str) -> Perturbation:
+        """The default model with only these components on (:data:`COMPONENTS`: ``gains``,
+        ``damping``, ``masses``, ``noise``, ``latency``), the others off: how much each
+        part of the gap costs a policy.
+
+        Raises:
+            LearningError: An unknown component name (naming the nearest).
+        """
+        default = cls()
+        off: dict[str, Any] = {name: value for name, (_, value) in _COMPONENT_FIELDS.items()}
+        for name in components:
+            if name not in _COMPONENT_FIELDS:
+                raise LearningError(
+                    f"perturbation component {name!r}: expected one of "
+                    f"{', '.join(COMPONENTS)}{did_you_mean(name, COMPONENTS)}"
+                )
+            del off[name]
+        values = {_COMPONENT_FIELDS[name][0]: value for name, value in off.items()}
+        return dataclasses.replace(default, **values)
+
+    @classmethod
+    def parse(cls, text: str) -> Perturbation:
+        """A perturbation from a command line's text: ``all`` (the default model) or
+        components joined by commas (``noise,latency``: :meth:`only`).
+
+        Raises:
+            LearningError: An empty text or an unknown component.
+        """
+        names = [part.strip() for part in text.split(",") if part.strip()]
+        if not names:
+            raise LearningError(
+                f"perturbation: expected 'all' or components among {', '.join(COMPONENTS)} "
+                f"joined by commas, got {text!r}"
+            )
+        if names == ["all"]:
+            return cls()
+        return cls.only(*names)
+
+    @property
+    def components(self) -> tuple[str, ...]:
+        """The components this model perturbs (:data:`COMPONENTS` that are not off)."""
+        return tuple(
+            name for name, (attr, off) in _COMPONENT_FIELDS.items() if getattr(self, attr) != off
+        )
+
+    @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Perturbation:
         """A perturbation from plain data; unknown keys are errors."""
         names = {f.name for f in dataclasses.fields(cls)}
@@ -61,6 +107,19 @@ class Perturbation:
             k: tuple(v) if isinstance(v, list) else v for k, v in data.items()
         }
         return cls(**values)
+
+
+_COMPONENT_FIELDS: dict[str, tuple[str, Any]] = {
+    "gains": ("kp_scale", (1.0, 1.0)),
+    "damping": ("damping_scale", (1.0, 1.0)),
+    "masses": ("mass_scale", (1.0, 1.0)),
+    "noise": ("obs_noise", 0.0),
+    "latency": ("action_latency", 0),
+}
+"""Each component of the model: its field and the value that turns it off."""
+
+COMPONENTS = tuple(_COMPONENT_FIELDS)
+"""The parts of the perturbation model, by name (:meth:`Perturbation.only`)."""
 
 
 class Perturber:

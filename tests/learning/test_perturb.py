@@ -1,0 +1,67 @@
+"""Perturbation: its components one at a time, from Python and from a command line's text."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from modrobot import Assembly
+from modrobot.errors import LearningError
+from modrobot.learning import Perturbation, ReachTask
+from modrobot.learning.envs.perturb import COMPONENTS
+
+O_4DOF = [0.3325683, 0.0657366, 0.4868]
+
+
+def test_only_keeps_the_named_components_and_turns_the_others_off() -> None:
+    """only('latency') is the default latency with nominal gains, damping, masses and no
+    noise; every component alone names itself, and all of them together are the default."""
+    p = Perturbation.only("latency")
+    assert p == Perturbation(
+        kp_scale=(1.0, 1.0),
+        damping_scale=(1.0, 1.0),
+        mass_scale=(1.0, 1.0),
+        obs_noise=0.0,
+        action_latency=1,
+    )
+    for name in COMPONENTS:
+        assert Perturbation.only(name).components == (name,)
+    assert Perturbation.only(*COMPONENTS) == Perturbation()
+    assert Perturbation().components == COMPONENTS
+    assert Perturbation.only().components == ()
+
+
+def test_parse_reads_all_or_components_joined_by_commas() -> None:
+    """'all' is the default model; 'noise, gains' the two of them, in any order."""
+    assert Perturbation.parse("all") == Perturbation()
+    assert Perturbation.parse("noise, gains") == Perturbation.only("gains", "noise")
+    assert Perturbation.parse("masses").mass_scale == (0.8, 1.2)
+    assert Perturbation.parse("masses").kp_scale == (1.0, 1.0)
+
+
+@pytest.mark.parametrize("text", ["latnecy", "noise,mass", ""])
+def test_bad_component_names_are_clear_errors(text: str) -> None:
+    """An unknown or missing component names the valid ones (and the nearest)."""
+    with pytest.raises(LearningError, match="latency") as err:
+        Perturbation.parse(text)
+    if text == "latnecy":
+        assert "did you mean 'latency'" in str(err.value)
+    if text == "noise,mass":
+        assert "did you mean 'masses'" in str(err.value)
+
+
+def test_a_component_alone_perturbs_only_its_part(scara4: Assembly) -> None:
+    """Gains alone change the servo gains and leave masses and observations exact; noise
+    alone leaves the model nominal and the observations noisy."""
+    nominal = ReachTask(scara4, target=O_4DOF)
+    gains = ReachTask(scara4, target=O_4DOF, perturbation=Perturbation.only("gains"))
+    noise = ReachTask(scara4, target=O_4DOF, perturbation=Perturbation.only("noise"))
+    obs0, _ = nominal.reset(seed=3)
+    gains.reset(seed=3)
+    obs_noise, _ = noise.reset(seed=3)
+    m0 = nominal.model
+    assert not np.allclose(gains.model.actuator_gainprm[:, 0], m0.actuator_gainprm[:, 0])
+    np.testing.assert_array_equal(gains.model.body_mass, m0.body_mass)
+    np.testing.assert_array_equal(noise.model.actuator_gainprm, m0.actuator_gainprm)
+    np.testing.assert_array_equal(noise.model.body_mass, m0.body_mass)
+    assert np.abs(obs_noise - obs0).max() > 0
