@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ._lazy import lazy_names
+from ._lazy import lazy_names  # first: it defers glfw's import before MuJoCo's
 from ._version import __version__
 from .assembly.assembly import Assembly, Compiled
 from .assembly.outputs.build import BuildResult

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import sys
+import types
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -23,3 +26,42 @@ def lazy_names(
         return value
 
     return getattr_
+
+
+class _Deferred(types.ModuleType):
+    """A module loaded by its first attribute look-up (:func:`defer_import`)."""
+
+    def __getattr__(self, attr: str) -> Any:
+        name = self.__name__
+        if sys.modules.get(name) is self:
+            del sys.modules[name]
+        real = importlib.import_module(name)  # its own module, in sys.modules from now on
+        self.__dict__.update(real.__dict__)  # the names bound to this one see it too
+        return getattr(real, attr)
+
+
+def defer_import(name: str) -> None:
+    """Import module ``name`` when one of its attributes is first used rather than when
+    it is imported, unless it is loaded already or not installed.
+
+    MuJoCo imports ``glfw`` when it is imported (for its GLFW context class), and
+    ``glfw`` loads its shared library then (~0.1 s), although only rendering through GLFW
+    uses it: deferred, the library loads when a GLFW context is first made, and a missing
+    library is an ``ImportError`` there rather than MuJoCo's placeholder context class.
+    (Not :class:`importlib.util.LazyLoader`: an ``import`` statement of its module reads
+    ``__spec__``, which loads it.)"""
+    if name in sys.modules:
+        return
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return
+    if spec is None:
+        return
+    module = _Deferred(name)
+    module.__spec__ = spec
+    module.__file__ = spec.origin
+    sys.modules[name] = module
+
+
+defer_import("glfw")  # when modrobot is imported, before anything imports MuJoCo
