@@ -65,3 +65,17 @@ def test_a_component_alone_perturbs_only_its_part(scara4: Assembly) -> None:
     np.testing.assert_array_equal(noise.model.actuator_gainprm, m0.actuator_gainprm)
     np.testing.assert_array_equal(noise.model.body_mass, m0.body_mass)
     assert np.abs(obs_noise - obs0).max() > 0
+
+
+@pytest.mark.parametrize("target", ["random", O_4DOF], ids=["random", "fixed"])
+def test_a_perturbed_episode_starts_as_its_nominal_one(scara4: Assembly, target) -> None:
+    """The same seed gives the same start and target with and without the perturbation
+    model (its factors are drawn after them), so nominal and perturbed evaluations compare
+    the same episodes."""
+    nominal = ReachTask(scara4, target=target)
+    perturbed = ReachTask(scara4, target=target, perturbation=Perturbation.only("gains"))
+    for seed in (0, 7, 12345):
+        nominal.reset(seed=seed)
+        perturbed.reset(seed=seed)
+        np.testing.assert_array_equal(perturbed.q, nominal.q)
+        np.testing.assert_array_equal(perturbed.target, nominal.target)

@@ -288,8 +288,6 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         options = options or {}
         rng = self.np_random
         m, d = self.model, self.data
-        if self._perturber is not None:
-            self._perturber.draw(rng)
         mujoco.mj_resetData(m, d)
         if "q" in options:
             q0 = np.clip(np.asarray(options["q"], dtype=float), self.lower, self.upper)
@@ -309,6 +307,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
             if "target" in options
             else np.asarray(self.target_fn(rng), dtype=float)
         )
+        if self._perturber is not None:  # drawn after the start and target: a seed's
+            self._perturber.draw(rng)  # perturbed episode is its nominal one, perturbed
         d.qpos[self._qadr] = q0
         d.mocap_pos[self._mocap] = self._target
         self._ctrl = q0.copy()
