@@ -24,8 +24,12 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
     ``arm_6dof`` from scratch: flat PPO and joint-by-joint MLSH (each variant) for
     ``--arm6-steps`` steps (300,000 by default). Target: <= 1 mm.
 ``robust``
-    Every ``train`` run evaluated nominal and under the perturbation model on its own
-    tasks (the paper's tasks and the spatial arms among them). Target: <= 1 mm on both.
+    Every ``train`` run evaluated nominal, under each component of the perturbation model
+    alone (gains, damping, masses, noise, latency) and under all of it, on its own tasks
+    (the paper's tasks and the spatial arms among them) and on ``arm_6dof``; then each
+    fine-tuned under the model for ``--robust-steps`` (``modrobot adapt RUN --tasks
+    examples/tasks/mixed_train_robust.yaml --fine-tune``), nominal and perturbed. Target:
+    <= 1 mm on both.
 ``consistency``
     The masters' sequence consistency of every run the other sections made (as the
     paper reports it).
@@ -231,14 +235,27 @@ class Bench:
         return rows
 
     def section_robust(self) -> dict[str, Any]:
+        """Each ``train`` run nominal, under each component of the perturbation model alone
+        and under all of it; then the same run fine-tuned under the model
+        (``--robust-steps``, :func:`_fine_tuned`), nominal and perturbed. Own tasks and
+        ``arm_6dof``; every evaluation on the same episodes (a seed's perturbed episode is
+        its nominal one, perturbed)."""
+        episodes = 1 if self.quick else self.args.episodes
         rows: dict[str, Any] = {}
         for label, run in self.train_runs().items():
-            data = self.evaluate(run, perturbed=True)
-            rows[label] = {
-                t["task"]: [t["distance_mm_mean"], t["perturbed"]["distance_mm_mean"]]
-                for t in data["tasks"]
-            }
-        rows["load"] = load()
+            rows[label] = _under(run, ROBUST_CASES, episodes)
+            rows[label]["load"] = load()
+        steps = 4 * 20 * 4 if self.quick else self.args.robust_steps
+        if steps:
+            for label, run in self.train_runs().items():
+                tuned = self.root / f"robust_{label}_{steps}"
+                summary = self.train(_fine_tuned(run, tuned, steps, self.quick), tuned)
+                rows[f"robust_{label}"] = _under(tuned, ("none", "all"), episodes)
+                rows[f"robust_{label}"] |= {
+                    "env_steps": summary["env_steps"],
+                    "wall_s": summary["wall_s"],
+                    "load": self.loads.get(tuned.name, "(trained before)"),
+                }
         return rows
 
     def section_consistency(self) -> dict[str, Any]:
@@ -295,6 +312,70 @@ def _adapted(source: TrainConfig, run: Path, tasks: Path, steps: int, quick: boo
     return TrainConfig.from_dict(data)
 
 
+ROBUST_TASKS = TASKS / "mixed_train_robust.yaml"
+ROBUST_CASES = ("none", "gains", "damping", "masses", "noise", "latency", "all")
+"""The perturbations of the ``robust`` section: none, each component alone, all."""
+
+
+def _under(run: Path, cases: tuple[str, ...], episodes: int) -> dict[str, Any]:
+    """Mean final distance per task [mm] of ``run`` on its own tasks and on ``arm_6dof``
+    under each case (``none``, or :meth:`Perturbation.parse`'s text), by
+    ``case:own`` / ``case:arm_6dof``."""
+    import dataclasses
+
+    from modrobot.learning.envs.perturb import Perturbation
+    from modrobot.learning.envs.taskset import TaskSet
+    from modrobot.learning.results.evaluate import evaluate
+    from modrobot.learning.results.report import load_run_numpy
+    from modrobot.learning.results.transfer import masters_for, run_observation
+
+    cfg, policy, _ = load_run_numpy(run)
+    settings = run_observation(cfg, policy.act_dim)
+    out: dict[str, Any] = {}
+    for case in cases:
+        p = None if case == "none" else Perturbation.parse(case)
+        own = TaskSet.from_yaml(cfg.tasks, env=dict(cfg.env), schedule="fixed", perturbation=p)
+        raw = TaskSet.from_yaml(
+            ARM6, env=dict(settings.env), schedule="fixed", perturbation=p, max_dof=None
+        )
+        arm6 = TaskSet(
+            raw.tasks, descriptor=settings.descriptor, schedule="fixed", max_dof=settings.max_dof
+        )
+        on_arm6 = dataclasses.replace(
+            policy, masters=masters_for(policy.masters, arm6.task_names, None)
+        )
+        for name, tasks, acting in (("own", own, policy), ("arm_6dof", arm6, on_arm6)):
+            result = evaluate(acting, tasks, episodes=episodes, seed=12345)
+            out[f"{case}:{name}"] = result.per_task_mm()
+    return out
+
+
+def _fine_tuned(run: Path, out: Path, steps: int, quick: bool) -> TrainConfig:
+    """``modrobot adapt RUN --tasks examples/tasks/mixed_train_robust.yaml --fine-tune
+    --steps N``'s config: ``run``'s sub-policies, critic and normalization trained on
+    under the perturbation model, fresh masters, on the run's own tasks."""
+    from modrobot.learning.results.report import load_run_numpy
+    from modrobot.learning.results.transfer import run_observation, write_taskset_for_run
+
+    source = TrainConfig.from_dict(
+        {**json.loads(json.dumps(_saved_config(run))), "tasks": str(_run_tasks(run))}
+    )
+    _, policy, _ = load_run_numpy(run)
+    folder = out.parent / f"tasks_for_{out.name}"
+    folder.mkdir(parents=True, exist_ok=True)
+    copy = write_taskset_for_run(ROBUST_TASKS, run_observation(source, policy.act_dim), folder)
+    data = {
+        **source.to_dict(),
+        "tasks": str(copy),
+        "env": {"max_steps": 20} if quick else {},
+        "init_from": str(run.resolve()),
+        "freeze_subpolicies": False,
+        "total_steps": steps,
+        "max_minutes": 0.0,
+    }
+    return TrainConfig.from_dict(data)
+
+
 def _steps_to(run: Path, mm: float) -> dict[str, Any]:
     """Environment steps at the first evaluation whose worst task is within ``mm``."""
     import csv
@@ -319,6 +400,40 @@ def _table(head: list[str], rows: list[list[Any]]) -> list[str]:
     out = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return [*out, ""]
+
+
+def _robust_markdown(sec: dict[str, Any]) -> list[str]:
+    """The ``robust`` section's tables: each perturbation component alone, then the runs
+    fine-tuned under the model, nominal and perturbed."""
+    lines = ["Each part of the perturbation model alone (own tasks; arm_6dof below):", ""]
+    cases = [c for c in ROBUST_CASES if any(f"{c}:own" in r for r in sec.values())]
+    rows = [
+        [k, *(_spread(r[f"{c}:own"]) for c in cases)]
+        for k, r in sec.items()
+        if not k.startswith("robust_") and "none:own" in r
+    ]
+    rows += [
+        [f"{k} (arm_6dof)", *(_spread(r[f"{c}:arm_6dof"]) for c in cases)]
+        for k, r in sec.items()
+        if not k.startswith("robust_") and "none:own" in r
+    ]
+    lines += _table(["run", *cases], rows)
+    tuned = {k: r for k, r in sec.items() if k.startswith("robust_")}
+    if tuned:
+        lines += ["Fine-tuned under the perturbation model (nominal and perturbed):", ""]
+        rows = [
+            [
+                k,
+                r["env_steps"],
+                r["wall_s"],
+                *(_spread(r[f"{c}:{t}"]) for t in ("own", "arm_6dof") for c in ("none", "all")),
+                r["load"],
+            ]
+            for k, r in tuned.items()
+        ]
+        head = ["run", "fine-tune steps", "wall [s]", "own nominal", "own perturbed"]
+        lines += _table([*head, "arm_6dof nominal", "arm_6dof perturbed", "load"], rows)
+    return lines
 
 
 def markdown(out: dict[str, Any]) -> str:
@@ -360,15 +475,7 @@ def markdown(out: dict[str, Any]) -> str:
         rows = [[k, r["env_steps"], _spread(r["mean_mm"])] for k, r in arm6.items()]
         lines += _table(["run", "env steps", "final [mm]"], rows)
     if "robust" in sec:
-        lines += ["Nominal and perturbed (own tasks):", ""]
-        rows = []
-        for k, r in sec["robust"].items():
-            if k == "load":
-                continue
-            nominal = {t: v[0] for t, v in r.items()}
-            perturbed = {t: v[1] for t, v in r.items()}
-            rows.append([k, _spread(nominal), _spread(perturbed)])
-        lines += _table(["run", "nominal [mm]", "perturbed [mm]"], rows)
+        lines += _robust_markdown(sec["robust"])
     if "consistency" in sec:
         lines += ["Masters' sequence consistency (per evaluation: mean, lowest task):", ""]
         rows = [[k, r["mean"], r["min"]] for k, r in sec["consistency"].items()]
@@ -394,6 +501,12 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per task")
     p.add_argument("--adapt-steps", type=int, default=20_000)
     p.add_argument("--arm6-steps", type=int, default=300_000)
+    p.add_argument(
+        "--robust-steps",
+        type=int,
+        default=40_000,
+        help="robust: fine-tune each train run under the perturbation model (0: none)",
+    )
     p.add_argument("--markdown", type=Path, help="write this benchmark's section there")
     p.add_argument("--json", type=Path, help="write the numbers there")
     args = p.parse_args()
