@@ -40,6 +40,9 @@ if TYPE_CHECKING:
     from .evaluate import Evaluation
 
 
+Pipeline = Callable[[Sequence[Sequence["Candidate"]]], Iterator[tuple[list["Evaluation"], float]]]
+"""Evaluates batches one after the other, each batch's (evaluations, CPU seconds)."""
+
 MIN_SHARE = 16
 """A batch's fixed cost, in candidates: a module sequence of fewer than this many
 candidates per worker goes whole to one worker (see :func:`split`)."""
@@ -58,8 +61,13 @@ class Run:
             whatever else runs on the machine.
     """
 
-    def __init__(self, evaluate: Callable[[Sequence[Candidate]], tuple[list[Evaluation], float]]):
+    def __init__(
+        self,
+        evaluate: Callable[[Sequence[Candidate]], tuple[list[Evaluation], float]],
+        pipeline: Pipeline | None = None,
+    ):
         self._evaluate = evaluate
+        self._pipeline = pipeline
         self.calls = 0
         self.evaluations = 0
         self.seconds = 0.0
@@ -73,6 +81,26 @@ class Run:
         self.calls += 1
         self.evaluations += len(out)
         return out
+
+    def stream(self, batches: Sequence[Sequence[Candidate]]) -> Iterator[list[Evaluation]]:
+        """The evaluations of each of ``batches``, batch after batch, as ``run(batch)``
+        gives them; with worker processes, every batch's shares are sent at once, so
+        that the workers go on with the next while this process takes a batch's results
+        (batches whose contents are known in advance: the enumeration's). The wall time
+        counted is the whole stream's, the caller's work between batches included."""
+        if self._pipeline is None or len(batches) < 2:
+            for batch in batches:
+                yield self(batch)
+            return
+        start = time.perf_counter()
+        try:
+            for out, cpu in self._pipeline(batches):
+                self.cpu += cpu
+                self.calls += 1
+                self.evaluations += len(out)
+                yield out
+        finally:
+            self.seconds += time.perf_counter() - start
 
 
 _WORKER: dict[str, Any] = {}
@@ -197,21 +225,35 @@ def _pool(evaluator: Any, workers: int) -> Iterator[Run]:
                 "or with fewer workers"
             ) from None
 
-        def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
-            parts, back = split(cands, workers)
-            if len(parts) < 2:
-                return timed_batch(evaluator, cands)
-            try:
-                futures = [pool.submit(_evaluate_chunk, part) for part in parts[1:]]
-                mine = timed_batch(evaluator, parts[0])
-                return _gather([mine, *(f.result() for f in futures)], back)
+        def pipeline(
+            batches: Sequence[Sequence[Candidate]],
+        ) -> Iterator[tuple[list[Evaluation], float]]:
+            shared = [split(cands, workers) for cands in batches]
+            futures: list[list[Any]] = []
+            try:  # every batch's other shares queued first, this process's share then
+                for parts, _ in shared:
+                    futures.append([pool.submit(_evaluate_chunk, p) for p in parts[1:]])
+                for (parts, back), sent in zip(shared, futures, strict=True):
+                    if not parts:
+                        yield [], 0.0
+                        continue
+                    mine = timed_batch(evaluator, parts[0])
+                    yield _gather([mine, *(f.result() for f in sent)], back)
             except BrokenProcessPool:
                 raise DesignError(
                     "--workers: a worker process died (killed, or out of memory); run again, "
                     "or with fewer workers"
                 ) from None
+            finally:
+                for sent in futures:
+                    for f in sent:
+                        f.cancel()
 
-        yield Run(run)
+        def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
+            (out,) = pipeline([cands])
+            return out
+
+        yield Run(run, pipeline)
     finally:
         pool.shutdown(cancel_futures=True)
 
@@ -239,14 +281,22 @@ def _ray(evaluator: Any, workers: int, address: str | None) -> Iterator[Run]:
         ref = ray.put(evaluator)
         actors = [_Worker.remote(ref) for _ in range(workers)]  # type: ignore[attr-defined]
 
-        def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
-            if not cands:
-                return [], 0.0
-            parts, back = split(cands, len(actors))
-            futures = [a.run.remote(c) for a, c in zip(actors, parts, strict=False)]
-            return _gather(ray.get(futures), back)
+        def pipeline(
+            batches: Sequence[Sequence[Candidate]],
+        ) -> Iterator[tuple[list[Evaluation], float]]:
+            shared = [split(cands, len(actors)) for cands in batches]
+            sent = [
+                [a.run.remote(c) for a, c in zip(actors, parts, strict=False)]
+                for parts, _ in shared
+            ]
+            for (_, back), futures in zip(shared, sent, strict=True):
+                yield _gather(ray.get(futures), back) if futures else ([], 0.0)
 
-        yield Run(run)
+        def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
+            (out,) = pipeline([cands])
+            return out
+
+        yield Run(run, pipeline)
     finally:
         if started:
             ray.shutdown()

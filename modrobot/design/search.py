@@ -51,6 +51,7 @@ from .task import DesignTask, Range, load_task
 if TYPE_CHECKING:
     from ..modules.catalog import Catalog
     from .evaluate import Evaluation
+    from .parallel import Run
 
 ENUMERATE_MAX = 20_000
 """Largest space ``method="auto"`` enumerates when no budget is given [candidates]."""
@@ -70,6 +71,9 @@ CLIMB = 4
 """Best designs the local search climbs from at once (their neighbours in one batch)."""
 BATCH = 128
 """Candidates evaluated per batch and worker (the progress bar moves per batch)."""
+AHEAD = 4
+"""Batches the enumeration sends at once: the workers go on with the next while this
+process takes a batch's results."""
 METHODS = ("auto", "enumerate", "beam", "random")
 BACKENDS = ("local", "ray")
 
@@ -189,7 +193,7 @@ class _Book:
 
     def __init__(
         self,
-        run: Callable[[list[Candidate]], list[Evaluation]],
+        run: Run,
         budget: int,
         progress: Progress | None,
         top: int,
@@ -220,8 +224,9 @@ class _Book:
             if k not in self.seen and k not in fresh and len(new) < self.left:
                 new.append(c)
                 fresh.add(k)
-        for start in range(0, len(new), self.batch):
-            for ev in self.run(new[start : start + self.batch]):
+        batches = [new[start : start + self.batch] for start in range(0, len(new), self.batch)]
+        for evs in self.run.stream(batches):
+            for ev in evs:
                 self._add(ev)
             if self.progress is not None:
                 self.progress(len(self.seen), self.budget, self.leader)
@@ -381,7 +386,7 @@ def _enumerate(space: Space, book: _Book, stats: dict[str, int]) -> bool:
             book.evaluate(batch)
             return False
         batch.append(c)
-        if len(batch) >= book.batch:
+        if len(batch) >= AHEAD * book.batch:
             book.evaluate(batch)
             batch = []
     book.evaluate(batch)
@@ -439,19 +444,18 @@ def _beam(space: Space, book: _Book, stats: dict[str, int], width: int) -> None:
                     stats["pruned"] += 1
                     continue
                 children.append((parent_key, child))
+        # every child's completions in one call (its batches sent at once); when the
+        # budget runs out on the way, the children not evaluated score as unknown, and
+        # the search stops at the next depth
+        comps = [_completions(space, chain) for _, chain in children]
+        flat = [c for cs in comps for c in cs]
+        evs = dict(zip([c.key() for c in flat], book.evaluate(flat), strict=True))
         scored: list[tuple[tuple[Any, ...], list[Part]]] = []
-        for start in range(0, len(children), book.batch):
-            group = children[start : start + book.batch]
-            comps = [_completions(space, chain) for _, chain in group]
-            flat = [c for cs in comps for c in cs]
-            evs = dict(zip([c.key() for c in flat], book.evaluate(flat), strict=True))
-            for (parent_key, chain), cs in zip(group, comps, strict=True):
-                keys = [rank(e) for c in cs if (e := evs.get(c.key())) is not None]
-                score = min(keys) if keys else (3, *parent_key[1:])
-                if space.extensions(chain):
-                    scored.append((score, chain))
-            if book.left <= 0:
-                break
+        for (parent_key, chain), cs in zip(children, comps, strict=True):
+            keys = [rank(e) for c in cs if (e := evs.get(c.key())) is not None]
+            score = min(keys) if keys else (3, *parent_key[1:])
+            if space.extensions(chain):
+                scored.append((score, chain))
         scored.sort(key=lambda kc: kc[0])
         beam = scored[:width]
 
