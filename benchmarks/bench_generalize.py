@@ -242,15 +242,15 @@ class Bench:
         its nominal one, perturbed)."""
         episodes = 1 if self.quick else self.args.episodes
         rows: dict[str, Any] = {}
+        cache = self.root / "eval"
         for label, run in self.train_runs().items():
-            rows[label] = _under(run, ROBUST_CASES, episodes)
-            rows[label]["load"] = load()
+            rows[label] = _under(run, ROBUST_CASES, episodes, cache)
         steps = 4 * 20 * 4 if self.quick else self.args.robust_steps
         if steps:
             for label, run in self.train_runs().items():
                 tuned = self.root / f"robust_{label}_{steps}"
                 summary = self.train(_fine_tuned(run, tuned, steps, self.quick), tuned)
-                rows[f"robust_{label}"] = _under(tuned, ("none", "all"), episodes)
+                rows[f"robust_{label}"] = _under(tuned, ("none", "all"), episodes, cache)
                 rows[f"robust_{label}"] |= {
                     "env_steps": summary["env_steps"],
                     "wall_s": summary["wall_s"],
@@ -317,10 +317,26 @@ ROBUST_CASES = ("none", "gains", "damping", "masses", "noise", "latency", "all")
 """The perturbations of the ``robust`` section: none, each component alone, all."""
 
 
-def _under(run: Path, cases: tuple[str, ...], episodes: int) -> dict[str, Any]:
+def _under(run: Path, cases: tuple[str, ...], episodes: int, cache: Path) -> dict[str, Any]:
     """Mean final distance per task [mm] of ``run`` on its own tasks and on ``arm_6dof``
     under each case (``none``, or :meth:`Perturbation.parse`'s text), by
-    ``case:own`` / ``case:arm_6dof``."""
+    ``case:own`` / ``case:arm_6dof``, with the load average after each case. Kept in
+    ``cache`` (``robust-<run>-<episodes>.json``, made after the run's training): another
+    invocation evaluates only the cases missing there."""
+    path = cache / f"robust-{run.name}-{episodes}.json"
+    fresh = path.exists() and path.stat().st_mtime > (run / "summary.json").stat().st_mtime
+    out: dict[str, Any] = json.loads(path.read_text()) if fresh else {}
+    missing = tuple(c for c in cases if f"{c}:own" not in out)
+    if missing:
+        log(f"{run.name}: evaluating under {', '.join(missing)} (load {load()})")
+        out |= _evaluate_under(run, missing, episodes)
+        cache.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(out, indent=1) + "\n")
+    return {k: v for k, v in out.items() if k.split(":")[0] in cases}
+
+
+def _evaluate_under(run: Path, cases: tuple[str, ...], episodes: int) -> dict[str, Any]:
+    """:func:`_under`'s evaluations."""
     import dataclasses
 
     from modrobot.learning.envs.perturb import Perturbation
@@ -347,6 +363,7 @@ def _under(run: Path, cases: tuple[str, ...], episodes: int) -> dict[str, Any]:
         for name, tasks, acting in (("own", own, policy), ("arm_6dof", arm6, on_arm6)):
             result = evaluate(acting, tasks, episodes=episodes, seed=12345)
             out[f"{case}:{name}"] = result.per_task_mm()
+        out[f"{case}:load"] = load()
     return out
 
 
@@ -402,22 +419,30 @@ def _table(head: list[str], rows: list[list[Any]]) -> list[str]:
     return [*out, ""]
 
 
-def _robust_markdown(sec: dict[str, Any]) -> list[str]:
-    """The ``robust`` section's tables: each perturbation component alone, then the runs
-    fine-tuned under the model, nominal and perturbed."""
-    lines = ["Each part of the perturbation model alone (own tasks; arm_6dof below):", ""]
+def robust_markdown(out: dict[str, Any]) -> str:
+    """The ``robust`` section's part of docs/results.md (its own block, so that an
+    invocation without the section leaves it): each perturbation component alone, then
+    the runs fine-tuned under the model, nominal and perturbed."""
+    sec = out["sections"]["robust"]
+    lines = [
+        "## Robust and precise at once (benchmarks/bench_generalize.py --only robust)",
+        "",
+        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
+        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+        "Cells: mean final distance over tasks / worst task [mm] (tasks <= 1 mm, tasks "
+        "<= 5 mm of all); every case on the same episodes (seed 12345).",
+        "",
+        "Each part of the perturbation model alone (own tasks; arm_6dof below):",
+        "",
+    ]
     cases = [c for c in ROBUST_CASES if any(f"{c}:own" in r for r in sec.values())]
-    rows = [
-        [k, *(_spread(r[f"{c}:own"]) for c in cases)]
-        for k, r in sec.items()
-        if not k.startswith("robust_") and "none:own" in r
-    ]
+    plain = {k: r for k, r in sec.items() if not k.startswith("robust_")}
+    rows = [[k, *(_spread(r[f"{c}:own"]) for c in cases), r["all:load"]] for k, r in plain.items()]
     rows += [
-        [f"{k} (arm_6dof)", *(_spread(r[f"{c}:arm_6dof"]) for c in cases)]
-        for k, r in sec.items()
-        if not k.startswith("robust_") and "none:own" in r
+        [f"{k} (arm_6dof)", *(_spread(r[f"{c}:arm_6dof"]) for c in cases), r["all:load"]]
+        for k, r in plain.items()
     ]
-    lines += _table(["run", *cases], rows)
+    lines += _table(["run", *cases, "load"], rows)
     tuned = {k: r for k, r in sec.items() if k.startswith("robust_")}
     if tuned:
         lines += ["Fine-tuned under the perturbation model (nominal and perturbed):", ""]
@@ -433,7 +458,7 @@ def _robust_markdown(sec: dict[str, Any]) -> list[str]:
         ]
         head = ["run", "fine-tune steps", "wall [s]", "own nominal", "own perturbed"]
         lines += _table([*head, "arm_6dof nominal", "arm_6dof perturbed", "load"], rows)
-    return lines
+    return "\n".join(lines)
 
 
 def markdown(out: dict[str, Any]) -> str:
@@ -474,8 +499,6 @@ def markdown(out: dict[str, Any]) -> str:
         arm6 = {k: r for k, r in sec["arm6"].items() if k != "load"}
         rows = [[k, r["env_steps"], _spread(r["mean_mm"])] for k, r in arm6.items()]
         lines += _table(["run", "env steps", "final [mm]"], rows)
-    if "robust" in sec:
-        lines += _robust_markdown(sec["robust"])
     if "consistency" in sec:
         lines += ["Masters' sequence consistency (per evaluation: mean, lowest task):", ""]
         rows = [[k, r["mean"], r["min"]] for k, r in sec["consistency"].items()]
@@ -516,7 +539,10 @@ def main() -> None:
     if args.json:
         args.json.write_text(text + "\n")
     if args.markdown:
-        write_section(args.markdown, "bench_generalize", markdown(out))
+        if set(out["sections"]) - {"robust"}:
+            write_section(args.markdown, "bench_generalize", markdown(out))
+        if "robust" in out["sections"]:
+            write_section(args.markdown, "bench_generalize_robust", robust_markdown(out))
 
 
 if __name__ == "__main__":
