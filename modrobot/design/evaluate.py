@@ -46,7 +46,7 @@ from . import batch_ik
 from .batch_ik import GoalSet, Solutions, rotation_error
 from .candidate import Candidate
 from .constraints import Collider, PlacedObstacles, torque_margin, torque_ratios
-from .fastkin import GRAVITY, FastChain
+from .fastkin import GRAVITY, FastChain, Prefixes
 from .records import Records
 from .task import DesignTask, Range
 
@@ -195,6 +195,7 @@ class Evaluator:
         self.obstacles = PlacedObstacles.of(task.obstacles, task.base)
         self._limited = task.constraints.joint_limits
         self._chains: OrderedDict[Any, FastChain] = OrderedDict()
+        self._prefixes = Prefixes()
         self.evaluations = 0
 
     def __getstate__(self) -> dict[str, Any]:
@@ -216,7 +217,13 @@ class Evaluator:
         if hit is not None:
             self._chains.move_to_end(key)
             return hit
-        chain = FastChain.of(candidate, self.catalog, base=self.task.base, records=self.records)
+        chain = FastChain.of(
+            candidate,
+            self.catalog,
+            base=self.task.base,
+            records=self.records,
+            prefixes=self._prefixes,
+        )
         self._chains[key] = chain
         if len(self._chains) > CACHE:
             self._chains.popitem(last=False)

@@ -20,7 +20,7 @@ assembly's joint order); continuous joints are revolute joints without limits.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -146,6 +146,121 @@ def _norm(pose: np.ndarray) -> float:
     return math.sqrt(float(t[0]) ** 2 + float(t[1]) ** 2 + float(t[2]) ** 2)
 
 
+class _Composed:
+    """What :meth:`FastChain._compose` has joined so far, module by module: joints
+    (parent body, placement, axis, type, name) in traversal order, bounds of the bodies'
+    and joints' distances from the base origin, body masses and first moments, the
+    placed modules and the joints' limits."""
+
+    __slots__ = (
+        "axis",
+        "body_reach",
+        "firsts",
+        "joint_reach",
+        "limits",
+        "masses",
+        "names",
+        "parent",
+        "placed",
+        "placement",
+        "prismatic",
+        "reach_in",
+        "where",
+    )
+
+    def __init__(self) -> None:
+        self.parent: list[int] = []
+        self.placement: list[np.ndarray] = []
+        self.axis: list[np.ndarray] = []
+        self.prismatic: list[bool] = []
+        self.names: list[str] = []
+        self.body_reach = [0.0]  # bound of each body origin's distance from the base origin
+        self.joint_reach: list[float] = []  # the same of each joint's origin
+        self.masses = [0.0]
+        self.firsts = [np.zeros(3)]
+        self.placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
+        self.where: dict[str, int] = {}
+        self.limits: dict[str, tuple[float, float, float]] = {}
+        self.reach_in: list[float] = []
+
+    def copy(self) -> _Composed:
+        """A copy to go on from (the arrays in it are never changed in place)."""
+        out = object.__new__(_Composed)
+        for name in self.__slots__:
+            setattr(out, name, getattr(self, name).copy())
+        return out
+
+    def add(self, inst: Instance, seg: Segment) -> None:
+        """Join module ``inst`` (its segment ``seg``) to its parent's output connector."""
+        parent, placed, limits = self.parent, self.placed, self.limits
+        body_reach, masses, firsts = self.body_reach, self.masses, self.firsts
+        p = inst.id + "_"
+        for j in inst.joints:
+            lo = -np.inf if j.limits.lower is None else j.limits.lower
+            hi = np.inf if j.limits.upper is None else j.limits.upper
+            limits[p + j.name] = (lo, hi, j.limits.effort)
+        if inst.parent is None:
+            body_in, place_in = 0, np.eye(4)
+        else:
+            p_inst, p_seg, p_map, p_place = placed[self.where[inst.parent]]
+            conn = p_inst.module.connector(inst.connector or "")
+            if conn is None:
+                raise DesignError(f"{inst.id!r}: unresolved mount")
+            f = p_seg.frame_names.index(conn.link)
+            lb = p_seg.frame_body[f]
+            body_in = p_map[lb]
+            local = p_seg.frame_place[f]
+            place_in = p_place @ local if lb == 0 else local
+        reach_in = body_reach[body_in] + _norm(place_in)
+        body_map = [body_in]
+        m0 = float(seg.mass[0])
+        masses[body_in] += m0
+        firsts[body_in] = firsts[body_in] + place_in[:3, :3] @ seg.first[0] + m0 * place_in[:3, 3]
+        for k, jname in enumerate(seg.joint_names):
+            lb = seg.joint_parent[k]
+            gb = body_map[lb]
+            if lb == 0:  # from the input frame, not the body origin
+                pose = place_in @ seg.placement[k]
+                start = reach_in + _norm(seg.placement[k])
+            else:
+                pose = seg.placement[k]
+                start = body_reach[gb] + _norm(pose)
+            parent.append(gb)
+            self.placement.append(pose)
+            self.axis.append(seg.axis[k])
+            self.prismatic.append(seg.prismatic[k])
+            self.names.append(p + jname)
+            lo, hi, _ = limits[p + jname]
+            travel = max(abs(lo), abs(hi)) if seg.prismatic[k] else 0.0
+            self.joint_reach.append(start)
+            body_reach.append(start + travel)
+            body_map.append(len(parent))
+            masses.append(float(seg.mass[k + 1]))
+            firsts.append(seg.first[k + 1])
+        self.where[inst.id] = len(placed)
+        placed.append((inst, seg, body_map, place_in))
+        self.reach_in.append(reach_in)
+
+
+class Prefixes:
+    """Compositions of candidates' first parts, kept to go on from: candidates of one
+    module sequence that share their first parts (the enumeration's neighbours, a beam's
+    children) join only the parts after them (:meth:`FastChain.of`). One per set of
+    records (an evaluator's); at most ``limit`` compositions, all dropped when full."""
+
+    def __init__(self, limit: int = 20_000) -> None:
+        self.limit = limit
+        self.size = 0
+        self._roots: dict[tuple[Any, ...], dict[Part, tuple[_Composed, dict[Any, Any]]]] = {}
+
+    def node(self, key: tuple[Any, ...]) -> dict[Part, tuple[_Composed, dict[Any, Any]]]:
+        """The compositions of the module sequence ``key``'s first parts, by part."""
+        if self.size >= self.limit:
+            self._roots.clear()
+            self.size = 0
+        return self._roots.setdefault(key, {})
+
+
 class FastChain:
     """The kinematic and dynamic model of a candidate, built from module records.
 
@@ -206,6 +321,7 @@ class FastChain:
         *,
         base: np.ndarray | None = None,
         records: Records | None = None,
+        prefixes: Prefixes | None = None,
     ) -> FastChain:
         """The fast model of ``candidate``.
 
@@ -215,6 +331,8 @@ class FastChain:
             base: Pose of the base in the world (default: identity).
             records: Where module records come from (fits for a task's ranges); default:
                 exact expansions, cached per process.
+            prefixes: Compositions of first parts to go on from, and to add to (made
+                with the same catalog and ``records``).
 
         Raises:
             DesignError: The parts do not form a valid chain.
@@ -223,87 +341,60 @@ class FastChain:
         catalog = catalog or Catalog.default()
         records = records or _RECORDS
         instances = _topology(candidate.modules, catalog)
+        parts = candidate.parts
+        if len(parts) != len(instances):
+            raise DesignError(f"candidate: {len(parts)} parts for {len(instances)} modules")
+        chain = cls.__new__(cls)  # every attribute set below (__init__: the defaults)
+        chain._static_key = key = (catalog.roots, *candidate.modules)
+        state: _Composed | None = None
+        done = 0
+        keep = None
+        if prefixes is not None:  # go on from the longest composition kept
+            node = prefixes.node(key)
+            while done < len(parts) - 1 and (hit := node.get(parts[done])) is not None:
+                state, node = hit
+                done += 1
+            state = None if state is None else state.copy()
+            nodes = [node]
+
+            def keep(i: int, st: _Composed) -> None:
+                child: dict[Any, Any] = {}
+                nodes[0][parts[i]] = (st.copy(), child)
+                nodes[0] = child
+                prefixes.size += 1
+
         recs = [
-            records.part(inst.module, part, catalog, i)
-            for i, (inst, part) in enumerate(zip(instances, candidate.parts, strict=True))
+            records.part(instances[i].module, parts[i], catalog, i) for i in range(done, len(parts))
         ]
-        chain = cls()
-        chain._static_key = (catalog.roots, *candidate.modules)
-        chain._compose(instances, recs)
+        chain._compose(instances, recs, state, done, keep)
         chain.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
         chain.modules = len(instances)
         return chain
 
-    def _compose(self, instances: Sequence[Instance], segs: Sequence[Segment]) -> None:
-        parent: list[int] = []
-        placement: list[np.ndarray] = []
-        axis: list[np.ndarray] = []
-        prismatic: list[bool] = []
-        names: list[str] = []
-        body_reach = [0.0]  # bound of each body origin's distance from the base origin
-        joint_reach: list[float] = []  # the same of each joint's origin
-        masses = [0.0]
-        firsts = [np.zeros(3)]
-        placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
-        where: dict[str, int] = {}
-        limits: dict[str, tuple[float, float, float]] = {}
-        for inst, seg in zip(instances, segs, strict=True):
-            p = inst.id + "_"
-            for j in inst.joints:
-                lo = -np.inf if j.limits.lower is None else j.limits.lower
-                hi = np.inf if j.limits.upper is None else j.limits.upper
-                limits[p + j.name] = (lo, hi, j.limits.effort)
-            if inst.parent is None:
-                body_in, place_in = 0, np.eye(4)
-            else:
-                pi = where[inst.parent]
-                p_inst, p_seg, p_map, p_place = placed[pi]
-                conn = p_inst.module.connector(inst.connector or "")
-                if conn is None:
-                    raise DesignError(f"{inst.id!r}: unresolved mount")
-                f = p_seg.frame_names.index(conn.link)
-                lb = p_seg.frame_body[f]
-                body_in = p_map[lb]
-                local = p_seg.frame_place[f]
-                place_in = p_place @ local if lb == 0 else local
-            reach_in = body_reach[body_in] + _norm(place_in)
-            body_map = [body_in]
-            m0 = float(seg.mass[0])
-            masses[body_in] += m0
-            firsts[body_in] = (
-                firsts[body_in] + place_in[:3, :3] @ seg.first[0] + m0 * place_in[:3, 3]
-            )
-            for k, jname in enumerate(seg.joint_names):
-                lb = seg.joint_parent[k]
-                pose = place_in @ seg.placement[k] if lb == 0 else seg.placement[k]
-                gb = body_map[lb]
-                start = (reach_in if lb == 0 else body_reach[gb]) + _norm(
-                    seg.placement[k] if lb == 0 else pose
-                )
-                if lb == 0:  # from the input frame, not the body origin
-                    start = reach_in + _norm(seg.placement[k])
-                parent.append(gb)
-                placement.append(pose)
-                axis.append(seg.axis[k])
-                prismatic.append(seg.prismatic[k])
-                names.append(p + jname)
-                lo, hi, _ = limits[p + jname]
-                travel = max(abs(lo), abs(hi)) if seg.prismatic[k] else 0.0
-                joint_reach.append(start)
-                body_reach.append(start + travel)
-                body_map.append(len(parent))
-                masses.append(float(seg.mass[k + 1]))
-                firsts.append(seg.first[k + 1])
-            where[inst.id] = len(placed)
-            placed.append((inst, seg, body_map, place_in))
-            self._reach_in.append(reach_in)
-        self._placed = placed
-        self._finish(instances, parent, placement, axis, prismatic, names, limits)
-        self._body_mass = np.array(masses)
-        self._body_first = np.array(firsts)
+    def _compose(
+        self,
+        instances: Sequence[Instance],
+        segs: Sequence[Segment],
+        state: _Composed | None = None,
+        done: int = 0,
+        keep: Callable[[int, _Composed], None] | None = None,
+    ) -> None:
+        """Join the modules' segments (``state``: the first ``done`` already joined;
+        ``keep(i, state)``: called after each module ``i`` before the last, with the
+        state so far, which it must copy to keep)."""
+        st = _Composed() if state is None else state
+        for i in range(done, len(instances)):
+            st.add(instances[i], segs[i - done])
+            if keep is not None and i < len(instances) - 1:
+                keep(i, st)
+        self._placed = st.placed
+        self._reach_in = st.reach_in
+        self._finish(instances, st.parent, st.placement, st.axis, st.prismatic, st.names, st.limits)
+        self._body_mass = np.array(st.masses)
+        self._body_first = np.array(st.firsts)
         self.mass = float(self._body_mass.sum())
-        self.reach_bound = self._frame_reach(self.tool_frame, body_reach)
-        self._reach_after_first(joint_reach)
+        self.reach_bound = self._frame_reach(self.tool_frame, st.body_reach)
+        self._reach_after_first(st.joint_reach)
 
     def _frame_reach(self, name: str, body_reach: Sequence[float]) -> float:
         """Bound of the distance from the base origin to link ``name``'s frame [m]."""

@@ -273,3 +273,32 @@ def test_any_chain_matches_the_full_build(seed: int, family: str) -> None:
     assert fast.mass == pytest.approx(kin.mass(), abs=1e-9)
     for q in _configs(fast, rng, 2):
         assert np.abs(fast.fk(q) - kin.fk(q)).max() < TOL
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_a_composition_gone_on_from_kept_first_parts_is_the_fresh_one(family: str) -> None:
+    """Candidates composed from the kept compositions of their first parts (neighbours
+    that differ in their last parts) have exactly the arrays, masses and bounds of their
+    fresh composition."""
+    from modrobot.design.fastkin import Prefixes
+
+    rng = np.random.default_rng(21)
+    prefixes = Prefixes()
+    cands = _chains(family, 6, seed=22)
+    for cand in [*cands, *cands]:  # the second time from the kept first parts
+        for k in range(1, len(cand.parts)):  # and its variants in the part after k
+            part = cand.parts[k]
+            params = dict(part.params)
+            if "length" in params:
+                params["length"] = float(params["length"]) * rng.uniform(0.5, 1.0)
+            variant = Candidate(
+                (*cand.parts[:k], Part.of(part.module, params), *cand.parts[k + 1 :])
+            )
+            for c in (cand, variant):
+                kept, fresh = FastChain.of(c, prefixes=prefixes), FastChain.of(c)
+                for name in (*FastChain._ROW_ARRAYS, "_parent", "limits", "effort"):
+                    assert np.array_equal(getattr(kept, name), getattr(fresh, name)), name
+                assert kept.mass == fresh.mass and kept.reach_bound == fresh.reach_bound
+                assert kept.reach_after_first == fresh.reach_after_first
+                assert np.array_equal(kept.first_joint, fresh.first_joint)
+    assert prefixes.size > 0
