@@ -22,7 +22,8 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
     same observation; the step ratio. Target: <= 1 mm within 20,000 steps, >= 10x.
 ``arm6``
     ``arm_6dof`` from scratch: flat PPO and joint-by-joint MLSH (each variant) for
-    ``--arm6-steps`` steps (300,000 by default). Target: <= 1 mm.
+    ``--arm6-steps`` steps (300,000 by default), stopping at the first evaluation with
+    every target within ``--arm6-stop-mm`` (1 mm; 0: never). Target: <= 1 mm.
 ``robust``
     Every ``train`` run evaluated nominal, under each component of the perturbation model
     alone (gains, damping, masses, noise, latency) and under all of it, on its own tasks
@@ -221,7 +222,7 @@ class Bench:
                     seed,
                     algorithm=algorithm,
                     total_steps=steps,
-                    stop_at_mm=0.0,
+                    stop_at_mm=self.args.arm6_stop_mm,
                 )
                 cfg = TrainConfig.from_dict({**cfg.to_dict(), "tasks": str(ARM6)})
                 run = self.root / f"arm6_{variant}_s{seed}"
@@ -229,8 +230,10 @@ class Bench:
                 data = self.evaluate(run)
                 rows[f"{variant}_s{seed}"] = {
                     "env_steps": summary["env_steps"],
+                    "wall_s": summary["wall_s"],
+                    "load_after": self.loads.get(run.name, "(trained before)"),
                     "mean_mm": {t["task"]: t["distance_mm_mean"] for t in data["tasks"]},
-                }
+                } | _steps_to(run, 1.0)
         rows["load"] = load()
         return rows
 
@@ -497,8 +500,19 @@ def markdown(out: dict[str, Any]) -> str:
     if "arm6" in sec:
         lines += ["arm_6dof from scratch:", ""]
         arm6 = {k: r for k, r in sec["arm6"].items() if k != "load"}
-        rows = [[k, r["env_steps"], _spread(r["mean_mm"])] for k, r in arm6.items()]
-        lines += _table(["run", "env steps", "final [mm]"], rows)
+        rows = [
+            [
+                k,
+                r.get("steps_to_mm", "-"),
+                r["env_steps"],
+                r.get("wall_s", "-"),
+                _spread(r["mean_mm"]),
+                r.get("load_after", "-"),
+            ]
+            for k, r in arm6.items()
+        ]
+        head = ["run", "steps to 1 mm", "env steps", "wall [s]", "final [mm]", "load after"]
+        lines += _table(head, rows)
     if "consistency" in sec:
         lines += ["Masters' sequence consistency (per evaluation: mean, lowest task):", ""]
         rows = [[k, r["mean"], r["min"]] for k, r in sec["consistency"].items()]
@@ -524,6 +538,12 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per task")
     p.add_argument("--adapt-steps", type=int, default=20_000)
     p.add_argument("--arm6-steps", type=int, default=300_000)
+    p.add_argument(
+        "--arm6-stop-mm",
+        type=float,
+        default=1.0,
+        help="arm6: stop a run at its first evaluation with every target within this (0: never)",
+    )
     p.add_argument(
         "--robust-steps",
         type=int,
