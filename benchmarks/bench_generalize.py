@@ -17,9 +17,11 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
     master, or sub-policy 0 for per-task runs). Mean final distance per robot. Target:
     <= 5 mm on every robot; aim <= 1 mm.
 ``adapt``
-    Fast adaptation of each ``train`` run to ``heldout_arms`` (sub-policies frozen) until
-    its worst task is within 1 mm (``stop_at_mm``), against flat PPO from scratch with the
-    same observation; the step ratio. Target: <= 1 mm within 20,000 steps, >= 10x.
+    Fast adaptation of each ``train`` run to the held-out robots (``--adapt-sets``;
+    sub-policies frozen) until its worst task is within 1 mm (``stop_at_mm``), against
+    flat PPO from scratch with the same observation (``--ppo-steps``, stopping at 1 mm);
+    the step ratio. A run already within 1 mm zero-shot is not adapted: 0 steps. Target:
+    <= 1 mm within 20,000 steps, >= 10x.
 ``arm6``
     ``arm_6dof`` from scratch: flat PPO and joint-by-joint MLSH (each variant) for
     ``--arm6-steps`` steps (300,000 by default), stopping at the first evaluation with
@@ -188,26 +190,49 @@ class Bench:
 
     def section_adapt(self) -> dict[str, Any]:
         budget = 4 * 20 * 4 if self.quick else self.args.adapt_steps
-        tasks = HELDOUT["heldout_arms"]
+        ppo_budget = 4 * 20 * 4 if self.quick else self.args.ppo_steps
         rows: dict[str, Any] = {}
-        for label, run in self.train_runs().items():
-            source = TrainConfig.from_dict(
-                {**json.loads(json.dumps(_saved_config(run))), "tasks": str(_run_tasks(run))}
-            )
-            cfg = _adapted(source, run, tasks, budget, self.quick)
-            summary = self.train(cfg, self.root / f"adapt_{label}")
-            rows[label] = _steps_to(self.root / f"adapt_{label}", 1.0) | {
-                "best_worst_mm": summary["best_worst_task_mm"]
-            }
-        for seed in self.args.seeds:
-            ppo = self.config(
-                self.args.variant[0], seed, algorithm="ppo", total_steps=budget, stop_at_mm=1.0
-            )
-            ppo = TrainConfig.from_dict({**ppo.to_dict(), "tasks": str(tasks)})
-            summary = self.train(ppo, self.root / f"adapt_ppo_s{seed}")
-            rows[f"ppo_s{seed}"] = _steps_to(self.root / f"adapt_ppo_s{seed}", 1.0) | {
-                "best_worst_mm": summary["best_worst_task_mm"]
-            }
+        for name in self.args.adapt_sets:
+            tasks = HELDOUT[name]
+            for label, run in self.train_runs().items():
+                zero = self.evaluate(run, tasks)  # zero-shot, as the zeroshot section
+                worst = max(t["distance_mm_mean"] for t in zero["tasks"])
+                row: dict[str, Any] = {"zero_shot_worst_mm": worst}
+                if worst <= 1.0:  # nothing to adapt: 0 steps
+                    row |= {"steps_to_mm": 0, "best_worst_mm": worst, "adapted": False}
+                else:
+                    source = TrainConfig.from_dict(
+                        {
+                            **json.loads(json.dumps(_saved_config(run))),
+                            "tasks": str(_run_tasks(run)),
+                        }
+                    )
+                    cfg = _adapted(source, run, tasks, budget, self.quick)
+                    adapted = self.root / f"adapt_{name}_{label}"
+                    summary = self.train(cfg, adapted)
+                    row |= _steps_to(adapted, 1.0) | {
+                        "best_worst_mm": summary["best_worst_task_mm"],
+                        "adapted": True,
+                        "load_after": self.loads.get(adapted.name, "(trained before)"),
+                    }
+                rows[f"{name}:{label}"] = row
+            for seed in self.args.seeds:
+                ppo = self.config(
+                    self.args.variant[0],
+                    seed,
+                    algorithm="ppo",
+                    total_steps=ppo_budget,
+                    stop_at_mm=1.0,
+                    max_minutes=60.0,
+                )
+                ppo = TrainConfig.from_dict({**ppo.to_dict(), "tasks": str(tasks)})
+                folder = self.root / f"adapt_{name}_ppo_s{seed}"
+                summary = self.train(ppo, folder)
+                rows[f"{name}:ppo_s{seed}"] = _steps_to(folder, 1.0) | {
+                    "best_worst_mm": summary["best_worst_task_mm"],
+                    "env_steps": summary["env_steps"],
+                    "load_after": self.loads.get(folder.name, "(trained before)"),
+                }
         rows["load"] = load()
         return rows
 
@@ -490,13 +515,30 @@ def markdown(out: dict[str, Any]) -> str:
         rows = [[k, *(_spread(r[n]) for n in names), r["load"]] for k, r in sec["zeroshot"].items()]
         lines += _table(["run", *names, "load"], rows)
     if "adapt" in sec:
-        lines += ["Fast adaptation to heldout_arms (steps until the worst task <= 1 mm):", ""]
-        rows = [
-            [k, r["steps_to_mm"], r["best_worst_mm"]]
-            for k, r in sec["adapt"].items()
-            if k != "load"
+        lines += [
+            "Fast adaptation to the held-out robots (environment steps until the worst task "
+            "<= 1 mm; 0: within 1 mm zero-shot, not adapted) against flat PPO from scratch "
+            "with the same observation:",
+            "",
         ]
-        lines += _table(["run", "steps to 1 mm", "best worst [mm]"], rows)
+        rows = []
+        for k, r in sec["adapt"].items():
+            if k == "load":
+                continue
+            name, run = k.split(":")
+            zero = r.get("zero_shot_worst_mm")
+            rows.append(
+                [
+                    name,
+                    run,
+                    "-" if zero is None else f"{zero:.2f}",
+                    "not reached" if r["steps_to_mm"] is None else r["steps_to_mm"],
+                    f"{r['best_worst_mm']:.2f}",
+                    r.get("load_after", "-"),
+                ]
+            )
+        head = ["set", "run", "zero-shot worst [mm]", "steps to 1 mm", "best worst [mm]"]
+        lines += _table([*head, "load after"], rows)
     if "arm6" in sec:
         lines += ["arm_6dof from scratch:", ""]
         arm6 = {k: r for k, r in sec["arm6"].items() if k != "load"}
@@ -536,7 +578,22 @@ def main() -> None:
         help="train every variant for these env steps instead (seeds compare on a busy machine)",
     )
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per task")
-    p.add_argument("--adapt-steps", type=int, default=20_000)
+    p.add_argument(
+        "--adapt-steps", type=int, default=20_000, help="adapt: each adaptation's budget"
+    )
+    p.add_argument(
+        "--ppo-steps",
+        type=int,
+        default=100_000,
+        help="adapt: flat PPO from scratch's budget (it stops at 1 mm)",
+    )
+    p.add_argument(
+        "--adapt-sets",
+        nargs="+",
+        choices=tuple(HELDOUT),
+        default=["heldout_arms"],
+        help="adapt: the held-out sets adapted to",
+    )
     p.add_argument("--arm6-steps", type=int, default=300_000)
     p.add_argument(
         "--arm6-stop-mm",
