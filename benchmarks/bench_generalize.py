@@ -57,6 +57,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine, write_section
 
+from modrobot.learning.mlsh.numpy_policy import UNSEEN_RULES
 from modrobot.learning.mlsh.train_config import TrainConfig
 from modrobot.learning.mlsh.trainer import Trainer
 from modrobot.learning.results.report import evaluate_run
@@ -127,9 +128,15 @@ class Bench:
         )
         return out
 
-    def evaluate(self, run: Path, tasks: Path | None = None, perturbed: bool = False) -> Any:
+    def evaluate(
+        self, run: Path, tasks: Path | None = None, perturbed: bool = False, unseen: str = "first"
+    ) -> Any:
+        """``run`` evaluated (once per invocation) on its own tasks or ``tasks``, a task
+        without a master acting by the rule ``unseen``; kept by a label that reads
+        ``<run> <tasks>[ perturbed][ unseen <rule>]``."""
         episodes = 1 if self.quick else self.args.episodes
-        label = f"{run.name}:{tasks.stem if tasks else 'own'}:{perturbed}"
+        label = f"{run.name} {tasks.stem if tasks else 'own'}" + (" perturbed" * perturbed)
+        label += f" unseen {unseen}" if unseen != "first" else ""
         if label not in self.evaluated:
             self.evaluated[label] = evaluate_run(
                 run,
@@ -137,7 +144,8 @@ class Bench:
                 tasks=tasks,
                 perturbed=perturbed,
                 plots=False,
-                out_dir=self.root / "eval" / label.replace(":", "-"),
+                out_dir=self.root / "eval" / label.replace(" ", "-"),
+                unseen=unseen,
             )["json"]
         return self.evaluated[label]
 
@@ -181,11 +189,15 @@ class Bench:
     def section_zeroshot(self) -> dict[str, Any]:
         rows: dict[str, Any] = {}
         for label, run in self.train_runs().items():
-            rows[label] = {}
-            for name, path in {**HELDOUT, "arm_6dof": ARM6}.items():
-                data = self.evaluate(run, path)
-                rows[label][name] = {t["task"]: t["distance_mm_mean"] for t in data["tasks"]}
-            rows[label]["load"] = load()
+            for rule in self.args.unseen:
+                key = label if rule == "first" else f"{label} unseen {rule}"
+                rows[key] = {}
+                for name, path in {**HELDOUT, "arm_6dof": ARM6, "own": None}.items():
+                    if name == "own" and rule == "first":
+                        continue  # the train section's
+                    data = self.evaluate(run, path, unseen=rule)
+                    rows[key][name] = {t["task"]: t["distance_mm_mean"] for t in data["tasks"]}
+                rows[key]["load"] = load()
         return rows
 
     def section_adapt(self) -> dict[str, Any]:
@@ -489,6 +501,24 @@ def robust_markdown(out: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _consistency_markdown(sec: dict[str, Any]) -> list[str]:
+    """The masters' sequence consistency, a row per run and a column per task set (and
+    rule): ``mean / lowest task`` [%]."""
+    runs: dict[str, dict[str, str]] = {}
+    for label, r in sec.items():
+        run, _, where = label.partition(" ")
+        cell = f"{100 * r['mean']:.0f} / {100 * r['min']:.0f}"
+        runs.setdefault(run.removeprefix("mixed_"), {})[where or "own"] = cell
+    columns = list(dict.fromkeys(c for cells in runs.values() for c in cells))
+    rows = [[run, *(cells.get(c, "-") for c in columns)] for run, cells in runs.items()]
+    return [
+        "Masters' sequence consistency, mean over tasks / lowest task [%] (an evaluation "
+        "with no master, sub-policy 0 throughout: 100):",
+        "",
+        *_table(["run", *columns], rows),
+    ]
+
+
 def markdown(out: dict[str, Any]) -> str:
     """This benchmark's section of docs/results.md: a table per section run."""
     lines = [
@@ -512,8 +542,11 @@ def markdown(out: dict[str, Any]) -> str:
     if "zeroshot" in sec:
         lines += ["Zero-shot on robots never trained on (mean per robot or target):", ""]
         names = ("heldout_arms", "heldout_scara", "arm_6dof")
-        rows = [[k, *(_spread(r[n]) for n in names), r["load"]] for k, r in sec["zeroshot"].items()]
-        lines += _table(["run", *names, "load"], rows)
+        rows = [
+            [k, *(_spread(r[n]) for n in names), _spread(r.get("own", {})) or "-", r["load"]]
+            for k, r in sec["zeroshot"].items()
+        ]
+        lines += _table(["run", *names, "own (other rules)", "load"], rows)
     if "adapt" in sec:
         lines += [
             "Fast adaptation to the held-out robots (environment steps until the worst task "
@@ -556,9 +589,7 @@ def markdown(out: dict[str, Any]) -> str:
         head = ["run", "steps to 1 mm", "env steps", "wall [s]", "final [mm]", "load after"]
         lines += _table(head, rows)
     if "consistency" in sec:
-        lines += ["Masters' sequence consistency (per evaluation: mean, lowest task):", ""]
-        rows = [[k, r["mean"], r["min"]] for k, r in sec["consistency"].items()]
-        lines += _table(["evaluation", "mean", "min"], rows)
+        lines += _consistency_markdown(sec["consistency"])
     return "\n".join(lines)
 
 
@@ -578,6 +609,13 @@ def main() -> None:
         help="train every variant for these env steps instead (seeds compare on a busy machine)",
     )
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per task")
+    p.add_argument(
+        "--unseen",
+        nargs="+",
+        default=["first"],
+        choices=UNSEEN_RULES,
+        help="zeroshot: the rules of the tasks without a master (first: sub-policy 0)",
+    )
     p.add_argument(
         "--adapt-steps", type=int, default=20_000, help="adapt: each adaptation's budget"
     )

@@ -175,6 +175,14 @@ def _control_parser() -> argparse.ArgumentParser:
         help="act with the master of this trained task (default: the run's shared master, "
         "master: shared, else sub-policy 0 throughout)",
     )
+    p.add_argument(
+        "--unseen",
+        default="first",
+        metavar="RULE",
+        help="without a master to act (no --master, no shared master): first, sub-policy 0 "
+        "throughout (default); ik, at each macro step the sub-policy nearest the damped "
+        "least-squares step",
+    )
     p.add_argument("--steps", type=int, help="control steps (default: the run's episode length)")
     p.add_argument(
         "--render",
@@ -198,7 +206,6 @@ def _control(args: argparse.Namespace) -> int:
     from ..learning.envs.config import ReachConfig
     from ..learning.envs.reach import ReachTask
     from ..learning.envs.taskset import TaskSet
-    from ..learning.mlsh.numpy_policy import SHARED
     from ..learning.results.evaluate import evaluate
     from ..learning.results.report import load_run_numpy
     from ..learning.results.transfer import masters_for, run_env, run_observation
@@ -237,7 +244,7 @@ def _control(args: argparse.Namespace) -> int:
     policy = dataclasses.replace(
         policy,
         masters=masters_for(policy.masters, ["control"], opts.master) if opts.master else {},
-    )
+    ).with_unseen(opts.unseen, ts.layout)
     result = evaluate(policy, ts, episodes=1, seed=0, record=1)
     episode = result.episodes["control"][0]
     distance_mm = 1000 * episode.final_distance
@@ -269,8 +276,7 @@ def _control(args: argparse.Namespace) -> int:
                     "final_distance_mm": round(distance_mm, 4),
                     "final_position": [round(float(v), 6) for v in episode.ee[-1]],
                     "steps": int(episode.ee.shape[0]),
-                    "master": opts.master
-                    or ("shared" if policy.driver("control") == SHARED else None),
+                    "master": opts.master or _acting("control", policy),
                 },
                 indent=2,
             )
@@ -283,3 +289,14 @@ def _control(args: argparse.Namespace) -> int:
     if render is not None:
         print(f"wrote {render}")
     return 0
+
+
+def _acting(task: str, policy: Any) -> str | None:
+    """What acts on ``task``, as results name it: ``shared``, the unseen rule's name
+    (``ik``), or ``None`` (sub-policy 0 throughout)."""
+    from ..learning.mlsh.numpy_policy import SHARED, UNSEEN
+
+    driver = policy.driver(task)
+    if driver == UNSEEN:
+        return str(policy.unseen)
+    return "shared" if driver == SHARED else None

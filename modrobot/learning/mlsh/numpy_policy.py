@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -30,6 +30,15 @@ JOINT_BUFFERS = ("joint_index", "global_index", "sign", "scaled", "error_inputs"
 SHARED = "\x00shared"
 """The driver name of the shared master in :meth:`NumpyPolicy.act` (no task is called
 that: a NUL character)."""
+
+UNSEEN = "\x00unseen"
+"""The driver name of :attr:`NumpyPolicy.unseen`'s rule in :meth:`NumpyPolicy.act`."""
+
+UNSEEN_RULES = ("first", "ik")
+"""How a task with no master to act on it (none of its own, no shared master) chooses its
+sub-policies: ``first``, sub-policy 0 throughout (the default); ``ik``, at each macro step
+the sub-policy whose mean action is nearest the damped least-squares step onto the target
+(:func:`ik_choice`)."""
 
 
 def _f32(x: Any) -> np.ndarray:
@@ -98,6 +107,9 @@ class NumpyPolicy:
         masters: Each task's master: its policy network's layers, by task name.
         shared: The shared master's layers (``master: shared``): it acts on every task
             without a master of its own; ``None``: none.
+        unseen: The rule of the tasks no master acts on (:data:`UNSEEN_RULES`).
+        ik_inputs: Where the rule ``ik`` reads each slot's ``ik_step`` and
+            ``servo_error`` in the padded observation (:meth:`with_unseen`).
     """
 
     obs_dim: int
@@ -114,6 +126,8 @@ class NumpyPolicy:
     joint: JointWeights | None = None
     masters: dict[str, Layers] = field(default_factory=dict)
     shared: Layers | None = None
+    unseen: str = "first"
+    ik_inputs: tuple[slice, slice] | None = None
 
     @classmethod
     def from_state(
@@ -186,16 +200,48 @@ class NumpyPolicy:
         for a in arrays:
             h.update(np.ascontiguousarray(a).tobytes())
         h.update(repr((self.k, self.macro, self.joint is not None)).encode())
+        if self.unseen != "first":
+            h.update(f"unseen {self.unseen} {self.ik_inputs}".encode())
         return h.hexdigest()
+
+    def with_unseen(self, rule: str, layout: Any, where: str = "--unseen") -> NumpyPolicy:
+        """This policy with ``rule`` for the tasks no master acts on, reading the padded
+        observation ``layout`` (an :class:`~modrobot.learning.envs.layout.
+        ObservationLayout`) the policy acts on.
+
+        Raises:
+            LearningError: An unknown rule (nearest name), or ``ik`` on an observation
+                without ``ik_step`` and ``servo_error`` (``joint_features: false``).
+        """
+        from ...errors import LearningError, did_you_mean
+
+        if rule not in UNSEEN_RULES:
+            raise LearningError(
+                f"{where} {rule}: expected one of {', '.join(UNSEEN_RULES)}"
+                f"{did_you_mean(rule, UNSEEN_RULES)}"
+            )
+        if rule == "first":
+            return replace(self, unseen=rule, ik_inputs=None)
+        names = {f.name for f in layout.fields}
+        if not {"ik_step", "servo_error"} <= names:
+            raise LearningError(
+                f"{where} ik: the run's observation has no ik_step and servo_error (it "
+                "was trained with joint_features: false); expected --unseen first"
+            )
+        inputs = (layout["ik_step"].slice, layout["servo_error"].slice)
+        return replace(self, unseen=rule, ik_inputs=inputs)
 
     def driver(self, task: str) -> str | None:
         """The master that acts on ``task`` in :meth:`act`: the task's own, else the
-        shared master (:data:`SHARED`), else ``None`` (sub-policy 0; flat PPO)."""
+        shared master (:data:`SHARED`), else :attr:`unseen`'s rule (:data:`UNSEEN`;
+        ``None`` for ``first``: sub-policy 0; flat PPO)."""
         if self.k == 1:
             return None
         if task in self.masters:
             return task
-        return SHARED if self.shared is not None else None
+        if self.shared is not None:
+            return SHARED
+        return UNSEEN if self.unseen != "first" else None
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at normalized ``x[i]``, (n, act_dim)."""
@@ -219,6 +265,7 @@ class NumpyPolicy:
         masters: Sequence[str | None],
         current: np.ndarray,
         step: int,
+        step_size: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Deterministic actions of a batch at control step ``step`` of its episodes.
 
@@ -230,20 +277,75 @@ class NumpyPolicy:
                 0; :data:`SHARED`: the shared master, as :meth:`driver` names it); at
                 macro steps each master takes its most likely choice.
             current: The sub-policy each environment runs (updated at macro steps).
+            step_size: Each environment's joint step per unit action, (n, act_dim) [rad
+                or m] (``delta`` actions: ``max_delta``, ``max_delta_linear``); needed by
+                the rule ``ik`` only (:data:`UNSEEN`).
 
         Returns:
             ``(actions, current)``: actions float32, zero where masked.
         """
         x = self.normalizer(obs, obs_mask)
+        mask = action_mask.astype(np.float32)
         if step % self.macro == 0:
             current = np.zeros(len(x), dtype=np.int64)
             names = np.array([m if m is not None else "" for m in masters], dtype=object)
             for name in dict.fromkeys(m for m in masters if m is not None):
                 rows = np.flatnonzero(names == name)
+                if name == UNSEEN:
+                    current[rows] = self.unseen_choice(obs, x, mask, step_size, rows)
+                    continue
                 shared = self.shared if name == SHARED else None
                 layers = shared if shared is not None else self.masters[name]
                 logits = mlp_forward(layers, x[rows])
                 current[rows] = logits.argmax(-1)
-        mask = action_mask.astype(np.float32)
         action = self.mean(x, current, mask) * mask  # x float32, as the rollouts pass it
         return action.astype(np.float32), current
+
+    def unseen_choice(
+        self,
+        obs: np.ndarray,
+        x: np.ndarray,
+        mask: np.ndarray,
+        step_size: np.ndarray | None,
+        rows: np.ndarray,
+    ) -> np.ndarray:
+        """:attr:`unseen`'s choice for the environments ``rows`` of a batch (raw
+        observations ``obs``, normalized ``x``, action masks ``mask``)."""
+        from ...errors import LearningError
+
+        if self.ik_inputs is None or step_size is None:
+            raise LearningError(
+                f"unseen rule {self.unseen}: needs the observation's ik_step and "
+                "servo_error (NumpyPolicy.with_unseen) and the joints' step sizes"
+            )
+        ik, servo = self.ik_inputs
+        return ik_choice(
+            self, obs[rows, ik], obs[rows, servo], x[rows], mask[rows], step_size[rows]
+        )
+
+
+def ik_choice(
+    policy: NumpyPolicy,
+    ik_step: np.ndarray,
+    servo_error: np.ndarray,
+    x: np.ndarray,
+    mask: np.ndarray,
+    step_size: np.ndarray,
+) -> np.ndarray:
+    """The rule ``ik``: for each environment, the sub-policy whose mean action (clipped to
+    [-1, 1]) is nearest, in squared distance over the robot's joints, the action that
+    moves each servo target onto the damped least-squares step (``ik_step``: the step of
+    the joint positions onto the target, less ``servo_error``, the servo target already
+    ahead of the joint, over ``step_size``, clipped to [-1, 1]). Ties: the lowest index.
+
+    It needs no training on the task: the observation carries the step (``joint_features``),
+    and the sub-policies are the run's. Shapes: (n, act_dim) each; returns (n,) ints.
+    """
+    want = np.clip((ik_step - servo_error) / step_size, -1.0, 1.0) * mask
+    n = len(x)
+    cost = np.empty((n, policy.k))
+    for k in range(policy.k):
+        mean = np.clip(policy.mean(x, np.full(n, k, dtype=np.int64), mask) * mask, -1.0, 1.0)
+        cost[:, k] = ((mean - want) ** 2).sum(-1)
+    out: np.ndarray = cost.argmin(-1)
+    return out

@@ -245,12 +245,15 @@ class Evaluator:
         om = np.stack(omask).astype(np.float32)
         am = np.stack(amask).astype(np.float32)
         targets = np.stack([env.task.target for env in self.envs])
+        steps = None
+        if acting.unseen != "first":  # the rule reads the step sizes
+            steps = np.stack([action_steps(env.task, am.shape[1]) for env in self.envs])
         recorded = {j: _joint_reader(self.envs[j]) for j in range(n) if j % eps < self.record}
         joints = {j: np.zeros((horizon, self.envs[j].task.dof)) for j in recorded}
         batched = np.array(self._batched, dtype=np.int64)
         alone = self._alone if self.batch is not None else list(range(n))
         for t in range(horizon):
-            actions, current = acting.act(o_arr, om, am, drivers, current, t)
+            actions, current = acting.act(o_arr, om, am, drivers, current, t, steps)
             which[:, t] = current
             if self.batch is not None:
                 o_arr[batched] = self.batch.step(actions[batched])[0]
@@ -302,6 +305,28 @@ def evaluate(
         return evaluator.run(policy, seed=seed, masters=masters)
     finally:
         evaluator.close()
+
+
+def action_steps(task: Any, slots: int) -> np.ndarray:
+    """The joint step of a unit action of ``task`` (a :class:`~modrobot.learning.envs.
+    reach.ReachTask`) per joint slot, padded with ones to ``slots`` [rad or m]: its
+    ``max_delta`` for revolute joints, ``max_delta_linear`` for prismatic ones.
+
+    Raises:
+        LearningError: Actions that are not linear increments (``action_mode: absolute``
+            or ``action_curve: square``): no step per unit action.
+    """
+    cfg = task.config
+    if cfg.action_mode != "delta" or cfg.action_curve != "linear":
+        raise LearningError(
+            f"task {task.name}: the unseen rule ik needs action_mode: delta and "
+            f"action_curve: linear (got {cfg.action_mode}, {cfg.action_curve}); expected "
+            "--unseen first"
+        )
+    out = np.ones(slots)
+    linear = np.array([j.type == "prismatic" for j in task.assembly.joints], dtype=bool)
+    out[: task.dof] = np.where(linear, cfg.max_delta_linear, cfg.max_delta)
+    return out
 
 
 def _joint_reader(env: TaskSet) -> Any:

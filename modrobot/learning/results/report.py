@@ -88,9 +88,11 @@ def taskset_of(cfg: TrainConfig, perturbed: bool = False) -> TaskSet:
 def _driver_name(policy: NumpyPolicy, task: str) -> str | None:
     """The master that acts on ``task``, as results name it: the task's own, ``shared``,
     or ``None`` (sub-policy 0 throughout)."""
-    from ..mlsh.numpy_policy import SHARED
+    from ..mlsh.numpy_policy import SHARED, UNSEEN
 
     driver = policy.driver(task)
+    if driver == UNSEEN:  # the run's rule for tasks no master acts on
+        return policy.unseen
     return "shared" if driver == SHARED else driver
 
 
@@ -106,6 +108,7 @@ def evaluate_run(
     video: VideoOptions | None = None,
     tasks: str | Path | None = None,
     master: str | None = None,
+    unseen: str = "first",
 ) -> dict[str, Any]:
     """Evaluate a run; writes ``results.json``, ``results.md`` and plots into ``out_dir``
     (default: ``build/eval/<run folder name>`` in the current folder: the run folder, which
@@ -119,8 +122,11 @@ def evaluate_run(
     episode settings, the run's observation settings:
     :func:`~modrobot.learning.results.transfer.taskset_for_run`); a task acts with the
     master trained under its name, or with ``master``'s (a trained task) when given, else
-    with the run's shared master (``master: shared``), else with sub-policy 0. Default
-    ``out_dir``: ``build/eval/<run>-<task set name>``.
+    with the run's shared master (``master: shared``), else by the rule ``unseen``
+    (:data:`~modrobot.learning.mlsh.numpy_policy.UNSEEN_RULES`: ``first``, sub-policy 0
+    throughout; ``ik``, the sub-policy nearest the damped least-squares step), which also
+    serves the run's own tasks that kept no master. Default ``out_dir``:
+    ``build/eval/<run>-<task set name>``.
 
     Returns:
         ``{"json": ..., "markdown": ..., "out": folder, "written": [paths],
@@ -168,6 +174,7 @@ def evaluate_run(
         def task_set(perturbed: bool) -> TaskSet:
             return taskset_of(cfg, perturbed=perturbed)
 
+    policy = policy.with_unseen(unseen, nominal_set.layout)
     record = 0
     if video is not None:
         record = video.episodes
