@@ -23,7 +23,7 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
     the step ratio. A run already within 1 mm zero-shot is not adapted: 0 steps. Target:
     <= 1 mm within 20,000 steps, >= 10x.
 ``arm6``
-    ``arm_6dof`` from scratch: flat PPO and joint-by-joint MLSH (each variant) for
+    ``arm_6dof`` from scratch: flat PPO and joint-by-joint MLSH (the first variant) for
     ``--arm6-steps`` steps (300,000 by default), stopping at the first evaluation with
     every target within ``--arm6-stop-mm`` (1 mm; 0: never). Target: <= 1 mm.
 ``robust``
@@ -189,7 +189,10 @@ class Bench:
     def section_zeroshot(self) -> dict[str, Any]:
         rows: dict[str, Any] = {}
         for label, run in self.train_runs().items():
+            shared = "master=shared" in VARIANTS[label.rsplit("_s", 1)[0]]
             for rule in self.args.unseen:
+                if shared and rule != "first":
+                    continue  # its shared master acts on every task: no rule
                 key = label if rule == "first" else f"{label} unseen {rule}"
                 rows[key] = {}
                 for name, path in {**HELDOUT, "arm_6dof": ARM6, "own": None}.items():
@@ -252,7 +255,7 @@ class Bench:
         steps = 4 * 20 * 4 if self.quick else self.args.arm6_steps
         rows: dict[str, Any] = {}
         for seed in self.args.seeds:
-            for variant in ("ppo", *self.args.variant):
+            for variant in ("ppo", self.args.variant[0]):
                 algorithm = "ppo" if variant == "ppo" else "mlsh"
                 cfg = self.config(
                     self.args.variant[0] if variant == "ppo" else variant,
