@@ -236,6 +236,7 @@ class Bench:
                     self.args.variant[0],
                     seed,
                     algorithm="ppo",
+                    master="per_task",  # flat PPO has no master
                     total_steps=ppo_budget,
                     stop_at_mm=1.0,
                     max_minutes=60.0,
@@ -261,6 +262,7 @@ class Bench:
                     self.args.variant[0] if variant == "ppo" else variant,
                     seed,
                     algorithm=algorithm,
+                    **({"master": "per_task"} if variant == "ppo" else {}),  # PPO: no master
                     total_steps=steps,
                     stop_at_mm=self.args.arm6_stop_mm,
                 )

@@ -30,6 +30,15 @@ def test_master_setting_is_checked() -> None:
         tiny_config(master="global")
 
 
+def test_shared_master_with_flat_ppo_is_one_error() -> None:
+    """master: shared with algorithm: ppo (which has no master) is refused, naming both
+    settings and the fix; per_task with ppo stays valid (the default)."""
+    with pytest.raises(LearningError, match="master: 'shared' with algorithm: 'ppo'") as e:
+        tiny_config(master="shared", algorithm="ppo")
+    assert "set master: 'per_task'" in str(e.value)
+    assert tiny_config(algorithm="ppo").master == "per_task"
+
+
 def test_one_master_learns_on_every_task_and_is_saved_once(tmp_path: Path) -> None:
     """Every worker acts with the one master, across periods; it reads the end-effector
     error and the descriptor; it learns (its weights move from their start); the

@@ -178,6 +178,12 @@ class TrainConfig:
             raise bad("sharing", "one of " + ", ".join(repr(v) for v in SHARING))
         if self.master not in MASTERS:
             raise bad("master", "one of " + ", ".join(repr(v) for v in MASTERS))
+        if self.master == "shared" and self.algorithm != "mlsh":
+            raise LearningError(
+                f"master: 'shared' with algorithm: {self.algorithm!r}: expected algorithm: "
+                "'mlsh' (flat PPO has one policy and no master to share); set master: "
+                "'per_task' (the default) or leave it out"
+            )
         if self.task_sampling not in ("stratified", "random"):
             raise bad("task_sampling", "'stratified' or 'random'")
         for name in (

@@ -69,6 +69,8 @@ def _run_state(
     state = load_checkpoint(path, arrays=arrays)
     check_task_files(run, state, path)  # edited since training: refused, naming the file
     config = dict(state["config"])
+    if config.get("algorithm") == "ppo" and config.get("master") == "shared":
+        config["master"] = "per_task"  # saved before the pair was refused: it ran so
     tasks = Path(config["tasks"])
     if not tasks.is_absolute():  # the run folder's own copy of the task set
         config["tasks"] = str((run / tasks).resolve())
