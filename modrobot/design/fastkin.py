@@ -49,6 +49,10 @@ _SHAPES: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 """What :meth:`FastChain._shape_layout` computed, per resolved module sequence."""
 """What :meth:`FastChain._static` computed, per resolved module sequence."""
 
+_STACKED: dict[tuple[int, ...], tuple[list[Any], dict[str, np.ndarray]]] = {}
+"""The last chains :meth:`FastChain.stack` stacked (by their ids, kept alive with them):
+one batch stacks the chains of a module sequence several times."""
+
 _TOPOLOGY: dict[tuple[Any, ...], tuple[Instance, ...]] = {}
 """Resolved instances (ids, mounts, joints) per module sequence: connectors and ids depend
 on the modules only, never on parameter values."""
@@ -138,7 +142,11 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products along the last axis (``np.cross`` without its overhead)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
 
 
 def _norm(pose: np.ndarray) -> float:
@@ -633,10 +641,20 @@ class FastChain:
         first = chains[0]
         if len(chains) == 1:
             return first
+        key = tuple(map(id, chains))
+        hit = _STACKED.get(key)
+        if hit is None:  # the chains' arrays stacked once (kept with the chains themselves)
+            arrays = {
+                name: np.stack([getattr(c, name) for c in chains]) for name in cls._ROW_ARRAYS
+            }
+            hit = _STACKED[key] = (list(chains), arrays)
+            if len(_STACKED) > 16:
+                del _STACKED[next(iter(_STACKED))]
         out = object.__new__(cls)
-        out.__dict__.update({k: v for k, v in first.__dict__.items() if k != "pin_model"})
-        for name in cls._ROW_ARRAYS:
-            out.__dict__[name] = np.stack([getattr(c, name) for c in chains])[index]
+        out.__dict__.update(first.__dict__)
+        out.__dict__.pop("pin_model", None)
+        for name, arr in hit[1].items():
+            out.__dict__[name] = arr[index]
         out.__dict__["_stacked"] = True
         return out
 
@@ -681,7 +699,10 @@ class FastChain:
         out[:, 0] = _EYE4
         parent = self._parent
         for k in range(n):
-            np.matmul(out[:, parent[k]], local[:, k], out=out[:, k + 1])
+            if parent[k] == 0:  # on the base: the identity times the joint's transform
+                out[:, k + 1] = local[:, k]
+            else:
+                np.matmul(out[:, parent[k]], local[:, k], out=out[:, k + 1])
         return out[:, :, :3, :3], out[:, :, :3, 3]
 
     def tool(self, rot: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -271,6 +271,8 @@ def test_rows_creeping_towards_a_miss_stop_early(monkeypatch: pytest.MonkeyPatch
         return real(*args)  # type: ignore[arg-type]
 
     monkeypatch.setattr(batch_ik, "_errors", counted)
+    # the window alone: the cap on iterations (which ends every creeping row too) lifted
+    monkeypatch.setattr(batch_ik, "MAX_ITERATIONS", 60)
     rng = np.random.default_rng(3)
     iterations = {"window": 0, "none": 0}
     missed = 0
