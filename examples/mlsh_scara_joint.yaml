@@ -25,3 +25,10 @@ seed: 0
 # tuning: 112,000-144,000 and 160,000-176,000).
 sub_lr: 0.002
 eval_every: 2
+# No standard deviation floor on the observation statistics (the default 0.5 is for runs
+# with spatial arms, whose axes vary where planar ones are constant): to 1 mm it took
+# 25,600-44,800 env steps with it and 25,600-35,200 without, seeds 0-2 (2026-12-23, load
+# 1.6-2.6), 22,400-28,800 before the floor existed. `modrobot adapt` gives a run's
+# statistics the adapted run's floor, so runs of this config adapt to spatial arms as
+# with it (docs/learning.md, the normalizer's floor).
+obs_std_floor: 0.0
