@@ -35,7 +35,9 @@ from __future__ import annotations
 
 import bisect
 import math
+import sys
 import time
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -563,10 +565,7 @@ class _Cma:
     ``budget`` new evaluations."""
 
     def __init__(self, space: Space, start: Candidate, budget: int, seed: int) -> None:
-        try:
-            import cma
-        except ImportError:
-            raise MissingExtraError("design", "cma", "the heuristic design search") from None
+        cma = import_cma()
 
         self.start = start
         self.ranges = _ranges(space, start)
@@ -600,6 +599,32 @@ class _Cma:
     def tell(self, xs: list[Any], evs: Sequence[Evaluation]) -> None:
         """The generation's evaluations."""
         self.es.tell(xs, [_scalar(e) for e in evs])
+
+
+def import_cma() -> Any:
+    """The ``cma`` package, imported without the plotting and statistics it would pull in
+    (matplotlib, scipy.stats: most of its import time, none of it used by the strategy
+    the search runs); what is imported already is used as it is.
+
+    Raises:
+        MissingExtraError: ``cma`` is not installed.
+    """
+    if "cma" in sys.modules:
+        return sys.modules["cma"]
+    held = [name for name in ("matplotlib", "scipy.stats") if name not in sys.modules]
+    for name in held:  # None in sys.modules: its import raises ImportError, which cma allows
+        sys.modules[name] = None  # type: ignore[assignment]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # cma's "Could not import matplotlib.pyplot"
+            import cma
+    except ImportError:
+        raise MissingExtraError("design", "cma", "the heuristic design search") from None
+    finally:
+        for name in held:
+            if sys.modules.get(name, 0) is None:
+                del sys.modules[name]
+    return cma
 
 
 def _scalar(ev: Evaluation) -> float:

@@ -213,3 +213,26 @@ def test_a_moved_base_moves_the_goals_with_it() -> None:
     )
     result = search(task)
     assert result.feasible and result.best[0].candidate == OPTIMUM
+
+
+def test_cma_is_imported_without_plotting_and_statistics() -> None:
+    """The heuristic's CMA-ES import leaves matplotlib and scipy.stats out (most of
+    cma's import time), and importing them afterwards works as usual."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from modrobot.design.search import import_cma\n"
+        "cma = import_cma()\n"
+        "assert cma.CMAEvolutionStrategy is not None\n"
+        "assert 'matplotlib' not in sys.modules and 'scipy.stats' not in sys.modules\n"
+        "import scipy.stats, matplotlib\n"
+        "assert sys.modules['scipy.stats'] is not None\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
