@@ -450,10 +450,12 @@ def training(args: argparse.Namespace) -> list[str]:
     import tempfile
 
     work = Path(tempfile.mkdtemp(prefix="bench_speed_"))
+    before = os.getloadavg()[0]
     speed, limit = throughput(args.iterations, args.rounds, work)
     precision = time_to_precision(args.seeds, work)
     sb3 = against_sb3(args.sb3_steps, args.episodes, work)
     evaluate_s = evaluate_wall(3)
+    after = os.getloadavg()[0]
 
     def yes(ok: bool) -> str:
         return "yes" if ok else "no"
@@ -462,7 +464,8 @@ def training(args: argparse.Namespace) -> list[str]:
         "## Training",
         "",
         f"Measured with `python benchmarks/bench_speed.py --markdown docs/benchmarks.md` on "
-        f"{machine()}, {time.strftime('%Y-%m-%d')}, every row in the same run. Physics "
+        f"{machine()}, {time.strftime('%Y-%m-%d')} (load average {before:.1f} before, "
+        f"{after:.1f} after), every row in the same run. Physics "
         f"limit as above: **{limit:,.0f} env steps/s** (median of the checks between the "
         "throughput runs).",
         "",
