@@ -25,7 +25,7 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
 ``arm6``
     ``arm_6dof`` from scratch: flat PPO and joint-by-joint MLSH (the first variant) for
     ``--arm6-steps`` steps (300,000 by default), stopping at the first evaluation with
-    every target within ``--arm6-stop-mm`` (1 mm; 0: never). Target: <= 1 mm.
+    every target within ``--arm6-stop-mm`` (0.1 mm; 0: never). Target: <= 1 mm.
 ``robust``
     Every ``train`` run evaluated nominal, under each component of the perturbation model
     alone (gains, damping, masses, noise, latency) and under all of it, on its own tasks
@@ -267,7 +267,12 @@ class Bench:
                     stop_at_mm=self.args.arm6_stop_mm,
                 )
                 cfg = TrainConfig.from_dict({**cfg.to_dict(), "tasks": str(ARM6)})
-                run = self.root / f"arm6_{variant}_s{seed}"
+                stop = self.args.arm6_stop_mm
+                run = (
+                    self.root / f"arm6_{variant}_s{seed}"
+                    if stop == 1.0
+                    else (self.root / f"arm6_{variant}_s{seed}_stop{stop:g}")
+                )
                 summary = self.train(cfg, run)
                 data = self.evaluate(run)
                 rows[f"{variant}_s{seed}"] = {
@@ -277,6 +282,7 @@ class Bench:
                     "mean_mm": {t["task"]: t["distance_mm_mean"] for t in data["tasks"]},
                 } | _steps_to(run, 1.0)
         rows["load"] = load()
+        rows["stop_at_mm"] = self.args.arm6_stop_mm
         return rows
 
     def section_robust(self) -> dict[str, Any]:
@@ -464,6 +470,39 @@ def _table(head: list[str], rows: list[list[Any]]) -> list[str]:
     return [*out, ""]
 
 
+def arm6_markdown(out: dict[str, Any]) -> str:
+    """The ``arm6`` section's part of docs/results.md (its own block, so that an
+    invocation without the section leaves it)."""
+    sec = out["sections"]["arm6"]
+    stop = sec.get("stop_at_mm", 1.0)
+    lines = [
+        "## arm_6dof from scratch (benchmarks/bench_generalize.py --only arm6)",
+        "",
+        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
+        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+        f"Each run stops at its first periodic evaluation with every target within {stop:g} "
+        "mm (--arm6-stop-mm), or at its budget; steps to 1 mm: its first periodic evaluation "
+        "with every target within 1 mm; final: best.pt over the evaluation episodes, mean "
+        "over targets / worst target [mm] (targets <= 1 mm, <= 5 mm of all).",
+        "",
+    ]
+    arm6 = {k: r for k, r in sec.items() if isinstance(r, dict)}
+    rows = [
+        [
+            k,
+            "not reached" if r.get("steps_to_mm") is None else r["steps_to_mm"],
+            r["env_steps"],
+            r.get("wall_s", "-"),
+            _spread(r["mean_mm"]),
+            r.get("load_after", "-"),
+        ]
+        for k, r in arm6.items()
+    ]
+    head = ["run", "steps to 1 mm", "env steps", "wall [s]", "final [mm]", "load after"]
+    lines += _table(head, rows)
+    return "\n".join(lines)
+
+
 def robust_markdown(out: dict[str, Any]) -> str:
     """The ``robust`` section's part of docs/results.md (its own block, so that an
     invocation without the section leaves it): each perturbation component alone, then
@@ -577,22 +616,6 @@ def markdown(out: dict[str, Any]) -> str:
             )
         head = ["set", "run", "zero-shot worst [mm]", "steps to 1 mm", "best worst [mm]"]
         lines += _table([*head, "load after"], rows)
-    if "arm6" in sec:
-        lines += ["arm_6dof from scratch:", ""]
-        arm6 = {k: r for k, r in sec["arm6"].items() if k != "load"}
-        rows = [
-            [
-                k,
-                r.get("steps_to_mm", "-"),
-                r["env_steps"],
-                r.get("wall_s", "-"),
-                _spread(r["mean_mm"]),
-                r.get("load_after", "-"),
-            ]
-            for k, r in arm6.items()
-        ]
-        head = ["run", "steps to 1 mm", "env steps", "wall [s]", "final [mm]", "load after"]
-        lines += _table(head, rows)
     if "consistency" in sec:
         lines += _consistency_markdown(sec["consistency"])
     return "\n".join(lines)
@@ -641,8 +664,9 @@ def main() -> None:
     p.add_argument(
         "--arm6-stop-mm",
         type=float,
-        default=1.0,
-        help="arm6: stop a run at its first evaluation with every target within this (0: never)",
+        default=0.1,
+        help="arm6: stop a run at its first evaluation with every target within this [mm] "
+        "(0: never; below 1 mm: a margin, the final distance is on other episodes)",
     )
     p.add_argument(
         "--robust-steps",
@@ -659,8 +683,10 @@ def main() -> None:
     if args.json:
         args.json.write_text(text + "\n")
     if args.markdown:
-        if set(out["sections"]) - {"robust"}:
+        if set(out["sections"]) - {"robust", "arm6"}:
             write_section(args.markdown, "bench_generalize", markdown(out))
+        if "arm6" in out["sections"]:
+            write_section(args.markdown, "bench_generalize_arm6", arm6_markdown(out))
         if "robust" in out["sections"]:
             write_section(args.markdown, "bench_generalize_robust", robust_markdown(out))
 
