@@ -13,6 +13,10 @@
 # Train, then evaluate zero-shot on robots it never saw:
 #   modrobot train examples/mlsh_mixed.yaml --out runs/mlsh_mixed
 #   modrobot evaluate runs/mlsh_mixed --tasks examples/tasks/heldout_arms.yaml
+# A robot without a master of its own runs sub-policy 0 (the unseen rule first); with
+# --unseen ik the sub-policy nearest the least-squares step at each macro step (better on
+# seed 0's held-out robots, 0.01 mm worse on seed 2's: docs/learning.md):
+#   modrobot control runs/mlsh_mixed examples/arm_6dof.yaml --target 0.2166 0.0059 1.1198 --unseen ik
 algorithm: mlsh
 tasks: tasks/mixed_train.yaml
 env:
