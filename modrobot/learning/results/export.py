@@ -99,7 +99,8 @@ class ExportedPolicy(nn.Module):
                 stacks[f"mb{i + 1}"].append(layer.bias.detach().clone())
         for name, tensors in stacks.items():
             self.register_buffer(name, torch.stack(tensors))
-        # a task never trained has no master: it runs sub-policy 0, as in evaluation
+        # a task without a master runs sub-policy 0: the unseen rule first, evaluation's
+        # default (NumpyPolicy.unseen); the rule ik is not exported
         self.register_buffer("has_master", torch.tensor([m is not None for m in masters]))
 
     def forward(
