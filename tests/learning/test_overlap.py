@@ -74,18 +74,3 @@ def test_a_run_from_before_the_setting_resumes_with_no_recorded_change(tmp_path:
     assert resumed.resumes[-1]["changed"] == {"total_steps": [40, 80]}
     off = Trainer(tiny_config(total_steps=80, overlap_eval=False), run, resume=True)
     assert off.resumes[-1]["changed"]["overlap_eval"] == [True, False]
-
-
-def test_the_evaluation_beside_the_collection_steps_on_one_thread(tmp_path: Path) -> None:
-    """With overlap_eval the evaluator's batches take one MuJoCo thread (the collection's
-    take every CPU); without, as many as the CPUs. The first test shows the same numbers."""
-    from modrobot.learning.results.evaluate import _cpus
-
-    for overlap, threads in ((True, 1), (False, _cpus())):
-        trainer = Trainer(
-            tiny_config(total_steps=40, overlap_eval=overlap), tmp_path / str(overlap)
-        )
-        trainer._evaluate_now()
-        assert trainer._evaluator is not None
-        assert trainer._evaluator.threads == threads
-        trainer._evaluator.close()

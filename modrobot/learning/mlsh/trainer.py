@@ -660,10 +660,7 @@ class Trainer:
 
     def _evaluate_now(self, prefetch: bool = False) -> EvalResult:
         if self._evaluator is None:  # built once: the task file is read at start only
-            # beside the collection (overlap_eval), whose batches step on every CPU: one
-            # MuJoCo thread, not as many more as there are CPUs (the numbers are the same)
-            threads = 1 if self.cfg.overlap_eval else None
-            self._evaluator = Evaluator(self._proto, self.cfg.eval_episodes, threads=threads)
+            self._evaluator = Evaluator(self._proto, self.cfg.eval_episodes)
         acting = NumpyPolicy.from_hierarchy(self.policy, self._current_masters())
         key = acting.fingerprint()
         if self.last_eval is not None and key == self._eval_key and self.last_eval.episodes:
