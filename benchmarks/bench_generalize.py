@@ -546,18 +546,19 @@ def robust_markdown(out: dict[str, Any]) -> str:
 
 
 def _consistency_markdown(sec: dict[str, Any]) -> list[str]:
-    """The masters' sequence consistency, a row per run and a column per task set (and
-    rule): ``mean / lowest task`` [%]."""
+    """The masters' sequence consistency, a row per run (and rule, perturbation) and a
+    column per task set: ``mean / lowest task`` [%]."""
     runs: dict[str, dict[str, str]] = {}
     for label, r in sec.items():
         run, _, where = label.partition(" ")
-        cell = f"{100 * r['mean']:.0f} / {100 * r['min']:.0f}"
-        runs.setdefault(run.removeprefix("mixed_"), {})[where or "own"] = cell
+        tasks, _, flags = (where or "own").partition(" ")
+        row = run.removeprefix("mixed_") + (f" {flags.removeprefix('unseen ')}" if flags else "")
+        runs.setdefault(row, {})[tasks] = f"{100 * r['mean']:.0f} / {100 * r['min']:.0f}"
     columns = list(dict.fromkeys(c for cells in runs.values() for c in cells))
     rows = [[run, *(cells.get(c, "-") for c in columns)] for run, cells in runs.items()]
     return [
-        "Masters' sequence consistency, mean over tasks / lowest task [%] (an evaluation "
-        "with no master, sub-policy 0 throughout: 100):",
+        "Masters' sequence consistency, mean over tasks / lowest task [%] (rows `... ik`: "
+        "the unseen rule ik; sub-policy 0 throughout, the rule first, reads 100):",
         "",
         *_table(["run", *columns], rows),
     ]
