@@ -59,7 +59,7 @@ class Perturbation:
         """
         default = cls()
         off: dict[str, Any] = {name: value for name, (_, value) in _COMPONENT_FIELDS.items()}
-        for name in components:
+        for name in dict.fromkeys(components):  # a component named twice is on once
             if name not in _COMPONENT_FIELDS:
                 raise LearningError(
                     f"perturbation component {name!r}: expected one of "

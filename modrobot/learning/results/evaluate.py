@@ -218,7 +218,7 @@ class Evaluator:
     ) -> EvalResult:
         """The episodes of every task under ``policy`` (masters by task name, by default
         the policy's own; none for flat PPO)."""
-        from ..mlsh.numpy_policy import NumpyPolicy
+        from ..mlsh.numpy_policy import UNSEEN, NumpyPolicy
 
         acting = (
             policy
@@ -246,8 +246,15 @@ class Evaluator:
         am = np.stack(amask).astype(np.float32)
         targets = np.stack([env.task.target for env in self.envs])
         steps = None
-        if acting.unseen != "first":  # the rule reads the step sizes
-            steps = np.stack([action_steps(env.task, am.shape[1]) for env in self.envs])
+        if UNSEEN in drivers:  # the rule reads the step sizes of the tasks it drives only
+            steps = np.stack(
+                [
+                    action_steps(env.task, am.shape[1])
+                    if drivers[j] == UNSEEN
+                    else np.ones(am.shape[1])
+                    for j, env in enumerate(self.envs)
+                ]
+            )
         recorded = {j: _joint_reader(self.envs[j]) for j in range(n) if j % eps < self.record}
         joints = {j: np.zeros((horizon, self.envs[j].task.dof)) for j in recorded}
         batched = np.array(self._batched, dtype=np.int64)
