@@ -4,13 +4,14 @@ model's components parse as one error or one model."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 
 from modrobot.errors import LearningError
 from modrobot.learning.envs.perturb import Perturbation
 from modrobot.learning.results.evaluate import Evaluator
-from modrobot.learning.results.report import load_run_numpy, taskset_of
+from modrobot.learning.results.report import evaluate_run, load_run_numpy, taskset_of
 from modrobot.learning.results.transfer import masters_for
 from tests.conftest import EXAMPLES
 
@@ -63,3 +64,15 @@ def test_a_component_named_twice_is_named_once(text: str) -> None:
     assert Perturbation.parse(text).components == tuple(
         c for c in ("gains", "damping", "masses", "noise", "latency") if c in names
     )
+
+
+def test_own_tasks_evaluated_by_ik_name_the_rule(tmp_path: Path) -> None:
+    """evaluate_run on the run's own tasks with ``unseen="ik"``: results.json names what
+    acted on each task (its own master, else ``ik``), as it does with ``tasks=``."""
+    _, policy, _ = load_run_numpy(UNIVERSAL)
+    data = evaluate_run(UNIVERSAL, episodes=1, plots=False, out_dir=tmp_path / "own", unseen="ik")[
+        "json"
+    ]
+    masters = {t["task"]: t.get("master") for t in data["tasks"]}
+    assert masters == {n: n if n in policy.masters else "ik" for n in masters}
+    assert "ik" in masters.values()

@@ -190,6 +190,7 @@ def evaluate_run(
     data = results_json(nominal, pert, nominal_set, cfg, state)
     if tasks is not None:
         data["task_set"] = str(tasks)
+    if tasks is not None or unseen != "first":  # own tasks too when a rule acted on some
         for row in data["tasks"]:  # the master that acted (None: sub-policy 0 throughout)
             row["master"] = master if master is not None else _driver_name(policy, row["task"])
     md = results_markdown(data)
