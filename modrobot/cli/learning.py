@@ -266,6 +266,13 @@ def _evaluate_parser() -> argparse.ArgumentParser:
         "(default: a task's own master where the run has one, else the run's shared "
         "master, master: shared, else sub-policy 0)",
     )
+    p.add_argument(
+        "--unseen",
+        default="first",
+        metavar="RULE",
+        help="a task no master acts on: first, sub-policy 0 throughout (default); ik, at "
+        "each macro step the sub-policy nearest the damped least-squares step",
+    )
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument(
@@ -353,6 +360,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         video=video,
         tasks=opts.tasks,
         master=opts.master,
+        unseen=opts.unseen,
     )
     for warning in results["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)

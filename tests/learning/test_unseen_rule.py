@@ -117,3 +117,18 @@ def test_control_takes_the_same_rule(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main([*args, "--unseen", "nearest"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and "first, ik" in err[0]
+
+
+def test_evaluate_cli_takes_the_same_rule(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """evaluate --tasks ... --unseen ik acts by the rule on every task (named in its JSON);
+    an unknown rule: one error line, exit 2."""
+    args = ["evaluate", str(UNIVERSAL), "--tasks", str(TASKS / "arm_6dof.yaml")]
+    args += ["--episodes", "1", "--no-plots", "--json", "--out", str(tmp_path / "ev")]
+    assert main([*args, "--unseen", "ik"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {t["master"] for t in data["tasks"]} == {"ik"}
+    assert main([*args, "--unseen", "nearest"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "first, ik" in err[0]
