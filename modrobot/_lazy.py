@@ -29,15 +29,36 @@ def lazy_names(
 
 
 class _Deferred(types.ModuleType):
-    """A module loaded by its first attribute look-up (:func:`defer_import`)."""
+    """A module loaded by its first attribute look-up (:func:`defer_import`), then a view
+    of the loaded module: the names bound to this one read and set the loaded module's
+    attributes (what was set before it loaded is set on it when it loads)."""
+
+    def _loaded(self) -> types.ModuleType:
+        real: types.ModuleType | None = self.__dict__.get("_deferred_real")
+        if real is None:
+            name = self.__name__
+            if sys.modules.get(name) is self:
+                del sys.modules[name]
+            real = importlib.import_module(name)  # its own module, in sys.modules from now on
+            for key, value in self.__dict__.pop("_deferred_set", {}).items():
+                setattr(real, key, value)
+            self.__dict__["_deferred_real"] = real
+        return real
 
     def __getattr__(self, attr: str) -> Any:
-        name = self.__name__
-        if sys.modules.get(name) is self:
-            del sys.modules[name]
-        real = importlib.import_module(name)  # its own module, in sys.modules from now on
-        self.__dict__.update(real.__dict__)  # the names bound to this one see it too
-        return getattr(real, attr)
+        if attr.startswith("_deferred_"):
+            raise AttributeError(attr)
+        return getattr(self._loaded(), attr)
+
+    def __setattr__(self, attr: str, value: Any) -> None:
+        real = self.__dict__.get("_deferred_real")
+        if real is not None:
+            setattr(real, attr, value)
+        else:
+            self.__dict__.setdefault("_deferred_set", {})[attr] = value
+
+    def __dir__(self) -> list[str]:
+        return dir(self._loaded())
 
 
 def defer_import(name: str) -> None:
@@ -59,8 +80,7 @@ def defer_import(name: str) -> None:
     if spec is None:
         return
     module = _Deferred(name)
-    module.__spec__ = spec
-    module.__file__ = spec.origin
+    module.__dict__.update(__spec__=spec, __file__=spec.origin)  # its own, not set on glfw
     sys.modules[name] = module
 
 
