@@ -305,7 +305,7 @@ class Bench:
                 rows[f"robust_{label}"] |= {
                     "env_steps": summary["env_steps"],
                     "wall_s": summary["wall_s"],
-                    "load": self.loads.get(tuned.name, "(trained before)"),
+                    "load": self.loads.get(tuned.name, rows[f"robust_{label}"]["all:load"]),
                 }
         return rows
 
@@ -526,7 +526,7 @@ def robust_markdown(out: dict[str, Any]) -> str:
         [f"{k} (arm_6dof)", *(_spread(r[f"{c}:arm_6dof"]) for c in cases), r["all:load"]]
         for k, r in plain.items()
     ]
-    lines += _table(["run", *cases, "load"], rows)
+    lines += _table(["run", *cases, "load after"], rows)
     tuned = {k: r for k, r in sec.items() if k.startswith("robust_")}
     if tuned:
         lines += ["Fine-tuned under the perturbation model (nominal and perturbed):", ""]
@@ -541,7 +541,7 @@ def robust_markdown(out: dict[str, Any]) -> str:
             for k, r in tuned.items()
         ]
         head = ["run", "fine-tune steps", "wall [s]", "own nominal", "own perturbed"]
-        lines += _table([*head, "arm_6dof nominal", "arm_6dof perturbed", "load"], rows)
+        lines += _table([*head, "arm_6dof nominal", "arm_6dof perturbed", "load after"], rows)
     return "\n".join(lines)
 
 
