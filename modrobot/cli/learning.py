@@ -249,8 +249,12 @@ def _evaluate_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--perturbed",
-        action="store_true",
-        help="also evaluate under the reality-gap perturbation model",
+        nargs="?",
+        const="all",
+        metavar="PARTS",
+        help="also evaluate the same episodes under the reality-gap perturbation model: "
+        "all of it (no PARTS), or some of its parts joined by commas (gains, damping, "
+        "masses, noise, latency)",
     )
     p.add_argument("--seed", type=int, default=12345, help="seed of the evaluation episodes")
     p.add_argument(
@@ -347,13 +351,16 @@ def _evaluate(args: argparse.Namespace) -> int:
     opts = _evaluate_parser().parse_args(args.rest)
     need_learning("modrobot evaluate", ("gymnasium", "torch", "matplotlib"))
     video = _video_options(opts)
+    from ..learning.envs.perturb import Perturbation
     from ..learning.results.report import evaluate_run, results_text
+
+    perturbed = None if opts.perturbed is None else Perturbation.parse(opts.perturbed)
 
     results = evaluate_run(
         opts.run_dir,
         episodes=opts.episodes,
         checkpoint=opts.checkpoint,
-        perturbed=opts.perturbed,
+        perturbed=perturbed or False,
         seed=opts.seed,
         plots=not opts.no_plots,
         out_dir=opts.out,

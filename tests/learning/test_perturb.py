@@ -79,3 +79,41 @@ def test_a_perturbed_episode_starts_as_its_nominal_one(scara4: Assembly, target)
         perturbed.reset(seed=seed)
         np.testing.assert_array_equal(perturbed.q, nominal.q)
         np.testing.assert_array_equal(perturbed.target, nominal.target)
+
+
+def test_evaluate_perturbed_parts_from_the_command_line(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """evaluate --perturbed latency evaluates the same episodes as evaluate_run with
+    Perturbation.only('latency') (results.json lists the part); --perturbed alone is the
+    whole model; a misspelt part: one error line naming the nearest, exit 2."""
+    import json
+
+    from modrobot.cli import main
+    from modrobot.learning.results.report import evaluate_run
+    from tests.conftest import EXAMPLES
+
+    run = EXAMPLES / "pretrained"
+    args = ["evaluate", str(run), "--episodes", "1", "--no-plots", "--json"]
+
+    def cli(*extra: str) -> dict:
+        assert main([*args, "--out", str(tmp_path / "cli"), *extra]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    latency = cli("--perturbed", "latency")
+    assert latency["perturbation"] == ["latency"]
+    direct = evaluate_run(
+        run,
+        episodes=1,
+        plots=False,
+        out_dir=tmp_path / "py",
+        perturbed=Perturbation.only("latency"),
+    )["json"]
+    assert [t["perturbed"] for t in latency["tasks"]] == [t["perturbed"] for t in direct["tasks"]]
+    whole = cli("--perturbed")
+    assert whole["perturbation"] == list(COMPONENTS)
+    assert [t["perturbed"] for t in whole["tasks"]] != [t["perturbed"] for t in direct["tasks"]]
+    assert "perturbation" not in cli()
+    assert main([*args, "--out", str(tmp_path / "cli"), "--perturbed", "latncy"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "did you mean 'latency'" in err[0]

@@ -154,3 +154,11 @@ class Perturber:
         m.body_inertia[:] = self._inertia * mass[:, None]
         self.factors = {"kp": kp, "damping": damping, "mass": mass}
         return self.factors
+
+
+def perturbation_of(perturbed: bool | Perturbation) -> Perturbation | None:
+    """What an evaluation's ``perturbed`` means: ``True`` the default model, a
+    :class:`Perturbation` itself (e.g. :meth:`Perturbation.only`), ``False`` none."""
+    if isinstance(perturbed, Perturbation):
+        return perturbed
+    return Perturbation() if perturbed else None

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 from ..._files import write_atomic
 from ..._marked import FolderKind
 from ...errors import LearningError
-from ..envs.perturb import Perturbation
+from ..envs.perturb import Perturbation, perturbation_of
 from ..envs.taskset import TaskSet
 from ..mlsh.checkpoint import load_checkpoint
 from ..mlsh.metrics import read_metrics
@@ -77,13 +77,13 @@ def _run_state(
     return TrainConfig.from_dict(config, where=str(path)), state
 
 
-def taskset_of(cfg: TrainConfig, perturbed: bool = False) -> TaskSet:
-    """The run's task set, nominal or under the default perturbation model."""
+def taskset_of(cfg: TrainConfig, perturbed: bool | Perturbation = False) -> TaskSet:
+    """The run's task set, nominal or perturbed (``True``: the default model)."""
     return TaskSet.from_yaml(
         cfg.tasks,
         env=dict(cfg.env),
         schedule="fixed",
-        perturbation=Perturbation() if perturbed else None,
+        perturbation=perturbation_of(perturbed),
     )
 
 
@@ -103,7 +103,7 @@ def evaluate_run(
     *,
     episodes: int = 20,
     checkpoint: str = "best",
-    perturbed: bool = False,
+    perturbed: bool | Perturbation = False,
     seed: int = 12345,
     plots: bool = True,
     out_dir: str | Path | None = None,
@@ -129,6 +129,11 @@ def evaluate_run(
     throughout; ``ik``, the sub-policy nearest the damped least-squares step), which also
     serves the run's own tasks that kept no master. Default ``out_dir``:
     ``build/eval/<run>-<task set name>``.
+
+    ``perturbed``: also evaluate the same episodes perturbed, ``True`` by the default
+    reality-gap model, or by a :class:`~modrobot.learning.envs.perturb.Perturbation`
+    given (``Perturbation.only("latency")``: one part alone); ``results.json`` lists the
+    parts (``perturbation``).
 
     Returns:
         ``{"json": ..., "markdown": ..., "out": folder, "written": [paths],
@@ -159,7 +164,7 @@ def evaluate_run(
 
         settings = run_observation(cfg, policy.act_dim)
 
-        def task_set(perturbed: bool) -> TaskSet:
+        def task_set(perturbed: bool | Perturbation) -> TaskSet:
             return taskset_for_run(tasks, settings, policy.obs_dim, run=run, perturbed=perturbed)
 
         nominal_set = task_set(False)
@@ -173,7 +178,7 @@ def evaluate_run(
         nominal_set = taskset_of(cfg)
         warnings = _check_fits(run, cfg, policy, state, nominal_set)
 
-        def task_set(perturbed: bool) -> TaskSet:
+        def task_set(perturbed: bool | Perturbation) -> TaskSet:
             return taskset_of(cfg, perturbed=perturbed)
 
     policy = policy.with_unseen(unseen, nominal_set.layout)
@@ -185,9 +190,12 @@ def evaluate_run(
     nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed, record=record)
     pert = None
     if perturbed:
-        pert = evaluate(policy, task_set(True), episodes=episodes, seed=seed)
+        pert = evaluate(policy, task_set(perturbed), episodes=episodes, seed=seed)
         pert.perturbed = True
     data = results_json(nominal, pert, nominal_set, cfg, state)
+    model = perturbation_of(perturbed)
+    if model is not None:  # the parts of the model the perturbed episodes had
+        data["perturbation"] = list(model.components)
     if tasks is not None:
         data["task_set"] = str(tasks)
     if tasks is not None or unseen != "first":  # own tasks too when a rule acted on some

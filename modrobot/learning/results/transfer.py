@@ -19,7 +19,7 @@ from typing import Any
 
 from ..._yaml import load_yaml, read_source
 from ...errors import LearningError, did_you_mean
-from ..envs.perturb import Perturbation
+from ..envs.perturb import Perturbation, perturbation_of
 from ..envs.taskset import TaskSet
 
 OBSERVATION_ENV = ("joint_features", "joint_frames", "ik_damping")
@@ -75,7 +75,7 @@ def taskset_for_run(
     obs_dim: int,
     *,
     run: str | Path = "the run",
-    perturbed: bool = False,
+    perturbed: bool | Perturbation = False,
     schedule: str = "fixed",
 ) -> TaskSet:
     """The task set in ``tasks`` (robots by path, relative to it) with a run's observation
@@ -92,7 +92,7 @@ def taskset_for_run(
         path,
         env=dict(settings.env),
         schedule=schedule,
-        perturbation=Perturbation() if perturbed else None,
+        perturbation=perturbation_of(perturbed),
         max_dof=None,
     )
     for task, name in zip(raw.tasks, raw.task_names, strict=True):
