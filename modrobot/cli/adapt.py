@@ -80,7 +80,7 @@ def _adapt(args: argparse.Namespace) -> int:
     need_learning("modrobot adapt", ("gymnasium", "torch", "tensorboard"))
     from ..errors import UsageError
     from ..learning.mlsh.runs import prepare_new_run, resume_settings
-    from ..learning.mlsh.train_config import RESUMABLE_CHANGES, SAVED_DEFAULTS, TrainConfig
+    from ..learning.mlsh.train_config import RESUMABLE_CHANGES, TrainConfig
     from ..learning.mlsh.trainer import Trainer
     from ..learning.results.report import load_run_numpy
     from ..learning.results.transfer import (
@@ -126,7 +126,7 @@ def _adapt(args: argparse.Namespace) -> int:
     run = Path(opts.run_dir)
     if not (run / "config.yaml").is_file():
         raise UsageError(f"{run}: no run folder there (no config.yaml; train one first)")
-    source = TrainConfig.from_yaml(run / "config.yaml", defaults=SAVED_DEFAULTS)
+    source = TrainConfig.from_yaml(run / "config.yaml", saved=True)
     _, policy, _ = load_run_numpy(run)  # its padding, and a damaged run refused here
     settings = run_observation(source, policy.act_dim)
     # more joints than the run's padding, another observation size: refused before training

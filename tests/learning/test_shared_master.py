@@ -177,3 +177,39 @@ def test_master_option_on_a_shared_master_run_says_why(tmp_path: Path) -> None:
             plots=False,
             out_dir=tmp_path / "eval",
         )
+
+
+def test_a_run_saved_with_shared_and_ppo_resumes_and_adapts(tmp_path: Path) -> None:
+    """A flat PPO run saved with master: shared (accepted and ignored before the pair was
+    refused) resumes and adapts as it ran: its config.yaml and checkpoint read as
+    per_task, in the one reading of saved settings."""
+    import yaml
+
+    from modrobot.cli import main
+    from modrobot.learning.mlsh.checkpoint import save_checkpoint
+    from modrobot.learning.mlsh.train_config import saved_settings
+
+    run = tmp_path / "old"
+
+    def kill(row: dict) -> None:
+        if row["iteration"] == 2:
+            raise KeyboardInterrupt
+
+    trainer = Trainer(tiny_config(algorithm="ppo"), run, progress=False, on_iteration=kill)
+    with pytest.raises(KeyboardInterrupt):
+        trainer.train()
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    (run / "config.yaml").write_text(yaml.safe_dump({**saved, "master": "shared"}))
+    for name in ("checkpoint.pt", "best.pt"):
+        state = load_checkpoint(run / name)
+        state["config"] = {**state["config"], "master": "shared"}
+        save_checkpoint(run / name, state)
+    assert saved_settings({"algorithm": "ppo", "master": "shared"})["master"] == "per_task"
+    assert saved_settings({"algorithm": "mlsh", "master": "shared"})["master"] == "shared"
+    assert main(["train", "--resume", str(run), "--quiet"]) == 0
+    assert load_checkpoint(run / "checkpoint.pt")["iteration"] > 2
+    tasks = EXAMPLES / "tasks" / "scara_paper.yaml"
+    out = tmp_path / "adapted"
+    args = ["adapt", str(run), "--tasks", str(tasks), "--steps", "40", "--out", str(out)]
+    assert main([*args, "--quiet"]) == 0
+    assert (out / "checkpoint.pt").is_file()

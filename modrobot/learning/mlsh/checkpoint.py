@@ -12,7 +12,7 @@ from typing import Any
 from ..._files import read_bounded, write_atomic
 from ..._version import __version__
 from ...errors import InputFileError, LearningError
-from .train_config import RESUMABLE_CHANGES, SAVED_DEFAULTS
+from .train_config import RESUMABLE_CHANGES, saved_settings
 
 __all__ = [
     "FORMAT",
@@ -134,7 +134,7 @@ def check_state(
             f"{expect_fingerprint}); resume with the same tasks and env settings"
         )
     if expect_config is not None:
-        saved = {**SAVED_DEFAULTS, **state.get("config", {})}  # older runs: without them
+        saved = saved_settings(state.get("config", {}))  # older runs: as they ran
         changed = sorted(
             k
             for k in set(saved) | set(expect_config)

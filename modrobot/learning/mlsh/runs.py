@@ -266,7 +266,7 @@ def resume_settings(
         )
     if not (run / "config.yaml").is_file():
         raise LearningError(f"{run}: no config.yaml; not a modrobot run folder")
-    saved = TrainConfig.from_yaml(run / "config.yaml", defaults=SAVED_DEFAULTS)
+    saved = TrainConfig.from_yaml(run / "config.yaml", saved=True)
     base = saved.to_dict()
     older = {k: base[k] for k in SAVED_DEFAULTS}  # what a config file without them meant
     start = TrainConfig.from_yaml(config, defaults=older).to_dict() if config else base

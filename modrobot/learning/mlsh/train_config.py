@@ -46,6 +46,17 @@ without it) where that differs from the default of new runs, or where a checkpoi
 check (:func:`~modrobot.learning.mlsh.checkpoint.check_state`) needs it (``master``)."""
 
 
+def saved_settings(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A saved run's settings (its ``config.yaml`` or a checkpoint's config) as they ran:
+    :data:`SAVED_DEFAULTS` for what the run predates, and ``master: shared`` with
+    ``algorithm: ppo``, which is refused now and was ignored then (flat PPO has no
+    master), read as ``per_task``."""
+    out = {**SAVED_DEFAULTS, **data}
+    if out.get("algorithm") == "ppo" and out.get("master") == "shared":
+        out["master"] = "per_task"
+    return out
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Settings of an MLSH (or flat PPO) training run.
@@ -264,16 +275,21 @@ class TrainConfig:
 
     @classmethod
     def from_yaml(
-        cls, path: str | Path, *, defaults: Mapping[str, Any] | None = None
+        cls,
+        path: str | Path,
+        *,
+        defaults: Mapping[str, Any] | None = None,
+        saved: bool = False,
     ) -> TrainConfig:
         """Read a config file; ``tasks`` is resolved relative to it. ``defaults``: values of
-        settings the file lacks, instead of the dataclass defaults (a run's saved config:
-        :data:`SAVED_DEFAULTS`)."""
+        settings the file lacks, instead of the dataclass defaults. ``saved``: a run's saved
+        ``config.yaml``, read as the run ran (:func:`saved_settings`)."""
         data = load_yaml(read_source(path), str(path))
         if not isinstance(data, dict):
             raise LearningError(f"{path}: expected a mapping of settings")
-        data = dict(data)
         data = {**(defaults or {}), **data}
+        if saved:
+            data = saved_settings(data)
         if "tasks" in data:
             data["tasks"] = str((Path(path).parent / str(data["tasks"])).resolve())
         if data.get("init_from"):

@@ -20,7 +20,7 @@ from ..mlsh.checkpoint import load_checkpoint
 from ..mlsh.metrics import read_metrics
 from ..mlsh.numpy_policy import NumpyPolicy
 from ..mlsh.runs import check_task_files
-from ..mlsh.train_config import TrainConfig
+from ..mlsh.train_config import TrainConfig, saved_settings
 from .evaluate import EvalResult, evaluate
 
 if TYPE_CHECKING:
@@ -68,9 +68,7 @@ def _run_state(
         path = run / "checkpoint.pt"
     state = load_checkpoint(path, arrays=arrays)
     check_task_files(run, state, path)  # edited since training: refused, naming the file
-    config = dict(state["config"])
-    if config.get("algorithm") == "ppo" and config.get("master") == "shared":
-        config["master"] = "per_task"  # saved before the pair was refused: it ran so
+    config = saved_settings(state["config"])  # as it ran (older runs' settings)
     tasks = Path(config["tasks"])
     if not tasks.is_absolute():  # the run folder's own copy of the task set
         config["tasks"] = str((run / tasks).resolve())
