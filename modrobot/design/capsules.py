@@ -20,34 +20,36 @@ SLACK = 1e-9
 bound's rounding)."""
 
 
+_OTHERS = np.array([[1, 2], [0, 2], [0, 1]])
+"""For a box's longest axis, its other two axes (in order)."""
+
+
 def capsule_axes(
     kinds: tuple[str, ...], dims: np.ndarray, rot_local: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Each shape's capsule: the half segment from its centre (S, 3), in the frame the
-    shapes' rotations ``rot_local`` (S, 3, 3) are given in, and the radius (S,) [m].
+    """Each shape's capsule: the half segment from its centre (..., S, 3), in the frame
+    the shapes' rotations ``rot_local`` (..., S, 3, 3) are given in, and the radius
+    (..., S) [m]; several candidates' shapes at once (leading axes) when they share
+    ``kinds``.
 
     Args:
         kinds: ``box``, ``cylinder`` or ``sphere`` per shape.
-        dims: Sizes (S, 3): box extents, cylinder (radius, length), sphere (radius,).
+        dims: Sizes (..., S, 3): box extents, cylinder (radius, length), sphere (radius,).
     """
-    n = len(kinds)
-    half = np.zeros(n)
-    radius = np.zeros(n)
-    axis = np.full(n, 2)
-    for i, kind in enumerate(kinds):
-        d = dims[i]
-        if kind == "box":
-            k = int(np.argmax(d[:3]))
-            half[i] = 0.5 * float(d[k])
-            others = [float(d[j]) for j in range(3) if j != k]
-            radius[i] = 0.5 * float(np.hypot(others[0], others[1]))
-            axis[i] = k
-        elif kind == "cylinder":
-            half[i], radius[i] = 0.5 * float(d[1]), float(d[0])
-        else:
-            radius[i] = float(d[0])
-    along = rot_local[np.arange(n), :, axis] if n else np.zeros((0, 3))
-    return along * half[:, None], radius
+    dims = np.asarray(dims, dtype=float)
+    kind = np.array(kinds, dtype=object).reshape(-1)
+    is_box, is_cyl = kind == "box", kind == "cylinder"
+    if not len(kinds):
+        return np.zeros((*dims.shape[:-1], 3)), np.zeros(dims.shape[:-1])
+    k = np.where(is_box, np.argmax(dims[..., :3], axis=-1), 2)  # the capsule's axis
+    longest = np.take_along_axis(dims, k[..., None], axis=-1)[..., 0]
+    others = _OTHERS[k]
+    b = np.take_along_axis(dims, others[..., :1], axis=-1)[..., 0]
+    c = np.take_along_axis(dims, others[..., 1:], axis=-1)[..., 0]
+    half = np.where(is_box, 0.5 * longest, np.where(is_cyl, 0.5 * dims[..., 1], 0.0))
+    radius = np.where(is_box, 0.5 * np.hypot(b, c), dims[..., 0])
+    along = np.take_along_axis(rot_local, k[..., None, None], axis=-1)[..., 0]
+    return along * half[..., None], radius
 
 
 def segment_distance(c1: np.ndarray, h1: np.ndarray, c2: np.ndarray, h2: np.ndarray) -> np.ndarray:

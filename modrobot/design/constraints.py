@@ -32,6 +32,10 @@ from .task import Obstacle
 CLEARANCE = 0.01
 """Distance at which a collision margin reaches 1 [m]."""
 
+PRUNE = 1e-6
+"""Distance [m] by which a pair's lower bound must exceed the smallest distance found so
+far for coal not to compute it (coal's own tolerance)."""
+
 
 def _coal_shape(kind: str, dims: Sequence[float]) -> object:
     import coal
@@ -179,11 +183,7 @@ class Collider:
         self.radius = np.stack([a[4] for a in arrays]).reshape(len(chains), self.n)
         self.rot_local = place[:, :, :3, :3]
         self.pos_local = place[:, :, :3, 3]
-        caps = [
-            capsule_axes(self.kinds, self.dims[c], self.rot_local[c]) for c in range(len(chains))
-        ]
-        self.half_local = np.stack([h for h, _ in caps]).reshape(len(chains), self.n, 3)
-        self.capsule_radius = np.stack([r for _, r in caps]).reshape(len(chains), self.n)
+        self.half_local, self.capsule_radius = capsule_axes(self.kinds, self.dims, self.rot_local)
         self._geoms: dict[tuple[int, int], object] = {}
         if not isinstance(obstacles, PlacedObstacles):
             obstacles = PlacedObstacles.of(obstacles, chain.base)
@@ -211,7 +211,7 @@ class Collider:
             homes = (np.concatenate([r for r, _ in per]), np.concatenate([p for _, p in per]))
         which = np.arange(len(chains))
         centre, half, r_body = self._placed(homes[0], homes[1], which)
-        near = self._near_pairs(centre, half, which, 0.0)
+        near = self._near_pairs(centre, half, which, 0.0)[:4]
         if not near[0].size:
             return active
         req, res = coal.DistanceRequest(), coal.DistanceResult()
@@ -235,9 +235,10 @@ class Collider:
 
     def _near_pairs(
         self, centre: np.ndarray, half: np.ndarray, which: np.ndarray, within: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The (row, pair, shape, shape) whose shapes may be closer than ``within``: the
-        bounding spheres first, then the capsules of the pairs they leave."""
+        bounding spheres first, then the capsules of the pairs they leave; and a lower
+        bound of each one's signed distance (:func:`_lower_bound`)."""
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         radius = self.radius[which]
         gap = np.linalg.norm(centre[:, i] - centre[:, j], axis=2)
@@ -246,9 +247,11 @@ class Collider:
         a, c = i[ks], j[ks]
         cap = self.capsule_radius[which[bs]]
         rows = np.arange(len(bs))
-        bound = segment_distance(centre[bs, a], half[bs, a], centre[bs, c], half[bs, c])
-        keep = bound - cap[rows, a] - cap[rows, c] < within + SLACK
-        return bs[keep], ks[keep], a[keep], c[keep]
+        axes = segment_distance(centre[bs, a], half[bs, a], centre[bs, c], half[bs, c])
+        bound = axes - cap[rows, a] - cap[rows, c]
+        keep = bound < within + SLACK
+        low = _lower_bound(axes[keep], bound[keep])
+        return bs[keep], ks[keep], a[keep], c[keep], low
 
     def geom(self, which: int, i: int) -> object:
         """The coal shape of shape ``i`` of candidate ``which`` (made on first use)."""
@@ -278,26 +281,36 @@ class Collider:
             return out, what
         which = np.zeros(batch, dtype=int) if which is None else np.asarray(which, dtype=int)
         centre, half, r_body = self._placed(rot, pos, which)
-        best = np.full(batch, np.inf)
         names = self.links
-        near_pairs: list[tuple[int, int, int]] = []  # (configuration, shape, shape)
+        # the near (configuration, shape, shape or obstacle) and their lower bounds: the
+        # pairs first, then the obstacles, each by configuration
+        rows: list[np.ndarray] = []
+        firsts: list[np.ndarray] = []
+        seconds: list[np.ndarray] = []
+        lows: list[np.ndarray] = []
         if len(self.pairs):
-            bs, _, a, c = self._near_pairs(centre, half, which, CLEARANCE)
-            near_pairs = list(zip(bs.tolist(), a.tolist(), c.tolist(), strict=True))
-        near_obstacles: list[tuple[int, int, int]] = []  # (configuration, shape, obstacle)
+            bs, _, a, c, low = self._near_pairs(centre, half, which, CLEARANCE)
+            rows.append(bs)
+            firsts.append(a)
+            seconds.append(c)
+            lows.append(low)
+        n_pairs = len(rows[0]) if rows else 0
         obs = self.obstacles
         if len(obs.geoms):
             gap = np.linalg.norm(centre[:, :, None, :] - obs.centres[None, None], axis=3)
             gap -= self.radius[which][:, :, None] + obs.radii[None, None, :]
             bs, a, o = np.nonzero(gap < CLEARANCE)
-            bound = segment_distance(centre[bs, a], half[bs, a], obs.centres[o], obs.halves[o])
-            cap = self.capsule_radius[which[bs], a]
-            keep = bound - cap - obs.capsule_radii[o] < CLEARANCE + SLACK
-            near_obstacles = list(
-                zip(bs[keep].tolist(), a[keep].tolist(), o[keep].tolist(), strict=True)
-            )
-        if not near_pairs and not near_obstacles:
+            axes = segment_distance(centre[bs, a], half[bs, a], obs.centres[o], obs.halves[o])
+            bound = axes - self.capsule_radius[which[bs], a] - obs.capsule_radii[o]
+            keep = bound < CLEARANCE + SLACK
+            rows.append(bs[keep])
+            firsts.append(a[keep])
+            seconds.append(o[keep])
+            lows.append(_lower_bound(axes[keep], bound[keep]))
+        row = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+        if not len(row):
             return out, what
+        first, second, low = np.concatenate(firsts), np.concatenate(seconds), np.concatenate(lows)
         req, res = coal.DistanceRequest(), coal.DistanceResult()
         r_shape = r_body @ self.rot_local[which]  # (B, S, 3, 3)
         placed: dict[tuple[int, int], object] = {}  # a shape is in several near pairs
@@ -308,23 +321,50 @@ class Collider:
                 hit = placed[(b, i)] = _transform(r_shape[b, i], centre[b, i])
             return hit
 
+        # branch and bound: each configuration's pairs by their lower bound, those whose
+        # bound exceeds the smallest distance found so far (by PRUNE) not computed; the
+        # smallest distance is the same, and a tie goes to the pair first in the order
+        # above, as when every pair is computed
+        best = np.full(batch, np.inf)
+        best_at = np.full(batch, -1)
         cand = which.tolist()
-        for row, s1, s2 in near_pairs:
-            w = cand[row]
-            d = _distance(
-                self.geom(w, s1), place(row, s1), self.geom(w, s2), place(row, s2), req, res
-            )
-            if d < best[row]:
-                best[row] = d
-                what[row] = f"{names[s1]} / {names[s2]}" if d < CLEARANCE else ""
-        for row, s1, k in near_obstacles:
-            d = _distance(
-                self.geom(cand[row], s1), place(row, s1), obs.geoms[k], obs.transforms[k], req, res
-            )
-            if d < best[row]:
-                best[row] = d
-                what[row] = f"{names[s1]} / obstacles[{k}]" if d < CLEARANCE else ""
+        order = np.lexsort((low, row))
+        bests = best.tolist()
+        ats = best_at.tolist()
+        for n, r, s1, s2, bound in zip(
+            order.tolist(),
+            row[order].tolist(),
+            first[order].tolist(),
+            second[order].tolist(),
+            low[order].tolist(),
+            strict=True,
+        ):
+            if bound > bests[r] + PRUNE:
+                continue
+            w = cand[r]
+            if n < n_pairs:
+                other, where = self.geom(w, s2), place(r, s2)
+            else:
+                other, where = obs.geoms[s2], obs.transforms[s2]
+            d = _distance(self.geom(w, s1), place(r, s1), other, where, req, res)
+            if d < bests[r] or (d == bests[r] and n < ats[r]):
+                bests[r], ats[r] = d, n
+        best = np.array(bests)
+        for r, n in enumerate(ats):
+            if n >= 0 and best[r] < CLEARANCE:
+                s1, s2 = int(first[n]), int(second[n])
+                other_name = names[s2] if n < n_pairs else f"obstacles[{s2}]"
+                what[r] = f"{names[s1]} / {other_name}"
         return np.minimum(1.0, best / CLEARANCE), what
+
+
+def _lower_bound(axes: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """A lower bound of the signed distance of two shapes from their capsules' (``axes``:
+    the distance of the capsules' segments; ``bound``: of the capsules): the capsules'
+    signed distance, which is at most the shapes' (apart, the capsules hold the shapes;
+    overlapping, a translation that parts the capsules parts the shapes), except when
+    the segments meet (the capsules' depth is then more than their radii): ``-inf``."""
+    return np.where(axes > 1e-9, bound, -np.inf)
 
 
 def torque_ratios(

@@ -79,3 +79,53 @@ def test_a_reused_coal_result_does_not_carry_a_contact_over() -> None:
     assert _distance(a, at, b, _transform(eye, np.array([0, 0, 0.01])), req, res) < 0
     far = _distance(a, at, b, _transform(eye, np.array([1.0, 0, 0])), req, res)
     assert far == pytest.approx(1.0 - 0.04 - 0.03, abs=1e-6)
+
+
+@pytest.mark.parametrize("kinds", [("box", "box"), ("cylinder", "box"), ("sphere", "cylinder")])
+def test_the_lower_bound_holds_in_contact_too(kinds: tuple[str, str]) -> None:
+    """Shapes in contact (coal's signed distance negative): the capsules' signed
+    distance is at most the shapes' unless their segments meet (then no bound)."""
+    import coal
+
+    from modrobot.design.constraints import _lower_bound
+
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(300):
+        dims, rots, centres = [], [], []
+        for kind in kinds:
+            d = rng.uniform(0.01, 0.4, 3)
+            dims.append(d if kind == "box" else np.array([d[0] / 2, d[1], 0.0]))
+            rots.append(_random_rotation(rng))
+            centres.append(rng.normal(size=3) * 0.15)
+        half, radius = capsule_axes(kinds, np.array(dims), np.array(rots))
+        axes = segment_distance(centres[0], half[0], centres[1], half[1])
+        low = float(_lower_bound(np.array([axes]), np.array([axes - radius[0] - radius[1]]))[0])
+        shapes = [
+            _coal_shape(k, d[: {"box": 3, "cylinder": 2}.get(k, 1)])
+            for k, d in zip(kinds, dims, strict=True)
+        ]
+        true = _distance(
+            shapes[0],
+            _transform(rots[0], centres[0]),
+            shapes[1],
+            _transform(rots[1], centres[1]),
+            coal.DistanceRequest(),
+            coal.DistanceResult(),
+        )
+        assert low <= true + 1e-9
+        checked += true < 0 and np.isfinite(low)
+    assert checked > 50
+
+
+def test_capsules_of_several_candidates_at_once_are_each_ones_own() -> None:
+    """Shapes of candidates stacked (leading axis): each candidate's capsules are those
+    computed for it alone, to the bit."""
+    rng = np.random.default_rng(6)
+    kinds = ("box", "cylinder", "sphere", "box")
+    dims = rng.uniform(0.01, 0.4, (5, 4, 3))
+    rots = np.array([[_random_rotation(rng) for _ in kinds] for _ in range(5)])
+    half, radius = capsule_axes(kinds, dims, rots)
+    for c in range(5):
+        h, r = capsule_axes(kinds, dims[c], rots[c])
+        assert np.array_equal(half[c], h) and np.array_equal(radius[c], r)

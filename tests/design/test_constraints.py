@@ -344,3 +344,32 @@ def test_a_group_collider_checks_each_row_as_its_candidates_own() -> None:
         one_rot, one_pos = chain.forward(q[r : r + 1])
         alone, named = Collider(chain, obstacles).margins(one_rot, one_pos)
         assert margins[r] == alone[0] and closest[r] == named[0]
+
+
+def test_pairs_left_out_by_their_bounds_change_no_margin(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Coal skips a pair whose lower bound exceeds the smallest distance found so far:
+    the margins and closest pairs are those found with every near pair computed, at
+    random configurations (contacts with the links and an obstacle among them)."""
+    from modrobot.design import constraints
+
+    task = _task(obstacles=[{"shape": "box", "size": [0.1, 0.1, 0.1], "position": [0.3, 0, 0.4]}])
+    chain = FastChain.of(ARM)
+    collider = Collider(chain, task.obstacles)
+    rng = np.random.default_rng(3)
+    rot, pos = chain.forward(rng.uniform(-3.0, 3.0, (300, 3)))
+    calls = [0]
+    distance = constraints._distance
+
+    def counted(*args: Any) -> float:
+        calls[0] += 1
+        return distance(*args)
+
+    monkeypatch.setattr(constraints, "_distance", counted)
+    pruned, named = collider.margins(rot, pos)
+    fewer = calls[0]
+    monkeypatch.setattr(constraints, "PRUNE", np.inf)  # no pair left out
+    calls[0] = 0
+    every, every_named = collider.margins(rot, pos)
+    assert fewer < calls[0]
+    assert (every < 0).any() and (every > 0).any() and any("obstacles" in n for n in named)
+    assert np.array_equal(pruned, every) and named == every_named
