@@ -17,7 +17,9 @@ Measured:
   (``--offline N``: spaces of at most N candidates); evaluations used / space size;
 - candidates evaluated per second for 6-module arms, with 1 and 2 workers.
 
-Run: ``python benchmarks/bench_design.py [--markdown docs/benchmarks.md] [--quick]``
+Run: ``python benchmarks/bench_design.py [--markdown docs/benchmarks.md] [--quick]``;
+``--speed`` measures the speed alone (and with ``--markdown`` replaces only the section's
+speed line).
 """
 
 from __future__ import annotations
@@ -417,10 +419,38 @@ def main() -> None:
     args = parser.parse_args()
     start = time.perf_counter()
     data = measure(args.quick, args.offline, args.budget, args.seed, args.speed)
+    if args.speed:  # the speed line alone, in place of the section's (the rest kept)
+        text = "\n".join(speed_lines(data))
+        print(text)
+        if args.markdown:
+            replace_speed(args.markdown, text)
+        return
     text = markdown(data, time.perf_counter() - start)
     print(text)
     if args.markdown:
         write_section(args.markdown, "bench-design", text)
+
+
+SPEED = "- Candidates evaluated per second through the search"
+"""How the section's speed line starts (:func:`speed_lines`)."""
+
+
+def replace_speed(path: Path, line: str) -> None:
+    """The design section's speed line of ``path`` replaced by ``line`` (the other
+    measures, from a full run, kept).
+
+    Raises:
+        SystemExit: The file has no design section with a speed line (run the full
+            benchmark first).
+    """
+    text = path.read_text(encoding="utf-8")
+    start, end = text.find("<!-- bench-design -->"), text.find("<!-- /bench-design -->")
+    lines = text[start:end].split("\n")
+    at = [i for i, old in enumerate(lines) if old.startswith(SPEED)]
+    if start < 0 or end < 0 or len(at) != 1:
+        raise SystemExit(f"{path}: no design section with one speed line; run the full benchmark")
+    lines[at[0]] = line
+    path.write_text(text[:start] + "\n".join(lines) + text[end:], encoding="utf-8")
 
 
 if __name__ == "__main__":
