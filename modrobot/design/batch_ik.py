@@ -409,8 +409,21 @@ def solve_pairs(
     return q.reshape(n_pairs, per, dof), ok.reshape(n_pairs, per)
 
 
+_STARTS: dict[tuple[object, ...], np.ndarray] = {}
+"""What :func:`random_starts` drew, by its arguments and the chain's joint limits and types
+(the only things of the chain it reads)."""
+
+
 def random_starts(chain: FastChain, n: int, *, seed: int = 0, limits: bool = True) -> np.ndarray:
     """``n`` configurations drawn within the limits from ``seed`` (the same for a given
-    seed and number of joints)."""
-    project = Projector(chain, limits)
-    return project.sample(np.random.default_rng([seed, chain.dof, 2]), n)
+    seed and number of joints; kept, read-only)."""
+    key = (n, seed, limits, chain.limits.tobytes(), chain.prismatic_q.tobytes())
+    hit = _STARTS.get(key)
+    if hit is None:
+        project = Projector(chain, limits)
+        hit = project.sample(np.random.default_rng([seed, chain.dof, 2]), n)
+        hit.setflags(write=False)
+        if len(_STARTS) > 1024:
+            _STARTS.clear()
+        _STARTS[key] = hit
+    return hit
