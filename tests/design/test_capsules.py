@@ -15,6 +15,35 @@ def _random_rotation(rng: np.random.Generator) -> np.ndarray:
     return q if np.linalg.det(q) > 0 else -q
 
 
+def _random_pair(
+    rng: np.random.Generator, kinds: tuple[str, str], spread: float
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], float]:
+    """Two shapes of ``kinds`` of random sizes and poses: their capsules' half axes and
+    radii, their centres, and coal's signed distance of the shapes."""
+    import coal
+
+    dims, rots, centres = [], [], []
+    for kind in kinds:
+        d = rng.uniform(0.01, 0.4, 3)
+        dims.append(d if kind == "box" else np.array([d[0] / 2, d[1], 0.0]))
+        rots.append(_random_rotation(rng))
+        centres.append(rng.normal(size=3) * spread)
+    half, radius = capsule_axes(kinds, np.array(dims), np.array(rots))
+    shapes = [
+        _coal_shape(k, d[: {"box": 3, "cylinder": 2}.get(k, 1)])
+        for k, d in zip(kinds, dims, strict=True)
+    ]
+    true = _distance(
+        shapes[0],
+        _transform(rots[0], centres[0]),
+        shapes[1],
+        _transform(rots[1], centres[1]),
+        coal.DistanceRequest(),
+        coal.DistanceResult(),
+    )
+    return half, radius, centres, true
+
+
 def test_segment_distance_is_the_closest_approach_of_two_segments() -> None:
     """Against dense sampling of both segments (points, parallel and crossing ones
     among them), the distance is never larger, and within the sampling's resolution."""
@@ -40,29 +69,9 @@ def test_capsules_are_never_farther_apart_than_their_shapes(kinds: tuple[str, st
     tight for spheres."""
     rng = np.random.default_rng(2)
     for _ in range(200):
-        dims, rots, centres = [], [], []
-        for kind in kinds:
-            d = rng.uniform(0.01, 0.4, 3)
-            dims.append(d if kind == "box" else np.array([d[0] / 2, d[1], 0.0]))
-            rots.append(_random_rotation(rng))
-            centres.append(rng.normal(size=3) * 0.3)
-        half, radius = capsule_axes(kinds, np.array(dims), np.array(rots))
+        half, radius, centres, true = _random_pair(rng, kinds, 0.3)
         bound = float(segment_distance(centres[0], half[0], centres[1], half[1]))
         bound -= radius[0] + radius[1]
-        shapes = [
-            _coal_shape(k, d[: {"box": 3, "cylinder": 2}.get(k, 1)])
-            for k, d in zip(kinds, dims, strict=True)
-        ]
-        import coal
-
-        true = _distance(
-            shapes[0],
-            _transform(rots[0], centres[0]),
-            shapes[1],
-            _transform(rots[1], centres[1]),
-            coal.DistanceRequest(),
-            coal.DistanceResult(),
-        )
         if true >= 0:  # coal's depth of a penetration is not a distance
             assert bound <= true + 1e-9
 
@@ -85,34 +94,15 @@ def test_a_reused_coal_result_does_not_carry_a_contact_over() -> None:
 def test_the_lower_bound_holds_in_contact_too(kinds: tuple[str, str]) -> None:
     """Shapes in contact (coal's signed distance negative): the capsules' signed
     distance is at most the shapes' unless their segments meet (then no bound)."""
-    import coal
 
     from modrobot.design.constraints import _lower_bound
 
     rng = np.random.default_rng(5)
     checked = 0
     for _ in range(300):
-        dims, rots, centres = [], [], []
-        for kind in kinds:
-            d = rng.uniform(0.01, 0.4, 3)
-            dims.append(d if kind == "box" else np.array([d[0] / 2, d[1], 0.0]))
-            rots.append(_random_rotation(rng))
-            centres.append(rng.normal(size=3) * 0.15)
-        half, radius = capsule_axes(kinds, np.array(dims), np.array(rots))
+        half, radius, centres, true = _random_pair(rng, kinds, 0.15)
         axes = segment_distance(centres[0], half[0], centres[1], half[1])
         low = float(_lower_bound(np.array([axes]), np.array([axes - radius[0] - radius[1]]))[0])
-        shapes = [
-            _coal_shape(k, d[: {"box": 3, "cylinder": 2}.get(k, 1)])
-            for k, d in zip(kinds, dims, strict=True)
-        ]
-        true = _distance(
-            shapes[0],
-            _transform(rots[0], centres[0]),
-            shapes[1],
-            _transform(rots[1], centres[1]),
-            coal.DistanceRequest(),
-            coal.DistanceResult(),
-        )
         assert low <= true + 1e-9
         checked += true < 0 and np.isfinite(low)
     assert checked > 50
