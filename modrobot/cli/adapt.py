@@ -207,7 +207,7 @@ def _control(args: argparse.Namespace) -> int:
     from ..learning.envs.reach import ReachTask
     from ..learning.envs.taskset import TaskSet
     from ..learning.results.evaluate import evaluate
-    from ..learning.results.report import load_run_numpy
+    from ..learning.results.report import acting_name, load_run_numpy
     from ..learning.results.transfer import masters_for, run_env, run_observation
 
     render = Path(opts.render) if opts.render else None
@@ -276,7 +276,7 @@ def _control(args: argparse.Namespace) -> int:
                     "final_distance_mm": round(distance_mm, 4),
                     "final_position": [round(float(v), 6) for v in episode.ee[-1]],
                     "steps": int(episode.ee.shape[0]),
-                    "master": opts.master or _acting("control", policy),
+                    "master": opts.master or acting_name(policy, "control"),
                 },
                 indent=2,
             )
@@ -289,14 +289,3 @@ def _control(args: argparse.Namespace) -> int:
     if render is not None:
         print(f"wrote {render}")
     return 0
-
-
-def _acting(task: str, policy: Any) -> str | None:
-    """What acts on ``task``, as results name it: ``shared``, the unseen rule's name
-    (``ik``), or ``None`` (sub-policy 0 throughout)."""
-    from ..learning.mlsh.numpy_policy import SHARED, UNSEEN
-
-    driver = policy.driver(task)
-    if driver == UNSEEN:
-        return str(policy.unseen)
-    return "shared" if driver == SHARED else None

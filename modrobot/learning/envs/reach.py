@@ -431,6 +431,12 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         return self._obs_low, self._obs_high
 
     @property
+    def step_size(self) -> np.ndarray:
+        """How far a unit delta action moves each joint's target per control step:
+        ``max_delta`` [rad] for revolute joints, ``max_delta_linear`` [m] for prismatic."""
+        return self._step_size.copy()
+
+    @property
     def target(self) -> np.ndarray:
         """The current episode's target [m]."""
         return self._target.copy()

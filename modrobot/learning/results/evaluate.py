@@ -331,8 +331,7 @@ def action_steps(task: Any, slots: int) -> np.ndarray:
             "--unseen first"
         )
     out = np.ones(slots)
-    linear = np.array([j.type == "prismatic" for j in task.assembly.joints], dtype=bool)
-    out[: task.dof] = np.where(linear, cfg.max_delta_linear, cfg.max_delta)
+    out[: task.dof] = task.step_size
     return out
 
 

@@ -85,9 +85,9 @@ def taskset_of(cfg: TrainConfig, perturbed: bool | Perturbation = False) -> Task
     )
 
 
-def _driver_name(policy: NumpyPolicy, task: str) -> str | None:
-    """The master that acts on ``task``, as results name it: the task's own, ``shared``,
-    or ``None`` (sub-policy 0 throughout)."""
+def acting_name(policy: NumpyPolicy, task: str) -> str | None:
+    """What acts on ``task``, as results name it: the task's own master, ``shared``, the
+    unseen rule's name (``ik``), or ``None`` (sub-policy 0 throughout)."""
     from ..mlsh.numpy_policy import SHARED, UNSEEN
 
     driver = policy.driver(task)
@@ -198,7 +198,7 @@ def evaluate_run(
         data["task_set"] = str(tasks)
     if tasks is not None or unseen != "first":  # own tasks too when a rule acted on some
         for row in data["tasks"]:  # the master that acted (None: sub-policy 0 throughout)
-            row["master"] = master if master is not None else _driver_name(policy, row["task"])
+            row["master"] = master if master is not None else acting_name(policy, row["task"])
     md = results_markdown(data)
 
     def refuse(problem: str) -> LearningError:
