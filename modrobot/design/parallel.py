@@ -9,13 +9,18 @@ With ``workers=N`` on this machine, this process is one of the workers (its eval
 already warm, its share not sent anywhere) and a pool of ``N - 1`` processes, started
 once and kept for the whole search, the others.
 
-Workers receive batches, not candidates: a search's batch is sorted by module sequence
-and shared among the workers (:func:`split`: a module sequence's candidates dealt
-among them when they are many, else sent whole to one; a batch of one small sequence
-stays in this process), which evaluates its share
-with the evaluator's ``many`` when it has one (:meth:`~.evaluate.Evaluator.many`: the
-candidates of one module sequence in one IK batch, two to four times as many per second
-as one by one; its results are those of one-by-one calls, so the split changes nothing).
+Workers receive pieces of batches, not candidates. With the local pool, every batch (a
+stream of them: all the batches a search knows in advance) is cut into pieces
+(:func:`pieces`: sorted by module sequence, a sequence's candidates cut into nearly
+equal pieces, small sequences joined), and the work is shared as it frees: the pool's
+workers are kept fed with the next pieces, and this process takes the next piece
+whenever it is free (of a later batch when the current one's are all taken), so no
+process waits for the slowest share of a batch. Ray actors take one share of each
+batch (:func:`split`: a module sequence's candidates dealt among them when they are
+many, else sent whole to one). A piece or a share is evaluated with the evaluator's
+``many`` when it has one (:meth:`~.evaluate.Evaluator.many`: the candidates of one
+module sequence in one IK batch, two to four times as many per second as one by one;
+its results are those of one-by-one calls, so the cut changes nothing).
 
 ``backend="ray"`` starts Ray as training does
 (:func:`modrobot.learning.rollout.ray_backend.connect`: a local instance, or the cluster
@@ -169,6 +174,105 @@ def split(candidates: Sequence[Candidate], n: int) -> tuple[list[list[Candidate]
     return parts, back
 
 
+PIECE = 32
+"""Most candidates in one piece of work handed to a worker (see :func:`pieces`)."""
+
+
+def pieces(candidates: Sequence[Candidate], n: int) -> list[list[int]]:
+    """The indices of ``candidates`` in pieces of work for ``n`` workers: sorted by module
+    sequence (stable), a sequence's candidates cut into nearly equal pieces of at most
+    ``size`` (about four pieces per worker in a batch, between :data:`MIN_SHARE` and
+    :data:`PIECE`), consecutive small sequences joined up to ``size``. Every index is in
+    exactly one piece."""
+    size = max(MIN_SHARE, min(PIECE, -(-len(candidates) // (4 * max(n, 1)))))
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for i, c in enumerate(candidates):
+        groups.setdefault(c.modules, []).append(i)
+    out: list[list[int]] = []
+    small: list[int] = []
+    for _, members in sorted(groups.items(), key=lambda kv: kv[0]):
+        if len(members) > size:
+            cuts = -(-len(members) // size)
+            out += [
+                members[k * len(members) // cuts : (k + 1) * len(members) // cuts]
+                for k in range(cuts)
+            ]
+            continue
+        if len(small) + len(members) > size:
+            out.append(small)
+            small = []
+        small = small + members
+    if small:
+        out.append(small)
+    return out
+
+
+def _scheduled(
+    pool: ProcessPoolExecutor,
+    others: int,
+    evaluator: Any,
+    batches: Sequence[Sequence[Candidate]],
+    workers: int,
+) -> Iterator[tuple[list[Evaluation], float]]:
+    """Each batch's (evaluations in its order, CPU seconds), batch after batch, the work
+    shared as it frees: every batch is cut into :func:`pieces`; the pool's workers are
+    kept fed with pieces in order (two each while many are left, one each near the end,
+    so that nobody waits at the end for a queued piece), and this process takes the
+    next piece whenever it is free, of a later batch if every piece of the current one
+    is taken, so that no process waits for the slowest share of a batch."""
+    from collections import deque
+    from concurrent.futures import FIRST_COMPLETED, Future, wait
+
+    plan = [pieces(cands, workers) for cands in batches]
+    done: list[list[tuple[list[Evaluation], float] | None]] = [[None] * len(p) for p in plan]
+    queue = deque((b, k) for b, p in enumerate(plan) for k in range(len(p)))
+    flying: dict[Future[tuple[list[Evaluation], float]], tuple[int, int]] = {}
+
+    def items(b: int, k: int) -> list[Candidate]:
+        return [batches[b][i] for i in plan[b][k]]
+
+    def land(finished: Iterable[Future[tuple[list[Evaluation], float]]]) -> None:
+        for f in list(finished):
+            b, k = flying.pop(f)
+            done[b][k] = f.result()
+
+    def feed() -> None:
+        while queue and len(flying) < (2 if len(queue) > 2 * workers else 1) * others:
+            b, k = queue.popleft()
+            flying[pool.submit(_evaluate_chunk, items(b, k))] = (b, k)
+
+    try:
+        for b, parts in enumerate(plan):
+            while True:
+                land([f for f in flying if f.done()])
+                feed()
+                if all(d is not None for d in done[b]):
+                    break
+                if queue:
+                    at, k = queue.popleft()
+                    done[at][k] = timed_batch(evaluator, items(at, k))
+                else:
+                    land(wait(flying, return_when=FIRST_COMPLETED).done)
+            cpu = 0.0
+            evaluations: list[Evaluation | None] = [None] * len(batches[b])
+            for k, d in enumerate(done[b]):
+                assert d is not None
+                evs, seconds = d
+                cpu += seconds
+                for i, ev in zip(parts[k], evs, strict=True):
+                    evaluations[i] = ev
+            done[b] = []
+            yield [ev for ev in evaluations if ev is not None], cpu  # every one set
+    except BrokenProcessPool:
+        raise DesignError(
+            "--workers: a worker process died (killed, or out of memory); run again, "
+            "or with fewer workers"
+        ) from None
+    finally:
+        for f in flying:
+            f.cancel()
+
+
 def _gather(
     parts: Iterable[tuple[list[Evaluation], float]], back: list[int]
 ) -> tuple[list[Evaluation], float]:
@@ -228,26 +332,7 @@ def _pool(evaluator: Any, workers: int) -> Iterator[Run]:
         def pipeline(
             batches: Sequence[Sequence[Candidate]],
         ) -> Iterator[tuple[list[Evaluation], float]]:
-            shared = [split(cands, workers) for cands in batches]
-            futures: list[list[Any]] = []
-            try:  # every batch's other shares queued first, this process's share then
-                for parts, _ in shared:
-                    futures.append([pool.submit(_evaluate_chunk, p) for p in parts[1:]])
-                for (parts, back), sent in zip(shared, futures, strict=True):
-                    if not parts:
-                        yield [], 0.0
-                        continue
-                    mine = timed_batch(evaluator, parts[0])
-                    yield _gather([mine, *(f.result() for f in sent)], back)
-            except BrokenProcessPool:
-                raise DesignError(
-                    "--workers: a worker process died (killed, or out of memory); run again, "
-                    "or with fewer workers"
-                ) from None
-            finally:
-                for sent in futures:
-                    for f in sent:
-                        f.cancel()
+            return _scheduled(pool, others, evaluator, batches, workers)
 
         def run(cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
             (out,) = pipeline([cands])

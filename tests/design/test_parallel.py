@@ -7,10 +7,10 @@ from collections.abc import Sequence
 
 import pytest
 
-from modrobot.design import search
+from modrobot.design import parallel, search
 from modrobot.design.candidate import Candidate
 from modrobot.design.evaluate import Evaluation, Evaluator
-from modrobot.design.parallel import MIN_SHARE, runner, split
+from modrobot.design.parallel import MIN_SHARE, pieces, runner, split
 from modrobot.design.task import parse_task
 from tests.design.test_search import SMALL
 
@@ -67,6 +67,51 @@ def test_split_sends_small_sequences_whole_to_the_cheapest_share() -> None:
     assert sorted(len(s) for s in shares) == [5, 7]
     single, back = split([a] * 5, 2)
     assert len(single) == 1 and back == list(range(5))
+
+
+@pytest.mark.parametrize("n", [1, 2, 4])
+def test_pieces_hold_every_candidate_once_sorted_and_bounded(n: int) -> None:
+    """Pieces of work hold every index once, in module-sequence order; none is larger
+    than the size for the batch; a large sequence is cut into nearly equal pieces and
+    small sequences are joined, never cut."""
+    cands = _arms()
+    big = [cands[i % 6] for i in range(5 * parallel.PIECE + 3)]
+    batch = [cands[6], *cands[:3], *big, cands[6], *cands[3:6]]
+    out = pieces(batch, n)
+    flat = [i for piece in out for i in piece]
+    assert sorted(flat) == list(range(len(batch)))
+    order = [batch[i].modules for i in flat]
+    assert order == sorted(order)
+    size = max(MIN_SHARE, min(parallel.PIECE, -(-len(batch) // (4 * n))))
+    assert all(0 < len(piece) <= size for piece in out)
+    for modules in {c.modules for c in batch}:
+        holding = [p for p in out if any(batch[i].modules == modules for i in p)]
+        total = sum(c.modules == modules for c in batch)
+        if total <= size:
+            assert len(holding) == 1  # whole in one piece
+        else:
+            counts = [sum(batch[i].modules == modules for i in p) for p in holding]
+            assert max(counts) - min(counts) <= 1
+
+
+@pytest.mark.parametrize("method", ["enumerate", "beam", "random"])
+def test_streamed_pieces_on_two_workers_give_one_workers_search(
+    method: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With small batches streamed ahead and pieces of two or three candidates (many
+    pieces per batch, handed out as the two processes free), two workers give the
+    designs, numbers and evaluation count of one."""
+    task = parse_task(SMALL)
+    one = search(task, method=method, budget=90, seed=4)
+    monkeypatch.setattr(search_module, "BATCH", 6)
+    monkeypatch.setattr(parallel, "MIN_SHARE", 2)
+    monkeypatch.setattr(parallel, "PIECE", 3)
+    two = search(task, method=method, budget=90, seed=4, workers=2)
+    assert two.batches > 3
+    assert [e.candidate for e in two.best] == [e.candidate for e in one.best]
+    assert [e.objective for e in two.best] == [e.objective for e in one.best]
+    assert [dict(e.margins) for e in two.best] == [dict(e.margins) for e in one.best]
+    assert two.evaluations == one.evaluations and two.found_at == one.found_at
 
 
 class _Counting(Evaluator):
