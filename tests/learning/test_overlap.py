@@ -28,9 +28,9 @@ def _run(run: Path, overlap: bool) -> tuple[list[int], list[int]]:
         collected.append(trainer.iteration)
         return collect()
 
-    def counted_eval(acting: NumpyPolicy) -> EvalResult:
+    def counted_eval(acting: NumpyPolicy, screen: bool) -> EvalResult | None:
         beside.append(trainer.iteration)
-        return evaluate(acting)
+        return evaluate(acting, screen)
 
     trainer._collect = counted  # type: ignore[method-assign]
     trainer._evaluate_beside_rollout = counted_eval  # type: ignore[method-assign]

@@ -32,6 +32,7 @@ RESUMABLE_CHANGES = (
     "threads",
     "stop_at_mm",
     "overlap_eval",
+    "eval_screen_mm",
 )
 """Settings that may differ when a run is resumed (they do not change what was learnt);
 ``modrobot train --resume RUN`` takes them as flags only, and records the change."""
@@ -158,6 +159,15 @@ class TrainConfig:
     """Iterations between evaluations (the best evaluated checkpoint is kept)."""
     eval_episodes: int = 4
     """Episodes per task in each periodic evaluation (random initial joint states)."""
+    eval_screen_mm: float = 0.0
+    """Screen the periodic evaluations [mm]: each runs the first episode of every task
+    (the full evaluation's first, from the same start) and goes on to the other
+    episodes only if no task ended farther than ``eval_episodes`` times this distance,
+    which every task within it on average implies. So the first evaluation within this
+    distance, or a smaller one (``stop_at_mm``), comes at the same iteration with the
+    same numbers, and the screened-out ones cost about ``1 / eval_episodes`` of a full
+    one; their rows stay empty and ``best.pt`` is the best full evaluation. 0: every
+    periodic evaluation is full."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
     seed: int = 0
@@ -227,6 +237,8 @@ class TrainConfig:
         for name in ("gamma", "gae_lambda", "master_gae_lambda", "random_subpolicy"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise bad(name, "a number in [0, 1]")
+        if not self.eval_screen_mm >= 0.0:
+            raise bad("eval_screen_mm", "a distance >= 0 [mm] (0: no screen)")
         if not 0.0 <= self.obs_std_floor <= 1.0:
             raise bad("obs_std_floor", "a number in [0, 1] (0: no floor)")
         for name in ("sub_lr", "master_lr", "clip", "max_grad_norm"):

@@ -167,6 +167,8 @@ class Trainer:
         self.best = math.inf
         self.last_eval: EvalResult | None = None
         self._evaluator: Evaluator | None = None
+        # eval_screen_mm: the first episode of every task, and the other episodes
+        self._screens: tuple[Evaluator, Evaluator] | None = None
         self._eval_key = ""  # fingerprint of the policy last evaluated
         # (iteration, episodes) collected ahead: during the last evaluation (overlap_eval,
         # by the policy as it is), or during the last update (overlap_collect, by the
@@ -244,7 +246,7 @@ class Trainer:
                     prof.env_steps += per_iter
                     final = self.iteration >= total_iters or out_of_time()
                     if final and row["eval_worst_mm"] == "":
-                        _eval_fields(row, self._evaluate())  # the final evaluation, in its row
+                        _eval_fields(row, self._evaluate_full())  # the final one, in its row
                     self._csv_rows.append(row)
                     write_metrics(self.run_dir / "metrics.csv", self._csv_rows)
                     for key, value in row.items():
@@ -267,7 +269,7 @@ class Trainer:
                 self._pool.shutdown(wait=True)
                 self._pool = None
         if self.last_eval is None or self.last_eval.iteration != self.iteration:
-            result = self._evaluate()  # stopped early (on_iteration): into the last row too
+            result = self._evaluate_full()  # stopped early (on_iteration): into the last row
             last = self._csv_rows[-1] if self._csv_rows else None
             if last is not None and int(last["iteration"]) == self.iteration:
                 _eval_fields(last, result)
@@ -275,10 +277,11 @@ class Trainer:
                     write_metrics(self.run_dir / "metrics.csv", self._csv_rows)
         with prof.part("checkpoint"):
             self._save("checkpoint.pt")
-        if self._evaluator is not None:
-            with prof.part("evaluation"):
-                self._evaluator.close()  # its MuJoCo batches (a next train() builds it anew)
-            self._evaluator = None
+        with prof.part("evaluation"):  # their MuJoCo batches (a next train() builds them anew)
+            for evaluator in (self._evaluator, *(self._screens or ())):
+                if evaluator is not None:
+                    evaluator.close()
+        self._evaluator, self._screens = None, None
         summary = {
             "iterations": self.iteration,
             "env_steps": self.steps,
@@ -343,7 +346,9 @@ class Trainer:
 
         # ---------------------------------------------------------------- evaluation
         if self.iteration % cfg.eval_every == 0:
-            _eval_fields(row, self._evaluate(prefetch=cfg.overlap_eval))
+            result = self._evaluate(prefetch=cfg.overlap_eval, screen=True)
+            if result is not None:  # else screened out (eval_screen_mm)
+                _eval_fields(row, result)
         return row
 
     # ------------------------------------------------------------------ pieces
@@ -636,41 +641,70 @@ class Trainer:
                 out[self.task_names[w.task]] = w.master
         return out
 
-    def _evaluate(self, prefetch: bool = False) -> EvalResult:
+    def _evaluate(self, prefetch: bool = False, screen: bool = False) -> EvalResult | None:
+        """An evaluation of the policy as it is (``screen``: screened as
+        ``eval_screen_mm`` says, ``None`` if screened out)."""
         with self.profile.part("evaluation"):
-            return self._evaluate_now(prefetch)
+            return self._evaluate_now(prefetch, screen)
 
-    def _evaluate_beside_rollout(self, acting: NumpyPolicy) -> EvalResult:
+    def _evaluate_full(self) -> EvalResult:
+        result = self._evaluate()
+        assert result is not None  # only screened evaluations are left out
+        return result
+
+    def _run_evaluation(self, acting: NumpyPolicy, screen: bool) -> EvalResult | None:
+        """The episodes of every task (:class:`Evaluator`, seed ``10_000 + seed``). With
+        ``eval_screen_mm``, the first episode of every task, then the others (seeds one
+        on: the same episodes as the full evaluator's, in its order) unless ``screen`` and
+        a task's first ended farther than ``eval_episodes * eval_screen_mm``: then
+        ``None``. A task within the distance on average has no episode farther than
+        that, so no evaluation within it is left out."""
+        cfg, seed = self.cfg, 10_000 + self.cfg.seed
+        episodes = cfg.eval_episodes
+        if cfg.eval_screen_mm <= 0 or episodes < 2:
+            if self._evaluator is None:  # built once: the task file is read at start only
+                self._evaluator = Evaluator(self._proto, episodes)
+            return self._evaluator.run(acting, seed=seed)
+        if self._screens is None:
+            self._screens = (Evaluator(self._proto, 1), Evaluator(self._proto, episodes - 1))
+        first, others = self._screens
+        head = first.run(acting, seed=seed)
+        bound = episodes * cfg.eval_screen_mm * (1 + 1e-9)  # the mean's rounding aside
+        if screen and max(head.per_task_mm().values()) > bound:
+            return None
+        tail = others.run(acting, seed=seed + 1)
+        merged = {name: [*eps, *tail.episodes[name]] for name, eps in head.episodes.items()}
+        return EvalResult(merged, macro=head.macro)
+
+    def _evaluate_beside_rollout(self, acting: NumpyPolicy, screen: bool) -> EvalResult | None:
         """The evaluation on a worker thread while this thread collects the next
         iteration's episodes: both act with the policy as it is now (the next rollout
         would collect with it too), on their own environments and seeds, and MuJoCo's
         batches and NumPy's kernels release the GIL, so the numbers are those of the two
         one after the other. The next :meth:`_rollout` takes the episodes."""
-        assert self._evaluator is not None
-        evaluator, seed = self._evaluator, 10_000 + self.cfg.seed
         with ThreadPoolExecutor(1) as pool:
-            future = pool.submit(evaluator.run, acting, seed=seed)
+            future = pool.submit(self._run_evaluation, acting, screen)
             try:
                 with self.profile.part("rollout"):
                     self._prefetched = (self.iteration, self._collect())
             finally:
                 result = future.result()  # waits (and raises what the evaluation raised)
-        result.iteration = self.iteration
         return result
 
-    def _evaluate_now(self, prefetch: bool = False) -> EvalResult:
-        if self._evaluator is None:  # built once: the task file is read at start only
-            self._evaluator = Evaluator(self._proto, self.cfg.eval_episodes)
+    def _evaluate_now(self, prefetch: bool, screen: bool) -> EvalResult | None:
         acting = NumpyPolicy.from_hierarchy(self.policy, self._current_masters())
         key = acting.fingerprint()
+        result: EvalResult | None
         if self.last_eval is not None and key == self._eval_key and self.last_eval.episodes:
             # nothing the evaluation reads changed since the last one: the same episodes
             result = replace(self.last_eval, iteration=self.iteration)
         elif prefetch and self._can_prefetch() and self._prefetched is None:
-            result = self._evaluate_beside_rollout(acting)
+            result = self._evaluate_beside_rollout(acting, screen)
         else:
-            result = self._evaluator.run(acting, seed=10_000 + self.cfg.seed)
-            result.iteration = self.iteration
+            result = self._run_evaluation(acting, screen)
+        if result is None:  # screened out: nothing evaluated to keep
+            return None
+        result.iteration = self.iteration
         self._eval_key = key
         self.last_eval = result
         if result.worst_mm < self.best:

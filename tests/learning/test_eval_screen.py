@@ -1,0 +1,102 @@
+"""Screened periodic evaluations (eval_screen_mm): the same run, the same evaluations
+within the distance, the others left out."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from modrobot.errors import LearningError
+from modrobot.learning.mlsh.checkpoint import load_checkpoint
+from modrobot.learning.mlsh.numpy_policy import NumpyPolicy
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.results.evaluate import Evaluator
+from tests.learning.test_trainer import tiny_config
+
+
+def _run(run: Path, **changes: Any) -> list[dict[str, str]]:
+    cfg = tiny_config(total_steps=200, eval_every=1, eval_episodes=3, **changes)
+    Trainer(cfg, run, progress=False).train()
+    with (run / "metrics.csv").open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _learnt(run: Path) -> dict[str, Any]:
+    state: dict[str, Any] = load_checkpoint(run / "checkpoint.pt")
+    critic = {"critic." + k: v for k, v in state["policy"]["critic"].items()}
+    return {**state["policy"]["subs"], **critic}
+
+
+def test_the_first_episodes_and_the_others_are_the_full_evaluation(tmp_path: Path) -> None:
+    """The screen's episode and the others (seeds one on) are the full evaluator's, to
+    the bit and in its order."""
+    cfg = tiny_config(eval_episodes=3)
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    acting = NumpyPolicy.from_hierarchy(trainer.policy, trainer._current_masters())
+    full = Evaluator(trainer._proto, 3).run(acting, seed=10_000)
+    screened = trainer._run_evaluation(acting, screen=False)  # the screen's path, not cut
+    plain = Trainer(cfg, tmp_path / "plain", progress=False)._run_evaluation(acting, False)
+    assert trainer._screens is None  # no eval_screen_mm: the full evaluator
+    assert screened is not None and plain is not None
+    on = Trainer(tiny_config(eval_episodes=3, eval_screen_mm=1.0), tmp_path / "on")
+    merged = on._run_evaluation(acting, screen=False)
+    assert on._screens is not None and merged is not None
+    for result in (merged, plain):
+        assert list(result.episodes) == list(full.episodes)
+        for name, eps in full.episodes.items():
+            got = result.episodes[name]
+            assert [e.final_distance for e in got] == [e.final_distance for e in eps]
+            assert all(np.array_equal(a.ee, b.ee) for a, b in zip(got, eps, strict=True))
+
+
+def test_a_screened_run_learns_the_same_and_keeps_every_evaluation_within(
+    tmp_path: Path,
+) -> None:
+    """Screened at the plain run's farthest evaluation, every evaluation is kept; at a
+    third of its median (3 episodes: the screen's bound is the median), some are left
+    out. Both: the same weights and rows, the kept evaluations with the same numbers,
+    the final one full."""
+    plain = _run(tmp_path / "plain")
+    distances = sorted(float(r["eval_worst_mm"]) for r in plain)
+    assert len(distances) == 10 and distances[0] < distances[-1]
+    ours = _learnt(tmp_path / "plain")
+    for name, screen, all_kept in (
+        ("far", distances[-1], True),
+        ("median", distances[len(distances) // 2] / 3, False),
+    ):
+        screened = _run(tmp_path / name, eval_screen_mm=screen)
+        assert len(screened) == len(plain)
+        kept = 0
+        for a, b in zip(plain, screened, strict=True):
+            for key in a:
+                if key not in ("wall_s", "steps_per_s", "eval_worst_mm", "eval_mean_mm"):
+                    assert a[key] == b[key], key
+            if float(a["eval_worst_mm"]) <= screen:  # within: never screened out
+                assert b["eval_worst_mm"] != ""
+            if b["eval_worst_mm"] != "":
+                kept += 1
+                assert (b["eval_worst_mm"], b["eval_mean_mm"]) == (
+                    a["eval_worst_mm"],
+                    a["eval_mean_mm"],
+                )
+        assert screened[-1]["eval_worst_mm"] == plain[-1]["eval_worst_mm"]  # the final: full
+        assert kept == len(plain) if all_kept else 1 <= kept < len(plain), (name, kept)
+        theirs = _learnt(tmp_path / name)
+        for key, value in ours.items():
+            assert torch.equal(value, theirs[key]), (name, key)
+
+
+def test_a_screen_no_run_can_pass_leaves_only_the_final_evaluation(tmp_path: Path) -> None:
+    rows = _run(tmp_path / "run", eval_screen_mm=1e-9)
+    assert [r["eval_worst_mm"] != "" for r in rows] == [False] * 9 + [True]
+    assert (tmp_path / "run" / "best.pt").is_file()  # the final evaluation's
+
+
+def test_a_negative_screen_distance_is_refused() -> None:
+    with pytest.raises(LearningError, match="eval_screen_mm: expected a distance >= 0"):
+        tiny_config(eval_screen_mm=-1.0)
