@@ -246,7 +246,7 @@ class Evaluator:
         am = np.stack(amask).astype(np.float32)
         targets = np.stack([env.task.target for env in self.envs])
         steps = None
-        if UNSEEN in drivers:  # the rule reads the step sizes of the tasks it drives only
+        if UNSEEN in drivers and acting.unseen == "ik":  # step sizes of the tasks ik drives
             steps = np.stack(
                 [
                     action_steps(env.task, am.shape[1])
