@@ -181,7 +181,8 @@ def _control_parser() -> argparse.ArgumentParser:
         metavar="RULE",
         help="without a master to act (no --master, no shared master): first, sub-policy 0 "
         "throughout (default); ik, at each macro step the sub-policy nearest the damped "
-        "least-squares step",
+        "least-squares step; screened, the sub-policies that reach the run's own tasks "
+        "alone, the next whenever the end effector stops closing in",
     )
     p.add_argument("--steps", type=int, help="control steps (default: the run's episode length)")
     p.add_argument(
@@ -207,7 +208,7 @@ def _control(args: argparse.Namespace) -> int:
     from ..learning.envs.reach import ReachTask
     from ..learning.envs.taskset import TaskSet
     from ..learning.results.evaluate import evaluate
-    from ..learning.results.report import acting_name, load_run_numpy
+    from ..learning.results.report import acting_name, load_run_numpy, with_rule
     from ..learning.results.transfer import masters_for, run_env, run_observation
 
     render = Path(opts.render) if opts.render else None
@@ -244,7 +245,8 @@ def _control(args: argparse.Namespace) -> int:
     policy = dataclasses.replace(
         policy,
         masters=masters_for(policy.masters, ["control"], opts.master) if opts.master else {},
-    ).with_unseen(opts.unseen, ts.layout)
+    )
+    policy = with_rule(policy, opts.unseen, ts, cfg)[0]
     result = evaluate(policy, ts, episodes=1, seed=0, record=1)
     episode = result.episodes["control"][0]
     distance_mm = 1000 * episode.final_distance

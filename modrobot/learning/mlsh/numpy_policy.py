@@ -34,11 +34,21 @@ that: a NUL character)."""
 UNSEEN = "\x00unseen"
 """The driver name of :attr:`NumpyPolicy.unseen`'s rule in :meth:`NumpyPolicy.act`."""
 
-UNSEEN_RULES = ("first", "ik")
+UNSEEN_RULES = ("first", "ik", "screened")
 """How a task with no master to act on it (none of its own, no shared master) chooses its
 sub-policies: ``first``, sub-policy 0 throughout (the default); ``ik``, at each macro step
 the sub-policy whose mean action is nearest the damped least-squares step onto the target
-(:func:`ik_choice`)."""
+(:func:`ik_choice`); ``screened``, the first of the sub-policies that reach the run's own
+tasks held alone (:attr:`NumpyPolicy.screened`), the next of them whenever the end
+effector stops closing on the target (:func:`screened_choice`)."""
+
+STUCK_MM = 1.0
+"""The rule ``screened`` keeps its sub-policy within this distance of the target [mm]."""
+
+STUCK_RATE = 0.3
+"""The rule ``screened`` switches when the end effector closes on the target at less than
+this fraction of the distance per second [1/s] (-(e . v) / |e|^2, e the end-effector
+error, v its velocity): stopped, moving away, or too slow to arrive."""
 
 
 def _f32(x: Any) -> np.ndarray:
@@ -110,6 +120,11 @@ class NumpyPolicy:
         unseen: The rule of the tasks no master acts on (:data:`UNSEEN_RULES`).
         ik_inputs: Where the rule ``ik`` reads each slot's ``ik_step`` and
             ``servo_error`` in the padded observation (:meth:`with_unseen`).
+        screened: The rule ``screened``'s sub-policies, in the order it tries them (those
+            that, held alone, bring every own task of the run within
+            :data:`~modrobot.learning.results.report.SCREEN_MM`).
+        progress_inputs: Where the rule ``screened`` reads ``ee_error`` and
+            ``ee_velocity`` in the padded observation.
     """
 
     obs_dim: int
@@ -128,6 +143,8 @@ class NumpyPolicy:
     shared: Layers | None = None
     unseen: str = "first"
     ik_inputs: tuple[slice, slice] | None = None
+    screened: tuple[int, ...] | None = None
+    progress_inputs: tuple[slice, slice] | None = None
 
     @classmethod
     def from_state(
@@ -200,18 +217,29 @@ class NumpyPolicy:
         for a in arrays:
             h.update(np.ascontiguousarray(a).tobytes())
         h.update(repr((self.k, self.macro, self.joint is not None)).encode())
-        if self.unseen != "first":
+        if self.unseen == "ik":
             h.update(f"unseen {self.unseen} {self.ik_inputs}".encode())
+        elif self.unseen == "screened":
+            h.update(f"unseen {self.unseen} {self.screened} {self.progress_inputs}".encode())
         return h.hexdigest()
 
-    def with_unseen(self, rule: str, layout: Any, where: str = "--unseen") -> NumpyPolicy:
+    def with_unseen(
+        self,
+        rule: str,
+        layout: Any,
+        where: str = "--unseen",
+        screened: Sequence[int] | None = None,
+    ) -> NumpyPolicy:
         """This policy with ``rule`` for the tasks no master acts on, reading the padded
         observation ``layout`` (an :class:`~modrobot.learning.envs.layout.
-        ObservationLayout`) the policy acts on.
+        ObservationLayout`) the policy acts on; ``screened``: the rule ``screened``'s
+        sub-policies (:func:`~modrobot.learning.results.report.screen_subpolicies`).
 
         Raises:
-            LearningError: An unknown rule (nearest name), or ``ik`` on an observation
-                without ``ik_step`` and ``servo_error`` (``joint_features: false``).
+            LearningError: An unknown rule (nearest name), ``ik`` on an observation
+                without ``ik_step`` and ``servo_error`` (``joint_features: false``),
+                ``screened`` without its sub-policies or on an observation without
+                ``ee_error`` and ``ee_velocity``.
         """
         from ...errors import LearningError, did_you_mean
 
@@ -220,16 +248,33 @@ class NumpyPolicy:
                 f"{where} {rule}: expected one of {', '.join(UNSEEN_RULES)}"
                 f"{did_you_mean(rule, UNSEEN_RULES)}"
             )
+        off = {"ik_inputs": None, "screened": None, "progress_inputs": None}
         if rule == "first":
-            return replace(self, unseen=rule, ik_inputs=None)
+            return replace(self, unseen=rule, **off)
         names = {f.name for f in layout.fields}
+        if rule == "screened":
+            if not {"ee_error", "ee_velocity"} <= names:
+                raise LearningError(
+                    f"{where} screened: the run's observation has no ee_error and "
+                    "ee_velocity; expected --unseen first"
+                )
+            chosen = tuple(int(k) for k in screened or ())
+            if not chosen or any(not 0 <= k < self.k for k in chosen):
+                raise LearningError(
+                    f"{where} screened: expected sub-policies among 0 to {self.k - 1} to "
+                    f"try, got {list(chosen)}"
+                )
+            progress = (layout["ee_error"].slice, layout["ee_velocity"].slice)
+            return replace(
+                self, unseen=rule, **{**off, "screened": chosen, "progress_inputs": progress}
+            )
         if not {"ik_step", "servo_error"} <= names:
             raise LearningError(
                 f"{where} ik: the run's observation has no ik_step and servo_error (it "
                 "was trained with joint_features: false); expected --unseen first"
             )
         inputs = (layout["ik_step"].slice, layout["servo_error"].slice)
-        return replace(self, unseen=rule, ik_inputs=inputs)
+        return replace(self, unseen=rule, **{**off, "ik_inputs": inputs})
 
     def driver(self, task: str) -> str | None:
         """The master that acts on ``task`` in :meth:`act`: the task's own, else the
@@ -276,7 +321,8 @@ class NumpyPolicy:
             masters: The task whose master drives each environment (``None``: sub-policy
                 0; :data:`SHARED`: the shared master, as :meth:`driver` names it); at
                 macro steps each master takes its most likely choice.
-            current: The sub-policy each environment runs (updated at macro steps).
+            current: The sub-policy each environment runs (updated at macro steps; the
+                rule ``screened`` reads the one it ran until then).
             step_size: Each environment's joint step per unit action, (n, act_dim) [rad
                 or m] (``delta`` actions: ``max_delta``, ``max_delta_linear``); needed by
                 the rule ``ik`` only (:data:`UNSEEN`).
@@ -287,10 +333,13 @@ class NumpyPolicy:
         x = self.normalizer(obs, obs_mask)
         mask = action_mask.astype(np.float32)
         if step % self.macro == 0:
-            current = np.zeros(len(x), dtype=np.int64)
+            previous, current = current, np.zeros(len(x), dtype=np.int64)
             names = np.array([m if m is not None else "" for m in masters], dtype=object)
             for name in dict.fromkeys(m for m in masters if m is not None):
                 rows = np.flatnonzero(names == name)
+                if name == UNSEEN and self.unseen == "screened":
+                    current[rows] = self.screened_choice(obs[rows], previous[rows], step)
+                    continue
                 if name == UNSEEN:
                     current[rows] = self.unseen_choice(obs, x, mask, step_size, rows)
                     continue
@@ -322,6 +371,50 @@ class NumpyPolicy:
         return ik_choice(
             self, obs[rows, ik], obs[rows, servo], x[rows], mask[rows], step_size[rows]
         )
+
+    def screened_choice(self, obs: np.ndarray, previous: np.ndarray, step: int) -> np.ndarray:
+        """The rule ``screened`` at a macro step (raw observations ``obs``, the sub-policy
+        each ran until now ``previous``; :func:`screened_choice`)."""
+        from ...errors import LearningError
+
+        if self.screened is None or self.progress_inputs is None:
+            raise LearningError(
+                "unseen rule screened: needs its sub-policies and the observation's "
+                "ee_error and ee_velocity (NumpyPolicy.with_unseen)"
+            )
+        error, velocity = self.progress_inputs
+        return screened_choice(self.screened, obs[:, error], obs[:, velocity], previous, step)
+
+
+def screened_choice(
+    order: Sequence[int],
+    ee_error: np.ndarray,
+    ee_velocity: np.ndarray,
+    previous: np.ndarray,
+    step: int,
+) -> np.ndarray:
+    """The rule ``screened``: at the first step of an episode the first sub-policy of
+    ``order``; later, for each environment, the sub-policy it ran (``previous``) while the
+    end effector is within :data:`STUCK_MM` of the target or closes on it at
+    :data:`STUCK_RATE` or more, else the next of ``order`` (cyclically; one sub-policy in
+    ``order``: held throughout). ``ee_error`` (end effector minus target [m]) and
+    ``ee_velocity`` [m/s]: (n, 3); returns (n,) ints.
+
+    It needs no training on the task: the order comes from the run's own tasks
+    (:func:`~modrobot.learning.results.report.screen_subpolicies`), the progress from the
+    observation.
+    """
+    first = np.full(len(previous), order[0], dtype=np.int64)
+    if step == 0:
+        return first
+    distance = np.linalg.norm(ee_error, axis=-1)
+    closing = -(ee_error * ee_velocity).sum(-1) / np.maximum(distance, 1e-12) ** 2
+    stuck = (distance > STUCK_MM / 1000) & (closing < STUCK_RATE)
+    position = {k: i for i, k in enumerate(order)}
+    at = np.array([position.get(int(k), -1) for k in previous], dtype=np.int64)
+    following = np.asarray(order, dtype=np.int64)[(at + 1) % len(order)]
+    out: np.ndarray = np.where(stuck, following, np.where(at < 0, first, previous))
+    return out
 
 
 def ik_choice(

@@ -96,6 +96,88 @@ def acting_name(policy: NumpyPolicy, task: str) -> str | None:
     return "shared" if driver == SHARED else driver
 
 
+SCREEN_MM = 1.0
+"""The rule ``screened`` tries the sub-policies that, each held alone, bring every own task
+of the run within this distance [mm] (mean final distance over the screening episodes)."""
+
+SCREEN_EPISODES = 4
+"""Episodes per own task and sub-policy of the screening (the trainer's periodic
+evaluation's count)."""
+
+SCREEN_SEED = 0
+"""The screening episodes' seed (not an evaluation's: 12345 by default)."""
+
+
+@dataclass(frozen=True)
+class Screening:
+    """Which sub-policies the rule ``screened`` tries, from the run's own tasks.
+
+    Attributes:
+        order: The sub-policies it tries, in index order: those whose worst own task is
+            within :data:`SCREEN_MM`, or, if none is, the one with the lowest worst.
+        worst_mm: Each sub-policy's worst own task held alone [mm], by index.
+    """
+
+    order: tuple[int, ...]
+    worst_mm: tuple[float, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "order": list(self.order),
+            "worst_mm": [round(v, 4) for v in self.worst_mm],
+            "within_mm": SCREEN_MM,
+            "episodes": SCREEN_EPISODES,
+            "seed": SCREEN_SEED,
+        }
+
+
+def screen_subpolicies(
+    policy: NumpyPolicy,
+    own: TaskSet,
+    *,
+    episodes: int = SCREEN_EPISODES,
+    seed: int = SCREEN_SEED,
+) -> Screening:
+    """Each sub-policy of ``policy`` held alone on the run's own tasks ``own`` (no master;
+    ``episodes`` per task from ``seed``), and those the rule ``screened`` tries: every one
+    whose worst task is within :data:`SCREEN_MM`, else the best one alone."""
+    from .evaluate import Evaluator
+
+    alone = dataclasses.replace(policy, masters={}, shared=None)
+    evaluator = Evaluator(own, episodes)
+    try:
+        worst = []
+        for k in range(policy.k):
+            held = alone.with_unseen("screened", own.layout, screened=(k,))
+            worst.append(evaluator.run(held, seed=seed).worst_mm)
+    finally:
+        evaluator.close()
+    order = tuple(k for k, mm in enumerate(worst) if mm <= SCREEN_MM)
+    return Screening(order or (min(range(len(worst)), key=worst.__getitem__),), tuple(worst))
+
+
+def with_rule(
+    policy: NumpyPolicy,
+    rule: str,
+    tasks: TaskSet,
+    cfg: TrainConfig,
+    where: str = "--unseen",
+) -> tuple[NumpyPolicy, Screening | None]:
+    """``policy`` acting by the unseen ``rule`` on ``tasks`` (the task set it acts on, its
+    padded layout), the one reading of the rule for evaluate, control and the benchmarks:
+    for ``screened``, the run's own tasks (``cfg``) screened first
+    (:func:`screen_subpolicies`) when some task of ``tasks`` acts by it, returned too."""
+    if rule != "screened" or policy.k == 1:
+        return policy.with_unseen(rule, tasks.layout, where), None
+    from ..mlsh.numpy_policy import UNSEEN
+
+    probe = policy.with_unseen(rule, tasks.layout, where, screened=(0,))
+    if all(probe.driver(name) != UNSEEN for name in tasks.task_names):
+        return probe, None  # every task has a master: the rule acts on none
+    screening = screen_subpolicies(policy, taskset_of(cfg))
+    return policy.with_unseen(rule, tasks.layout, where, screening.order), screening
+
+
 def evaluate_run(
     run_dir: str | Path,
     *,
@@ -124,8 +206,10 @@ def evaluate_run(
     master trained under its name, or with ``master``'s (a trained task) when given, else
     with the run's shared master (``master: shared``), else by the rule ``unseen``
     (:data:`~modrobot.learning.mlsh.numpy_policy.UNSEEN_RULES`: ``first``, sub-policy 0
-    throughout; ``ik``, the sub-policy nearest the damped least-squares step), which also
-    serves the run's own tasks that kept no master. Default ``out_dir``:
+    throughout; ``ik``, the sub-policy nearest the damped least-squares step;
+    ``screened``, the sub-policies that reach the run's own tasks alone, the next whenever
+    the end effector stops closing in: :func:`with_rule`, ``results.json``'s
+    ``screened``), which also serves the run's own tasks that kept no master. Default ``out_dir``:
     ``build/eval/<run>-<task set name>``.
 
     ``perturbed``: also evaluate the same episodes perturbed, ``True`` by the default
@@ -179,7 +263,7 @@ def evaluate_run(
         def task_set(perturbed: bool | Perturbation) -> TaskSet:
             return taskset_of(cfg, perturbed=perturbed)
 
-    policy = policy.with_unseen(unseen, nominal_set.layout)
+    policy, screening = with_rule(policy, unseen, nominal_set, cfg)
     record = 0
     if video is not None:
         record = video.episodes
@@ -196,6 +280,8 @@ def evaluate_run(
         data["perturbation"] = list(model.components)
     if tasks is not None:
         data["task_set"] = str(tasks)
+    if screening is not None:  # the sub-policies the rule screened tries, and why
+        data["screened"] = screening.to_json()
     if tasks is not None or unseen != "first":  # own tasks too when a rule acted on some
         for row in data["tasks"]:  # the master that acted (None: sub-policy 0 throughout)
             row["master"] = master if master is not None else acting_name(policy, row["task"])
