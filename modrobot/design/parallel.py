@@ -174,17 +174,18 @@ def split(candidates: Sequence[Candidate], n: int) -> tuple[list[list[Candidate]
     return parts, back
 
 
-PIECE = 32
+PIECE = 128
 """Most candidates in one piece of work handed to a worker (see :func:`pieces`)."""
 
 
 def pieces(candidates: Sequence[Candidate], n: int) -> list[list[int]]:
     """The indices of ``candidates`` in pieces of work for ``n`` workers: sorted by module
     sequence (stable), a sequence's candidates cut into nearly equal pieces of at most
-    ``size`` (about four pieces per worker in a batch, between :data:`MIN_SHARE` and
-    :data:`PIECE`), consecutive small sequences joined up to ``size``. Every index is in
+    ``size`` (a batch's share per worker, between :data:`MIN_SHARE` and :data:`PIECE`:
+    a batch's fixed cost is paid per piece, so pieces are as large as the sharing
+    allows), consecutive small sequences joined up to ``size``. Every index is in
     exactly one piece."""
-    size = max(MIN_SHARE, min(PIECE, -(-len(candidates) // (4 * max(n, 1)))))
+    size = max(MIN_SHARE, min(PIECE, -(-len(candidates) // max(n, 1))))
     groups: dict[tuple[str, ...], list[int]] = {}
     for i, c in enumerate(candidates):
         groups.setdefault(c.modules, []).append(i)

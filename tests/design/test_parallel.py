@@ -75,14 +75,14 @@ def test_pieces_hold_every_candidate_once_sorted_and_bounded(n: int) -> None:
     than the size for the batch; a large sequence is cut into nearly equal pieces and
     small sequences are joined, never cut."""
     cands = _arms()
-    big = [cands[i % 6] for i in range(5 * parallel.PIECE + 3)]
+    big = [cands[i % 6] for i in range(2 * parallel.PIECE + 3)]
     batch = [cands[6], *cands[:3], *big, cands[6], *cands[3:6]]
     out = pieces(batch, n)
     flat = [i for piece in out for i in piece]
     assert sorted(flat) == list(range(len(batch)))
     order = [batch[i].modules for i in flat]
     assert order == sorted(order)
-    size = max(MIN_SHARE, min(parallel.PIECE, -(-len(batch) // (4 * n))))
+    size = max(MIN_SHARE, min(parallel.PIECE, -(-len(batch) // n)))
     assert all(0 < len(piece) <= size for piece in out)
     for modules in {c.modules for c in batch}:
         holding = [p for p in out if any(batch[i].modules == modules for i in p)]
