@@ -210,9 +210,12 @@ class Bench:
         for name in self.args.adapt_sets:
             tasks = HELDOUT[name]
             for label, run in self.train_runs().items():
-                zero = self.evaluate(run, tasks)  # zero-shot, as the zeroshot section
+                shared = "master=shared" in VARIANTS[label.rsplit("_s", 1)[0]]
+                rule = "first" if shared else self.args.adapt_unseen  # shared: its master
+                zero = self.evaluate(run, tasks, unseen=rule)  # as the zeroshot section
                 worst = max(t["distance_mm_mean"] for t in zero["tasks"])
                 row: dict[str, Any] = {"zero_shot_worst_mm": worst}
+                key = label if rule == "first" else f"{label} unseen {rule}"
                 if worst <= 1.0:  # nothing to adapt: 0 steps
                     row |= {"steps_to_mm": 0, "best_worst_mm": worst, "adapted": False}
                 else:
@@ -230,7 +233,7 @@ class Bench:
                         "adapted": True,
                         "load_after": self.loads.get(adapted.name, "(trained before)"),
                     }
-                rows[f"{name}:{label}"] = row
+                rows[f"{name}:{key}"] = row
             for seed in self.args.seeds:
                 ppo = self.config(
                     self.args.variant[0],
@@ -557,8 +560,9 @@ def _consistency_markdown(sec: dict[str, Any]) -> list[str]:
     columns = list(dict.fromkeys(c for cells in runs.values() for c in cells))
     rows = [[run, *(cells.get(c, "-") for c in columns)] for run, cells in runs.items()]
     return [
-        "Masters' sequence consistency, mean over tasks / lowest task [%] (rows `... ik`: "
-        "the unseen rule ik; sub-policy 0 throughout, the rule first, reads 100):",
+        "Masters' sequence consistency, mean over tasks / lowest task [%] (rows `... ik`, "
+        "`... screened`: that unseen rule; sub-policy 0 throughout, the rule first, reads "
+        "100):",
         "",
         *_table(["run", *columns], rows),
     ]
@@ -608,7 +612,7 @@ def markdown(out: dict[str, Any]) -> str:
             rows.append(
                 [
                     name,
-                    run,
+                    run.replace(" unseen ", ", unseen "),
                     "-" if zero is None else f"{zero:.2f}",
                     "not reached" if r["steps_to_mm"] is None else r["steps_to_mm"],
                     f"{r['best_worst_mm']:.2f}",
@@ -644,6 +648,13 @@ def main() -> None:
         default=["first"],
         choices=UNSEEN_RULES,
         help="zeroshot: the rules of the tasks without a master (first: sub-policy 0)",
+    )
+    p.add_argument(
+        "--adapt-unseen",
+        default="first",
+        choices=UNSEEN_RULES,
+        help="adapt: the rule of the per-task runs' zero-shot (a run within 1 mm by it is "
+        "not adapted)",
     )
     p.add_argument(
         "--adapt-steps", type=int, default=20_000, help="adapt: each adaptation's budget"

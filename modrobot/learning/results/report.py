@@ -174,8 +174,14 @@ def with_rule(
     probe = policy.with_unseen(rule, tasks.layout, where, screened=(0,))
     if all(probe.driver(name) != UNSEEN for name in tasks.task_names):
         return probe, None  # every task has a master: the rule acts on none
-    screening = screen_subpolicies(policy, taskset_of(cfg))
+    key = (policy.fingerprint(), cfg.tasks, repr(sorted(dict(cfg.env).items())))
+    if key not in _SCREENINGS:  # once per run and process (a benchmark's task sets)
+        _SCREENINGS[key] = screen_subpolicies(policy, taskset_of(cfg))
+    screening = _SCREENINGS[key]
     return policy.with_unseen(rule, tasks.layout, where, screening.order), screening
+
+
+_SCREENINGS: dict[tuple[str, str, str], Screening] = {}
 
 
 def evaluate_run(
