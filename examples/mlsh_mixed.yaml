@@ -14,9 +14,12 @@
 #   modrobot train examples/mlsh_mixed.yaml --out runs/mlsh_mixed
 #   modrobot evaluate runs/mlsh_mixed --tasks examples/tasks/heldout_arms.yaml
 # A robot without a master of its own runs sub-policy 0 (the unseen rule first); with
-# --unseen ik the sub-policy nearest the least-squares step at each macro step (better on
-# seed 0's held-out robots, 0.01 mm worse on seed 2's: docs/learning.md):
-#   modrobot control runs/mlsh_mixed examples/arm_6dof.yaml --target 0.2166 0.0059 1.1198 --unseen ik
+# --unseen screened the sub-policies that reach the run's own tasks held alone, the next
+# of them whenever the end effector stops closing in (every held-out robot within 1 mm
+# over seeds 0-2, where first leaves seed 0's held-out SCARAs 71 mm away; about 15 s of
+# screening first: docs/learning.md); --unseen ik: the sub-policy nearest the
+# least-squares step at each macro step:
+#   modrobot control runs/mlsh_mixed examples/arm_6dof.yaml --target 0.2166 0.0059 1.1198 --unseen screened
 algorithm: mlsh
 tasks: tasks/mixed_train.yaml
 env:
