@@ -43,7 +43,7 @@ TASKSET_KEYS = (
     "perturbation",
     "max_dof",
 )
-TASK_KEYS = ("name", "robot", "target", "family", "n", "seed", "reference")
+TASK_KEYS = ("name", "robot", "target", "family", "n", "seed", "reference", "perturbation")
 
 
 class TaskSet(gym.Env[np.ndarray, np.ndarray]):
@@ -345,6 +345,8 @@ def _tasks_of(
     for key in item:
         if key not in TASK_KEYS:
             raise LearningError(f"{where}: unknown key {key!r}{did_you_mean(key, TASK_KEYS)}")
+    if "perturbation" in item:  # the entry's own, whatever the set's
+        perturbation = _item_perturbation(item["perturbation"], where)
     target = item.get("target", "random")
     if "family" in item:
         from .family import Family
@@ -418,3 +420,29 @@ def snapshot_taskset(source: str | Path, folder: str | Path) -> Path:
         f"# Copied from {source} when the run started.\n" + yaml.safe_dump(plain, sort_keys=False),
     )
     return target
+
+
+def _item_perturbation(value: Any, where: str) -> Perturbation | None:
+    """A task entry's ``perturbation``: ``true`` (the default model), ``false`` (none),
+    a mapping of :class:`Perturbation`'s settings, or components joined by commas
+    (``latency``, ``noise,latency``: :meth:`Perturbation.parse`). A set mixing entries
+    with and without it mixes nominal and perturbed episodes: each episode is its task's.
+
+    Raises:
+        LearningError: Anything else, or an unknown setting or component.
+    """
+    if value is True:
+        return Perturbation()
+    if value is False or value is None:
+        return None
+    try:
+        if isinstance(value, dict):
+            return Perturbation.from_dict(value)
+        if isinstance(value, str):
+            return Perturbation.parse(value)
+    except LearningError as e:
+        raise LearningError(f"{where}: {e}") from None
+    raise LearningError(
+        f"{where}: perturbation: expected true, false, a mapping of the model's settings "
+        f"or its parts joined by commas (e.g. 'latency'), got {value!r}"
+    )
