@@ -28,7 +28,7 @@ eval_every: 2
 # The periodic evaluations screened at 1 mm: the first episode of each task first, the
 # other three only if none ended beyond 4 mm (every task within 1 mm on average implies
 # it), so the run reaches 1 mm and 0.1 mm at the same iterations with the same numbers,
-# and most evaluations cost a quarter (docs/learning.md, "Speed").
+# and most evaluations cost a quarter (docs/learning.md, "Screened evaluations").
 eval_screen_mm: 1.0
 # No standard deviation floor on the observation statistics (the default 0.5 is for runs
 # with spatial arms, whose axes vary where planar ones are constant): to 1 mm it took
