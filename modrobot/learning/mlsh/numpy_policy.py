@@ -248,9 +248,8 @@ class NumpyPolicy:
                 f"{where} {rule}: expected one of {', '.join(UNSEEN_RULES)}"
                 f"{did_you_mean(rule, UNSEEN_RULES)}"
             )
-        off = {"ik_inputs": None, "screened": None, "progress_inputs": None}
         if rule == "first":
-            return replace(self, unseen=rule, **off)
+            return replace(self, unseen=rule, ik_inputs=None, screened=None, progress_inputs=None)
         names = {f.name for f in layout.fields}
         if rule == "screened":
             if not {"ee_error", "ee_velocity"} <= names:
@@ -266,7 +265,7 @@ class NumpyPolicy:
                 )
             progress = (layout["ee_error"].slice, layout["ee_velocity"].slice)
             return replace(
-                self, unseen=rule, **{**off, "screened": chosen, "progress_inputs": progress}
+                self, unseen=rule, ik_inputs=None, screened=chosen, progress_inputs=progress
             )
         if not {"ik_step", "servo_error"} <= names:
             raise LearningError(
@@ -274,7 +273,7 @@ class NumpyPolicy:
                 "was trained with joint_features: false); expected --unseen first"
             )
         inputs = (layout["ik_step"].slice, layout["servo_error"].slice)
-        return replace(self, unseen=rule, **{**off, "ik_inputs": inputs})
+        return replace(self, unseen=rule, ik_inputs=inputs, screened=None, progress_inputs=None)
 
     def driver(self, task: str) -> str | None:
         """The master that acts on ``task`` in :meth:`act`: the task's own, else the
