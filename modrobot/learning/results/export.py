@@ -100,7 +100,7 @@ class ExportedPolicy(nn.Module):
         for name, tensors in stacks.items():
             self.register_buffer(name, torch.stack(tensors))
         # a task without a master runs sub-policy 0: the unseen rule first, evaluation's
-        # default (NumpyPolicy.unseen); the rule ik is not exported
+        # default (NumpyPolicy.unseen); the rules ik and screened are not exported
         self.register_buffer("has_master", torch.tensor([m is not None for m in masters]))
 
     def forward(
