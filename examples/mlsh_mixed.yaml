@@ -16,7 +16,7 @@
 # A robot without a master of its own runs sub-policy 0 (the unseen rule first); with
 # --unseen screened the sub-policies that reach the run's own tasks held alone, the next
 # of them whenever the end effector stops closing in (every held-out robot within 1 mm
-# over seeds 0-2, where first leaves seed 0's held-out SCARAs 71 mm away; about 15 s of
+# over seeds 0-2, where first leaves seed 0's held-out SCARAs 71 mm away; about 17 s of
 # screening first: docs/learning.md); --unseen ik: the sub-policy nearest the
 # least-squares step at each macro step:
 #   modrobot control runs/mlsh_mixed examples/arm_6dof.yaml --target 0.2166 0.0059 1.1198 --unseen screened
