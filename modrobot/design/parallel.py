@@ -216,48 +216,71 @@ def _scheduled(
     workers: int,
 ) -> Iterator[tuple[list[Evaluation], float]]:
     """Each batch's (evaluations in its order, CPU seconds), batch after batch, the work
-    shared as it frees: every batch is cut into :func:`pieces`; the pool's workers are
-    kept fed with pieces in order (two each while many are left, one each near the end,
-    so that nobody waits at the end for a queued piece), and this process takes the
-    next piece whenever it is free, of a later batch if every piece of the current one
-    is taken, so that no process waits for the slowest share of a batch."""
+    shared as it frees: every batch is cut into :func:`pieces`, taken in order (a
+    batch's largest first). A pool
+    worker that finishes a piece gets the next at once (from the pool's result thread);
+    this process takes the next whenever it is free, of a later batch if every piece of
+    the current one is taken. So no process waits for the slowest share of a batch, and
+    none waits while another holds work queued for it."""
+    import threading
     from collections import deque
-    from concurrent.futures import FIRST_COMPLETED, Future, wait
+    from concurrent.futures import Future
 
     plan = [pieces(cands, workers) for cands in batches]
-    done: list[list[tuple[list[Evaluation], float] | None]] = [[None] * len(p) for p in plan]
-    queue = deque((b, k) for b, p in enumerate(plan) for k in range(len(p)))
+    done: list[list[Any]] = [[None] * len(p) for p in plan]
+    # a batch's largest pieces first: the last ones to be taken are the shortest
+    queue = deque(
+        (b, k) for b, p in enumerate(plan) for k in sorted(range(len(p)), key=lambda k: -len(p[k]))
+    )
     flying: dict[Future[tuple[list[Evaluation], float]], tuple[int, int]] = {}
+    landed: list[tuple[Future[tuple[list[Evaluation], float]], int, int]] = []
+    lock = threading.Condition(threading.RLock())
+    stop = [False]
 
     def items(b: int, k: int) -> list[Candidate]:
         return [batches[b][i] for i in plan[b][k]]
 
-    def land(finished: Iterable[Future[tuple[list[Evaluation], float]]]) -> None:
-        for f in list(finished):
-            b, k = flying.pop(f)
-            done[b][k] = f.result()
-
-    def feed() -> None:
-        while queue and len(flying) < (2 if len(queue) > 2 * workers else 1) * others:
+    def feed() -> None:  # one piece in flight per pool worker (the lock held)
+        while not stop[0] and queue and len(flying) < others:
             b, k = queue.popleft()
-            flying[pool.submit(_evaluate_chunk, items(b, k))] = (b, k)
+            f = pool.submit(_evaluate_chunk, items(b, k))
+            flying[f] = (b, k)
+            f.add_done_callback(finished)
+
+    def finished(f: Future[tuple[list[Evaluation], float]]) -> None:
+        with lock:
+            b, k = flying.pop(f)
+            landed.append((f, b, k))
+            try:
+                feed()
+            except (BrokenProcessPool, RuntimeError):  # the pool broke or shuts down
+                stop[0] = True
+            lock.notify_all()
+
+    def land() -> None:  # the lock held
+        while landed:
+            f, b, k = landed.pop()
+            done[b][k] = f.result()  # raises what the worker raised
 
     try:
         for b, parts in enumerate(plan):
             while True:
-                land([f for f in flying if f.done()])
-                feed()
-                if all(d is not None for d in done[b]):
-                    break
-                if queue:
-                    at, k = queue.popleft()
-                    done[at][k] = timed_batch(evaluator, items(at, k))
-                else:
-                    land(wait(flying, return_when=FIRST_COMPLETED).done)
+                with lock:
+                    land()
+                    feed()
+                    if all(d is not None for d in done[b]):
+                        break
+                    mine = queue.popleft() if queue else None
+                    if mine is None:
+                        lock.wait_for(lambda: bool(landed) or not flying)
+                        if not landed and not flying:
+                            raise BrokenProcessPool("no piece left in flight")
+                        continue
+                at, k = mine
+                done[at][k] = timed_batch(evaluator, items(at, k))
             cpu = 0.0
             evaluations: list[Evaluation | None] = [None] * len(batches[b])
             for k, d in enumerate(done[b]):
-                assert d is not None
                 evs, seconds = d
                 cpu += seconds
                 for i, ev in zip(parts[k], evs, strict=True):
@@ -270,8 +293,10 @@ def _scheduled(
             "or with fewer workers"
         ) from None
     finally:
-        for f in flying:
-            f.cancel()
+        with lock:
+            stop[0] = True
+            for f in list(flying):
+                f.cancel()
 
 
 def _gather(
