@@ -32,42 +32,39 @@ def _learnt(run: Path) -> dict[str, Any]:
     return {**state["policy"]["subs"], **critic}
 
 
-def test_the_first_episodes_and_the_others_are_the_full_evaluation(tmp_path: Path) -> None:
-    """The screen's episode and the others (seeds one on) are the full evaluator's, to
-    the bit and in its order."""
-    cfg = tiny_config(eval_episodes=3)
-    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+def test_a_screen_runs_the_full_evaluations_first_episode(tmp_path: Path) -> None:
+    """The screen of a task is the full evaluation's first episode of it, to the bit;
+    a screen that passes gives the full evaluation, one that fails nothing."""
+    trainer = Trainer(tiny_config(eval_episodes=3), tmp_path / "run", progress=False)
     acting = NumpyPolicy.from_hierarchy(trainer.policy, trainer._current_masters())
     full = Evaluator(trainer._proto, 3).run(acting, seed=10_000)
-    screened = trainer._run_evaluation(acting, screen=False)  # the screen's path, not cut
-    plain = Trainer(cfg, tmp_path / "plain", progress=False)._run_evaluation(acting, False)
-    assert trainer._screens is None  # no eval_screen_mm: the full evaluator
-    assert screened is not None and plain is not None
-    on = Trainer(tiny_config(eval_episodes=3, eval_screen_mm=1.0), tmp_path / "on")
-    merged = on._run_evaluation(acting, screen=False)
-    assert on._screens is not None and merged is not None
-    for result in (merged, plain):
-        assert list(result.episodes) == list(full.episodes)
-        for name, eps in full.episodes.items():
-            got = result.episodes[name]
-            assert [e.final_distance for e in got] == [e.final_distance for e in eps]
-            assert all(np.array_equal(a.ee, b.ee) for a, b in zip(got, eps, strict=True))
+    for name, eps in full.episodes.items():
+        one = Evaluator(trainer._proto, 1, tasks=[name]).run(acting, seed=10_000)
+        assert one.episodes[name][0].final_distance == eps[0].final_distance
+        assert np.array_equal(one.episodes[name][0].ee, eps[0].ee)
+    first = 1000 * full.episodes[trainer.task_names[0]][0].final_distance  # no evaluation yet
+    for screen, passes in ((first / 3 * 1.001, True), (first / 3 * 0.999, False)):
+        on = Trainer(tiny_config(eval_episodes=3, eval_screen_mm=screen), tmp_path / "on")
+        got = on._run_evaluation(acting, screen=True)
+        assert (got is not None) == passes
+        if got is not None:
+            assert got.per_task_mm() == full.per_task_mm()
+        assert list(on._screens) == [trainer.task_names[0]]
 
 
 def test_a_screened_run_learns_the_same_and_keeps_every_evaluation_within(
     tmp_path: Path,
 ) -> None:
-    """Screened at the plain run's farthest evaluation, every evaluation is kept; at a
-    third of its median (3 episodes: the screen's bound is the median), some are left
-    out. Both: the same weights and rows, the kept evaluations with the same numbers,
-    the final one full."""
+    """Screened at the plain run's farthest evaluation, every evaluation is kept; just
+    under a third of its nearest (3 episodes), some are left out. Both: the same weights
+    and rows, the kept evaluations with the plain run's numbers, the final one full."""
     plain = _run(tmp_path / "plain")
     distances = sorted(float(r["eval_worst_mm"]) for r in plain)
     assert len(distances) == 10 and distances[0] < distances[-1]
     ours = _learnt(tmp_path / "plain")
     for name, screen, all_kept in (
         ("far", distances[-1], True),
-        ("median", distances[len(distances) // 2] / 3, False),
+        ("near", distances[0] / 3 * 0.95, False),
     ):
         screened = _run(tmp_path / name, eval_screen_mm=screen)
         assert len(screened) == len(plain)

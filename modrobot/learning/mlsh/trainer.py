@@ -167,8 +167,7 @@ class Trainer:
         self.best = math.inf
         self.last_eval: EvalResult | None = None
         self._evaluator: Evaluator | None = None
-        # eval_screen_mm: the first episode of every task, and the other episodes
-        self._screens: tuple[Evaluator, Evaluator] | None = None
+        self._screens: dict[str, Evaluator] = {}  # eval_screen_mm's, by task
         self._eval_key = ""  # fingerprint of the policy last evaluated
         # (iteration, episodes) collected ahead: during the last evaluation (overlap_eval,
         # by the policy as it is), or during the last update (overlap_collect, by the
@@ -278,10 +277,10 @@ class Trainer:
         with prof.part("checkpoint"):
             self._save("checkpoint.pt")
         with prof.part("evaluation"):  # their MuJoCo batches (a next train() builds them anew)
-            for evaluator in (self._evaluator, *(self._screens or ())):
+            for evaluator in (self._evaluator, *self._screens.values()):
                 if evaluator is not None:
                     evaluator.close()
-        self._evaluator, self._screens = None, None
+        self._evaluator, self._screens = None, {}
         summary = {
             "iterations": self.iteration,
             "env_steps": self.steps,
@@ -653,28 +652,24 @@ class Trainer:
         return result
 
     def _run_evaluation(self, acting: NumpyPolicy, screen: bool) -> EvalResult | None:
-        """The episodes of every task (:class:`Evaluator`, seed ``10_000 + seed``). With
-        ``eval_screen_mm``, the first episode of every task, then the others (seeds one
-        on: the same episodes as the full evaluator's, in its order) unless ``screen`` and
-        a task's first ended farther than ``eval_episodes * eval_screen_mm``: then
-        ``None``. A task within the distance on average has no episode farther than
-        that, so no evaluation within it is left out."""
+        """The episodes of every task (:class:`Evaluator`, seed ``10_000 + seed``), or
+        with ``screen`` and ``eval_screen_mm`` ``None`` if the first episode of one task
+        (the farthest at the last evaluation, else the first task; the full evaluation's
+        episode, from the same start) ended farther than ``eval_episodes *
+        eval_screen_mm``. A task within the distance on average has no episode farther
+        than that, so no evaluation within it is left out."""
         cfg, seed = self.cfg, 10_000 + self.cfg.seed
-        episodes = cfg.eval_episodes
-        if cfg.eval_screen_mm <= 0 or episodes < 2:
-            if self._evaluator is None:  # built once: the task file is read at start only
-                self._evaluator = Evaluator(self._proto, episodes)
-            return self._evaluator.run(acting, seed=seed)
-        if self._screens is None:
-            self._screens = (Evaluator(self._proto, 1), Evaluator(self._proto, episodes - 1))
-        first, others = self._screens
-        head = first.run(acting, seed=seed)
-        bound = episodes * cfg.eval_screen_mm * (1 + 1e-9)  # the mean's rounding aside
-        if screen and max(head.per_task_mm().values()) > bound:
-            return None
-        tail = others.run(acting, seed=seed + 1)
-        merged = {name: [*eps, *tail.episodes[name]] for name, eps in head.episodes.items()}
-        return EvalResult(merged, macro=head.macro)
+        if self._evaluator is None:  # built once: the task file is read at start only
+            self._evaluator = Evaluator(self._proto, cfg.eval_episodes)
+        if screen and cfg.eval_screen_mm > 0 and cfg.eval_episodes > 1:
+            last = self.last_eval.per_task_mm() if self.last_eval is not None else {}
+            name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
+            if name not in self._screens:
+                self._screens[name] = Evaluator(self._proto, 1, tasks=[name])
+            first = self._screens[name].run(acting, seed=seed).per_task_mm()[name]
+            if first > cfg.eval_episodes * cfg.eval_screen_mm * (1 + 1e-9):  # rounding aside
+                return None
+        return self._evaluator.run(acting, seed=seed)
 
     def _evaluate_beside_rollout(self, acting: NumpyPolicy, screen: bool) -> EvalResult | None:
         """The evaluation on a worker thread while this thread collects the next
