@@ -164,10 +164,10 @@ class TrainConfig:
     (the full evaluation's first, from the same start) and goes on to the other
     episodes only if no task ended farther than ``eval_episodes`` times this distance,
     which every task within it on average implies. So the first evaluation within this
-    distance, or a smaller one (``stop_at_mm``), comes at the same iteration with the
-    same numbers, and the screened-out ones cost about ``1 / eval_episodes`` of a full
-    one; their rows stay empty and ``best.pt`` is the best full evaluation. 0: every
-    periodic evaluation is full."""
+    distance, or a smaller one (``stop_at_mm``: a larger one is refused), comes at the
+    same iteration with the same numbers, and the screened-out ones cost about
+    ``1 / eval_episodes`` of a full one; their rows stay empty and ``best.pt`` is the
+    best full evaluation. 0: every periodic evaluation is full."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
     seed: int = 0
@@ -239,6 +239,12 @@ class TrainConfig:
                 raise bad(name, "a number in [0, 1]")
         if not self.eval_screen_mm >= 0.0:
             raise bad("eval_screen_mm", "a distance >= 0 [mm] (0: no screen)")
+        if 0.0 < self.eval_screen_mm < self.stop_at_mm:  # it would leave out the stop
+            raise LearningError(
+                f"eval_screen_mm: expected 0 or at least stop_at_mm ({self.stop_at_mm!r} mm: "
+                "a screen under the stopping distance leaves out evaluations that would "
+                f"stop the run), got {self.eval_screen_mm!r}"
+            )
         if not 0.0 <= self.obs_std_floor <= 1.0:
             raise bad("obs_std_floor", "a number in [0, 1] (0: no floor)")
         for name in ("sub_lr", "master_lr", "clip", "max_grad_norm"):

@@ -167,13 +167,13 @@ def with_rule(
     padded layout), the one reading of the rule for evaluate, control and the benchmarks:
     for ``screened``, the run's own tasks (``cfg``) screened first
     (:func:`screen_subpolicies`) when some task of ``tasks`` acts by it, returned too."""
-    if rule != "screened" or policy.k == 1:
+    if rule != "screened":
         return policy.with_unseen(rule, tasks.layout, where), None
     from ..mlsh.numpy_policy import UNSEEN
 
     probe = policy.with_unseen(rule, tasks.layout, where, screened=(0,))
     if all(probe.driver(name) != UNSEEN for name in tasks.task_names):
-        return probe, None  # every task has a master: the rule acts on none
+        return probe, None  # every task has a master (or flat PPO): the rule acts on none
     key = (policy.fingerprint(), cfg.tasks, repr(sorted(dict(cfg.env).items())))
     if key not in _SCREENINGS:  # once per run and process (a benchmark's task sets)
         _SCREENINGS[key] = screen_subpolicies(policy, taskset_of(cfg))
