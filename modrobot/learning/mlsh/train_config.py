@@ -160,14 +160,14 @@ class TrainConfig:
     eval_episodes: int = 4
     """Episodes per task in each periodic evaluation (random initial joint states)."""
     eval_screen_mm: float = 0.0
-    """Screen the periodic evaluations [mm]: each runs the first episode of every task
-    (the full evaluation's first, from the same start) and goes on to the other
-    episodes only if no task ended farther than ``eval_episodes`` times this distance,
-    which every task within it on average implies. So the first evaluation within this
-    distance, or a smaller one (``stop_at_mm``: a larger one is refused), comes at the
-    same iteration with the same numbers, and the screened-out ones cost about
-    ``1 / eval_episodes`` of a full one; their rows stay empty and ``best.pt`` is the
-    best full evaluation. 0: every periodic evaluation is full."""
+    """Screen the periodic evaluations [mm]: each first runs one episode of one task
+    (the task farthest at the last evaluation; the full evaluation's first episode of
+    it, from the same start) and the full evaluation only if that episode ended within
+    ``eval_episodes`` times this distance, which the task within it on average implies.
+    So the first evaluation within this distance, or a smaller one (``stop_at_mm``: a
+    larger one is refused), comes at the same iteration with the same numbers, and a
+    screened-out one costs one environment's episode; their rows stay empty and
+    ``best.pt`` is the best full evaluation. 0: every periodic evaluation is full."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
     seed: int = 0
