@@ -656,8 +656,8 @@ class Trainer:
         with ``screen`` and ``eval_screen_mm`` ``None`` if the first episode of one task
         (the farthest at the last evaluation, else the first task; the full evaluation's
         episode, from the same start) ended farther than ``eval_episodes *
-        eval_screen_mm``. A task within the distance on average has no episode farther
-        than that, so no evaluation within it is left out."""
+        eval_screen_mm`` (and the rows' rounding). A task within the distance on average
+        has no episode farther than that, so no evaluation within it is left out."""
         cfg, seed = self.cfg, 10_000 + self.cfg.seed
         if self._evaluator is None:  # built once: the task file is read at start only
             self._evaluator = Evaluator(self._proto, cfg.eval_episodes)
@@ -667,7 +667,10 @@ class Trainer:
             if name not in self._screens:
                 self._screens[name] = Evaluator(self._proto, 1, tasks=[name])
             first = self._screens[name].run(acting, seed=seed).per_task_mm()[name]
-            if first > cfg.eval_episodes * cfg.eval_screen_mm * (1 + 1e-9):  # rounding aside
+            # a row reads 4 decimals (_eval_fields) and the stop reads the row: a task
+            # the row puts within the distance ends none beyond this (float rounding aside)
+            bound = cfg.eval_episodes * (cfg.eval_screen_mm + 0.5e-4) * (1 + 1e-9)
+            if first > bound:
                 return None
         return self._evaluator.run(acting, seed=seed)
 
