@@ -8,6 +8,7 @@ is reproducible. The nominal model is kept; every draw starts from it.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -40,13 +41,22 @@ class Perturbation:
 
     def __post_init__(self) -> None:
         for name in ("kp_scale", "damping_scale", "mass_scale"):
-            low, high = getattr(self, name)
-            if not 0 < low <= high:
+            value = getattr(self, name)
+            pair = isinstance(value, tuple) and len(value) == 2 and all(map(_number, value))
+            if not pair or not 0 < value[0] <= value[1]:
                 raise LearningError(
-                    f"perturbation.{name}: expected 0 < low <= high, got {(low, high)}"
+                    f"perturbation.{name}: expected [low, high] with 0 < low <= high, got {value!r}"
                 )
-        if self.obs_noise < 0 or self.action_latency < 0:
-            raise LearningError("perturbation: obs_noise and action_latency must be >= 0")
+        if not _number(self.obs_noise) or not self.obs_noise >= 0:
+            raise LearningError(
+                f"perturbation.obs_noise: expected a number >= 0 [m], got {self.obs_noise!r}"
+            )
+        latency = self.action_latency
+        if not isinstance(latency, numbers.Integral) or isinstance(latency, bool) or latency < 0:
+            raise LearningError(
+                "perturbation.action_latency: expected a whole number of control steps >= 0, "
+                f"got {latency!r}"
+            )
 
     @classmethod
     def only(cls, *components: str) -> Perturbation:
@@ -107,6 +117,11 @@ class Perturbation:
             k: tuple(v) if isinstance(v, list) else v for k, v in data.items()
         }
         return cls(**values)
+
+
+def _number(value: Any) -> bool:
+    """A real number (not a bool, not a string)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 _COMPONENT_FIELDS: dict[str, tuple[str, Any]] = {

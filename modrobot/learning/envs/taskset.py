@@ -309,7 +309,10 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         env.update(overrides.pop("env", None) or {})
         perturbation = overrides.pop("perturbation", data.get("perturbation"))
         if isinstance(perturbation, dict):
-            perturbation = Perturbation.from_dict(perturbation)
+            try:
+                perturbation = Perturbation.from_dict(perturbation)
+            except LearningError as e:
+                raise LearningError(f"{source}: {e}") from None
         elif perturbation is True:
             perturbation = Perturbation()
         elif perturbation in (None, False):
