@@ -89,8 +89,9 @@ class Run:
 
     def stream(self, batches: Sequence[Sequence[Candidate]]) -> Iterator[list[Evaluation]]:
         """The evaluations of each of ``batches``, batch after batch, as ``run(batch)``
-        gives them; with worker processes, every batch's shares are sent at once, so
-        that the workers go on with the next while this process takes a batch's results
+        gives them; with workers, the whole stream is handed out at once (the local
+        pool's pieces as the workers free, Ray's shares of every batch sent), so that the
+        workers go on with the next batches while this process takes a batch's results
         (batches whose contents are known in advance: the enumeration's). The wall time
         counted is the whole stream's, the caller's work between batches included."""
         if self._pipeline is None or len(batches) < 2:
