@@ -1,6 +1,6 @@
 """Review checks of task entries with their own perturbation: a bad setting is the
-entry's error; the task set's fingerprint, which a resume compares, does not read any
-task's perturbation."""
+entry's error; results.json names the perturbation an entry acted under; the task set's
+fingerprint, which a resume compares, does not read any task's perturbation."""
 
 from __future__ import annotations
 
@@ -9,7 +9,10 @@ from pathlib import Path
 import pytest
 
 from modrobot.errors import LearningError
+from modrobot.learning.envs.perturb import Perturbation
 from modrobot.learning.envs.taskset import TaskSet
+from modrobot.learning.results.report import evaluate_run
+from tests.conftest import EXAMPLES
 from tests.learning.test_perturb_per_task import ROBOT, TARGET, task_file
 
 
@@ -57,3 +60,38 @@ def test_a_bad_setting_of_an_entry_s_perturbation_says_where_and_what(
     with pytest.raises(LearningError, match=message) as info:
         TaskSet.from_yaml(path)  # the set's own: its file too
     assert str(info.value).startswith(f"{path}: perturbation.")
+
+
+def test_results_json_names_the_perturbation_an_entry_acted_under(tmp_path: Path) -> None:
+    """An entry's own perturbation acts in the nominal evaluation and instead of the
+    evaluation's model (``taskset._tasks_of``): results.json says so per task (the
+    nominal column's, and the perturbed column's where it is not the model named at the
+    top), so that no row reads as nominal or as the model's when it was not."""
+    arm = (EXAMPLES / "arm_6dof.yaml").resolve()
+    head = (
+        "env: {substeps: 20, action_mode: delta, max_delta: 0.05, max_steps: 30, "
+        "init: random, init_range: 0.5, joint_features: true}\nmax_dof: 7\ntasks:\n"
+    )
+    target = "target: [0.2166, 0.0059, 1.1198]"
+    entries = [
+        f"  - {{name: a, robot: {arm}, {target}}}",
+        f"  - {{name: b, robot: {arm}, {target}, perturbation: latency}}",
+        f"  - {{name: c, robot: {arm}, {target}, perturbation: false}}",
+    ]
+    path = tmp_path / "mixed.yaml"
+    path.write_text(head + "\n".join(entries) + "\n")
+    data = evaluate_run(
+        EXAMPLES / "pretrained_universal",
+        episodes=1,
+        tasks=path,
+        plots=False,
+        out_dir=tmp_path / "out",
+        perturbed=Perturbation.only("noise"),
+    )["json"]
+    assert data["perturbation"] == ["noise"]
+    rows = {row["task"]: row for row in data["tasks"]}
+    assert "perturbation" not in rows["a"] and "perturbation" not in rows["a"]["perturbed"]
+    assert rows["b"]["perturbation"] == ["latency"]
+    assert rows["b"]["perturbed"]["perturbation"] == ["latency"]
+    assert "perturbation" not in rows["c"] and rows["c"]["perturbed"]["perturbation"] == []
+    assert rows["c"]["perturbed"]["distance_mm_mean"] == rows["c"]["distance_mm_mean"]

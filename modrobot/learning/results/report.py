@@ -276,14 +276,23 @@ def evaluate_run(
         for task in nominal_set.tasks:
             video.fps(task)  # a stride that cannot be met: refused before the evaluation
     nominal = evaluate(policy, nominal_set, episodes=episodes, seed=seed, record=record)
-    pert = None
+    pert, pert_set = None, None
     if perturbed:
-        pert = evaluate(policy, task_set(perturbed), episodes=episodes, seed=seed)
+        pert_set = task_set(perturbed)
+        pert = evaluate(policy, pert_set, episodes=episodes, seed=seed)
         pert.perturbed = True
     data = results_json(nominal, pert, nominal_set, cfg, state)
     model = perturbation_of(perturbed)
     if model is not None:  # the parts of the model the perturbed episodes had
         data["perturbation"] = list(model.components)
+    for row in data["tasks"]:  # an entry's own perturbation acts instead (in both columns)
+        own = nominal_set.tasks[nominal_set.index(row["task"])].perturbation
+        if own is not None:
+            row["perturbation"] = list(own.components)
+        if pert_set is not None and "perturbed" in row:
+            acted = pert_set.tasks[pert_set.index(row["task"])].perturbation
+            if acted != model:
+                row["perturbed"]["perturbation"] = list(acted.components) if acted else []
     if tasks is not None:
         data["task_set"] = str(tasks)
     if screening is not None:  # the sub-policies the rule screened tries, and why
