@@ -51,8 +51,8 @@ class Perturbation:
             raise LearningError(
                 f"perturbation.obs_noise: expected a number >= 0 [m], got {self.obs_noise!r}"
             )
-        latency = self.action_latency
-        if not isinstance(latency, numbers.Integral) or isinstance(latency, bool) or latency < 0:
+        latency: Any = self.action_latency  # as read: a file may give anything
+        if isinstance(latency, bool) or not isinstance(latency, numbers.Integral) or latency < 0:
             raise LearningError(
                 "perturbation.action_latency: expected a whole number of control steps >= 0, "
                 f"got {latency!r}"
