@@ -97,3 +97,20 @@ def test_a_screen_no_run_can_pass_leaves_only_the_final_evaluation(tmp_path: Pat
 def test_a_negative_screen_distance_is_refused() -> None:
     with pytest.raises(LearningError, match="eval_screen_mm: expected a distance >= 0"):
         tiny_config(eval_screen_mm=-1.0)
+
+
+def test_a_run_from_before_the_setting_resumes_and_may_screen(tmp_path: Path) -> None:
+    """A checkpoint whose config has no eval_screen_mm resumes unscreened with no
+    recorded change; the screen may be turned on at a resume (it changes nothing
+    learnt), and the change is recorded."""
+    from modrobot.learning.mlsh.checkpoint import save_checkpoint
+
+    run = tmp_path / "run"
+    Trainer(tiny_config(total_steps=40), run, progress=False).train()
+    state = load_checkpoint(run / "checkpoint.pt")
+    del state["config"]["eval_screen_mm"]
+    save_checkpoint(run / "checkpoint.pt", state)
+    resumed = Trainer(tiny_config(total_steps=80), run, resume=True, progress=False)
+    assert resumed.resumes[-1]["changed"] == {"total_steps": [40, 80]}
+    on = Trainer(tiny_config(total_steps=80, eval_screen_mm=1.0), run, resume=True)
+    assert on.resumes[-1]["changed"]["eval_screen_mm"] == [0.0, 1.0]
