@@ -268,10 +268,13 @@ def _scheduled(
             while True:
                 with lock:
                     land()
-                    feed()
                     if all(d is not None for d in done[b]):
+                        feed()
                         break
+                    # this process's piece first: a batch of one piece is not sent away
+                    # while this process waits for it
                     mine = queue.popleft() if queue else None
+                    feed()
                     if mine is None:
                         lock.wait_for(lambda: bool(landed) or not flying)
                         if not landed and not flying:
