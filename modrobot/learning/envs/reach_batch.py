@@ -219,14 +219,7 @@ class ReachBatch:
         Returns:
             ``(obs, reward, terminated, truncated, distance)``, obs (n, obs_dim) float32.
         """
-        a = self.apply(actions)
-        self.simulate()
-        return self.outcome(a)
-
-    def apply(self, actions: np.ndarray) -> np.ndarray:
-        """The first part of :meth:`step`: the controls of ``actions`` (n, dof) set for
-        the next :meth:`simulate`; returns the actions clipped to [-1, 1]."""
-        lim = self._limits
+        cfg, lim = self.config, self._limits
         a = np.minimum(np.maximum(np.asarray(actions, dtype=np.float64), -1.0), 1.0)
         if self._delta:
             ctrl = self.ctrl + (a * np.abs(a) if self._square else a) * lim["_step_size"]
@@ -239,19 +232,7 @@ class ReachBatch:
             self._latency[:, :-1] = self._latency[:, 1:].copy()
             self._latency[:, -1] = self.ctrl
         self._ctrl_rows[:, self._act] = applied
-        return a
-
-    def simulate(self) -> None:
-        """The physics of a control period: MuJoCo's call alone, the GIL released
-        throughout (batches of other robots may simulate on other threads meanwhile)."""
         self._sim.step(nstep=self._substeps, stage=_STAGE)
-
-    def outcome(
-        self, a: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The last part of :meth:`step`, after :meth:`simulate`: its returns, from the
-        clipped actions ``a`` :meth:`apply` returned."""
-        cfg = self.config
         self.steps += 1
         ee = self._site_xpos[:, self._site]
         error = ee - self.target

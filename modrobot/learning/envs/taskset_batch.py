@@ -6,18 +6,11 @@ call per control period. The sets' observations are padded as :meth:`TaskSet.ste
 them. Resets stay each set's own (:meth:`TaskSet.reset`, with its random generators):
 before every step the batch takes in the tasks that started an episode since the last
 one, and regroups when a set switched to another task.
-
-With ``concurrent``, the groups simulate side by side, each called from a thread of its
-own: MuJoCo releases the GIL while it simulates, and a batch spread over several threads
-waits for the slowest at every substep, so two robots' batches simulated at once fill
-each other's idle time (an evaluation's 80 episodes of two robots: about 10 % less wall
-time). The numbers do not depend on it (each group computes its own rows, as alone).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -61,19 +54,11 @@ class TaskSetBatch:
     Args:
         sets: Task sets with equal layouts (built by one factory, say).
         threads: MuJoCo threads per batch, the caller's included.
-        concurrent: Simulate the groups (one per robot and configuration) at the same
-            time, each on a thread of its own (the caller's for the first); else one
-            after the other. The same numbers either way.
     """
 
-    def __init__(
-        self, sets: Sequence[TaskSet], threads: int = 1, *, concurrent: bool = False
-    ) -> None:
+    def __init__(self, sets: Sequence[TaskSet], threads: int = 1) -> None:
         self.sets = list(sets)
         self.threads = threads
-        self.concurrent = concurrent
-        self._pool: ThreadPoolExecutor | None = None
-        self._workers = 0
         first = self.sets[0]
         self.obs_dim = int(first.layout.size)
         self._descriptor = first.layout["descriptor"].slice if first.descriptor else None
@@ -126,34 +111,14 @@ class TaskSetBatch:
         trunc = np.zeros(n, dtype=bool)
         dist = np.empty(n)
         actions = np.asarray(actions)
-        parts = [actions[g.sets, : g.dof].astype(np.float64) for g in self._groups]
-        for g, (o, r, te, tr, d) in zip(self._groups, self._step_groups(parts), strict=True):
+        for g in self._groups:
+            a = actions[g.sets, : g.dof].astype(np.float64)
+            o, r, te, tr, d = g.batch.step(a)
             obs[g.sets[:, None], g.target] = o[:, g.source]
             reward[g.sets], term[g.sets], trunc[g.sets], dist[g.sets] = r, te, tr, d
             if self._descriptor is not None:
                 obs[g.sets, self._descriptor] = g.descriptor
         return obs, reward, term, trunc, dist
-
-    def _step_groups(
-        self, actions: list[np.ndarray]
-    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-        """:meth:`ReachBatch.step` of each group with its actions. ``concurrent``: the
-        groups' physics at once (the first's on the caller's thread, the others' on the
-        pool's), the rest on the caller's thread."""
-        groups = self._groups
-        if not self.concurrent or len(groups) == 1:
-            return [g.batch.step(a) for g, a in zip(groups, actions, strict=True)]
-        if self._pool is None or self._workers < len(groups) - 1:
-            if self._pool is not None:
-                self._pool.shutdown()
-            self._workers = len(groups) - 1
-            self._pool = ThreadPoolExecutor(self._workers, thread_name_prefix="batch")
-        clipped = [g.batch.apply(a) for g, a in zip(groups, actions, strict=True)]
-        others = [self._pool.submit(g.batch.simulate) for g in groups[1:]]
-        groups[0].batch.simulate()
-        for future in others:
-            future.result()
-        return [g.batch.outcome(a) for g, a in zip(groups, clipped, strict=True)]
 
     def ee_positions(self) -> np.ndarray:
         """Every set's end-effector position after the last :meth:`step`, (n, 3) [m]."""
@@ -172,10 +137,7 @@ class TaskSetBatch:
                     self._loaded[i] = _token(task)
 
     def close(self) -> None:
-        """Release the MuJoCo batches and the threads simulating them."""
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        """Release the MuJoCo batches."""
         for groups in [self._groups, *self._cache.values()]:
             for g in groups:
                 g.batch.close()

@@ -175,8 +175,6 @@ class Evaluator:
         tasks: Task names to evaluate (default: all).
         threads: MuJoCo threads (default: the CPUs this process may use).
         record: Episodes per task whose joint positions are recorded (0 to ``episodes``).
-        concurrent: Simulate the robots' batches at the same time, each from a thread of
-            its own (``TaskSetBatch(concurrent=True)``; the same numbers).
     """
 
     def __init__(
@@ -187,7 +185,6 @@ class Evaluator:
         tasks: list[str] | None = None,
         threads: int | None = None,
         record: int = 0,
-        concurrent: bool = False,
     ) -> None:
         from ..envs.reach_batch import available
 
@@ -210,8 +207,7 @@ class Evaluator:
         if self._batched:
             from ..envs.taskset_batch import TaskSetBatch
 
-            batched = [self.envs[j] for j in self._batched]
-            self.batch = TaskSetBatch(batched, self.threads, concurrent=concurrent)
+            self.batch = TaskSetBatch([self.envs[j] for j in self._batched], self.threads)
 
     def run(
         self,
@@ -310,12 +306,8 @@ def evaluate(
     """Run ``episodes`` deterministic episodes of each task, from random joint states,
     all tasks and episodes side by side (:class:`Evaluator`). Masters come from
     ``masters`` by task name (default: the policy's; none for flat PPO). The first
-    ``record`` episodes of each task record their joint positions (:attr:`Episode.q`).
-    The robots' batches simulate at the same time (``Evaluator(concurrent=True)``: the
-    same numbers, about 10 % less wall time for ``modrobot evaluate``)."""
-    evaluator = Evaluator(
-        taskset, episodes, tasks=tasks, threads=threads, record=record, concurrent=True
-    )
+    ``record`` episodes of each task record their joint positions (:attr:`Episode.q`)."""
+    evaluator = Evaluator(taskset, episodes, tasks=tasks, threads=threads, record=record)
     try:
         return evaluator.run(policy, seed=seed, masters=masters)
     finally:
