@@ -179,33 +179,43 @@ PIECE = 128
 """Most candidates in one piece of work handed to a worker (see :func:`pieces`)."""
 
 
+def _makespan(parts: Sequence[Sequence[int]], n: int) -> float:
+    """The longest of ``n`` workers' loads when ``parts`` go largest first to the least
+    loaded, a part costing :data:`MIN_SHARE` plus its candidates."""
+    loads = [0.0] * n
+    for part in sorted(parts, key=len, reverse=True):
+        w = loads.index(min(loads))
+        loads[w] += MIN_SHARE + len(part)
+    return max(loads)
+
+
 def pieces(candidates: Sequence[Candidate], n: int) -> list[list[int]]:
-    """The indices of ``candidates`` in pieces of work for ``n`` workers: sorted by module
-    sequence (stable), a sequence's candidates cut into nearly equal pieces of at most
-    ``size`` (a batch's share per worker, between :data:`MIN_SHARE` and :data:`PIECE`:
-    a batch's fixed cost is paid per piece, so pieces are as large as the sharing
-    allows), consecutive small sequences joined up to ``size``. Every index is in
-    exactly one piece."""
-    size = max(MIN_SHARE, min(PIECE, -(-len(candidates) // max(n, 1))))
+    """The indices of ``candidates`` in pieces of work for ``n`` workers, each piece
+    candidates of one module sequence, in order (sorted by sequence, stable). A piece
+    costs a fixed part (:data:`MIN_SHARE` candidates' worth: the IK's iterations, the
+    collider set-up) plus its candidates, so a sequence is cut only where that shortens
+    the batch: starting from whole sequences, the largest piece is halved while the
+    batch's makespan on ``n`` workers (largest first to the least loaded) falls, and
+    pieces are cut to at most :data:`PIECE`. Every index is in exactly one piece."""
     groups: dict[tuple[str, ...], list[int]] = {}
     for i, c in enumerate(candidates):
         groups.setdefault(c.modules, []).append(i)
     out: list[list[int]] = []
-    small: list[int] = []
     for _, members in sorted(groups.items(), key=lambda kv: kv[0]):
-        if len(members) > size:
-            cuts = -(-len(members) // size)
-            out += [
-                members[k * len(members) // cuts : (k + 1) * len(members) // cuts]
-                for k in range(cuts)
-            ]
-            continue
-        if len(small) + len(members) > size:
-            out.append(small)
-            small = []
-        small = small + members
-    if small:
-        out.append(small)
+        cuts = -(-len(members) // PIECE)
+        out += [
+            members[k * len(members) // cuts : (k + 1) * len(members) // cuts] for k in range(cuts)
+        ]
+    while n > 1 and out:
+        big = max(range(len(out)), key=lambda k: len(out[k]))
+        part = out[big]
+        if len(part) < 2 * MIN_SHARE:
+            break
+        half = len(part) // 2
+        trial = [*out[:big], part[:half], part[half:], *out[big + 1 :]]
+        if _makespan(trial, n) >= _makespan(out, n):
+            break
+        out = trial
     return out
 
 

@@ -70,10 +70,9 @@ def test_split_sends_small_sequences_whole_to_the_cheapest_share() -> None:
 
 
 @pytest.mark.parametrize("n", [1, 2, 4])
-def test_pieces_hold_every_candidate_once_sorted_and_bounded(n: int) -> None:
-    """Pieces of work hold every index once, in module-sequence order; none is larger
-    than the size for the batch; a large sequence is cut into nearly equal pieces and
-    small sequences are joined, never cut."""
+def test_pieces_hold_every_candidate_once_in_sequence_order(n: int) -> None:
+    """Pieces of work hold every index once, in module-sequence order, each piece of one
+    sequence and in its order, none larger than PIECE."""
     cands = _arms()
     big = [cands[i % 6] for i in range(2 * parallel.PIECE + 3)]
     batch = [cands[6], *cands[:3], *big, cands[6], *cands[3:6]]
@@ -82,16 +81,21 @@ def test_pieces_hold_every_candidate_once_sorted_and_bounded(n: int) -> None:
     assert sorted(flat) == list(range(len(batch)))
     order = [batch[i].modules for i in flat]
     assert order == sorted(order)
-    size = max(MIN_SHARE, min(parallel.PIECE, -(-len(batch) // n)))
-    assert all(0 < len(piece) <= size for piece in out)
-    for modules in {c.modules for c in batch}:
-        holding = [p for p in out if any(batch[i].modules == modules for i in p)]
-        total = sum(c.modules == modules for c in batch)
-        if total <= size:
-            assert len(holding) == 1  # whole in one piece
-        else:
-            counts = [sum(batch[i].modules == modules for i in p) for p in holding]
-            assert max(counts) - min(counts) <= 1
+    for piece in out:
+        assert 0 < len(piece) <= parallel.PIECE and piece == sorted(piece)
+        assert len({batch[i].modules for i in piece}) == 1
+
+
+def test_pieces_cut_a_sequence_only_where_it_shortens_the_batch() -> None:
+    """Two workers: sequences of 30 and 20 candidates stay whole (cutting would add a
+    fixed part without shortening the batch); one sequence of 100 is halved; one worker
+    gets whole sequences."""
+    a = Candidate.of(["fixed_base", "revolute", "tool_flange"])
+    b = Candidate.of(["fixed_base", "revolute", "revolute", "tool_flange"])
+    assert sorted(len(p) for p in pieces([a] * 30 + [b] * 20, 2)) == [20, 30]
+    assert sorted(len(p) for p in pieces([a] * 100, 2)) == [50, 50]
+    assert sorted(len(p) for p in pieces([a] * 100 + [b] * 20, 1)) == [20, 100]
+    assert sorted(len(p) for p in pieces([a] * 5, 2)) == [5]
 
 
 @pytest.mark.parametrize("method", ["enumerate", "beam", "random"])
