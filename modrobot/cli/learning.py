@@ -275,7 +275,9 @@ def _evaluate_parser() -> argparse.ArgumentParser:
         default="first",
         metavar="RULE",
         help="a task no master acts on: first, sub-policy 0 throughout (default); ik, at "
-        "each macro step the sub-policy nearest the damped least-squares step",
+        "each macro step the sub-policy nearest the damped least-squares step; screened, "
+        "the sub-policies that reach the run's own tasks alone, the next whenever the end "
+        "effector stops closing in",
     )
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
