@@ -195,8 +195,9 @@ def pieces(candidates: Sequence[Candidate], n: int) -> list[list[int]]:
     costs a fixed part (:data:`MIN_SHARE` candidates' worth: the IK's iterations, the
     collider set-up) plus its candidates, so a sequence is cut only where that shortens
     the batch: starting from whole sequences, the largest piece is halved while the
-    batch's makespan on ``n`` workers (largest first to the least loaded) falls, and
-    pieces are cut to at most :data:`PIECE`. Every index is in exactly one piece."""
+    batch's makespan on ``n`` workers (largest first to the least loaded) falls or stays
+    (the shortest cut kept), and pieces are cut to at most :data:`PIECE`. Every index is
+    in exactly one piece."""
     groups: dict[tuple[str, ...], list[int]] = {}
     for i, c in enumerate(candidates):
         groups.setdefault(c.modules, []).append(i)
@@ -206,6 +207,10 @@ def pieces(candidates: Sequence[Candidate], n: int) -> list[list[int]]:
         out += [
             members[k * len(members) // cuts : (k + 1) * len(members) // cuts] for k in range(cuts)
         ]
+    # through ties: halving one of two equal largest pieces leaves the makespan as it
+    # was, halving the other shortens it; the best cut seen is kept
+    best, best_span = out, _makespan(out, n)
+    span = best_span
     while n > 1 and out:
         big = max(range(len(out)), key=lambda k: len(out[k]))
         part = out[big]
@@ -213,10 +218,13 @@ def pieces(candidates: Sequence[Candidate], n: int) -> list[list[int]]:
             break
         half = len(part) // 2
         trial = [*out[:big], part[:half], part[half:], *out[big + 1 :]]
-        if _makespan(trial, n) >= _makespan(out, n):
+        trial_span = _makespan(trial, n)
+        if trial_span > span:
             break
-        out = trial
-    return out
+        out, span = trial, trial_span
+        if span < best_span:
+            best, best_span = out, span
+    return best
 
 
 def _scheduled(
