@@ -1,6 +1,6 @@
 """Review checks of task entries with their own perturbation: a bad setting is the
 entry's error; results.json names the perturbation an entry acted under; the task set's
-fingerprint, which a resume compares, does not read any task's perturbation."""
+fingerprint, which a resume compares, reads every task's perturbation."""
 
 from __future__ import annotations
 
@@ -11,27 +11,63 @@ import pytest
 from modrobot.errors import LearningError
 from modrobot.learning.envs.perturb import Perturbation
 from modrobot.learning.envs.taskset import TaskSet
-from modrobot.learning.results.report import evaluate_run
+from modrobot.learning.results.report import evaluate_run, taskset_of
 from tests.conftest import EXAMPLES
 from tests.learning.test_perturb_per_task import ROBOT, TARGET, task_file
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="TaskSet.fingerprint reads no perturbation (the set's neither); adding it "
-    "changes the recorded hash of every perturbed run, whose resume would be refused",
-)
 def test_the_fingerprint_tells_a_perturbed_entry_from_a_nominal_one(tmp_path: Path) -> None:
     """The same task nominal and under the default model are different task sets: a
     resume given a config whose task file perturbs an entry the run's did not must see
-    the change (``modrobot train CONFIG --resume RUN``)."""
+    the change (``modrobot train CONFIG --resume RUN``). A nominal set's hash is what it
+    was before perturbations were read."""
     entry = f"{{name: a, robot: {ROBOT}, target: {TARGET}"
-    for sub in ("n", "p"):
+    for sub in ("n", "p", "l"):
         (tmp_path / sub).mkdir()
     nominal = TaskSet.from_yaml(task_file(tmp_path / "n", [entry + "}"]))
     perturbed = TaskSet.from_yaml(task_file(tmp_path / "p", [entry + ", perturbation: true}"]))
+    latency = TaskSet.from_yaml(task_file(tmp_path / "l", [entry + ", perturbation: latency}"]))
     assert nominal.tasks[0].perturbation != perturbed.tasks[0].perturbation
-    assert nominal.fingerprint() != perturbed.fingerprint()
+    assert len({nominal.fingerprint(), perturbed.fingerprint(), latency.fingerprint()}) == 3
+    assert nominal.fingerprint() == nominal.fingerprint(perturbations=False)
+    assert perturbed.fingerprint(perturbations=False) == nominal.fingerprint()
+
+
+def test_a_resume_under_another_perturbation_is_refused_an_older_run_resumes(
+    tmp_path: Path,
+) -> None:
+    """A nominal run resumed on the same tasks under the perturbation model is made on
+    another task set; a run recorded before perturbations were in the hash (its hash
+    without them, no marker) still resumes on its own tasks."""
+    from modrobot.learning.mlsh.checkpoint import load_checkpoint, save_checkpoint
+    from modrobot.learning.mlsh.trainer import Trainer
+    from tests.learning.test_trainer import tiny_config
+
+    entry = f"{{name: a, robot: {ROBOT}, target: {TARGET}"
+    for sub in ("n", "p"):
+        (tmp_path / sub).mkdir()
+    nominal = task_file(tmp_path / "n", [entry + "}"])
+    perturbed = task_file(tmp_path / "p", [entry + ", perturbation: true}"])
+    plain = tmp_path / "plain"
+    Trainer(tiny_config(tasks=str(nominal), total_steps=20), plain, progress=False).train()
+    with pytest.raises(LearningError, match="another task set"):
+        Trainer(
+            tiny_config(tasks=str(perturbed), total_steps=40), plain, resume=True, progress=False
+        )
+    run = tmp_path / "run"
+    Trainer(tiny_config(tasks=str(perturbed), total_steps=20), run, progress=False).train()
+    state = load_checkpoint(run / "checkpoint.pt")
+    assert state["fingerprint_perturbations"] is True
+    del state["fingerprint_perturbations"]  # as a run made before recorded it
+    own = taskset_of(tiny_config(tasks=str(perturbed)))
+    assert state["fingerprint"] == own.fingerprint() != own.fingerprint(perturbations=False)
+    state["fingerprint"] = own.fingerprint(perturbations=False)
+    save_checkpoint(run / "checkpoint.pt", state)
+    resumed = Trainer(
+        tiny_config(tasks=str(perturbed), total_steps=40), run, resume=True, progress=False
+    )
+    resumed.train()
+    assert resumed.steps >= 40
 
 
 @pytest.mark.parametrize(

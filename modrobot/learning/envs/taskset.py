@@ -16,6 +16,7 @@ otherwise) when enabled. :attr:`TaskSet.layout` names every slice.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Sequence
@@ -191,11 +192,16 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         else:
             self.set_task(int(index))
 
-    def fingerprint(self) -> str:
-        """A hash of the tasks (assemblies, targets, settings): equal sets, equal hashes."""
-        data: list[Any] = [
-            [t.name, t.assembly.key, repr(t.target_fn), t.config.to_dict()] for t in self.tasks
-        ]
+    def fingerprint(self, perturbations: bool = True) -> str:
+        """A hash of the tasks (assemblies, targets, settings, perturbations): equal sets,
+        equal hashes. A nominal task's part is what it was before perturbations were read;
+        ``perturbations=False`` leaves them out (what runs made before recorded)."""
+        data: list[Any] = []
+        for t in self.tasks:
+            row: list[Any] = [t.name, t.assembly.key, repr(t.target_fn), t.config.to_dict()]
+            if perturbations and t.perturbation is not None:
+                row.append(dataclasses.asdict(t.perturbation))
+            data.append(row)
         data.append([self.descriptor, self.max_dof])
         return hashlib.sha256(json.dumps(data, default=str).encode()).hexdigest()[:16]
 

@@ -57,7 +57,7 @@ def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
 def load_checkpoint(
     path: Path,
     *,
-    expect_fingerprint: str | None = None,
+    expect_fingerprint: str | tuple[str, ...] | None = None,
     expect_config: dict[str, Any] | None = None,
     arrays: bool = False,
 ) -> dict[str, Any]:
@@ -119,7 +119,7 @@ def check_state(
     path: Path,
     state: dict[str, Any],
     *,
-    expect_fingerprint: str | None = None,
+    expect_fingerprint: str | tuple[str, ...] | None = None,
     expect_config: dict[str, Any] | None = None,
 ) -> None:
     """Check that a loaded checkpoint fits the task set and settings a run continues with.
@@ -128,11 +128,15 @@ def check_state(
         LearningError: Made on another task set, or with other settings than
             ``expect_config`` (besides :data:`RESUMABLE_CHANGES`).
     """
-    if expect_fingerprint is not None and state.get("fingerprint") != expect_fingerprint:
-        raise LearningError(
-            f"{path}: made on another task set (hash {state.get('fingerprint')}, now "
-            f"{expect_fingerprint}); resume with the same tasks and env settings"
+    if expect_fingerprint is not None:
+        accepted = (
+            (expect_fingerprint,) if isinstance(expect_fingerprint, str) else expect_fingerprint
         )
+        if state.get("fingerprint") not in accepted:
+            raise LearningError(
+                f"{path}: made on another task set (hash {state.get('fingerprint')}, now "
+                f"{accepted[0]}); resume with the same tasks, perturbations and env settings"
+            )
     if expect_config is not None:
         saved = saved_settings(state.get("config", {}))  # older runs: as they ran
         changed = sorted(

@@ -141,6 +141,8 @@ class Trainer:
         self._tasks_rel = f"tasks/{Path(cfg.tasks).name}"
         proto = make_taskset(cfg)
         self.fingerprint = proto.fingerprint()
+        # what runs made before perturbations were in the hash recorded (their resume)
+        self._unperturbed_fingerprint = proto.fingerprint(perturbations=False)
         self.task_names = proto.task_names
         self.horizon = proto.tasks[0].config.max_steps
         self.obs_dim = int(proto.layout.size)
@@ -769,6 +771,7 @@ class Trainer:
         return {
             "config": self._saved_config(),
             "fingerprint": self.fingerprint,
+            "fingerprint_perturbations": True,  # the hash reads the tasks' perturbations
             "task_names": self.task_names,
             "iteration": self.iteration,
             "env_steps": self.steps,
@@ -817,7 +820,14 @@ class Trainer:
     def _restore(self, state: dict[str, Any]) -> None:
         path = self.run_dir / "checkpoint.pt"
         check_state(
-            path, state, expect_fingerprint=self.fingerprint, expect_config=self._saved_config()
+            path,
+            state,
+            expect_fingerprint=(
+                self.fingerprint
+                if state.get("fingerprint_perturbations")
+                else (self.fingerprint, self._unperturbed_fingerprint)
+            ),
+            expect_config=self._saved_config(),
         )
         self.task_files = dict(state.get("task_files") or {})
         saved = state.get("config", {})

@@ -533,7 +533,10 @@ def _check_fits(
         )
     recorded = state.get("fingerprint")
     now = tasks.fingerprint()
+    older = not state.get("fingerprint_perturbations")  # its hash without perturbations
     if recorded is None or recorded == now:
+        return []
+    if older and recorded == tasks.fingerprint(perturbations=False):
         return []
     if state.get("task_files"):
         why = "its task files are unchanged: the catalog's modules or modrobot changed"
