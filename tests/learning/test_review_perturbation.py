@@ -131,3 +131,29 @@ def test_results_json_names_the_perturbation_an_entry_acted_under(tmp_path: Path
     assert rows["b"]["perturbed"]["perturbation"] == ["latency"]
     assert "perturbation" not in rows["c"] and rows["c"]["perturbed"]["perturbation"] == []
     assert rows["c"]["perturbed"]["distance_mm_mean"] == rows["c"]["distance_mm_mean"]
+
+
+def test_a_run_trained_under_its_set_s_perturbation_evaluates_without_a_warning(
+    tmp_path: Path,
+) -> None:
+    """A task set perturbed as a whole (``perturbation: true`` at its top) trains
+    perturbed; evaluate reads the same tasks nominal (and perturbed on request): the
+    run's own, unchanged, so no "fingerprint differs" warning."""
+    from modrobot.learning.mlsh.trainer import Trainer
+    from tests.learning.test_trainer import tiny_config
+
+    tasks = task_file(
+        tmp_path, [f"{{name: a, robot: {ROBOT}, target: {TARGET}}}"], "perturbation: true\n"
+    )
+    run = tmp_path / "run"
+    Trainer(tiny_config(tasks=str(tasks), total_steps=20), run, progress=False).train()
+    out = evaluate_run(run, episodes=1, plots=False, out_dir=tmp_path / "eval")
+    assert out["warnings"] == []
+    from modrobot.learning.mlsh.checkpoint import load_checkpoint, save_checkpoint
+
+    for name in ("best.pt", "checkpoint.pt"):  # another hash recorded: the warning stays
+        state = load_checkpoint(run / name)
+        state["fingerprint"] = "0" * 16
+        save_checkpoint(run / name, state)
+    out = evaluate_run(run, episodes=1, plots=False, out_dir=tmp_path / "eval2")
+    assert any("fingerprint differs" in w for w in out["warnings"])

@@ -538,6 +538,9 @@ def _check_fits(
         return []
     if older and recorded == tasks.fingerprint(perturbations=False):
         return []
+    trained = TaskSet.from_yaml(cfg.tasks, env=dict(cfg.env), schedule="fixed")
+    if not older and recorded == trained.fingerprint():
+        return []  # trained under the set's own perturbation, which ``tasks`` leaves out
     if state.get("task_files"):
         why = "its task files are unchanged: the catalog's modules or modrobot changed"
     else:
