@@ -10,9 +10,9 @@ already warm, its share not sent anywhere) and a pool of ``N - 1`` processes, st
 once and kept for the whole search, the others.
 
 Workers receive pieces of batches, not candidates. With the local pool, every batch (a
-stream of them: all the batches a search knows in advance) is cut into pieces
-(:func:`pieces`: sorted by module sequence, a sequence's candidates cut into nearly
-equal pieces, small sequences joined), and the work is shared as it frees: the pool's
+stream of them: all the batches a search knows in advance) is cut into pieces of one
+module sequence each (:func:`pieces`: a sequence cut only where that shortens the batch
+on the workers), and the work is shared as it frees: the pool's
 workers are kept fed with the next pieces, and this process takes the next piece
 whenever it is free (of a later batch when the current one's are all taken), so no
 process waits for the slowest share of a batch. Ray actors take one share of each
@@ -236,10 +236,10 @@ def _scheduled(
 ) -> Iterator[tuple[list[Evaluation], float]]:
     """Each batch's (evaluations in its order, CPU seconds), batch after batch, the work
     shared as it frees: every batch is cut into :func:`pieces`, taken in order (a
-    batch's largest first). A pool
-    worker that finishes a piece gets the next at once (from the pool's result thread);
-    this process takes the next whenever it is free, of a later batch if every piece of
-    the current one is taken. So no process waits for the slowest share of a batch, and
+    batch's largest first). A pool worker that finishes a piece gets the next at once
+    (from the pool's result thread); this process takes the next whenever it is free (its
+    own before feeding the pool), of a later batch if every piece of the current one is
+    taken. So no process waits for the slowest share of a batch, and
     none waits while another holds work queued for it."""
     import threading
     from collections import deque
