@@ -314,15 +314,8 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         env = dict(data.get("env") or {})
         env.update(overrides.pop("env", None) or {})
         perturbation = overrides.pop("perturbation", data.get("perturbation"))
-        if isinstance(perturbation, dict):
-            try:
-                perturbation = Perturbation.from_dict(perturbation)
-            except LearningError as e:
-                raise LearningError(f"{source}: {e}") from None
-        elif perturbation is True:
-            perturbation = Perturbation()
-        elif perturbation in (None, False):
-            perturbation = None
+        if not isinstance(perturbation, Perturbation):  # as written: read as an entry's is
+            perturbation = _item_perturbation(perturbation, str(source))
         config = ReachConfig.from_dict(env, where=f"{source}: env")
         items = data.get("tasks")
         if not isinstance(items, list) or not items:
