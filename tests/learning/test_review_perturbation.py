@@ -157,3 +157,14 @@ def test_a_run_trained_under_its_set_s_perturbation_evaluates_without_a_warning(
         save_checkpoint(run / name, state)
     out = evaluate_run(run, episodes=1, plots=False, out_dir=tmp_path / "eval2")
     assert any("fingerprint differs" in w for w in out["warnings"])
+
+
+def test_the_set_s_perturbation_is_read_as_an_entry_s(tmp_path: Path) -> None:
+    """At the top of a task file, ``latency`` is that part alone (as in an entry), and a
+    value of the wrong kind is an error naming the file."""
+    entry = f"{{name: a, robot: {ROBOT}, target: {TARGET}}}"
+    latency = TaskSet.from_yaml(task_file(tmp_path, [entry], head="perturbation: latency\n"))
+    assert latency.tasks[0].perturbation == Perturbation.only("latency")
+    bad = task_file(tmp_path, [entry], head="perturbation: 7\n")
+    with pytest.raises(LearningError, match=rf"{bad.name}: perturbation: expected true, false"):
+        TaskSet.from_yaml(bad)
