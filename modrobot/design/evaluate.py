@@ -196,6 +196,7 @@ class Evaluator:
         self._limited = task.constraints.joint_limits
         self._chains: OrderedDict[Any, FastChain] = OrderedDict()
         self._prefixes = Prefixes()
+        self._topologies: dict[tuple[str, ...], tuple[Any, ...]] = {}
         self.evaluations = 0
 
     def __getstate__(self) -> dict[str, Any]:
@@ -229,6 +230,15 @@ class Evaluator:
             self._chains.popitem(last=False)
         return chain
 
+    def batch_key(self, candidate: Candidate) -> tuple[Any, ...]:
+        """What :meth:`many` batches candidates by: those of one key (one topology,
+        which the module sequence fixes) go through one IK batch, whatever their module
+        sequences (cached by sequence)."""
+        hit = self._topologies.get(candidate.modules)
+        if hit is None:
+            hit = self._topologies[candidate.modules] = self.chain(candidate).topology()
+        return hit
+
     def __call__(self, candidate: Candidate) -> Evaluation:
         """Evaluate one candidate (see the module docstring)."""
         return self.many([candidate])[0]
@@ -247,7 +257,7 @@ class Evaluator:
             if pruned is not None:
                 out[i] = pruned
             else:
-                groups.setdefault(chain.topology(), []).append((i, chain, margins))
+                groups.setdefault(self.batch_key(candidate), []).append((i, chain, margins))
         n_goals = len(self.goals)
         for group in groups.values():
             chains = [chain for _, chain, _ in group]

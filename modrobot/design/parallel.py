@@ -10,17 +10,18 @@ already warm, its share not sent anywhere) and a pool of ``N - 1`` processes, st
 once and kept for the whole search, the others.
 
 Workers receive pieces of batches, not candidates. With the local pool, every batch (a
-stream of them: all the batches a search knows in advance) is cut into pieces of one
-module sequence each (:func:`pieces`: a sequence cut only where that shortens the batch
-on the workers), and the work is shared as it frees: the pool's
-workers are kept fed with the next pieces, and this process takes the next piece
-whenever it is free (of a later batch when the current one's are all taken), so no
-process waits for the slowest share of a batch. Ray actors take one share of each
-batch (:func:`split`: a module sequence's candidates dealt among them when they are
-many, else sent whole to one). A piece or a share is evaluated with the evaluator's
-``many`` when it has one (:meth:`~.evaluate.Evaluator.many`: the candidates of one
-module sequence in one IK batch, two to four times as many per second as one by one;
-its results are those of one-by-one calls, so the cut changes nothing).
+stream of them: all the batches a search knows in advance) is cut into pieces, each of
+candidates the evaluator batches together (:func:`pieces`: one topology, which several
+module sequences can share; a group cut only where that shortens the batch on the
+workers), and the work is shared as it frees: the pool's workers are kept fed with the
+next pieces, and this process takes the next piece whenever it is free (of a later batch
+when the current one's are all taken), so no process waits for the slowest share of a
+batch. Ray actors take one share of each batch (:func:`split`: a module sequence's
+candidates dealt among them when they are many, else sent whole to one). A piece or a
+share is evaluated with the evaluator's ``many`` when it has one
+(:meth:`~.evaluate.Evaluator.many`: the candidates of one topology in one IK batch, two
+to four times as many per second as one by one; its results are those of one-by-one
+calls, so the cut changes nothing).
 
 ``backend="ray"`` starts Ray as training does
 (:func:`modrobot.learning.rollout.ray_backend.connect`: a local instance, or the cluster
@@ -32,7 +33,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -189,20 +190,27 @@ def _makespan(parts: Sequence[Sequence[int]], n: int) -> float:
     return max(loads)
 
 
-def pieces(candidates: Sequence[Candidate], n: int) -> list[list[int]]:
+def pieces(
+    candidates: Sequence[Candidate],
+    n: int,
+    key: Callable[[Candidate], Hashable] | None = None,
+) -> list[list[int]]:
     """The indices of ``candidates`` in pieces of work for ``n`` workers, each piece
-    candidates of one module sequence, in order (sorted by sequence, stable). A piece
+    candidates of one group, in module-sequence order (stable). A group is what the
+    evaluator batches together (``key``: its ``batch_key``, the candidates' topology, so
+    several module sequences can share a group; default: the module sequence). A piece
     costs a fixed part (:data:`MIN_SHARE` candidates' worth: the IK's iterations, the
-    collider set-up) plus its candidates, so a sequence is cut only where that shortens
-    the batch: starting from whole sequences, the largest piece is halved while the
+    collider set-up) plus its candidates, so a group is cut only where that shortens
+    the batch: starting from whole groups, the largest piece is halved while the
     batch's makespan on ``n`` workers (largest first to the least loaded) falls or stays
     (the shortest cut kept), and pieces are cut to at most :data:`PIECE`. Every index is
     in exactly one piece."""
-    groups: dict[tuple[str, ...], list[int]] = {}
+    groups: dict[Hashable, list[int]] = {}
     for i, c in enumerate(candidates):
-        groups.setdefault(c.modules, []).append(i)
+        groups.setdefault(c.modules if key is None else key(c), []).append(i)
     out: list[list[int]] = []
-    for _, members in sorted(groups.items(), key=lambda kv: kv[0]):
+    ordered = [sorted(m, key=lambda i: (candidates[i].modules, i)) for m in groups.values()]
+    for members in sorted(ordered, key=lambda m: candidates[m[0]].modules):
         cuts = -(-len(members) // PIECE)
         out += [
             members[k * len(members) // cuts : (k + 1) * len(members) // cuts] for k in range(cuts)
@@ -245,7 +253,8 @@ def _scheduled(
     from collections import deque
     from concurrent.futures import Future
 
-    plan = [pieces(cands, workers) for cands in batches]
+    key = getattr(evaluator, "batch_key", None)
+    plan = [pieces(cands, workers, key) for cands in batches]
     done: list[list[Any]] = [[None] * len(p) for p in plan]
     # a batch's largest pieces first: the last ones to be taken are the shortest
     queue = deque(

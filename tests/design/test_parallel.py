@@ -172,3 +172,20 @@ def test_the_batch_size_does_not_change_a_search(monkeypatch: pytest.MonkeyPatch
     assert narrow.evaluations == wide.evaluations
     assert narrow.batches > wide.batches > 0
     assert wide.evaluating > 0 and wide.evaluating_cpu > 0 and wide.rate > 0
+
+
+def test_pieces_group_what_the_evaluator_batches_together() -> None:
+    """With the evaluator's ``batch_key`` (the topology), module sequences that share
+    one go in one piece (one IK batch, one fixed part), in module-sequence order; a
+    sequence of another topology gets its own piece."""
+    evaluator = Evaluator(parse_task(SMALL))
+    a = Candidate.of(["fixed_base", "revolute", "link", "tool_flange"])
+    b = Candidate.of(["fixed_base", "link", "revolute", "tool_flange"])
+    c = Candidate.of(["fixed_base", "revolute", "revolute", "tool_flange"])
+    assert evaluator.batch_key(a) == evaluator.batch_key(b) != evaluator.batch_key(c)
+    batch = [b, a, c, b, a]
+    assert len(pieces(batch, 2)) == 3  # one per module sequence
+    out = pieces(batch, 2, evaluator.batch_key)
+    assert sorted(map(sorted, out)) == [[0, 1, 3, 4], [2]]
+    together = next(p for p in out if len(p) == 4)
+    assert [batch[i].modules for i in together] == sorted(batch[i].modules for i in together)
