@@ -396,3 +396,57 @@ def test_the_run_folder_is_written_by_train_not_by_the_constructor(tmp_path: Pat
     (run / "config.yaml").unlink()  # written again by train(), not by the constructor
     resumed.train()
     assert (run / "config.yaml").is_file()
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ("gamma: abc", r"cfg\.yaml:3: gamma: expected a number, got 'abc'"),
+        ("clip: [1]", r"cfg\.yaml:3: clip: expected a number"),
+        ("hidden: true", r"cfg\.yaml:3: hidden: expected an integer, got true"),
+        ("num_envs: 0", r"cfg\.yaml:3: num_envs: expected a positive integer, got 0"),
+        ("gamma: 2", r"cfg\.yaml:3: gamma: expected a number in \[0, 1\], got 2\.0"),
+        ("env: 3", r"cfg\.yaml:3: env: expected a mapping"),
+        ("sharing: 1", r"cfg\.yaml:3: sharing: expected a string, got 1"),
+    ],
+)
+def test_config_file_errors_name_the_file_line_and_key(
+    tmp_path: Path, line: str, message: str
+) -> None:
+    """A value of the wrong kind or out of range in a config file is an error that names
+    the file, the key's line and the key (not a TypeError from a comparison)."""
+    path = tmp_path / "cfg.yaml"
+    path.write_text(f"algorithm: mlsh\nseed: 1\n{line}\n")
+    with pytest.raises(LearningError, match=message):
+        TrainConfig.from_yaml(path)
+
+
+def test_config_reads_yaml_1_2_exponents_as_numbers(tmp_path: Path) -> None:
+    """``3e-4`` (a string to YAML 1.1) is read as the number it is for a number setting,
+    and stays a string error for a string setting."""
+    path = tmp_path / "cfg.yaml"
+    path.write_text("sub_lr: 3e-4\nmaster_lr: -2E+1\n")
+    with pytest.raises(LearningError, match=r"cfg\.yaml:2: master_lr: expected a positive"):
+        TrainConfig.from_yaml(path)
+    path.write_text("sub_lr: 3e-4\n")
+    assert TrainConfig.from_yaml(path).sub_lr == 3e-4
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ("abc", r"env\.substeps \(line 1\): expected an integer, got 'abc'"),
+        ("2.5", r"env\.substeps \(line 1\): expected an integer, got 2\.5"),
+        ("true", r"env\.substeps \(line 1\): expected an integer, got true"),
+    ],
+)
+def test_env_settings_of_the_wrong_kind_name_the_key(value: str, message: str) -> None:
+    """An env setting of the wrong kind is an error naming the setting (not a TypeError
+    from a comparison); a YAML 1.2 exponent is a number; ``init_range: null`` is allowed."""
+    from modrobot._yaml import load_yaml
+    from modrobot.learning.envs.config import ReachConfig
+
+    with pytest.raises(LearningError, match=message):
+        ReachConfig.from_dict(load_yaml(f"substeps: {value}\n"))
+    config = ReachConfig.from_dict(load_yaml("max_delta: 3e-2\ninit_range: null\n"))
+    assert config.max_delta == 0.03 and config.init_range is None

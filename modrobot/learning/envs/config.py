@@ -13,8 +13,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..._yaml import line_of
 from ...assembly.outputs.mjcf import SimOptions
 from ...errors import LearningError
+from ..settings_kinds import checked
 
 ACTION_MODES = ("delta", "absolute")
 GRAVITY_COMPENSATION = ("passive", "actuators", "none")
@@ -172,14 +174,19 @@ class ReachConfig:
         """A config from plain data (YAML); unknown keys are errors naming the key."""
         from ...errors import did_you_mean
 
+        lines = data
         data = dict(data or {})
-        names = {f.name for f in dataclasses.fields(cls)}
+        fields = {f.name: str(f.type) for f in dataclasses.fields(cls)}
+        names = set(fields)
         for key in data:
             if key not in names:
                 raise LearningError(
                     f"{where}.{key}: unknown setting{did_you_mean(key, names)} "
                     f"(settings: {', '.join(sorted(names))})"
                 )
+            line = line_of(lines, key)
+            label = f"{where}.{key}" + (f" (line {line})" if line else "")
+            data[key] = checked(fields[key], data[key], label)
         reward = data.pop("reward", None)
         if reward is not None and not isinstance(reward, RewardConfig):
             rnames = {f.name for f in dataclasses.fields(RewardConfig)}

@@ -11,8 +11,9 @@ from typing import Any
 
 import yaml
 
-from ..._yaml import load_yaml, read_source
+from ..._yaml import line_of, load_yaml, read_source
 from ...errors import LearningError, did_you_mean
+from ..settings_kinds import checked
 
 SHARING = ("none", "trunk", "residual", "joint")
 """What the sub-policies share (see :class:`~modrobot.learning.mlsh.networks.SubPolicies` and
@@ -274,22 +275,34 @@ class TrainConfig:
         return {f.name: f for f in dataclasses.fields(cls)}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], where: str = "config") -> TrainConfig:
-        """A config from plain data; unknown keys are errors with the nearest name."""
+    def from_dict(
+        cls, data: Mapping[str, Any], where: str = "config", lines: Any = None
+    ) -> TrainConfig:
+        """A config from plain data; unknown keys are errors with the nearest name, and a
+        value of the wrong kind or out of range is an error naming ``where`` (with the
+        key's line in ``lines``, the file's mapping, when it has one) and the key."""
         names = cls.fields()
+
+        def at(key: str) -> str:
+            line = line_of(lines, key) if lines is not None else None
+            return f"{where}:{line}" if line else where
+
         for key in data:
             if key not in names:
-                raise LearningError(f"{where}: unknown setting {key!r}{did_you_mean(key, names)}")
+                raise LearningError(f"{at(key)}: unknown setting {key!r}{did_you_mean(key, names)}")
         values = {}
         for key, raw in data.items():
-            default = names[key].default
-            value = raw
-            if isinstance(default, float) and isinstance(raw, int) and not isinstance(raw, bool):
-                value = float(raw)
-            if isinstance(default, bool) and not isinstance(value, bool):
-                raise LearningError(f"{where}: {key}: expected true or false, got {value!r}")
+            value = checked(str(names[key].type), raw, f"{at(key)}: {key}")
+            if key == "env" and not isinstance(value, Mapping):
+                raise LearningError(
+                    f"{at(key)}: env: expected a mapping of settings, got {value!r}"
+                )
             values[key] = dict(value) if key == "env" else value
-        return cls(**values)  # type: ignore[arg-type]
+        try:
+            return cls(**values)  # type: ignore[arg-type]
+        except LearningError as e:  # the checks of __post_init__: the file and line said
+            key = str(e).split(":", 1)[0]
+            raise LearningError(f"{at(key)}: {e}") from None
 
     @classmethod
     def from_yaml(
@@ -305,6 +318,7 @@ class TrainConfig:
         data = load_yaml(read_source(path), str(path))
         if not isinstance(data, dict):
             raise LearningError(f"{path}: expected a mapping of settings")
+        lines = data
         data = {**(defaults or {}), **data}
         if saved:
             data = saved_settings(data)
@@ -312,7 +326,7 @@ class TrainConfig:
             data["tasks"] = str((Path(path).parent / str(data["tasks"])).resolve())
         if data.get("init_from"):
             data["init_from"] = str((Path(path).parent / str(data["init_from"])).resolve())
-        return cls.from_dict(data, where=str(path))
+        return cls.from_dict(data, where=str(path), lines=lines)
 
     def with_overrides(self, overrides: Sequence[str]) -> TrainConfig:
         """A copy with ``key=value`` overrides (values in YAML syntax; ``env.key=v`` too)."""
