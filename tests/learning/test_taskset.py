@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -152,3 +155,36 @@ def test_joint_features_are_padded_joint_by_joint() -> None:
     assert np.all(steps[3:] == 0.0) and list(mask[lay["ik_step"].slice]) == list(
         info["action_mask"]
     )
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            "target: [0.3325683, 0.0657366, 0.3746]",
+            "target: [abc, 0, 0]",
+            r":\d+: tasks\[0\]\.target: expected 'random'",
+        ),
+        (
+            "target: [0.3325683, 0.0657366, 0.3746]",
+            "target: [true, 0, 0]",
+            r":\d+: tasks\[0\]\.target: expected",
+        ),
+        ("max_dof: 6 ", "max_dof: 2.5 ", r":14: max_dof: expected an integer or null, got 2\.5"),
+        ("max_dof: 6 ", "max_dof: 2 ", r":14: max_dof: 2 is below the largest task's DoF"),
+        ("descriptor: true", "descriptor: 3", r":13: descriptor: expected true or false, got 3"),
+        ("schedule: random", "schedule: cycel", r":12: schedule: .*did you mean 'cycle'"),
+        ("robot: ../scara_3dof.yaml", "robot: [1]", r":18: tasks\[0\]\.robot: expected a string"),
+    ],
+)
+def test_task_set_values_of_the_wrong_kind_name_the_line(
+    tmp_path: Path, old: str, new: str, message: str
+) -> None:
+    """A task set's value of the wrong kind is an error naming the file, the line and the
+    key (was a ValueError from a conversion, or silently truncated or accepted)."""
+    text = PAPER.read_text()
+    assert old in text
+    path = tmp_path / "tasks.yaml"
+    path.write_text(text.replace(old, new, 1).replace("../", f"{EXAMPLES}/"))
+    with pytest.raises(LearningError, match=re.escape(str(path)) + message):
+        TaskSet.from_yaml(path)

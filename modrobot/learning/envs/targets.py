@@ -78,18 +78,37 @@ def make_target(target: Any, kin: Kinematics, frame: str | None = None) -> Targe
     Raises:
         LearningError: Anything else.
     """
+    kind, value = read_target(target)
+    if kind == "random":
+        return ReachableTarget(kin, frame, value)
+    if kind == "fixed":
+        return FixedTarget(value)
+    return target  # type: ignore[no-any-return]  # a callable
+
+
+def read_target(target: Any) -> tuple[str, Any]:
+    """What ``target`` asks for (see :func:`make_target`), without a robot:
+    ``("random", radius or None)``, ``("fixed", (x, y, z))`` or ``("callable", None)``.
+
+    Raises:
+        LearningError: It is none of those.
+    """
     if target is None or (isinstance(target, str) and target == "random"):
-        return ReachableTarget(kin, frame)
+        return "random", None
     if isinstance(target, dict) and set(target) == {"random_around_home"}:
         radius = target["random_around_home"]
         if isinstance(radius, (int, float)) and not isinstance(radius, bool) and radius > 0:
-            return ReachableTarget(kin, frame, float(radius))
+            return "random", float(radius)
     if callable(target):
-        return target
-    if isinstance(target, (Sequence, np.ndarray)) and not isinstance(target, str):
+        return "callable", None
+    if isinstance(target, np.ndarray) or (
+        isinstance(target, Sequence)
+        and not isinstance(target, str)
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in target)
+    ):
         values = np.asarray(target, dtype=float).reshape(-1)
         if values.shape == (3,) and np.all(np.isfinite(values)):
-            return FixedTarget((float(values[0]), float(values[1]), float(values[2])))
+            return "fixed", (float(values[0]), float(values[1]), float(values[2]))
     raise LearningError(
         "target: expected 'random', {random_around_home: R}, [x, y, z] in metres or a "
         f"callable, got {target!r}"

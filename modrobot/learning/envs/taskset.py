@@ -26,12 +26,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..._yaml import load_yaml, read_source
+from ..._yaml import line_of, load_yaml, read_source
 from ...errors import LearningError, did_you_mean
+from ..settings_kinds import checked
 from .config import ReachConfig
 from .layout import ObservationLayout, observation_parts
 from .perturb import Perturbation
 from .reach import ReachTask
+from .targets import read_target
 
 SCHEDULES = ("random", "cycle", "fixed")
 TASKSET_KEYS = (
@@ -323,14 +325,43 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         tasks: list[ReachTask] = []
         for i, item in enumerate(items):
             tasks.extend(_tasks_of(item, i, base_dir, source, config, perturbation))
+        max_dof = _setting(data, "max_dof", "int | None", source)
+        if max_dof is not None and max_dof < 1:
+            raise LearningError(f"{_at(data, 'max_dof', source)}: expected an integer >= 1")
+        schedule = _setting(data, "schedule", "str", source, "random")
+        if schedule not in SCHEDULES:  # said even when the caller sets its own
+            raise LearningError(
+                f"{_at(data, 'schedule', source)}: schedule: expected one of {SCHEDULES}, "
+                f"got {schedule!r}{did_you_mean(schedule, SCHEDULES)}"
+            )
         kwargs: dict[str, Any] = {
-            "descriptor": bool(data.get("descriptor", True)),
-            "max_dof": int(data["max_dof"]) if data.get("max_dof") is not None else None,
-            "schedule": str(data.get("schedule", "random")),
-            "name": str(data.get("name", Path(source).stem)),
+            "descriptor": _setting(data, "descriptor", "bool", source, True),
+            "max_dof": max_dof,
+            "schedule": schedule,
+            "name": _setting(data, "name", "str", source, Path(source).stem),
         }
         kwargs.update(overrides)
-        return cls(tasks, **kwargs)
+        try:
+            return cls(tasks, **kwargs)
+        except LearningError as e:  # the set's own checks (schedule, max_dof against DoF)
+            key = str(e).split(":", 1)[0]
+            raise LearningError(f"{_at(data, key, source)}: {e}") from None
+
+
+def _at(data: Any, key: str, source: str) -> str:
+    """``source:line`` of ``key`` in the mapping ``data`` (``source`` alone without it)."""
+    line = line_of(data, key) if isinstance(data, dict) and key in data else None
+    return f"{source}:{line}" if line else source
+
+
+def _setting(
+    data: Any, key: str, kind: str, source: str, default: Any = None, prefix: str = ""
+) -> Any:
+    """``data[key]`` checked to be of ``kind`` (see :func:`checked`), else ``default``
+    (``prefix``: where ``data`` is in the file, as ``tasks[2].``)."""
+    if key not in data:
+        return default
+    return checked(kind, data[key], f"{_at(data, key, source)}: {prefix}{key}")
 
 
 def _tasks_of(
@@ -350,12 +381,22 @@ def _tasks_of(
     if "perturbation" in item:  # the entry's own, whatever the set's
         perturbation = _item_perturbation(item["perturbation"], where)
     target = item.get("target", "random")
+    if "target" in item:
+        try:  # checked here, to say where (the robot is not needed for it)
+            read_target(target)
+        except LearningError as e:
+            raise LearningError(f"{_at(item, 'target', source)}: tasks[{index}].{e}") from None
+    for key in ("robot", "family", "name"):
+        if key in item:
+            _setting(item, key, "str", source, prefix=f"tasks[{index}].")
     if "family" in item:
         from .family import Family
 
         family = Family.from_yaml(base_dir / str(item["family"]))
-        n = int(item.get("n", 4))
-        seed = int(item.get("seed", 0))
+        n = _setting(item, "n", "int", source, 4, f"tasks[{index}].")
+        seed = _setting(item, "seed", "int", source, 0, f"tasks[{index}].")
+        if n < 1:
+            raise LearningError(f"{_at(item, 'n', source)}: tasks[{index}].n: expected >= 1")
         out = []
         for k, asm in enumerate(family.sample(n, seed)):
             out.append(
