@@ -3,9 +3,10 @@
 The search evaluates thousands of candidates, each at up to a few goals from several
 seeds. :func:`modrobot.kinematics.ik.solve_ik` solves one target at a time with Pinocchio
 calls and restarts (about a millisecond per target, more when it restarts), so the search
-uses this lean solver instead: every (goal, seed) pair is one row of a batch, and each
-iteration is a handful of NumPy operations on the whole batch (:meth:`FastChain.forward`,
-its Jacobian, one batched solve).
+uses this lean solver instead: every (goal, seed) pair is one row of a batch, and the
+descent runs in one compiled loop over the batch (:mod:`._ik_kernel`, numba: forward
+kinematics, Jacobian and damped solve row by row, without NumPy's fixed cost per call on
+small arrays); the seeds are sampled with :meth:`FastChain.forward`.
 
 Each row takes Levenberg-Marquardt steps ``dq = J^T (J J^T + lambda I)^-1 e`` on the
 weighted error ``e`` (position [m]; orientation ``log(R_goal R^T)`` [rad] times
@@ -26,9 +27,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from . import _ik_kernel
 from .fastkin import FastChain
 
 ORIENTATION_WEIGHT = 0.5
@@ -163,6 +166,15 @@ class Projector:
             c = self._clipped
             q[:, c] = np.clip(q[:, c], self._clip_lo, self._clip_hi)
         return q
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """The wrapped joints and their lower bounds, the clipped ones and their bounds
+        (for the compiled kernel)."""
+        ints = (np.ascontiguousarray(a, dtype=np.int64) for a in (self._wrapped, self._clipped))
+        wrapped, clipped = ints
+        floats = (self._wrap_lo, self._clip_lo, self._clip_hi)
+        wrap_lo, clip_lo, clip_hi = (np.ascontiguousarray(a, dtype=np.float64) for a in floats)
+        return wrapped, wrap_lo, clipped, clip_lo, clip_hi
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """``n`` configurations uniformly within the limits (full turns in [lo, lo + 2 pi])."""
@@ -313,62 +325,73 @@ def _descend(
     """Levenberg-Marquardt from ``start`` (one row per seed, ``per`` consecutive rows per
     (candidate, goal) pair; ``rows``: the goal of each row) until each pair is done or its
     rows stall. Returns the final configurations, position and angle errors."""
-    q = project(start.copy())
-    e, jac, err, ang = _errors(chain, q, goals, rows)
-    n = len(rows)
-    pair = np.arange(n) // per
-    done = np.zeros(n // per, dtype=bool)
-    # the working set: rows still descending (compacted when half of them have stopped)
-    work = np.arange(n)
-    w_chain, w_rows, w_pair = chain, rows, pair
-    w_q, w_e, w_jac, w_err, w_ang = q, e, jac, err, ang
-    cost = np.einsum("bi,bi->b", e, e)
-    mark = cost.copy()  # each row's squared error at the start of the window
-    mu = np.ones(n)
-    stall = np.zeros(n, dtype=int)
-    tol, atol = goals.tolerance[rows], goals.angle_tolerance[rows]
-    active = np.ones(n, dtype=bool)
-    eye = np.eye(e.shape[1])
-    for it in range(MAX_ITERATIONS):
-        if it and it % WINDOW == 0:  # too slow over the window: stopped (its best kept)
-            stall = np.where(cost > (1.0 - SLOW) * mark, PATIENCE, stall)
-            mark = cost.copy()
-        done[w_pair[(w_err <= 0.1 * tol) & (w_ang <= 0.1 * atol)]] = True
-        active &= ~done[w_pair] & (stall < PATIENCE)
-        count = int(active.sum())
-        if count == 0:
-            break
-        if count <= len(work) // 2:  # compact: write back, keep the active rows
-            q[work], err[work], ang[work] = w_q, w_err, w_ang
-            keep = np.nonzero(active)[0]
-            work = work[keep]
-            w_chain = chain.rows(work)
-            w_rows, w_pair = rows[work], pair[work]
-            w_q, w_e, w_jac = w_q[keep], w_e[keep], w_jac[keep]
-            w_err, w_ang, cost, mu = w_err[keep], w_ang[keep], cost[keep], mu[keep]
-            mark = mark[keep]
-            stall, tol, atol = stall[keep], tol[keep], atol[keep]
-            active = np.ones(len(work), dtype=bool)
-        jt = np.swapaxes(w_jac, 1, 2)
-        lam = mu * cost + 1e-9
-        a = w_jac @ jt + lam[:, None, None] * eye
-        step = (jt @ np.linalg.solve(a, w_e[:, :, None]))[..., 0]
-        norm = np.max(np.abs(step), axis=1)
-        scale = np.minimum(1.0, MAX_STEP / np.maximum(norm, 1e-300)) * active
-        q_try = project(w_q + step * scale[:, None])
-        e_t, jac_t, err_t, ang_t = _errors(w_chain, q_try, goals, w_rows)
-        cost_t = np.einsum("bi,bi->b", e_t, e_t)
-        better = (cost_t < cost) & active
-        row = better[:, None]  # the better tries kept (selections: the same numbers)
-        w_q, w_e = np.where(row, q_try, w_q), np.where(row, e_t, w_e)
-        w_jac = np.where(row[:, :, None], jac_t, w_jac)
-        w_err, w_ang = np.where(better, err_t, w_err), np.where(better, ang_t, w_ang)
-        progress = better & (cost_t < cost * (1.0 - PROGRESS))
-        cost = np.where(better, cost_t, cost)
-        mu = np.where(better, np.maximum(mu * 0.3, 1e-4), np.where(active, mu * 8.0, mu))
-        stall = np.where(progress, 0, stall + active)
-    q[work], err[work], ang[work] = w_q, w_err, w_ang
+    q, err, ang, _ = _run(chain, project, goals, rows, start, per)
     return q, err, ang
+
+
+def _run(
+    chain: FastChain,
+    project: Projector,
+    goals: GoalSet,
+    rows: np.ndarray,
+    start: np.ndarray,
+    per: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_descend` in the compiled kernel (:func:`._ik_kernel.descend`), and the
+    steps each row took."""
+    kernel: Any = _ik_kernel.descend  # a numba dispatcher (typed as taking no argument)
+    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = kernel(
+        *_chain_arrays(chain, len(rows)),
+        *_goal_arrays(goals),
+        np.ascontiguousarray(rows, dtype=np.int64),
+        np.ascontiguousarray(start, dtype=np.float64),
+        int(per),
+        *project.arrays(),
+        int(MAX_ITERATIONS),
+        int(PATIENCE),
+        float(PROGRESS),
+        int(WINDOW),
+        float(SLOW),
+        float(MAX_STEP),
+        float(ORIENTATION_WEIGHT),
+    )
+    return out
+
+
+def _chain_arrays(chain: FastChain, n_rows: int) -> tuple[Any, ...]:
+    """What the kernel reads of a chain, stacked (one chain per batch row) or not: its row
+    arrays with a leading chain dimension, the chain of each of the ``n_rows`` rows, the
+    topology."""
+    rk0 = chain._rk0
+    stacked = rk0.ndim == 4  # FastChain.stack: one chain per batch row
+    arrays = [
+        np.ascontiguousarray(a if stacked else a[None], dtype=np.float64)
+        for a in (rk0, chain._rk1, chain._rk2, chain._t, chain._raxis, chain._axis)
+    ]
+    place = chain._tool_placement
+    arrays.append(np.ascontiguousarray(place if place.ndim == 3 else place[None]))
+    chain_of = np.arange(n_rows) if stacked else np.zeros(n_rows, dtype=np.int64)
+    return (
+        *arrays,
+        chain_of.astype(np.int64),
+        np.ascontiguousarray(chain._parent, dtype=np.int64),
+        np.ascontiguousarray(chain._order, dtype=np.int64),
+        np.ascontiguousarray(chain._on_path, dtype=np.bool_),
+        np.ascontiguousarray(chain._prismatic, dtype=np.bool_),
+        int(chain._tool_body),
+    )
+
+
+def _goal_arrays(goals: GoalSet) -> tuple[Any, ...]:
+    """What the kernel reads of a goal set."""
+    return (
+        np.ascontiguousarray(goals.position, dtype=np.float64),
+        np.ascontiguousarray(goals.rotation, dtype=np.float64),
+        np.ascontiguousarray(goals.oriented, dtype=np.bool_),
+        np.ascontiguousarray(goals.tolerance, dtype=np.float64),
+        np.ascontiguousarray(goals.angle_tolerance, dtype=np.float64),
+        bool(goals.oriented.any()),
+    )
 
 
 def solve_from(
@@ -412,6 +435,12 @@ def solve_pairs(
 _STARTS: dict[tuple[object, ...], np.ndarray] = {}
 """What :func:`random_starts` drew, by its arguments and the chain's joint limits and types
 (the only things of the chain it reads)."""
+
+
+def warm() -> None:
+    """Compile, or load from numba's cache, the descent's kernel now (a process that
+    evaluates candidates calls it before its first timed batch)."""
+    _ik_kernel.warm()
 
 
 def random_starts(chain: FastChain, n: int, *, seed: int = 0, limits: bool = True) -> np.ndarray:

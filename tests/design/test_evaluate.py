@@ -255,25 +255,26 @@ def test_a_chain_without_joints_is_evaluated() -> None:
 
 def test_rows_creeping_towards_a_miss_stop_early(monkeypatch: pytest.MonkeyPatch) -> None:
     """Goals just beyond reach: the rows that creep towards the closest point stop after
-    a window without :data:`~modrobot.design.batch_ik.SLOW` progress, with fewer
-    iterations in all than without the window, the same goals reached and misses within
-    2 % of what the descent without the window finds."""
+    a window without :data:`~modrobot.design.batch_ik.SLOW` progress, with fewer steps
+    in all (rows times iterations) than without the window, the same goals reached and
+    misses within 2 % of what the descent without the window finds."""
     from modrobot.design import batch_ik
     from modrobot.design.evaluate import goal_set
     from modrobot.modules.catalog import Catalog
     from tests.design.chains import random_chain
 
-    calls: list[int] = []
-    real = batch_ik._errors
+    calls: list[int] = []  # the steps the rows took
 
     def counted(*args: object) -> object:
-        calls.append(1)
-        return real(*args)  # type: ignore[arg-type]
+        q, err, ang, steps = batch_ik._run(*args)  # type: ignore[arg-type]
+        calls.append(int(steps.sum()))
+        return q, err, ang
 
-    monkeypatch.setattr(batch_ik, "_errors", counted)
+    monkeypatch.setattr(batch_ik, "_descend", counted)
     # the window alone: the cap on iterations (which ends every creeping row too) lifted
     monkeypatch.setattr(batch_ik, "MAX_ITERATIONS", 60)
     rng = np.random.default_rng(3)
+    window = batch_ik.SLOW  # read once: the loop below sets it
     iterations = {"window": 0, "none": 0}
     missed = 0
     for family in ("generic", "hebi") * 10:
@@ -284,11 +285,11 @@ def test_rows_creeping_towards_a_miss_stop_early(monkeypatch: pytest.MonkeyPatch
         far = [(p * (1.0 + 0.3 * rng.random())).tolist() for p in points]  # most beyond
         goals = goal_set(parse_task({"inventory": ["fixed_base", "tool_flange"], "goals": far}))
         sols = {}
-        for name, slow in (("window", batch_ik.SLOW), ("none", 0.0)):
+        for name, slow in (("window", window), ("none", 0.0)):
             monkeypatch.setattr(batch_ik, "SLOW", slow)
             calls.clear()
             sols[name] = batch_ik.solve(chain, goals, seed=2)
-            iterations[name] += len(calls)
+            iterations[name] += sum(calls)
         a, b = sols["window"], sols["none"]
         assert np.array_equal(a.reached, b.reached)
         miss = ~b.reached
