@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -59,3 +60,46 @@ def test_a_family_that_cannot_assemble_is_reported(tmp_path: Path) -> None:
         Family.from_yaml(bad).sample(1)
     with pytest.raises(LearningError, match="did you mean 'choose'"):
         Family.from_data({"modules": ["scara_base", {"repeat": 1, "chose": ["scara_ee"]}]})
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        (
+            "targets_per_robot: 8",
+            "targets_per_robot: 2.5",
+            r":8: targets_per_robot: expected an integer >= 1, got 2\.5",
+        ),
+        (
+            "height: {uniform: [0.08, 0.16]}",
+            "height: {uniform: [abc, 0.16]}",
+            r":10: modules\[0\]\.height: uniform: expected \[low, high\]",
+        ),
+        (
+            "length: {uniform: [0.12, 0.28]}",
+            "length: {uniform: [0.28, 0.12]}",
+            r":17: modules\[4\]\.choose\[0\]\[1\]\.length: uniform: .* low <= high",
+        ),
+        (
+            "length: {uniform: [0.18, 0.32]}",
+            "length: {uniform: [0.32]}",
+            r":13: modules\[3\]\.length: uniform",
+        ),
+        (
+            "{module: tool_flange, length: 0.06}",
+            "{modul: tool_flange}",
+            r":26: modules\[6\]: expected a module's name or a mapping with 'module'",
+        ),
+    ],
+)
+def test_family_values_of_the_wrong_kind_name_the_line(
+    tmp_path: Path, old: str, new: str, message: str
+) -> None:
+    """A family's bad distribution, count or module item is an error at load time naming
+    the file, the line and the item (was a ValueError or IndexError when sampling)."""
+    text = (EXAMPLES / "families" / "arm.yaml").read_text()
+    assert old in text
+    path = tmp_path / "fam.yaml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(LearningError, match=re.escape(str(path)) + message):
+        Family.from_yaml(path)

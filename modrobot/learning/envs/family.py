@@ -31,7 +31,7 @@ import numpy as np
 
 from ..._files import read_bounded, write_atomic
 from ..._marked import FolderKind
-from ..._yaml import load_yaml, read_source
+from ..._yaml import line_of, load_yaml, read_source
 from ...assembly.assembly import Assembly
 from ...errors import LearningError, ModrobotError, did_you_mean
 from ...modules.catalog import Catalog
@@ -84,13 +84,32 @@ class Family:
             raise LearningError(f"{source}: 'modules' must be a non-empty list")
         for i, item in enumerate(items):
             if isinstance(item, dict) and ("repeat" in item or "choose" in item):
-                _check_slot(item, f"{source}: modules[{i}]")
+                _check_slot(item, f"{_at(items, i, source)}: modules[{i}]")
+                for j, choice in enumerate(item["choose"]):
+                    group = isinstance(choice, list)
+                    for k, one in enumerate(choice if group else [choice]):
+                        at = _at(choice, k, source) if group else _at(item["choose"], j, source)
+                        name = f"modules[{i}].choose[{j}]" + (f"[{k}]" if group else "")
+                        _check_item(one, f"{at}: {name}")
+            else:
+                _check_item(item, f"{_at(items, i, source)}: modules[{i}]")
+        targets = data.get("targets_per_robot", 8)
+        if not isinstance(targets, int) or isinstance(targets, bool) or targets < 1:
+            raise LearningError(
+                f"{_at(data, 'targets_per_robot', source)}: targets_per_robot: expected an "
+                f"integer >= 1, got {targets!r}"
+            )
+        for key in ("name", "description"):
+            if key in data and not isinstance(data[key], str):
+                raise LearningError(
+                    f"{_at(data, key, source)}: {key}: expected a string, got {data[key]!r}"
+                )
         catalogs = [base_dir / c for c in data.get("catalogs") or []]
         return cls(
             name=str(data.get("name", Path(source).stem)),
             items=tuple(items),
             description=str(data.get("description", "")),
-            targets_per_robot=int(data.get("targets_per_robot", 8)),
+            targets_per_robot=targets,
             source=source,
             catalog=Catalog.default().with_paths(catalogs) if catalogs else None,
         )
@@ -287,6 +306,53 @@ def _check_slot(item: dict[str, Any], where: str) -> None:
         or sum(weights) <= 0
     ):
         raise LearningError(f"{where}: weights must be {len(choose)} non-negative numbers")
+
+
+def _at(container: Any, key: Any, source: str) -> str:
+    """``source:line`` of ``container[key]`` (``source`` alone when the line is unknown)."""
+    line = line_of(container, key)
+    return f"{source}:{line}" if line else source
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+
+
+def _check_item(item: Any, where: str) -> None:
+    """A module item: a module's name, or a mapping with ``module`` and its parameters,
+    each a value, ``{uniform: [low, high]}`` (numbers, or lists of numbers of one
+    length, low <= high) or ``{choice: [values]}`` (a non-empty list)."""
+    if isinstance(item, str):
+        return
+    if not isinstance(item, dict) or not isinstance(item.get("module"), str):
+        raise LearningError(
+            f"{where}: expected a module's name or a mapping with 'module' and its "
+            f"parameters, got {item!r}"
+        )
+    for key, value in item.items():
+        if not (isinstance(value, dict) and len(value) == 1):
+            continue
+        kind, arg = next(iter(value.items()))
+        if kind == "uniform":
+            pairs = None
+            if isinstance(arg, list) and len(arg) == 2:
+                a, b = arg
+                if _number(a) and _number(b):
+                    pairs = [(a, b)]
+                elif (
+                    isinstance(a, list)
+                    and isinstance(b, list)
+                    and len(a) == len(b) > 0
+                    and all(_number(v) for v in (*a, *b))
+                ):
+                    pairs = list(zip(a, b, strict=True))
+            if pairs is None or any(lo > hi for lo, hi in pairs):
+                raise LearningError(
+                    f"{where}.{key}: uniform: expected [low, high] (numbers, or lists of "
+                    f"numbers of one length), low <= high, got {arg!r}"
+                )
+        elif kind == "choice" and (not isinstance(arg, list) or not arg):
+            raise LearningError(f"{where}.{key}: choice: expected a non-empty list, got {arg!r}")
 
 
 def _repeat(item: dict[str, Any], where: str = "slot") -> tuple[int, int]:
