@@ -115,6 +115,9 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init(evaluator: Any) -> None:
+    from .batch_ik import warm
+
+    warm()  # the compiled IK loaded now, not on the worker's first piece
     _WORKER["evaluator"] = evaluator
 
 
