@@ -174,13 +174,9 @@ class Collider:
         chain = chains[0]
         self.chain = chain
         self.chains = list(chains)
-        arrays = [c.shape_arrays for c in chains]
-        body, self.kinds, _, _, _, self.links = arrays[0]
+        body, self.kinds, self.dims, place, self.radius, self.links = FastChain.shape_stack(chains)
         self.body = body
         self.n = len(body)
-        self.dims = np.stack([a[2] for a in arrays]).reshape(len(chains), self.n, 3)
-        place = np.stack([a[3] for a in arrays]).reshape(len(chains), self.n, 4, 4)
-        self.radius = np.stack([a[4] for a in arrays]).reshape(len(chains), self.n)
         self.rot_local = place[:, :, :3, :3]
         self.pos_local = place[:, :, :3, 3]
         self.half_local, self.capsule_radius = capsule_axes(self.kinds, self.dims, self.rot_local)

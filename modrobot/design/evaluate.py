@@ -46,7 +46,7 @@ from . import batch_ik
 from .batch_ik import GoalSet, Solutions, rotation_error
 from .candidate import Candidate
 from .constraints import Collider, PlacedObstacles, torque_margin, torque_ratios
-from .fastkin import GRAVITY, FastChain, Prefixes
+from .fastkin import GRAVITY, FastChain
 from .records import Records
 from .task import DesignTask, Range
 
@@ -195,7 +195,6 @@ class Evaluator:
         self.obstacles = PlacedObstacles.of(task.obstacles, task.base)
         self._limited = task.constraints.joint_limits
         self._chains: OrderedDict[Any, FastChain] = OrderedDict()
-        self._prefixes = Prefixes()
         self._topologies: dict[tuple[str, ...], tuple[Any, ...]] = {}
         self.evaluations = 0
 
@@ -223,7 +222,6 @@ class Evaluator:
             self.catalog,
             base=self.task.base,
             records=self.records,
-            prefixes=self._prefixes,
         )
         self._chains[key] = chain
         if len(self._chains) > CACHE:

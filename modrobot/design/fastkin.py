@@ -20,7 +20,7 @@ assembly's joint order); continuous joints are revolute joints without limits.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import DesignError, ParameterError, SpecError, Where, did_you_mean
 from ..modules.catalog import Catalog
+from . import _chain_kernel
 from .candidate import Candidate, Part
 from .records import Records
 from .segment import Segment, moments_moved
@@ -91,6 +92,7 @@ def _topology(modules: tuple[str, ...], catalog: Catalog) -> tuple[Instance, ...
             _TOPOLOGY.clear()
             _STATIC.clear()
             _SHAPES.clear()
+            _PLANS.clear()
         _TOPOLOGY[key] = hit
     return hit
 
@@ -127,6 +129,8 @@ def _radius(kind: str, dims: tuple[float, ...]) -> float:
 
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 _EYE4 = np.eye(4)
+_ZERO1 = np.zeros(1)
+_ZERO3 = np.zeros((1, 3))
 
 
 def _rows(q: Any, dof: int) -> np.ndarray:
@@ -154,119 +158,131 @@ def _norm(pose: np.ndarray) -> float:
     return math.sqrt(float(t[0]) ** 2 + float(t[1]) ** 2 + float(t[2]) ** 2)
 
 
-class _Composed:
-    """What :meth:`FastChain._compose` has joined so far, module by module: joints
-    (parent body, placement, axis, type, name) in traversal order, bounds of the bodies'
-    and joints' distances from the base origin, body masses and first moments, the
-    placed modules and the joints' limits."""
+@dataclass(frozen=True)
+class _Plan:
+    """How a module sequence's segments join (what depends on the modules only, computed
+    once per sequence by :func:`_plan`): per module, its parent module (``-1``: the base)
+    and the parent's frame it mounts on (index, and whether that frame is on the parent's
+    input body), its input body; per joint (traversal order), its module, its index in the
+    module, its parent body, whether it starts from its module's input frame, its travel
+    (prismatic: the farthest limit; else 0); the tool frame's module and frame index."""
 
-    __slots__ = (
-        "axis",
-        "body_reach",
-        "firsts",
-        "joint_reach",
-        "limits",
-        "masses",
-        "names",
-        "parent",
-        "placed",
-        "placement",
-        "prismatic",
-        "reach_in",
-        "where",
-    )
+    parent: tuple[int, ...]
+    mount_frame: tuple[int, ...]
+    mount_on_input: tuple[bool, ...]
+    body_in: tuple[int, ...]
+    body_maps: tuple[tuple[int, ...], ...]
+    joints: tuple[tuple[int, int, int, bool, float], ...]
+    on_input: tuple[int, ...]  # joints starting from their module's input frame
+    names: tuple[str, ...]
+    prismatic: tuple[bool, ...]
+    limits: Mapping[str, tuple[float, float, float]]
+    tool: tuple[int, int]  # (module, frame index); (-1, -1): none
+    arrays: tuple[np.ndarray, ...]  # for the kernel: offset .. travel (compose's order)
 
-    def __init__(self) -> None:
-        self.parent: list[int] = []
-        self.placement: list[np.ndarray] = []
-        self.axis: list[np.ndarray] = []
-        self.prismatic: list[bool] = []
-        self.names: list[str] = []
-        self.body_reach = [0.0]  # bound of each body origin's distance from the base origin
-        self.joint_reach: list[float] = []  # the same of each joint's origin
-        self.masses = [0.0]
-        self.firsts = [np.zeros(3)]
-        self.placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
-        self.where: dict[str, int] = {}
-        self.limits: dict[str, tuple[float, float, float]] = {}
-        self.reach_in: list[float] = []
 
-    def copy(self) -> _Composed:
-        """A copy to go on from (the arrays in it are never changed in place)."""
-        out = object.__new__(_Composed)
-        for name in self.__slots__:
-            setattr(out, name, getattr(self, name).copy())
-        return out
+_PLANS: dict[tuple[Any, ...], _Plan] = {}
+"""What :func:`_plan` computed, per resolved module sequence."""
 
-    def add(self, inst: Instance, seg: Segment) -> None:
-        """Join module ``inst`` (its segment ``seg``) to its parent's output connector."""
-        parent, placed, limits = self.parent, self.placed, self.limits
-        body_reach, masses, firsts = self.body_reach, self.masses, self.firsts
+
+def _plan(instances: Sequence[Instance], segs: Sequence[Segment]) -> _Plan:
+    """The joining plan of ``instances`` (their segments' structure, ``segs``)."""
+    limits: dict[str, tuple[float, float, float]] = {}
+    where: dict[str, int] = {}
+    parents, frames, on_input, body_in_all = [], [], [], []
+    body_maps: list[tuple[int, ...]] = []
+    joints: list[tuple[int, int, int, bool, float]] = []
+    names: list[str] = []
+    prismatic: list[bool] = []
+    for m, (inst, seg) in enumerate(zip(instances, segs, strict=True)):
         p = inst.id + "_"
         for j in inst.joints:
             lo = -np.inf if j.limits.lower is None else j.limits.lower
             hi = np.inf if j.limits.upper is None else j.limits.upper
             limits[p + j.name] = (lo, hi, j.limits.effort)
         if inst.parent is None:
-            body_in, place_in = 0, np.eye(4)
+            pm, f, body_in, from_input = -1, -1, 0, False
         else:
-            p_inst, p_seg, p_map, p_place = placed[self.where[inst.parent]]
+            pm = where[inst.parent]
+            p_inst, p_seg = instances[pm], segs[pm]
             conn = p_inst.module.connector(inst.connector or "")
             if conn is None:
                 raise DesignError(f"{inst.id!r}: unresolved mount")
             f = p_seg.frame_names.index(conn.link)
             lb = p_seg.frame_body[f]
-            body_in = p_map[lb]
-            local = p_seg.frame_place[f]
-            place_in = p_place @ local if lb == 0 else local
-        reach_in = body_reach[body_in] + _norm(place_in)
+            body_in, from_input = body_maps[pm][lb], lb == 0
         body_map = [body_in]
-        m0 = float(seg.mass[0])
-        masses[body_in] += m0
-        firsts[body_in] = firsts[body_in] + place_in[:3, :3] @ seg.first[0] + m0 * place_in[:3, 3]
         for k, jname in enumerate(seg.joint_names):
             lb = seg.joint_parent[k]
-            gb = body_map[lb]
-            if lb == 0:  # from the input frame, not the body origin
-                pose = place_in @ seg.placement[k]
-                start = reach_in + _norm(seg.placement[k])
-            else:
-                pose = seg.placement[k]
-                start = body_reach[gb] + _norm(pose)
-            parent.append(gb)
-            self.placement.append(pose)
-            self.axis.append(seg.axis[k])
-            self.prismatic.append(seg.prismatic[k])
-            self.names.append(p + jname)
             lo, hi, _ = limits[p + jname]
             travel = max(abs(lo), abs(hi)) if seg.prismatic[k] else 0.0
-            self.joint_reach.append(start)
-            body_reach.append(start + travel)
-            body_map.append(len(parent))
-            masses.append(float(seg.mass[k + 1]))
-            firsts.append(seg.first[k + 1])
-        self.where[inst.id] = len(placed)
-        placed.append((inst, seg, body_map, place_in))
-        self.reach_in.append(reach_in)
+            joints.append((m, k, body_map[lb], lb == 0, travel))
+            names.append(p + jname)
+            prismatic.append(seg.prismatic[k])
+            body_map.append(len(joints))
+        where[inst.id] = m
+        parents.append(pm)
+        frames.append(f)
+        on_input.append(from_input)
+        body_in_all.append(body_in)
+        body_maps.append(tuple(body_map))
+    tool = (-1, -1)
+    ees = [inst.name(e) for inst in instances for e in inst.module.end_effectors]
+    if ees:  # as FastChain.frame finds it: the first module whose prefix and link match
+        for m, (inst, seg) in enumerate(zip(instances, segs, strict=True)):
+            prefix = inst.id + "_"
+            if ees[0].startswith(prefix) and ees[0][len(prefix) :] in seg.frame_names:
+                tool = (m, seg.frame_names.index(ees[0][len(prefix) :]))
+                break
+    starts = np.cumsum([0] + [len(seg.joint_names) for seg in segs])
+    sizes = [4 + 24 * len(seg.joint_names) + 16 * len(seg.frame_names) for seg in segs]
+    arrays = (
+        np.cumsum([0, *sizes[:-1]]).astype(np.int64),
+        np.array(parents, dtype=np.int64),
+        np.array(frames, dtype=np.int64),
+        np.array(on_input, dtype=np.bool_),
+        np.array(body_in_all, dtype=np.int64),
+        starts.astype(np.int64),
+        np.array([j[3] for j in joints], dtype=np.bool_),
+        np.array([j[2] for j in joints], dtype=np.int64),
+        np.array([j[4] for j in joints], dtype=float),
+    )
+    return _Plan(
+        tuple(parents),
+        tuple(frames),
+        tuple(on_input),
+        tuple(body_in_all),
+        tuple(body_maps),
+        tuple(joints),
+        tuple(n for n, j in enumerate(joints) if j[3]),
+        tuple(names),
+        tuple(prismatic),
+        limits,
+        tool,
+        arrays,
+    )
 
 
-class Prefixes:
-    """Compositions of candidates' first parts, kept to go on from: candidates of one
-    module sequence that share their first parts (the enumeration's neighbours, a beam's
-    children) join only the parts after them (:meth:`FastChain.of`). One per set of
-    records (an evaluator's); at most ``limit`` compositions, all dropped when full."""
+_SEGMENTS: dict[int, tuple[Segment, np.ndarray, np.ndarray]] = {}
+"""Per segment (by id, kept alive with it): its numbers as the composition reads them
+(:func:`._chain_kernel.pack`) and its shapes' bounding radii [m]."""
 
-    def __init__(self, limit: int = 20_000) -> None:
-        self.limit = limit
-        self.size = 0
-        self._roots: dict[tuple[Any, ...], dict[Part, tuple[_Composed, dict[Any, Any]]]] = {}
 
-    def node(self, key: tuple[Any, ...]) -> dict[Part, tuple[_Composed, dict[Any, Any]]]:
-        """The compositions of the module sequence ``key``'s first parts, by part."""
-        if self.size >= self.limit:
-            self._roots.clear()
-            self.size = 0
-        return self._roots.setdefault(key, {})
+def _segment_terms(seg: Segment) -> tuple[Segment, np.ndarray, np.ndarray]:
+    hit = _SEGMENTS.get(id(seg))
+    if hit is None:
+        d = seg.shape_dims
+        kind = np.array(seg.shape_kind, dtype=object)
+        radius = np.where(
+            kind == "box",
+            0.5 * np.sqrt((d * d).sum(axis=1)),
+            np.where(kind == "cylinder", np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
+        ).astype(float)
+        hit = (seg, _chain_kernel.pack(seg), radius)
+        if len(_SEGMENTS) > 50_000:
+            _SEGMENTS.clear()
+        _SEGMENTS[id(seg)] = hit
+    return hit
 
 
 class FastChain:
@@ -295,6 +311,8 @@ class FastChain:
         self.base = np.eye(4)
         self.tool_frame = ""
         self._placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
+        self._segs: Sequence[Segment] = []
+        self._place_in = np.zeros((0, 4, 4))  # each module's input frame in its input body
         self._static_key: tuple[Any, ...] | None = None
         self._reach_in: list[float] = []
         # arrays in traversal (topological) order; joint k moves body k + 1, body 0 is fixed
@@ -329,7 +347,6 @@ class FastChain:
         *,
         base: np.ndarray | None = None,
         records: Records | None = None,
-        prefixes: Prefixes | None = None,
     ) -> FastChain:
         """The fast model of ``candidate``.
 
@@ -339,8 +356,6 @@ class FastChain:
             base: Pose of the base in the world (default: identity).
             records: Where module records come from (fits for a task's ranges); default:
                 exact expansions, cached per process.
-            prefixes: Compositions of first parts to go on from, and to add to (made
-                with the same catalog and ``records``).
 
         Raises:
             DesignError: The parts do not form a valid chain.
@@ -354,101 +369,81 @@ class FastChain:
             raise DesignError(f"candidate: {len(parts)} parts for {len(instances)} modules")
         chain = cls.__new__(cls)  # every attribute set below (__init__: the defaults)
         chain._static_key = key = (catalog.roots, *candidate.modules)
-        state: _Composed | None = None
-        done = 0
-        keep = None
-        if prefixes is not None:  # go on from the longest composition kept
-            node = prefixes.node(key)
-            while done < len(parts) - 1 and (hit := node.get(parts[done])) is not None:
-                state, node = hit
-                done += 1
-            state = None if state is None else state.copy()
-            nodes = [node]
-
-            def keep(i: int, st: _Composed) -> None:
-                child: dict[Any, Any] = {}
-                nodes[0][parts[i]] = (st.copy(), child)
-                nodes[0] = child
-                prefixes.size += 1
-
-        recs = [
-            records.part(instances[i].module, parts[i], catalog, i) for i in range(done, len(parts))
-        ]
-        chain._compose(instances, recs, state, done, keep)
+        segs = [records.part(instances[i].module, parts[i], catalog, i) for i in range(len(parts))]
+        plan = _PLANS.get(key)
+        if plan is None:
+            plan = _PLANS[key] = _plan(instances, segs)
+        chain._compose(instances, segs, plan)
         chain.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
         chain.modules = len(instances)
         return chain
 
-    def _compose(
-        self,
-        instances: Sequence[Instance],
-        segs: Sequence[Segment],
-        state: _Composed | None = None,
-        done: int = 0,
-        keep: Callable[[int, _Composed], None] | None = None,
-    ) -> None:
-        """Join the modules' segments (``state``: the first ``done`` already joined;
-        ``keep(i, state)``: called after each module ``i`` before the last, with the
-        state so far, which it must copy to keep)."""
-        st = _Composed() if state is None else state
-        for i in range(done, len(instances)):
-            st.add(instances[i], segs[i - done])
-            if keep is not None and i < len(instances) - 1:
-                keep(i, st)
-        self._placed = st.placed
-        self._reach_in = st.reach_in
-        self._finish(instances, st.parent, st.placement, st.axis, st.prismatic, st.names, st.limits)
-        self._body_mass = np.array(st.masses)
-        self._body_first = np.array(st.firsts)
-        self.mass = float(self._body_mass.sum())
-        self.reach_bound = self._frame_reach(self.tool_frame, st.body_reach)
-        self._reach_after_first(st.joint_reach)
-
-    def _frame_reach(self, name: str, body_reach: Sequence[float]) -> float:
-        """Bound of the distance from the base origin to link ``name``'s frame [m]."""
-        for i, (inst, seg, body_map, _) in enumerate(self._placed):
-            prefix = inst.id + "_"
-            if not name.startswith(prefix) or name[len(prefix) :] not in seg.frame_names:
-                continue
-            f = seg.frame_names.index(name[len(prefix) :])
-            lb = seg.frame_body[f]
+    def _compose(self, instances: Sequence[Instance], segs: Sequence[Segment], plan: _Plan) -> None:
+        """Join the modules' segments as ``plan`` says: each module's input frame placed
+        on its parent's connector frame, the joints that start from it placed with it,
+        body masses and first moments summed, bounds of the distances from the base
+        origin carried along."""
+        packed = np.concatenate([_segment_terms(seg)[1] for seg in segs])
+        (
+            placement,
+            axis,
+            masses,
+            firsts,
+            place_in,
+            reach_in,
+            body_reach,
+            joint_reach,
+            self._rk1,
+            self._rk2,
+            self._raxis,
+        ) = _chain_kernel.compose(packed, *plan.arrays)
+        self._placed = [
+            (inst, seg, list(bm), at)
+            for inst, seg, bm, at in zip(instances, segs, plan.body_maps, place_in, strict=True)
+        ]
+        self._reach_in = reach_in.tolist()
+        self._segs = segs
+        self._place_in = place_in
+        self._finish(instances, plan, placement, axis)
+        self._body_mass = masses
+        self._body_first = firsts
+        self.mass = float(masses.sum())
+        tm, tf = plan.tool
+        if tm < 0:
+            self._tool_placement = np.eye(4)
+            self.reach_bound = 0.0
+        else:
+            seg = segs[tm]
+            lb, local = seg.frame_body[tf], seg.frame_place[tf]
+            self._tool_placement = place_in[tm] @ local if lb == 0 else local
             if lb == 0:
-                return self._reach_in[i] + _norm(seg.frame_place[f])
-            return body_reach[body_map[lb]] + _norm(seg.frame_place[f])
-        return 0.0
+                self.reach_bound = float(reach_in[tm]) + _norm(local)
+            else:
+                self.reach_bound = float(body_reach[plan.body_maps[tm][lb]]) + _norm(local)
+        self._reach_after_first(joint_reach.tolist())
 
     def _finish(
         self,
         instances: Sequence[Instance],
-        parent: list[int],
-        placement: list[np.ndarray],
-        axis: list[np.ndarray],
-        prismatic: list[bool],
-        names: list[str],
-        limits: Mapping[str, tuple[float, float, float]],
+        plan: _Plan,
+        placement: np.ndarray,
+        axis: np.ndarray,
     ) -> None:
-        self._placement = np.array(placement).reshape(-1, 4, 4)
-        self._axis = np.array(axis).reshape(-1, 3)
+        self._placement = placement
+        self._axis = axis.reshape(-1, 3)
         key = self._static_key
         static = _STATIC.get(key) if key is not None else None
         if static is None:
-            static = self._static(instances, parent, prismatic, names, limits)
+            parent = [gb for _, _, gb, _, _ in plan.joints]
+            static = self._static(
+                instances, parent, list(plan.prismatic), list(plan.names), plan.limits
+            )
             if key is not None:
                 _STATIC[key] = static
         self.__dict__.update(static)
-        self._tool_placement = self.frame(self.tool_frame)[1]
-        n = len(parent)
-        # precomputed per joint: R_placement, R_placement K, R_placement K^2 (Rodrigues)
-        skew = np.zeros((n, 3, 3))
-        a = self._axis
-        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -a[:, 2], a[:, 1], -a[:, 0]
-        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = a[:, 2], -a[:, 1], a[:, 0]
-        rp = self._placement[:, :3, :3]
-        self._rk0 = rp
-        self._rk1 = rp @ skew
-        self._rk2 = rp @ skew @ skew
+        # per joint (Rodrigues): R_placement here, R_placement K and K^2 from the kernel
+        self._rk0 = self._placement[:, :3, :3]
         self._t = self._placement[:, :3, 3]
-        self._raxis = np.einsum("kij,kj->ki", rp, a)  # prismatic: axis in the parent body
 
     def frame(self, name: str) -> tuple[int, np.ndarray]:
         """The body of link ``name`` and its placement in the body frame."""
@@ -477,53 +472,59 @@ class FastChain:
     ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
         """Every collision shape as arrays: bodies (S,), kinds, sizes (S, 3) (padded),
         placements in the body frames (S, 4, 4), bounding radii (S,) and link names."""
-        static = _SHAPES.get(self._static_key) if self._static_key is not None else None
+        body, kinds, dims, place, radius, links = FastChain.shape_stack([self])
+        return body, kinds, dims[0], place[0], radius[0], links
+
+    @staticmethod
+    def shape_stack(
+        chains: Sequence[FastChain],
+    ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
+        """:attr:`shape_arrays` of chains of one module sequence (their shapes on the same
+        bodies), stacked: bodies (S,), kinds, sizes (C, S, 3), placements (C, S, 4, 4),
+        bounding radii (C, S), link names; each chain's the numbers of its own."""
+        first = chains[0]
+        static = _SHAPES.get(first._static_key) if first._static_key is not None else None
         if static is None:
-            static = self._shape_layout()
-            if self._static_key is not None:
-                _SHAPES[self._static_key] = static
-        bodies, kinds, links, roots, is_box, is_cyl = static
+            static = first._shape_layout()
+            if first._static_key is not None:
+                _SHAPES[first._static_key] = static
+        bodies, kinds, links, shaped, rows, mods = static
+        c, s = len(chains), len(kinds)
         if not kinds:
-            empty = np.zeros(0)
-            return empty.astype(int), (), np.zeros((0, 3)), np.zeros((0, 4, 4)), empty, ()
-        with_shapes = [seg for _, seg, _, _ in self._placed if seg.shape_kind]
-        d = np.concatenate([seg.shape_dims for seg in with_shapes])
-        places = np.concatenate([seg.shape_place for seg in with_shapes])
-        for m, rows in roots:
-            places[rows] = self._placed[m][3] @ places[rows]
-        radius = np.where(
-            is_box,
-            0.5 * np.sqrt((d * d).sum(axis=1)),
-            np.where(is_cyl, np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
-        )
-        return bodies, kinds, d, places, radius, links
+            return bodies, (), np.zeros((c, 0, 3)), np.zeros((c, 0, 4, 4)), np.zeros((c, 0)), ()
+        segs = [chain._segs[m] for chain in chains for m in shaped]
+        dims = np.concatenate([seg.shape_dims for seg in segs]).reshape(c, s, 3)
+        places = np.concatenate([seg.shape_place for seg in segs]).reshape(c, s, 4, 4)
+        radius = np.concatenate([_segment_terms(seg)[2] for seg in segs]).reshape(c, s)
+        if len(rows):  # the shapes on each module's input body, placed by its mount
+            place_in = np.stack([chain._place_in for chain in chains])
+            places[:, rows] = place_in[:, mods] @ places[:, rows]
+        return bodies, kinds, dims, places, radius, links
 
     def _shape_layout(self) -> tuple[Any, ...]:
-        """Where the shapes are, by module sequence: bodies, kinds, links, the shapes of
-        each module's input body (placed by the module's mount), which are boxes and
-        which cylinders."""
+        """Where the shapes are, by module sequence: bodies, kinds, links, the modules
+        with shapes, the shapes on each module's input body (placed by the module's
+        mount) and their modules."""
         bodies: list[int] = []
         kinds: list[str] = []
         links: list[str] = []
-        roots: list[tuple[int, np.ndarray]] = []
-        start = 0
+        rows: list[int] = []
+        mods: list[int] = []
         for m, (inst, seg, body_map, _) in enumerate(self._placed):
             local = list(seg.shape_body)
+            rows += [len(bodies) + i for i, b in enumerate(local) if b == 0]
+            mods += [m for b in local if b == 0]
             bodies += [body_map[b] for b in local]
             kinds += seg.shape_kind
             links += [inst.name(n) for n in seg.shape_link]
-            rows = np.array([start + i for i, b in enumerate(local) if b == 0], dtype=int)
-            if len(rows):
-                roots.append((m, rows))
-            start += len(local)
-        kind = np.array(kinds)
+        shaped = tuple(m for m, placed in enumerate(self._placed) if placed[1].shape_kind)
         return (
             np.array(bodies, dtype=int),
             tuple(kinds),
             tuple(links),
-            tuple(roots),
-            kind == "box",
-            kind == "cylinder",
+            shaped,
+            np.array(rows, dtype=int),
+            np.array(mods, dtype=int),
         )
 
     @property

@@ -275,30 +275,83 @@ def test_any_chain_matches_the_full_build(seed: int, family: str) -> None:
         assert np.abs(fast.fk(q) - kin.fk(q)).max() < TOL
 
 
-@pytest.mark.parametrize("family", FAMILIES)
-def test_a_composition_gone_on_from_kept_first_parts_is_the_fresh_one(family: str) -> None:
-    """Candidates composed from the kept compositions of their first parts (neighbours
-    that differ in their last parts) have exactly the arrays, masses and bounds of their
-    fresh composition."""
-    from modrobot.design.fastkin import Prefixes
-
-    rng = np.random.default_rng(21)
-    prefixes = Prefixes()
-    cands = _chains(family, 6, seed=22)
-    for cand in [*cands, *cands]:  # the second time from the kept first parts
-        for k in range(1, len(cand.parts)):  # and its variants in the part after k
+def _variants(family: str, seed: int) -> list[Candidate]:
+    """Random chains and, for each, variants in one part's length (one module sequence)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for cand in _chains(family, 6, seed=seed + 1):
+        out.append(cand)
+        for k in range(1, len(cand.parts)):
             part = cand.parts[k]
             params = dict(part.params)
             if "length" in params:
                 params["length"] = float(params["length"]) * rng.uniform(0.5, 1.0)
-            variant = Candidate(
-                (*cand.parts[:k], Part.of(part.module, params), *cand.parts[k + 1 :])
+            out.append(
+                Candidate((*cand.parts[:k], Part.of(part.module, params), *cand.parts[k + 1 :]))
             )
-            for c in (cand, variant):
-                kept, fresh = FastChain.of(c, prefixes=prefixes), FastChain.of(c)
-                for name in (*FastChain._ROW_ARRAYS, "_parent", "limits", "effort"):
-                    assert np.array_equal(getattr(kept, name), getattr(fresh, name)), name
-                assert kept.mass == fresh.mass and kept.reach_bound == fresh.reach_bound
-                assert kept.reach_after_first == fresh.reach_after_first
-                assert np.array_equal(kept.first_joint, fresh.first_joint)
-    assert prefixes.size > 0
+    return out
+
+
+_ARRAYS = (*FastChain._ROW_ARRAYS, "_parent", "_placement", "limits", "effort", "_place_in")
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_a_chain_is_the_same_whatever_was_built_before(family: str) -> None:
+    """A chain composed from its module sequence's cached plan and its segments' cached
+    numbers has exactly the arrays, masses, bounds and shapes of one composed with every
+    cache empty, whatever was built before it and in whatever order."""
+    from modrobot.design import fastkin
+
+    cands = _variants(family, 21)
+    first = [FastChain.of(c) for c in cands]
+    for cache in (fastkin._PLANS, fastkin._STATIC, fastkin._SHAPES, fastkin._SEGMENTS):
+        cache.clear()
+    again = [FastChain.of(c) for c in reversed(cands)][::-1]
+    for a, b in zip(first, again, strict=True):
+        for name in _ARRAYS:
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert a.mass == b.mass and a.reach_bound == b.reach_bound
+        assert a.reach_after_first == b.reach_after_first
+        assert np.array_equal(a.first_joint, b.first_joint)
+        for x, y in zip(a.shape_arrays, b.shape_arrays, strict=True):
+            assert np.array_equal(np.asarray(x), np.asarray(y))
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_stacked_shapes_are_each_chains_own(family: str) -> None:
+    """The shapes of chains of one module sequence stacked (one collider's) are, row by
+    row, each chain's own, whichever chains are stacked with it."""
+    by_sequence: dict[tuple[str, ...], list[FastChain]] = {}
+    for cand in _variants(family, 31):
+        by_sequence.setdefault(cand.modules, []).append(FastChain.of(cand))
+    for chains in by_sequence.values():
+        body, kinds, dims, place, radius, links = FastChain.shape_stack(chains)
+        for r, chain in enumerate(chains):
+            own = chain.shape_arrays
+            assert np.array_equal(own[0], body) and own[1] == kinds and own[5] == links
+            assert np.array_equal(own[2], dims[r]) and np.array_equal(own[4], radius[r])
+            assert np.abs(own[3] - place[r]).max(initial=0.0) <= 1e-12
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_the_compiled_composition_is_numpys_to_rounding(family: str) -> None:
+    """Joint placements, Rodrigues terms and first moments from the compiled composition
+    equal those computed in NumPy from its own module placements to 1e-12 (the order of
+    the sums may differ)."""
+    for cand in _variants(family, 41)[:12]:
+        chain = FastChain.of(cand)
+        k = 0
+        for m, (_, seg, _, at) in enumerate(chain._placed):
+            assert np.array_equal(at, chain._place_in[m])
+            for j in range(len(seg.joint_names)):
+                want = at @ seg.placement[j] if seg.joint_parent[j] == 0 else seg.placement[j]
+                assert np.abs(chain._placement[k] - want).max() <= 1e-12
+                k += 1
+        a = chain._axis
+        skew = np.zeros((len(a), 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -a[:, 2], a[:, 1], -a[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = a[:, 2], -a[:, 1], a[:, 0]
+        rp = chain._placement[:, :3, :3]
+        assert np.abs(chain._rk1 - rp @ skew).max(initial=0.0) <= 1e-12
+        assert np.abs(chain._rk2 - rp @ skew @ skew).max(initial=0.0) <= 1e-12
+        assert np.abs(chain._raxis - np.einsum("kij,kj->ki", rp, a)).max(initial=0.0) <= 1e-12
