@@ -91,3 +91,34 @@ def test_trainer_setup_imports_no_dynamo() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_flat_params_keep_each_owners_moments_and_step() -> None:
+    """Owners at different steps (one trained 3 steps, one never): one flat step gives
+    each what its own Adam step gives (the trained one's moments are not reset by the
+    fresh one, and each has its own bias correction)."""
+    from modrobot.learning.mlsh.flat import FlatParams
+
+    trained, fresh = _net(), _net()
+    opts = [Adam(n.parameters(), lr=3e-3, eps=1e-5) for n in (trained, fresh)]
+    _train(trained, opts[0], 3)
+    opts[0].param_groups[0]["lr"] = 3e-3  # one setting for all owners, as in training
+    refs = [copy.deepcopy(n) for n in (trained, fresh)]
+    ref_opts = [Adam(r.parameters(), lr=3e-3, eps=1e-5) for r in refs]
+    ref_opts[0].load_state_dict(copy.deepcopy(opts[0].state_dict()))
+    gen = torch.Generator().manual_seed(5)
+    grads = [[0.01 * torch.randn(p.shape, generator=gen) for p in n.parameters()] for n in refs]
+    for ref, opt, gs in zip(refs, ref_opts, grads, strict=True):
+        for p, g in zip(ref.parameters(), gs, strict=True):
+            p.grad = g.clone()
+        opt.step()
+    flat = FlatParams([list(n.parameters()) for n in (trained, fresh)], opts)
+    assert flat.steps == [3.0, 0.0]
+    grad = torch.stack([torch.cat([g.reshape(-1) for g in gs]) for gs in grads])
+    flat.clip_and_step(grad, max_norm=1e9)  # no clipping
+    flat.scatter()
+    for net, ref in zip((trained, fresh), refs, strict=True):
+        for p, q in zip(net.parameters(), ref.parameters(), strict=True):
+            torch.testing.assert_close(p, q, rtol=0, atol=1e-7)
+    assert float(opts[0].state[next(trained.parameters())]["step"]) == 4.0
+    assert float(opts[1].state[next(fresh.parameters())]["step"]) == 1.0

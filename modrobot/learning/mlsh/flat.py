@@ -42,15 +42,14 @@ class FlatParams:
             states = [
                 [opt.state.get(p) for p in ps] for opt, ps in zip(optimizers, params, strict=True)
             ]
-            fresh = any(st is None for sts in states for st in sts)
-            if fresh:
-                self.exp_avg = torch.zeros_like(self.flat)
-                self.exp_avg_sq = torch.zeros_like(self.flat)
-                self.step = 0.0
-            else:
-                self.exp_avg = _stack_state(states, "exp_avg")
-                self.exp_avg_sq = _stack_state(states, "exp_avg_sq")
-                self.step = float(states[0][0]["step"])  # type: ignore[index]
+            # each owner's moments as its optimizer has them (zeros for a parameter it
+            # has not stepped yet) and its own step count: an owner without state does
+            # not reset the others'
+            self.exp_avg = _stack_state(states, "exp_avg", self.params)
+            self.exp_avg_sq = _stack_state(states, "exp_avg_sq", self.params)
+            self.steps = [
+                next((float(st["step"]) for st in sts if st is not None), 0.0) for sts in states
+            ]
         owners = self.flat.shape[0]
         self.views: list[torch.Tensor] = []
         """Each parameter of every owner as a view of :attr:`flat`, (owners, *shape)."""
@@ -73,12 +72,20 @@ class FlatParams:
         grad.mul_(torch.clamp(max_norm / (total + 1e-6), max=1.0))
         group = self.optimizers[0].param_groups[0]
         lr, (beta1, beta2), eps = float(group["lr"]), group["betas"], float(group["eps"])
-        self.step += 1.0
-        t = self.step
+        self.steps = [t + 1.0 for t in self.steps]
         self.exp_avg.lerp_(grad, 1 - beta1)
         self.exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-        denom = self.exp_avg_sq.sqrt().div_((1 - beta2**t) ** 0.5).add_(eps)
-        self.flat.addcdiv_(self.exp_avg, denom, value=-(lr / (1 - beta1**t)))
+        if len(set(self.steps)) == 1:  # the usual case: every owner at one step
+            t = self.steps[0]
+            denom = self.exp_avg_sq.sqrt().div_((1 - beta2**t) ** 0.5).add_(eps)
+            self.flat.addcdiv_(self.exp_avg, denom, value=-(lr / (1 - beta1**t)))
+            return
+        for t in sorted(set(self.steps)):  # owners at different steps: each its own
+            rows = torch.tensor([i for i, s in enumerate(self.steps) if s == t])
+            denom = self.exp_avg_sq[rows].sqrt().div_((1 - beta2**t) ** 0.5).add_(eps)
+            part = self.flat[rows]
+            part.addcdiv_(self.exp_avg[rows], denom, value=-(lr / (1 - beta1**t)))
+            self.flat[rows] = part
 
     @torch.no_grad()
     def scatter(self) -> None:
@@ -89,7 +96,7 @@ class FlatParams:
                 end = start + size
                 p.copy_(self.flat[row, start:end].view_as(p))
                 opt.state[p] = {
-                    "step": torch.tensor(self.step),
+                    "step": torch.tensor(self.steps[row]),
                     "exp_avg": self.exp_avg[row, start:end].view_as(p).clone(),
                     "exp_avg_sq": self.exp_avg_sq[row, start:end].view_as(p).clone(),
                 }
@@ -100,5 +107,21 @@ def _cat(tensors: Sequence[torch.Tensor]) -> torch.Tensor:
     return torch.cat([t.reshape(-1) for t in tensors])
 
 
-def _stack_state(states: list[list[dict[str, torch.Tensor] | None]], key: str) -> torch.Tensor:
-    return torch.stack([_cat([st[key] for st in sts if st is not None]) for sts in states])
+def _stack_state(
+    states: list[list[dict[str, torch.Tensor] | None]],
+    key: str,
+    params: Sequence[Sequence[nn.Parameter]],
+) -> torch.Tensor:
+    """Each owner's ``key`` moments flat, one row each (zeros where a parameter has no
+    state yet)."""
+    return torch.stack(
+        [
+            _cat(
+                [
+                    torch.zeros_like(p) if st is None else st[key]
+                    for st, p in zip(sts, ps, strict=True)
+                ]
+            )
+            for sts, ps in zip(states, params, strict=True)
+        ]
+    )
