@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -83,7 +83,7 @@ def make_target(target: Any, kin: Kinematics, frame: str | None = None) -> Targe
         return ReachableTarget(kin, frame, value)
     if kind == "fixed":
         return FixedTarget(value)
-    return target  # type: ignore[no-any-return]  # a callable
+    return cast(TargetFn, target)  # a callable
 
 
 def read_target(target: Any) -> tuple[str, Any]:
