@@ -313,8 +313,13 @@ def test_export_gives_the_same_actions(tmp_path: Path, sharing: str) -> None:
     Trainer(tiny_config(total_steps=60, sharing=sharing, env=env), run, progress=False).train()
     cfg, policy, _ = load_run(run, "last")
     path = export_run(run, tmp_path / "policy.ts", checkpoint="last")
-    scripted = torch.jit.load(str(path))
+    extra = {"modrobot.json": ""}
+    scripted = torch.jit.load(str(path), _extra_files=extra)
     ts = taskset_of(cfg)
+    meta = json.loads(extra["modrobot.json"])
+    assert meta["tasks"] == ts.task_names and meta["unseen"] == "first"
+    # a tiny run has not trained every task's master: those act with sub-policy 0
+    assert meta["without_master"] == [t for t in ts.task_names if t not in policy.masters]
     for task in range(len(ts.tasks)):
         obs, info = ts.reset(seed=task, options={"task": task})
         current = np.zeros(1, dtype=np.int64)

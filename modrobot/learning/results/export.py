@@ -9,7 +9,9 @@ per task, and acts deterministically::
 ``step`` is the control step within the episode (the master chooses when
 ``step % macro == 0``) and ``current`` the sub-policy in use (feed back what it returns).
 Task names, in index order, and the observation layout are stored in the file's extra
-file ``modrobot.json``.
+file ``modrobot.json``, with ``unseen``: how a task without a trained master acts
+(``"first"``: sub-policy 0 throughout, evaluation's default rule; the other rules,
+``ik`` and ``screened``, are not exported) and ``without_master``, those tasks.
 """
 
 from __future__ import annotations
@@ -152,6 +154,10 @@ def export_policy(
                 "tasks": task_names,
                 "macro": policy.macro,
                 "subpolicies": policy.k,
+                "unseen": "first",
+                "without_master": [
+                    t for t in task_names if policy.k > 1 and policy.master_of(t) is None
+                ],
                 **(metadata or {}),
             }
         )
