@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from .capsules import SLACK, capsule_axes, segment_distance
+from . import _collision_kernel
+from .capsules import SLACK, capsule_axes
 from .fastkin import FastChain
 from .task import Obstacle
 
@@ -90,6 +91,7 @@ class PlacedObstacles:
         inv = np.linalg.inv(base)
         poses = [inv @ o.pose for o in obstacles]
         dims = np.array([[*o.size, 0.0, 0.0, 0.0][:3] for o in obstacles], dtype=float)
+        dims = dims.reshape(-1, 3)
         rots = np.array([p[:3, :3] for p in poses], dtype=float).reshape(-1, 3, 3)
         halves, capsule_radii = capsule_axes(tuple(o.shape for o in obstacles), dims, rots)
         return cls(
@@ -101,6 +103,11 @@ class PlacedObstacles:
             capsule_radii,
         )
 
+
+_NO_OBSTACLES = PlacedObstacles(
+    (), (), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros(0)
+)
+"""No obstacles (the compiled broad phase on the shape pairs alone)."""
 
 _PAIRS: dict[tuple[bytes, bytes], np.ndarray] = {}
 """Shape pairs checked against each other, per arrangement of shapes on bodies."""
@@ -235,19 +242,38 @@ class Collider:
         """The (row, pair, shape, shape) whose shapes may be closer than ``within``: the
         bounding spheres first, then the capsules of the pairs they leave; and a lower
         bound of each one's signed distance (:func:`_lower_bound`)."""
-        i, j = self.pairs[:, 0], self.pairs[:, 1]
-        radius = self.radius[which]
-        gap = np.linalg.norm(centre[:, i] - centre[:, j], axis=2)
-        gap -= radius[:, i] + radius[:, j]
-        bs, ks = np.nonzero((gap < within) & self.active[which])
-        a, c = i[ks], j[ks]
-        cap = self.capsule_radius[which[bs]]
-        rows = np.arange(len(bs))
-        axes = segment_distance(centre[bs, a], half[bs, a], centre[bs, c], half[bs, c])
-        bound = axes - cap[rows, a] - cap[rows, c]
-        keep = bound < within + SLACK
-        low = _lower_bound(axes[keep], bound[keep])
-        return bs[keep], ks[keep], a[keep], c[keep], low
+        rows, ks, a, c, low, _ = self._near(centre, half, which, within, None)
+        return rows, ks, a, c, low
+
+    def _near(
+        self,
+        centre: np.ndarray,
+        half: np.ndarray,
+        which: np.ndarray,
+        within: float,
+        obstacles: PlacedObstacles | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """The compiled broad phase (:func:`._collision_kernel.near`) on the shape pairs
+        (closer than ``within``) and the ``obstacles`` (closer than :data:`CLEARANCE`)."""
+        obs = _NO_OBSTACLES if obstacles is None else obstacles
+        out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]
+        out = _collision_kernel.near(
+            centre,
+            np.ascontiguousarray(half),
+            np.ascontiguousarray(which, dtype=np.int64),
+            self.radius,
+            self.capsule_radius,
+            self.pairs,
+            self.active,
+            within,
+            obs.centres,
+            obs.radii,
+            obs.halves,
+            obs.capsule_radii,
+            CLEARANCE,
+            SLACK,
+        )
+        return out
 
     def geom(self, which: int, i: int) -> object:
         """The coal shape of shape ``i`` of candidate ``which`` (made on first use)."""
@@ -280,33 +306,10 @@ class Collider:
         names = self.links
         # the near (configuration, shape, shape or obstacle) and their lower bounds: the
         # pairs first, then the obstacles, each by configuration
-        rows: list[np.ndarray] = []
-        firsts: list[np.ndarray] = []
-        seconds: list[np.ndarray] = []
-        lows: list[np.ndarray] = []
-        if len(self.pairs):
-            bs, _, a, c, low = self._near_pairs(centre, half, which, CLEARANCE)
-            rows.append(bs)
-            firsts.append(a)
-            seconds.append(c)
-            lows.append(low)
-        n_pairs = len(rows[0]) if rows else 0
         obs = self.obstacles
-        if len(obs.geoms):
-            gap = np.linalg.norm(centre[:, :, None, :] - obs.centres[None, None], axis=3)
-            gap -= self.radius[which][:, :, None] + obs.radii[None, None, :]
-            bs, a, o = np.nonzero(gap < CLEARANCE)
-            axes = segment_distance(centre[bs, a], half[bs, a], obs.centres[o], obs.halves[o])
-            bound = axes - self.capsule_radius[which[bs], a] - obs.capsule_radii[o]
-            keep = bound < CLEARANCE + SLACK
-            rows.append(bs[keep])
-            firsts.append(a[keep])
-            seconds.append(o[keep])
-            lows.append(_lower_bound(axes[keep], bound[keep]))
-        row = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+        row, _, first, second, low, n_pairs = self._near(centre, half, which, CLEARANCE, obs)
         if not len(row):
             return out, what
-        first, second, low = np.concatenate(firsts), np.concatenate(seconds), np.concatenate(lows)
         req, res = coal.DistanceRequest(), coal.DistanceResult()
         r_shape = r_body @ self.rot_local[which]  # (B, S, 3, 3)
         placed: dict[tuple[int, int], object] = {}  # a shape is in several near pairs

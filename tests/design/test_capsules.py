@@ -119,3 +119,19 @@ def test_capsules_of_several_candidates_at_once_are_each_ones_own() -> None:
     for c in range(5):
         h, r = capsule_axes(kinds, dims[c], rots[c])
         assert np.array_equal(half[c], h) and np.array_equal(radius[c], r)
+
+
+def test_the_compiled_segment_distance_is_numpys_to_rounding() -> None:
+    """The compiled broad phase's segment distance is :func:`segment_distance`'s to
+    1e-12 m (the order of its sums may differ): points, parallel, crossing and skew
+    segments among them."""
+    from modrobot.design import _collision_kernel
+
+    rng = np.random.default_rng(7)
+    c1, c2 = rng.normal(size=(2, 600, 3))
+    h1 = rng.normal(size=(600, 3)) * rng.choice([0.0, 0.3, 1.0], 600)[:, None]
+    h2 = rng.normal(size=(600, 3)) * rng.choice([0.0, 0.3, 1.0], 600)[:, None]
+    h2[::5] = h1[::5] * rng.uniform(-2.0, 2.0, (120, 1))  # parallel
+    c2[::7] = c1[::7] + np.cross(h1[::7], h2[::7]) * 1e-3  # all but crossing
+    got = _collision_kernel.segment_distances(c1, h1, c2, h2)
+    assert np.abs(got - segment_distance(c1, h1, c2, h2)).max() <= 1e-12

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from modrobot.design.candidate import Candidate
+from modrobot.design.candidate import Candidate, Part
 from modrobot.design.constraints import Collider, torque_ratios
 from modrobot.design.evaluate import Evaluator
 from modrobot.design.fastkin import GRAVITY, FastChain
@@ -373,3 +373,75 @@ def test_pairs_left_out_by_their_bounds_change_no_margin(monkeypatch: pytest.Mon
     assert fewer < calls[0]
     assert (every < 0).any() and (every > 0).any() and any("obstacles" in n for n in named)
     assert np.array_equal(pruned, every) and named == every_named
+
+
+def _numpy_broad_phase(
+    collider: Collider, centre: np.ndarray, half: np.ndarray, which: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """The broad phase in NumPy (bounding spheres, then capsules), as the reference."""
+    from modrobot.design.capsules import SLACK, segment_distance
+    from modrobot.design.constraints import CLEARANCE
+
+    i, j = collider.pairs[:, 0], collider.pairs[:, 1]
+    radius = collider.radius[which]
+    gap = np.linalg.norm(centre[:, i] - centre[:, j], axis=2) - (radius[:, i] + radius[:, j])
+    bs, ks = np.nonzero((gap < CLEARANCE) & collider.active[which])
+    a, c = i[ks], j[ks]
+    cap = collider.capsule_radius[which[bs]]
+    axes = segment_distance(centre[bs, a], half[bs, a], centre[bs, c], half[bs, c])
+    bound = axes - cap[np.arange(len(bs)), a] - cap[np.arange(len(bs)), c]
+    keep = bound < CLEARANCE + SLACK
+    obs = collider.obstacles
+    gap_o = np.linalg.norm(centre[:, :, None, :] - obs.centres[None, None], axis=3)
+    gap_o -= collider.radius[which][:, :, None] + obs.radii[None, None, :]
+    bo, ao, oo = np.nonzero(gap_o < CLEARANCE)
+    axes_o = segment_distance(centre[bo, ao], half[bo, ao], obs.centres[oo], obs.halves[oo])
+    bound_o = axes_o - collider.capsule_radius[which[bo], ao] - obs.capsule_radii[oo]
+    keep_o = bound_o < CLEARANCE + SLACK
+    low = np.where(axes[keep] > 1e-9, bound[keep], -np.inf)
+    low_o = np.where(axes_o[keep_o] > 1e-9, bound_o[keep_o], -np.inf)
+    return (
+        np.concatenate([bs[keep], bo[keep_o]]),
+        np.concatenate([a[keep], ao[keep_o]]),
+        np.concatenate([c[keep], oo[keep_o]]),
+        np.concatenate([low, low_o]),
+        np.array(keep.sum()),
+    )
+
+
+def test_the_compiled_broad_phase_leaves_numpys_pairs_with_its_bounds() -> None:
+    """The compiled broad phase leaves coal the pairs the NumPy one leaves, in its order
+    (configuration, then pair; the shapes' pairs before the obstacles), with its lower
+    bounds to rounding (1e-12), over three candidates at random configurations with an
+    obstacle (contacts, shapes touching and apart among them)."""
+    from modrobot.design.constraints import CLEARANCE, PlacedObstacles
+
+    task = _task(obstacles=[{"shape": "box", "size": [0.1, 0.1, 0.1], "position": [0.3, 0, 0.4]}])
+    chains = [
+        FastChain.of(
+            Candidate(
+                (
+                    *ARM.parts[:3],
+                    Part.of("link", {"length": a}),
+                    *ARM.parts[4:],
+                )
+            )
+        )
+        for a in (0.3, 0.2, 0.35)
+    ]
+    group = Collider.group(chains, PlacedObstacles.of(task.obstacles, np.eye(4)))
+    rng = np.random.default_rng(5)
+    which = rng.integers(0, len(chains), 400)
+    rot, pos = FastChain.stack(chains, which).forward(rng.uniform(-3.0, 3.0, (400, 3)))
+    centre, half, _ = group._placed(rot, pos, which)
+    obs = group.obstacles
+    rows, _, first, second, low, n_pairs = group._near(centre, half, which, CLEARANCE, obs)
+    want_rows, want_first, want_second, want_low, want_pairs = _numpy_broad_phase(
+        group, centre, half, which
+    )
+    assert n_pairs == int(want_pairs) > 0 and len(rows) > n_pairs
+    assert np.array_equal(rows, want_rows) and np.array_equal(first, want_first)
+    assert np.array_equal(second, want_second)
+    assert np.array_equal(np.isinf(low), np.isinf(want_low)) and np.isinf(low).any()
+    finite = np.isfinite(low)
+    assert np.abs(low[finite] - want_low[finite]).max() <= 1e-12
