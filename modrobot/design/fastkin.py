@@ -310,11 +310,11 @@ class FastChain:
         self.reach_bound = 0.0
         self.base = np.eye(4)
         self.tool_frame = ""
-        self._placed: list[tuple[Instance, Segment, list[int], np.ndarray]] = []
+        self._instances: Sequence[Instance] = ()
+        self._body_maps: tuple[tuple[int, ...], ...] = ()
         self._segs: Sequence[Segment] = []
         self._place_in = np.zeros((0, 4, 4))  # each module's input frame in its input body
         self._static_key: tuple[Any, ...] | None = None
-        self._reach_in: list[float] = []
         # arrays in traversal (topological) order; joint k moves body k + 1, body 0 is fixed
         self._parent = np.zeros(0, dtype=int)  # parent body of each joint's body
         self._placement = np.zeros((0, 4, 4))  # joint frame in the parent body frame
@@ -334,6 +334,7 @@ class FastChain:
         self._rk0 = self._rk1 = self._rk2 = np.zeros((0, 3, 3))  # Rodrigues terms per joint
         self._t = self._raxis = np.zeros((0, 3))
         self._subtree = np.zeros((0, 1))  # [k, b]: body b moves with joint k (traversal)
+        self._first_on_path = -1  # the first joint on the tool path (traversal order)
         self.first_joint = np.zeros(3)  # first movable joint on the tool path, base frame
         self.reach_after_first = 0.0  # bound of |tool - first joint| [m]
         self.modules = 0
@@ -397,11 +398,8 @@ class FastChain:
             self._rk2,
             self._raxis,
         ) = _chain_kernel.compose(packed, *plan.arrays)
-        self._placed = [
-            (inst, seg, list(bm), at)
-            for inst, seg, bm, at in zip(instances, segs, plan.body_maps, place_in, strict=True)
-        ]
-        self._reach_in = reach_in.tolist()
+        self._instances = instances
+        self._body_maps = plan.body_maps
         self._segs = segs
         self._place_in = place_in
         self._finish(instances, plan, placement, axis)
@@ -420,7 +418,7 @@ class FastChain:
                 self.reach_bound = float(reach_in[tm]) + _norm(local)
             else:
                 self.reach_bound = float(body_reach[plan.body_maps[tm][lb]]) + _norm(local)
-        self._reach_after_first(joint_reach.tolist())
+        self._reach_after_first(joint_reach)
 
     def _finish(
         self,
@@ -586,24 +584,36 @@ class FastChain:
             b = par[b - 1]
         out["_tool_path"] = path
         out["_on_path"] = on_path
+        out["_first_on_path"] = int(np.argmax(on_path)) if on_path.any() else -1
         out["_prismatic_f"] = pris.astype(float)
         out["_any_prismatic"] = bool(pris.any())
         out["_revolute_f"] = 1.0 - pris.astype(float)
         return out
 
-    def _reach_after_first(self, joint_reach: Sequence[float]) -> None:
+    def _reach_after_first(self, joint_reach: np.ndarray) -> None:
         """The first joint on the tool's path, when it is fixed to the base (its origin
         never moves), and a bound of the tool's distance from that origin."""
-        first = [k for k in range(len(self._parent)) if self._on_path[k]]
-        self.first_joint = np.zeros(3)
-        self.reach_after_first = self.reach_bound
-        if not first:
+        k = self._first_on_path
+        if k < 0:
             self.first_joint = self._tool_placement[:3, 3].copy()
             self.reach_after_first = 0.0
-        elif self._parent[first[0]] == 0:
-            k = first[0]
-            self.first_joint = self._placement[k][:3, 3].copy()
-            self.reach_after_first = max(self.reach_bound - joint_reach[k], 0.0)
+        elif self._parent[k] == 0:
+            self.first_joint = self._placement[k, :3, 3].copy()
+            self.reach_after_first = max(self.reach_bound - float(joint_reach[k]), 0.0)
+        else:
+            self.first_joint = np.zeros(3)
+            self.reach_after_first = self.reach_bound
+
+    @cached_property
+    def _placed(self) -> list[tuple[Instance, Segment, list[int], np.ndarray]]:
+        """Each module's instance, segment, bodies (its segment's body ``b`` is body
+        ``bodies[b]``) and input frame in its input body."""
+        return [
+            (inst, seg, list(bm), at)
+            for inst, seg, bm, at in zip(
+                self._instances, self._segs, self._body_maps, self._place_in, strict=True
+            )
+        ]
 
     _ROW_ARRAYS = (
         "_rk0",
