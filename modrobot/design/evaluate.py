@@ -196,6 +196,11 @@ class Evaluator:
         self._limited = task.constraints.joint_limits
         self._chains: OrderedDict[Any, FastChain] = OrderedDict()
         self._topologies: dict[tuple[str, ...], tuple[Any, ...]] = {}
+        self._names = {
+            kind: [f"{kind}[{i}]" for i in range(len(self.goals))]
+            for kind in ("reach", "collision", "limits", "torque")
+        }
+        self._layouts: dict[Any, tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         self.evaluations = 0
 
     def __getstate__(self) -> dict[str, Any]:
@@ -284,14 +289,16 @@ class Evaluator:
     ) -> Evaluation | None:
         """The evaluation of a candidate with a goal beyond its reach bound (no IK), or
         ``None``."""
-        d = np.linalg.norm(self.goals.position - chain.first_joint[None, :], axis=1)
-        beyond = d - chain.reach_after_first
         # a prismatic joint reaches past the bound outside its limits (which the bound
         # assumes): solved, to say so, or because the limits are not enforced
-        sliding = bool(np.any(chain.prismatic_q & chain.tool_path))
-        if sliding or not np.any(beyond > self.goals.tolerance):
+        if self._terms(chain)[0]:
             return None
-        for i in np.nonzero(beyond > self.goals.tolerance)[0]:
+        d = self.goals.position - chain.first_joint
+        beyond = np.sqrt((d * d).sum(axis=1)) - chain.reach_after_first  # as linalg.norm
+        over = beyond > self.goals.tolerance
+        if not over.any():
+            return None
+        for i in np.nonzero(over)[0]:
             tol = self.goals.tolerance[i]
             margins[f"reach[{i}]"] = float((tol - beyond[i]) / tol)
         return self._finish(
@@ -318,11 +325,11 @@ class Evaluator:
         :meth:`_contacts` and :meth:`_restart`, else found here)."""
         task, cons = self.task, self.task.constraints
         n_goals = len(task.goals)
-        q_out: list[np.ndarray | None] = [None] * n_goals
-        for i in range(n_goals):
-            margins[f"reach[{i}]"] = self._reach_margin(i, sol.error[i], sol.angle[i])
-            if sol.reached[i]:
-                q_out[i] = sol.q[i]
+        names = self._names
+        reached = sol.reached.tolist()
+        q_out: list[np.ndarray | None] = [sol.q[i] if reached[i] else None for i in range(n_goals)]
+        for name, m in zip(names["reach"], self._reach_margins(sol.error, sol.angle), strict=True):
+            margins[name] = m
         _, _, ratios, manip = at
         used = sol.q
         errors, angles = sol.error.copy(), sol.angle.copy()
@@ -333,34 +340,46 @@ class Evaluator:
             self._restart([chain], [contact])
         if contact is not None:  # collisions checked
             col, closest_list = contact.col.copy(), list(contact.closest)
-            if np.any(col < 0):
+            if contact.free:
                 ratios, manip, used = ratios.copy(), manip.copy(), used.copy()
             for g, alt in sorted(contact.free.items()):  # another IK branch is free
                 used[g], col[g], closest_list[g], ratios[g], manip[g], error, angle = alt
                 errors[g], angles[g] = error, angle
-                margins[f"reach[{g}]"] = self._reach_margin(g, error, angle)
+                margins[names["reach"][g]] = self._reach_margin(g, error, angle)
                 q_out[g] = used[g]
             closest = tuple(closest_list)
-            for i, m in enumerate(col):
-                margins[f"collision[{i}]"] = float(m)
+            for name, m in zip(names["collision"], col.tolist(), strict=True):
+                margins[name] = m
         if cons.joint_limits:
             self._limits(chain, sol, used, margins)
         if cons.torque_margin is not None:
-            for i, m in enumerate(torque_margin(ratios, cons.torque_margin)):
-                margins[f"torque[{i}]"] = float(m)
+            for name, m in zip(
+                names["torque"], torque_margin(ratios, cons.torque_margin).tolist(), strict=True
+            ):
+                margins[name] = m
         return self._finish(
             candidate,
             chain,
             margins,
             q=tuple(q_out),
-            errors=tuple(float(e) for e in errors),
-            angles=tuple(float(a) for a in angles),
-            manipulability=tuple(float(m) for m in manip),
-            torque=tuple(
-                float(r) for r in (ratios.max(axis=1) if chain.dof else np.zeros(n_goals))
-            ),
+            errors=tuple(errors.tolist()),
+            angles=tuple(angles.tolist()),
+            manipulability=tuple(manip.tolist()),
+            torque=tuple(ratios.max(axis=1).tolist() if chain.dof else [0.0] * n_goals),
             closest=closest,
         )
+
+    def _reach_margins(self, errors: np.ndarray, angles: np.ndarray) -> list[float]:
+        """:meth:`_reach_margin` of every goal at once."""
+        goals = self.goals
+        m = (goals.tolerance - errors) / goals.tolerance
+        o = goals.oriented
+        if o.any():
+            m[o] = np.minimum(
+                m[o], (goals.angle_tolerance[o] - angles[o]) / goals.angle_tolerance[o]
+            )
+        out: list[float] = m.tolist()
+        return out
 
     # ----------------------------------------------------------------- parts
     def _solve(self, chains: list[FastChain]) -> list[Solutions]:
@@ -566,31 +585,51 @@ class Evaluator:
             worst = min(worst, -1.0 if item is None else (item.count - n) / item.count)
         margins["inventory"] = worst
 
+    def _terms(
+        self, chain: FastChain
+    ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the margins read of a chain's module sequence (its joints and limits):
+        whether a prismatic joint moves the tool, which joints' limits count (bounded,
+        on the tool's path; revolute ones spanning less than a turn), their lower and
+        upper limits and half spans."""
+        key = chain.layout_key
+        hit = self._layouts.get(key)
+        if hit is None:
+            lo, hi = chain.limits[:, 0], chain.limits[:, 1]
+            span = hi - lo
+            bounded = np.isfinite(span) & (chain.prismatic_q | (span < 2.0 * np.pi))
+            bounded &= chain.tool_path
+            sliding = bool(np.any(chain.prismatic_q & chain.tool_path))
+            hit = (sliding, bounded, lo[bounded], hi[bounded], 0.5 * span[bounded])
+            if key is not None:
+                self._layouts[key] = hit
+        return hit
+
     def _limits(
         self, chain: FastChain, sol: Solutions, used: np.ndarray, margins: dict[str, float]
     ) -> None:
-        lo, hi = chain.limits[:, 0], chain.limits[:, 1]
-        span = hi - lo
-        bounded = np.isfinite(span) & (chain.prismatic_q | (span < 2.0 * np.pi)) & chain.tool_path
+        _, bounded, lo, hi, half = self._terms(chain)
+        limited = bool(bounded.any())
         missed = ~sol.reached
         free: Solutions | None = None
-        if missed.any() and bounded.any():
+        q = used
+        if limited and missed.any():
             free = batch_ik.solve(chain, _subset(self.goals, missed), seed=self.seed, limits=False)
-        k = 0
-        for i in range(len(self.goals)):
-            q = used[i]
-            if missed[i] and free is not None:
+            q = used.copy()
+            for k, i in enumerate(np.nonzero(missed)[0].tolist()):
                 if free.reached[k]:
-                    q = free.q[k]
-                    m_free = (self.goals.tolerance[i] - free.error[k]) / self.goals.tolerance[i]
+                    q[i] = free.q[k]
+                    tol = self.goals.tolerance[i]
+                    m_free = (tol - free.error[k]) / tol
                     margins[f"reach[{i}]"] = float(m_free)  # reachable: the limits are why not
-                k += 1
-            if bounded.any():
-                half = 0.5 * span[bounded]
-                dist = np.minimum(q[bounded] - lo[bounded], hi[bounded] - q[bounded]) / half
-                margins[f"limits[{i}]"] = float(min(1.0, dist.min()))
-            else:
-                margins[f"limits[{i}]"] = 1.0
+        if limited:
+            at = q[:, bounded]
+            dist = (np.minimum(at - lo, hi - at) / half).min(axis=1)
+            for name, m in zip(self._names["limits"], dist.tolist(), strict=True):
+                margins[name] = min(1.0, m)
+        else:
+            for name in self._names["limits"]:
+                margins[name] = 1.0
 
     def _finish(
         self,
