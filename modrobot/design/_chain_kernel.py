@@ -42,6 +42,43 @@ def pack(seg: Segment) -> np.ndarray:
     ).astype(float)
 
 
+ROW = (
+    ("_rk0", (3, 3)),
+    ("_rk1", (3, 3)),
+    ("_rk2", (3, 3)),
+    ("_t", (3,)),
+    ("_raxis", (3,)),
+    ("_axis", (3,)),
+    ("_tool_placement", ()),
+    ("_body_first", (3,)),
+    ("_body_mass", ()),
+)
+"""A chain's row, in order: each array's name and its shape after its first axis (n
+joints for the first six, one 4x4 tool placement, n + 1 bodies for the last two)."""
+
+
+def row_views(row: np.ndarray, n: int) -> dict[str, np.ndarray]:
+    """The arrays of chain rows ``row`` (..., length) of ``n`` joints, as views."""
+    layout = _LAYOUTS.get(n)
+    if layout is None:
+        layout = _LAYOUTS[n] = []
+        at = 0
+        for name, tail in ROW:
+            first = () if name == "_tool_placement" else (n + 1 if name[:6] == "_body_" else n,)
+            shape = (4, 4) if name == "_tool_placement" else (*first, *tail)
+            size = math.prod(shape)
+            layout.append((name, at, at + size, shape))
+            at += size
+    if row.ndim == 1:
+        return {name: row[a:b].reshape(shape) for name, a, b, shape in layout}
+    lead = row.shape[:-1]
+    return {name: row[..., a:b].reshape(lead + shape) for name, a, b, shape in layout}
+
+
+_LAYOUTS: dict[int, list[tuple[str, int, int, tuple[int, ...]]]] = {}
+"""Where each array of :data:`ROW` is in a chain's row, by number of joints."""
+
+
 @njit(cache=True)
 def compose(  # pragma: no cover  (compiled)
     packed: np.ndarray,
@@ -54,19 +91,7 @@ def compose(  # pragma: no cover  (compiled)
     from_input: np.ndarray,
     joint_body: np.ndarray,
     travel: np.ndarray,
-) -> tuple[
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-    np.ndarray,
-]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Join M modules' segments (n joints in all).
 
     Args:
@@ -82,19 +107,27 @@ def compose(  # pragma: no cover  (compiled)
         travel: Each joint's travel (prismatic: its farthest limit; else 0) (n,) [m].
 
     Returns:
-        Each joint's placement in its parent body (n, 4, 4) and axis (n, 3), body masses
-        (n + 1,) and first moments (n + 1, 3), each module's input frame in its input body
-        (M, 4, 4) and a bound of its distance from the base origin (M,), the same bound of
-        each body's origin (n + 1,) and of each joint's (n,), and per joint ``R K`` and
-        ``R K^2`` (Rodrigues: ``R`` its placement's rotation, ``K`` its axis'
-        cross-product matrix) (n, 3, 3) and its axis in its parent body (n, 3).
+        The chain's row (:data:`ROW`: per joint its placement's rotation ``R`` (n, 3, 3),
+        ``R K`` and ``R K^2`` (Rodrigues; ``K`` the axis' cross-product matrix), its
+        placement's translation (n, 3), its axis in its parent body and in its own frame
+        (n, 3 each), the tool's placement (4, 4; left to the caller), body first moments
+        (n + 1, 3) and masses (n + 1,), one after the other), each joint's placement in
+        its parent body (n, 4, 4), each module's input frame in its input body (M, 4, 4)
+        and a bound of its distance from the base origin (M,), the same bound of each
+        body's origin (n + 1,) and of each joint's (n,).
     """
     n_mod = parent.shape[0]
     n = from_input.shape[0]
     placement = np.zeros((n, 4, 4))
-    axis = np.zeros((n, 3))
-    masses = np.zeros(n + 1)
-    firsts = np.zeros((n + 1, 3))
+    row = np.zeros(36 * n + 16 + 4 * (n + 1))
+    rk0 = row[: 9 * n].reshape((n, 3, 3))
+    rk1 = row[9 * n : 18 * n].reshape((n, 3, 3))
+    rk2 = row[18 * n : 27 * n].reshape((n, 3, 3))
+    t = row[27 * n : 30 * n].reshape((n, 3))
+    raxis = row[30 * n : 33 * n].reshape((n, 3))
+    axis = row[33 * n : 36 * n].reshape((n, 3))
+    firsts = row[36 * n + 16 : 39 * n + 19].reshape((n + 1, 3))
+    masses = row[39 * n + 19 :]
     place_in = np.zeros((n_mod, 4, 4))
     reach_in = np.zeros(n_mod)
     body_reach = np.zeros(n + 1)
@@ -149,9 +182,6 @@ def compose(  # pragma: no cover  (compiled)
                 start = body_reach[joint_body[j]] + norm
             joint_reach[j] = start
             body_reach[j + 1] = start + travel[j]
-    rk1 = np.zeros((n, 3, 3))
-    rk2 = np.zeros((n, 3, 3))
-    raxis = np.zeros((n, 3))
     skew = np.zeros((3, 3))
     for j in range(n):
         a0, a1, a2 = axis[j, 0], axis[j, 1], axis[j, 2]
@@ -169,19 +199,12 @@ def compose(  # pragma: no cover  (compiled)
                     + rk1[j, i, 1] * skew[1, k]
                     + rk1[j, i, 2] * skew[2, k]
                 )
-    return (
-        placement,
-        axis,
-        masses,
-        firsts,
-        place_in,
-        reach_in,
-        body_reach,
-        joint_reach,
-        rk1,
-        rk2,
-        raxis,
-    )
+    for j in range(n):
+        for i in range(3):
+            for k in range(3):
+                rk0[j, i, k] = placement[j, i, k]
+            t[j, i] = placement[j, i, 3]
+    return row, placement, place_in, reach_in, body_reach, joint_reach
 
 
 @njit(cache=True, inline="always")

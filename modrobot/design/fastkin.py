@@ -50,7 +50,7 @@ _SHAPES: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 """What :meth:`FastChain._shape_layout` computed, per resolved module sequence."""
 """What :meth:`FastChain._static` computed, per resolved module sequence."""
 
-_STACKED: dict[tuple[int, ...], tuple[list[Any], dict[str, np.ndarray]]] = {}
+_STACKED: dict[tuple[int, ...], tuple[list[Any], np.ndarray]] = {}
 """The last chains :meth:`FastChain.stack` stacked (by their ids, kept alive with them):
 one batch stacks the chains of a module sequence several times."""
 
@@ -332,6 +332,7 @@ class FastChain:
         self._any_prismatic = False
         self._revolute_f = np.zeros(0)
         self._rk0 = self._rk1 = self._rk2 = np.zeros((0, 3, 3))  # Rodrigues terms per joint
+        self._row = np.zeros(20)  # the row arrays, one after the other (_chain_kernel.ROW)
         self._t = self._raxis = np.zeros((0, 3))
         self._subtree = np.zeros((0, 1))  # [k, b]: body b moves with joint k (traversal)
         self._first_on_path = -1  # the first joint on the tool path (traversal order)
@@ -385,35 +386,26 @@ class FastChain:
         body masses and first moments summed, bounds of the distances from the base
         origin carried along."""
         packed = np.concatenate([_segment_terms(seg)[1] for seg in segs])
-        (
-            placement,
-            axis,
-            masses,
-            firsts,
-            place_in,
-            reach_in,
-            body_reach,
-            joint_reach,
-            self._rk1,
-            self._rk2,
-            self._raxis,
-        ) = _chain_kernel.compose(packed, *plan.arrays)
+        row, placement, place_in, reach_in, body_reach, joint_reach = _chain_kernel.compose(
+            packed, *plan.arrays
+        )
+        views = _chain_kernel.row_views(row, len(plan.joints))
+        self.__dict__.update(views)
+        self._row = row
         self._instances = instances
         self._body_maps = plan.body_maps
         self._segs = segs
         self._place_in = place_in
-        self._finish(instances, plan, placement, axis)
-        self._body_mass = masses
-        self._body_first = firsts
-        self.mass = float(masses.sum())
+        self._finish(instances, plan, placement)
+        self.mass = float(self._body_mass.sum())
         tm, tf = plan.tool
         if tm < 0:
-            self._tool_placement = np.eye(4)
+            self._tool_placement[...] = _EYE4
             self.reach_bound = 0.0
         else:
             seg = segs[tm]
             lb, local = seg.frame_body[tf], seg.frame_place[tf]
-            self._tool_placement = place_in[tm] @ local if lb == 0 else local
+            self._tool_placement[...] = place_in[tm] @ local if lb == 0 else local
             if lb == 0:
                 self.reach_bound = float(reach_in[tm]) + _norm(local)
             else:
@@ -425,10 +417,8 @@ class FastChain:
         instances: Sequence[Instance],
         plan: _Plan,
         placement: np.ndarray,
-        axis: np.ndarray,
     ) -> None:
         self._placement = placement
-        self._axis = axis.reshape(-1, 3)
         key = self._static_key
         static = _STATIC.get(key) if key is not None else None
         if static is None:
@@ -439,9 +429,6 @@ class FastChain:
             if key is not None:
                 _STATIC[key] = static
         self.__dict__.update(static)
-        # per joint (Rodrigues): R_placement here, R_placement K and K^2 from the kernel
-        self._rk0 = self._placement[:, :3, :3]
-        self._t = self._placement[:, :3, 3]
 
     def frame(self, name: str) -> tuple[int, np.ndarray]:
         """The body of link ``name`` and its placement in the body frame."""
@@ -654,18 +641,15 @@ class FastChain:
             return first
         key = tuple(map(id, chains))
         hit = _STACKED.get(key)
-        if hit is None:  # the chains' arrays stacked once (kept with the chains themselves)
-            arrays = {
-                name: np.stack([getattr(c, name) for c in chains]) for name in cls._ROW_ARRAYS
-            }
-            hit = _STACKED[key] = (list(chains), arrays)
+        if hit is None:  # the chains' rows stacked once (kept with the chains themselves)
+            hit = _STACKED[key] = (list(chains), np.stack([c._row for c in chains]))
             if len(_STACKED) > 16:
                 del _STACKED[next(iter(_STACKED))]
         out = object.__new__(cls)
         out.__dict__.update(first.__dict__)
         out.__dict__.pop("pin_model", None)
-        for name, arr in hit[1].items():
-            out.__dict__[name] = arr[index]
+        out._row = row = hit[1][index]
+        out.__dict__.update(_chain_kernel.row_views(row, len(first._parent)))
         out.__dict__["_stacked"] = True
         return out
 
@@ -675,8 +659,8 @@ class FastChain:
             return self
         out = object.__new__(type(self))
         out.__dict__.update(self.__dict__)
-        for name in self._ROW_ARRAYS:
-            out.__dict__[name] = self.__dict__[name][index]
+        out._row = row = self._row[index]
+        out.__dict__.update(_chain_kernel.row_views(row, len(self._parent)))
         return out
 
     # ----------------------------------------------------------------- kinematics

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from modrobot.design.candidate import Candidate, Part
-from modrobot.design.fastkin import FastChain, reach_bound
+from modrobot.design.fastkin import GRAVITY, FastChain, reach_bound
 from modrobot.design.records import Records
 from modrobot.design.task import rpy_matrix
 from modrobot.errors import DesignError, ParameterError
@@ -285,7 +285,7 @@ def _variants(family: str, seed: int) -> list[Candidate]:
             part = cand.parts[k]
             params = dict(part.params)
             if "length" in params:
-                params["length"] = float(params["length"]) * rng.uniform(0.5, 1.0)
+                params["length"] = max(0.05, float(params["length"]) * rng.uniform(0.5, 1.0))
             out.append(
                 Candidate((*cand.parts[:k], Part.of(part.module, params), *cand.parts[k + 1 :]))
             )
@@ -355,3 +355,39 @@ def test_the_compiled_composition_is_numpys_to_rounding(family: str) -> None:
         assert np.abs(chain._rk1 - rp @ skew).max(initial=0.0) <= 1e-12
         assert np.abs(chain._rk2 - rp @ skew @ skew).max(initial=0.0) <= 1e-12
         assert np.abs(chain._raxis - np.einsum("kij,kj->ki", rp, a)).max(initial=0.0) <= 1e-12
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_a_stacked_model_is_each_chains_own_row_by_row(family: str) -> None:
+    """Chains of one module sequence stacked (rows naming their chains in any order,
+    repeated): every row array of row ``r`` is chain ``index[r]``'s own, and so are its
+    body poses, tool frames, Jacobians and gravity torques; rows of it are the same."""
+    rng = np.random.default_rng(51)
+    by_sequence: dict[tuple[str, ...], list[FastChain]] = {}
+    for cand in _variants(family, 51):
+        by_sequence.setdefault(cand.modules, []).append(FastChain.of(cand))
+    for chains in by_sequence.values():
+        if len(chains) < 2:
+            continue
+        index = rng.integers(0, len(chains), 3 * len(chains))
+        stacked = FastChain.stack(chains, index)
+        q = np.concatenate([_configs(chains[k], rng, 1) for k in index])
+        rot, pos = stacked.forward(q)
+        r_tool, p_tool = stacked.tool(rot, pos)
+        jac = stacked.jacobian(rot, pos, p_tool)
+        torque = stacked.gravity(rot, pos, GRAVITY)
+        for r, k in enumerate(index):
+            own = chains[k]
+            for name in FastChain._ROW_ARRAYS:
+                assert np.array_equal(getattr(stacked, name)[r], getattr(own, name)), name
+            o_rot, o_pos = own.forward(q[r : r + 1])
+            o_r, o_p = own.tool(o_rot, o_pos)
+            assert np.abs(rot[r] - o_rot[0]).max() <= 1e-12
+            assert np.abs(p_tool[r] - o_p[0]).max() <= 1e-12
+            assert np.abs(r_tool[r] - o_r[0]).max() <= 1e-12
+            assert np.abs(jac[r] - own.jacobian(o_rot, o_pos, o_p)[0]).max() <= 1e-12
+            assert np.abs(torque[r] - own.gravity(o_rot, o_pos, GRAVITY)[0]).max() <= 1e-9
+        half = np.arange(0, len(index), 2)
+        some = stacked.rows(half)
+        for name in FastChain._ROW_ARRAYS:
+            assert np.array_equal(getattr(some, name), getattr(stacked, name)[half]), name
