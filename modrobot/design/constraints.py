@@ -187,7 +187,7 @@ class Collider:
         self.rot_local = place[:, :, :3, :3]
         self.pos_local = place[:, :, :3, 3]
         self.half_local, self.capsule_radius = capsule_axes(self.kinds, self.dims, self.rot_local)
-        self._geoms: dict[tuple[int, int], object] = {}
+        self._geoms: dict[int, object] = {}  # by candidate and shape
         if not isinstance(obstacles, PlacedObstacles):
             obstacles = PlacedObstacles.of(obstacles, chain.base)
         self.obstacles = obstacles
@@ -277,10 +277,11 @@ class Collider:
 
     def geom(self, which: int, i: int) -> object:
         """The coal shape of shape ``i`` of candidate ``which`` (made on first use)."""
-        g = self._geoms.get((which, i))
+        key = which * self.n + i
+        g = self._geoms.get(key)
         if g is None:
             n = {"box": 3, "cylinder": 2}.get(self.kinds[i], 1)
-            g = self._geoms[(which, i)] = _coal_shape(self.kinds[i], self.dims[which, i][:n])
+            g = self._geoms[key] = _coal_shape(self.kinds[i], self.dims[which, i][:n])
         return g
 
     def margins(
@@ -312,24 +313,17 @@ class Collider:
             return out, what
         req, res = coal.DistanceRequest(), coal.DistanceResult()
         r_shape = r_body @ self.rot_local[which]  # (B, S, 3, 3)
-        placed: dict[tuple[int, int], object] = {}  # a shape is in several near pairs
-
-        def place(b: int, i: int) -> object:
-            hit = placed.get((b, i))
-            if hit is None:
-                hit = placed[(b, i)] = _transform(r_shape[b, i], centre[b, i])
-            return hit
+        n_shapes, geoms = self.n, self._geoms
+        placed: dict[int, object] = {}  # by row and shape: a shape is in several near pairs
 
         # branch and bound: each configuration's pairs by their lower bound, those whose
         # bound exceeds the smallest distance found so far (by PRUNE) not computed; the
         # smallest distance is the same, and a tie goes to the pair first in the order
         # above, as when every pair is computed
-        best = np.full(batch, np.inf)
-        best_at = np.full(batch, -1)
         cand = which.tolist()
         order = np.lexsort((low, row))
-        bests = best.tolist()
-        ats = best_at.tolist()
+        bests = [np.inf] * batch
+        ats = [-1] * batch
         for n, r, s1, s2, bound in zip(
             order.tolist(),
             row[order].tolist(),
@@ -341,11 +335,22 @@ class Collider:
             if bound > bests[r] + PRUNE:
                 continue
             w = cand[r]
+            at1 = placed.get(k1 := r * n_shapes + s1)
+            if at1 is None:
+                at1 = placed[k1] = _transform(r_shape[r, s1], centre[r, s1])
+            g1 = geoms.get(w * n_shapes + s1)
+            if g1 is None:
+                g1 = self.geom(w, s1)
             if n < n_pairs:
-                other, where = self.geom(w, s2), place(r, s2)
+                other = geoms.get(w * n_shapes + s2)
+                if other is None:
+                    other = self.geom(w, s2)
+                where = placed.get(k2 := r * n_shapes + s2)
+                if where is None:
+                    where = placed[k2] = _transform(r_shape[r, s2], centre[r, s2])
             else:
                 other, where = obs.geoms[s2], obs.transforms[s2]
-            d = _distance(self.geom(w, s1), place(r, s1), other, where, req, res)
+            d = _distance(g1, at1, other, where, req, res)
             if d < bests[r] or (d == bests[r] and n < ats[r]):
                 bests[r], ats[r] = d, n
         best = np.array(bests)
