@@ -365,12 +365,13 @@ class FastChain:
         """
         catalog = catalog or Catalog.default()
         records = records or _RECORDS
-        instances = _topology(candidate.modules, catalog)
+        modules = candidate.modules
+        instances = _topology(modules, catalog)
         parts = candidate.parts
         if len(parts) != len(instances):
             raise DesignError(f"candidate: {len(parts)} parts for {len(instances)} modules")
         chain = cls.__new__(cls)  # every attribute set below (__init__: the defaults)
-        chain._static_key = key = (catalog.roots, *candidate.modules)
+        chain._static_key = key = (catalog.roots, *modules)
         segs = [records.part(instances[i].module, parts[i], catalog, i) for i in range(len(parts))]
         plan = _PLANS.get(key)
         if plan is None:
