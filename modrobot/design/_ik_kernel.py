@@ -56,7 +56,7 @@ def _rotation_error(  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def _evaluate(  # pragma: no cover
+def _tool(  # pragma: no cover
     q: np.ndarray,
     ci: int,
     rk0: np.ndarray,
@@ -64,31 +64,20 @@ def _evaluate(  # pragma: no cover
     rk2: np.ndarray,
     t: np.ndarray,
     raxis: np.ndarray,
-    axis: np.ndarray,
     tool_place: np.ndarray,
     parent: np.ndarray,
     order: np.ndarray,
     on_path: np.ndarray,
     prismatic: np.ndarray,
     tool_body: int,
-    goal_pos: np.ndarray,
-    goal_rot: np.ndarray,
-    oriented: bool,
-    weight: float,
     rot: np.ndarray,
     pos: np.ndarray,
-    e: np.ndarray,
-    jac: np.ndarray,
-    e_rot: np.ndarray,
     scratch: np.ndarray,
-) -> tuple[float, float, float]:
-    """The weighted error ``e`` (m,) and Jacobian ``jac`` (m, dof) of configuration ``q``
-    of chain row ``ci`` at one goal (``weight``: of its orientation rows, when m = 6; 0 when
-    it has none), from the poses of the bodies on the tool's path (``rot``, ``pos``,
-    ``scratch`` (3, 3, 4): work space). Returns the squared norm of ``e``, the position
-    error [m] and the angle error [rad]."""
+) -> None:
+    """The poses of the bodies on the tool's path (``rot`` (n + 1, 3, 3), ``pos``
+    (n + 1, 3), in the base frame) and the tool frame (``scratch[1]``: [R | p]) of
+    configuration ``q`` of chain row ``ci`` (``scratch[0]``: work space)."""
     n = parent.shape[0]
-    m = e.shape[0]
     lr, lt = scratch[0, :, :3], scratch[0, :, 3]
     r_tool, p_tool = scratch[1, :, :3], scratch[1, :, 3]
     for i in range(3):
@@ -139,6 +128,47 @@ def _evaluate(  # pragma: no cover
             + rot[tb, i, 1] * tool_place[ci, 1, 3]
             + rot[tb, i, 2] * tool_place[ci, 2, 3]
         )
+
+
+@njit(cache=True, nogil=True)
+def _evaluate(  # pragma: no cover
+    q: np.ndarray,
+    ci: int,
+    rk0: np.ndarray,
+    rk1: np.ndarray,
+    rk2: np.ndarray,
+    t: np.ndarray,
+    raxis: np.ndarray,
+    axis: np.ndarray,
+    tool_place: np.ndarray,
+    parent: np.ndarray,
+    order: np.ndarray,
+    on_path: np.ndarray,
+    prismatic: np.ndarray,
+    tool_body: int,
+    goal_pos: np.ndarray,
+    goal_rot: np.ndarray,
+    oriented: bool,
+    weight: float,
+    rot: np.ndarray,
+    pos: np.ndarray,
+    e: np.ndarray,
+    jac: np.ndarray,
+    e_rot: np.ndarray,
+    scratch: np.ndarray,
+) -> tuple[float, float, float]:
+    """The weighted error ``e`` (m,) and Jacobian ``jac`` (m, dof) of configuration ``q``
+    of chain row ``ci`` at one goal (``weight``: of its orientation rows, when m = 6; 0 when
+    it has none), from the poses of the bodies on the tool's path (``rot``, ``pos``,
+    ``scratch`` (3, 3, 4): work space). Returns the squared norm of ``e``, the position
+    error [m] and the angle error [rad]."""
+    n = parent.shape[0]
+    m = e.shape[0]
+    _tool(
+        q, ci, rk0, rk1, rk2, t, raxis, tool_place, parent, order, on_path, prismatic,
+        tool_body, rot, pos, scratch,
+    )  # fmt: skip
+    r_tool, p_tool = scratch[1, :, :3], scratch[1, :, 3]
     # the Jacobian: joint axes in the base frame, linear rows w x (tool - joint)
     jac[:, :] = 0.0
     for k in range(n):
@@ -396,9 +426,42 @@ def descend(  # pragma: no cover
     return q_out, err_out, ang_out, steps
 
 
+@njit(cache=True, nogil=True)
+def tool_positions(  # pragma: no cover
+    rk0: np.ndarray,
+    rk1: np.ndarray,
+    rk2: np.ndarray,
+    t: np.ndarray,
+    raxis: np.ndarray,
+    axis: np.ndarray,
+    tool_place: np.ndarray,
+    chain_of: np.ndarray,
+    parent: np.ndarray,
+    order: np.ndarray,
+    on_path: np.ndarray,
+    prismatic: np.ndarray,
+    tool_body: int,
+    q: np.ndarray,
+) -> np.ndarray:
+    """The tool frame's position (B, 3) [m] of each configuration ``q`` (B, dof), row
+    ``r`` on chain ``chain_of[r]`` (the arguments as :func:`descend`'s)."""
+    n = parent.shape[0]
+    out = np.empty((q.shape[0], 3))
+    rot = np.empty((n + 1, 3, 3))
+    pos = np.empty((n + 1, 3))
+    scratch = np.empty((3, 3, 4))
+    for r in range(q.shape[0]):
+        _tool(
+            q[r], chain_of[r], rk0, rk1, rk2, t, raxis, tool_place, parent, order, on_path,
+            prismatic, tool_body, rot, pos, scratch,
+        )  # fmt: skip
+        out[r, 0], out[r, 1], out[r, 2] = scratch[1, 0, 3], scratch[1, 1, 3], scratch[1, 2, 3]
+    return out
+
+
 def warm() -> None:
-    """Compile or load :func:`descend` now: one row of a one-joint chain at one goal,
-    with the argument types of :func:`.batch_ik._descend`'s calls."""
+    """Compile or load :func:`descend` and :func:`tool_positions` now: one row of a
+    one-joint chain at one goal, with the argument types of :mod:`.batch_ik`'s calls."""
     eye = np.eye(3)[None, None]
     zero3, one = np.zeros((1, 1, 3)), np.ones(1)
     ints, none = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
@@ -408,4 +471,9 @@ def warm() -> None:
         1, np.zeros((1, 3)), np.eye(3)[None], np.ones(1, dtype=np.bool_), one, one.copy(),
         True, ints.copy(), np.zeros((1, 1)), 1, none, np.zeros(0), ints.copy(), -one, one.copy(),
         1, 5, 1e-3, 4, 0.05, 0.6, 0.5,
+    )  # fmt: skip
+    tool_positions(
+        eye, eye.copy(), eye.copy(), zero3, zero3.copy(), zero3.copy(), np.eye(4)[None],
+        ints, ints.copy(), ints.copy(), np.ones(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_),
+        1, np.zeros((1, 1)),
     )  # fmt: skip

@@ -6,7 +6,8 @@ calls and restarts (about a millisecond per target, more when it restarts), so t
 uses this lean solver instead: every (goal, seed) pair is one row of a batch, and the
 descent runs in one compiled loop over the batch (:mod:`._ik_kernel`, numba: forward
 kinematics, Jacobian and damped solve row by row, without NumPy's fixed cost per call on
-small arrays); the seeds are sampled with :meth:`FastChain.forward`.
+small arrays), and so do the tool positions of the sampled configurations the seeds are
+picked from.
 
 Each row takes Levenberg-Marquardt steps ``dq = J^T (J J^T + lambda I)^-1 e`` on the
 weighted error ``e`` (position [m]; orientation ``log(R_goal R^T)`` [rad] times
@@ -251,9 +252,9 @@ def solve_many(
     rng = np.random.default_rng([seed, dof])
     samples = project.sample(rng, SAMPLES)
     # seeds: per candidate and goal, the samples whose tool frame is nearest to the goal
-    sampled = FastChain.stack(chains, np.repeat(np.arange(n_chains), SAMPLES))
-    rot, pos = sampled.forward(np.tile(samples, (n_chains, 1)))
-    _, p_tool = sampled.tool(rot, pos)
+    batch = _Chains.of(chains, np.repeat(np.arange(n_chains), SAMPLES))
+    tool_positions: Any = _ik_kernel.tool_positions  # a numba dispatcher
+    p_tool = tool_positions(*batch.arguments(), np.tile(samples, (n_chains, 1)))
     p_tool = p_tool.reshape(n_chains, 1, SAMPLES, 3)
     dist = np.linalg.norm(goals.position[None, :, None, :] - p_tool, axis=-1)  # (C, G, N)
     nearest = np.argsort(dist, axis=2)[:, :, :SEEDS]
@@ -263,8 +264,8 @@ def solve_many(
     per = seeds.shape[2]
     pairs = n_chains * n_goals
     rows = np.tile(np.repeat(np.arange(n_goals), per), n_chains)  # goal of each row
-    chain = FastChain.stack(chains, np.repeat(np.arange(n_chains), n_goals * per))
-    q, err, ang = _descend(chain, project, goals, rows, seeds.reshape(-1, dof), per)
+    descent = batch.at(np.repeat(np.arange(n_chains), n_goals * per))
+    q, err, ang = _descend(descent, project, goals, rows, seeds.reshape(-1, dof), per)
     tol, atol = goals.tolerance[rows], goals.angle_tolerance[rows]
     table = np.arange(pairs * per).reshape(pairs, per)  # each pair's rows
     # a near miss is often a local minimum (a limit, a singularity): random starts again
@@ -284,7 +285,7 @@ def solve_many(
         picks = rng.integers(0, SAMPLES, (n_goals, RETRIES))
         starts = samples[picks[again % n_goals]]
         rows2 = np.repeat(again % n_goals, RETRIES)
-        chain2 = FastChain.stack(chains, np.repeat(again // n_goals, RETRIES))
+        chain2 = batch.at(np.repeat(again // n_goals, RETRIES))
         q2, err2, ang2 = _descend(chain2, project, goals, rows2, starts.reshape(-1, dof), RETRIES)
         extra = len(q) + np.arange(len(again) * RETRIES).reshape(len(again), RETRIES)
         q = np.concatenate([q, q2])
@@ -315,7 +316,7 @@ def solve_many(
 
 
 def _descend(
-    chain: FastChain,
+    chain: _Chains,
     project: Projector,
     goals: GoalSet,
     rows: np.ndarray,
@@ -330,7 +331,7 @@ def _descend(
 
 
 def _run(
-    chain: FastChain,
+    chain: _Chains,
     project: Projector,
     goals: GoalSet,
     rows: np.ndarray,
@@ -341,7 +342,7 @@ def _run(
     steps each row took."""
     kernel: Any = _ik_kernel.descend  # a numba dispatcher (typed as taking no argument)
     out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = kernel(
-        *_chain_arrays(chain, len(rows)),
+        *chain.arguments(),
         *_goal_arrays(goals),
         np.ascontiguousarray(rows, dtype=np.int64),
         np.ascontiguousarray(start, dtype=np.float64),
@@ -358,28 +359,54 @@ def _run(
     return out
 
 
-def _chain_arrays(chain: FastChain, n_rows: int) -> tuple[Any, ...]:
-    """What the kernel reads of a chain, stacked (one chain per batch row) or not: its row
-    arrays with a leading chain dimension, the chain of each of the ``n_rows`` rows, the
-    topology."""
-    rk0 = chain._rk0
-    stacked = rk0.ndim == 4  # FastChain.stack: one chain per batch row
-    arrays = [
-        np.ascontiguousarray(a if stacked else a[None], dtype=np.float64)
-        for a in (rk0, chain._rk1, chain._rk2, chain._t, chain._raxis, chain._axis)
-    ]
-    place = chain._tool_placement
-    arrays.append(np.ascontiguousarray(place if place.ndim == 3 else place[None]))
-    chain_of = np.arange(n_rows) if stacked else np.zeros(n_rows, dtype=np.int64)
-    return (
-        *arrays,
-        chain_of.astype(np.int64),
-        np.ascontiguousarray(chain._parent, dtype=np.int64),
-        np.ascontiguousarray(chain._order, dtype=np.int64),
-        np.ascontiguousarray(chain._on_path, dtype=np.bool_),
-        np.ascontiguousarray(chain._prismatic, dtype=np.bool_),
-        int(chain._tool_body),
-    )
+_ROW_ARRAYS = ("_rk0", "_rk1", "_rk2", "_t", "_raxis", "_axis", "_tool_placement")
+"""What the kernel reads of each chain (of :attr:`FastChain._ROW_ARRAYS`)."""
+
+
+@dataclass(frozen=True)
+class _Chains:
+    """Chains of one topology as the kernel reads them: each row array stacked along a
+    leading chain dimension, the chain of each batch row, the topology.
+
+    Attributes:
+        arrays: The chains' :data:`_ROW_ARRAYS`, each (C, ...).
+        chain_of: The chain of each batch row (B,).
+        topology: Parent body, ``q`` index, on the tool's path and prismatic per joint
+            (traversal order), the tool's body.
+    """
+
+    arrays: tuple[np.ndarray, ...]
+    chain_of: np.ndarray
+    topology: tuple[Any, ...]
+
+    @classmethod
+    def of(cls, chains: Sequence[FastChain], chain_of: np.ndarray) -> _Chains:
+        """``chains`` (all of one topology), row ``r`` of a batch on ``chains[chain_of[r]]``."""
+        first = chains[0]
+        arrays = tuple(
+            np.ascontiguousarray(np.stack([getattr(c, name) for c in chains]), dtype=np.float64)
+            for name in _ROW_ARRAYS
+        )
+        topology = (
+            np.ascontiguousarray(first._parent, dtype=np.int64),
+            np.ascontiguousarray(first._order, dtype=np.int64),
+            np.ascontiguousarray(first._on_path, dtype=np.bool_),
+            np.ascontiguousarray(first._prismatic, dtype=np.bool_),
+            int(first._tool_body),
+        )
+        return cls(arrays, np.ascontiguousarray(chain_of, dtype=np.int64), topology)
+
+    def at(self, chain_of: np.ndarray) -> _Chains:
+        """The same chains, row ``r`` of a batch on chain ``chain_of[r]``."""
+        return _Chains(self.arrays, np.ascontiguousarray(chain_of, dtype=np.int64), self.topology)
+
+    def rows(self, index: np.ndarray) -> _Chains:
+        """These chains for the rows ``index`` of their batches."""
+        return self.at(self.chain_of[index])
+
+    def arguments(self) -> tuple[Any, ...]:
+        """The kernel's chain arguments (:func:`._ik_kernel.descend`)."""
+        return (*self.arrays, self.chain_of, *self.topology)
 
 
 def _goal_arrays(goals: GoalSet) -> tuple[Any, ...]:
@@ -406,7 +433,8 @@ def solve_from(
     n_goals, per, dof = starts.shape
     project = Projector(chain, limits)
     rows = np.repeat(np.arange(n_goals), per)
-    q, err, ang = _descend(chain, project, goals, rows, starts.reshape(-1, dof), per)
+    batch = _Chains.of([chain], np.zeros(len(rows), dtype=np.int64))
+    q, err, ang = _descend(batch, project, goals, rows, starts.reshape(-1, dof), per)
     ok = (err <= goals.tolerance[rows]) & (ang <= goals.angle_tolerance[rows])
     return q.reshape(n_goals, per, dof), ok.reshape(n_goals, per)
 
@@ -426,8 +454,8 @@ def solve_pairs(
     n_pairs, per, dof = starts.shape
     project = Projector(chains[0], limits)
     rows = np.repeat(goal_of, per)
-    chain = FastChain.stack(chains, np.repeat(np.arange(n_pairs), per))
-    q, err, ang = _descend(chain, project, goals, rows, starts.reshape(-1, dof), per)
+    batch = _Chains.of(chains, np.repeat(np.arange(n_pairs), per))
+    q, err, ang = _descend(batch, project, goals, rows, starts.reshape(-1, dof), per)
     ok = (err <= goals.tolerance[rows]) & (ang <= goals.angle_tolerance[rows])
     return q.reshape(n_pairs, per, dof), ok.reshape(n_pairs, per)
 

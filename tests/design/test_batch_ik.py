@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from modrobot.design import _ik_kernel, batch_ik
-from modrobot.design.batch_ik import GoalSet, Projector, rotation_error
+from modrobot.design.batch_ik import GoalSet, Projector, _Chains, rotation_error
 from modrobot.design.fastkin import FastChain
 from modrobot.modules.catalog import Catalog
 from tests.design.chains import random_chain
@@ -119,12 +119,17 @@ def _variant(candidate: object, rng: np.random.Generator) -> object:
     )
 
 
+Case = tuple[list[FastChain], np.ndarray, Projector, GoalSet, np.ndarray, np.ndarray, int]
+
+
 def case(
     rng: np.random.Generator, family: str, *, chains: int, oriented: bool, limits: bool
-) -> tuple[FastChain, Projector, GoalSet, np.ndarray, np.ndarray, int]:
+) -> Case:
     """A batch of ``chains`` candidates of one topology at 3 goals, 3 random starts per
-    pair: goals at the first chain's tool frame for random joint values, some moved
-    outwards (misses), with orientation (some of them) or without."""
+    pair: the chains, the chain of each row, the projector, the goals, the goal of each
+    row, the starts and the rows per pair. Goals at the first chain's tool frame for
+    random joint values, some moved outwards (misses), with orientation (some of them)
+    or without."""
     first = random_chain(rng, family, CATALOG)
     models = [FastChain.of(first)] + [FastChain.of(_variant(first, rng)) for _ in range(chains - 1)]
     project = Projector(models[0], limits)
@@ -141,10 +146,21 @@ def case(
         angle_tolerance=np.full(n_goals, 0.02),
     )
     index = np.repeat(np.arange(chains), n_goals * per)
-    chain = FastChain.stack(models, index)
     rows = np.tile(np.repeat(np.arange(n_goals), per), chains)
     start = project.sample(rng, len(rows))
-    return chain, project, goals, rows, start, per
+    return models, index, project, goals, rows, start, per
+
+
+def kernel(c: Case) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The compiled descent on a case."""
+    models, index, *rest = c
+    return batch_ik._descend(_Chains.of(models, index), *rest)  # type: ignore[arg-type]
+
+
+def reference(c: Case) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The NumPy descent on a case."""
+    models, index, *rest = c
+    return reference_descend(FastChain.stack(models, index), *rest)  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------ tests
@@ -169,14 +185,14 @@ def test_the_kernel_matches_the_numpy_descent() -> None:
     kinds = set()
     for i in range(48):
         family = ("generic", "hebi")[i % 2]
-        chain, project, goals, goal_of, _, _ = c = case(
+        models, _, project, goals, goal_of, _, _ = c = case(
             rng, family, chains=1 + i % 3, oriented=i % 4 < 2, limits=i % 5 != 0
         )
-        kinds.update(("prismatic",) if chain._prismatic.any() else ())
+        kinds.update(("prismatic",) if models[0]._prismatic.any() else ())
         kinds.update(("wrapped",) if len(project.arrays()[0]) else ())
         kinds.update(("oriented",) if goals.oriented.any() else ())
-        q, err, ang = batch_ik._descend(*c)
-        q_ref, err_ref, ang_ref = reference_descend(*c)
+        q, err, ang = kernel(c)
+        q_ref, err_ref, ang_ref = reference(c)
         apart = np.max(np.abs(q - q_ref), axis=1, initial=0.0)
         rows += len(q)
         close += int((apart <= 1e-9).sum())
@@ -220,25 +236,47 @@ def test_a_pair_does_not_depend_on_the_rest_of_the_batch() -> None:
     """Each (candidate, goal) pair's rows end where they end when that pair is alone
     (bit for bit): the kernel runs pairs one after the other."""
     rng = np.random.default_rng(2)
-    chain, project, goals, goal_of, start, per = case(
+    models, index, project, goals, goal_of, start, per = case(
         rng, "generic", chains=3, oriented=True, limits=True
     )
-    q, err, ang = batch_ik._descend(chain, project, goals, goal_of, start, per)
+    chains = _Chains.of(models, index)
+    q, err, ang = batch_ik._descend(chains, project, goals, goal_of, start, per)
     for p in range(len(goal_of) // per):
         rows = np.arange(p * per, (p + 1) * per)
         q1, e1, a1 = batch_ik._descend(
-            chain.rows(rows), project, goals, goal_of[rows], start[rows], per
+            chains.rows(rows), project, goals, goal_of[rows], start[rows], per
         )
         assert np.array_equal(q1, q[rows]) and np.array_equal(e1, err[rows])
         assert np.array_equal(a1, ang[rows])
 
 
 def test_warm_compiles_the_signature_of_real_calls() -> None:
-    """After :func:`~modrobot.design._ik_kernel.warm`, calls on stacked and single
-    chains, with and without orientation and limits, compile nothing more."""
+    """After :func:`~modrobot.design._ik_kernel.warm`, calls on one and several chains,
+    with and without orientation and limits, through every entry point, compile nothing
+    more."""
     _ik_kernel.warm()
     before = len(_ik_kernel.descend.signatures)
     rng = np.random.default_rng(3)
     for stacked, oriented, limits in ((1, True, False), (2, False, True)):
-        batch_ik._descend(*case(rng, "hebi", chains=stacked, oriented=oriented, limits=limits))
+        c = case(rng, "hebi", chains=stacked, oriented=oriented, limits=limits)
+        kernel(c)
+        goals = c[3]
+        batch_ik.solve_many(c[0], goals, limits=limits)
+        batch_ik.solve_pairs(c[0][:1], goals, np.zeros(1, dtype=int), c[5][:2][None])
     assert len(_ik_kernel.descend.signatures) == before == 1
+    assert len(_ik_kernel.tool_positions.signatures) == 1
+
+
+def test_tool_positions_match_the_forward_kinematics() -> None:
+    """The kernel's tool positions (the seeds' sampling) are :meth:`FastChain.forward`
+    and :meth:`FastChain.tool`'s to 1e-12 m, on one and on several stacked chains."""
+    rng = np.random.default_rng(4)
+    for i in range(12):
+        models, index, project, *_ = case(
+            rng, ("generic", "hebi")[i % 2], chains=1 + i % 3, oriented=False, limits=True
+        )
+        q = project.sample(rng, len(index))
+        got = _ik_kernel.tool_positions(*_Chains.of(models, index).arguments(), q)
+        stacked = FastChain.stack(models, index)
+        rot, pos = stacked.forward(q)
+        assert np.allclose(got, stacked.tool(rot, pos)[1], rtol=0, atol=1e-12)
