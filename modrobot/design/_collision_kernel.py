@@ -106,6 +106,44 @@ def near(  # pragma: no cover  (compiled)
 
 
 @njit(cache=True)
+def place(  # pragma: no cover  (compiled)
+    rot: np.ndarray,
+    pos: np.ndarray,
+    body: np.ndarray,
+    rot_local: np.ndarray,
+    pos_local: np.ndarray,
+    half_local: np.ndarray,
+    which: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every shape placed at body poses ``rot`` (B, n + 1, 3, 3), ``pos`` (B, n + 1, 3)
+    of candidates ``which`` (B,): its centre (B, S, 3), its capsule's half segment
+    (B, S, 3) and its rotation (B, S, 3, 3) in the base frame, from each shape's body
+    ``body`` (S,) and its placement in it per candidate (``rot_local`` (C, S, 3, 3),
+    ``pos_local`` (C, S, 3), ``half_local`` (C, S, 3))."""
+    n_rows, n_shapes = rot.shape[0], body.shape[0]
+    centre = np.empty((n_rows, n_shapes, 3))
+    half = np.empty((n_rows, n_shapes, 3))
+    r_shape = np.empty((n_rows, n_shapes, 3, 3))
+    for b in range(n_rows):
+        w = which[b]
+        for s in range(n_shapes):
+            k = body[s]
+            r = rot[b, k]
+            for i in range(3):
+                c = r[i, 0] * pos_local[w, s, 0] + r[i, 1] * pos_local[w, s, 1]
+                centre[b, s, i] = pos[b, k, i] + (c + r[i, 2] * pos_local[w, s, 2])
+                h = r[i, 0] * half_local[w, s, 0] + r[i, 1] * half_local[w, s, 1]
+                half[b, s, i] = h + r[i, 2] * half_local[w, s, 2]
+                for j in range(3):
+                    r_shape[b, s, i, j] = (
+                        r[i, 0] * rot_local[w, s, 0, j]
+                        + r[i, 1] * rot_local[w, s, 1, j]
+                        + r[i, 2] * rot_local[w, s, 2, j]
+                    )
+    return centre, half, r_shape
+
+
+@njit(cache=True)
 def segment_distances(  # pragma: no cover  (compiled)
     c1: np.ndarray, h1: np.ndarray, c2: np.ndarray, h2: np.ndarray
 ) -> np.ndarray:

@@ -184,9 +184,10 @@ class Collider:
         body, self.kinds, self.dims, place, self.radius, self.links = FastChain.shape_stack(chains)
         self.body = body
         self.n = len(body)
-        self.rot_local = place[:, :, :3, :3]
-        self.pos_local = place[:, :, :3, 3]
-        self.half_local, self.capsule_radius = capsule_axes(self.kinds, self.dims, self.rot_local)
+        self.rot_local = np.ascontiguousarray(place[:, :, :3, :3])
+        self.pos_local = np.ascontiguousarray(place[:, :, :3, 3])
+        half_local, self.capsule_radius = capsule_axes(self.kinds, self.dims, self.rot_local)
+        self.half_local = np.ascontiguousarray(half_local, dtype=np.float64)
         self._geoms: dict[int, object] = {}  # by candidate and shape
         if not isinstance(obstacles, PlacedObstacles):
             obstacles = PlacedObstacles.of(obstacles, chain.base)
@@ -213,12 +214,11 @@ class Collider:
             per = [c.forward(q[None]) for c in chains]
             homes = (np.concatenate([r for r, _ in per]), np.concatenate([p for _, p in per]))
         which = np.arange(len(chains))
-        centre, half, r_body = self._placed(homes[0], homes[1], which)
+        centre, half, r_shape = self._placed(homes[0], homes[1], which)
         near = self._near_pairs(centre, half, which, 0.0)[:4]
         if not near[0].size:
             return active
         req, res = coal.DistanceRequest(), coal.DistanceResult()
-        r_shape = r_body @ self.rot_local
         for b, k, a, c in zip(*(v.tolist() for v in near), strict=True):
             ta = _transform(r_shape[b, a], centre[b, a])
             tc = _transform(r_shape[b, c], centre[b, c])
@@ -229,12 +229,18 @@ class Collider:
     def _placed(
         self, rot: np.ndarray, pos: np.ndarray, which: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Shape centres (B, S, 3), capsule half segments (B, S, 3) and body rotations
+        """Shape centres (B, S, 3), capsule half segments (B, S, 3) and rotations
         (B, S, 3, 3) at body poses ``rot``, ``pos`` of the candidates ``which`` (B,)."""
-        r_body = rot[:, self.body]
-        centre = pos[:, self.body] + (r_body @ self.pos_local[which][..., None])[..., 0]
-        half = (r_body @ self.half_local[which][..., None])[..., 0]
-        return centre, half, r_body
+        out: tuple[np.ndarray, np.ndarray, np.ndarray] = _collision_kernel.place(
+            np.ascontiguousarray(rot, dtype=np.float64),
+            np.ascontiguousarray(pos, dtype=np.float64),
+            self.body,
+            self.rot_local,
+            self.pos_local,
+            self.half_local,
+            np.ascontiguousarray(which, dtype=np.int64),
+        )
+        return out
 
     def _near_pairs(
         self, centre: np.ndarray, half: np.ndarray, which: np.ndarray, within: float
@@ -303,7 +309,7 @@ class Collider:
         if self.n == 0:
             return out, what
         which = np.zeros(batch, dtype=int) if which is None else np.asarray(which, dtype=int)
-        centre, half, r_body = self._placed(rot, pos, which)
+        centre, half, r_shape = self._placed(rot, pos, which)
         names = self.links
         # the near (configuration, shape, shape or obstacle) and their lower bounds: the
         # pairs first, then the obstacles, each by configuration
@@ -312,54 +318,55 @@ class Collider:
         if not len(row):
             return out, what
         req, res = coal.DistanceRequest(), coal.DistanceResult()
-        r_shape = r_body @ self.rot_local[which]  # (B, S, 3, 3)
         n_shapes, geoms = self.n, self._geoms
         placed: dict[int, object] = {}  # by row and shape: a shape is in several near pairs
 
         # branch and bound: each configuration's pairs by their lower bound, those whose
-        # bound exceeds the smallest distance found so far (by PRUNE) not computed; the
-        # smallest distance is the same, and a tie goes to the pair first in the order
-        # above, as when every pair is computed
+        # bound exceeds the smallest distance found so far (by PRUNE) not computed (nor,
+        # the bounds rising, any after them); the smallest distance is the same, and a
+        # tie goes to the pair first in the order above, as when every pair is computed
         cand = which.tolist()
         order = np.lexsort((low, row))
+        by_row = row[order]
+        cuts = np.flatnonzero(by_row[1:] != by_row[:-1]) + 1
+        starts, ends = [0, *cuts.tolist()], [*cuts.tolist(), len(order)]
+        rows_of, ns = by_row.tolist(), order.tolist()
+        s1s, s2s, lows = first[order].tolist(), second[order].tolist(), low[order].tolist()
         bests = [np.inf] * batch
         ats = [-1] * batch
-        for n, r, s1, s2, bound in zip(
-            order.tolist(),
-            row[order].tolist(),
-            first[order].tolist(),
-            second[order].tolist(),
-            low[order].tolist(),
-            strict=True,
-        ):
-            if bound > bests[r] + PRUNE:
-                continue
+        for start, end in zip(starts, ends, strict=True):
+            r = rows_of[start]
             w = cand[r]
-            at1 = placed.get(k1 := r * n_shapes + s1)
-            if at1 is None:
-                at1 = placed[k1] = _transform(r_shape[r, s1], centre[r, s1])
-            g1 = geoms.get(w * n_shapes + s1)
-            if g1 is None:
-                g1 = self.geom(w, s1)
-            if n < n_pairs:
-                other = geoms.get(w * n_shapes + s2)
-                if other is None:
-                    other = self.geom(w, s2)
-                where = placed.get(k2 := r * n_shapes + s2)
-                if where is None:
-                    where = placed[k2] = _transform(r_shape[r, s2], centre[r, s2])
-            else:
-                other, where = obs.geoms[s2], obs.transforms[s2]
-            d = _distance(g1, at1, other, where, req, res)
-            if d < bests[r] or (d == bests[r] and n < ats[r]):
-                bests[r], ats[r] = d, n
-        best = np.array(bests)
+            best, best_n = np.inf, -1
+            for x in range(start, end):
+                if lows[x] > best + PRUNE:
+                    break
+                n, s1, s2 = ns[x], s1s[x], s2s[x]
+                at1 = placed.get(k1 := r * n_shapes + s1)
+                if at1 is None:
+                    at1 = placed[k1] = _transform(r_shape[r, s1], centre[r, s1])
+                g1 = geoms.get(w * n_shapes + s1)
+                if g1 is None:
+                    g1 = self.geom(w, s1)
+                if n < n_pairs:
+                    other = geoms.get(w * n_shapes + s2)
+                    if other is None:
+                        other = self.geom(w, s2)
+                    where = placed.get(k2 := r * n_shapes + s2)
+                    if where is None:
+                        where = placed[k2] = _transform(r_shape[r, s2], centre[r, s2])
+                else:
+                    other, where = obs.geoms[s2], obs.transforms[s2]
+                d = _distance(g1, at1, other, where, req, res)
+                if d < best or (d == best and n < best_n):
+                    best, best_n = d, n
+            bests[r], ats[r] = best, best_n
         for r, n in enumerate(ats):
-            if n >= 0 and best[r] < CLEARANCE:
+            if n >= 0 and bests[r] < CLEARANCE:
                 s1, s2 = int(first[n]), int(second[n])
                 other_name = names[s2] if n < n_pairs else f"obstacles[{s2}]"
                 what[r] = f"{names[s1]} / {other_name}"
-        return np.minimum(1.0, best / CLEARANCE), what
+        return np.minimum(1.0, np.array(bests) / CLEARANCE), what
 
 
 def _lower_bound(axes: np.ndarray, bound: np.ndarray) -> np.ndarray:

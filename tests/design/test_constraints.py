@@ -445,3 +445,24 @@ def test_the_compiled_broad_phase_leaves_numpys_pairs_with_its_bounds() -> None:
     assert np.array_equal(np.isinf(low), np.isinf(want_low)) and np.isinf(low).any()
     finite = np.isfinite(low)
     assert np.abs(low[finite] - want_low[finite]).max() <= 1e-12
+
+
+def test_shapes_placed_by_the_compiled_loop_are_numpys_to_rounding() -> None:
+    """Shape centres, capsule half segments and rotations at body poses (three
+    candidates of one module sequence, rows mixed) are NumPy's batched products to 1e-12
+    (the order of the sums may differ)."""
+    chains = [
+        FastChain.of(Candidate((*ARM.parts[:3], Part.of("link", {"length": a}), *ARM.parts[4:])))
+        for a in (0.3, 0.2, 0.35)
+    ]
+    group = Collider.group(chains, Collider(chains[0], []).obstacles)
+    rng = np.random.default_rng(9)
+    which = rng.integers(0, len(chains), 50)
+    rot, pos = FastChain.stack(chains, which).forward(rng.uniform(-3.0, 3.0, (50, 3)))
+    centre, half, r_shape = group._placed(rot, pos, which)
+    r_body = rot[:, group.body]
+    want_centre = pos[:, group.body] + (r_body @ group.pos_local[which][..., None])[..., 0]
+    want_half = (r_body @ group.half_local[which][..., None])[..., 0]
+    assert np.abs(centre - want_centre).max() <= 1e-12
+    assert np.abs(half - want_half).max() <= 1e-12
+    assert np.abs(r_shape - r_body @ group.rot_local[which]).max() <= 1e-12
