@@ -10,8 +10,9 @@ Margins are normalised so that they compare across constraints: ``>= 0`` is sati
   against each other, as MuJoCo does by default; nor are pairs already in contact at the
   home configuration (coarse shapes overlapping near a joint, by design: MoveIt's setup
   assistant disables these 'default' pairs too). A bounding-sphere test of every pair,
-  batched in NumPy, leaves only the pairs closer than :data:`CLEARANCE` to coal. The
-  margin is the smallest signed distance divided by :data:`CLEARANCE`, at most 1.
+  then a capsule test, compiled (:mod:`._collision_kernel`), leaves only the pairs closer
+  than :data:`CLEARANCE` to coal. The margin is the smallest signed distance divided by
+  :data:`CLEARANCE`, at most 1.
 - **Torques** (:func:`torque_ratios`): the generalized gravity at each goal pose (as
   Pinocchio's ``computeGeneralizedGravity``) against each joint's effort limit divided by
   the task's margin: margin ``1 - margin * |tau| / effort``, the smallest over the joints.

@@ -5,7 +5,12 @@ expansion per module and parameter set, or a fit over continuous parameters) the
 :func:`~modrobot.assembly.urdf.compose` joins fragments: each module's input link is fixed
 to its parent's output connector link, fixed joints are folded into the placement of the
 next movable joint, and links rigidly attached to a joint form one body (as Pinocchio's
-URDF parser merges them). The result is held twice:
+URDF parser merges them). How the modules join (which frame each mounts on, which bodies
+and joints follow) is worked out once per module sequence; a candidate's numbers (its
+segments' placements, masses, first moments, packed once per segment) are then joined in
+one compiled call (:mod:`._chain_kernel`), which also leaves the arrays that differ
+between candidates of one sequence in one row (:meth:`FastChain.stack` stacks rows). The
+result is held twice:
 
 - as NumPy arrays, for the batched forward kinematics, Jacobians and gravity torques the
   evaluation runs on many configurations at once (:meth:`FastChain.forward`);
@@ -279,7 +284,7 @@ def _segment_terms(seg: Segment) -> tuple[Segment, np.ndarray, np.ndarray]:
             np.where(kind == "cylinder", np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
         ).astype(float)
         hit = (seg, _chain_kernel.pack(seg), radius)
-        if len(_SEGMENTS) > 50_000:
+        if len(_SEGMENTS) >= 8192:
             _SEGMENTS.clear()
         _SEGMENTS[id(seg)] = hit
     return hit
