@@ -57,6 +57,31 @@ def register(sub: Any) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _warm(quiet: bool) -> None:
+    """The search's compiled kernels loaded before it starts; when that takes more than
+    two seconds (compiled: the first search after install), say so on stderr."""
+    import threading
+
+    from ..design.evaluate import warm
+
+    def note() -> None:
+        print(
+            "compiling the search's kernels (the first search after install, about 30 s; "
+            "kept in numba's cache)...",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    timer = threading.Timer(2.0, note)
+    timer.daemon = True
+    if not quiet:
+        timer.start()
+    try:
+        warm()
+    finally:
+        timer.cancel()
+
+
 @command("design")
 def _design(args: argparse.Namespace) -> int:
     from pathlib import Path
@@ -80,6 +105,7 @@ def _design(args: argparse.Namespace) -> int:
                 "output folder (-o), or move those files away"
             )
     console = new_console()
+    _warm(quiet=args.quiet)
     bar = _Bar(args.budget, enabled=not args.quiet and console.is_terminal, console=console)
     try:
         result = search(

@@ -681,6 +681,49 @@ def evaluate(task: DesignTask, candidate: Candidate, *, seed: int = 0) -> Evalua
     return Evaluator(task, seed=seed)(candidate)
 
 
+_WARM: list[bool] = []
+
+
+def warm() -> float:
+    """Compile, or load from numba's cache, every compiled kernel the evaluation runs
+    (the IK's descent and seeds, the chain's composition, the collisions' broad phase
+    and placement), by evaluating two arms of a small task with an obstacle, and return
+    the seconds it took (0 after the first call in a process). A process that evaluates
+    candidates calls it before its first timed batch; the first call after install
+    compiles them (about 20 s), later processes load them (about 0.5 s)."""
+    if _WARM:
+        return 0.0
+    import time
+
+    from .task import parse_task
+
+    start = time.perf_counter()
+    batch_ik.warm()
+    task = parse_task(
+        {
+            "name": "warm",
+            "inventory": [
+                "fixed_base",
+                {"module": "revolute", "count": 2},
+                {"module": "link", "params": {"length": {"range": [0.1, 0.2]}}},
+                "tool_flange",
+            ],
+            "goals": [[0.15, 0.05, 0.25], [0.0, 0.3, 0.1]],
+            "obstacles": [{"shape": "sphere", "size": 0.05, "position": [0.1, 0.1, 0.2]}],
+            "constraints": {"collisions": True, "torque_margin": 1.2},
+        }
+    )
+    arms = [
+        Candidate.of(
+            ["fixed_base", "revolute", ("link", {"length": length}), "revolute", "tool_flange"]
+        )
+        for length in (0.1, 0.2)
+    ]
+    Evaluator(task).many(arms)
+    _WARM.append(True)
+    return time.perf_counter() - start
+
+
 # ----------------------------------------------------------------------------- measurement
 def benchmark_case(
     goals: int = 3, *, family: str = "generic", candidates: int = 200, seed: int = 0

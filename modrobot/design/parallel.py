@@ -115,9 +115,9 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init(evaluator: Any) -> None:
-    from .batch_ik import warm
+    from .evaluate import warm
 
-    warm()  # the compiled IK loaded now, not on the worker's first piece
+    warm()  # the compiled kernels loaded now, not on the worker's first piece
     _WORKER["evaluator"] = evaluator
 
 
@@ -358,6 +358,9 @@ def runner(
     Raises:
         DesignError: An unknown backend, or Ray cannot be started or joined.
     """
+    from .evaluate import warm
+
+    warm()  # loaded (compiled, the first time after install) before any timed batch
     if backend == "local" and workers <= 1:
         yield Run(lambda cands: timed_batch(evaluator, cands))
     elif backend == "local":
@@ -417,6 +420,9 @@ def _ray(evaluator: Any, workers: int, address: str | None) -> Iterator[Run]:
     @ray.remote(num_cpus=1)
     class _Worker:  # pragma: no cover - runs in Ray's worker processes
         def __init__(self, evaluator: Any) -> None:
+            from .evaluate import warm
+
+            warm()
             self.evaluator = evaluator
 
         def run(self, cands: Sequence[Candidate]) -> tuple[list[Evaluation], float]:
