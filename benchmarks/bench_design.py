@@ -247,6 +247,9 @@ def baseline(seed: int = 0) -> dict[str, float]:
 def measure(
     quick: bool, offline: int, budget: int, seed: int, speed_only: bool = False
 ) -> dict[str, Any]:
+    from modrobot.design.evaluate import warm
+
+    loaded = warm()  # the compiled kernels (compiled afresh the first time after install)
     rows: list[dict[str, Any]] = []
     for size_class, task in [] if speed_only else suite(seed):
         size = Space(task).size()
@@ -288,7 +291,13 @@ def measure(
     for w, rate in rates.items():
         print(f"{w} worker(s): {rate}", flush=True)
     load = f"{before:.1f} before the speed runs, {os.getloadavg()[0]:.1f} after"
-    return {"rows": rows, "rates": rates, "full_build": baseline(seed), "load": load}
+    return {
+        "rows": rows,
+        "rates": rates,
+        "full_build": baseline(seed),
+        "load": load,
+        "kernels_s": loaded,
+    }
 
 
 def _score(result: Any) -> tuple[bool, float]:
@@ -402,7 +411,9 @@ def speed_lines(data: dict[str, Any]) -> list[str]:
         "CPU second as the full build makes models (Timor-python generates a 4-joint model "
         "in 15-22 ms, about 50/s, before any check). Wall-clock rates depend on what else "
         f"runs on the machine (1-minute load average {data.get('load', '?')}); per CPU "
-        "second they depend less.",
+        "second they depend less. The evaluation's compiled kernels were loaded before the "
+        f"runs, in {data.get('kernels_s', 0.0):.1f} s (the first run after install compiles "
+        "them, about 25 s).",
     ]
 
 
