@@ -51,9 +51,10 @@ _RECORDS = Records()
 """Exact records shared by callers that do not bring their own."""
 
 _STATIC: dict[tuple[Any, ...], dict[str, Any]] = {}
+"""What :meth:`FastChain._static` computed, per :attr:`FastChain.layout_key`."""
+
 _SHAPES: dict[tuple[Any, ...], tuple[Any, ...]] = {}
-"""What :meth:`FastChain._shape_layout` computed, per resolved module sequence."""
-"""What :meth:`FastChain._static` computed, per resolved module sequence."""
+"""What :meth:`FastChain._shape_layout` computed, per :attr:`FastChain.layout_key`."""
 
 _STACKED: dict[tuple[int, ...], tuple[list[Any], np.ndarray]] = {}
 """The last chains :meth:`FastChain.stack` stacked (by their ids, kept alive with them):
@@ -187,7 +188,7 @@ class _Plan:
 
 
 _PLANS: dict[tuple[Any, ...], _Plan] = {}
-"""What :func:`_plan` computed, per resolved module sequence."""
+"""What :func:`_plan` computed, per :attr:`FastChain.layout_key`."""
 
 
 def _plan(instances: Sequence[Instance], segs: Sequence[Segment]) -> _Plan:
@@ -268,12 +269,18 @@ def _plan(instances: Sequence[Instance], segs: Sequence[Segment]) -> _Plan:
     )
 
 
-_SEGMENTS: dict[int, tuple[Segment, np.ndarray, np.ndarray]] = {}
+_SEGMENTS: dict[int, tuple[Segment, np.ndarray, np.ndarray, int]] = {}
 """Per segment (by id, kept alive with it): its numbers as the composition reads them
-(:func:`._chain_kernel.pack`) and its shapes' bounding radii [m]."""
+(:func:`._chain_kernel.pack`), its shapes' bounding radii [m] and its structure's number
+(:data:`_STRUCTURES`)."""
+
+_STRUCTURES: dict[tuple[Any, ...], int] = {}
+"""A number per segment structure (:meth:`~.segment.Segment.structure`: joints, frames,
+shapes), for the keys of what is computed once per module sequence: one module's
+parameters may change its structure (an adapter of radius 0 has no tube, no shape)."""
 
 
-def _segment_terms(seg: Segment) -> tuple[Segment, np.ndarray, np.ndarray]:
+def _segment_terms(seg: Segment) -> tuple[Segment, np.ndarray, np.ndarray, int]:
     hit = _SEGMENTS.get(id(seg))
     if hit is None:
         d = seg.shape_dims
@@ -283,7 +290,8 @@ def _segment_terms(seg: Segment) -> tuple[Segment, np.ndarray, np.ndarray]:
             0.5 * np.sqrt((d * d).sum(axis=1)),
             np.where(kind == "cylinder", np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
         ).astype(float)
-        hit = (seg, _chain_kernel.pack(seg), radius)
+        structure = _STRUCTURES.setdefault(seg.structure(), len(_STRUCTURES))
+        hit = (seg, _chain_kernel.pack(seg), radius, structure)
         if len(_SEGMENTS) >= 8192:
             _SEGMENTS.clear()
         _SEGMENTS[id(seg)] = hit
@@ -376,8 +384,9 @@ class FastChain:
         if len(parts) != len(instances):
             raise DesignError(f"candidate: {len(parts)} parts for {len(instances)} modules")
         chain = cls.__new__(cls)  # every attribute set below (__init__: the defaults)
-        chain._static_key = key = (catalog.roots, *modules)
         segs = [records.part(instances[i].module, parts[i], catalog, i) for i in range(len(parts))]
+        structures = tuple(_segment_terms(seg)[3] for seg in segs)
+        chain._static_key = key = (catalog.roots, modules, structures)
         plan = _PLANS.get(key)
         if plan is None:
             plan = _PLANS[key] = _plan(instances, segs)
@@ -623,8 +632,9 @@ class FastChain:
 
     @property
     def layout_key(self) -> tuple[Any, ...] | None:
-        """The module sequence (with the catalog's roots): chains of one key have their
-        shapes on the same bodies (:class:`~modrobot.design.constraints.Collider.group`)."""
+        """The module sequence (with the catalog's roots) and its segments' structures:
+        chains of one key have their shapes on the same bodies
+        (:class:`~modrobot.design.constraints.Collider.group`)."""
         return self._static_key
 
     def topology(self) -> tuple[Any, ...]:

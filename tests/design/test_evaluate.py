@@ -297,3 +297,34 @@ def test_rows_creeping_towards_a_miss_stop_early(monkeypatch: pytest.MonkeyPatch
         assert np.all(a.error[miss] <= 1.02 * b.error[miss] + 1e-5)
     assert missed > 10
     assert iterations["window"] < 0.95 * iterations["none"], iterations
+
+
+def test_candidates_whose_parameters_change_their_shapes_batch_together() -> None:
+    """An adapter's tube (radius > 0) collides where a bare adapter (radius 0: no shape)
+    does not: evaluated in one batch, each candidate's collisions are its own."""
+    inventory = ["fixed_base", "revolute", "adapter", "tool_flange"]
+
+    def arm(radius: float) -> Candidate:
+        return Candidate.of(
+            [
+                "fixed_base",
+                "revolute",
+                ("adapter", {"radius": radius, "xyz": [0.3, 0.0, 0.0]}),
+                "tool_flange",
+            ]
+        )
+
+    task = parse_task(
+        {
+            "inventory": inventory,
+            "goals": [[0.3, 0.0, 0.25]],  # the tool at q = 0; the tube through the obstacle
+            "obstacles": [{"shape": "sphere", "size": 0.01, "position": [0.15, 0.0, 0.2]}],
+            "constraints": {"collisions": True},
+        }
+    )
+    alone = [Evaluator(task)(arm(r)) for r in (0.0, 0.03)]
+    for batch in ([arm(0.0), arm(0.03)], [arm(0.03), arm(0.0)]):
+        for ev in Evaluator(task).many(batch):
+            _same(ev, alone[0 if ev.candidate == arm(0.0) else 1])
+    assert alone[0].feasible and not alone[1].feasible
+    assert alone[1].closest == ("adapter1_in / obstacles[0]",)

@@ -391,3 +391,22 @@ def test_a_stacked_model_is_each_chains_own_row_by_row(family: str) -> None:
         some = stacked.rows(half)
         for name in FastChain._ROW_ARRAYS:
             assert np.array_equal(getattr(some, name), getattr(stacked, name)[half]), name
+
+
+def test_shapes_follow_each_candidates_parameters_not_its_module_sequence() -> None:
+    """An adapter of radius 0 has no tube (no collision shape): chains of one module
+    sequence with and without it have each their own shapes, whichever was built first,
+    and are not stacked together."""
+    from modrobot.design import fastkin
+
+    def cand(radius: float) -> Candidate:
+        parts = (Part("revolute"), Part.of("adapter", {"radius": radius}), Part("tool_flange"))
+        return Candidate((Part("fixed_base"), *parts))
+
+    for order in ((0.0, 0.03), (0.03, 0.0)):
+        fastkin._SHAPES.clear()
+        chains = {r: FastChain.of(cand(r)) for r in order}
+        links = {r: chains[r].shape_arrays[5] for r in order}
+        assert "adapter1_in" in links[0.03] and "adapter1_in" not in links[0.0]
+        assert len(links[0.03]) == len(links[0.0]) + 1
+        assert chains[0.0].layout_key != chains[0.03].layout_key
