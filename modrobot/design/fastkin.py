@@ -638,13 +638,15 @@ class FastChain:
         return self._static_key
 
     def topology(self) -> tuple[Any, ...]:
-        """What :meth:`stack` needs equal: bodies, joints and their types, the tool."""
+        """What :meth:`stack` needs equal: bodies, joints, their types and limits (one
+        batch's IK projects and seeds every row by its first chain's), the tool."""
         return (
             tuple(self._parent),
             tuple(self._order),
             tuple(self._prismatic),
             self._tool_body,
             self.joint_names,
+            self.limits.tobytes(),
         )
 
     @classmethod

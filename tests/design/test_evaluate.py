@@ -328,3 +328,32 @@ def test_candidates_whose_parameters_change_their_shapes_batch_together() -> Non
             _same(ev, alone[0 if ev.candidate == arm(0.0) else 1])
     assert alone[0].feasible and not alone[1].feasible
     assert alone[1].closest == ("adapter1_in / obstacles[0]",)
+
+
+def test_a_candidate_is_evaluated_the_same_batched_with_one_of_other_joint_limits() -> None:
+    """A revolute joint (limits +-3.1416) and a bare one (+-12.5664) give chains of one
+    topology: batched together, each is solved within its own limits (the IK projects and
+    seeds a batch by one chain's), as it is alone."""
+
+    def arm(joint: str) -> Candidate:
+        wrist = ("revolute", {"axis": [1.0, 0.0, 0.0]})
+        return Candidate.of(["fixed_base", joint, ("link", {"length": 0.3}), wrist, "tool_flange"])
+
+    short, long = arm("bare_revolute"), arm("revolute")
+    chain = FastChain.of(short)
+    goals = [chain.fk(q)[:3, 3].tolist() for q in ([2.5, 1.0], [-2.8, -0.5])]
+    inventory = [
+        "fixed_base",
+        {"module": "revolute", "count": 2},
+        "bare_revolute",
+        "link",
+        "tool_flange",
+    ]
+    task = parse_task({"inventory": inventory, "goals": goals})
+    alone = {c: Evaluator(task)(c) for c in (short, long)}
+    for batch in ([short, long], [long, short]):
+        for ev in Evaluator(task).many(batch):
+            _same(ev, alone[ev.candidate])
+            for q, own in zip(ev.q, alone[ev.candidate].q, strict=True):
+                assert (q is None) == (own is None)
+                assert q is None or np.array_equal(q, own)
