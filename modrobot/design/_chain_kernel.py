@@ -12,7 +12,8 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
+
+from ._compiled import kernel
 
 if TYPE_CHECKING:
     from .segment import Segment
@@ -79,7 +80,7 @@ _LAYOUTS: dict[int, list[tuple[str, int, int, tuple[int, ...]]]] = {}
 """Where each array of :data:`ROW` is in a chain's row, by number of joints."""
 
 
-@njit(cache=True)
+@kernel()
 def compose(  # pragma: no cover  (compiled)
     packed: np.ndarray,
     offset: np.ndarray,
@@ -207,7 +208,7 @@ def compose(  # pragma: no cover  (compiled)
     return row, placement, place_in, reach_in, body_reach, joint_reach
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """``out = a @ b`` for homogeneous 4x4 transforms (last rows 0 0 0 1), ``b`` flat
     (16,), row after row."""
@@ -219,6 +220,6 @@ def _mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no c
     out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _norm(pose: np.ndarray) -> float:  # pragma: no cover
     return math.sqrt(pose[0, 3] ** 2 + pose[1, 3] ** 2 + pose[2, 3] ** 2)

@@ -13,10 +13,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._compiled import kernel
 
 
-@njit(cache=True)
+@kernel()
 def near(  # pragma: no cover  (compiled)
     centre: np.ndarray,
     half: np.ndarray,
@@ -105,7 +106,7 @@ def near(  # pragma: no cover  (compiled)
     return rows[:n], index[:n], firsts[:n], seconds[:n], lows[:n], n_pair_rows
 
 
-@njit(cache=True)
+@kernel()
 def place(  # pragma: no cover  (compiled)
     rot: np.ndarray,
     pos: np.ndarray,
@@ -143,7 +144,7 @@ def place(  # pragma: no cover  (compiled)
     return centre, half, r_shape
 
 
-@njit(cache=True)
+@kernel()
 def segment_distances(  # pragma: no cover  (compiled)
     c1: np.ndarray, h1: np.ndarray, c2: np.ndarray, h2: np.ndarray
 ) -> np.ndarray:
@@ -154,7 +155,7 @@ def segment_distances(  # pragma: no cover  (compiled)
     return out
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _segments(  # pragma: no cover  (compiled)
     c1: np.ndarray, h1: np.ndarray, c2: np.ndarray, h2: np.ndarray
 ) -> float:

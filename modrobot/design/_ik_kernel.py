@@ -12,7 +12,8 @@ the joint limits. The results equal the NumPy formulation's to rounding (another
 summation, another solve).
 
 The kernel is compiled on its first call and cached next to this file (or in numba's user
-cache when this folder is not writable); :func:`warm` loads it with a tiny call of the
+cache when this folder is not writable; in each process when neither is:
+:mod:`._compiled`); :func:`warm` loads it with a tiny call of the
 very types of a real call, so that a worker does not pay for it on its first batch.
 """
 
@@ -21,12 +22,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._compiled import kernel
 
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _rotation_error(  # pragma: no cover
     target: np.ndarray, rot: np.ndarray, out: np.ndarray, r: np.ndarray
 ) -> float:
@@ -55,7 +57,7 @@ def _rotation_error(  # pragma: no cover
     return math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _tool(  # pragma: no cover
     q: np.ndarray,
     ci: int,
@@ -130,7 +132,7 @@ def _tool(  # pragma: no cover
         )
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _evaluate(  # pragma: no cover
     q: np.ndarray,
     ci: int,
@@ -208,7 +210,7 @@ def _evaluate(  # pragma: no cover
     return cost, err, angle
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _project(  # pragma: no cover
     q: np.ndarray,
     wrapped: np.ndarray,
@@ -233,7 +235,7 @@ def _project(  # pragma: no cover
         q[j] = min(max(q[j], clip_lo[i]), clip_hi[i])
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def descend(  # pragma: no cover
     rk0: np.ndarray,
     rk1: np.ndarray,
@@ -426,7 +428,7 @@ def descend(  # pragma: no cover
     return q_out, err_out, ang_out, steps
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def tool_positions(  # pragma: no cover
     rk0: np.ndarray,
     rk1: np.ndarray,

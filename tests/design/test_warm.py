@@ -48,3 +48,27 @@ def test_warm_compiles_what_a_search_calls() -> None:
     search(task, method="enumerate", budget=40, seed=1)
     assert [len(k.signatures) for k in KERNELS] == before
     assert warm() == 0.0  # once per process
+
+
+def test_kernels_load_where_numba_cannot_write_its_cache() -> None:
+    """A read-only install without a writable numba cache (numba then refuses
+    ``cache=True`` at import): the kernels are compiled in the process instead, and the
+    fast path still composes chains."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numba.core.caching as c\n"
+        "def deny(self):\n"
+        "    raise PermissionError(13, 'Permission denied')\n"
+        "c._CacheLocator.ensure_cache_path = deny\n"
+        "from modrobot.design.candidate import Candidate\n"
+        "from modrobot.design.fastkin import FastChain\n"
+        "chain = FastChain.of(Candidate.of(['fixed_base', 'revolute', 'tool_flange']))\n"
+        "print(chain.dof)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["1"]
