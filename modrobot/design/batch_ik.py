@@ -231,7 +231,8 @@ def solve_many(
 
     Args:
         chains: The candidates' fast models, all of one topology
-            (:meth:`FastChain.topology`: one module sequence).
+            (:meth:`FastChain.topology`: bodies, joints, their types and limits; the
+            limits and seeds are the first chain's).
         goals: The goals, in the base frame (the same for every candidate).
         seed: Seeds the sampled configurations.
         limits: Keep the joints within their limits.

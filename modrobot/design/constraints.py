@@ -248,7 +248,8 @@ class Collider:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The (row, pair, shape, shape) whose shapes may be closer than ``within``: the
         bounding spheres first, then the capsules of the pairs they leave; and a lower
-        bound of each one's signed distance (:func:`_lower_bound`)."""
+        bound of each one's signed distance (the capsules' signed distance; ``-inf`` where
+        their segments meet)."""
         rows, ks, a, c, low, _ = self._near(centre, half, which, within, None)
         return rows, ks, a, c, low
 
@@ -368,15 +369,6 @@ class Collider:
                 other_name = names[s2] if n < n_pairs else f"obstacles[{s2}]"
                 what[r] = f"{names[s1]} / {other_name}"
         return np.minimum(1.0, np.array(bests) / CLEARANCE), what
-
-
-def _lower_bound(axes: np.ndarray, bound: np.ndarray) -> np.ndarray:
-    """A lower bound of the signed distance of two shapes from their capsules' (``axes``:
-    the distance of the capsules' segments; ``bound``: of the capsules): the capsules'
-    signed distance, which is at most the shapes' (apart, the capsules hold the shapes;
-    overlapping, a translation that parts the capsules parts the shapes), except when
-    the segments meet (the capsules' depth is then more than their radii): ``-inf``."""
-    return np.where(axes > 1e-9, bound, -np.inf)
 
 
 def torque_ratios(

@@ -247,8 +247,8 @@ class Evaluator:
         return self.many([candidate])[0]
 
     def many(self, candidates: Sequence[Candidate]) -> list[Evaluation]:
-        """Evaluate candidates, those of one module sequence in one IK batch (faster per
-        candidate than one by one; the results are the same as one by one's)."""
+        """Evaluate candidates, those of one topology (:meth:`batch_key`) in one IK batch
+        (faster per candidate than one by one; the results are the same as one by one's)."""
         self.evaluations += len(candidates)
         out: list[Evaluation | None] = [None] * len(candidates)
         groups: dict[tuple[Any, ...], list[tuple[int, FastChain, dict[str, float]]]] = {}
