@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Sequence
+from typing import Any
 
 import pytest
 
@@ -189,3 +190,48 @@ def test_pieces_group_what_the_evaluator_batches_together() -> None:
     assert sorted(map(sorted, out)) == [[0, 1, 3, 4], [2]]
     together = next(p for p in out if len(p) == 4)
     assert [batch[i].modules for i in together] == sorted(batch[i].modules for i in together)
+
+
+MIXED: dict[str, Any] = {
+    "name": "mixed",
+    "inventory": [
+        "fixed_base",
+        {"module": "revolute", "count": 2, "params": {"axis": {"choice": [[0, 0, 1], [1, 0, 0]]}}},
+        "bare_revolute",
+        "bare_continuous",
+        {"module": "adapter", "params": {"radius": {"choice": [0.0, 0.03]}, "xyz": [0.2, 0, 0]}},
+        {"module": "link", "params": {"length": {"range": [0.1, 0.3]}}},
+        "tool_flange",
+    ],
+    "goals": [[0.25, 0.1, 0.3], {"position": [0.1, -0.2, 0.3], "rpy": [3.14159, 0, 0]}],
+    "obstacles": [{"shape": "sphere", "size": 0.03, "position": [0.1, 0.0, 0.2]}],
+    "constraints": {"max_dof": 3, "collisions": True, "torque_margin": 1.2},
+}
+
+
+def test_an_evaluation_does_not_depend_on_its_batch_or_what_came_before() -> None:
+    """Candidates whose module sequences share topologies (revolute, bare revolute and
+    continuous joints of other limits; adapters with and without a tube), each
+    evaluated in a fresh evaluator, equal their evaluations in batches cut at random, in
+    shuffled orders, in an evaluator that has seen the others."""
+    import random
+
+    from modrobot.design.space import Space
+
+    task = parse_task(MIXED)
+    rng = random.Random(5)
+    cands = rng.sample(list(Space(task).candidates(prune=False)), 40)
+    alone = {c: Evaluator(task)(c) for c in cands}
+    seen = Evaluator(task)
+    for _ in range(2):
+        order = cands[:]
+        rng.shuffle(order)
+        at = 0
+        while at < len(order):
+            size = rng.randint(1, 12)
+            for ev in seen.many(order[at : at + size]):
+                own = alone[ev.candidate]
+                assert ev.objective == own.objective and ev.feasible == own.feasible
+                assert dict(ev.margins) == dict(own.margins), ev.candidate
+                assert ev.closest == own.closest
+            at += size
