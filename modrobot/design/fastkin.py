@@ -862,7 +862,11 @@ class FastChain:
 
 
 def reach_bound(
-    parts: Sequence[Part], catalog: Catalog | None = None, records: Records | None = None
+    parts: Sequence[Part],
+    catalog: Catalog | None = None,
+    records: Records | None = None,
+    *,
+    limits: bool = True,
 ) -> float:
     """An upper bound of the distance from the base origin to the tool frame [m].
 
@@ -875,32 +879,39 @@ def reach_bound(
 
     ``records``: where module segments come from (an :class:`~.evaluate.Evaluator`'s
     ``records`` fit the task's continuous parameters; default: exact expansions, cached).
+    ``limits``: whether the joints keep within their limits (a task's ``joint_limits``):
+    without, a prismatic joint on the way slides as far as it likes (the bound is
+    ``inf``), as it does without position limits.
     """
     catalog = catalog or Catalog.default()
     records = records or _RECORDS
     total = 0.0
     for i, part in enumerate(parts):
         module = catalog.get(part.module)
-        total += module_reach(module, records.part(module, part, catalog, i))
+        total += module_reach(module, records.part(module, part, catalog, i), limits=limits)
     return total
 
 
-def module_reach(module: Any, seg: Segment) -> float:
+def module_reach(module: Any, seg: Segment, *, limits: bool = True) -> float:
     """Bound of the distance from a module's input frame to its first output connector's
-    frame, or to its first end effector for a tool [m]."""
+    frame, or to its first end effector for a tool [m] (``limits``: as
+    :func:`reach_bound`'s)."""
     if module.kind == "tool" and module.end_effectors:
         target = module.end_effectors[0]
     else:
         target = module.outputs[0].link if module.outputs else seg.frame_names[0]
-    limits = {j.name: j.limits for j in module.joints}
+    declared = {j.name: j.limits for j in module.joints}
     reach = [0.0]
     for k, name in enumerate(seg.joint_names):
         lb = seg.joint_parent[k]
         step = _norm(seg.placement[k])
-        lim = limits.get(name)
+        lim = declared.get(name)
         travel = 0.0
         if seg.prismatic[k] and lim is not None:
-            travel = max(abs(lim.lower or 0.0), abs(lim.upper or 0.0))
+            if not limits or lim.lower is None or lim.upper is None:
+                travel = math.inf
+            else:
+                travel = max(abs(lim.lower), abs(lim.upper))
         reach.append(reach[lb] + step + travel)
     if target not in seg.frame_names:
         return 0.0

@@ -298,7 +298,8 @@ class Space:
         if self._reach_bound is None:
             from .fastkin import reach_bound
 
-            bound = reach_bound(parts, self.catalog)
+            limits = self.task.constraints.joint_limits
+            bound = reach_bound(parts, self.catalog, limits=limits)
         else:
             bound = self._reach_bound(parts)
         return float(bound)
@@ -334,7 +335,8 @@ class Space:
             if room <= 0:
                 break
             take = min(left[j], room)
-            total += take * self.slot_extent(self.slots[j])
+            if take > 0:  # an extent may be inf (a prismatic joint free of its limits)
+                total += take * self.slot_extent(self.slots[j])
             room -= take
         return total
 

@@ -10,7 +10,7 @@ import pytest
 
 from modrobot import Assembly
 from modrobot.assembly.resolve import resolve
-from modrobot.design.candidate import Part
+from modrobot.design.candidate import Candidate, Part
 from modrobot.design.fastkin import reach_bound
 from modrobot.design.space import COARSE, Space, fits, grid_values
 from modrobot.design.task import Choice, Range, parse_task
@@ -287,3 +287,20 @@ def test_a_space_too_large_to_count_says_so() -> None:
     assert Space(task).size() is None
     result = search(task, budget=30)
     assert result.method == "beam" and result.space_size is None and result.evaluations == 30
+
+
+def test_without_joint_limits_a_prismatic_joint_reaches_past_its_travel() -> None:
+    """A task with ``joint_limits: false`` and a goal beyond a prismatic joint's travel:
+    the chain reaches it (sliding past its limit), so neither the space nor the search
+    prunes it; with the limits it is pruned."""
+    from modrobot.design.fastkin import FastChain
+    from modrobot.design.search import search
+
+    arm = Candidate.of(["fixed_base", "prismatic", "tool_flange"])
+    goal = FastChain.of(arm).fk([0.6])[:3, 3].tolist()  # the travel is 0.25 m
+    data = {"inventory": ["fixed_base", "prismatic", "tool_flange"], "goals": [goal]}
+    free = parse_task({**data, "constraints": {"joint_limits": False}})
+    assert list(Space(free).candidates()) == [arm]
+    result = search(free)
+    assert result.feasible and result.best[0].candidate == arm
+    assert list(Space(parse_task(data)).candidates()) == []
