@@ -117,3 +117,30 @@ def test_the_docs_task_is_the_example() -> None:
 
     files = doc_files(ROOT / "docs" / "design.md")
     assert files["planar_reach.yaml"] == (EXAMPLES / "planar_reach.yaml").read_text()
+
+
+@pytest.mark.parametrize("seconds", [0.0, 2.3])
+def test_a_slow_kernel_load_is_said(
+    seconds: float,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """When loading the compiled kernels takes over 2 s (a compile: the first search after
+    install), the CLI says so on stderr before the search; a quick load says nothing."""
+    import importlib
+    import time
+
+    evaluate = importlib.import_module("modrobot.design.evaluate")
+    real = evaluate.warm
+
+    def slow() -> float:
+        time.sleep(seconds)
+        return real()
+
+    monkeypatch.setattr(evaluate, "warm", slow)
+    out = tmp_path / "planar"
+    task = str(EXAMPLES / "planar_reach.yaml")
+    assert main(["design", task, "-o", str(out), "--no-pictures", "--budget", "5"]) == 0
+    said = "compiling the search's kernels" in capsys.readouterr().err
+    assert said == (seconds > 2.0)
