@@ -10,19 +10,21 @@ are then compiled in each process instead (slower to start, the same results).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar, cast
 
 from numba import njit
 
+F = TypeVar("F", bound=Callable[..., Any])
 
-def kernel(**options: Any) -> Callable[[Callable[..., Any]], Any]:
+
+def kernel(**options: Any) -> Callable[[F], F]:
     """``njit(cache=True, **options)``, or ``njit(**options)`` when numba has nowhere
-    to write its cache."""
+    to write its cache (typed as the function it compiles)."""
 
-    def wrap(func: Callable[..., Any]) -> Any:
+    def wrap(func: F) -> F:
         try:
-            return njit(cache=True, **options)(func)
+            return cast(F, njit(cache=True, **options)(func))
         except RuntimeError:  # "cannot cache function ...: no locator available"
-            return njit(**options)(func)
+            return cast(F, njit(**options)(func))
 
     return wrap

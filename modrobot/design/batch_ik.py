@@ -341,7 +341,7 @@ def _run(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_descend` in the compiled kernel (:func:`._ik_kernel.descend`), and the
     steps each row took."""
-    kernel: Any = _ik_kernel.descend  # a numba dispatcher (typed as taking no argument)
+    kernel: Any = _ik_kernel.descend  # a numba dispatcher
     out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = kernel(
         *chain.arguments(),
         *_goal_arrays(goals),
