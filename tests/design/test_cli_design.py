@@ -141,6 +141,6 @@ def test_a_slow_kernel_load_is_said(
     monkeypatch.setattr(evaluate, "warm", slow)
     out = tmp_path / "planar"
     task = str(EXAMPLES / "planar_reach.yaml")
-    assert main(["design", task, "-o", str(out), "--no-pictures", "--budget", "5"]) == 0
+    assert main(["design", task, "-o", str(out), "--no-pictures"]) == 0
     said = "compiling the search's kernels" in capsys.readouterr().err
     assert said == (seconds > 2.0)
