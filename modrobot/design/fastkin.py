@@ -6,11 +6,12 @@ expansion per module and parameter set, or a fit over continuous parameters) the
 to its parent's output connector link, fixed joints are folded into the placement of the
 next movable joint, and links rigidly attached to a joint form one body (as Pinocchio's
 URDF parser merges them). How the modules join (which frame each mounts on, which bodies
-and joints follow) is worked out once per module sequence; a candidate's numbers (its
-segments' placements, masses, first moments, packed once per segment) are then joined in
-one compiled call (:mod:`._chain_kernel`), which also leaves the arrays that differ
-between candidates of one sequence in one row (:meth:`FastChain.stack` stacks rows). The
-result is held twice:
+and joints follow) is worked out once per module sequence and structure of its segments
+(a parameter may add or drop a shape: an adapter of radius 0 has no tube); a candidate's
+numbers (its segments' placements, masses, first moments, packed once per segment) are
+then joined in one compiled call (:mod:`._chain_kernel`), which also leaves the arrays
+that differ between candidates of one sequence in one row (:meth:`FastChain.stack` stacks
+rows). The result is held twice:
 
 - as NumPy arrays, for the batched forward kinematics, Jacobians and gravity torques the
   evaluation runs on many configurations at once (:meth:`FastChain.forward`);
