@@ -133,6 +133,7 @@ def test_a_slow_kernel_load_is_said(
 
     evaluate = importlib.import_module("modrobot.design.evaluate")
     real = evaluate.warm
+    real()  # loaded (or compiled) now: the only delay below is the sleep
 
     def slow() -> float:
         time.sleep(seconds)
