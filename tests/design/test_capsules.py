@@ -90,13 +90,17 @@ def test_a_reused_coal_result_does_not_carry_a_contact_over() -> None:
     assert far == pytest.approx(1.0 - 0.04 - 0.03, abs=1e-6)
 
 
+def _lower_bound(axes: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """The broad phase's lower bound of two shapes' signed distance
+    (:func:`~modrobot.design._collision_kernel.near`'s): the capsules' signed distance
+    (``bound``), except when their segments meet (``axes``: their distance): ``-inf``."""
+    return np.where(axes > 1e-9, bound, -np.inf)
+
+
 @pytest.mark.parametrize("kinds", [("box", "box"), ("cylinder", "box"), ("sphere", "cylinder")])
 def test_the_lower_bound_holds_in_contact_too(kinds: tuple[str, str]) -> None:
     """Shapes in contact (coal's signed distance negative): the capsules' signed
     distance is at most the shapes' unless their segments meet (then no bound)."""
-
-    from modrobot.design.constraints import _lower_bound
-
     rng = np.random.default_rng(5)
     checked = 0
     for _ in range(300):
