@@ -234,9 +234,11 @@ class Evaluator:
         return chain
 
     def batch_key(self, candidate: Candidate) -> tuple[Any, ...]:
-        """What :meth:`many` batches candidates by: those of one key (one topology,
-        which the module sequence fixes) go through one IK batch, whatever their module
-        sequences (cached by sequence)."""
+        """What :meth:`many` batches candidates by, as the pool cuts pieces: their
+        topology (:meth:`FastChain.topology`), which the module sequence fixes for every
+        catalog module (cached by sequence: a hint for cutting pieces; :meth:`many`
+        groups by each chain's own topology, so a module whose parameters changed its
+        joints would only be cut less well)."""
         hit = self._topologies.get(candidate.modules)
         if hit is None:
             hit = self._topologies[candidate.modules] = self.chain(candidate).topology()
@@ -260,7 +262,7 @@ class Evaluator:
             if pruned is not None:
                 out[i] = pruned
             else:
-                groups.setdefault(self.batch_key(candidate), []).append((i, chain, margins))
+                groups.setdefault(chain.topology(), []).append((i, chain, margins))
         n_goals = len(self.goals)
         for group in groups.values():
             chains = [chain for _, chain, _ in group]
