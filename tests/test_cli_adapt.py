@@ -180,3 +180,14 @@ def test_control_runs_one_robot_and_renders(
     )
     assert main(["control", str(source), str(seven), *target]) == 2
     assert "has 7 joints" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bad", ["inf", "nan"])
+def test_control_refuses_a_target_that_is_not_finite(
+    bad: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A non-finite --target is one error line naming the flag, before any run is read."""
+    spec = str(EXAMPLES / "scara_4dof.yaml")
+    assert main(["control", "no_such_run", spec, "--target", "0.3", "0", bad]) == 2
+    err = capsys.readouterr().err
+    assert "error: --target: expected finite numbers" in err and "Traceback" not in err

@@ -197,6 +197,7 @@ def _control_parser() -> argparse.ArgumentParser:
 @command("control")
 def _control(args: argparse.Namespace) -> int:
     import json
+    import math
     from pathlib import Path
 
     from . import load_assembly
@@ -216,6 +217,8 @@ def _control(args: argparse.Namespace) -> int:
         raise UsageError(f"--render {render}: expected a .png or .mp4 file")
     if opts.steps is not None and opts.steps < 1:
         raise UsageError(f"--steps: expected a positive number, got {opts.steps}")
+    if not all(math.isfinite(v) for v in opts.target):
+        raise UsageError(f"--target: expected finite numbers (x y z in m), got {opts.target}")
     if render is not None and render.suffix.lower() == ".mp4":
         from ..kinematics.video import need_video
 
