@@ -72,6 +72,13 @@ def line_of(container: Any, key: Any) -> int | None:
     return None
 
 
+def where_in(source: str, container: Any, key: Any) -> Where:
+    """The place of ``container[key]`` in the file ``source``: with its line when
+    ``container`` came from YAML and holds ``key``, else the file alone."""
+    held = key in container if isinstance(container, dict) else True
+    return Where(source, line_of(container, key) if held else None)
+
+
 def read_source(path: str | Path) -> bytes:
     """Bytes of a spec file (at most :data:`MAX_BYTES`, read bounded whatever the file
     is: devices and pipes too), or a :class:`SpecError` naming the file."""

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..._files import read_bounded, write_atomic
 from ..._marked import FolderKind
-from ..._yaml import line_of, load_yaml, read_source
+from ..._yaml import load_yaml, read_source, where_in
 from ...assembly.assembly import Assembly
 from ...errors import LearningError, ModrobotError, did_you_mean
 from ...modules.catalog import Catalog
@@ -84,25 +84,26 @@ class Family:
             raise LearningError(f"{source}: 'modules' must be a non-empty list")
         for i, item in enumerate(items):
             if isinstance(item, dict) and ("repeat" in item or "choose" in item):
-                _check_slot(item, f"{_at(items, i, source)}: modules[{i}]")
+                _check_slot(item, f"{where_in(source, items, i)}: modules[{i}]")
                 for j, choice in enumerate(item["choose"]):
                     group = isinstance(choice, list)
                     for k, one in enumerate(choice if group else [choice]):
-                        at = _at(choice, k, source) if group else _at(item["choose"], j, source)
+                        holder, index = (choice, k) if group else (item["choose"], j)
+                        at = where_in(source, holder, index)
                         name = f"modules[{i}].choose[{j}]" + (f"[{k}]" if group else "")
                         _check_item(one, f"{at}: {name}")
             else:
-                _check_item(item, f"{_at(items, i, source)}: modules[{i}]")
+                _check_item(item, f"{where_in(source, items, i)}: modules[{i}]")
         targets = data.get("targets_per_robot", 8)
         if not isinstance(targets, int) or isinstance(targets, bool) or targets < 1:
             raise LearningError(
-                f"{_at(data, 'targets_per_robot', source)}: targets_per_robot: expected an "
+                f"{where_in(source, data, 'targets_per_robot')}: targets_per_robot: expected an "
                 f"integer >= 1, got {targets!r}"
             )
         for key in ("name", "description"):
             if key in data and not isinstance(data[key], str):
                 raise LearningError(
-                    f"{_at(data, key, source)}: {key}: expected a string, got {data[key]!r}"
+                    f"{where_in(source, data, key)}: {key}: expected a string, got {data[key]!r}"
                 )
         catalogs = [base_dir / c for c in data.get("catalogs") or []]
         return cls(
@@ -306,12 +307,6 @@ def _check_slot(item: dict[str, Any], where: str) -> None:
         or sum(weights) <= 0
     ):
         raise LearningError(f"{where}: weights must be {len(choose)} non-negative numbers")
-
-
-def _at(container: Any, key: Any, source: str) -> str:
-    """``source:line`` of ``container[key]`` (``source`` alone when the line is unknown)."""
-    line = line_of(container, key)
-    return f"{source}:{line}" if line else source
 
 
 def _number(v: Any) -> bool:

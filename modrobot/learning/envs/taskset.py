@@ -26,7 +26,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..._yaml import line_of, load_yaml, read_source
+from ..._yaml import load_yaml, read_source, where_in
 from ...errors import LearningError, did_you_mean
 from ..settings_kinds import checked
 from .config import ReachConfig
@@ -327,11 +327,14 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
             tasks.extend(_tasks_of(item, i, base_dir, source, config, perturbation))
         max_dof = _setting(data, "max_dof", "int | None", source)
         if max_dof is not None and max_dof < 1:
-            raise LearningError(f"{_at(data, 'max_dof', source)}: expected an integer >= 1")
+            raise LearningError(
+                f"{where_in(source, data, 'max_dof')}: max_dof: expected an integer >= 1, "
+                f"got {max_dof}"
+            )
         schedule = _setting(data, "schedule", "str", source, "random")
         if schedule not in SCHEDULES:  # said even when the caller sets its own
             raise LearningError(
-                f"{_at(data, 'schedule', source)}: schedule: expected one of {SCHEDULES}, "
+                f"{where_in(source, data, 'schedule')}: schedule: expected one of {SCHEDULES}, "
                 f"got {schedule!r}{did_you_mean(schedule, SCHEDULES)}"
             )
         kwargs: dict[str, Any] = {
@@ -345,13 +348,7 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
             return cls(tasks, **kwargs)
         except LearningError as e:  # the set's own checks (schedule, max_dof against DoF)
             key = str(e).split(":", 1)[0]
-            raise LearningError(f"{_at(data, key, source)}: {e}") from None
-
-
-def _at(data: Any, key: str, source: str) -> str:
-    """``source:line`` of ``key`` in the mapping ``data`` (``source`` alone without it)."""
-    line = line_of(data, key) if isinstance(data, dict) and key in data else None
-    return f"{source}:{line}" if line else source
+            raise LearningError(f"{where_in(source, data, key)}: {e}") from None
 
 
 def _setting(
@@ -361,7 +358,7 @@ def _setting(
     (``prefix``: where ``data`` is in the file, as ``tasks[2].``)."""
     if key not in data:
         return default
-    return checked(kind, data[key], f"{_at(data, key, source)}: {prefix}{key}")
+    return checked(kind, data[key], f"{where_in(source, data, key)}: {prefix}{key}")
 
 
 def _tasks_of(
@@ -385,7 +382,7 @@ def _tasks_of(
         try:  # checked here, to say where (the robot is not needed for it)
             read_target(target)
         except LearningError as e:
-            raise LearningError(f"{_at(item, 'target', source)}: tasks[{index}].{e}") from None
+            raise LearningError(f"{where_in(source, item, 'target')}: tasks[{index}].{e}") from None
     for key in ("robot", "family", "name"):
         if key in item:
             _setting(item, key, "str", source, prefix=f"tasks[{index}].")
@@ -396,7 +393,9 @@ def _tasks_of(
         n = _setting(item, "n", "int", source, 4, f"tasks[{index}].")
         seed = _setting(item, "seed", "int", source, 0, f"tasks[{index}].")
         if n < 1:
-            raise LearningError(f"{_at(item, 'n', source)}: tasks[{index}].n: expected >= 1")
+            raise LearningError(
+                f"{where_in(source, item, 'n')}: tasks[{index}].n: expected >= 1, got {n}"
+            )
         out = []
         for k, asm in enumerate(family.sample(n, seed)):
             out.append(

@@ -11,7 +11,7 @@ from typing import Any
 
 import yaml
 
-from ..._yaml import line_of, load_yaml, read_source
+from ..._yaml import load_yaml, read_source, where_in
 from ...errors import LearningError, did_you_mean
 from ..settings_kinds import checked
 
@@ -284,8 +284,7 @@ class TrainConfig:
         names = cls.fields()
 
         def at(key: str) -> str:
-            line = line_of(lines, key) if lines is not None else None
-            return f"{where}:{line}" if line else where
+            return str(where_in(where, lines, key))
 
         for key in data:
             if key not in names:
