@@ -459,23 +459,3 @@ def tool_positions(  # pragma: no cover
         )  # fmt: skip
         out[r, 0], out[r, 1], out[r, 2] = scratch[1, 0, 3], scratch[1, 1, 3], scratch[1, 2, 3]
     return out
-
-
-def warm() -> None:
-    """Compile or load :func:`descend` and :func:`tool_positions` now: one row of a
-    one-joint chain at one goal, with the argument types of :mod:`.batch_ik`'s calls."""
-    eye = np.eye(3)[None, None]
-    zero3, one = np.zeros((1, 1, 3)), np.ones(1)
-    ints, none = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    descend(
-        eye, eye.copy(), eye.copy(), zero3, zero3.copy(), zero3.copy(), np.eye(4)[None],
-        ints, ints.copy(), ints.copy(), np.ones(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_),
-        1, np.zeros((1, 3)), np.eye(3)[None], np.ones(1, dtype=np.bool_), one, one.copy(),
-        True, ints.copy(), np.zeros((1, 1)), 1, none, np.zeros(0), ints.copy(), -one, one.copy(),
-        1, 5, 1e-3, 4, 0.05, 0.6, 0.5,
-    )  # fmt: skip
-    tool_positions(
-        eye, eye.copy(), eye.copy(), zero3, zero3.copy(), zero3.copy(), np.eye(4)[None],
-        ints, ints.copy(), ints.copy(), np.ones(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_),
-        1, np.zeros((1, 1)),
-    )  # fmt: skip

@@ -466,12 +466,6 @@ _STARTS: dict[tuple[object, ...], np.ndarray] = {}
 (the only things of the chain it reads)."""
 
 
-def warm() -> None:
-    """Compile, or load from numba's cache, the descent's kernel now (a process that
-    evaluates candidates calls it before its first timed batch)."""
-    _ik_kernel.warm()
-
-
 def random_starts(chain: FastChain, n: int, *, seed: int = 0, limits: bool = True) -> np.ndarray:
     """``n`` configurations drawn within the limits from ``seed`` (the same for a given
     seed and number of joints; kept, read-only)."""

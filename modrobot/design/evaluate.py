@@ -700,7 +700,6 @@ def warm() -> float:
     from .task import parse_task
 
     start = time.perf_counter()
-    batch_ik.warm()
     task = parse_task(
         {
             "name": "warm",

@@ -251,10 +251,12 @@ def test_a_pair_does_not_depend_on_the_rest_of_the_batch() -> None:
 
 
 def test_warm_compiles_the_signature_of_real_calls() -> None:
-    """After :func:`~modrobot.design._ik_kernel.warm`, calls on one and several chains,
+    """After :func:`~modrobot.design.evaluate.warm`, calls on one and several chains,
     with and without orientation and limits, through every entry point, compile nothing
     more."""
-    _ik_kernel.warm()
+    from modrobot.design.evaluate import warm
+
+    warm()
     before = len(_ik_kernel.descend.signatures)
     rng = np.random.default_rng(3)
     for stacked, oriented, limits in ((1, True, False), (2, False, True)):
