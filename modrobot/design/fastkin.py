@@ -125,15 +125,6 @@ def part_values(part: Part, catalog: Catalog, index: int = 0) -> dict[str, Any]:
     return values
 
 
-def _radius(kind: str, dims: tuple[float, ...]) -> float:
-    """Radius of the sphere about a shape's centre that holds it [m]."""
-    if kind == "box":
-        return 0.5 * math.sqrt(dims[0] ** 2 + dims[1] ** 2 + dims[2] ** 2)
-    if kind == "cylinder":
-        return math.hypot(dims[0], 0.5 * dims[1])
-    return dims[0]
-
-
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 _EYE4 = np.eye(4)
 _ZERO1 = np.zeros(1)
@@ -286,7 +277,7 @@ def _segment_terms(seg: Segment) -> tuple[Segment, np.ndarray, np.ndarray, int]:
     if hit is None:
         d = seg.shape_dims
         kind = np.array(seg.shape_kind, dtype=object)
-        radius = np.where(
+        radius = np.where(  # of the sphere about each shape's centre that holds it [m]
             kind == "box",
             0.5 * np.sqrt((d * d).sum(axis=1)),
             np.where(kind == "cylinder", np.hypot(d[:, 0], 0.5 * d[:, 1]), d[:, 0]),
