@@ -66,7 +66,7 @@ def _warm(quiet: bool) -> None:
 
     def note() -> None:
         print(
-            "compiling the search's kernels (the first search after install, about 30 s; "
+            "compiling the search's kernels (the first search after install, about 25 s; "
             "kept in numba's cache)...",
             file=sys.stderr,
             flush=True,

@@ -692,7 +692,7 @@ def warm() -> float:
     and placement), by evaluating two arms of a small task with an obstacle, and return
     the seconds it took (0 after the first call in a process). A process that evaluates
     candidates calls it before its first timed batch; the first call after install
-    compiles them (about 30 s), later processes load them (about 1 s)."""
+    compiles them (about 25 s), later processes load them (about 0.6 s)."""
     if _WARM:
         return 0.0
     import time
