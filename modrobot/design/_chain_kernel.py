@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._compiled import kernel
+from .._compiled import kernel
 
 if TYPE_CHECKING:
     from .segment import Segment

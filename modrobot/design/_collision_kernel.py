@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ._compiled import kernel
+from .._compiled import kernel
 
 
 @kernel()

@@ -13,7 +13,7 @@ summation, another solve).
 
 The kernel is compiled on its first call and cached next to this file (or in numba's user
 cache when this folder is not writable; in each process when neither is:
-:mod:`._compiled`); :func:`warm` loads it with a tiny call of the
+:mod:`modrobot._compiled`); :func:`warm` loads it with a tiny call of the
 very types of a real call, so that a worker does not pay for it on its first batch.
 """
 
@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ._compiled import kernel
+from .._compiled import kernel
 
 TWO_PI = 2.0 * math.pi
 

@@ -1,4 +1,4 @@
-"""numba's ``njit`` as the design search's compiled kernels use it.
+"""numba's ``njit`` as modrobot's compiled kernels use it (the design search's, the rollouts').
 
 Each kernel is compiled once and kept in numba's on-disk cache (next to its source file,
 or in numba's user cache when that folder is not writable), so that later processes load
