@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Protocol
 
 import numpy as np
@@ -115,18 +116,53 @@ def physics_threads() -> int:
 class LocalCollector:
     """Every environment in this process, stepped in MuJoCo batches.
 
+    With ``slices`` above 1, the environments are cut into that many contiguous slices
+    (:func:`~.ray_backend.split_envs`, as the Ray backend cuts them among its workers),
+    each stepped by its own :class:`~.numpy_actor.TaskVector` on its own thread (one
+    MuJoCo thread each): the physics and the compiled kernels release the GIL, so the
+    slices run side by side on as many cores. The slices are joined as the Ray backend
+    joins its workers' (the critic's values evaluated on the joined batch), so the arrays
+    are the same to the bit whatever the number of slices.
+
     Args:
         cfg: The run's settings.
         horizon: Control steps per episode.
         threads: MuJoCo threads (default: :func:`physics_threads`); the numbers do not
-            depend on it.
+            depend on it. With several slices, each slice steps on 1.
+        slices: Environment slices stepped side by side (default: 1).
+        compiled: Step the environments with their compiled kernels.
     """
 
-    def __init__(self, cfg: TrainConfig, horizon: int, threads: int | None = None) -> None:
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        horizon: int,
+        threads: int | None = None,
+        slices: int = 1,
+        compiled: bool = False,
+    ) -> None:
+        from .ray_backend import split_envs
+
         self.cfg = cfg
         self.horizon = horizon
         self.threads = physics_threads() if threads is None else threads
-        self.envs = TaskVector(make_taskset_factory(cfg), cfg.num_envs, threads=self.threads)
+        factory = make_taskset_factory(cfg)
+        self.slices = split_envs(cfg.num_envs, max(1, min(slices, cfg.num_envs)))
+        per = self.threads if len(self.slices) == 1 else 1
+        self.vectors = [
+            TaskVector(factory, len(s), threads=per, **({"compiled": True} if compiled else {}))
+            for s in self.slices
+        ]
+        self._pool: ThreadPoolExecutor | None = None
+        if len(self.slices) > 1:
+            self._pool = ThreadPoolExecutor(
+                len(self.slices) - 1, thread_name_prefix="modrobot-slice"
+            )
+
+    @property
+    def envs(self) -> TaskVector:
+        """The first slice's environments (every slice's have the same spaces)."""
+        return self.vectors[0]
 
     def collect(
         self,
@@ -137,18 +173,55 @@ class LocalCollector:
         iteration: int,
     ) -> dict[str, np.ndarray]:
         """One episode per environment."""
-        return collect_slice(
-            self.envs,
-            range(self.cfg.num_envs),
-            tasks,
-            actor,
-            masters,
-            normalizer,
-            iteration,
-            self.cfg,
-            self.horizon,
-        )
+        if self._pool is None:
+            return collect_slice(
+                self.envs,
+                range(self.cfg.num_envs),
+                tasks,
+                actor,
+                masters,
+                normalizer,
+                iteration,
+                self.cfg,
+                self.horizon,
+            )
+
+        def one(i: int) -> dict[str, np.ndarray]:
+            s = self.slices[i]
+            return collect_slice(
+                self.vectors[i],
+                s,
+                list(tasks)[s.start : s.stop],
+                actor,
+                masters[s.start : s.stop],
+                normalizer,
+                iteration,
+                self.cfg,
+                self.horizon,
+            )
+
+        futures = [self._pool.submit(one, i) for i in range(1, len(self.slices))]
+        parts = [one(0)] + [f.result() for f in futures]
+        return join_slices(parts, actor)
 
     def close(self) -> None:
-        """Stop the MuJoCo threads."""
-        self.envs.close()
+        """Stop the slices' threads and the MuJoCo threads."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+        for v in self.vectors:
+            v.close()
+
+
+def join_slices(parts: Sequence[dict[str, np.ndarray]], actor: NumpyActor) -> dict[str, np.ndarray]:
+    """The :func:`~.numpy_actor.collect` arrays of environment slices, joined in order,
+    with the batch-wide outputs (the critic's values, the bootstrap values) evaluated on
+    the joined batch, as :func:`~.numpy_actor.collect` evaluates them on one slice."""
+    out = concatenate(parts)
+    x = out["x"]
+    value = np.zeros(x.shape[:2])
+    for t in range(x.shape[0]):
+        value[t] = actor.value(x[t].copy())
+    out["value"] = value
+    out["last_value"] = actor.value(out["last_x"])
+    return out

@@ -348,5 +348,18 @@ def collect(
     out["last_mvalue"] = np.array(
         [nm.value(xf[i : i + 1])[0] if nm is not None else 0.0 for i, nm in enumerate(masters)]
     )
-    out["final_distance"] = np.mean(recent, axis=0) if recent else np.zeros(n)
+    out["final_distance"] = mean_rows(recent, n)
+    return out
+
+
+def mean_rows(rows: Sequence[np.ndarray], n: int) -> np.ndarray:
+    """The mean of ``rows`` (arrays of ``n``), added in order, each column on its own:
+    ``np.mean(rows, axis=0)``'s numbers for ``n`` above 1, whatever ``n`` (for one column,
+    NumPy sums pairwise instead)."""
+    if not rows:
+        return np.zeros(n)
+    total = np.array(rows[0], dtype=np.float64)
+    for r in rows[1:]:
+        total += r
+    out: np.ndarray = total / len(rows)
     return out

@@ -1,0 +1,80 @@
+"""The local collector's environment slices stepped side by side on threads: the arrays of
+one slice to the bit, for the example configs (standard, joint-by-joint, flat PPO) and
+uneven slices, and the threads released when it closes."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+import torch
+
+from modrobot.learning.mlsh.policy import Hierarchy
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.rollout.collectors import LocalCollector
+from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster
+from tests.conftest import EXAMPLES
+
+CASES = {
+    "mlsh": ("mlsh_scara.yaml", {}),
+    "joint": ("mlsh_scara_joint.yaml", {}),
+    "ppo": ("mlsh_scara.yaml", {"algorithm": "ppo"}),
+}
+
+
+def _config(name: str, changes: dict[str, object], num_envs: int) -> TrainConfig:
+    base = TrainConfig.from_yaml(EXAMPLES / name)
+    data = {**base.to_dict(), "env": {**base.env, "max_steps": 30}, **changes}
+    return TrainConfig.from_dict({**data, "num_envs": num_envs, "envs_per_task": 1})
+
+
+@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("slices", [2, 3])
+def test_slices_collect_one_slices_arrays_to_the_bit(case: str, slices: int) -> None:
+    """Every array of a collection in ``slices`` slices (5 environments: uneven slices,
+    episodes that end and restart within the horizon) equals one slice's, two
+    iterations, with a normalizer that is not the identity and masters that differ."""
+    name, changes = CASES[case]
+    cfg = _config(name, changes, num_envs=5)
+    one = LocalCollector(cfg, 40)
+    many = LocalCollector(cfg, 40, slices=slices)
+    try:
+        assert [len(s) for s in many.slices] == ([3, 2] if slices == 2 else [2, 2, 1])
+        torch.manual_seed(1)
+        policy = Hierarchy.for_config(
+            cfg, one.envs.obs_dim, one.envs.act_dim, one.envs.sets[0].layout
+        )
+        obs = np.random.default_rng(0).normal(size=(50, one.envs.obs_dim))
+        policy.normalizer.update(obs, np.ones_like(obs))
+        actor = NumpyActor(policy.subs, policy.critic)
+        masters: list[NumpyMaster | None] = (
+            [None] * 5
+            if cfg.algorithm == "ppo"
+            else [NumpyMaster(policy.new_master()) for _ in range(5)]
+        )
+        tasks = [0, 3, 1, 2, 3]
+        for iteration in (0, 7):
+            want = one.collect(tasks, actor, masters, policy.normalizer, iteration)
+            got = many.collect(tasks, actor, masters, policy.normalizer, iteration)
+            assert got.keys() == want.keys()
+            assert want["done"].any()  # 40 steps of episodes of 30: restarts inside
+            for key in want:
+                assert got[key].dtype == want[key].dtype, key
+                assert np.array_equal(got[key], want[key]), key
+    finally:
+        one.close()
+        many.close()
+
+
+def test_closing_stops_the_slices_threads() -> None:
+    cfg = _config("mlsh_scara.yaml", {"algorithm": "ppo"}, num_envs=2)
+    before = set(threading.enumerate())
+    collector = LocalCollector(cfg, 5, slices=2)
+    envs = collector.envs
+    policy = Hierarchy.for_config(cfg, envs.obs_dim, envs.act_dim, envs.sets[0].layout)
+    actor = NumpyActor(policy.subs, policy.critic)
+    collector.collect([0, 1], actor, [None, None], policy.normalizer, 0)
+    assert any(t.name.startswith("modrobot-slice") for t in threading.enumerate())
+    collector.close()
+    assert set(threading.enumerate()) <= before
