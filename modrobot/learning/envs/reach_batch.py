@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from ...errors import LearningError
-from .frames import columns_in_frames, frames, in_frames, joint_axes
+from .frames import DEGENERATE, columns_in_frames, frames, in_frames, joint_axes
 from .reach import ReachTask, reward_of
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -99,12 +99,16 @@ class ReachBatch:
     Args:
         tasks: The tasks, all with equal :meth:`key`.
         threads: MuJoCo threads, the caller's included (the numbers do not depend on it).
+        compiled: Step with the compiled kernels of :mod:`._step_kernel` (numba, loaded on
+            first use; the GIL released while they run), the same numbers to the bit.
 
     Raises:
         LearningError: Tasks that cannot share a batch; a MuJoCo without batches.
     """
 
-    def __init__(self, tasks: Sequence[ReachTask], threads: int = 1) -> None:
+    def __init__(
+        self, tasks: Sequence[ReachTask], threads: int = 1, *, compiled: bool = False
+    ) -> None:
         if not available():
             raise LearningError(
                 f"batched stepping needs mujoco.batch (MuJoCo 4.1 or later), this is MuJoCo "
@@ -156,6 +160,9 @@ class ReachBatch:
         self._cvel = self._sim.bind("cvel")
         self._com = self._sim.bind("subtree_com")
         self._cdof = self._sim.bind("cdof")
+        self._compiled = compiled
+        if compiled:
+            self._prepare_kernels()
 
     @staticmethod
     def key(task: ReachTask) -> Hashable:
@@ -219,6 +226,23 @@ class ReachBatch:
         Returns:
             ``(obs, reward, terminated, truncated, distance)``, obs (n, obs_dim) float32.
         """
+        if self._compiled:
+            n = self.n
+            out = np.empty((n, self._size), dtype=np.float32)
+            reward, distance = np.empty(n), np.empty(n)
+            terminated, truncated = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+            every, none = self._every, self._no_descriptor
+            self.step_into(
+                actions,
+                self._all,
+                out,
+                (reward, terminated, truncated, distance),
+                every,
+                every,
+                none,
+                -1,
+            )
+            return out, reward, terminated, truncated, distance
         cfg, lim = self.config, self._limits
         a = np.minimum(np.maximum(np.asarray(actions, dtype=np.float64), -1.0), 1.0)
         if self._delta:
@@ -245,6 +269,123 @@ class ReachBatch:
         terminated = (distance < cfg.success_threshold) & cfg.terminate_on_success
         truncated = self.steps >= cfg.max_steps
         return self._observation(ee, error), reward, terminated, truncated, distance
+
+    def step_into(
+        self,
+        actions: np.ndarray,
+        rows: np.ndarray,
+        out: np.ndarray,
+        results: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        source: np.ndarray,
+        target: np.ndarray,
+        descriptor: np.ndarray,
+        start: int,
+    ) -> None:
+        """:meth:`step` on the compiled path, its results written into the caller's rows.
+
+        Args:
+            actions: Task ``i``'s action is ``actions[rows[i], :dof]`` (float32 or float64).
+            rows: (n,) int64, each task's row in ``actions``, ``out`` and ``results``.
+            out: float32 observations: task ``i``'s entries ``source`` land in
+                ``out[rows[i], target]`` (int64 index arrays).
+            results: ``(reward, terminated, truncated, distance)`` arrays, written at ``rows``.
+            descriptor: (n, d) float32, written at ``out[rows[i], start:start + d]``, unless
+                ``start`` is -1.
+        """
+        from . import _step_kernel as k
+
+        actions = np.asarray(actions)
+        if actions.dtype != np.float32:
+            actions = actions.astype(np.float64, copy=False)
+        k.control(
+            actions, rows, self._ints, self._idx, self._lim, self.ctrl, self._latency,
+            self._clipped, self._rows,
+        )  # fmt: skip
+        self._sim.step(nstep=self._substeps, stage=_STAGE)
+        noise = self._no_noise
+        if self._noise:
+            noise = np.stack([t.np_random.normal(0.0, 1.0, self._size) for t in self.tasks])
+        reward, terminated, truncated, distance = results
+        k.observe(
+            self._site_xpos, self._cvel, self._com, self._cdof, self._rows, self.target,
+            self.ctrl, self._clipped, self.steps, self._ints, self._floats, self._idx, noise,
+            self._std_row, self._obs, self._error, self._columns_rows, self._frame,
+            self._bounds, rows, out, source, target, descriptor, start,
+            reward, terminated, truncated, distance,
+        )  # fmt: skip
+        if self._features:  # the damped least-squares step, in NumPy (BLAS, LAPACK)
+            columns = self._columns_rows
+            t_columns = columns.transpose(0, 2, 1)
+            dls = t_columns @ np.linalg.inv(columns @ t_columns + self._damping)
+            sl = self._slices
+            error = self._obs[:, sl["ee_error"]] if self._noise else self._error
+            self._obs[:, sl["ik_step"]] = (-dls @ error[:, :, None])[..., 0]
+            k.emit(self._obs, self._bounds, rows, out, source, target, descriptor, start)
+
+    def _prepare_kernels(self) -> None:
+        """The packed parameters and buffers of the compiled kernels."""
+        from . import _step_kernel as k
+
+        n, dof, size, cfg = self.n, self.dof, self._size, self.config
+        ints = np.full(k.INTS, -1, dtype=np.int64)
+        ints[k.SITE], ints[k.BODY], ints[k.ROOT] = self._site, self._body, self._root
+        ints[k.DELTA], ints[k.SQUARE] = self._delta, self._square
+        ints[k.FEATURES], ints[k.FRAMES], ints[k.NOISE] = self._features, self._frames, self._noise
+        ints[k.SEED] = cfg.reward.shape == "seed"
+        ints[k.TERMINATE], ints[k.MAX_STEPS] = cfg.terminate_on_success, cfg.max_steps
+        ints[k.PENALTY] = bool(cfg.reward.action_penalty)
+        ints[k.EMIT] = not self._features
+        fields = {
+            "q": k.Q, "qdot": k.QDOT, "ctrl": k.CTRL, "ee_error": k.ERROR,
+            "ee_velocity": k.VELOCITY, "jacobian": k.JACOBIAN, "error_gradient": k.GRADIENT,
+            "servo_error": k.SERVO, "ik_step": k.IK, "frame_error": k.FRAME_ERROR,
+            "frame_velocity": k.FRAME_VELOCITY,
+        }  # fmt: skip
+        for name, at in fields.items():
+            if name in self._slices:
+                ints[at] = self._slices[name].start
+        self._ints = ints
+        r = cfg.reward
+        floats = np.zeros(k.FLOATS)
+        floats[k.THRESHOLD], floats[k.DISTANCE_WEIGHT] = cfg.success_threshold, r.distance_weight
+        floats[k.LOG_WEIGHT], floats[k.LOG_EPS] = r.log_weight, r.log_eps
+        floats[k.BONUS], floats[k.ACTION_PENALTY] = r.success_bonus, r.action_penalty
+        floats[k.DEGENERATE] = DEGENERATE
+        self._floats = floats
+        chain = set(self._chain)
+        vadr = np.array(_indices(self._vadr), dtype=np.int64)
+        idx = np.zeros((5, dof), dtype=np.int64)
+        idx[k.QPOS] = self._column(self._qpos) + np.array(_indices(self._qadr))
+        idx[k.QVEL] = self._column(self._qvel) + vadr
+        idx[k.ACT] = self._column(self._ctrl_rows) + np.array(_indices(self._act))
+        idx[k.VADR] = vadr
+        idx[k.MOVED] = [int(v) in chain for v in vadr]
+        self._idx = idx
+        lim = self._limits
+        self._lim = np.ascontiguousarray(
+            np.stack([lim["lower"], lim["upper"], lim["_step_size"], lim["_half_range"]], axis=1),
+            dtype=np.float64,
+        )
+        self._bounds = np.ascontiguousarray(
+            np.stack([lim["_obs_low"], lim["_obs_high"]], axis=1), dtype=np.float64
+        )
+        self._std_row = np.array(self._std, dtype=np.float64) if self._noise else np.zeros(1)
+        self._no_noise = np.zeros((1, 1))
+        self._clipped = np.zeros((n, dof))
+        self._obs = np.zeros((n, size))
+        self._error = np.zeros((n, 3))
+        self._columns_rows = np.zeros((n, 3, dof))
+        self._frame = np.zeros((n, dof, 3, 3))
+        self._all = np.arange(n, dtype=np.int64)
+        self._every = np.arange(size, dtype=np.int64)
+        self._no_descriptor = np.zeros((n, 0), dtype=np.float32)
+
+    def _column(self, view: np.ndarray) -> int:
+        """The first column of the state rows that a bound state field ``view`` covers."""
+        start = view.__array_interface__["data"][0] - self._rows.__array_interface__["data"][0]
+        if view.strides[0] != self._rows.strides[0] or start % self._rows.itemsize:
+            raise LearningError("mujoco.batch's state fields are not views of its state rows")
+        return start // self._rows.itemsize
 
     def ee_positions(self) -> np.ndarray:
         """The end effectors' positions after the last step, (n, 3) [m] (evaluation)."""

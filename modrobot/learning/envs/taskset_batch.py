@@ -31,9 +31,12 @@ def _token(task: ReachTask) -> tuple[int, int]:
 class _Group:
     """The sets whose active tasks share one :class:`ReachBatch`."""
 
-    def __init__(self, members: list[int], sets: list[TaskSet], threads: int) -> None:
-        self.sets = np.array(members)
-        self.batch = ReachBatch([sets[i].tasks[sets[i].active] for i in members], threads)
+    def __init__(
+        self, members: list[int], sets: list[TaskSet], threads: int, compiled: bool
+    ) -> None:
+        self.sets = np.array(members, dtype=np.int64)
+        tasks = [sets[i].tasks[sets[i].active] for i in members]
+        self.batch = ReachBatch(tasks, threads, compiled=compiled)
         task, padded = self.batch.tasks[0], sets[members[0]]
         fields = task.layout.fields
         self.source = np.concatenate([np.arange(f.start, f.start + f.size) for f in fields])
@@ -54,11 +57,16 @@ class TaskSetBatch:
     Args:
         sets: Task sets with equal layouts (built by one factory, say).
         threads: MuJoCo threads per batch, the caller's included.
+        compiled: Step the batches with compiled kernels (:class:`ReachBatch`'s
+            ``compiled``), the padding and scatter included: the same numbers.
     """
 
-    def __init__(self, sets: Sequence[TaskSet], threads: int = 1) -> None:
+    def __init__(
+        self, sets: Sequence[TaskSet], threads: int = 1, *, compiled: bool = False
+    ) -> None:
         self.sets = list(sets)
         self.threads = threads
+        self.compiled = compiled
         first = self.sets[0]
         self.obs_dim = int(first.layout.size)
         self._descriptor = first.layout["descriptor"].slice if first.descriptor else None
@@ -76,7 +84,7 @@ class TaskSetBatch:
             keys: dict[object, list[int]] = {}
             for i, s in enumerate(self.sets):
                 keys.setdefault(ReachBatch.key(s.tasks[s.active]), []).append(i)
-            groups = [_Group(m, self.sets, self.threads) for m in keys.values()]
+            groups = [_Group(m, self.sets, self.threads, self.compiled) for m in keys.values()]
         if self._tasks:
             self._cache[self._tasks] = self._groups
             while len(self._cache) > CACHE:
@@ -111,6 +119,14 @@ class TaskSetBatch:
         trunc = np.zeros(n, dtype=bool)
         dist = np.empty(n)
         actions = np.asarray(actions)
+        if self.compiled:
+            start = -1 if self._descriptor is None else int(self._descriptor.start or 0)
+            for g in self._groups:
+                results = (reward, term, trunc, dist)
+                g.batch.step_into(
+                    actions, g.sets, obs, results, g.source, g.target, g.descriptor, start
+                )
+            return obs, reward, term, trunc, dist
         for g in self._groups:
             a = actions[g.sets, : g.dof].astype(np.float64)
             o, r, te, tr, d = g.batch.step(a)

@@ -45,10 +45,18 @@ class TaskVector:
         threads: MuJoCo threads stepping the batches, the caller's included (the numbers
             do not depend on it).
         batched: Step in MuJoCo batches when MuJoCo has them.
+        compiled: Step the batches with compiled kernels (numba, the GIL released while
+            they run; the same numbers).
     """
 
     def __init__(
-        self, factory: Callable[[], TaskSet], n: int, *, threads: int = 1, batched: bool = True
+        self,
+        factory: Callable[[], TaskSet],
+        n: int,
+        *,
+        threads: int = 1,
+        batched: bool = True,
+        compiled: bool = False,
     ) -> None:
         first = factory()
         self.sets = [first] + [_twin_set(first) or factory() for _ in range(n - 1)]
@@ -57,7 +65,8 @@ class TaskVector:
         self.obs_dim = int(first.layout.size)
         self.act_dim = int(first.max_dof)
         self.tasks = [0] * n
-        self.batch = TaskSetBatch(self.sets, threads) if batched and available() else None
+        batch = batched and available()
+        self.batch = TaskSetBatch(self.sets, threads, compiled=compiled) if batch else None
         """The batched stepper, or ``None`` when each set steps itself."""
 
     def obs_masks(self) -> np.ndarray:

@@ -1,0 +1,327 @@
+""":meth:`ReachBatch.step`'s NumPy as compiled loops (numba, the GIL released).
+
+:func:`control` does what comes before the physics (the action clip, the servo targets'
+update, the latency buffer, the controls written into the batch's state), :func:`observe`
+what comes after it (the end-effector error, distance, reward, episode ends, the
+observation with its joint features and noise, the clip, the float32 cast and the
+scatter into the caller's padded rows), one row (environment) after the other: no row
+depends on the others or on how many there are.
+
+Same numbers as the NumPy path, to the bit: every product, sum and comparison is the one
+the NumPy code makes, in the same order, with no fused multiply-adds (numba contracts
+nothing without ``fastmath``):
+
+- elementwise NumPy is one IEEE operation per element here as there; ``np.maximum`` and
+  ``np.minimum`` keep their second operand on ties (signed zeros) and propagate NaN;
+- a BLAS ``dot`` of a few numbers (the distance, the action penalty) and NumPy's own
+  matrix loop (the error gradient ``error @ columns``: a stride-0 row is not handed to
+  BLAS) add their products one by one from zero; ``np.mean`` of three squares too;
+- ``math.log`` is libm's ``log`` in both.
+
+The damped least-squares step (``columns^T (columns columns^T + damping)^-1`` and its
+product with the error: BLAS ``syrk``/``gemm``/``gemv`` and LAPACK's ``inv``, whose
+orders depend on the CPU's OpenBLAS kernels) stays in NumPy, batched, between
+:func:`observe` and :func:`emit`.
+
+The kernels are compiled on first use and cached on disk (:mod:`modrobot._compiled`);
+:func:`warm` loads them with a tiny call.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..._compiled import kernel
+
+# ints: the packed integer parameters of a batch (see ReachBatch._compiled_parameters)
+SITE, BODY, ROOT, DELTA, SQUARE, FEATURES, FRAMES, NOISE, SEED, TERMINATE, MAX_STEPS = range(11)
+PENALTY, EMIT = 11, 12
+Q, QDOT, CTRL, ERROR, VELOCITY, JACOBIAN, GRADIENT, SERVO, IK, FRAME_ERROR = range(13, 23)
+FRAME_VELOCITY = 23
+INTS = 24
+"""Length of the integer parameters; field offsets are -1 where the layout lacks them."""
+
+# floats: the packed float parameters
+THRESHOLD, DISTANCE_WEIGHT, LOG_WEIGHT, LOG_EPS, BONUS, ACTION_PENALTY, DEGENERATE = range(7)
+FLOATS = 7
+
+# idx rows, per joint: its position's, velocity's and control's columns in the state
+# rows, its dof (a row of cdof) and whether it moves the end effector
+QPOS, QVEL, ACT, VADR, MOVED = range(5)
+# lim rows: per joint
+LOWER, UPPER, STEP_SIZE, HALF_RANGE = range(4)
+
+
+@kernel(nogil=True)
+def _maximum(a: float, b: float) -> float:  # pragma: no cover
+    """``np.maximum``: NaN propagates, ties keep ``b``."""
+    return a if a > b or math.isnan(a) else b
+
+
+@kernel(nogil=True)
+def _minimum(a: float, b: float) -> float:  # pragma: no cover
+    """``np.minimum``: NaN propagates, ties keep ``b``."""
+    return a if a < b or math.isnan(a) else b
+
+
+@kernel(nogil=True)
+def control(  # pragma: no cover
+    actions: np.ndarray,
+    rows: np.ndarray,
+    ints: np.ndarray,
+    idx: np.ndarray,
+    lim: np.ndarray,
+    ctrl: np.ndarray,
+    latency: np.ndarray,
+    clipped: np.ndarray,
+    state: np.ndarray,
+) -> None:
+    """Before the physics: ``actions[rows[i], :dof]`` clipped to [-1, 1] into
+    ``clipped[i]``, the servo targets ``ctrl[i]`` updated (delta, square or absolute), the
+    latency buffer shifted and the applied controls written into the state row ``state[i]``."""
+    n, dof = ctrl.shape
+    delay = latency.shape[1]
+    delta, square = ints[DELTA] != 0, ints[SQUARE] != 0
+    for i in range(n):
+        r = rows[i]
+        for j in range(dof):
+            a = _minimum(_maximum(np.float64(actions[r, j]), -1.0), 1.0)
+            clipped[i, j] = a
+            if delta:
+                s = a * abs(a) if square else a
+                c = ctrl[i, j] + s * lim[i, STEP_SIZE, j]
+                ctrl[i, j] = _minimum(_maximum(c, lim[i, LOWER, j]), lim[i, UPPER, j])
+            else:
+                ctrl[i, j] = lim[i, LOWER, j] + (a + 1.0) * lim[i, HALF_RANGE, j]
+        for j in range(dof):
+            if delay:
+                applied = latency[i, 0, j]
+                for k in range(delay - 1):
+                    latency[i, k, j] = latency[i, k + 1, j]
+                latency[i, delay - 1, j] = ctrl[i, j]
+            else:
+                applied = ctrl[i, j]
+            state[i, idx[ACT, j]] = applied
+
+
+@kernel(nogil=True)
+def _in_frame(  # pragma: no cover
+    frame: np.ndarray, v0: float, v1: float, v2: float, out: np.ndarray, start: int
+) -> None:
+    """``frames.in_frames`` of one vector for every joint, into ``out[start:]``."""
+    for j in range(frame.shape[0]):
+        for r in range(3):
+            out[start + 3 * j + r] = frame[j, r, 0] * v0 + frame[j, r, 1] * v1 + frame[j, r, 2] * v2
+
+
+@kernel(nogil=True)
+def _frames(  # pragma: no cover
+    cdof: np.ndarray, vadr: np.ndarray, columns: np.ndarray, degenerate: float, frame: np.ndarray
+) -> None:
+    """``frames.frames(joint_axes(cdof[vadr], columns^T), columns^T)`` of one row into
+    ``frame`` (dof, 3, 3)."""
+    for j in range(vadr.shape[0]):
+        cd = cdof[vadr[j]]
+        if cd[0] * cd[0] + cd[1] * cd[1] + cd[2] * cd[2] > 0.0:  # revolute
+            z0, z1, z2 = cd[0], cd[1], cd[2]
+        else:
+            z0, z1, z2 = cd[3], cd[4], cd[5]
+        c0, c1, c2 = columns[0, j], columns[1, j], columns[2, j]
+        cz = c0 * z0 + c1 * z1 + c2 * z2
+        a0, a1, a2 = c0 - z0 * cz, c1 - z1 * cz, c2 - z2 * cz
+        length = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        if length > degenerate:
+            y0, y1, y2 = a0 / length, a1 / length, a2 / length
+            x0, x1, x2 = y1 * z2 - y2 * z1, y2 * z0 - y0 * z2, y0 * z1 - y1 * z0
+        else:  # the world axis least aligned with z (np.argmin: the first), made across z
+            w0, w1, w2 = 1.0, 0.0, 0.0
+            m0, m1, m2 = abs(z0), abs(z1), abs(z2)
+            if m1 < m0 and m1 <= m2:
+                w0, w1 = 0.0, 1.0
+            elif m2 < m0 and m2 < m1:
+                w0, w2 = 0.0, 1.0
+            wz = w0 * z0 + w1 * z1 + w2 * z2
+            x0, x1, x2 = w0 - z0 * wz, w1 - z1 * wz, w2 - z2 * wz
+            norm = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+            x0, x1, x2 = x0 / norm, x1 / norm, x2 / norm
+            y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0
+        frame[j, 0, 0], frame[j, 0, 1], frame[j, 0, 2] = x0, x1, x2
+        frame[j, 1, 0], frame[j, 1, 1], frame[j, 1, 2] = y0, y1, y2
+        frame[j, 2, 0], frame[j, 2, 1], frame[j, 2, 2] = z0, z1, z2
+
+
+@kernel(nogil=True)
+def _derived(  # pragma: no cover
+    obs: np.ndarray, columns: np.ndarray, frame: np.ndarray, ctrl: np.ndarray, ints: np.ndarray
+) -> None:
+    """The features computed from the measurements in ``obs`` (one row): the error
+    gradient ``error @ columns``, the servo error, and in joint frames the error and the
+    velocity."""
+    dof = ctrl.shape[0]
+    e, g = ints[ERROR], ints[GRADIENT]
+    for j in range(dof):
+        s = 0.0
+        for k in range(3):
+            s += obs[e + k] * columns[k, j]
+        obs[g + j] = s
+        obs[ints[SERVO] + j] = ctrl[j] - obs[ints[Q] + j]
+    if ints[FRAMES]:
+        v = ints[VELOCITY]
+        _in_frame(frame, obs[e], obs[e + 1], obs[e + 2], obs, ints[FRAME_ERROR])
+        _in_frame(frame, obs[v], obs[v + 1], obs[v + 2], obs, ints[FRAME_VELOCITY])
+
+
+@kernel(nogil=True)
+def _emit_row(  # pragma: no cover
+    obs: np.ndarray,
+    bounds: np.ndarray,
+    out: np.ndarray,
+    row: int,
+    source: np.ndarray,
+    target: np.ndarray,
+    descriptor: np.ndarray,
+    start: int,
+) -> None:
+    """One row of ``obs`` clipped to ``bounds`` (2, size), cast to float32 and scattered
+    into ``out[row, target]`` (from ``source``), the descriptor at ``start`` (if >= 0)."""
+    for m in range(source.shape[0]):
+        k = source[m]
+        out[row, target[m]] = np.float32(_minimum(_maximum(obs[k], bounds[0, k]), bounds[1, k]))
+    if start >= 0:
+        for k in range(descriptor.shape[0]):
+            out[row, start + k] = descriptor[k]
+
+
+@kernel(nogil=True)
+def observe(  # pragma: no cover
+    site_xpos: np.ndarray,
+    cvel: np.ndarray,
+    com: np.ndarray,
+    cdof: np.ndarray,
+    state: np.ndarray,
+    target: np.ndarray,
+    ctrl: np.ndarray,
+    clipped: np.ndarray,
+    steps: np.ndarray,
+    ints: np.ndarray,
+    floats: np.ndarray,
+    idx: np.ndarray,
+    noise: np.ndarray,
+    std: np.ndarray,
+    obs: np.ndarray,
+    error: np.ndarray,
+    columns: np.ndarray,
+    frame: np.ndarray,
+    bounds: np.ndarray,
+    rows: np.ndarray,
+    out: np.ndarray,
+    source: np.ndarray,
+    out_target: np.ndarray,
+    descriptor: np.ndarray,
+    start: int,
+    reward: np.ndarray,
+    terminated: np.ndarray,
+    truncated: np.ndarray,
+    distance: np.ndarray,
+) -> None:
+    """After the physics, every row ``i``: its step count, error ``error[i]``, distance,
+    reward, episode ends (into ``reward[rows[i]]`` ...), its float64 measurements
+    ``obs[i]`` (with ``noise[i] * std`` added when ``ints[NOISE]``; joint features but the
+    damped least-squares step; Jacobian columns into ``columns[i]``, joint frames into
+    ``frame[i]``) and, when ``ints[EMIT]``, the clipped float32 row into ``out[rows[i]]``
+    (:func:`emit`)."""
+    n, dof = ctrl.shape
+    site, body, root = ints[SITE], ints[BODY], ints[ROOT]
+    features, frames = ints[FEATURES] != 0, ints[FRAMES] != 0
+    threshold = floats[THRESHOLD]
+    for i in range(n):
+        ee = site_xpos[i, site]
+        e0, e1, e2 = ee[0] - target[i, 0], ee[1] - target[i, 1], ee[2] - target[i, 2]
+        error[i, 0], error[i, 1], error[i, 2] = e0, e1, e2
+        s = 0.0  # a BLAS dot of 3
+        s += e0 * e0
+        s += e1 * e1
+        s += e2 * e2
+        d = math.sqrt(s)
+        # reach.reward_of
+        if ints[SEED]:
+            rmse = math.sqrt(s / 3.0)
+            value = -rmse + (1.0 if rmse < 0.005 else 0.0)
+        else:
+            value = -floats[DISTANCE_WEIGHT] * d - floats[LOG_WEIGHT] * math.log(
+                d + floats[LOG_EPS]
+            )
+            if d < threshold:
+                value += floats[BONUS]
+        if ints[PENALTY]:
+            p = 0.0
+            for j in range(dof):
+                p += clipped[i, j] * clipped[i, j]
+            value -= floats[ACTION_PENALTY] * p
+        steps[i] += 1
+        r = rows[i]
+        reward[r] = value
+        distance[r] = d
+        terminated[r] = d < threshold and ints[TERMINATE] != 0
+        truncated[r] = steps[i] >= ints[MAX_STEPS]
+        # ReachBatch._measure
+        o = obs[i]
+        for j in range(dof):
+            o[ints[Q] + j] = state[i, idx[QPOS, j]]
+            o[ints[QDOT] + j] = state[i, idx[QVEL, j]]
+            o[ints[CTRL] + j] = ctrl[i, j]
+        e = ints[ERROR]
+        o[e], o[e + 1], o[e + 2] = e0, e1, e2
+        f0, f1, f2 = ee[0] - com[i, root, 0], ee[1] - com[i, root, 1], ee[2] - com[i, root, 2]
+        cv = cvel[i, body]
+        v = ints[VELOCITY]
+        o[v] = cv[3] - (f1 * cv[2] - f2 * cv[1])
+        o[v + 1] = cv[4] - (f2 * cv[0] - f0 * cv[2])
+        o[v + 2] = cv[5] - (f0 * cv[1] - f1 * cv[0])
+        if features:
+            c = columns[i]
+            for j in range(dof):
+                if idx[MOVED, j]:
+                    cd = cdof[i, idx[VADR, j]]
+                    c[0, j] = cd[3] + (cd[1] * f2 - cd[2] * f1)
+                    c[1, j] = cd[4] + (cd[2] * f0 - cd[0] * f2)
+                    c[2, j] = cd[5] + (cd[0] * f1 - cd[1] * f0)
+                else:
+                    c[0, j], c[1, j], c[2, j] = 0.0, 0.0, 0.0
+            jac = ints[JACOBIAN]
+            if frames:
+                _frames(cdof[i], idx[VADR], c, floats[DEGENERATE], frame[i])
+                for j in range(dof):
+                    _in_frame(frame[i, j : j + 1], c[0, j], c[1, j], c[2, j], o, jac + 3 * j)
+            else:
+                for j in range(dof):
+                    for k in range(3):
+                        o[jac + 3 * j + k] = c[k, j]
+            _derived(o, c, frame[i], ctrl[i], ints)
+        if ints[NOISE]:
+            for k in range(o.shape[0]):
+                o[k] += noise[i, k] * std[k]
+            if features:  # derived from the noisy measurements
+                _derived(o, columns[i], frame[i], ctrl[i], ints)
+        if ints[EMIT]:
+            _emit_row(o, bounds[i], out, r, source, out_target, descriptor[i], start)
+
+
+@kernel(nogil=True)
+def emit(  # pragma: no cover
+    obs: np.ndarray,
+    bounds: np.ndarray,
+    rows: np.ndarray,
+    out: np.ndarray,
+    source: np.ndarray,
+    target: np.ndarray,
+    descriptor: np.ndarray,
+    start: int,
+) -> None:
+    """Every row of ``obs`` clipped to ``bounds[i]``, cast to float32, scattered into
+    ``out[rows[i], target]`` (from ``source``), the descriptor ``descriptor[i]`` at
+    ``start`` (when >= 0)."""
+    for i in range(obs.shape[0]):
+        _emit_row(obs[i], bounds[i], out, rows[i], source, target, descriptor[i], start)
