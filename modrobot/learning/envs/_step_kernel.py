@@ -30,6 +30,7 @@ The kernels are compiled on first use and cached on disk (:mod:`modrobot._compil
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -325,3 +326,34 @@ def emit(  # pragma: no cover
     ``start`` (when >= 0)."""
     for i in range(obs.shape[0]):
         _emit_row(obs[i], bounds[i], out, rows[i], source, target, descriptor[i], start)
+
+
+def warm() -> float:
+    """Load the kernels (compile them when no cache holds them) with a tiny call of the
+    types of a real one (float32 and float64 actions); returns the seconds it took."""
+    start = time.perf_counter()
+    n, dof, size = 1, 1, 9
+    ints = np.full(INTS, -1, dtype=np.int64)
+    ints[[SITE, BODY, ROOT, DELTA, SQUARE, FEATURES, FRAMES, NOISE, SEED, TERMINATE]] = 0
+    ints[[MAX_STEPS, PENALTY, EMIT]] = 1
+    ints[[Q, QDOT, CTRL, ERROR, VELOCITY]] = 0, 1, 2, 3, 6
+    floats = np.ones(FLOATS)
+    idx = np.zeros((5, dof), dtype=np.int64)
+    rows = np.zeros(n, dtype=np.int64)
+    ctrl, clipped, state = np.zeros((n, dof)), np.zeros((n, dof)), np.zeros((n, 4))
+    for actions in (np.zeros((n, dof), dtype=np.float32), np.zeros((n, dof))):
+        control(actions, rows, ints, idx, np.zeros((n, 4, dof)), ctrl, np.zeros((n, 0, dof)),
+                clipped, state)  # fmt: skip
+    outputs = [np.zeros((n, 1, m)) for m in (3, 6, 3, 6)]  # site_xpos, cvel, subtree_com, cdof
+    for a in outputs:
+        a.flags.writeable = False  # as mujoco.batch's outputs
+    obs, bounds = np.zeros((n, size)), np.zeros((n, 2, size))
+    out, every = np.zeros((n, size), dtype=np.float32), np.arange(size, dtype=np.int64)
+    descriptor = np.zeros((n, 0), dtype=np.float32)
+    results = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool), np.zeros(n)
+    observe(*outputs, state, np.zeros((n, 3)), ctrl, clipped, np.zeros(n, dtype=np.int64),
+            ints, floats, idx, np.zeros((1, 1)), np.zeros(1), obs, np.zeros((n, 3)),
+            np.zeros((n, 3, dof)), np.zeros((n, dof, 3, 3)), bounds, rows, out, every, every,
+            descriptor, -1, *results)  # fmt: skip
+    emit(obs, bounds, rows, out, every, every, descriptor, -1)
+    return time.perf_counter() - start

@@ -326,6 +326,7 @@ class ReachBatch:
         """The packed parameters and buffers of the compiled kernels."""
         from . import _step_kernel as k
 
+        k.warm()  # numba's import and the kernels' load (a compile without a cache), here
         n, dof, size, cfg = self.n, self.dof, self._size, self.config
         ints = np.full(k.INTS, -1, dtype=np.int64)
         ints[k.SITE], ints[k.BODY], ints[k.ROOT] = self._site, self._body, self._root
