@@ -90,9 +90,11 @@ def collection(rounds: int) -> list[str]:
     variants: dict[str, dict[str, Any]] = {
         "per env": {"batched": False},
         "batched, 1 thread": {"threads": 1},
+        "compiled, 1 thread": {"threads": 1, "compiled": True},
     }
     if threads > 1:
         variants[f"batched, {threads} threads"] = {"threads": threads}
+        variants[f"compiled, {threads} threads"] = {"threads": threads, "compiled": True}
     rows, limits = [], []
     runs: list[tuple[str, dict[str, Any]]] = [(c, {}) for c in CONFIGS] + [PPO]
     for name, changes in runs:
@@ -205,7 +207,11 @@ def breakdown() -> list[str]:
     for name, changes in [(c, {}) for c in CONFIGS] + [PPO]:
         base = TrainConfig.from_yaml(ROOT / "examples" / name)
         cfg = TrainConfig.from_dict({**base.to_dict(), **changes})
-        for variant, kw in (("per env", {"batched": False}), ("batched", {"threads": 1})):
+        for variant, kw in (
+            ("per env", {"batched": False}),
+            ("batched", {"threads": 1}),
+            ("compiled", {"threads": 1, "compiled": True}),
+        ):
             envs = TaskVector(make_taskset_factory(cfg), cfg.num_envs, **kw)
             first = envs.sets[0]
             torch.manual_seed(0)
