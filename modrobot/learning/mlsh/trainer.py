@@ -150,7 +150,7 @@ class Trainer:
         self.layout = proto.layout
         self._proto = proto  # the evaluator's tasks (copied there, never stepped)
         self.collector: Collector = (
-            collector if collector is not None else LocalCollector(cfg, self.horizon)
+            collector if collector is not None else LocalCollector(cfg, self.horizon, compiled=True)
         )
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
@@ -662,12 +662,12 @@ class Trainer:
         has no episode farther than that, so no evaluation within it is left out."""
         cfg, seed = self.cfg, 10_000 + self.cfg.seed
         if self._evaluator is None:  # built once: the task file is read at start only
-            self._evaluator = Evaluator(self._proto, cfg.eval_episodes)
+            self._evaluator = Evaluator(self._proto, cfg.eval_episodes, compiled=True)
         if screen and cfg.eval_screen_mm > 0 and cfg.eval_episodes > 1:
             last = self.last_eval.per_task_mm() if self.last_eval is not None else {}
             name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
             if name not in self._screens:
-                self._screens[name] = Evaluator(self._proto, 1, tasks=[name])
+                self._screens[name] = Evaluator(self._proto, 1, tasks=[name], compiled=True)
             first = self._screens[name].run(acting, seed=seed).per_task_mm()[name]
             # a row reads 4 decimals (_eval_fields) and the stop reads the row: a task
             # the row puts within the distance ends none beyond this (float rounding aside)

@@ -175,6 +175,8 @@ class Evaluator:
         tasks: Task names to evaluate (default: all).
         threads: MuJoCo threads (default: the CPUs this process may use).
         record: Episodes per task whose joint positions are recorded (0 to ``episodes``).
+        compiled: Step the batches with their compiled kernels (the same numbers; numba
+            is imported, so ``modrobot evaluate``'s start-up leaves it off).
     """
 
     def __init__(
@@ -185,6 +187,7 @@ class Evaluator:
         tasks: list[str] | None = None,
         threads: int | None = None,
         record: int = 0,
+        compiled: bool = False,
     ) -> None:
         from ..envs.reach_batch import available
 
@@ -207,7 +210,9 @@ class Evaluator:
         if self._batched:
             from ..envs.taskset_batch import TaskSetBatch
 
-            self.batch = TaskSetBatch([self.envs[j] for j in self._batched], self.threads)
+            self.batch = TaskSetBatch(
+                [self.envs[j] for j in self._batched], self.threads, compiled=compiled
+            )
 
     def run(
         self,
