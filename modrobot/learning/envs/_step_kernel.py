@@ -344,16 +344,18 @@ def warm() -> float:
     for actions in (np.zeros((n, dof), dtype=np.float32), np.zeros((n, dof))):
         control(actions, rows, ints, idx, np.zeros((n, 4, dof)), ctrl, np.zeros((n, 0, dof)),
                 clipped, state)  # fmt: skip
-    outputs = [np.zeros((n, 1, m)) for m in (3, 6, 3, 6)]  # site_xpos, cvel, subtree_com, cdof
-    for a in outputs:
+    xpos, cvel, com, cdof = (np.zeros((n, 1, m)) for m in (3, 6, 3, 6))
+    for a in (xpos, cvel, com, cdof):
         a.flags.writeable = False  # as mujoco.batch's outputs
     obs, bounds = np.zeros((n, size)), np.zeros((n, 2, size))
     out, every = np.zeros((n, size), dtype=np.float32), np.arange(size, dtype=np.int64)
     descriptor = np.zeros((n, 0), dtype=np.float32)
-    results = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool), np.zeros(n)
-    observe(*outputs, state, np.zeros((n, 3)), ctrl, clipped, np.zeros(n, dtype=np.int64),
-            ints, floats, idx, np.zeros((1, 1)), np.zeros(1), obs, np.zeros((n, 3)),
-            np.zeros((n, 3, dof)), np.zeros((n, dof, 3, 3)), bounds, rows, out, every, every,
-            descriptor, -1, *results)  # fmt: skip
+    reward, distance = np.zeros(n), np.zeros(n)
+    terminated, truncated = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    steps, target, error = np.zeros(n, dtype=np.int64), np.zeros((n, 3)), np.zeros((n, 3))
+    observe(xpos, cvel, com, cdof, state, target, ctrl, clipped, steps, ints, floats, idx,
+            np.zeros((1, 1)), np.zeros(1), obs, error, np.zeros((n, 3, dof)),
+            np.zeros((n, dof, 3, 3)), bounds, rows, out, every, every, descriptor, -1,
+            reward, terminated, truncated, distance)  # fmt: skip
     emit(obs, bounds, rows, out, every, every, descriptor, -1)
     return time.perf_counter() - start

@@ -292,8 +292,7 @@ class ReachBatch:
             descriptor: (n, d) float32, written at ``out[rows[i], start:start + d]``, unless
                 ``start`` is -1.
         """
-        from . import _step_kernel as k
-
+        k = self._kernels
         actions = np.asarray(actions)
         if actions.dtype != np.float32:
             actions = actions.astype(np.float64, copy=False)
@@ -327,6 +326,7 @@ class ReachBatch:
         from . import _step_kernel as k
 
         k.warm()  # numba's import and the kernels' load (a compile without a cache), here
+        self._kernels = k
         n, dof, size, cfg = self.n, self.dof, self._size, self.config
         ints = np.full(k.INTS, -1, dtype=np.int64)
         ints[k.SITE], ints[k.BODY], ints[k.ROOT] = self._site, self._body, self._root

@@ -34,6 +34,7 @@ class _Group:
     def __init__(
         self, members: list[int], sets: list[TaskSet], threads: int, compiled: bool
     ) -> None:
+        self.members = members
         self.sets = np.array(members, dtype=np.int64)
         tasks = [sets[i].tasks[sets[i].active] for i in members]
         self.batch = ReachBatch(tasks, threads, compiled=compiled)
@@ -76,7 +77,7 @@ class TaskSetBatch:
         self._cache: dict[tuple[int, ...], list[_Group]] = {}
 
     def _active(self) -> tuple[int, ...]:
-        return tuple(id(s.tasks[s.active]) for s in self.sets)
+        return tuple([id(s.tasks[s.active]) for s in self.sets])
 
     def _regroup(self, active: tuple[int, ...]) -> None:
         groups = self._cache.pop(active, None)
@@ -96,12 +97,12 @@ class TaskSetBatch:
         active = self._active()
         if active != self._tasks:
             self._regroup(active)
+        loaded = self._loaded
         for g in self._groups:
-            for j, i in enumerate(g.sets.tolist()):
-                task = g.batch.tasks[j]
-                if self._loaded[i] != _token(task):
+            for j, (i, task) in enumerate(zip(g.members, g.batch.tasks, strict=True)):
+                if loaded[i] != (task._resets, task._steps):  # _token(task), inlined
                     g.batch.load(j)
-                    self._loaded[i] = _token(task)
+                    loaded[i] = _token(task)
 
     def step(
         self, actions: np.ndarray
@@ -121,8 +122,8 @@ class TaskSetBatch:
         actions = np.asarray(actions)
         if self.compiled:
             start = -1 if self._descriptor is None else int(self._descriptor.start or 0)
+            results = (reward, term, trunc, dist)
             for g in self._groups:
-                results = (reward, term, trunc, dist)
                 g.batch.step_into(
                     actions, g.sets, obs, results, g.source, g.target, g.descriptor, start
                 )
