@@ -192,10 +192,29 @@ class ObsNormalizer:
         """Normalized observations (float32), zero where masked."""
         return _normalize(obs, mask, self.mean, self.std(), self.clip)
 
-    def frozen(self) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    def frozen(self, *, compiled: bool = False) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """This normalizer as it is now (a rollout's: the statistics do not change during
-        it), with the standard deviations computed once: the numbers of :meth:`__call__`."""
+        it), with the standard deviations computed once: the numbers of :meth:`__call__`.
+
+        Args:
+            compiled: Normalize with a compiled kernel
+                (:func:`~modrobot.learning.mlsh._forward_kernel.normalize`: numba, loaded
+                here; without the GIL), the same numbers to the bit.
+        """
         mean, std, clip = self.mean, self.std(), self.clip
+        if compiled:
+            from ._forward_kernel import normalize as kernel
+
+            bound = np.broadcast_to(np.asarray(clip, dtype=np.float64), mean.shape).copy()
+            mean, std = mean.copy(), std.copy()
+
+            def compiled_normalize(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
+                out: np.ndarray = kernel(
+                    np.ascontiguousarray(obs), np.ascontiguousarray(mask), mean, std, bound
+                )
+                return out
+
+            return compiled_normalize
 
         def normalize(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
             return _normalize(obs, mask, mean, std, clip)

@@ -154,9 +154,20 @@ def _mlp(net: torch.nn.Sequential) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 class NumpyActor:
-    """A NumPy snapshot of the sub-policies and critic (refresh after each update)."""
+    """A NumPy snapshot of the sub-policies and critic (refresh after each update).
 
-    def __init__(self, subs: SubPolicies | JointSubPolicies, critic: Critic) -> None:
+    Args:
+        subs: The sub-policies.
+        critic: The low-level critic.
+        compiled: Run :meth:`mean`, :meth:`act_with_noise` and :meth:`value` as compiled
+            kernels (:mod:`~modrobot.learning.mlsh._forward_kernel`: numba, loaded here;
+            each row on its own, without the GIL) instead of NumPy: the same numbers to
+            rounding (sums in another order), each row's independent of its batch.
+    """
+
+    def __init__(
+        self, subs: SubPolicies | JointSubPolicies, critic: Critic, *, compiled: bool = False
+    ) -> None:
         self.w1, self.b1 = _np(subs.w1), _np(subs.b1)
         self.w2, self.b2 = _np(subs.w2), _np(subs.b2)
         w3, b3 = subs.heads()
@@ -180,11 +191,18 @@ class NumpyActor:
                 self.w3.astype(np.float32),
                 self.b3.astype(np.float32),
             )
+        self.compiled = compiled
+        """Whether the compiled kernels run (see the class docstring)."""
+        if compiled:
+            _kernels().warm()  # numba's import and the kernels' load, once, here
+            self._critic = _stacked(self.critic)
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
         for joint-by-joint sub-policies, which run
         :func:`~modrobot.learning.mlsh.forward.joint_mean` as in training)."""
+        if self.compiled:
+            return self._compiled_mean(x, which, mask)
         if self.joint is not None:  # in float32 (the actions are float32 anyway)
             mu: np.ndarray = joint_mean(NUMPY, self.joint, x.astype(np.float32), which, mask)
             return mu.astype(np.float64)
@@ -208,6 +226,8 @@ class NumpyActor:
         self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, noise: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Actions ``mu + std * noise`` (zero where masked) and their log-probabilities."""
+        if self.compiled:
+            return self._compiled_act(x, which, mask, noise)
         mu = self.mean(x, which, mask)
         log_std = self.log_std[which]
         action = (mu + np.exp(log_std) * noise) * mask
@@ -216,18 +236,89 @@ class NumpyActor:
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """Low-level critic's values."""
+        if self.compiled:
+            zero = np.zeros(len(x), dtype=np.int64)
+            values: np.ndarray = _kernels().mlp(_rows(x), *self._critic, zero, zero)
+            return values[:, 0]
         return mlp_forward(self.critic, x)[:, 0]
+
+    def _trunks(self, which: np.ndarray) -> np.ndarray:
+        """The hidden layers of each row: its sub-policy's, or the shared trunk's."""
+        return np.zeros(len(which), dtype=np.int64) if self.w1.shape[0] == 1 else which
+
+    def _joint_args(self) -> tuple[np.ndarray, ...]:
+        p = self.joint
+        assert p is not None
+        return (
+            p.joint_index, p.global_index, p.sign, p.scaled, p.error_inputs,
+            p.w1[0], p.b1[0], p.w2[0], p.b2[0], p.w3, p.b3,
+        )  # fmt: skip
+
+    def _compiled_mean(
+        self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None
+    ) -> np.ndarray:
+        k = _kernels()
+        which = np.ascontiguousarray(which, dtype=np.int64)
+        if self.joint is not None:
+            real = (
+                np.ones((len(x), self.joint.joint_index.shape[0]), dtype=np.float32)
+                if mask is None
+                else np.ascontiguousarray(mask, dtype=np.float32)
+            )
+            x32 = np.ascontiguousarray(x, dtype=np.float32)
+            mu: np.ndarray = k.joint_mean(x32, *self._joint_args(), which, real)
+            return mu.astype(np.float64)
+        weights = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
+        out: np.ndarray = k.mlp(_rows(x), *weights, self._trunks(which), which)
+        return out
+
+    def _compiled_act(
+        self, x: np.ndarray, which: np.ndarray, mask: np.ndarray, noise: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        k = _kernels()
+        which = np.ascontiguousarray(which, dtype=np.int64)
+        noise = np.ascontiguousarray(noise, dtype=np.float64)
+        if self.joint is not None:
+            x32 = np.ascontiguousarray(x, dtype=np.float32)
+            m32 = np.ascontiguousarray(mask, dtype=np.float32)
+            args = self._joint_args()
+            got: tuple[np.ndarray, np.ndarray] = k.joint_gaussian(
+                x32, *args, which, self.log_std, noise, m32
+            )
+            return got
+        weights = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
+        trunk = self._trunks(which)
+        got = k.mlp_gaussian(
+            _rows(x), *weights, trunk, which, self.log_std, noise, _rows(mask, np.float32)
+        )
+        return got
 
 
 class NumpyMaster:
-    """A NumPy snapshot of one master."""
+    """A NumPy snapshot of one master.
 
-    def __init__(self, master: Master) -> None:
+    Args:
+        master: The master.
+        compiled: Run :meth:`choose` and :meth:`value` as compiled kernels (as
+            :class:`NumpyActor`'s ``compiled``): the same choices for the same draws.
+    """
+
+    def __init__(self, master: Master, *, compiled: bool = False) -> None:
         self.pi = _mlp(master.pi)
         self.v = _mlp(master.v)
+        self.compiled = compiled
+        """Whether the compiled kernels run."""
+        if compiled:
+            _kernels().warm()
+            self._pi = [a for layer in self.pi for a in map(np.ascontiguousarray, layer)]
+            self._v = _stacked(self.v)
 
     def choose(self, x: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Sampled sub-policy indices and their log-probabilities."""
+        if self.compiled:
+            u = rng.random(len(x))
+            got: tuple[np.ndarray, np.ndarray] = _kernels().choose(_rows(x), *self._pi, u)
+            return got
         logits = mlp_forward(self.pi, x)
         logits = logits - logits.max(-1, keepdims=True)
         logp_all = logits - np.log(np.exp(logits).sum(-1, keepdims=True))
@@ -238,7 +329,29 @@ class NumpyMaster:
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """The master critic's values."""
+        if self.compiled:
+            zero = np.zeros(len(x), dtype=np.int64)
+            values: np.ndarray = _kernels().mlp(_rows(x), *self._v, zero, zero)
+            return values[:, 0]
         return mlp_forward(self.v, x)[:, 0]
+
+
+def _kernels() -> Any:
+    """The compiled kernels' module (importing numba: only the compiled paths call it)."""
+    from ..mlsh import _forward_kernel
+
+    return _forward_kernel
+
+
+def _stacked(layers: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
+    """An MLP's layers as :func:`~modrobot.learning.mlsh._forward_kernel.mlp` reads them:
+    one network of a stack (a leading axis of 1), contiguous."""
+    return [np.ascontiguousarray(a)[None] for layer in layers for a in layer]
+
+
+def _rows(x: np.ndarray, dtype: Any = None) -> np.ndarray:
+    """``x`` as a contiguous 2-D array (float32 observations stay float32)."""
+    return np.ascontiguousarray(x, dtype=dtype)
 
 
 def env_generators(seed: int, iteration: int, envs: Sequence[int]) -> list[np.random.Generator]:
