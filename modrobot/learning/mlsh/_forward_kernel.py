@@ -55,13 +55,18 @@ def _tanh_layer(
         out[j] = np.tanh(out[j] + b[j])
 
 
-@kernel(nogil=True, inline="always")
+@kernel(nogil=True)
 def _tanh_rows32(
-    inp: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray, mask: np.ndarray
+    inp: np.ndarray,
+    w: np.ndarray,
+    b: np.ndarray,
+    shift: np.ndarray,
+    out: np.ndarray,
+    mask: np.ndarray,
 ) -> None:  # pragma: no cover
-    """``out[a] = tanh(inp[a] @ w + b)`` in float32 (``tanh`` by :func:`_tanh32`) for
-    the rows ``a`` where ``mask`` is not 0, the products summed over ``inp[a]`` in
-    order."""
+    """``out[a] = tanh(inp[a] @ w + shift + b)`` in float32 (``tanh`` by
+    :func:`_tanh32`) for the rows ``a`` where ``mask`` is not 0, the products summed over
+    ``inp[a]`` in order."""
     for a in range(inp.shape[0]):
         if mask[a] == 0.0:
             continue
@@ -72,7 +77,7 @@ def _tanh_rows32(
             for j in range(out.shape[1]):
                 out[a, j] += v * w[i, j]
         for j in range(out.shape[1]):
-            out[a, j] = _tanh32(out[a, j] + b[j])
+            out[a, j] = _tanh32(out[a, j] + shift[j] + b[j])
 
 
 @kernel(nogil=True, inline="always")
@@ -196,14 +201,14 @@ def _joint_row(
     z: np.ndarray,
     h: np.ndarray,
     context: np.ndarray,
-    both: np.ndarray,
+    shift: np.ndarray,
     g: np.ndarray,
     branch: np.ndarray,
     out: np.ndarray,
 ) -> None:  # pragma: no cover
     """One row of :func:`~modrobot.learning.mlsh.forward.joint_mean` (float32) into
     ``out``: ``w3`` (h,) and ``b3`` the row's sub-policy's output layer; ``x`` (a, n),
-    ``z`` (a, n), ``h`` (a, hid), ``context`` (hid,), ``both`` (a, 2 hid), ``g`` (a, hid),
+    ``z`` (a, n), ``h`` (a, hid), ``context`` (hid,), ``shift`` (hid,), ``g`` (a, hid),
     ``branch`` (2, a): work space."""
     a_dim, f_dim = joint_index.shape
     hid = h.shape[1]
@@ -230,7 +235,8 @@ def _joint_row(
         for a in range(a_dim):
             for i in range(x.shape[1]):
                 z[a, i] = x[a, i] if side == 0 else x[a, i] * sign[i]
-        _tanh_rows32(z, w1, b1, h, mask)  # a padded slot: nothing in the context, action 0
+        shift[:] = 0.0
+        _tanh_rows32(z, w1, b1, shift, h, mask)  # a padded slot: no context, action 0
         for j in range(hid):
             context[j] = 0.0
         for a in range(a_dim):
@@ -239,11 +245,13 @@ def _joint_row(
                     context[j] += h[a, j] * mask[a]
         for j in range(hid):
             context[j] = context[j] / count
-        for a in range(a_dim):  # both = (h, context): the second layer reads both
+        # the second layer reads (h, context): the context's products, the same for
+        # every slot, summed once (into shift, 0 until here), then each slot's own
+        for i in range(hid):
+            v = context[i]
             for j in range(hid):
-                both[a, j] = h[a, j]
-                both[a, hid + j] = context[j]
-        _tanh_rows32(both, w2, b2, g, mask)
+                shift[j] += v * w2[hid + i, j]
+        _tanh_rows32(h, w2[:hid], b2, shift, g, mask)
         for a in range(a_dim):
             y = np.float32(0.0)
             if mask[a] != 0.0:
@@ -284,14 +292,14 @@ def joint_mean(
     z = np.empty((a_dim, n_in), dtype=np.float32)
     h = np.empty((a_dim, hid), dtype=np.float32)
     context = np.empty(hid, dtype=np.float32)
-    both = np.empty((a_dim, 2 * hid), dtype=np.float32)
+    shift = np.empty(hid, dtype=np.float32)
     g = np.empty((a_dim, hid), dtype=np.float32)
     branch = np.empty((2, a_dim), dtype=np.float32)
     for r in range(b):
         s = which[r]
         _joint_row(
             obs[r], joint_index, global_index, sign, scaled, error_inputs, w1, b1, w2, b2,
-            w3[s, :, 0], b3[s, 0], mask[r], x, z, h, context, both, g, branch, out[r],
+            w3[s, :, 0], b3[s, 0], mask[r], x, z, h, context, shift, g, branch, out[r],
         )  # fmt: skip
     return out
 
@@ -330,14 +338,14 @@ def joint_gaussian(
     z = np.empty((a_dim, n_in), dtype=np.float32)
     h = np.empty((a_dim, hid), dtype=np.float32)
     context = np.empty(hid, dtype=np.float32)
-    both = np.empty((a_dim, 2 * hid), dtype=np.float32)
+    shift = np.empty(hid, dtype=np.float32)
     g = np.empty((a_dim, hid), dtype=np.float32)
     branch = np.empty((2, a_dim), dtype=np.float32)
     for r in range(b):
         s = which[r]
         _joint_row(
             obs[r], joint_index, global_index, sign, scaled, error_inputs, w1, b1, w2, b2,
-            w3[s, :, 0], b3[s, 0], mask[r], x, z, h, context, both, g, branch, mean,
+            w3[s, :, 0], b3[s, 0], mask[r], x, z, h, context, shift, g, branch, mean,
         )  # fmt: skip
         for j in range(a_dim):
             mu[j] = np.float64(mean[j])
