@@ -115,13 +115,21 @@ def assert_same_step(a: ReachBatch, b: ReachBatch, actions: np.ndarray) -> np.nd
     return want[3]
 
 
+@pytest.mark.parametrize("products", [True, False], ids=["compiled_products", "numpy_dls"])
 @pytest.mark.parametrize("perturbed", [False, True], ids=["exact", "perturbed"])
 @pytest.mark.parametrize("path", ROBOT_EXAMPLES, ids=lambda p: p.stem)
-def test_reach_batch_steps_every_robot_as_numpy(path: Path, perturbed: bool) -> None:
+def test_reach_batch_steps_every_robot_as_numpy(
+    path: Path, perturbed: bool, products: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Every example robot, with joint features (every other robot in joint frames),
-    perturbed or not, float32 and float64 actions beyond [-1, 1]: every step's results,
-    the MuJoCo state and the servo targets equal the NumPy batch's through resets; after
-    store() the tasks continue on their own alike."""
+    perturbed or not, float32 and float64 actions beyond [-1, 1], the damped
+    least-squares products compiled (where they match this CPU's BLAS) or left to NumPy:
+    every step's results, the MuJoCo state and the servo targets equal the NumPy batch's
+    through resets; after store() the tasks continue on their own alike."""
+    from modrobot.learning.envs import _step_kernel
+
+    if not products:
+        monkeypatch.setattr(_step_kernel, "products_match", lambda dof, damping: False)
     frames = ROBOT_EXAMPLES.index(path) % 2 == 0
     config = {"joint_features": True, "joint_frames": frames, "max_steps": MAX_STEPS}
     a, b = batches(path, config, perturbed)

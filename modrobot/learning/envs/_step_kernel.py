@@ -18,10 +18,14 @@ nothing without ``fastmath``):
   BLAS) add their products one by one from zero; ``np.mean`` of three squares too;
 - ``math.log`` is libm's ``log`` in both.
 
-The damped least-squares step (``columns^T (columns columns^T + damping)^-1`` and its
-product with the error: BLAS ``syrk``/``gemm``/``gemv`` and LAPACK's ``inv``, whose
-orders depend on the CPU's OpenBLAS kernels) stays in NumPy, batched, between
-:func:`observe` and :func:`emit`.
+The damped least-squares step ``-columns^T (columns columns^T + damping)^-1 error``:
+NumPy hands its products to OpenBLAS (``syrk``, ``gemm``, ``gemv``), whose kernels on a
+CPU with fused multiply-adds add each product fused, in an order reproduced here
+(:func:`_gram`, :func:`_ik`); LAPACK's inverse of the damped 3x3 matrix stays NumPy's,
+one batched call between :func:`observe` and :func:`finish`. Other kernels (another
+CPU, another BLAS) may add in other orders: :func:`products_match` compares the two on
+random stacks once per joint count, and where they differ the whole step stays in
+NumPy, batched, between :func:`observe` and :func:`emit`.
 
 The kernels are compiled on first use and cached on disk (:mod:`modrobot._compiled`);
 :func:`warm` loads them with a tiny call.
@@ -31,28 +35,85 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
+from typing import Any, cast
 
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from ..._compiled import kernel
 
 # ints: the packed integer parameters of a batch (see ReachBatch._compiled_parameters)
 SITE, BODY, ROOT, DELTA, SQUARE, FEATURES, FRAMES, NOISE, SEED, TERMINATE, MAX_STEPS = range(11)
-PENALTY, EMIT = 11, 12
-Q, QDOT, CTRL, ERROR, VELOCITY, JACOBIAN, GRADIENT, SERVO, IK, FRAME_ERROR = range(13, 23)
-FRAME_VELOCITY = 23
-INTS = 24
+PENALTY, EMIT, PRODUCTS = 11, 12, 13
+Q, QDOT, CTRL, ERROR, VELOCITY, JACOBIAN, GRADIENT, SERVO, IK, FRAME_ERROR = range(14, 24)
+FRAME_VELOCITY = 24
+INTS = 25
 """Length of the integer parameters; field offsets are -1 where the layout lacks them."""
 
 # floats: the packed float parameters
 THRESHOLD, DISTANCE_WEIGHT, LOG_WEIGHT, LOG_EPS, BONUS, ACTION_PENALTY, DEGENERATE = range(7)
-FLOATS = 7
+DAMPING = 7
+FLOATS = 8
 
 # idx rows, per joint: its position's, velocity's and control's columns in the state
 # rows, its dof (a row of cdof) and whether it moves the end effector
 QPOS, QVEL, ACT, VADR, MOVED = range(5)
 # lim rows: per joint
 LOWER, UPPER, STEP_SIZE, HALF_RANGE = range(4)
+
+
+def _fma_typing(typingctx: Any, a: Any, b: Any, c: Any) -> Any:  # pragma: no cover
+    """``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``), as OpenBLAS's kernels on
+    CPUs with fused multiply-adds compute their products."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        double = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(double, [double] * 3), "llvm.fma.f64"
+        )
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+_fma = cast(Callable[[float, float, float], float], intrinsic(_fma_typing))
+
+
+@kernel(nogil=True)
+def _gram(columns: np.ndarray, damping: float, gram: np.ndarray) -> None:  # pragma: no cover
+    """``columns @ columns^T + damping * I`` of one row, into ``gram`` (3, 3): OpenBLAS's
+    ``syrk`` (the products added in order, each fused)."""
+    for a in range(3):
+        for b in range(3):
+            s = 0.0
+            for j in range(columns.shape[1]):
+                s = _fma(columns[a, j], columns[b, j], s)
+            gram[a, b] = s + (damping if a == b else 0.0)
+
+
+@kernel(nogil=True)
+def _ik(  # pragma: no cover
+    columns: np.ndarray,
+    inverse: np.ndarray,
+    x0: float,
+    x1: float,
+    x2: float,
+    out: np.ndarray,
+    start: int,
+) -> None:
+    """``-(columns^T @ inverse) @ x`` of one row into ``out[start:]``: OpenBLAS's ``gemm``
+    (each entry's three products fused in order) and its ``gemv`` of three columns."""
+    for j in range(columns.shape[1]):
+        d0, d1, d2 = 0.0, 0.0, 0.0
+        for k in range(3):
+            d0 = _fma(columns[k, j], inverse[k, 0], d0)
+            d1 = _fma(columns[k, j], inverse[k, 1], d1)
+            d2 = _fma(columns[k, j], inverse[k, 2], d2)
+        out[start + j] = 0.0 + _fma(-d2, x2, _fma(-d0, x0, -d1 * x1))
 
 
 @kernel(nogil=True)
@@ -215,6 +276,7 @@ def observe(  # pragma: no cover
     error: np.ndarray,
     columns: np.ndarray,
     frame: np.ndarray,
+    gram: np.ndarray,
     bounds: np.ndarray,
     rows: np.ndarray,
     out: np.ndarray,
@@ -231,8 +293,8 @@ def observe(  # pragma: no cover
     reward, episode ends (into ``reward[rows[i]]`` ...), its float64 measurements
     ``obs[i]`` (with ``noise[i] * std`` added when ``ints[NOISE]``; joint features but the
     damped least-squares step; Jacobian columns into ``columns[i]``, joint frames into
-    ``frame[i]``) and, when ``ints[EMIT]``, the clipped float32 row into ``out[rows[i]]``
-    (:func:`emit`)."""
+    ``frame[i]``, with ``ints[PRODUCTS]`` the damped Gram matrix into ``gram[i]``) and,
+    when ``ints[EMIT]``, the clipped float32 row into ``out[rows[i]]`` (:func:`emit`)."""
     n, dof = ctrl.shape
     site, body, root = ints[SITE], ints[BODY], ints[ROOT]
     features, frames = ints[FEATURES] != 0, ints[FRAMES] != 0
@@ -301,6 +363,8 @@ def observe(  # pragma: no cover
                     for k in range(3):
                         o[jac + 3 * j + k] = c[k, j]
             _derived(o, c, frame[i], ctrl[i], ints)
+            if ints[PRODUCTS]:
+                _gram(c, floats[DAMPING], gram[i])
         if ints[NOISE]:
             for k in range(o.shape[0]):
                 o[k] += noise[i, k] * std[k]
@@ -355,7 +419,78 @@ def warm() -> float:
     steps, target, error = np.zeros(n, dtype=np.int64), np.zeros((n, 3)), np.zeros((n, 3))
     observe(xpos, cvel, com, cdof, state, target, ctrl, clipped, steps, ints, floats, idx,
             np.zeros((1, 1)), np.zeros(1), obs, error, np.zeros((n, 3, dof)),
-            np.zeros((n, dof, 3, 3)), bounds, rows, out, every, every, descriptor, -1,
+            np.zeros((n, dof, 3, 3)), np.zeros((n, 3, 3)), bounds, rows, out, every, every,
+            descriptor, -1,
             reward, terminated, truncated, distance)  # fmt: skip
     emit(obs, bounds, rows, out, every, every, descriptor, -1)
+    finish(obs, np.zeros((n, 3, dof)), np.eye(3)[None], ints, bounds, rows, out, every, every,
+           descriptor, -1)  # fmt: skip
+    products_match(dof, 1.0)
     return time.perf_counter() - start
+
+
+@kernel(nogil=True)
+def finish(  # pragma: no cover
+    obs: np.ndarray,
+    columns: np.ndarray,
+    inverse: np.ndarray,
+    ints: np.ndarray,
+    bounds: np.ndarray,
+    rows: np.ndarray,
+    out: np.ndarray,
+    source: np.ndarray,
+    target: np.ndarray,
+    descriptor: np.ndarray,
+    start: int,
+) -> None:
+    """The damped least-squares step of every row (``inverse[i]``: the inverse of its
+    damped Gram matrix) from its error in ``obs[i]``, then :func:`emit`."""
+    e, ik = ints[ERROR], ints[IK]
+    for i in range(obs.shape[0]):
+        o = obs[i]
+        _ik(columns[i], inverse[i], o[e], o[e + 1], o[e + 2], o, ik)
+        _emit_row(o, bounds[i], out, rows[i], source, target, descriptor[i], start)
+
+
+@kernel(nogil=True)
+def _products(  # pragma: no cover
+    columns: np.ndarray, damping: float, error: np.ndarray, gram: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`_gram` and :func:`_ik` of every row (``gram`` inverted in place between
+    them by the caller: see :func:`products_match`)."""
+    for i in range(columns.shape[0]):
+        if out.shape[1] == 0:
+            _gram(columns[i], damping, gram[i])
+        else:
+            _ik(columns[i], gram[i], error[i, 0], error[i, 1], error[i, 2], out[i], 0)
+
+
+_MATCHES: dict[tuple[int, float], bool] = {}
+
+
+def products_match(dof: int, damping: float) -> bool:
+    """Whether :func:`_gram` and :func:`_ik` give NumPy's (this CPU's OpenBLAS) numbers
+    to the bit on stacks of ``dof`` Jacobian columns (random, with zero rows and columns
+    as a planar arm's): else the damped least-squares step stays in NumPy."""
+    key = (dof, damping)
+    if key not in _MATCHES:
+        rng = np.random.default_rng(0)
+        columns = rng.normal(size=(256, 3, dof)) * 10.0 ** rng.uniform(-3, 0, (256, 1, 1))
+        columns[::4, 2] = 0.0  # planar
+        columns[1::8, :, 0] = 0.0  # a joint that does not move the end effector
+        columns[2::8, :2, -1] = 0.0  # a prismatic joint along z
+        error = rng.normal(size=(256, 3)) * 10.0 ** rng.uniform(-5, 0, (256, 1))
+        t_columns = columns.transpose(0, 2, 1)
+        want_gram = columns @ t_columns + np.eye(3) * damping
+        dls = t_columns @ np.linalg.inv(want_gram)
+        want = (-dls @ error[:, :, None])[..., 0]
+        gram = np.zeros((256, 3, 3))
+        _products(columns, damping, error, gram, np.zeros((256, 0)))
+        same = np.array_equal(gram, want_gram)
+        got = np.zeros((256, dof))
+        _products(columns, damping, error, np.linalg.inv(gram), got)
+        same = (
+            same and np.array_equal(got, want) and bool(np.all(np.signbit(got) == np.signbit(want)))
+        )
+        _MATCHES[key] = bool(same)
+    return _MATCHES[key]

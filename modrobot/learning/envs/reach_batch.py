@@ -309,10 +309,16 @@ class ReachBatch:
             self._site_xpos, self._cvel, self._com, self._cdof, self._rows, self.target,
             self.ctrl, self._clipped, self.steps, self._ints, self._floats, self._idx, noise,
             self._std_row, self._obs, self._error, self._columns_rows, self._frame,
-            self._bounds, rows, out, source, target, descriptor, start,
+            self._gram, self._bounds, rows, out, source, target, descriptor, start,
             reward, terminated, truncated, distance,
         )  # fmt: skip
-        if self._features:  # the damped least-squares step, in NumPy (BLAS, LAPACK)
+        if self._ints[k.PRODUCTS]:  # the damped Gram matrices' inverses, LAPACK's
+            inverse = np.linalg.inv(self._gram)
+            k.finish(
+                self._obs, self._columns_rows, inverse, self._ints, self._bounds, rows, out,
+                source, target, descriptor, start,
+            )  # fmt: skip
+        elif self._features:  # the damped least-squares step, in NumPy (BLAS, LAPACK)
             columns = self._columns_rows
             t_columns = columns.transpose(0, 2, 1)
             dls = t_columns @ np.linalg.inv(columns @ t_columns + self._damping)
@@ -336,6 +342,8 @@ class ReachBatch:
         ints[k.TERMINATE], ints[k.MAX_STEPS] = cfg.terminate_on_success, cfg.max_steps
         ints[k.PENALTY] = bool(cfg.reward.action_penalty)
         ints[k.EMIT] = not self._features
+        damping = float(self._damping[0, 0])
+        ints[k.PRODUCTS] = self._features and k.products_match(dof, damping)
         fields = {
             "q": k.Q, "qdot": k.QDOT, "ctrl": k.CTRL, "ee_error": k.ERROR,
             "ee_velocity": k.VELOCITY, "jacobian": k.JACOBIAN, "error_gradient": k.GRADIENT,
@@ -351,7 +359,7 @@ class ReachBatch:
         floats[k.THRESHOLD], floats[k.DISTANCE_WEIGHT] = cfg.success_threshold, r.distance_weight
         floats[k.LOG_WEIGHT], floats[k.LOG_EPS] = r.log_weight, r.log_eps
         floats[k.BONUS], floats[k.ACTION_PENALTY] = r.success_bonus, r.action_penalty
-        floats[k.DEGENERATE] = DEGENERATE
+        floats[k.DEGENERATE], floats[k.DAMPING] = DEGENERATE, damping
         self._floats = floats
         chain = set(self._chain)
         vadr = np.array(_indices(self._vadr), dtype=np.int64)
@@ -377,6 +385,7 @@ class ReachBatch:
         self._error = np.zeros((n, 3))
         self._columns_rows = np.zeros((n, 3, dof))
         self._frame = np.zeros((n, dof, 3, 3))
+        self._gram = np.zeros((n, 3, 3))
         self._all = np.arange(n, dtype=np.int64)
         self._every = np.arange(size, dtype=np.int64)
         self._no_descriptor = np.zeros((n, 0), dtype=np.float32)
