@@ -30,10 +30,10 @@ LOG_2PI = math.log(2.0 * math.pi)
 
 
 @kernel(nogil=True, inline="always")
-def _tanh32(v: float) -> float:  # pragma: no cover
+def _tanh32(v: np.float32) -> np.float32:  # pragma: no cover
     """``tanh`` of a float32 as float32, from ``1 - 2 / (exp(2|v|) + 1)`` in float64
-    (``v`` itself below 1e-4): the exact value rounded to float32 (a relative error
-    below 1e-12 before rounding), in about half the time of libm's ``tanh``."""
+    (``v`` itself below 1e-4): the exact value rounded to float32 (a relative error of
+    at most about 1e-12 before rounding), in about half the time of libm's ``tanh``."""
     a = min(abs(np.float64(v)), 20.0)
     t = 1.0 - 2.0 / (np.exp(2.0 * a) + 1.0)
     if a < 1e-4:
@@ -438,7 +438,7 @@ def warm() -> float:
     heads = (np.zeros((1, 2, 2)), np.zeros((1, 2)))
     mlp(x, *w, *heads, zero, zero)
     mlp_gaussian(x, *w, *heads, zero, zero, np.zeros((1, 2)), noise, mask)
-    choose(x, *(a[0] for a in w), *(a[0] for a in heads), np.zeros(1))
+    choose(x, w[0][0], w[1][0], w[2][0], w[3][0], heads[0][0], heads[1][0], np.zeros(1))
     normalize(x, np.ones((1, 3), dtype=f32), np.zeros(3), np.ones(3), np.ones(3))
     joint = (
         np.zeros((2, 1), dtype=i64),
