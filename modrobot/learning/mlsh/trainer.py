@@ -389,11 +389,11 @@ class Trainer:
         they are now."""
         pol, per = self.policy, self.cfg.envs_per_task
         masters = [
-            NumpyMaster(w.master) if w.master is not None else None
+            NumpyMaster(w.master, compiled=True) if w.master is not None else None
             for w in self.workers
             for _ in range(per)
         ]
-        return NumpyActor(pol.subs, pol.critic), masters
+        return NumpyActor(pol.subs, pol.critic, compiled=True), masters
 
     def _collect(self) -> dict[str, np.ndarray]:
         """This iteration's episodes, by the policy as it is now (nothing else changes)."""

@@ -430,7 +430,7 @@ def collect(
     }
     current = np.zeros(n, dtype=np.int64)
     recent = []
-    normalize = normalizer.frozen()  # the statistics do not change during the rollout
+    normalize = normalizer.frozen(compiled=actor.compiled)  # constant during the rollout
     x = normalize(obs, omask)
     final = obs
     for t in range(horizon):
