@@ -14,8 +14,8 @@ by a few units in the last place, and the normalization is NumPy's to the bit. C
 release the GIL (``nogil``): two threads run two batches at once.
 
 This module imports numba: only the compiled paths load it (evaluation never does). The
-first compile takes a few seconds; numba's on-disk cache serves later processes
-(:func:`warm` loads every kernel before a timed run).
+first compile takes about 13 s; numba's on-disk cache serves later processes (about 1 s:
+:func:`warm` loads every kernel before a timed run).
 """
 
 from __future__ import annotations
@@ -423,7 +423,7 @@ def warm() -> float:
     rollouts pass (float32 observations and masks, float64 weights and noise, int64
     indices; the joint-by-joint weights in float32) with tiny arrays, and return the
     seconds it took (0 after the first call in a process). The first call after install
-    compiles them (about 10 s); later processes load them (well under a second)."""
+    compiles them (about 13 s); later processes load them (about 1 s)."""
     if _WARM:
         return 0.0
     import time
