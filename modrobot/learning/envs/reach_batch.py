@@ -23,7 +23,13 @@ Same numbers as :meth:`ReachTask.step`, to the bit:
 - distances, rewards and observation noise are computed per task, as there (a BLAS
   ``dot`` of three numbers, and each task's own random generator).
 
-``tests/learning/test_batch.py`` compares whole rollouts with :meth:`ReachTask.step`.
+``tests/learning/test_reach_batch.py`` compares whole rollouts with :meth:`ReachTask.step`.
+
+With ``compiled=True`` that NumPy runs as compiled kernels instead (numba, loaded on first
+use, :mod:`._step_kernel`): one call before the physics and one after it per step (for
+joint features, LAPACK's inverse of the damped matrices and a third call), each releasing
+the GIL, so that environments stepped on two threads overlap. The same numbers again, to
+the bit (``tests/learning/test_step_kernel.py``).
 
 Needs ``mujoco.batch`` (MuJoCo 4.1); :func:`available` says whether it is there.
 """
