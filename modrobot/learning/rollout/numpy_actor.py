@@ -162,7 +162,10 @@ class NumpyActor:
         compiled: Run :meth:`mean`, :meth:`act_with_noise` and :meth:`value` as compiled
             kernels (:mod:`~modrobot.learning.mlsh._forward_kernel`: numba, loaded here;
             each row on its own, without the GIL) instead of NumPy: the same numbers to
-            rounding (sums in another order), each row's independent of its batch.
+            rounding (sums in another order), each row's independent of its batch. The
+            joint-by-joint means are 0 on the padded slots (``mask`` 0: as in training,
+            :func:`~modrobot.learning.mlsh.forward.joint_mean_real`), whose work is
+            skipped.
     """
 
     def __init__(
