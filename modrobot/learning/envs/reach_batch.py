@@ -299,9 +299,9 @@ class ReachBatch:
                 ``start`` is -1.
         """
         k = self._kernels
-        actions = np.asarray(actions)
-        if actions.dtype != np.float32:
-            actions = actions.astype(np.float64, copy=False)
+        actions = np.asarray(actions)  # float32 or float64, C order: the kernels' types
+        dtype = np.float32 if actions.dtype == np.float32 else np.float64
+        actions = np.ascontiguousarray(actions, dtype=dtype)
         k.control(
             actions, rows, self._ints, self._idx, self._lim, self.ctrl, self._latency,
             self._clipped, self._rows,
