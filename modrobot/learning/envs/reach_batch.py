@@ -399,9 +399,11 @@ class ReachBatch:
     def _column(self, view: np.ndarray) -> int:
         """The first column of the state rows that a bound state field ``view`` covers."""
         start = view.__array_interface__["data"][0] - self._rows.__array_interface__["data"][0]
-        if view.strides[0] != self._rows.strides[0] or start % self._rows.itemsize:
+        rows, size = self._rows, self._rows.itemsize
+        moved = view.shape[0] > 1 and view.strides[0] != rows.strides[0]
+        if moved or view.strides[-1] != size or start % size:
             raise LearningError("mujoco.batch's state fields are not views of its state rows")
-        return start // self._rows.itemsize
+        return start // size
 
     def ee_positions(self) -> np.ndarray:
         """The end effectors' positions after the last step, (n, 3) [m] (evaluation)."""
