@@ -181,3 +181,27 @@ def test_the_compiled_normalizer_is_numpys_to_the_bit(clip: Any) -> None:
         got, want = fast(o, mask), norm.frozen()(o, mask)
         assert got.dtype == np.float32 and np.array_equal(got, want)
         assert np.array_equal(got.view(np.int32), want.view(np.int32))
+
+
+def test_the_float32_tanh_is_the_rounded_exact_one() -> None:
+    """The joint-by-joint kernels' float32 ``tanh`` is float64 ``tanh`` rounded to float32
+    (sign of zero and infinities included), on 200,000 values across its range."""
+    import numba
+
+    from modrobot.learning.mlsh import _forward_kernel
+
+    tanh32 = _forward_kernel._tanh32
+
+    @numba.njit
+    def each(v: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+        for i in range(v.shape[0]):
+            out[i] = tanh32(v[i])
+
+    rng = np.random.default_rng(0)
+    special = [0.0, -0.0, 1e-4, -1e-4, 1e-30, 20.0, -20.0, 1e30, np.inf, -np.inf]
+    parts = [rng.normal(0.0, s, 50_000) for s in (1e-3, 1.0, 3.0)] + [special]
+    v = np.concatenate([*parts, rng.uniform(-12.0, 12.0, 50_000)]).astype(np.float32)
+    got = np.empty_like(v)
+    each(v, got)
+    want = np.tanh(v.astype(np.float64)).astype(np.float32)
+    assert np.array_equal(got.view(np.int32), want.view(np.int32))

@@ -29,19 +29,42 @@ from ..._compiled import kernel
 LOG_2PI = math.log(2.0 * math.pi)
 
 
-@kernel(nogil=True, inline="always")
+_E = tuple(1.0 / math.factorial(k) for k in range(15))
+"""Taylor coefficients of ``exp``, to degree 14."""
+
+
+@kernel(nogil=True, error_model="numpy", inline="always")
 def _tanh32(v: np.float32) -> np.float32:  # pragma: no cover
-    """``tanh`` of a float32 as float32, from ``1 - 2 / (exp(2|v|) + 1)`` in float64
-    (``v`` itself below 1e-4): the exact value rounded to float32 (a relative error of
-    at most about 1e-12 before rounding), in about half the time of libm's ``tanh``."""
+    """``tanh`` of a float32 as float32: ``1 - 2 / (exp(2|v|) + 1)`` in float64, ``exp``
+    as ``exp(2|v| / 64)`` (its Taylor polynomial to degree 14, ``|v|`` clamped to 20)
+    squared 6 times (``v`` itself below 1e-4). The relative error before rounding is at
+    most about 1e-12: the float32 result is the exact value's rounding but on
+    (vanishingly rare) near-ties, and, with no call, a loop of them vectorizes (about 4
+    times faster than libm's ``tanh``)."""
     a = min(abs(np.float64(v)), 20.0)
-    t = 1.0 - 2.0 / (np.exp(2.0 * a) + 1.0)
-    if a < 1e-4:
-        return v
-    return np.float32(t if v >= 0.0 else -t)
+    y = a * (2.0 / 64.0)
+    p = _E[13] + y * _E[14]
+    p = _E[12] + y * p
+    p = _E[11] + y * p
+    p = _E[10] + y * p
+    p = _E[9] + y * p
+    p = _E[8] + y * p
+    p = _E[7] + y * p
+    p = _E[6] + y * p
+    p = _E[5] + y * p
+    p = _E[4] + y * p
+    p = _E[3] + y * p
+    p = _E[2] + y * p
+    p = 1.0 + y * p
+    p = 1.0 + y * p
+    for _ in range(6):
+        p = p * p
+    t = 1.0 - 2.0 / (p + 1.0)
+    t = t if v >= 0.0 else -t
+    return v if a < 1e-4 else np.float32(t)
 
 
-@kernel(nogil=True, inline="always")
+@kernel(nogil=True, error_model="numpy", inline="always")
 def _tanh_layer(
     inp: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray
 ) -> None:  # pragma: no cover
@@ -55,7 +78,7 @@ def _tanh_layer(
         out[j] = np.tanh(out[j] + b[j])
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, error_model="numpy")
 def _tanh_rows32(
     inp: np.ndarray,
     w: np.ndarray,
@@ -80,7 +103,7 @@ def _tanh_rows32(
             out[a, j] = _tanh32(out[a, j] + shift[j] + b[j])
 
 
-@kernel(nogil=True, inline="always")
+@kernel(nogil=True, error_model="numpy", inline="always")
 def _mlp_row(
     x: np.ndarray,
     w1: np.ndarray,
@@ -105,7 +128,7 @@ def _mlp_row(
         out[j] = out[j] + b3[j]
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, error_model="numpy")
 def mlp(
     x: np.ndarray,
     w1: np.ndarray,
@@ -130,7 +153,7 @@ def mlp(
     return out
 
 
-@kernel(nogil=True, inline="always")
+@kernel(nogil=True, error_model="numpy", inline="always")
 def _gaussian_row(
     mu: np.ndarray,
     log_std: np.ndarray,
@@ -150,7 +173,7 @@ def _gaussian_row(
     return logp
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, error_model="numpy")
 def mlp_gaussian(
     x: np.ndarray,
     w1: np.ndarray,
@@ -182,7 +205,7 @@ def mlp_gaussian(
     return action, logp
 
 
-@kernel(nogil=True, inline="always")
+@kernel(nogil=True, error_model="numpy", inline="always")
 def _joint_row(
     obs: np.ndarray,
     joint_index: np.ndarray,
@@ -263,7 +286,7 @@ def _joint_row(
         out[a] = np.float32(0.5) * (branch[0, a] - branch[1, a])
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, error_model="numpy")
 def joint_mean(
     obs: np.ndarray,
     joint_index: np.ndarray,
@@ -304,7 +327,7 @@ def joint_mean(
     return out
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, error_model="numpy")
 def joint_gaussian(
     obs: np.ndarray,
     joint_index: np.ndarray,
@@ -353,7 +376,7 @@ def joint_gaussian(
     return action, logp
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, error_model="numpy")
 def choose(
     x: np.ndarray,
     w1: np.ndarray,
@@ -394,7 +417,7 @@ def choose(
     return pick, logp
 
 
-@kernel(nogil=True)
+@kernel(nogil=True, error_model="numpy")
 def normalize(
     obs: np.ndarray, mask: np.ndarray, mean: np.ndarray, std: np.ndarray, clip: np.ndarray
 ) -> np.ndarray:  # pragma: no cover
