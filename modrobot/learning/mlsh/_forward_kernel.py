@@ -32,15 +32,27 @@ LOG_2PI = math.log(2.0 * math.pi)
 _E = tuple(1.0 / math.factorial(k) for k in range(15))
 """Taylor coefficients of ``exp``, to degree 14."""
 
+_T = (
+    1.0,
+    -1 / 3,
+    2 / 15,
+    -17 / 315,
+    62 / 2835,
+    -1382 / 155925,
+    21844 / 6081075,
+    -929569 / 638512875,
+)
+"""Coefficients of ``tanh``'s odd series (of ``a``, ``a^3``, ... ``a^15``)."""
+
 
 @kernel(nogil=True, error_model="numpy", inline="always")
 def _tanh32(v: np.float32) -> np.float32:  # pragma: no cover
     """``tanh`` of a float32 as float32: ``1 - 2 / (exp(2|v|) + 1)`` in float64, ``exp``
     as ``exp(2|v| / 64)`` (its Taylor polynomial to degree 14, ``|v|`` clamped to 20)
-    squared 6 times (``v`` itself below 1e-4). The relative error before rounding is at
-    most about 1e-12: the float32 result is the exact value's rounding but on
-    (vanishingly rare) near-ties, and, with no call, a loop of them vectorizes (about 4
-    times faster than libm's ``tanh``)."""
+    squared 6 times; below 0.1, ``tanh``'s odd series to ``v^15``; ``v`` itself below
+    1e-4. The relative error before rounding is about 1e-15 at most: the float32
+    result is the exact value's rounding but on (vanishingly rare) near-ties, and, with
+    no call, a loop of them vectorizes (about 4 times faster than libm's ``tanh``)."""
     a = min(abs(np.float64(v)), 20.0)
     y = a * (2.0 / 64.0)
     p = _E[13] + y * _E[14]
@@ -59,7 +71,12 @@ def _tanh32(v: np.float32) -> np.float32:  # pragma: no cover
     p = 1.0 + y * p
     for _ in range(6):
         p = p * p
-    t = 1.0 - 2.0 / (p + 1.0)
+    t = 1.0 - 2.0 / (p + 1.0)  # cancels below 0.1: there, tanh's odd series instead
+    a2 = a * a
+    q = _T[7]
+    for k in range(6, -1, -1):
+        q = _T[k] + a2 * q
+    t = a * q if a < 0.1 else t
     t = t if v >= 0.0 else -t
     return v if a < 1e-4 else np.float32(t)
 
