@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import sys
+import threading
+from collections.abc import Iterator
 from typing import Any
 
 
@@ -81,3 +85,19 @@ class InfoBar:
         """Stop drawing."""
         if self.enabled:
             self.bar.stop()
+
+
+@contextlib.contextmanager
+def note_if_slow(message: str, *, after: float = 2.0, enabled: bool = True) -> Iterator[None]:
+    """Print ``message`` on stderr if the block is still running ``after`` seconds in
+    (a compile of numba kernels, say, where loading them from the cache is quick)."""
+    if not enabled:
+        yield
+        return
+    timer = threading.Timer(after, lambda: print(message, file=sys.stderr, flush=True))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()

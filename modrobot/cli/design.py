@@ -60,26 +60,15 @@ def register(sub: Any) -> None:
 def _warm(quiet: bool) -> None:
     """The search's compiled kernels loaded before it starts; when that takes more than
     two seconds (compiled: the first search after install), say so on stderr."""
-    import threading
-
+    from .._progress import note_if_slow
     from ..design.evaluate import warm
 
-    def note() -> None:
-        print(
-            "compiling the search's kernels (the first search after install, about 25 s; "
-            "kept in numba's cache)...",
-            file=sys.stderr,
-            flush=True,
-        )
-
-    timer = threading.Timer(2.0, note)
-    timer.daemon = True
-    if not quiet:
-        timer.start()
-    try:
+    note = (
+        "compiling the search's kernels (the first search after install, about 25 s; "
+        "kept in numba's cache)..."
+    )
+    with note_if_slow(note, enabled=not quiet):
         warm()
-    finally:
-        timer.cancel()
 
 
 @command("design")

@@ -41,7 +41,7 @@ from ..._files import write_atomic
 from ...errors import LearningError
 from ..envs.taskset import TaskSet, snapshot_taskset
 from ..results.evaluate import EvalResult, Evaluator
-from ..rollout.collectors import Collector, LocalCollector
+from ..rollout.collectors import Collector, LocalCollector, warm_kernels
 from ..rollout.numpy_actor import NumpyActor, NumpyMaster
 from .adam import Adam
 from .batch import Batch, MasterBatch, StepBatch
@@ -152,6 +152,7 @@ class Trainer:
         self.collector: Collector = (
             collector if collector is not None else LocalCollector(cfg, self.horizon, compiled=True)
         )
+        warm_kernels()  # the compiled rollouts' and evaluations', before any is timed
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.policy = Hierarchy.for_config(cfg, self.obs_dim, self.act_dim, proto.layout)
