@@ -87,14 +87,11 @@ def collection(rounds: int) -> list[str]:
     their ratios to the physics limit measured between them."""
     before = os.getloadavg()[0]
     threads = physics_threads()
-    variants: dict[str, dict[str, Any]] = {
-        "per env": {"batched": False},
-        "batched, 1 thread": {"threads": 1},
-        "compiled, 1 thread": {"threads": 1, "compiled": True},
-    }
-    if threads > 1:
-        variants[f"batched, {threads} threads"] = {"threads": threads}
-        variants[f"compiled, {threads} threads"] = {"threads": threads, "compiled": True}
+    variants: dict[str, dict[str, Any]] = {"per env": {"batched": False}}
+    for kind, extra in (("batched", {}), ("compiled", {"compiled": True})):
+        variants[f"{kind}, 1 thread"] = {"threads": 1, **extra}
+        if threads > 1:
+            variants[f"{kind}, {threads} threads"] = {"threads": threads, **extra}
     rows, limits = [], []
     runs: list[tuple[str, dict[str, Any]]] = [(c, {}) for c in CONFIGS] + [PPO]
     for name, changes in runs:
@@ -105,15 +102,22 @@ def collection(rounds: int) -> list[str]:
         first = next(iter(vectors.values())).sets[0]
         torch.manual_seed(0)
         policy = Hierarchy.for_config(cfg, int(first.layout.size), first.max_dof, first.layout)
-        actor = NumpyActor(policy.subs, policy.critic)
-        master = None if cfg.algorithm == "ppo" else NumpyMaster(policy.new_master())
-        masters = [master] * cfg.num_envs
+        new_master = policy.new_master()
+        acting = {}  # the NumPy policy, and the compiled one training acts with
+        for compiled in (False, True):
+            master = None
+            if cfg.algorithm != "ppo":
+                master = NumpyMaster(new_master, compiled=compiled)
+            actor = NumpyActor(policy.subs, policy.critic, compiled=compiled)
+            acting[compiled] = (actor, [master] * cfg.num_envs)
         tasks = [(i // cfg.envs_per_task) % len(first.tasks) for i in range(cfg.num_envs)]
         horizon = first.tasks[0].config.max_steps
         speed: dict[str, list[float]] = {v: [] for v in vectors}
         for r in range(rounds):
-            reference = None
+            references: dict[bool, dict[str, np.ndarray]] = {}
             for v, envs in vectors.items():
+                compiled = bool(variants[v].get("compiled"))
+                actor, masters = acting[compiled]
                 start = time.perf_counter()
                 got = collect(
                     envs, tasks, range(cfg.num_envs), actor, masters, policy.normalizer,
@@ -121,11 +125,10 @@ def collection(rounds: int) -> list[str]:
                     random_subpolicy=cfg.random_subpolicy,
                 )  # fmt: skip
                 speed[v].append(cfg.num_envs * horizon / (time.perf_counter() - start))
-                if reference is None:
-                    reference = got
+                reference = references.setdefault(compiled, got)
                 for key, value in reference.items():
                     if not np.array_equal(value, got[key]):
-                        raise SystemExit(f"{name} {v}: {key} differs from the per-env path")
+                        raise SystemExit(f"{name} {v}: {key} differs within its kind")
             limits.append(physics_limit(threads))
         for envs in vectors.values():
             envs.close()
@@ -139,8 +142,10 @@ def collection(rounds: int) -> list[str]:
         f"Measured with `python benchmarks/bench_speed.py --markdown docs/benchmarks.md` on "
         f"{machine()}, {time.strftime('%Y-%m-%d')} (load average {before:.1f} before, "
         f"{after:.1f} after), {rounds} rounds, interleaved. One "
-        "iteration's `collect` (8 environments x 200 steps, policy and masters in NumPy), "
-        "bit-identical arrays in every variant. Physics limit: `mujoco.rollout` of 16 "
+        "iteration's `collect` (8 environments x 200 steps, policy and masters in NumPy; "
+        "`compiled`: the environments' step and the policy as numba kernels, as training "
+        "runs them), bit-identical arrays in every variant of each kind (the compiled "
+        "policy's actions are NumPy's to rounding). Physics limit: `mujoco.rollout` of 16 "
         f"environments of the 4 DoF SCARA, 20 substeps, {threads} thread(s): "
         f"**{limit:,.0f} env steps/s**.",
         "",
@@ -216,8 +221,11 @@ def breakdown() -> list[str]:
             first = envs.sets[0]
             torch.manual_seed(0)
             policy = Hierarchy.for_config(cfg, envs.obs_dim, envs.act_dim, first.layout)
-            actor = NumpyActor(policy.subs, policy.critic)
-            master = None if cfg.algorithm == "ppo" else NumpyMaster(policy.new_master())
+            compiled = bool(kw.get("compiled"))
+            actor = NumpyActor(policy.subs, policy.critic, compiled=compiled)
+            master = None
+            if cfg.algorithm != "ppo":
+                master = NumpyMaster(policy.new_master(), compiled=compiled)
             tasks = [(i // cfg.envs_per_task) % len(first.tasks) for i in range(cfg.num_envs)]
             horizon = first.tasks[0].config.max_steps
             best: tuple[float, dict[str, float]] | None = None
