@@ -192,3 +192,16 @@ def test_clips_as_numpy_on_ties_and_nan() -> None:
                 got = ours(x, y)
                 assert np.array_equal(np.array([got]), np.array([want]), equal_nan=True)
                 assert np.signbit(got) == np.signbit(want)
+
+
+def test_action_penalty_of_many_joints_as_numpy() -> None:
+    """The action penalty's dot on a robot of 18 joints (HEBI's Daisy, whose joints
+    mostly do not move its end effector): BLAS adds 16 or more products in blocks, not
+    one by one; the compiled rewards are NumPy's still, bit for bit."""
+    config = {"reward": {"action_penalty": 0.01}, "max_steps": MAX_STEPS}
+    a, b = batches(EXAMPLES / "hebi" / "daisy.yaml", config, perturbed=False, n=2)
+    rng = np.random.default_rng(1)
+    for _ in range(MAX_STEPS - 1):
+        assert_same_step(a, b, rng.uniform(-1.3, 1.3, (a.n, a.dof)))
+    a.close()
+    b.close()

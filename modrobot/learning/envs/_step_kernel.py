@@ -15,7 +15,11 @@ nothing without ``fastmath``):
   ``np.minimum`` keep their second operand on ties (signed zeros) and propagate NaN;
 - a BLAS ``dot`` of a few numbers (the distance, the action penalty) and NumPy's own
   matrix loop (the error gradient ``error @ columns``: a stride-0 row is not handed to
-  BLAS) add their products one by one from zero; ``np.mean`` of three squares too;
+  BLAS) add their products one by one from zero; ``np.mean`` of three squares too. A
+  dot of more numbers (16 and more on OpenBLAS's x86 kernels) adds them in blocks:
+  :func:`dot_matches` compares the two once per joint count, and where they differ the
+  action penalty is NumPy's dot, subtracted after :func:`observe` (the reward's last
+  operation there as in :func:`~.reach.reward_of`);
 - ``math.log`` is libm's ``log`` in both.
 
 The damped least-squares step ``-columns^T (columns columns^T + damping)^-1 error``:
@@ -466,6 +470,23 @@ def _products(  # pragma: no cover
 
 
 _MATCHES: dict[tuple[int, float], bool] = {}
+_DOTS: dict[int, bool] = {}
+
+
+def dot_matches(dof: int) -> bool:
+    """Whether the products of ``dof`` numbers added one by one from zero (the action
+    penalty in :func:`observe`) give NumPy's (this CPU's BLAS) ``dot`` to the bit: else
+    the penalty is NumPy's dot."""
+    if dof not in _DOTS:
+        rows = np.random.default_rng(0).uniform(-1.0, 1.0, (64, dof))
+        same = True
+        for row in rows:
+            s = 0.0
+            for v in row.tolist():
+                s += v * v
+            same = same and s == float(np.dot(row, row))
+        _DOTS[dof] = same
+    return _DOTS[dof]
 
 
 def products_match(dof: int, damping: float) -> bool:

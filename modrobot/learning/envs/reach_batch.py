@@ -318,6 +318,11 @@ class ReachBatch:
             self._gram, self._bounds, rows, out, source, target, descriptor, start,
             reward, terminated, truncated, distance,
         )  # fmt: skip
+        if self._penalty_dot:  # BLAS's blocked dot of many joints' actions, as reward_of
+            penalty = self.config.reward.action_penalty
+            for i, r in enumerate(rows.tolist()):
+                a = self._clipped[i]
+                reward[r] -= penalty * float(np.dot(a, a))
         if self._ints[k.PRODUCTS]:  # the damped Gram matrices' inverses, LAPACK's
             inverse = np.linalg.inv(self._gram)
             k.finish(
@@ -346,7 +351,9 @@ class ReachBatch:
         ints[k.FEATURES], ints[k.FRAMES], ints[k.NOISE] = self._features, self._frames, self._noise
         ints[k.SEED] = cfg.reward.shape == "seed"
         ints[k.TERMINATE], ints[k.MAX_STEPS] = cfg.terminate_on_success, cfg.max_steps
-        ints[k.PENALTY] = bool(cfg.reward.action_penalty)
+        penalty = bool(cfg.reward.action_penalty)
+        ints[k.PENALTY] = penalty and k.dot_matches(dof)
+        self._penalty_dot = penalty and not ints[k.PENALTY]  # NumPy's dot, after observe
         ints[k.EMIT] = not self._features
         damping = float(self._damping[0, 0])
         ints[k.PRODUCTS] = self._features and k.products_match(dof, damping)
