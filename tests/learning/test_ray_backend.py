@@ -427,3 +427,25 @@ def test_the_local_backend_does_not_import_ray(tmp_path: Path) -> None:
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
     ).stdout
     assert out.strip().splitlines()[-1] == "no ray"
+
+
+def test_the_join_of_one_environment_averages_its_distances_as_collect() -> None:
+    """The joined final distance of a run of one environment is collect's (the last
+    steps' distances added in order, :func:`~.numpy_actor.mean_rows`), not NumPy's
+    pairwise mean of one column, which rounds otherwise."""
+    from modrobot.learning.rollout.numpy_actor import mean_rows
+
+    policy = Hierarchy.create(3, 2, 2, 5, 8, 8, -0.5, "residual")
+    actor = NumpyActor(policy.subs, policy.critic)
+    rng = np.random.default_rng(2)  # distances whose pairwise mean rounds otherwise
+    recent = rng.uniform(0.0, 0.1, (10, 1))
+    part = {
+        "x": rng.normal(size=(4, 1, 3)).astype(np.float32),
+        "omask": np.ones((1, 3), dtype=np.float32),
+        "xf": rng.normal(size=(1, 3)).astype(np.float32),
+        "recent": recent,
+    }
+    out = RayCollector._join(RayCollector.__new__(RayCollector), [part], actor)
+    want = mean_rows(list(recent), 1)
+    assert np.array_equal(out["final_distance"], want)
+    assert not np.array_equal(np.mean(recent, axis=0), want)  # the case in point

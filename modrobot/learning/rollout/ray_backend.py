@@ -47,7 +47,7 @@ import numpy as np
 from ...errors import LearningError, ModrobotError
 from ..mlsh.train_config import TrainConfig
 from .collectors import collect_slice, concatenate, make_taskset_factory
-from .numpy_actor import NumpyActor, NumpyMaster, TaskVector
+from .numpy_actor import NumpyActor, NumpyMaster, TaskVector, mean_rows
 
 MAX_RETRIES = 3
 """Failures of one slice in one iteration before the run gives up."""
@@ -395,7 +395,7 @@ class RayCollector:
             value[t] = actor.value(x[t].copy())
         out["value"] = value
         out["last_value"] = actor.value(xf)
-        out["final_distance"] = np.mean(list(recent), axis=0) if len(recent) else np.zeros(len(xf))
+        out["final_distance"] = mean_rows(list(recent), len(xf))  # as collect, any width
         return out
 
     def close(self) -> None:
