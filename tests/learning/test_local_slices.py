@@ -5,6 +5,7 @@ uneven slices, and the threads released when it closes."""
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -78,3 +79,32 @@ def test_closing_stops_the_slices_threads() -> None:
     assert any(t.name.startswith("modrobot-slice") for t in threading.enumerate())
     collector.close()
     assert set(threading.enumerate()) <= before
+
+
+def test_a_failing_slice_raises_after_every_slice_ended(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The calling thread's slice raising: the error comes out once the other slices have
+    ended (none left stepping its environments)."""
+    from modrobot.learning.rollout import collectors
+
+    cfg = _config("mlsh_scara.yaml", {"algorithm": "ppo"}, num_envs=2)
+    collector = LocalCollector(cfg, 5, slices=2)
+    envs = collector.envs
+    policy = Hierarchy.for_config(cfg, envs.obs_dim, envs.act_dim, envs.sets[0].layout)
+    actor = NumpyActor(policy.subs, policy.critic)
+    real, ended = collectors.collect_slice, threading.Event()
+
+    def flaky(vector: object, env_ids: range, *args: object) -> object:
+        if env_ids.start == 0:
+            raise RuntimeError("slice 0 failed")
+        time.sleep(0.3)  # still stepping when slice 0 fails
+        out = real(vector, env_ids, *args)  # type: ignore[arg-type]
+        ended.set()
+        return out
+
+    monkeypatch.setattr(collectors, "collect_slice", flaky)
+    try:
+        with pytest.raises(RuntimeError, match="slice 0 failed"):
+            collector.collect([0, 1], actor, [None, None], policy.normalizer, 0)
+        assert ended.is_set()
+    finally:
+        collector.close()

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Any, Protocol
 
 import numpy as np
@@ -216,8 +216,11 @@ class LocalCollector:
             )
 
         futures = [self._pool.submit(one, i) for i in range(1, len(self.slices))]
-        parts = [one(0)] + [f.result() for f in futures]
-        return join_slices(parts, actor)
+        try:
+            parts = [one(0)]
+        finally:  # the other slices end before this returns or raises
+            wait(futures)
+        return join_slices(parts + [f.result() for f in futures], actor)
 
     def close(self) -> None:
         """Stop the slices' threads and the MuJoCo threads."""
