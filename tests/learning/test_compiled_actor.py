@@ -131,9 +131,7 @@ def test_the_means_are_the_torch_networks(run: Any) -> None:
 def test_masters_choose_as_numpy(run: Any) -> None:
     """A compiled master makes NumPy's choices from the same draws (20,000 rows), its
     log-probabilities and values to 1e-12."""
-    kind, cfg, policy, ts = run
-    if kind == "ppo":
-        pytest.skip("flat PPO has no masters")
+    _, cfg, policy, ts = run  # flat PPO's hierarchy too: a master of its inputs
     master = policy.new_master()
     with torch.no_grad():
         for p in master.parameters():
