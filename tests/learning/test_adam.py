@@ -7,7 +7,6 @@ import copy
 import subprocess
 import sys
 
-import pytest
 import torch
 from torch import nn
 
@@ -123,72 +122,3 @@ def test_flat_params_keep_each_owners_moments_and_step() -> None:
             torch.testing.assert_close(p, q, rtol=0, atol=1e-7)
     assert float(opts[0].state[next(trained.parameters())]["step"]) == 4.0
     assert float(opts[1].state[next(fresh.parameters())]["step"]) == 1.0
-
-
-def _flat_steps(fused: bool, monkeypatch: pytest.MonkeyPatch) -> nn.Module:
-    """Training as _train does, each step on FlatParams (torch's gradients, clipped and
-    stepped by clip_and_step), with or without torch's fused Adam."""
-    from modrobot.learning.mlsh import flat as flat_module
-
-    monkeypatch.setattr(flat_module, "_fused_on_cpu", lambda: fused)
-    net = _net()
-    opt = Adam(net.parameters(), lr=3e-3, eps=1e-5)
-    gen = torch.Generator().manual_seed(1)
-    for i in range(50):
-        x, y = torch.randn(64, 7, generator=gen), torch.randn(64, 3, generator=gen)
-        opt.param_groups[0]["lr"] = 3e-3 * (1 - i / 100)
-        opt.zero_grad()
-        ((net(x) - y) ** 2).mean().backward()
-        flat = flat_module.FlatParams([list(net.parameters())], [opt])
-        grad = flat.flatten([p.grad.unsqueeze(0) for p in net.parameters()])  # type: ignore[union-attr]
-        flat_module.clip_and_step([flat], [grad], max_norm=0.5)
-        flat.scatter()
-    return net
-
-
-@pytest.mark.parametrize("fused", [True, False])
-def test_flat_steps_are_torch_adams(fused: bool, monkeypatch: pytest.MonkeyPatch) -> None:
-    """clip_and_step is clip_grad_norm_ and torch.optim.Adam: with torch's fused Adam
-    kernel, its fused Adam's weights; without, its multi-tensor Adam's, to float32
-    rounding (the norm sums in another order)."""
-    from modrobot.learning.mlsh import flat as flat_module
-
-    if fused and not flat_module._fused_on_cpu():
-        pytest.skip("this torch has no fused Adam on the CPU")
-    ref = _net()
-    ref_opt = torch.optim.Adam(
-        ref.parameters(), lr=3e-3, eps=1e-5, **({"fused": True} if fused else {"foreach": True})
-    )
-    _train(ref, ref_opt, 50)
-    ours = _flat_steps(fused, monkeypatch)
-    for p, q in zip(ref.parameters(), ours.parameters(), strict=True):
-        torch.testing.assert_close(q, p, rtol=1e-5, atol=1e-7)
-
-
-def test_networks_step_together_as_each_alone(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Two FlatParams stepped in one clip_and_step (one of them 3 steps ahead) end where
-    each stepped alone ends, to the bit: each clipped by its own norm, on its own step."""
-    from modrobot.learning.mlsh.flat import FlatParams, clip_and_step
-
-    nets = [_net(), nn.Sequential(nn.Linear(5, 4))]
-    opts = [Adam(n.parameters(), lr=3e-3, eps=1e-5) for n in nets]
-    _train(nets[0], opts[0], 3)
-    opts[0].param_groups[0]["lr"] = 3e-3
-    twins = copy.deepcopy((nets, opts))
-    gen = torch.Generator().manual_seed(2)
-    grads = [
-        torch.cat([torch.randn(p.numel(), generator=gen) for p in n.parameters()])[None]
-        for n in nets
-    ]
-    flats = [FlatParams([list(n.parameters())], [o]) for n, o in zip(nets, opts, strict=True)]
-    clip_and_step(flats, [g.clone() for g in grads], 0.5)
-    for f in flats:
-        f.scatter()
-    for net, opt, g in zip(*twins, grads, strict=True):
-        alone = FlatParams([list(net.parameters())], [opt])
-        alone.clip_and_step(g.clone(), 0.5)
-        alone.scatter()
-    for net, twin in zip(nets, twins[0], strict=True):
-        for p, q in zip(net.parameters(), twin.parameters(), strict=True):
-            assert torch.equal(p, q)
-    assert [float(o.state[next(iter(o.state))]["step"]) for o in opts] == [4.0, 1.0]

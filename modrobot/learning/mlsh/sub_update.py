@@ -19,7 +19,7 @@ import torch
 from torch.nn import functional as F
 
 from .adam import Adam
-from .flat import FlatParams, clip_and_step
+from .flat import FlatParams
 from .gradients import joint_features, joint_grads, subpolicy_grads, value_grads
 from .networks import Critic, JointSubPolicies, SubPolicies
 from .ppo import normalize
@@ -123,10 +123,10 @@ def update_subpolicies(
                     e_act[mb], e_mask[mb], e_old[mb], adv, s.clip, s.ent_coef,
                 )  # fmt: skip
             v_losses.append(vloss)
+            crit.clip_and_step(_rows(vgrads), s.max_grad_norm)
             pg_losses.append(out.loss)
             clips.append(out.fraction)
-            grads = [_rows(vgrads), _rows([out.grads[name] for name in names])]
-            clip_and_step([crit, pol], grads, s.max_grad_norm)
+            pol.clip_and_step(_rows([out.grads[name] for name in names]), s.max_grad_norm)
     crit.scatter()
     if pol is not None:
         pol.scatter()
