@@ -222,7 +222,7 @@ def warm_training(quiet: bool) -> None:
     from ..learning.rollout.collectors import warm_kernels
 
     note = (
-        "compiling the rollouts' kernels (the first training after install, about 15 s; "
+        "compiling the rollouts' kernels (the first training after install, about 8 s; "
         "kept in numba's cache)..."
     )
     with note_if_slow(note, enabled=not quiet):

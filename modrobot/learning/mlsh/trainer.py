@@ -390,11 +390,13 @@ class Trainer:
         they are now."""
         pol, per = self.policy, self.cfg.envs_per_task
         masters = [
-            NumpyMaster(w.master, compiled=True) if w.master is not None else None
+            NumpyMaster(w.master) if w.master is not None else None
             for w in self.workers
             for _ in range(per)
         ]
-        return NumpyActor(pol.subs, pol.critic, compiled=True), masters
+        # the NumPy policy (the compiled one's numbers are NumPy's to rounding only, which
+        # moves a run's trajectory); the environments step compiled, to the bit
+        return NumpyActor(pol.subs, pol.critic), masters
 
     def _collect(self) -> dict[str, np.ndarray]:
         """This iteration's episodes, by the policy as it is now (nothing else changes)."""

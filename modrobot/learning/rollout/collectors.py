@@ -95,17 +95,15 @@ def concatenate(parts: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]
 
 
 def warm_kernels() -> float:
-    """Load the compiled kernels training runs (the environments' step, the policy's
-    forward) before the first iteration, compiling them when numba's cache holds none
-    (the first run after install); returns the seconds it took."""
+    """Load the compiled kernels training runs (the environments' step) before the first
+    iteration, compiling them when numba's cache holds none (the first run after
+    install); returns the seconds it took."""
     import time
 
     from ..envs import _step_kernel
-    from ..mlsh import _forward_kernel
 
     start = time.perf_counter()
     _step_kernel.warm()
-    _forward_kernel.warm()
     return time.perf_counter() - start
 
 
