@@ -229,15 +229,18 @@ class LocalCollector:
             v.close()
 
 
-def join_slices(parts: Sequence[dict[str, np.ndarray]], actor: NumpyActor) -> dict[str, np.ndarray]:
+def join_slices(
+    parts: Sequence[dict[str, np.ndarray]], actor: NumpyActor, last_x: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
     """The :func:`~.numpy_actor.collect` arrays of environment slices, joined in order,
-    with the batch-wide outputs (the critic's values, the bootstrap values) evaluated on
-    the joined batch, as :func:`~.numpy_actor.collect` evaluates them on one slice."""
+    with the batch-wide outputs (the critic's values, the bootstrap values at ``last_x``,
+    by default the parts' own) evaluated on the joined batch, as
+    :func:`~.numpy_actor.collect` evaluates them on one slice."""
     out = concatenate(parts)
     x = out["x"]
     value = np.zeros(x.shape[:2])
     for t in range(x.shape[0]):
         value[t] = actor.value(x[t].copy())
     out["value"] = value
-    out["last_value"] = actor.value(out["last_x"])
+    out["last_value"] = actor.value(out["last_x"] if last_x is None else last_x)
     return out

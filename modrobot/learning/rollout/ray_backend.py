@@ -46,7 +46,7 @@ import numpy as np
 
 from ...errors import LearningError, ModrobotError
 from ..mlsh.train_config import TrainConfig
-from .collectors import collect_slice, concatenate, make_taskset_factory
+from .collectors import collect_slice, join_slices, make_taskset_factory
 from .numpy_actor import NumpyActor, NumpyMaster, TaskVector, mean_rows
 
 MAX_RETRIES = 3
@@ -388,13 +388,7 @@ class RayCollector:
         """Concatenate the slices and evaluate the batch-wide outputs as ``collect`` does."""
         xf = np.concatenate([p.pop("xf") for p in parts])
         recent = np.concatenate([p.pop("recent") for p in parts], axis=1)
-        out = concatenate(parts)
-        x = out["x"]
-        value = np.zeros(x.shape[:2])
-        for t in range(x.shape[0]):
-            value[t] = actor.value(x[t].copy())
-        out["value"] = value
-        out["last_value"] = actor.value(xf)
+        out = join_slices(parts, actor, xf)
         out["final_distance"] = mean_rows(list(recent), len(xf))  # as collect, any width
         return out
 
