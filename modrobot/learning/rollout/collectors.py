@@ -163,8 +163,7 @@ class LocalCollector:
         self.slices = split_envs(cfg.num_envs, max(1, min(slices, cfg.num_envs)))
         per = self.threads if len(self.slices) == 1 else 1
         self.vectors = [
-            TaskVector(factory, len(s), threads=per, **({"compiled": True} if compiled else {}))
-            for s in self.slices
+            TaskVector(factory, len(s), threads=per, compiled=compiled) for s in self.slices
         ]
         self._pool: ThreadPoolExecutor | None = None
         if len(self.slices) > 1:
