@@ -15,7 +15,7 @@ import argparse
 from typing import Any
 
 from . import command
-from .learning import need_learning, print_summary, warm_training
+from .learning import need_learning, print_summary
 
 
 def register(sub: Any) -> None:
@@ -116,7 +116,6 @@ def _adapt(args: argparse.Namespace) -> int:
             raise UsageError(
                 f"--resume: {out} adapts to {Path(cfg.tasks).name}, not to {opts.tasks}"
             )
-        warm_training(opts.quiet)
         summary = Trainer(cfg, out, resume=True, progress=not opts.quiet).train()
         print_summary(summary, "adapted", out, kept=False)
         return 0
@@ -151,7 +150,6 @@ def _adapt(args: argparse.Namespace) -> int:
         if opts.seed is not None:
             data["seed"] = opts.seed
         cfg = TrainConfig.from_dict(data, where="adapt")
-        warm_training(opts.quiet)
         summary = Trainer(cfg, out, progress=not opts.quiet).train()
     print_summary(summary, "adapted", out, kept=False)
     return 0

@@ -195,7 +195,6 @@ def _train(args: argparse.Namespace) -> int:
         from ..learning.rollout.ray_backend import RayCollector
 
         collector = RayCollector(cfg, workers=opts.workers, address=opts.address)
-    warm_training(opts.quiet)
     try:
         trainer = Trainer(
             cfg,
@@ -213,20 +212,6 @@ def _train(args: argparse.Namespace) -> int:
     if opts.profile:
         print(trainer.profile.table())
     return 0
-
-
-def warm_training(quiet: bool) -> None:
-    """The training's compiled kernels loaded before it starts; when that takes more than
-    two seconds (compiled: the first training after install), say so on stderr."""
-    from .._progress import note_if_slow
-    from ..learning.rollout.collectors import warm_kernels
-
-    note = (
-        "compiling the rollouts' kernels (the first training after install, about 8 s; "
-        "kept in numba's cache)..."
-    )
-    with note_if_slow(note, enabled=not quiet):
-        warm_kernels()
 
 
 def print_summary(summary: dict[str, Any], verb: str, run_dir: Any, *, kept: bool) -> None:

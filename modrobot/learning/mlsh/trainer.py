@@ -38,10 +38,11 @@ import torch
 from torch import nn
 
 from ..._files import write_atomic
+from ..._progress import note_if_slow
 from ...errors import LearningError
 from ..envs.taskset import TaskSet, snapshot_taskset
 from ..results.evaluate import EvalResult, Evaluator
-from ..rollout.collectors import Collector, LocalCollector, warm_kernels
+from ..rollout.collectors import COMPILE_NOTE, Collector, LocalCollector, warm_kernels
 from ..rollout.numpy_actor import NumpyActor, NumpyMaster
 from .adam import Adam
 from .batch import Batch, MasterBatch, StepBatch
@@ -152,7 +153,10 @@ class Trainer:
         self.collector: Collector = (
             collector if collector is not None else LocalCollector(cfg, self.horizon, compiled=True)
         )
-        warm_kernels()  # the compiled rollouts' and evaluations', before any is timed
+        # the compiled rollouts' and evaluations' kernels, before any is timed (and after
+        # the inputs are read: an error in them comes first)
+        with note_if_slow(COMPILE_NOTE, enabled=progress):
+            warm_kernels()
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.policy = Hierarchy.for_config(cfg, self.obs_dim, self.act_dim, proto.layout)

@@ -94,6 +94,13 @@ def concatenate(parts: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]
     return out
 
 
+COMPILE_NOTE = (
+    "compiling the rollouts' kernels (the first training after install, about 8 s; "
+    "kept in numba's cache)..."
+)
+"""What a training with a progress bar says when loading its kernels takes over 2 s."""
+
+
 def warm_kernels() -> float:
     """Load the compiled kernels training runs (the environments' step) before the first
     iteration, compiling them when numba's cache holds none (the first run after
