@@ -175,7 +175,8 @@ class Viewer:
         m = ws.manipulability
         shade = m / m.max() if m.size and m.max() > 0 else np.zeros(len(m))
         colors = _colormap(shade)
-        self.cloud = self.server.scene.add_point_cloud(
+        self.cloud = None  # replaced below (the checkbox's callback leaves it alone)
+        cloud = self.server.scene.add_point_cloud(
             WORKSPACE,
             ws.points.astype(np.float32),
             colors,
@@ -183,6 +184,7 @@ class Viewer:
             point_shape="circle",
         )
         _set(self.workspace_toggle, True)
+        self.cloud = cloud  # last: whoever sees the cloud sees its checkbox on
         return len(ws.points)
 
     def play(self, task: str | None = None, *, realtime: bool = True) -> float:

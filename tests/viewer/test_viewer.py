@@ -144,6 +144,28 @@ def test_the_workspace_cloud_is_drawn_on_demand(viewer: Viewer, asm: Assembly) -
     assert not viewer.cloud.visible
 
 
+def test_a_new_cloud_is_seen_only_with_its_checkbox_on(asm: Assembly) -> None:
+    """The cloud is published last (another thread, the page's or a test's, that sees it
+    sees the checkbox on already): every value ``cloud`` takes after the first sampling
+    finds the checkbox on."""
+    seen: list[bool] = []
+
+    class Watched(Viewer):
+        def __setattr__(self, name: str, value: object) -> None:
+            if name == "cloud" and value is not None:
+                seen.append(bool(self.workspace_toggle.value))
+            super().__setattr__(name, value)
+
+    v = Watched(asm, port=0)
+    try:
+        v.show_workspace(50)
+        v.workspace_toggle.value = False
+        v.show_workspace(50)
+    finally:
+        v.stop()
+    assert seen == [True, True]
+
+
 def test_playing_without_a_run_says_how_to_give_one(viewer: Viewer) -> None:
     """play() without a run is a ViewerError naming --run."""
     with pytest.raises(ViewerError, match="--run RUN_DIR"):
