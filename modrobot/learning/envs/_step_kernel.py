@@ -396,9 +396,16 @@ def emit(  # pragma: no cover
         _emit_row(obs[i], bounds[i], out, rows[i], source, target, descriptor[i], start)
 
 
+_WARM: list[float] = []
+"""The seconds the first :func:`warm` of this process took (empty before it)."""
+
+
 def warm() -> float:
     """Load the kernels (compile them when no cache holds them) with a tiny call of the
-    types of a real one (float32 and float64 actions); returns the seconds it took."""
+    types of a real one (float32 and float64 actions), once per process (every compiled
+    batch built asks); returns the seconds it took (0 after the first call)."""
+    if _WARM:
+        return 0.0
     start = time.perf_counter()
     n, dof, size = 1, 1, 9
     ints = np.full(INTS, -1, dtype=np.int64)
@@ -430,7 +437,8 @@ def warm() -> float:
     finish(obs, np.zeros((n, 3, dof)), np.eye(3)[None], ints, bounds, rows, out, every, every,
            descriptor, -1)  # fmt: skip
     products_match(dof, 1.0)
-    return time.perf_counter() - start
+    _WARM.append(time.perf_counter() - start)
+    return _WARM[0]
 
 
 @kernel(nogil=True)
