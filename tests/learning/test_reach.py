@@ -71,6 +71,43 @@ def test_delta_actions_are_bounded_increments(scara4: Assembly) -> None:
     )
 
 
+def test_relative_actions_move_from_the_joints_positions(scara4: Assembly) -> None:
+    """In relative mode an action sets each target max_delta times the action from the
+    joint's position at the time (not from the last target), clipped to the limits."""
+    env = ReachTask(scara4, target=O_4DOF, config={"action_mode": "relative"})
+    env.reset(seed=2, options={"q": [0.3, -0.2, 0.1, 3.12]})
+    env.step(np.array([0.5, -0.5, 0.0, 1.0]))
+    q = env.q.copy()
+    obs, *_ = env.step(np.array([1.0, 0.0, -1.0, 1.0]))
+    want = np.minimum(q + np.array([1.0, 0.0, -1.0, 1.0]) * env.step_size, env.upper)
+    np.testing.assert_allclose(env.layout.split(obs)["ctrl"], want, atol=1e-6)
+    assert want[3] == env.upper[3]
+
+
+@pytest.mark.parametrize("mode", ["delta", "relative"])
+def test_a_late_step_adds_up_in_delta_mode_only(scara4: Assembly, mode: str) -> None:
+    """A controller that asks each joint for the whole remaining error every control
+    period, under one step of latency: in relative mode the joints settle on the goal
+    (each action moves from where the joint is); in delta mode they swing about it, as
+    each action adds to targets the servos have not reached yet (they lag by a few
+    periods) and to the one still in flight."""
+    goal = np.array([0.4, -0.3, 0.05, 0.5])
+    p = Perturbation(
+        kp_scale=(1, 1), damping_scale=(1, 1), mass_scale=(1, 1), obs_noise=0.0, action_latency=1
+    )
+    env = ReachTask(scara4, target=O_4DOF, perturbation=p, config={"action_mode": mode})
+    env.reset(seed=0, options={"q": [0.0, 0.0, 0.0, 0.0]})
+    errors = []
+    for _ in range(200):
+        env.step(np.clip((goal - env.q) / env.step_size, -1, 1))
+        errors.append(np.abs(env.q - goal).max())
+    late = max(errors[-20:])
+    if mode == "relative":
+        assert late < 1e-6
+    else:
+        assert late > 1e-2
+
+
 def test_rewards_have_the_documented_shapes() -> None:
     """Precision reward: -d - 0.1 log(d + 1e-4); seed reward: -rmse + 1 inside 5 mm rmse."""
     cfg = ReachConfig()

@@ -25,6 +25,7 @@ from tests.learning.test_reach_batch import (
     assert_bitwise,
     run_config,
 )
+from tests.learning.test_reach_batch import check as check_per_env
 
 pytestmark = pytest.mark.skipif(not available(), reason="needs mujoco.batch (MuJoCo 4.1)")
 
@@ -55,6 +56,20 @@ def check(cfg: TrainConfig) -> None:
         runs.append(out)
     assert_bitwise(runs[1], runs[0])
     assert np.all(runs[0][0]["done"].sum(0) >= 2)  # resets mid-rollout were compared
+
+
+def test_relative_actions_roll_out_as_per_env_and_numpy() -> None:
+    """``action_mode: relative`` under the whole perturbation model (its latency holds
+    targets set from older positions) with joint features in joint frames: whole
+    rollouts of the per-env path, the NumPy batch path and the compiled one, to the
+    bit."""
+    cfg = run_config(
+        EXAMPLES / "mlsh_scara_joint.yaml", tasks=str(EXAMPLES / "tasks/scara_paper_robust.yaml")
+    )
+    env = {**cfg.env, "joint_frames": True, "action_mode": "relative"}
+    cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": env})
+    check_per_env(cfg)
+    check(cfg)
 
 
 @pytest.mark.parametrize("path", TRAIN_CONFIGS, ids=lambda p: p.stem)
@@ -157,9 +172,11 @@ def test_reach_batch_steps_every_robot_as_numpy(
         {"reward": {"shape": "seed", "action_penalty": 0.01}},
         {"reward": {"success_bonus": 1.0}, "terminate_on_success": True},
         {"action_mode": "absolute"},
+        {"action_mode": "relative"},
         {"action_curve": "square", "joint_features": True},
+        {"action_curve": "square", "action_mode": "relative"},
     ],
-    ids=["seed_reward", "bonus_terminate", "absolute", "square"],
+    ids=["seed_reward", "bonus_terminate", "absolute", "relative", "square", "square_relative"],
 )
 def test_rewards_and_action_modes_as_numpy(config: dict[str, Any]) -> None:
     """The reward shapes (the seed's RMSE, the precision log, the success bonus, the

@@ -145,11 +145,12 @@ def control(  # pragma: no cover
     state: np.ndarray,
 ) -> None:
     """Before the physics: ``actions[rows[i], :dof]`` clipped to [-1, 1] into
-    ``clipped[i]``, the servo targets ``ctrl[i]`` updated (delta, square or absolute), the
+    ``clipped[i]``, the servo targets ``ctrl[i]`` updated (delta from the targets, or from the joints'
+    positions with ``ints[DELTA]`` 2; square or absolute), the
     latency buffer shifted and the applied controls written into the state row ``state[i]``."""
     n, dof = ctrl.shape
     delay = latency.shape[1]
-    delta, square = ints[DELTA] != 0, ints[SQUARE] != 0
+    delta, relative, square = ints[DELTA] != 0, ints[DELTA] == 2, ints[SQUARE] != 0
     for i in range(n):
         r = rows[i]
         for j in range(dof):
@@ -157,7 +158,8 @@ def control(  # pragma: no cover
             clipped[i, j] = a
             if delta:
                 s = a * abs(a) if square else a
-                c = ctrl[i, j] + s * lim[i, STEP_SIZE, j]
+                base = state[i, idx[QPOS, j]] if relative else ctrl[i, j]
+                c = base + s * lim[i, STEP_SIZE, j]
                 ctrl[i, j] = _minimum(_maximum(c, lim[i, LOWER, j]), lim[i, UPPER, j])
             else:
                 ctrl[i, j] = lim[i, LOWER, j] + (a + 1.0) * lim[i, HALF_RANGE, j]

@@ -18,7 +18,7 @@ from ...assembly.outputs.mjcf import SimOptions
 from ...errors import LearningError
 from ..settings_kinds import checked
 
-ACTION_MODES = ("delta", "absolute")
+ACTION_MODES = ("delta", "relative", "absolute")
 GRAVITY_COMPENSATION = ("passive", "actuators", "none")
 REWARD_SHAPES = ("precision", "seed")
 
@@ -71,6 +71,11 @@ class ReachConfig:
             period: 0.002 s x 20 = 0.04 s).
         action_mode: ``"delta"``: each action moves the joint targets by at most
             ``max_delta`` (radians) or ``max_delta_linear`` (metres) per control step;
+            ``"relative"``: each action sets the joint targets at most as far from the
+            joints' positions at the time of the action (the servo's own position plus
+            the step; a late action moves from where the joint was, not from the targets
+            still in flight, so a step of latency does not add up, see
+            docs/learning.md, "The reality gap");
             ``"absolute"``: each action is the joint targets, mapped from [-1, 1] onto the
             joint range.
         max_delta: Largest change of a revolute joint's target per control step [rad].

@@ -181,7 +181,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self.upper = np.where(np.isfinite(limits[:, 1]), limits[:, 1], np.pi)
         linear = np.array([j.type == "prismatic" for j in asm.joints])
         self._step_size = np.where(linear, cfg.max_delta_linear, cfg.max_delta)
-        self._delta = cfg.action_mode == "delta"
+        self._delta = cfg.action_mode in ("delta", "relative")
+        self._relative = cfg.action_mode == "relative"
         self._square = cfg.action_curve == "square"
         self._half_range = 0.5 * (self.upper - self.lower)
         self._features = cfg.joint_features
@@ -329,7 +330,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         if a.shape != (self.dof,):
             a = a.reshape(self.dof)
         if self._delta:
-            ctrl = self._ctrl + (a * np.abs(a) if self._square else a) * self._step_size
+            base = self.data.qpos[self._qadr] if self._relative else self._ctrl
+            ctrl = base + (a * np.abs(a) if self._square else a) * self._step_size
             self._ctrl = np.minimum(np.maximum(ctrl, self.lower), self.upper)
         else:
             self._ctrl = self.lower + (a + 1.0) * self._half_range

@@ -143,6 +143,7 @@ class ReachBatch:
         self._features = first._features
         self._frames = first._frames
         self._delta, self._square = first._delta, first._square
+        self._relative = first._relative
         self._substeps = cfg.substeps
         self.layout = first.layout
         self._size = first.layout.size
@@ -252,7 +253,8 @@ class ReachBatch:
         cfg, lim = self.config, self._limits
         a = np.minimum(np.maximum(np.asarray(actions, dtype=np.float64), -1.0), 1.0)
         if self._delta:
-            ctrl = self.ctrl + (a * np.abs(a) if self._square else a) * lim["_step_size"]
+            base = self._qpos[:, self._qadr] if self._relative else self.ctrl
+            ctrl = base + (a * np.abs(a) if self._square else a) * lim["_step_size"]
             self.ctrl = np.minimum(np.maximum(ctrl, lim["lower"]), lim["upper"])
         else:
             self.ctrl = lim["lower"] + (a + 1.0) * lim["_half_range"]
@@ -347,7 +349,8 @@ class ReachBatch:
         n, dof, size, cfg = self.n, self.dof, self._size, self.config
         ints = np.full(k.INTS, -1, dtype=np.int64)
         ints[k.SITE], ints[k.BODY], ints[k.ROOT] = self._site, self._body, self._root
-        ints[k.DELTA], ints[k.SQUARE] = self._delta, self._square
+        ints[k.DELTA] = (2 if self._relative else 1) if self._delta else 0
+        ints[k.SQUARE] = self._square
         ints[k.FEATURES], ints[k.FRAMES], ints[k.NOISE] = self._features, self._frames, self._noise
         ints[k.SEED] = cfg.reward.shape == "seed"
         ints[k.TERMINATE], ints[k.MAX_STEPS] = cfg.terminate_on_success, cfg.max_steps

@@ -2,12 +2,13 @@
 settings, the run its observation settings (``modrobot evaluate RUN --tasks``, ``modrobot
 adapt``, ``modrobot control``).
 
-The observation settings are those that decide what the policy reads: the padding
-(``max_dof``: the run's action size), the configuration ``descriptor``, and the
-environment's ``joint_features``, ``joint_frames`` and ``ik_damping``. Everything else
-(robots, targets, episode length, control period, starts, rewards) comes from the task
-set, so a run is evaluated zero-shot on robots and joint counts it never saw, up to its
-padding.
+The observation settings are those that decide what the policy reads and what its
+actions do: the padding (``max_dof``: the run's action size), the configuration
+``descriptor``, and the environment's ``joint_features``, ``joint_frames``,
+``ik_damping``, ``action_mode``, ``max_delta``, ``max_delta_linear`` and
+``action_curve``. Everything else (robots, targets, episode length, control period,
+starts, rewards) comes from the task set, so a run is evaluated zero-shot on robots and
+joint counts it never saw, up to its padding.
 """
 
 from __future__ import annotations
@@ -22,8 +23,17 @@ from ...errors import LearningError, did_you_mean
 from ..envs.perturb import Perturbation, perturbation_of
 from ..envs.taskset import TaskSet
 
-OBSERVATION_ENV = ("joint_features", "joint_frames", "ik_damping")
-"""Environment settings that shape the observation: a run's, whatever the task set says."""
+OBSERVATION_ENV = (
+    "joint_features",
+    "joint_frames",
+    "ik_damping",
+    "action_mode",
+    "max_delta",
+    "max_delta_linear",
+    "action_curve",
+)
+"""Environment settings that shape the observation and what an action does: a run's,
+whatever the task set says."""
 
 
 @dataclasses.dataclass(frozen=True)
