@@ -145,9 +145,9 @@ def control(  # pragma: no cover
     state: np.ndarray,
 ) -> None:
     """Before the physics: ``actions[rows[i], :dof]`` clipped to [-1, 1] into
-    ``clipped[i]``, the servo targets ``ctrl[i]`` updated (delta from the targets, or from the joints'
-    positions with ``ints[DELTA]`` 2; square or absolute), the
-    latency buffer shifted and the applied controls written into the state row ``state[i]``."""
+    ``clipped[i]``, the servo targets ``ctrl[i]`` updated (delta from the targets, or from
+    the joints' positions with ``ints[DELTA]`` 2; square or absolute), the latency buffer
+    shifted and the applied controls written into the state row ``state[i]``."""
     n, dof = ctrl.shape
     delay = latency.shape[1]
     delta, relative, square = ints[DELTA] != 0, ints[DELTA] == 2, ints[SQUARE] != 0
