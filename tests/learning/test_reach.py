@@ -108,6 +108,43 @@ def test_a_late_step_adds_up_in_delta_mode_only(scara4: Assembly, mode: str) -> 
         assert late > 1e-2
 
 
+def test_observed_targets_are_the_arm_at_its_servo_targets(scara4: Assembly) -> None:
+    """With observe_targets the error and the Jacobian are those of the arm at its servo
+    targets (Pinocchio's forward kinematics and Jacobian there, the oracle), while the arm
+    lags behind them under one step of latency; the reward and the distance stay the
+    real end effector's; at rest the observation is the measured one."""
+    p = Perturbation(
+        kp_scale=(1, 1), damping_scale=(1, 1), mass_scale=(1, 1), obs_noise=0.0, action_latency=1
+    )
+    config = {"joint_features": True, "observe_targets": True}
+    env = ReachTask(scara4, target=O_4DOF, perturbation=p, config=config)
+    env.reset(seed=4)
+    kin, lay = env.kinematics, env.layout
+    action = np.array([1.0, -1.0, 0.5, 1.0])
+    for _ in range(5):
+        obs, reward, _, _, info = env.step(action)
+    parts = lay.split(obs.astype(np.float64))
+    ctrl = env.joint_state()
+    targets = np.array([ctrl[n][2] for n in scara4.joint_names])
+    at_targets = kin.position(targets, env.ee_frame) - env.target
+    np.testing.assert_allclose(parts["ee_error"], at_targets, atol=1e-6)
+    columns = kin.jacobian(targets, env.ee_frame)[:3]
+    np.testing.assert_allclose(parts["jacobian"].reshape(4, 3), columns.T, atol=1e-6)
+    measured = info["ee_position"] - env.target
+    assert np.linalg.norm(measured - at_targets) > 1e-2  # the arm is far behind
+    assert info["distance"] == pytest.approx(np.linalg.norm(measured))
+    d = info["distance"]
+    assert reward == pytest.approx(reward_of(d, action, measured, env.config))
+    plain = ReachTask(scara4, target=O_4DOF, config={"joint_features": True})
+    for task in (env, plain):
+        task.reset(seed=4)
+        for _ in range(150):
+            still = task.step(np.zeros(4))[0]
+        if task is env:
+            at_rest = still
+    np.testing.assert_allclose(at_rest, still, atol=1e-6)
+
+
 def test_rewards_have_the_documented_shapes() -> None:
     """Precision reward: -d - 0.1 log(d + 1e-4); seed reward: -rmse + 1 inside 5 mm rmse."""
     cfg = ReachConfig()

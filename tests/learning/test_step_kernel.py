@@ -72,6 +72,21 @@ def test_relative_actions_roll_out_as_per_env_and_numpy() -> None:
     check(cfg)
 
 
+@pytest.mark.parametrize("frames", [False, True], ids=["world", "joint_frames"])
+def test_observed_targets_roll_out_as_per_env_and_numpy(frames: bool) -> None:
+    """``observe_targets`` (the error, Jacobians and frames of the arm at its servo
+    targets, a second MuJoCo batch) under the whole perturbation model (latency and
+    noise included): whole rollouts of the per-env path, the NumPy batch path and the
+    compiled one, to the bit."""
+    cfg = run_config(
+        EXAMPLES / "mlsh_scara_joint.yaml", tasks=str(EXAMPLES / "tasks/scara_paper_robust.yaml")
+    )
+    env = {**cfg.env, "joint_frames": frames, "observe_targets": True}
+    cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": env})
+    check_per_env(cfg)
+    check(cfg)
+
+
 @pytest.mark.parametrize("path", TRAIN_CONFIGS, ids=lambda p: p.stem)
 def test_training_configs_roll_out_as_numpy(path: Path) -> None:
     """Every example training config (flat observations, joint features, the padded sets

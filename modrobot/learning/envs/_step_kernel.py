@@ -267,7 +267,9 @@ def observe(  # pragma: no cover
     site_xpos: np.ndarray,
     cvel: np.ndarray,
     com: np.ndarray,
-    cdof: np.ndarray,
+    k_site_xpos: np.ndarray,
+    k_com: np.ndarray,
+    k_cdof: np.ndarray,
     state: np.ndarray,
     target: np.ndarray,
     ctrl: np.ndarray,
@@ -295,12 +297,16 @@ def observe(  # pragma: no cover
     truncated: np.ndarray,
     distance: np.ndarray,
 ) -> None:
-    """After the physics, every row ``i``: its step count, error ``error[i]``, distance,
-    reward, episode ends (into ``reward[rows[i]]`` ...), its float64 measurements
+    """After the physics, every row ``i``: its step count, distance, reward, episode ends
+    (into ``reward[rows[i]]`` ...), the observed error ``error[i]``, its float64 measurements
     ``obs[i]`` (with ``noise[i] * std`` added when ``ints[NOISE]``; joint features but the
     damped least-squares step; Jacobian columns into ``columns[i]``, joint frames into
     ``frame[i]``, with ``ints[PRODUCTS]`` the damped Gram matrix into ``gram[i]``) and,
-    when ``ints[EMIT]``, the clipped float32 row into ``out[rows[i]]`` (:func:`emit`)."""
+    when ``ints[EMIT]``, the clipped float32 row into ``out[rows[i]]`` (:func:`emit`).
+    The observed error, the Jacobian columns and the joint frames come from ``k_site_xpos``,
+    ``k_com`` and ``k_cdof`` (the measured arrays again, or those of the arm at its servo
+    targets: ``observe_targets``); the distance, the reward and the velocity from the
+    measured ones."""
     n, dof = ctrl.shape
     site, body, root = ints[SITE], ints[BODY], ints[ROOT]
     features, frames = ints[FEATURES] != 0, ints[FRAMES] != 0
@@ -308,7 +314,9 @@ def observe(  # pragma: no cover
     for i in range(n):
         ee = site_xpos[i, site]
         e0, e1, e2 = ee[0] - target[i, 0], ee[1] - target[i, 1], ee[2] - target[i, 2]
-        error[i, 0], error[i, 1], error[i, 2] = e0, e1, e2
+        kee = k_site_xpos[i, site]
+        k0, k1, k2 = kee[0] - target[i, 0], kee[1] - target[i, 1], kee[2] - target[i, 2]
+        error[i, 0], error[i, 1], error[i, 2] = k0, k1, k2
         s = 0.0  # a BLAS dot of 3
         s += e0 * e0
         s += e1 * e1
@@ -342,7 +350,7 @@ def observe(  # pragma: no cover
             o[ints[QDOT] + j] = state[i, idx[QVEL, j]]
             o[ints[CTRL] + j] = ctrl[i, j]
         e = ints[ERROR]
-        o[e], o[e + 1], o[e + 2] = e0, e1, e2
+        o[e], o[e + 1], o[e + 2] = k0, k1, k2
         f0, f1, f2 = ee[0] - com[i, root, 0], ee[1] - com[i, root, 1], ee[2] - com[i, root, 2]
         cv = cvel[i, body]
         v = ints[VELOCITY]
@@ -350,10 +358,12 @@ def observe(  # pragma: no cover
         o[v + 1] = cv[4] - (f2 * cv[0] - f0 * cv[2])
         o[v + 2] = cv[5] - (f0 * cv[1] - f1 * cv[0])
         if features:
+            kc = k_com[i, root]
+            f0, f1, f2 = kee[0] - kc[0], kee[1] - kc[1], kee[2] - kc[2]
             c = columns[i]
             for j in range(dof):
                 if idx[MOVED, j]:
-                    cd = cdof[i, idx[VADR, j]]
+                    cd = k_cdof[i, idx[VADR, j]]
                     c[0, j] = cd[3] + (cd[1] * f2 - cd[2] * f1)
                     c[1, j] = cd[4] + (cd[2] * f0 - cd[0] * f2)
                     c[2, j] = cd[5] + (cd[0] * f1 - cd[1] * f0)
@@ -361,7 +371,7 @@ def observe(  # pragma: no cover
                     c[0, j], c[1, j], c[2, j] = 0.0, 0.0, 0.0
             jac = ints[JACOBIAN]
             if frames:
-                _frames(cdof[i], idx[VADR], c, floats[DEGENERATE], frame[i])
+                _frames(k_cdof[i], idx[VADR], c, floats[DEGENERATE], frame[i])
                 for j in range(dof):
                     _in_frame(frame[i, j : j + 1], c[0, j], c[1, j], c[2, j], o, jac + 3 * j)
             else:
@@ -430,7 +440,8 @@ def warm() -> float:
     reward, distance = np.zeros(n), np.zeros(n)
     terminated, truncated = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     steps, target, error = np.zeros(n, dtype=np.int64), np.zeros((n, 3)), np.zeros((n, 3))
-    observe(xpos, cvel, com, cdof, state, target, ctrl, clipped, steps, ints, floats, idx,
+    observe(xpos, cvel, com, xpos, com, cdof, state, target, ctrl, clipped, steps, ints, floats,
+            idx,
             np.zeros((1, 1)), np.zeros(1), obs, error, np.zeros((n, 3, dof)),
             np.zeros((n, dof, 3, 3)), np.zeros((n, 3, 3)), bounds, rows, out, every, every,
             descriptor, -1,

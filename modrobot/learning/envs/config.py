@@ -111,6 +111,14 @@ class ReachConfig:
             depend on the world axes, so that a joint means the same on a planar SCARA
             and on a spatial arm. The joint-by-joint sub-policies (``sharing: joint``)
             then read those instead of the world-frame ``ee_error`` and ``ee_velocity``.
+        observe_targets: Compute the end effector's error and the joint features
+            (``ee_error``, ``jacobian``, ``error_gradient``, ``ik_step``, the joint frames
+            and ``frame_error``) at the servo targets instead of the measured joint
+            positions: where the arm goes, once the servos hold their targets, rather
+            than where it is. The targets are the controller's own numbers, so these
+            inputs do not see the servos' lag, a late step, the gains or the noise of the
+            measurements; ``q``, ``qdot``, ``servo_error`` and ``ee_velocity`` stay
+            measured, and the reward and the distances are the real end effector's.
         ik_damping: Damping ``λ`` of ``ik_step`` [m]: the step stays below
             ``|error| / (2λ)`` near singular poses.
         gravity_compensation: How gravity is held: ``"passive"`` (default): cancelled on
@@ -136,6 +144,7 @@ class ReachConfig:
     ee_frame: str | None = None
     joint_features: bool = False
     joint_frames: bool = False
+    observe_targets: bool = False
     ik_damping: float = 0.01
     gravity_compensation: str = "passive"
     reward: RewardConfig = field(default_factory=RewardConfig)

@@ -187,6 +187,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._half_range = 0.5 * (self.upper - self.lower)
         self._features = cfg.joint_features
         self._frames = cfg.joint_frames
+        self._at_targets = cfg.observe_targets
         self._jac = np.zeros((3, m.nv))
         self._damping = np.eye(3) * cfg.ik_damping**2
         self.layout = ObservationLayout.build(
@@ -231,6 +232,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         twin._target = np.zeros(3)
         twin._vel = np.zeros(6)
         twin._jac = np.zeros_like(self._jac)
+        twin._tdata = None
         twin._steps = 0
         twin._resets = 0
         twin._renderer = None
@@ -364,20 +366,35 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         obs = self._measure(error)
         return np.minimum(np.maximum(obs, self._obs_low), self._obs_high).astype(np.float32)
 
+    def _at_servo_targets(self) -> mujoco.MjData:
+        """The simulation state with the joints at their servo targets, its positions and
+        frames computed (``observe_targets``), in a data of its own."""
+        if getattr(self, "_tdata", None) is None or self._tdata.model is not self.model:
+            self._tdata = mujoco.MjData(self.model)
+        m, t = self.model, self._tdata
+        t.qpos[:] = self.data.qpos
+        t.qpos[self._qadr] = self._ctrl
+        mujoco.mj_fwdPosition(m, t)  # as mujoco.batch's forward to the position stage
+        return t
+
     def _measure(self, error: np.ndarray | None = None) -> np.ndarray:
         """The observation in float64, noise included, before clipping."""
         d = self.data
-        if error is None:
+        kin = d
+        if self._at_targets:
+            kin = self._at_servo_targets()
+            error = kin.site_xpos[self._site] - self._target
+        elif error is None:
             error = d.site_xpos[self._site] - self._target
         parts = [d.qpos[self._qadr], d.qvel[self._vadr], self._ctrl, error, self._vel[3:]]
         if self._features:
-            mujoco.mj_jacSite(self.model, d, self._jac, None, self._site)
+            mujoco.mj_jacSite(self.model, kin, self._jac, None, self._site)
             columns = self._jac[:, self._vadr]
             dls = columns.T @ np.linalg.inv(columns @ columns.T + self._damping)
             jac = columns.T.ravel()
             if self._frames:  # (mj_comPos has run: cdof is current)
                 t_columns = np.ascontiguousarray(columns.T)
-                frame = frames(joint_axes(d.cdof[self._vadr], t_columns), t_columns)
+                frame = frames(joint_axes(kin.cdof[self._vadr], t_columns), t_columns)
                 jac = columns_in_frames(frame, t_columns).ravel()
             parts += [jac, error @ columns, self._ctrl - parts[0], -dls @ error]
             if self._frames:

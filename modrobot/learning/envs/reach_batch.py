@@ -142,6 +142,7 @@ class ReachBatch:
         self._joints_moved = np.array(joints) if set(joints) <= set(self._chain) else None
         self._features = first._features
         self._frames = first._frames
+        self._at_targets = first._at_targets
         self._delta, self._square = first._delta, first._square
         self._relative = first._relative
         self._substeps = cfg.substeps
@@ -167,6 +168,13 @@ class ReachBatch:
         self._cvel = self._sim.bind("cvel")
         self._com = self._sim.bind("subtree_com")
         self._cdof = self._sim.bind("cdof")
+        # observe_targets: the arm at its servo targets, a batch of its own (positions only)
+        self._kin: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        if self._at_targets:
+            self._tsim = batch.Batch(m, nsim=n, nthread=max(1, min(threads, n)))
+            self._tsim.set_models(self._models)
+            self._t_qpos = self._tsim.bind("qpos")
+            self._kin = tuple(self._tsim.bind(f) for f in ("site_xpos", "subtree_com", "cdof"))
         self._compiled = compiled
         if compiled:
             self._prepare_kernels()
@@ -211,6 +219,8 @@ class ReachBatch:
         if self._latency.shape[1]:
             self._latency[i] = np.stack(list(t._latency))
         self._sim.set_models(self._models)  # a perturbed reset edits the task's model
+        if self._at_targets:
+            self._tsim.set_models(self._models)
 
     def store(self, i: int) -> None:
         """Write the batch's state of task ``i`` back into the task."""
@@ -278,6 +288,18 @@ class ReachBatch:
         truncated = self.steps >= cfg.max_steps
         return self._observation(ee, error), reward, terminated, truncated, distance
 
+    def _kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where the observation's error, Jacobian and frames are computed: the measured
+        ``site_xpos``, ``subtree_com`` and ``cdof``, or with ``observe_targets`` those of
+        the arm at its servo targets (``ReachTask._at_servo_targets``: the state with the
+        joints at ``ctrl``, MuJoCo's position stage)."""
+        if self._kin is None:
+            return self._site_xpos, self._com, self._cdof
+        self._tsim.state[:] = self._rows
+        self._t_qpos[:, self._qadr] = self.ctrl
+        self._tsim.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
+        return self._kin
+
     def step_into(
         self,
         actions: np.ndarray,
@@ -313,8 +335,10 @@ class ReachBatch:
         if self._noise:
             noise = np.stack([t.np_random.normal(0.0, 1.0, self._size) for t in self.tasks])
         reward, terminated, truncated, distance = results
+        k_xpos, k_com, k_cdof = self._kinematics()
         k.observe(
-            self._site_xpos, self._cvel, self._com, self._cdof, self._rows, self.target,
+            self._site_xpos, self._cvel, self._com, k_xpos, k_com, k_cdof, self._rows,
+            self.target,
             self.ctrl, self._clipped, self.steps, self._ints, self._floats, self._idx, noise,
             self._std_row, self._obs, self._error, self._columns_rows, self._frame,
             self._gram, self._bounds, rows, out, source, target, descriptor, start,
@@ -426,15 +450,16 @@ class ReachBatch:
         out: np.ndarray = cvel[:, 3:] - _cross(offset, cvel[:, :3])
         return out
 
-    def _columns(self, offset: np.ndarray) -> np.ndarray:
+    def _columns(self, offset: np.ndarray, cdofs: np.ndarray) -> np.ndarray:
         """The joints' columns of ``mj_jacSite``'s translational Jacobian, (n, 3, dof):
-        ``cdof_lin + cdof_ang x offset`` for the dofs that move the site, else 0."""
+        ``cdof_lin + cdof_ang x offset`` for the dofs that move the site, else 0
+        (``cdofs``: the batch's ``cdof``)."""
         if self._joints_moved is not None:  # every joint moves the site (a serial arm)
-            cdof = self._cdof[:, self._joints_moved]  # (n, dof, 6)
+            cdof = cdofs[:, self._joints_moved]  # (n, dof, 6)
             rows = cdof[..., 3:] + _cross(cdof[..., :3], offset[:, None])
             return np.ascontiguousarray(rows.swapaxes(1, 2))
         jac = np.zeros((self.n, 3, self._qvel.shape[1]))
-        cdof = self._cdof[:, self._chain]  # (n, chain, 6)
+        cdof = cdofs[:, self._chain]  # (n, chain, 6)
         rows = cdof[..., 3:] + _cross(cdof[..., :3], offset[:, None])
         jac[:, :, self._chain] = rows.swapaxes(1, 2)
         return np.ascontiguousarray(jac[:, :, self._vadr])
@@ -449,15 +474,20 @@ class ReachBatch:
         """:meth:`ReachTask._measure` of every task: float64, before clipping."""
         sl, n = self._slices, self.n
         offset = ee - self._com[:, self._root]
+        velocity = self._velocity(offset)  # measured
+        k_xpos, k_com, k_cdof = self._kinematics()
+        if self._kin is not None:  # the error, columns and frames at the servo targets
+            error = k_xpos[:, self._site] - self.target
+            offset = k_xpos[:, self._site] - k_com[:, self._root]
         q = self._qpos[:, self._qadr]
         obs = np.empty((n, self._size))
         obs[:, sl["q"]] = q
         obs[:, sl["qdot"]] = self._qvel[:, self._vadr]
         obs[:, sl["ctrl"]] = self.ctrl
         obs[:, sl["ee_error"]] = error
-        obs[:, sl["ee_velocity"]] = self._velocity(offset)
+        obs[:, sl["ee_velocity"]] = velocity
         if self._features:
-            columns = self._columns(offset)
+            columns = self._columns(offset, k_cdof)
             t_columns = columns.transpose(0, 2, 1)
             dls = t_columns @ np.linalg.inv(columns @ t_columns + self._damping)
             obs[:, sl["jacobian"]] = t_columns.reshape(n, -1)
@@ -466,7 +496,7 @@ class ReachBatch:
             obs[:, sl["ik_step"]] = (-dls @ error[:, :, None])[..., 0]
             if self._frames:  # as ReachTask._measure, row by row (envs/frames.py)
                 t_columns = np.ascontiguousarray(t_columns)
-                frame = frames(joint_axes(self._cdof[:, self._vadr], t_columns), t_columns)
+                frame = frames(joint_axes(k_cdof[:, self._vadr], t_columns), t_columns)
                 obs[:, sl["jacobian"]] = columns_in_frames(frame, t_columns).reshape(n, -1)
                 obs[:, sl["frame_error"]] = in_frames(frame, error).reshape(n, -1)
                 velocity = obs[:, sl["ee_velocity"]]
@@ -489,3 +519,4 @@ class ReachBatch:
     def close(self) -> None:
         """Stop the batch's threads."""
         self._sim = None
+        self._tsim = None
