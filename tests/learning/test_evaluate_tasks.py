@@ -141,13 +141,15 @@ def test_a_joint_by_joint_run_drives_other_joint_counts(
 
 def test_another_task_set_acts_as_the_run_trained(tmp_path: Path) -> None:
     """What an action does is the run's, as what it reads: a run trained with relative
-    actions of 0.2 rad, on a task set of delta steps of 0.05 rad, acts with relative
-    steps of 0.2 rad (the episodes' length stays the task set's)."""
+    actions of 0.2 rad and observed targets, on a task set of delta steps of 0.05 rad,
+    acts with relative steps of 0.2 rad and observes its targets (the episodes' length
+    stays the task set's)."""
     from modrobot.learning.mlsh.train_config import TrainConfig
     from modrobot.learning.results.transfer import run_observation, taskset_for_run
 
     base = TrainConfig.from_yaml(EXAMPLES / "mlsh_mixed.yaml")
     env = {**base.env, "action_mode": "relative", "max_delta": 0.2, "max_delta_linear": 0.04}
+    env["observe_targets"] = True
     cfg = TrainConfig.from_dict({**base.to_dict(), "env": env})
     settings = run_observation(cfg, 7)
     assert settings.env["action_mode"] == "relative" and settings.env["max_delta"] == 0.2
@@ -158,4 +160,5 @@ def test_another_task_set_acts_as_the_run_trained(tmp_path: Path) -> None:
     for task in ts.tasks:
         assert task.config.action_mode == "relative"
         assert (task.config.max_delta, task.config.max_delta_linear) == (0.2, 0.04)
+        assert task.config.observe_targets
         assert task.config.max_steps == 200  # the task set's

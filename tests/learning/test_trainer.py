@@ -318,6 +318,12 @@ def test_export_gives_the_same_actions(tmp_path: Path, sharing: str) -> None:
     ts = taskset_of(cfg)
     meta = json.loads(extra["modrobot.json"])
     assert meta["tasks"] == ts.task_names and meta["unseen"] == "first"
+    want = ts.tasks[0].config
+    assert meta["env"]["action_mode"] == want.action_mode == "delta"
+    assert meta["env"]["max_delta"] == want.max_delta
+    assert meta["env"]["joint_features"] == (sharing == "joint")
+    assert meta["env"]["observe_targets"] is False
+    assert meta["env"]["control_period_s"] == pytest.approx(0.04)
     # a tiny run has not trained every task's master: those act with sub-policy 0
     assert meta["without_master"] == [t for t in ts.task_names if t not in policy.masters]
     for task in range(len(ts.tasks)):

@@ -8,8 +8,10 @@ per task, and acts deterministically::
 
 ``step`` is the control step within the episode (the master chooses when
 ``step % macro == 0``) and ``current`` the sub-policy in use (feed back what it returns).
-Task names, in index order, and the observation layout are stored in the file's extra
-file ``modrobot.json``, with ``unseen``: how a task without a trained master acts
+Task names, in index order, the observation layout and ``env``, the settings that say
+what the observation means and what an action does (``action_mode``, ``max_delta``,
+``observe_targets``, the control period, ...), are stored in the file's extra file
+``modrobot.json``, with ``unseen``: how a task without a trained master acts
 (``"first"``: sub-policy 0 throughout, evaluation's default rule; the other rules,
 ``ik`` and ``screened``, are not exported) and ``without_master``, those tasks.
 """
@@ -173,8 +175,18 @@ def export_policy(
 def export_run(run_dir: str | Path, out: str | Path, checkpoint: str = "best") -> Path:
     """Export the policy of a training run."""
     from .report import load_run, taskset_of
+    from .transfer import run_observation
 
     cfg, policy, _ = load_run(run_dir, checkpoint)
     taskset = taskset_of(cfg)
-    meta = {"observation": list(taskset.layout.labels), "algorithm": cfg.algorithm}
+    first = taskset.tasks[0]
+    meta = {
+        "observation": list(taskset.layout.labels),
+        "algorithm": cfg.algorithm,
+        # what the observation means and what an action does, as the run trained
+        "env": {
+            **run_observation(cfg, policy.act_dim).env,
+            "control_period_s": first.config.substeps * float(first.model.opt.timestep),
+        },
+    }
     return export_policy(policy, taskset.task_names, out, meta)

@@ -5,10 +5,10 @@ adapt``, ``modrobot control``).
 The observation settings are those that decide what the policy reads and what its
 actions do: the padding (``max_dof``: the run's action size), the configuration
 ``descriptor``, and the environment's ``joint_features``, ``joint_frames``,
-``ik_damping``, ``action_mode``, ``max_delta``, ``max_delta_linear`` and
-``action_curve``. Everything else (robots, targets, episode length, control period,
-starts, rewards) comes from the task set, so a run is evaluated zero-shot on robots and
-joint counts it never saw, up to its padding.
+``observe_targets``, ``ik_damping``, ``action_mode``, ``max_delta``,
+``max_delta_linear`` and ``action_curve``. Everything else (robots, targets, episode
+length, control period, starts, rewards) comes from the task set, so a run is evaluated
+zero-shot on robots and joint counts it never saw, up to its padding.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from ..envs.taskset import TaskSet
 OBSERVATION_ENV = (
     "joint_features",
     "joint_frames",
+    "observe_targets",
     "ik_damping",
     "action_mode",
     "max_delta",
