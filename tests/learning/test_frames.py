@@ -83,6 +83,8 @@ def test_joint_frames_off_keeps_old_fingerprints() -> None:
     """A config without joint_frames writes no joint_frames key (task-set hashes stay)."""
     assert "joint_frames" not in ReachConfig().to_dict()
     assert ReachConfig(**FRAMES).to_dict()["joint_frames"] is True
+    assert "observe_targets" not in ReachConfig().to_dict()
+    assert ReachConfig(observe_targets=True).to_dict()["observe_targets"] is True
 
 
 def test_a_prismatic_joint_off_the_end_effectors_branch_keeps_its_axis() -> None:

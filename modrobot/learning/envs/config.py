@@ -225,12 +225,13 @@ class ReachConfig:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """This config as plain data. ``gravity_compensation`` and ``joint_frames`` at
-        their defaults are left out: task sets recorded before the settings existed keep
-        their fingerprints."""
+        """This config as plain data. ``gravity_compensation``, ``joint_frames`` and
+        ``observe_targets`` at their defaults are left out: task sets recorded before the
+        settings existed keep their fingerprints."""
         data = dataclasses.asdict(self)
         if data["gravity_compensation"] == "passive":
             del data["gravity_compensation"]
-        if not data["joint_frames"]:
-            del data["joint_frames"]
+        for name in ("joint_frames", "observe_targets"):
+            if not data[name]:
+                del data[name]
         return data
