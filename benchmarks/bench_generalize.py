@@ -7,10 +7,13 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
     Joint-by-joint MLSH over ``examples/tasks/mixed_train.yaml`` (the paper's four tasks,
     8 SCARAs, 8 spatial arms of 2-7 joints), in each ``--variant``: ``base`` (per-task
     masters, world-frame features: ``examples/mlsh_mixed.yaml``) and ``shared_frames``
-    (``master: shared``, ``env.joint_frames``). The first variant of a seed trains for
-    ``--minutes``; the others for the same environment steps (same seed); with ``--steps
-    N`` every run trains for N environment steps (seeds compare however busy the machine
-    is). Mean final distance per task. Target: <= 1 mm on every training task within 20 minutes.
+    (``master: shared``, ``env.joint_frames``); ``frames`` (per-task masters,
+    ``env.joint_frames``), ``targets`` (``frames`` with ``env.observe_targets``: the
+    error and joint features at the servo targets) and ``shared``. The first variant of
+    a seed trains for ``--minutes``; the others for the same environment steps (same
+    seed); with ``--steps N`` every run trains for N environment steps (seeds compare
+    however busy the machine is). Mean final distance per task. Target: <= 1 mm on every
+    training task within 20 minutes.
 ``zeroshot``
     Each ``train`` run on the held-out robots (``heldout_arms``, ``heldout_scara``: seed
     100 of the families, never trained on) and on ``arm_6dof``, zero-shot (its shared
@@ -71,6 +74,7 @@ VARIANTS: dict[str, list[str]] = {
     "shared": ["master=shared", "env.joint_frames=false"],
     "frames": ["master=per_task", "env.joint_frames=true"],
     "shared_frames": ["master=shared", "env.joint_frames=true"],
+    "targets": ["master=per_task", "env.joint_frames=true", "env.observe_targets=true"],
 }
 """The configurations compared: overrides of ``examples/mlsh_mixed.yaml``."""
 HELDOUT = {

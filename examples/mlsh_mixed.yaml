@@ -20,6 +20,9 @@
 # screening first: docs/learning.md); --unseen ik: the sub-policy nearest the
 # least-squares step at each macro step:
 #   modrobot control runs/mlsh_mixed examples/arm_6dof.yaml --target 0.2166 0.0059 1.1198 --unseen screened
+# Reading the error and joint features at the servo targets (about as precise under the
+# perturbation model's latency as nominal, less precise over seeds: docs/learning.md):
+#   modrobot train examples/mlsh_mixed.yaml --set env.observe_targets=true
 algorithm: mlsh
 tasks: tasks/mixed_train.yaml
 env:
