@@ -188,6 +188,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._features = cfg.joint_features
         self._frames = cfg.joint_frames
         self._at_targets = cfg.observe_targets
+        self._tdata: mujoco.MjData | None = None  # observe_targets: the arm at its targets
         self._jac = np.zeros((3, m.nv))
         self._damping = np.eye(3) * cfg.ik_damping**2
         self.layout = ObservationLayout.build(
@@ -369,9 +370,10 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
     def _at_servo_targets(self) -> mujoco.MjData:
         """The simulation state with the joints at their servo targets, its positions and
         frames computed (``observe_targets``), in a data of its own."""
-        if getattr(self, "_tdata", None) is None or self._tdata.model is not self.model:
-            self._tdata = mujoco.MjData(self.model)
-        m, t = self.model, self._tdata
+        t = self._tdata
+        if t is None or t.model is not self.model:
+            t = self._tdata = mujoco.MjData(self.model)
+        m = self.model
         t.qpos[:] = self.data.qpos
         t.qpos[self._qadr] = self._ctrl
         mujoco.mj_fwdPosition(m, t)  # as mujoco.batch's forward to the position stage
