@@ -20,9 +20,12 @@
 # screening first: docs/learning.md); --unseen ik: the sub-policy nearest the
 # least-squares step at each macro step:
 #   modrobot control runs/mlsh_mixed examples/arm_6dof.yaml --target 0.2166 0.0059 1.1198 --unseen screened
-# Reading the error and joint features at the servo targets (about as precise under the
-# perturbation model's latency as nominal, less precise over seeds: docs/learning.md):
-#   modrobot train examples/mlsh_mixed.yaml --set env.observe_targets=true
+# Robust and precise at once: the error and joint features read at the servo targets,
+# a fine-tune under the perturbation model, the unseen rule screened (seeds 0-2: every
+# own task and arm_6dof target within 0.85 mm, nominal and perturbed; docs/results.md):
+#   modrobot train examples/mlsh_mixed.yaml --set env.observe_targets=true --out runs/targets
+#   modrobot adapt runs/targets --tasks examples/tasks/mixed_train_robust.yaml --fine-tune --steps 40000 --out runs/targets_robust
+#   modrobot evaluate runs/targets_robust --perturbed --unseen screened
 algorithm: mlsh
 tasks: tasks/mixed_train.yaml
 env:
