@@ -39,6 +39,13 @@ run of an earlier section or invocation from ``runs/bench_generalize/``):
 ``consistency``
     The masters' sequence consistency of every run the other sections made (as the
     paper reports it).
+``peer``
+    Flat PPO of this code (``algorithm: ppo`` with ``examples/mlsh_scara_joint.yaml``'s
+    joint-by-joint sub-policy and joint features) against stable-baselines3's PPO (its
+    64x64 MLP, ``examples/mlsh_scara.yaml``'s settings) on the same environment (the
+    paper's tasks, the joint features in the observation) and budget (``--peer-steps``),
+    each seed one after the other (``bench_speed.against_sb3``): env steps/s and the final
+    distance per task over 20 episodes. Target: faster and closer.
 
 ``--quick``: a smoke run (a few iterations, a few episodes; numbers meaningless), into
 ``runs/bench_generalize_quick/``. ``--markdown docs/results.md``: writes (or replaces)
@@ -82,7 +89,7 @@ HELDOUT = {
     "heldout_scara": TASKS / "heldout_scara.yaml",
 }
 ARM6 = TASKS / "arm_6dof.yaml"
-SECTIONS = ("train", "zeroshot", "adapt", "arm6", "robust", "consistency")
+SECTIONS = ("train", "zeroshot", "adapt", "arm6", "robust", "consistency", "peer")
 
 
 def log(text: str) -> None:
@@ -316,6 +323,20 @@ class Bench:
                 }
         return rows
 
+    def section_peer(self) -> dict[str, Any]:
+        """:func:`bench_speed.against_sb3` on the joint-by-joint config, per seed (into
+        ``runs/bench_generalize/peer_sS``, trained anew)."""
+        from bench_speed import against_sb3
+
+        steps = 3_200 if self.quick else self.args.peer_steps
+        rows: dict[str, Any] = {}
+        for seed in self.args.seeds:
+            work = self.root / f"peer_s{seed}"
+            log(f"peer seed {seed}: {steps} steps each (load {load()})")
+            out = against_sb3(steps, 2 if self.quick else 20, work, "mlsh_scara_joint.yaml", seed)
+            rows[f"s{seed}"] = out | {"load": load()}
+        return rows
+
     def section_consistency(self) -> dict[str, Any]:
         if not self.evaluated:  # alone: the train runs' own evaluations
             for run in self.train_runs().values():
@@ -510,6 +531,36 @@ def arm6_markdown(out: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def peer_markdown(out: dict[str, Any]) -> str:
+    """The ``peer`` section's part of docs/results.md (its own block)."""
+    sec = out["sections"]["peer"]
+    lines = [
+        "## Against stable-baselines3 (benchmarks/bench_generalize.py --only peer)",
+        "",
+        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
+        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+        "This code's flat PPO with joint-by-joint sub-policies against stable-baselines3's "
+        "PPO (64x64 MLP) on the paper's tasks with joint features, the same env steps; "
+        "final distance: mean over 20 deterministic episodes per task, mean over tasks / "
+        "worst task [mm].",
+        "",
+    ]
+    rows = []
+    for seed, r in sec.items():
+        ours, theirs = list(r["ours_mm"].values()), list(r["sb3_mm"].values())
+        rows.append(
+            [
+                seed, r["steps"], f"{r['ours']:,.0f}", f"{r['sb3']:,.0f}",
+                f"{r['ours'] / r['sb3']:.2f}",
+                f"{sum(ours) / len(ours):.4f} / {max(ours):.4f}",
+                f"{sum(theirs) / len(theirs):.2f} / {max(theirs):.2f}", r["load"],
+            ]
+        )  # fmt: skip
+    head = ["seed", "env steps", "ours [steps/s]", "sb3 [steps/s]", "ratio", "ours [mm]"]
+    lines += _table([*head, "sb3 [mm]", "load after"], rows)
+    return "\n".join(lines)
+
+
 def robust_markdown(out: dict[str, Any]) -> str:
     """The ``robust`` section's part of docs/results.md (its own block, so that an
     invocation without the section leaves it): each perturbation component alone, then
@@ -690,6 +741,12 @@ def main() -> None:
         default=40_000,
         help="robust: fine-tune each train run under the perturbation model (0: none)",
     )
+    p.add_argument(
+        "--peer-steps",
+        type=int,
+        default=160_000,
+        help="peer: env steps of each PPO (this code's and stable-baselines3's)",
+    )
     p.add_argument("--markdown", type=Path, help="write this benchmark's section there")
     p.add_argument("--json", type=Path, help="write the numbers there")
     args = p.parse_args()
@@ -699,12 +756,14 @@ def main() -> None:
     if args.json:
         args.json.write_text(text + "\n")
     if args.markdown:
-        if set(out["sections"]) - {"robust", "arm6"}:
+        if set(out["sections"]) - {"robust", "arm6", "peer"}:
             write_section(args.markdown, "bench_generalize", markdown(out))
         if "arm6" in out["sections"]:
             write_section(args.markdown, "bench_generalize_arm6", arm6_markdown(out))
         if "robust" in out["sections"]:
             write_section(args.markdown, "bench_generalize_robust", robust_markdown(out))
+        if "peer" in out["sections"]:
+            write_section(args.markdown, "bench_generalize_peer", peer_markdown(out))
 
 
 if __name__ == "__main__":

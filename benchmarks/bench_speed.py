@@ -385,19 +385,23 @@ def _final_distances(act: Any, cfg: TrainConfig, episodes: int) -> dict[str, flo
     return out
 
 
-def against_sb3(steps: int, episodes: int, work: Path) -> dict[str, Any]:
-    """Flat PPO from this code and stable-baselines3's PPO on the paper's task set, the
-    same budget of env steps and the same settings (8 environments x 200 steps per
-    update, minibatches of 400, 10 epochs, lr 3e-4 annealed to 3e-5, 64x64 tanh
-    networks, observations and rewards normalized), one after the other; both evaluated
-    alike (``episodes`` deterministic episodes per task)."""
+def against_sb3(
+    steps: int, episodes: int, work: Path, config: str = "mlsh_scara.yaml", seed: int = 0
+) -> dict[str, Any]:
+    """Flat PPO from this code (``config`` with ``algorithm: ppo``) and stable-baselines3's
+    PPO on the config's environment (the paper's task set), the same budget of env steps,
+    one after the other; both evaluated alike (``episodes`` deterministic episodes per
+    task). stable-baselines3 runs ``mlsh_scara.yaml``'s settings (8 environments x 200
+    steps per update, minibatches of 400, 10 epochs, lr 3e-4 annealed to 3e-5, 64x64 tanh
+    networks, observations and rewards normalized): for that config, the same as ours."""
     from stable_baselines3 import PPO as SB3PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from modrobot.learning.mlsh.trainer import make_taskset
     from modrobot.learning.results.report import load_run_numpy
 
-    cfg = _config("mlsh_scara.yaml", algorithm="ppo", total_steps=steps)
+    cfg = _config(config, algorithm="ppo", total_steps=steps, seed=seed, stop_at_mm=0.0)
+    flat = _config("mlsh_scara.yaml", algorithm="ppo")  # stable-baselines3's settings
     run = work / "ppo"
     summary = _train(cfg, run)
     ours_speed = summary["profile"]["env_steps"] / summary["profile"]["wall_s"]
@@ -416,12 +420,12 @@ def against_sb3(steps: int, episodes: int, work: Path) -> dict[str, Any]:
 
         return env
 
-    venv = VecNormalize(DummyVecEnv([make(i) for i in range(cfg.num_envs)]), gamma=cfg.gamma)
+    venv = VecNormalize(DummyVecEnv([make(i) for i in range(flat.num_envs)]), gamma=flat.gamma)
     model = SB3PPO(
-        "MlpPolicy", venv, n_steps=200, batch_size=cfg.minibatch_size, n_epochs=cfg.epochs,
-        learning_rate=lambda left: cfg.sub_lr_final + (cfg.sub_lr - cfg.sub_lr_final) * left,
-        gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, clip_range=cfg.clip, ent_coef=0.0,
-        max_grad_norm=cfg.max_grad_norm, seed=0, device="cpu",
+        "MlpPolicy", venv, n_steps=200, batch_size=flat.minibatch_size, n_epochs=flat.epochs,
+        learning_rate=lambda left: flat.sub_lr_final + (flat.sub_lr - flat.sub_lr_final) * left,
+        gamma=flat.gamma, gae_lambda=flat.gae_lambda, clip_range=flat.clip, ent_coef=0.0,
+        max_grad_norm=flat.max_grad_norm, seed=seed, device="cpu",
         policy_kwargs={"net_arch": [64, 64], "activation_fn": torch.nn.Tanh},
     )  # fmt: skip
     start = time.perf_counter()
