@@ -498,16 +498,23 @@ def _table(head: list[str], rows: list[list[Any]]) -> list[str]:
     return [*out, ""]
 
 
+def _heading(out: dict[str, Any], title: str) -> list[str]:
+    """A block's title and its machine line."""
+    return [
+        f"## {title}",
+        "",
+        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
+        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+    ]
+
+
 def arm6_markdown(out: dict[str, Any]) -> str:
     """The ``arm6`` section's part of docs/results.md (its own block, so that an
     invocation without the section leaves it)."""
     sec = out["sections"]["arm6"]
     stop = sec.get("stop_at_mm", 1.0)
     lines = [
-        "## arm_6dof from scratch (benchmarks/bench_generalize.py --only arm6)",
-        "",
-        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
-        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+        *_heading(out, "arm_6dof from scratch (benchmarks/bench_generalize.py --only arm6)"),
         f"Each run stops at its first periodic evaluation with every target within {stop:g} "
         "mm (--arm6-stop-mm), or at its budget; steps to 1 mm: its first periodic evaluation "
         "with every target within 1 mm; final: best.pt over the evaluation episodes, mean "
@@ -535,10 +542,7 @@ def peer_markdown(out: dict[str, Any]) -> str:
     """The ``peer`` section's part of docs/results.md (its own block)."""
     sec = out["sections"]["peer"]
     lines = [
-        "## Against stable-baselines3 (benchmarks/bench_generalize.py --only peer)",
-        "",
-        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
-        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+        *_heading(out, "Against stable-baselines3 (benchmarks/bench_generalize.py --only peer)"),
         "This code's flat PPO with joint-by-joint sub-policies against stable-baselines3's "
         "PPO (64x64 MLP) on the paper's tasks with joint features, the same env steps; "
         "final distance: mean over 20 deterministic episodes per task, mean over tasks / "
@@ -567,10 +571,7 @@ def robust_markdown(out: dict[str, Any]) -> str:
     the runs fine-tuned under the model, nominal and perturbed."""
     sec = out["sections"]["robust"]
     lines = [
-        "## Robust and precise at once (benchmarks/bench_generalize.py --only robust)",
-        "",
-        f"Machine: {out['machine']}; load average at the end {out['load_at_end']}"
-        + (" (a --quick smoke run: the numbers mean nothing)." if out["quick"] else "."),
+        *_heading(out, "Robust and precise at once (benchmarks/bench_generalize.py --only robust)"),
         "Cells: mean final distance over tasks / worst task [mm] (tasks <= 1 mm, tasks "
         "<= 5 mm of all); every case on the same episodes (seed 12345).",
         "",
