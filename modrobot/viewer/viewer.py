@@ -228,9 +228,12 @@ class Viewer:
             self.playback.close()
 
     def wait(self) -> None:
-        """Serve until interrupted (Ctrl-C raises ``KeyboardInterrupt`` here)."""
+        """Serve until interrupted (Ctrl-C raises ``KeyboardInterrupt`` here). The sleeps
+        are short: a signal the kernel hands to another of the process's threads (the
+        server's) wakes no sleep of this one, and Python runs its handler here only when
+        this thread runs again."""
         while True:
-            time.sleep(3600)
+            time.sleep(0.2)
 
     # ----------------------------------------------------------------- internals
     def _apply(self, q: np.ndarray) -> None:
