@@ -3,7 +3,10 @@ kinematics follows, the workspace cloud, the readout, its address checks."""
 
 from __future__ import annotations
 
+import signal
 import socket
+import threading
+import time
 import urllib.request
 
 import numpy as np
@@ -231,3 +234,26 @@ def test_a_page_value_out_of_range_or_not_finite_is_not_drawn(viewer: Viewer) ->
         _set(viewer.target_input, (bad, 0.0, 0.3))
         assert np.array_equal(viewer.target, target) and np.array_equal(viewer.q, before)
         assert np.allclose(viewer.target_input.value, target, atol=1e-6)
+
+
+def test_wait_stops_on_a_ctrl_c_another_thread_receives(viewer: Viewer) -> None:
+    """A SIGINT the kernel hands to another thread of the process (the server's, say) sets
+    Python's flag without waking the main thread's sleep: wait() still raises
+    KeyboardInterrupt at once (here within 2 s; a guard interrupts the main thread
+    itself after 10 s, which a long sleep would wait for)."""
+    main = threading.get_ident()
+
+    def other_thread() -> None:
+        time.sleep(0.3)
+        signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+
+    guard = threading.Timer(10.0, signal.pthread_kill, (main, signal.SIGINT))
+    threading.Thread(target=other_thread, daemon=True).start()
+    guard.start()
+    start = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            viewer.wait()
+    finally:
+        guard.cancel()
+    assert time.perf_counter() - start < 2.0
