@@ -40,6 +40,9 @@ def test_it_prints_its_address_serves_and_stops_on_ctrl_c() -> None:
     """As a program: one line with the URL (127.0.0.1, the bound port), the page loads
     from it, and SIGINT stops it with exit status 0 and no traceback."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # Ctrl-C as a terminal gives it, whatever this process inherited: a background job
+    # of a non-interactive shell ignores SIGINT, and so would the viewer it starts
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     proc = subprocess.Popen(
         [sys.executable, "-m", "modrobot", "view", ARM, "--web", "--port", "0"],
         stdout=subprocess.PIPE,
@@ -48,6 +51,7 @@ def test_it_prints_its_address_serves_and_stops_on_ctrl_c() -> None:
         cwd=ROOT,
         env=env,
     )
+    signal.signal(signal.SIGINT, inherited)
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()
