@@ -248,6 +248,7 @@ def test_wait_stops_on_a_ctrl_c_another_thread_receives(viewer: Viewer) -> None:
         signal.pthread_kill(threading.get_ident(), signal.SIGINT)
 
     guard = threading.Timer(10.0, signal.pthread_kill, (main, signal.SIGINT))
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)  # not ignored
     threading.Thread(target=other_thread, daemon=True).start()
     guard.start()
     start = time.perf_counter()
@@ -256,4 +257,5 @@ def test_wait_stops_on_a_ctrl_c_another_thread_receives(viewer: Viewer) -> None:
             viewer.wait()
     finally:
         guard.cancel()
+        signal.signal(signal.SIGINT, inherited)
     assert time.perf_counter() - start < 2.0
