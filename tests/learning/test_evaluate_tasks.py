@@ -139,11 +139,12 @@ def test_a_joint_by_joint_run_drives_other_joint_counts(
     assert {t["dof"] for t in data["tasks"]} >= {2, 6}
 
 
-def test_another_task_set_acts_as_the_run_trained(tmp_path: Path) -> None:
+def test_another_task_set_acts_as_the_run_trained() -> None:
     """What an action does is the run's, as what it reads: a run trained with relative
     actions of 0.2 rad and observed targets, on a task set of delta steps of 0.05 rad,
     acts with relative steps of 0.2 rad and observes its targets (the episodes' length
     stays the task set's)."""
+    from modrobot.learning.envs.taskset import TaskSet
     from modrobot.learning.mlsh.train_config import TrainConfig
     from modrobot.learning.results.transfer import run_observation, taskset_for_run
 
@@ -153,8 +154,6 @@ def test_another_task_set_acts_as_the_run_trained(tmp_path: Path) -> None:
     cfg = TrainConfig.from_dict({**base.to_dict(), "env": env})
     settings = run_observation(cfg, 7)
     assert settings.env["action_mode"] == "relative" and settings.env["max_delta"] == 0.2
-    from modrobot.learning.envs.taskset import TaskSet
-
     raw = TaskSet.from_yaml(TASKS / "arm_6dof.yaml", env=dict(settings.env), max_dof=7)
     ts = taskset_for_run(TASKS / "arm_6dof.yaml", settings, raw.layout.size)
     for task in ts.tasks:

@@ -136,13 +136,14 @@ def test_observed_targets_are_the_arm_at_its_servo_targets(scara4: Assembly) -> 
     d = info["distance"]
     assert reward == pytest.approx(reward_of(d, action, measured, env.config))
     plain = ReachTask(scara4, target=O_4DOF, config={"joint_features": True})
-    for task in (env, plain):
+
+    def at_rest(task: ReachTask) -> np.ndarray:
         task.reset(seed=4)
         for _ in range(150):
-            still = task.step(np.zeros(4))[0]
-        if task is env:
-            at_rest = still
-    np.testing.assert_allclose(at_rest, still, atol=1e-6)
+            obs = task.step(np.zeros(4))[0]
+        return obs
+
+    np.testing.assert_allclose(at_rest(env), at_rest(plain), atol=1e-6)
 
 
 def test_rewards_have_the_documented_shapes() -> None:

@@ -58,18 +58,24 @@ def check(cfg: TrainConfig) -> None:
     assert np.all(runs[0][0]["done"].sum(0) >= 2)  # resets mid-rollout were compared
 
 
+def check_perturbed_joint_config(**env: Any) -> None:
+    """The joint-by-joint config on the paper's tasks under the whole perturbation model,
+    with ``env`` changes: whole rollouts of the per-env path, the NumPy batch path and the
+    compiled one, to the bit."""
+    cfg = run_config(
+        EXAMPLES / "mlsh_scara_joint.yaml", tasks=str(EXAMPLES / "tasks/scara_paper_robust.yaml")
+    )
+    cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": {**cfg.env, **env}})
+    check_per_env(cfg)
+    check(cfg)
+
+
 def test_relative_actions_roll_out_as_per_env_and_numpy() -> None:
     """``action_mode: relative`` under the whole perturbation model (its latency holds
     targets set from older positions) with joint features in joint frames: whole
     rollouts of the per-env path, the NumPy batch path and the compiled one, to the
     bit."""
-    cfg = run_config(
-        EXAMPLES / "mlsh_scara_joint.yaml", tasks=str(EXAMPLES / "tasks/scara_paper_robust.yaml")
-    )
-    env = {**cfg.env, "joint_frames": True, "action_mode": "relative"}
-    cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": env})
-    check_per_env(cfg)
-    check(cfg)
+    check_perturbed_joint_config(joint_frames=True, action_mode="relative")
 
 
 @pytest.mark.parametrize("frames", [False, True], ids=["world", "joint_frames"])
@@ -78,13 +84,7 @@ def test_observed_targets_roll_out_as_per_env_and_numpy(frames: bool) -> None:
     targets, a second MuJoCo batch) under the whole perturbation model (latency and
     noise included): whole rollouts of the per-env path, the NumPy batch path and the
     compiled one, to the bit."""
-    cfg = run_config(
-        EXAMPLES / "mlsh_scara_joint.yaml", tasks=str(EXAMPLES / "tasks/scara_paper_robust.yaml")
-    )
-    env = {**cfg.env, "joint_frames": frames, "observe_targets": True}
-    cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": env})
-    check_per_env(cfg)
-    check(cfg)
+    check_perturbed_joint_config(joint_frames=frames, observe_targets=True)
 
 
 @pytest.mark.parametrize("path", TRAIN_CONFIGS, ids=lambda p: p.stem)

@@ -370,10 +370,9 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
     def _at_servo_targets(self) -> mujoco.MjData:
         """The simulation state with the joints at their servo targets, its positions and
         frames computed (``observe_targets``), in a data of its own."""
-        t = self._tdata
-        if t is None or t.model is not self.model:
-            t = self._tdata = mujoco.MjData(self.model)
-        m = self.model
+        m, t = self.model, self._tdata
+        if t is None:  # made on first use (a twin starts without one)
+            t = self._tdata = mujoco.MjData(m)
         t.qpos[:] = self.data.qpos
         t.qpos[self._qadr] = self._ctrl
         mujoco.mj_fwdPosition(m, t)  # as mujoco.batch's forward to the position stage
