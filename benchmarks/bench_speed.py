@@ -291,21 +291,25 @@ def _train(cfg: TrainConfig, run: Path) -> dict[str, Any]:
 
 
 def throughput(iterations: int, rounds: int, work: Path) -> tuple[list[dict[str, Any]], float]:
-    """Training env steps/s (whole ``train()``: rollouts, both updates, the config's
-    periodic evaluations and checkpoints) of each of :data:`SPEED_RUNS` in the joint
-    phase (``warmup: 0``: both levels learn, as in 200 of every 220 iterations), and the
-    physics limit measured between them."""
+    """Training env steps/s of each of :data:`SPEED_RUNS` in the joint phase (``warmup:
+    0``: both levels learn, as in 200 of every 220 iterations), and the physics limit
+    measured between them.
+
+    The steady state of ``train()``: ``iterations`` iterations (whole periods of the
+    config's evaluations) timed from the end of the first one to the start of the last,
+    with everything they run (rollouts, both updates, the periodic evaluations and
+    checkpoints, metrics), without the run's start (the first iteration builds the MuJoCo
+    batches and the evaluator) and its final evaluation, which a run of ``iterations``
+    would count ``total_steps / (1,600 iterations)`` times too often."""
     threads = physics_threads()
     speeds: dict[str, list[float]] = {label: [] for label, *_ in SPEED_RUNS}
     parts: dict[str, dict[str, float]] = {}
     limits = []
     for _ in range(rounds):
         for label, name, changes, _target in SPEED_RUNS:
-            cfg = _config(name, **changes, warmup=0, total_steps=iterations * 1600)
-            summary = _train(cfg, work / "throughput")
-            prof = summary["profile"]
-            speeds[label].append(prof["env_steps"] / prof["wall_s"])
-            parts[label] = {k: v["per_iteration_ms"] for k, v in prof["parts"].items()}
+            cfg = _config(name, **changes, warmup=0, total_steps=(iterations + 2) * 1600)
+            rate, parts[label], per_iteration = _steady(cfg, work / "throughput", iterations)
+            speeds[label].append(rate)
             limits.append(physics_limit(threads))
     limit = statistics.median(limits)
     rows = []
@@ -313,17 +317,53 @@ def throughput(iterations: int, rounds: int, work: Path) -> tuple[list[dict[str,
         speed = statistics.median(speeds[label])
         rows.append(
             {"label": label, "speed": speed, "ratio": speed / limit, "target": target,
-             "parts": parts[label]}
+             "parts": parts[label], "bound": _bound(parts[label], per_iteration, limit)}
         )  # fmt: skip
     return rows, limit
 
 
+def _bound(parts: dict[str, float], steps: int, limit: float) -> float:
+    """The ratio to the physics limit an iteration of ``steps`` env steps whose updates
+    take ``parts`` [ms] reaches at best: its collection at the limit, then its updates
+    (the next collection acts with the updated policy, so they cannot overlap without
+    changing what is learnt, and one torch thread is the fastest), everything else
+    free."""
+    physics = 1000 * steps / limit
+    return physics / (physics + parts["master update"] + parts["sub-policy update"])
+
+
+def _steady(cfg: TrainConfig, run: Path, iterations: int) -> tuple[float, dict[str, float], int]:
+    """Env steps/s of iterations 2 to ``iterations + 1`` of a run of ``cfg`` (``iterations
+    + 2`` long), the milliseconds per iteration of each part of the trainer's profile in
+    them (``other``: what the parts leave of the wall time), and the env steps of an
+    iteration."""
+    from modrobot.learning.mlsh.trainer import Trainer
+
+    marks: list[tuple[float, dict[str, float]]] = []
+    trainer: Trainer
+
+    def mark(row: dict[str, Any]) -> None:
+        del row
+        marks.append((time.perf_counter(), dict(trainer.profile.seconds)))
+
+    trainer = Trainer(cfg, run, progress=False, overwrite=True, on_iteration=mark)
+    trainer.train()
+    (t0, s0), (t1, s1) = marks[0], marks[iterations]
+    wall = t1 - t0
+    parts = {k: 1000 * (s1[k] - s0[k]) / iterations for k in s0 if k != "other"}
+    parts["other"] = 1000 * wall / iterations - sum(parts.values())
+    steps = cfg.num_envs * trainer.horizon
+    return iterations * steps / wall, parts, steps
+
+
 def time_to_precision(seeds: list[int], work: Path) -> list[dict[str, Any]]:
     """Wall time from starting ``modrobot train examples/mlsh_scara_joint.yaml --seed S``
-    (a new process) until a periodic evaluation has every paper task within 1 mm, and
-    within 0.1 mm (the run stops there: ``--stop-at-mm 0.1``)."""
-    import csv
+    (a new process) until its ``metrics.csv`` holds an evaluation with every paper task
+    within 1 mm, and within 0.1 mm (the run stops there: ``--stop-at-mm 0.1``): the file
+    is read every :data:`POLL_S` seconds while the run goes on (its writes are atomic)."""
     import subprocess
+
+    from modrobot.learning.mlsh.metrics import read_metrics
 
     out = []
     for seed in seeds:
@@ -333,26 +373,29 @@ def time_to_precision(seeds: list[int], work: Path) -> list[dict[str, Any]]:
             str(ROOT / "examples" / "mlsh_scara_joint.yaml"), "--out", str(run), "--overwrite",
             "--quiet", "--seed", str(seed), "--stop-at-mm", "0.1", "--max-minutes", "3",
         ]  # fmt: skip
+        seen: dict[float, tuple[float, int]] = {}  # distance -> (seconds, env steps)
         start = time.perf_counter()
-        subprocess.run(cmd, check=True, cwd=work, stdout=subprocess.DEVNULL)
-        total = time.perf_counter() - start
-        with (run / "metrics.csv").open(newline="") as f:
-            rows = list(csv.DictReader(f))
-        last = float(rows[-1]["wall_s"])
-
-        def first(
-            mm: float, rows: list[dict[str, str]] = rows, last: float = last, total: float = total
-        ) -> Any:
-            for r in rows:
-                if r["eval_worst_mm"] and float(r["eval_worst_mm"]) <= mm:
-                    # the process's time up to that row: what came after it taken off
-                    return total - (last - float(r["wall_s"])), int(r["env_steps"])
-            return None, None
-
-        (t1, s1), (t01, s01) = first(1.0), first(0.1)
-        out.append({"seed": seed, "t1": t1, "steps1": s1, "t01": t01, "steps01": s01,
-                    "total": total})  # fmt: skip
+        with subprocess.Popen(cmd, cwd=work, stdout=subprocess.DEVNULL) as proc:
+            while True:
+                done = proc.poll() is not None
+                now = time.perf_counter() - start
+                for row in read_metrics(run / "metrics.csv"):  # none before it exists
+                    worst = row["eval_worst_mm"]
+                    for mm in (1.0, 0.1):
+                        if mm not in seen and worst and float(worst) <= mm:
+                            seen[mm] = (now, int(row["env_steps"]))
+                if done:
+                    break
+                time.sleep(POLL_S)
+        if proc.returncode:
+            raise subprocess.CalledProcessError(proc.returncode, cmd)
+        (t1, s1), (t01, s01) = (seen.get(mm, (None, None)) for mm in (1.0, 0.1))
+        out.append({"seed": seed, "t1": t1, "steps1": s1, "t01": t01, "steps01": s01})
     return out
+
+
+POLL_S = 0.05
+"""How often :func:`time_to_precision` reads a run's metrics [s]."""
 
 
 def _final_distances(act: Any, cfg: TrainConfig, episodes: int) -> dict[str, float]:
@@ -471,7 +514,7 @@ def training(args: argparse.Namespace) -> list[str]:
     before = os.getloadavg()[0]
     speed, limit = throughput(args.iterations, args.rounds, work)
     precision = time_to_precision(args.seeds, work)
-    sb3 = against_sb3(args.sb3_steps, args.episodes, work)
+    sb3 = [against_sb3(args.sb3_steps, args.episodes, work, seed=s) for s in args.seeds]
     evaluate_s = evaluate_wall(3)
     after = os.getloadavg()[0]
 
@@ -485,7 +528,10 @@ def training(args: argparse.Namespace) -> list[str]:
         f"{machine()}, {time.strftime('%Y-%m-%d')} (load average {before:.1f} before, "
         f"{after:.1f} after), every row in the same run. Physics "
         f"limit as above: **{limit:,.0f} env steps/s** (median of the checks between the "
-        "throughput runs).",
+        "throughput runs). Training throughput: the median of "
+        f"{args.rounds} runs of each config, each timed over {args.iterations} iterations "
+        "in its steady state (from the end of its first iteration, whole periods of its "
+        "evaluations, without its final evaluation).",
         "",
         "| target | measured | goal | met |",
         "| --- | ---: | ---: | :---: |",
@@ -505,12 +551,11 @@ def training(args: argparse.Namespace) -> list[str]:
             f"{mm} mm, worst of seeds {seeds} | {text} | <= {goal:g} s "
             f"| {yes(reached and max(values) <= goal)} |"
         )
-    ratio = sb3["ours"] / sb3["sb3"]
-    ours_mm = float(np.mean(list(sb3["ours_mm"].values())))
-    sb3_mm = float(np.mean(list(sb3["sb3_mm"].values())))
+    ratio = statistics.median(r["ours"] / r["sb3"] for r in sb3)
+    ours_mm, sb3_mm = (_mean_mm(sb3, key) for key in ("ours_mm", "sb3_mm"))
     lines.append(
-        f"| flat PPO / stable-baselines3 PPO, env steps/s ({sb3['ours']:,.0f} / "
-        f"{sb3['sb3']:,.0f}; {sb3['steps']:,} steps each; mean final distance "
+        f"| flat PPO / stable-baselines3 PPO, env steps/s, median over seeds {seeds} "
+        f"({sb3[0]['steps']:,} steps each; mean final distance over the seeds "
         f"{ours_mm:.2f} / {sb3_mm:.2f} mm) | {ratio:.2f} | >= 2, distance <= "
         f"| {yes(ratio >= 2 and ours_mm <= sb3_mm)} |"
     )
@@ -521,15 +566,18 @@ def training(args: argparse.Namespace) -> list[str]:
     names = list(speed[0]["parts"])
     lines += [
         "",
-        "Where an iteration's time goes in the throughput runs (ms per iteration, as "
-        "`modrobot train --profile` prints it):",
+        "Where an iteration's time goes in the throughput runs (ms per iteration, the "
+        "parts of `modrobot train --profile`, in the timed iterations), and the best "
+        "ratio to the physics limit these updates allow (bound: the collection at the "
+        "limit, then the updates, nothing else; the next collection acts with the "
+        "updated policy, so the two cannot overlap without changing what is learnt):",
         "",
-        "| run | " + " | ".join(names) + " |",
-        "| --- |" + " ---: |" * len(names),
+        "| run | " + " | ".join(names) + " | bound |",
+        "| --- |" + " ---: |" * (len(names) + 1),
     ]
     for r in speed:
         cells = " | ".join(f"{r['parts'][n]:.0f}" for n in names)
-        lines.append(f"| {r['label']} | {cells} |")
+        lines.append(f"| {r['label']} | {cells} | {r['bound']:.2f} |")
     lines += [
         "",
         "Each seed of `examples/mlsh_scara_joint.yaml`: env steps and wall time until "
@@ -543,21 +591,41 @@ def training(args: argparse.Namespace) -> list[str]:
         for steps, t in ((p["steps1"], p["t1"]), (p["steps01"], p["t01"])):
             seed_cells += [f"{steps:,}", f"{t:.1f} s"] if t is not None else ["-", "-"]
         lines.append(f"| {p['seed']} | " + " | ".join(seed_cells) + " |")
-    per_task = ", ".join(f"{k} {sb3['ours_mm'][k]:.2f} / {v:.2f}" for k, v in sb3["sb3_mm"].items())
     lines += [
         "",
-        f"Mean final distance per task after {sb3['steps']:,} env steps, this code / "
-        f"stable-baselines3, {args.episodes} episodes each [mm]: {per_task}.",
+        f"Flat PPO against stable-baselines3, each seed: env steps/s and the mean final "
+        f"distance over the paper's tasks after {sb3[0]['steps']:,} env steps "
+        f"({args.episodes} deterministic episodes per task), this code / stable-baselines3:",
+        "",
+        "| seed | env steps/s | ratio | mean final distance [mm] |",
+        "| ---: | ---: | ---: | ---: |",
     ]
+    for seed, r in zip(args.seeds, sb3, strict=True):
+        ours_seed, sb3_seed = (float(np.mean(list(r[k].values()))) for k in ("ours_mm", "sb3_mm"))
+        lines.append(
+            f"| {seed} | {r['ours']:,.0f} / {r['sb3']:,.0f} | {r['ours'] / r['sb3']:.2f} "
+            f"| {ours_seed:.2f} / {sb3_seed:.2f} |"
+        )
     return lines
+
+
+def _mean_mm(runs: list[dict[str, Any]], key: str) -> float:
+    """The mean final distance [mm] over every task of every run in ``runs``."""
+    return float(np.mean([v for r in runs for v in r[key].values()]))
 
 
 # ---------------------------------------------------------------------- overlap
 OVERLAP_RUNS: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("MLSH, joint by joint", "mlsh_scara_joint.yaml", {"total_steps": 48_000}),
+    (
+        "MLSH, joint by joint",
+        "mlsh_scara_joint.yaml",
+        {"total_steps": 48_000, "eval_screen_mm": 0.0},
+    ),
     ("flat PPO", "mlsh_scara.yaml", {"algorithm": "ppo", "total_steps": 96_000, "eval_every": 5}),
 )
-"""(label, config, changes): the runs of :func:`overlap_curves`."""
+"""(label, config, changes): the runs of :func:`overlap_curves`. Every periodic
+evaluation is full (``eval_screen_mm: 0``): screened ones leave rows empty, at other
+iterations in each run, and the curves are read at the same env steps."""
 
 
 def overlap_curves(seeds: list[int], work: Path) -> list[str]:
@@ -579,7 +647,9 @@ def overlap_curves(seeds: list[int], work: Path) -> list[str]:
                 summary = _train(cfg, run)
                 with (run / "metrics.csv").open(newline="") as f:
                     rows = [r for r in csv.DictReader(f) if r["eval_worst_mm"]]
-                steps[label] = [int(r["env_steps"]) for r in rows]
+                at = [int(r["env_steps"]) for r in rows]
+                if steps.setdefault(label, at) != at:  # read at the same steps, or wrong
+                    raise RuntimeError(f"{label}: evaluated at other env steps in seed {seed}")
                 curve = [float(r["eval_worst_mm"]) for r in rows]
                 curves.setdefault((label, overlap), []).append(curve)
                 walls.setdefault((label, overlap), []).append(float(summary["wall_s"]))
@@ -632,7 +702,9 @@ def main() -> int:
         choices=["collection", "training", "overlap"],
         help="run one section (default: collection and training; overlap only when named)",
     )
-    parser.add_argument("--iterations", type=int, default=10, help="training: per run")
+    parser.add_argument(
+        "--iterations", type=int, default=10, help="training: timed iterations per run"
+    )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--sb3-steps", type=int, default=160_000)
     parser.add_argument("--episodes", type=int, default=20, help="final distances")

@@ -327,3 +327,25 @@ def test_cli_entry_point_never_prints_a_traceback(tmp_path: Path) -> None:
     )
     assert run.returncode == 2
     assert "Traceback" not in run.stderr and run.stderr.startswith("error: ")
+
+
+@pytest.mark.parametrize(("args", "status"), [(["--version"], 0), (["build", "missing.yaml"], 2)])
+def test_the_program_exits_with_mains_status_and_skips_the_last_collection(
+    tmp_path: Path, args: list[str], status: int
+) -> None:
+    """``run`` (the ``modrobot`` program, ``python -m modrobot``) exits with ``main``'s
+    status, the objects alive frozen so that the interpreter's last garbage collection
+    skips them (an exit hook registered before sees them frozen)."""
+    script = (
+        "import atexit, gc, sys\n"
+        "atexit.register(lambda: print('FROZEN', gc.get_freeze_count() > 1000))\n"
+        "from modrobot.cli import run\n"
+        f"sys.argv = ['modrobot', *{args!r}]\n"
+        "run()\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, check=False
+    )
+    assert done.returncode == status, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "FROZEN True"
+    assert "Traceback" not in done.stderr

@@ -7,11 +7,12 @@ traceback); 1 an internal fault (a traceback with ``MODROBOT_DEBUG=1``).
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import traceback
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from .._version import __version__
 from ..errors import ModrobotError, UsageError
@@ -107,6 +108,22 @@ def main(argv: Sequence[str] | None = None) -> int:
                 file=sys.stderr,
             )
         return 1
+
+
+def run() -> NoReturn:
+    """The ``modrobot`` command (and ``python -m modrobot``): :func:`main`, then the exit.
+
+    The objects alive then are frozen first (``gc.freeze``), so the interpreter's last
+    garbage collection skips them: over every module torch and numba load, it took about
+    half a second after the work was done. Everything modrobot writes is closed and
+    renamed into place before :func:`main` returns, and the streams are flushed at exit
+    anyway.
+    """
+    try:
+        code = main()
+    finally:  # argparse's --help and --version exit from inside main
+        gc.freeze()
+    sys.exit(code)
 
 
 # --------------------------------------------------------------------------- shared helpers
