@@ -358,9 +358,10 @@ def _steady(cfg: TrainConfig, run: Path, iterations: int) -> tuple[float, dict[s
 
 def time_to_precision(seeds: list[int], work: Path) -> list[dict[str, Any]]:
     """Wall time from starting ``modrobot train examples/mlsh_scara_joint.yaml --seed S``
-    (a new process) until its ``metrics.csv`` holds an evaluation with every paper task
-    within 1 mm, and within 0.1 mm (the run stops there: ``--stop-at-mm 0.1``): the file
-    is read every :data:`POLL_S` seconds while the run goes on (its writes are atomic)."""
+    (a new process, a new run folder) until its ``metrics.csv`` holds an evaluation with
+    every paper task within 1 mm, and within 0.1 mm (the run stops there: ``--stop-at-mm
+    0.1``): the file is read every :data:`POLL_S` seconds while the run goes on (its
+    writes are atomic)."""
     import subprocess
 
     from modrobot.learning.mlsh.metrics import read_metrics
@@ -370,8 +371,8 @@ def time_to_precision(seeds: list[int], work: Path) -> list[dict[str, Any]]:
         run = work / f"joint_seed{seed}"
         cmd = [
             sys.executable, "-m", "modrobot", "train",
-            str(ROOT / "examples" / "mlsh_scara_joint.yaml"), "--out", str(run), "--overwrite",
-            "--quiet", "--seed", str(seed), "--stop-at-mm", "0.1", "--max-minutes", "3",
+            str(ROOT / "examples" / "mlsh_scara_joint.yaml"), "--out", str(run), "--quiet",
+            "--seed", str(seed), "--stop-at-mm", "0.1", "--max-minutes", "3",
         ]  # fmt: skip
         seen: dict[float, tuple[float, int]] = {}  # distance -> (seconds, env steps)
         start = time.perf_counter()

@@ -32,39 +32,42 @@ def _learnt(run: Path) -> dict[str, Any]:
     return {**state["policy"]["subs"], **critic}
 
 
-def test_a_screen_runs_the_full_evaluations_first_episode(tmp_path: Path) -> None:
-    """The screen of a task is the full evaluation's first episode of it, to the bit;
-    a screen that passes gives the full evaluation, one that fails nothing."""
+def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(tmp_path: Path) -> None:
+    """The screen of a task is the full evaluation's episodes of it, to the bit: its
+    first one, then all; a screen that passes (the task within the distance on
+    average) gives the full evaluation, one that fails nothing."""
     trainer = Trainer(tiny_config(eval_episodes=3), tmp_path / "run", progress=False)
     acting = NumpyPolicy.from_hierarchy(trainer.policy, trainer._current_masters())
     full = Evaluator(trainer._proto, 3).run(acting, seed=10_000)
     for name, eps in full.episodes.items():
-        one = Evaluator(trainer._proto, 1, tasks=[name]).run(acting, seed=10_000)
-        assert one.episodes[name][0].final_distance == eps[0].final_distance
-        assert np.array_equal(one.episodes[name][0].ee, eps[0].ee)
-    first = 1000 * full.episodes[trainer.task_names[0]][0].final_distance  # no evaluation yet
-    for screen, passes in ((first / 3 * 1.001, True), (first / 3 * 0.999, False)):
+        one = Evaluator(trainer._proto, 3, tasks=[name]).run(acting, seed=10_000)
+        for a, b in zip(one.episodes[name], eps, strict=True):
+            assert a.final_distance == b.final_distance
+            assert np.array_equal(a.ee, b.ee)
+    first = full.per_task_mm()[trainer.task_names[0]]  # no evaluation yet: the first task
+    assert first < full.worst_mm  # another task is farther: the screen reads the first
+    for screen, passes in ((first * 1.001, True), (first * 0.999, False)):
         on = Trainer(tiny_config(eval_episodes=3, eval_screen_mm=screen), tmp_path / "on")
         got = on._run_evaluation(acting, screen=True)
         assert (got is not None) == passes
         if got is not None:
             assert got.per_task_mm() == full.per_task_mm()
-        assert list(on._screens) == [trainer.task_names[0]]
+        assert list(on._screens) == [(trainer.task_names[0], 1), (trainer.task_names[0], 3)]
 
 
 def test_a_screened_run_learns_the_same_and_keeps_every_evaluation_within(
     tmp_path: Path,
 ) -> None:
     """Screened at the plain run's farthest evaluation, every evaluation is kept; just
-    under a third of its nearest (3 episodes), some are left out. Both: the same weights
-    and rows, the kept evaluations with the plain run's numbers, the final one full."""
+    under its nearest, some are left out. Both: the same weights and rows, the kept
+    evaluations with the plain run's numbers, the final one full."""
     plain = _run(tmp_path / "plain")
     distances = sorted(float(r["eval_worst_mm"]) for r in plain)
     assert len(distances) == 10 and distances[0] < distances[-1]
     ours = _learnt(tmp_path / "plain")
     for name, screen, all_kept in (
         ("far", distances[-1], True),
-        ("near", distances[0] / 3 * 0.95, False),
+        ("near", distances[0] * 0.95, False),
     ):
         screened = _run(tmp_path / name, eval_screen_mm=screen)
         assert len(screened) == len(plain)

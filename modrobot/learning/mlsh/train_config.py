@@ -161,14 +161,14 @@ class TrainConfig:
     eval_episodes: int = 4
     """Episodes per task in each periodic evaluation (random initial joint states)."""
     eval_screen_mm: float = 0.0
-    """Screen the periodic evaluations [mm]: each first runs one episode of one task
-    (the task farthest at the last evaluation; the full evaluation's first episode of
-    it, from the same start) and the full evaluation only if that episode ended within
-    ``eval_episodes`` times this distance, which the task within it on average implies.
-    So the first evaluation within this distance, or a smaller one (``stop_at_mm``: a
-    larger one is refused), comes at the same iteration with the same numbers, and a
-    screened-out one costs one environment's episode; their rows stay empty and
-    ``best.pt`` is the best full evaluation. 0: every periodic evaluation is full."""
+    """Screen the periodic evaluations [mm]: each first runs the episodes of one task
+    (the task farthest at the last evaluation; the full evaluation's episodes of it,
+    from the same starts) and the full evaluation only if that task ended within this
+    distance on average, which an evaluation within it implies. So the first evaluation
+    within this distance, or a smaller one (``stop_at_mm``: a larger one is refused),
+    comes at the same iteration with the same numbers, and a screened-out one costs one
+    task's episodes; their rows stay empty and ``best.pt`` is the best full evaluation.
+    0: every periodic evaluation is full."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
     seed: int = 0

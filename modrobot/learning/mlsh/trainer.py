@@ -174,7 +174,7 @@ class Trainer:
         self.best = math.inf
         self.last_eval: EvalResult | None = None
         self._evaluator: Evaluator | None = None
-        self._screens: dict[str, Evaluator] = {}  # eval_screen_mm's, by task
+        self._screens: dict[tuple[str, int], Evaluator] = {}  # by task and episodes
         self._eval_key = ""  # fingerprint of the policy last evaluated
         # (iteration, episodes) collected ahead: during the last evaluation (overlap_eval,
         # by the policy as it is), or during the last update (overlap_collect, by the
@@ -662,25 +662,34 @@ class Trainer:
 
     def _run_evaluation(self, acting: NumpyPolicy, screen: bool) -> EvalResult | None:
         """The episodes of every task (:class:`Evaluator`, seed ``10_000 + seed``), or
-        with ``screen`` and ``eval_screen_mm`` ``None`` if the first episode of one task
-        (the farthest at the last evaluation, else the first task; the full evaluation's
-        episode, from the same start) ended farther than ``eval_episodes *
-        eval_screen_mm`` (and the rows' rounding). A task within the distance on average
-        has no episode farther than that, so no evaluation within it is left out."""
+        with ``screen`` and ``eval_screen_mm`` ``None`` if one task (the farthest at the
+        last evaluation, else the first task) is seen farther than ``eval_screen_mm`` on
+        average (and the rows' rounding): first by its first episode, which must end
+        within ``eval_episodes`` times the distance, then, unless the last evaluation
+        was within the distance, by all its episodes. They are the full evaluation's
+        episodes of it, from the same starts. An evaluation within the distance has
+        every task within it, so none is left out."""
         cfg, seed = self.cfg, 10_000 + self.cfg.seed
         if self._evaluator is None:  # built once: the task file is read at start only
             self._evaluator = Evaluator(self._proto, cfg.eval_episodes, compiled=True)
-        if screen and cfg.eval_screen_mm > 0 and cfg.eval_episodes > 1:
+        if screen and cfg.eval_screen_mm > 0:
             last = self.last_eval.per_task_mm() if self.last_eval is not None else {}
             name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
-            if name not in self._screens:
-                self._screens[name] = Evaluator(self._proto, 1, tasks=[name], compiled=True)
-            first = self._screens[name].run(acting, seed=seed).per_task_mm()[name]
             # a row reads 4 decimals (_eval_fields) and the stop reads the row: a task
-            # the row puts within the distance ends none beyond this (float rounding aside)
-            bound = cfg.eval_episodes * (cfg.eval_screen_mm + 0.5e-4) * (1 + 1e-9)
-            if first > bound:
-                return None
+            # the row puts within the distance is within this (float rounding aside)
+            within = (cfg.eval_screen_mm + 0.5e-4) * (1 + 1e-9)
+            many = len(self.task_names) > 1
+            stages = [1] if cfg.eval_episodes > 1 or many else []  # else: the evaluation
+            if cfg.eval_episodes > 1 and many and not (last and max(last.values()) <= within):
+                stages.append(cfg.eval_episodes)  # the whole task, unless it was within
+            for episodes in stages:
+                if (name, episodes) not in self._screens:
+                    self._screens[(name, episodes)] = Evaluator(
+                        self._proto, episodes, tasks=[name], compiled=True
+                    )
+                mean = self._screens[(name, episodes)].run(acting, seed=seed).per_task_mm()
+                if mean[name] > within * cfg.eval_episodes / episodes:
+                    return None
         return self._evaluator.run(acting, seed=seed)
 
     def _evaluate_beside_rollout(self, acting: NumpyPolicy, screen: bool) -> EvalResult | None:
