@@ -26,10 +26,11 @@ seed: 0
 sub_lr: 0.002
 eval_every: 2
 # The periodic evaluations screened at 1 mm: one episode of the task farthest at the
-# last evaluation first, the full evaluation only if it ended within 4 mm (that task
-# within 1 mm on average implies it), so the run is seen within 1 mm and 0.1 mm at the
-# same iterations with the same numbers, and until a few mm an evaluation costs one
-# environment's episode (docs/learning.md, "Screened evaluations").
+# last evaluation first (it must end within 4 mm), then all its episodes (within 1 mm on
+# average), and the full evaluation only then. An evaluation within 1 mm passes both, so
+# the run is seen within 1 mm and 0.1 mm at the same iterations with the same numbers,
+# and until then an evaluation costs one task's episodes at most (docs/learning.md,
+# "Screened evaluations").
 eval_screen_mm: 1.0
 # No standard deviation floor on the observation statistics (the default 0.5 is for runs
 # with spatial arms, whose axes vary where planar ones are constant): to 1 mm it took
