@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import importlib.util
 import os
 import statistics
 import sys
@@ -317,6 +318,7 @@ def throughput(iterations: int, rounds: int, work: Path) -> tuple[list[dict[str,
         speed = statistics.median(speeds[label])
         rows.append(
             {"label": label, "speed": speed, "ratio": speed / limit, "target": target,
+             "low": min(speeds[label]) / limit, "high": max(speeds[label]) / limit,
              "parts": parts[label], "bound": _bound(parts[label], per_iteration, limit)}
         )  # fmt: skip
     return rows, limit
@@ -530,9 +532,10 @@ def training(args: argparse.Namespace) -> list[str]:
         f"{after:.1f} after), every row in the same run. Physics "
         f"limit as above: **{limit:,.0f} env steps/s** (median of the checks between the "
         "throughput runs). Training throughput: the median of "
-        f"{args.rounds} runs of each config, each timed over {args.iterations} iterations "
-        "in its steady state (from the end of its first iteration, whole periods of its "
-        "evaluations, without its final evaluation).",
+        f"{args.rounds} runs of each config (in brackets the slowest and the fastest), "
+        f"each timed over {args.iterations} iterations in its steady state (from the end of "
+        "its first iteration, whole periods of its evaluations, without its final "
+        "evaluation).",
         "",
         "| target | measured | goal | met |",
         "| --- | ---: | ---: | :---: |",
@@ -540,7 +543,8 @@ def training(args: argparse.Namespace) -> list[str]:
     for r in speed:
         lines.append(
             f"| training / physics limit, {r['label']} ({r['speed']:,.0f} env steps/s) "
-            f"| {r['ratio']:.2f} | >= {r['target']} | {yes(r['ratio'] >= r['target'])} |"
+            f"| {r['ratio']:.2f} ({r['low']:.2f}-{r['high']:.2f}) | >= {r['target']} "
+            f"| {yes(r['ratio'] >= r['target'])} |"
         )
     seeds = " ".join(map(str, args.seeds))
     for key, mm, goal in (("t1", "1", 20.0), ("t01", "0.1", 40.0)):
@@ -704,12 +708,17 @@ def main() -> int:
         help="run one section (default: collection and training; overlap only when named)",
     )
     parser.add_argument(
-        "--iterations", type=int, default=10, help="training: timed iterations per run"
+        "--iterations", type=int, default=20, help="training: timed iterations per run"
     )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--sb3-steps", type=int, default=160_000)
     parser.add_argument("--episodes", type=int, default=20, help="final distances")
     args = parser.parse_args()
+    if args.only in (None, "training") and importlib.util.find_spec("stable_baselines3") is None:
+        raise SystemExit(
+            "bench_speed: the training section compares with stable-baselines3, which is "
+            'not installed (pip install -e ".[bench]")'
+        )
     sections = []
     if args.only in (None, "collection"):
         sections.append(("collection", collection(args.rounds)))
