@@ -124,6 +124,19 @@ def metrics_column(run: Path, column: str) -> list[str]:
     return [line.split(",")[index] for line in lines[1:]]
 
 
+def test_a_worker_steps_its_environments_compiled_as_the_local_trainer() -> None:
+    """A Ray worker's environments step with the compiled kernels, loaded before it
+    reports ready (its first collection does not wait for them)."""
+    from modrobot.learning.envs import _step_kernel
+
+    worker = ray_backend.RolloutWorker(config(), range(0, 2))
+    assert worker.ready()["error"] is None
+    batch = worker.envs.batch
+    assert batch is not None and batch.compiled
+    assert _step_kernel._WARM
+    worker.envs.close()
+
+
 def test_split_envs_is_contiguous_ordered_and_even() -> None:
     """Slices cover the environments in order, their sizes differing by at most one."""
     for n in range(1, 13):
@@ -143,10 +156,12 @@ class TestTwoWorkers:
     def test_collect_gives_the_local_collectors_arrays_to_the_bit(
         self, collector: RayCollector
     ) -> None:
-        """Every array of a Ray collection equals LocalCollector's (values, dtypes, shapes),
-        with uneven slices, over two iterations."""
+        """Every array of a Ray collection (the workers step compiled) equals
+        LocalCollector's, stepping in NumPy and compiled (values, dtypes, shapes), with
+        uneven slices, over two iterations."""
         cfg = config()
         local = LocalCollector(cfg, collector.horizon)
+        local_compiled = LocalCollector(cfg, collector.horizon, compiled=True)
         policy = Hierarchy.create(
             local.envs.obs_dim,
             local.envs.act_dim,
@@ -169,10 +184,14 @@ class TestTwoWorkers:
         for iteration in (0, 7):
             want = local.collect([0, 3, 1], actor, masters, policy.normalizer, iteration)
             got = collector.collect([0, 3, 1], actor, masters, policy.normalizer, iteration)
-            assert got.keys() == want.keys()
+            also = local_compiled.collect([0, 3, 1], actor, masters, policy.normalizer, iteration)
+            assert got.keys() == want.keys() == also.keys()
             for key in want:
-                assert got[key].dtype == want[key].dtype, key
+                assert got[key].dtype == want[key].dtype == also[key].dtype, key
                 assert np.array_equal(got[key], want[key]), key
+                assert np.array_equal(also[key], want[key]), key
+        local.close()
+        local_compiled.close()
 
     def test_a_ray_run_ends_with_the_local_runs_weights(
         self, collector: RayCollector, local_run: Path, tmp_path: Path

@@ -46,7 +46,7 @@ import numpy as np
 
 from ...errors import LearningError, ModrobotError
 from ..mlsh.train_config import TrainConfig
-from .collectors import collect_slice, join_slices, make_taskset_factory
+from .collectors import collect_slice, join_slices, make_taskset_factory, warm_kernels
 from .numpy_actor import NumpyActor, NumpyMaster, TaskVector, mean_rows
 
 MAX_RETRIES = 3
@@ -150,8 +150,8 @@ class _RecordingVector(TaskVector):
     """A :class:`TaskVector` that keeps the last step's final observations and the
     distances of the last :data:`RECENT` steps (what ``collect`` reduces over the batch)."""
 
-    def __init__(self, factory: Callable[[], Any], n: int) -> None:
-        super().__init__(factory, n)
+    def __init__(self, factory: Callable[[], Any], n: int, *, compiled: bool = False) -> None:
+        super().__init__(factory, n, compiled=compiled)
         self.final = np.zeros((n, self.obs_dim), dtype=np.float32)
         self.recent: deque[np.ndarray] = deque(maxlen=RECENT)
 
@@ -166,7 +166,10 @@ class _RecordingVector(TaskVector):
 
 
 class RolloutWorker:
-    """The body of one Ray actor: the environments ``env_ids`` of the run.
+    """The body of one Ray actor: the environments ``env_ids`` of the run, stepped by the
+    compiled kernels (as the local collector steps them: the same numbers to the bit),
+    loaded before the worker reports ready, so that its first collection does not wait
+    for them.
 
     Setup errors (a task file missing on this node, say) are kept and reported by
     :meth:`ready` instead of killing the actor, so that the learner can say what failed.
@@ -182,8 +185,10 @@ class RolloutWorker:
         self.error: str | None = None
         self.horizon = 0
         try:
-            self.envs = _RecordingVector(make_taskset_factory(cfg), len(env_ids))
+            factory = make_taskset_factory(cfg)
+            self.envs = _RecordingVector(factory, len(env_ids), compiled=True)
             self.horizon = int(self.envs.sets[0].tasks[0].config.max_steps)
+            warm_kernels()
         except ModrobotError as e:
             self.error = str(e)
 
