@@ -13,7 +13,8 @@ import torch
 
 from modrobot.learning.mlsh.policy import Hierarchy
 from modrobot.learning.mlsh.train_config import TrainConfig
-from modrobot.learning.rollout.collectors import LocalCollector
+from modrobot.learning.rollout import collectors
+from modrobot.learning.rollout.collectors import LocalCollector, local_slices
 from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster
 from tests.conftest import EXAMPLES
 
@@ -31,15 +32,18 @@ def _config(name: str, changes: dict[str, object], num_envs: int) -> TrainConfig
 
 
 @pytest.mark.parametrize("case", list(CASES))
-@pytest.mark.parametrize("slices", [2, 3])
-def test_slices_collect_one_slices_arrays_to_the_bit(case: str, slices: int) -> None:
+@pytest.mark.parametrize(("slices", "compiled"), [(2, False), (3, False), (2, True)])
+def test_slices_collect_one_slices_arrays_to_the_bit(
+    case: str, slices: int, compiled: bool
+) -> None:
     """Every array of a collection in ``slices`` slices (5 environments: uneven slices,
-    episodes that end and restart within the horizon) equals one slice's, two
-    iterations, with a normalizer that is not the identity and masters that differ."""
+    episodes that end and restart within the horizon; stepped in NumPy or, as training
+    steps them, compiled) equals one slice's in NumPy, two iterations, with a normalizer
+    that is not the identity and masters that differ."""
     name, changes = CASES[case]
     cfg = _config(name, changes, num_envs=5)
     one = LocalCollector(cfg, 40)
-    many = LocalCollector(cfg, 40, slices=slices)
+    many = LocalCollector(cfg, 40, slices=slices, compiled=compiled)
     try:
         assert [len(s) for s in many.slices] == ([3, 2] if slices == 2 else [2, 2, 1])
         torch.manual_seed(1)
@@ -108,3 +112,19 @@ def test_a_failing_slice_raises_after_every_slice_ended(monkeypatch: pytest.Monk
         assert ended.is_set()
     finally:
         collector.close()
+
+
+def test_training_steps_flat_ppo_in_two_slices_and_the_rest_in_one(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``collect_slices: 0`` gives 2 slices to flat PPO without joint-by-joint
+    sub-policies on 2 CPUs or more, 1 otherwise; a number given is taken."""
+    ppo = _config("mlsh_scara.yaml", {"algorithm": "ppo"}, num_envs=4)
+    mlsh = _config("mlsh_scara.yaml", {}, num_envs=4)
+    joint_ppo = _config("mlsh_scara_joint.yaml", {"algorithm": "ppo"}, num_envs=4)
+    monkeypatch.setattr(collectors, "physics_threads", lambda: 2)
+    assert [local_slices(c) for c in (ppo, mlsh, joint_ppo)] == [2, 1, 1]
+    monkeypatch.setattr(collectors, "physics_threads", lambda: 1)
+    assert local_slices(ppo) == 1
+    given = _config("mlsh_scara.yaml", {"collect_slices": 3}, num_envs=4)
+    assert local_slices(given) == 3

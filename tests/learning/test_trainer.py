@@ -297,6 +297,27 @@ def test_corrupt_and_mismatched_checkpoints_are_clear_errors(tmp_path: Path) -> 
     assert not (tmp_path / "empty").exists()  # nothing created
 
 
+def test_flat_ppo_in_environment_slices_learns_as_in_one(tmp_path: Path) -> None:
+    """A flat PPO run collecting in 2 slices (on threads) ends with the weights and
+    metrics of one collecting in 1, to the bit; the run's collector has the slices."""
+    runs = {}
+    for slices in (1, 2):
+        trainer = Trainer(
+            tiny_config(algorithm="ppo", collect_slices=slices),
+            tmp_path / str(slices),
+            progress=False,
+        )
+        assert len(getattr(trainer.collector, "slices", [])) == slices
+        trainer.train()
+        runs[slices] = tmp_path / str(slices)
+    one, two = weights(runs[1]), weights(runs[2])
+    for key in one:
+        torch.testing.assert_close(one[key], two[key], rtol=0, atol=0)
+    rows = [(runs[s] / "metrics.csv").read_text().splitlines() for s in (1, 2)]
+    col = rows[0][0].split(",").index("train_distance_mm")
+    assert [r.split(",")[col] for r in rows[0]] == [r.split(",")[col] for r in rows[1]]
+
+
 def test_flat_ppo_baseline_runs_from_the_same_code(tmp_path: Path) -> None:
     """algorithm=ppo trains one policy without masters."""
     Trainer(tiny_config(algorithm="ppo"), tmp_path / "ppo", progress=False).train()

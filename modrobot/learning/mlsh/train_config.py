@@ -31,6 +31,7 @@ RESUMABLE_CHANGES = (
     "eval_episodes",
     "checkpoint_every",
     "threads",
+    "collect_slices",
     "stop_at_mm",
     "overlap_eval",
     "eval_screen_mm",
@@ -181,6 +182,12 @@ class TrainConfig:
     learn): MLSH's fast adaptation to new tasks."""
     threads: int = 1
     """torch threads (small networks: 1 is fastest and deterministic)."""
+    collect_slices: int = 0
+    """Slices of the environments the local backend steps side by side, each on a thread
+    of its own with one MuJoCo thread (the numbers do not depend on it). 0: 2 for flat
+    PPO without joint-by-joint sub-policies when the process may use 2 CPUs or more (its
+    Python per step is light enough for two slices to overlap), else 1 (one slice on
+    every CPU's MuJoCo thread)."""
     overlap_eval: bool = True
     """Collect the next iteration's episodes while an evaluation runs (on a thread; both
     act with the same policy, so the numbers are those without it)."""
@@ -225,7 +232,7 @@ class TrainConfig:
         ):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise bad(name, "a positive integer")
-        for name in ("warmup", "joint_updates", "total_steps"):
+        for name in ("warmup", "joint_updates", "total_steps", "collect_slices"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 0:
                 raise bad(name, "a non-negative integer")
         if self.num_envs % self.envs_per_task:

@@ -42,7 +42,13 @@ from ..._progress import note_if_slow
 from ...errors import LearningError
 from ..envs.taskset import TaskSet, snapshot_taskset
 from ..results.evaluate import EvalResult, Evaluator
-from ..rollout.collectors import COMPILE_NOTE, Collector, LocalCollector, warm_kernels
+from ..rollout.collectors import (
+    COMPILE_NOTE,
+    Collector,
+    LocalCollector,
+    local_slices,
+    warm_kernels,
+)
 from ..rollout.numpy_actor import NumpyActor, NumpyMaster
 from .adam import Adam
 from .batch import Batch, MasterBatch, StepBatch
@@ -150,9 +156,10 @@ class Trainer:
         self.act_dim = int(proto.max_dof)
         self.layout = proto.layout
         self._proto = proto  # the evaluator's tasks (copied there, never stepped)
-        self.collector: Collector = (
-            collector if collector is not None else LocalCollector(cfg, self.horizon, compiled=True)
-        )
+        if collector is None:
+            slices = local_slices(cfg)
+            collector = LocalCollector(cfg, self.horizon, compiled=True, slices=slices)
+        self.collector: Collector = collector
         # the compiled rollouts' and evaluations' kernels, before any is timed (and after
         # the inputs are read: an error in them comes first)
         with note_if_slow(COMPILE_NOTE, enabled=progress):
