@@ -38,7 +38,11 @@ from _report import machine, write_section
 
 from modrobot.learning.mlsh.policy import Hierarchy
 from modrobot.learning.mlsh.train_config import TrainConfig
-from modrobot.learning.rollout.collectors import make_taskset_factory, physics_threads
+from modrobot.learning.rollout.collectors import (
+    LocalCollector,
+    make_taskset_factory,
+    physics_threads,
+)
 from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster, TaskVector, collect
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -93,18 +97,33 @@ def collection(rounds: int) -> list[str]:
         variants[f"{kind}, 1 thread"] = {"threads": 1, **extra}
         if threads > 1:
             variants[f"{kind}, {threads} threads"] = {"threads": threads, **extra}
+    # through LocalCollector (the environments compiled): as training collects, its policy
+    # in NumPy, in 1 slice and in 2 (as flat PPO trains), and everything compiled in 2
+    sliced = {"training, 1 slice": 1}
+    if threads > 1:
+        sliced |= {"training, 2 slices": 2, "compiled, 2 slices": 2}
+    for v in sliced:
+        variants[v] = {"compiled": v.startswith("compiled")}
     rows, limits = [], []
     runs: list[tuple[str, dict[str, Any]]] = [(c, {}) for c in CONFIGS] + [PPO]
     for name, changes in runs:
         base = TrainConfig.from_yaml(ROOT / "examples" / name)
         cfg = TrainConfig.from_dict({**base.to_dict(), **changes})
         factory = make_taskset_factory(cfg)
-        vectors = {v: TaskVector(factory, cfg.num_envs, **kw) for v, kw in variants.items()}
+        vectors = {
+            v: TaskVector(factory, cfg.num_envs, **kw)
+            for v, kw in variants.items()
+            if v not in sliced
+        }
         first = next(iter(vectors.values())).sets[0]
+        horizon = first.tasks[0].config.max_steps
+        collectors = {
+            v: LocalCollector(cfg, horizon, compiled=True, slices=n) for v, n in sliced.items()
+        }
         torch.manual_seed(0)
         policy = Hierarchy.for_config(cfg, int(first.layout.size), first.max_dof, first.layout)
         new_master = policy.new_master()
-        acting = {}  # the NumPy policy, and the compiled one training acts with
+        acting = {}  # the NumPy policy (training acts with it), and the compiled one
         for compiled in (False, True):
             master = None
             if cfg.algorithm != "ppo":
@@ -112,26 +131,28 @@ def collection(rounds: int) -> list[str]:
             actor = NumpyActor(policy.subs, policy.critic, compiled=compiled)
             acting[compiled] = (actor, [master] * cfg.num_envs)
         tasks = [(i // cfg.envs_per_task) % len(first.tasks) for i in range(cfg.num_envs)]
-        horizon = first.tasks[0].config.max_steps
-        speed: dict[str, list[float]] = {v: [] for v in vectors}
+        speed: dict[str, list[float]] = {v: [] for v in variants}
         for r in range(rounds):
             references: dict[bool, dict[str, np.ndarray]] = {}
-            for v, envs in vectors.items():
-                compiled = bool(variants[v].get("compiled"))
+            for v, kw in variants.items():
+                compiled = bool(kw.get("compiled"))
                 actor, masters = acting[compiled]
                 start = time.perf_counter()
-                got = collect(
-                    envs, tasks, range(cfg.num_envs), actor, masters, policy.normalizer,
-                    seed=0, iteration=r, horizon=horizon, macro=cfg.macro_duration, k=cfg.k,
-                    random_subpolicy=cfg.random_subpolicy,
-                )  # fmt: skip
+                if v in collectors:
+                    got = collectors[v].collect(tasks, actor, masters, policy.normalizer, r)
+                else:
+                    got = collect(
+                        vectors[v], tasks, range(cfg.num_envs), actor, masters,
+                        policy.normalizer, seed=cfg.seed, iteration=r, horizon=horizon,
+                        macro=cfg.macro_duration, k=cfg.k, random_subpolicy=cfg.random_subpolicy,
+                    )  # fmt: skip
                 speed[v].append(cfg.num_envs * horizon / (time.perf_counter() - start))
                 reference = references.setdefault(compiled, got)
                 for key, value in reference.items():
                     if not np.array_equal(value, got[key]):
                         raise SystemExit(f"{name} {v}: {key} differs within its kind")
             limits.append(physics_limit(threads))
-        for envs in vectors.values():
+        for envs in (*vectors.values(), *collectors.values()):
             envs.close()
         label = f"`{name}`" + (" with `algorithm: ppo`" if changes else "")
         rows.append((label, {v: statistics.median(s) for v, s in speed.items()}))
@@ -144,8 +165,12 @@ def collection(rounds: int) -> list[str]:
         f"{machine()}, {time.strftime('%Y-%m-%d')} (load average {before:.1f} before, "
         f"{after:.1f} after), {rounds} rounds, interleaved. One "
         "iteration's `collect` (8 environments x 200 steps, policy and masters in NumPy; "
-        "`compiled`: the environments' step and the policy as numba kernels, as training "
-        "runs them), bit-identical arrays in every variant of each kind (the compiled "
+        "`compiled`: the environments' step and the policy as numba kernels (training "
+        "steps the environments so, its policy in NumPy); `training`: as training collects "
+        "(`LocalCollector`: the environments compiled, the policy in NumPy), in one slice "
+        "on every thread or in two slices on threads of their own, one MuJoCo thread each, "
+        "as flat PPO trains; `compiled, 2 slices`: everything compiled, in two slices), "
+        "bit-identical arrays in every variant of each kind (the compiled "
         "policy's actions are NumPy's to rounding). Physics limit: `mujoco.rollout` of 16 "
         f"environments of the 4 DoF SCARA, 20 substeps, {threads} thread(s): "
         f"**{limit:,.0f} env steps/s**.",
@@ -606,7 +631,7 @@ def training(args: argparse.Namespace) -> list[str]:
         "| ---: | ---: | ---: | ---: |",
     ]
     for seed, r in zip(args.seeds, sb3, strict=True):
-        ours_seed, sb3_seed = (float(np.mean(list(r[k].values()))) for k in ("ours_mm", "sb3_mm"))
+        ours_seed, sb3_seed = (_mean_mm([r], k) for k in ("ours_mm", "sb3_mm"))
         lines.append(
             f"| {seed} | {r['ours']:,.0f} / {r['sb3']:,.0f} | {r['ours'] / r['sb3']:.2f} "
             f"| {ours_seed:.2f} / {sb3_seed:.2f} |"
