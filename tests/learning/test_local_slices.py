@@ -114,17 +114,19 @@ def test_a_failing_slice_raises_after_every_slice_ended(monkeypatch: pytest.Monk
         collector.close()
 
 
-def test_training_steps_flat_ppo_in_two_slices_and_the_rest_in_one(
+def test_training_steps_in_two_slices_unless_joint_by_joint(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """``collect_slices: 0`` gives 2 slices to flat PPO without joint-by-joint
-    sub-policies on 2 CPUs or more, 1 otherwise; a number given is taken."""
+    """``collect_slices: 0`` gives 2 slices on 2 CPUs or more to every config but those
+    with joint-by-joint sub-policies (MLSH or flat PPO), 1 otherwise; a number given is
+    taken."""
     ppo = _config("mlsh_scara.yaml", {"algorithm": "ppo"}, num_envs=4)
     mlsh = _config("mlsh_scara.yaml", {}, num_envs=4)
+    joint = _config("mlsh_scara_joint.yaml", {}, num_envs=4)
     joint_ppo = _config("mlsh_scara_joint.yaml", {"algorithm": "ppo"}, num_envs=4)
     monkeypatch.setattr(collectors, "physics_threads", lambda: 2)
-    assert [local_slices(c) for c in (ppo, mlsh, joint_ppo)] == [2, 1, 1]
+    assert [local_slices(c) for c in (ppo, mlsh, joint, joint_ppo)] == [2, 2, 1, 1]
     monkeypatch.setattr(collectors, "physics_threads", lambda: 1)
-    assert local_slices(ppo) == 1
+    assert [local_slices(c) for c in (ppo, mlsh)] == [1, 1]
     given = _config("mlsh_scara.yaml", {"collect_slices": 3}, num_envs=4)
     assert local_slices(given) == 3

@@ -184,10 +184,10 @@ class TrainConfig:
     """torch threads (small networks: 1 is fastest and deterministic)."""
     collect_slices: int = 0
     """Slices of the environments the local backend steps side by side, each on a thread
-    of its own with one MuJoCo thread (the numbers do not depend on it). 0: 2 for flat
-    PPO without joint-by-joint sub-policies when the process may use 2 CPUs or more (its
-    Python per step is light enough for two slices to overlap), else 1 (one slice on
-    every CPU's MuJoCo thread)."""
+    of its own with one MuJoCo thread (the numbers do not depend on it). 0: 2 when the
+    process may use 2 CPUs or more, unless the sub-policies act joint by joint (their
+    NumPy forward holds the GIL too long for two slices to overlap), else 1 (one slice
+    on every CPU's MuJoCo thread)."""
     overlap_eval: bool = True
     """Collect the next iteration's episodes while an evaluation runs (on a thread; both
     act with the same policy, so the numbers are those without it)."""

@@ -135,15 +135,13 @@ def physics_threads() -> int:
 
 def local_slices(cfg: TrainConfig) -> int:
     """The environment slices a local collector of ``cfg`` steps: ``collect_slices``, or
-    when it is 0, 2 for flat PPO without joint-by-joint sub-policies on 2 CPUs or more,
-    else 1. (Two slices overlap where the Python per step is light: on 2 cores, flat
-    PPO's collection took 62 ms against 69 in one slice, the standard MLSH's 67 against
-    76 but no faster in training, where its masters' Python runs too, and the
-    joint-by-joint config's 125 against 102.)"""
+    when it is 0, 2 on 2 CPUs or more unless the sub-policies act joint by joint, else 1:
+    two slices overlap only where the Python per step, which holds the GIL, is light,
+    and the joint-by-joint NumPy forward is not (docs/learning.md, "Environment
+    slices")."""
     if cfg.collect_slices:
         return cfg.collect_slices
-    light = cfg.algorithm == "ppo" and cfg.sharing != "joint"
-    return 2 if light and physics_threads() >= 2 else 1
+    return 2 if cfg.sharing != "joint" and physics_threads() >= 2 else 1
 
 
 class LocalCollector:
