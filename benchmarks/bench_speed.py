@@ -56,35 +56,68 @@ SUBSTEPS = 20
 def physics_limit(threads: int, rounds: int = 20) -> float:
     """Env steps/s of ``mujoco.rollout``: 16 envs of the 4 DoF SCARA, 20 substeps each,
     ``threads`` threads (persistent pool), one call per control period."""
-    return RAW_ENVS * rounds / _rollouts(threads, rounds)[0]
+    with Physics(threads) as physics:
+        return RAW_ENVS * rounds / physics.run(rounds)[0]
 
 
-def _rollouts(threads: int, rounds: int) -> tuple[float, float]:
-    """Wall and CPU seconds (of this thread) of :func:`physics_limit`'s rollouts."""
-    cfg = TrainConfig.from_yaml(ROOT / "examples" / "mlsh_scara.yaml")
-    ts = make_taskset_factory(cfg)()
-    task = ts.tasks[ts.index("4dof_O")]
-    task.reset(seed=0)
-    m, full = task.model, mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state = np.empty((RAW_ENVS, mujoco.mj_stateSize(m, full)))
-    mujoco.mj_getState(m, task.data, state[0], full)
-    state[:] = state[0]
-    control = np.tile(task.data.ctrl, (RAW_ENVS, SUBSTEPS, 1))
-    out = np.empty((RAW_ENVS, SUBSTEPS, state.shape[1]))
-    sensors = np.empty((RAW_ENVS, SUBSTEPS, 0))
-    pool = rollout.Rollout(nthread=threads if threads > 1 else 0)
-    datas = [mujoco.MjData(m) for _ in range(max(threads, 1))]
-    models = [m] * RAW_ENVS
-    start, cpu = time.perf_counter(), time.thread_time()
-    for _ in range(rounds):
-        pool.rollout(
-            models, datas, state, control, state=out, sensordata=sensors, skip_checks=True,
-            nstep=SUBSTEPS,
-        )  # fmt: skip
-        state[:] = out[:, -1]
-    seconds, cpu = time.perf_counter() - start, time.thread_time() - cpu
-    pool.close()
-    return seconds, cpu
+class Physics:
+    """The physics limit's rollouts (:func:`physics_limit`), set up once and run as
+    often as asked: :meth:`sample` measures the limit between a run's iterations."""
+
+    def __init__(self, threads: int) -> None:
+        cfg = TrainConfig.from_yaml(ROOT / "examples" / "mlsh_scara.yaml")
+        ts = make_taskset_factory(cfg)()
+        task = ts.tasks[ts.index("4dof_O")]
+        task.reset(seed=0)
+        m, full = task.model, mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.start = np.empty((RAW_ENVS, mujoco.mj_stateSize(m, full)))
+        mujoco.mj_getState(m, task.data, self.start[0], full)
+        self.start[:] = self.start[0]
+        self.control = np.tile(task.data.ctrl, (RAW_ENVS, SUBSTEPS, 1))
+        self.out = np.empty((RAW_ENVS, SUBSTEPS, self.start.shape[1]))
+        self.sensors = np.empty((RAW_ENVS, SUBSTEPS, 0))
+        self.pool = rollout.Rollout(nthread=threads if threads > 1 else 0)
+        self.datas = [mujoco.MjData(m) for _ in range(max(threads, 1))]
+        self.models = [m] * RAW_ENVS
+        self.steps, self.seconds = 0, 0.0
+
+    def run(self, rounds: int) -> tuple[float, float]:
+        """Wall and CPU seconds (of this thread) of ``rounds`` control periods."""
+        state = self.start.copy()
+        start, cpu = time.perf_counter(), time.thread_time()
+        for _ in range(rounds):
+            self.pool.rollout(
+                self.models, self.datas, state, self.control, state=self.out,
+                sensordata=self.sensors, skip_checks=True, nstep=SUBSTEPS,
+            )  # fmt: skip
+            state[:] = self.out[:, -1]
+        return time.perf_counter() - start, time.thread_time() - cpu
+
+    def sample(self, rounds: int = 10) -> float:
+        """Measure the limit once more (into :attr:`limit`), after :data:`PAUSE_S` idle
+        (torch's threads stop spinning by then); the seconds this took, pause included."""
+        start = time.perf_counter()
+        time.sleep(PAUSE_S)
+        seconds = self.run(rounds)[0]
+        self.steps += RAW_ENVS * rounds
+        self.seconds += seconds
+        return time.perf_counter() - start
+
+    @property
+    def limit(self) -> float:
+        """Env steps/s over every :meth:`sample`."""
+        return self.steps / self.seconds
+
+    def __enter__(self) -> Physics:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.pool.close()
+
+
+PAUSE_S = 0.005
+"""Idle time before each :meth:`Physics.sample` [s]: OpenMP threads of a torch with more
+than one thread spin for a while after its work (and take a core from the rollouts)."""
 
 
 def collection(rounds: int) -> list[str]:
@@ -152,8 +185,10 @@ def collection(rounds: int) -> list[str]:
                     if not np.array_equal(value, got[key]):
                         raise SystemExit(f"{name} {v}: {key} differs within its kind")
             limits.append(physics_limit(threads))
-        for envs in (*vectors.values(), *collectors.values()):
-            envs.close()
+        for vector in vectors.values():
+            vector.close()
+        for collector in collectors.values():
+            collector.close()
         label = f"`{name}`" + (" with `algorithm: ppo`" if changes else "")
         rows.append((label, {v: statistics.median(s) for v, s in speed.items()}))
     limit = statistics.median(limits)
@@ -293,7 +328,8 @@ def breakdown() -> list[str]:
 
 def physics_cpu(rounds: int = 20) -> float:
     """CPU seconds per env step of :func:`physics_limit`'s rollouts, on the calling thread."""
-    return _rollouts(1, rounds)[1] / (RAW_ENVS * rounds)
+    with Physics(1) as physics:
+        return physics.run(rounds)[1] / (RAW_ENVS * rounds)
 
 
 # ---------------------------------------------------------------------- training
@@ -318,32 +354,40 @@ def _train(cfg: TrainConfig, run: Path) -> dict[str, Any]:
 
 def throughput(iterations: int, rounds: int, work: Path) -> tuple[list[dict[str, Any]], float]:
     """Training env steps/s of each of :data:`SPEED_RUNS` in the joint phase (``warmup:
-    0``: both levels learn, as in 200 of every 220 iterations), and the physics limit
-    measured between them.
+    0``: both levels learn, as in 200 of every 220 iterations), each against the physics
+    limit measured during it, and that limit over every run.
 
     The steady state of ``train()``: ``iterations`` iterations (whole periods of the
     config's evaluations) timed from the end of the first one to the start of the last,
     with everything they run (rollouts, both updates, the periodic evaluations and
     checkpoints, metrics), without the run's start (the first iteration builds the MuJoCo
     batches and the evaluator) and its final evaluation, which a run of ``iterations``
-    would count ``total_steps / (1,600 iterations)`` times too often."""
-    threads = physics_threads()
+    would count ``total_steps / (1,600 iterations)`` times too often. After each timed
+    iteration the limit is measured once (:meth:`Physics.sample`, its time left out of
+    the run's): the machine's speed moves within seconds, and the two sides of a ratio
+    are measured in the same seconds."""
+    ratios: dict[str, list[float]] = {label: [] for label, *_ in SPEED_RUNS}
     speeds: dict[str, list[float]] = {label: [] for label, *_ in SPEED_RUNS}
     parts: dict[str, dict[str, float]] = {}
-    limits = []
-    for _ in range(rounds):
-        for label, name, changes, _target in SPEED_RUNS:
-            cfg = _config(name, **changes, warmup=0, total_steps=(iterations + 2) * 1600)
-            rate, parts[label], per_iteration = _steady(cfg, work / "throughput", iterations)
-            speeds[label].append(rate)
-            limits.append(physics_limit(threads))
-    limit = statistics.median(limits)
+    steps = seconds = 0.0
+    with Physics(physics_threads()) as physics:
+        for _ in range(rounds):
+            for label, name, changes, _target in SPEED_RUNS:
+                cfg = _config(name, **changes, warmup=0, total_steps=(iterations + 2) * 1600)
+                physics.steps, physics.seconds = 0, 0.0
+                rate, parts[label], per_iteration = _steady(
+                    cfg, work / "throughput", iterations, physics
+                )
+                speeds[label].append(rate)
+                ratios[label].append(rate / physics.limit)
+                steps, seconds = steps + physics.steps, seconds + physics.seconds
+    limit = steps / seconds
     rows = []
     for label, _name, _changes, target in SPEED_RUNS:
-        speed = statistics.median(speeds[label])
         rows.append(
-            {"label": label, "speed": speed, "ratio": speed / limit, "target": target,
-             "low": min(speeds[label]) / limit, "high": max(speeds[label]) / limit,
+            {"label": label, "speed": statistics.median(speeds[label]),
+             "ratio": statistics.median(ratios[label]), "target": target,
+             "low": min(ratios[label]), "high": max(ratios[label]),
              "parts": parts[label], "bound": _bound(parts[label], per_iteration, limit)}
         )  # fmt: skip
     return rows, limit
@@ -359,19 +403,26 @@ def _bound(parts: dict[str, float], steps: int, limit: float) -> float:
     return physics / (physics + parts["master update"] + parts["sub-policy update"])
 
 
-def _steady(cfg: TrainConfig, run: Path, iterations: int) -> tuple[float, dict[str, float], int]:
+def _steady(
+    cfg: TrainConfig, run: Path, iterations: int, physics: Physics
+) -> tuple[float, dict[str, float], int]:
     """Env steps/s of iterations 2 to ``iterations + 1`` of a run of ``cfg`` (``iterations
     + 2`` long), the milliseconds per iteration of each part of the trainer's profile in
     them (``other``: what the parts leave of the wall time), and the env steps of an
-    iteration."""
+    iteration; ``physics`` samples the limit after each of them, on the run's time (left
+    out of it)."""
     from modrobot.learning.mlsh.trainer import Trainer
 
     marks: list[tuple[float, dict[str, float]]] = []
+    aside = 0.0  # the samples' seconds
     trainer: Trainer
 
     def mark(row: dict[str, Any]) -> None:
+        nonlocal aside
         del row
-        marks.append((time.perf_counter(), dict(trainer.profile.seconds)))
+        marks.append((time.perf_counter() - aside, dict(trainer.profile.seconds)))
+        if len(marks) <= iterations:
+            aside += physics.sample()
 
     trainer = Trainer(cfg, run, progress=False, overwrite=True, on_iteration=mark)
     trainer.train()
@@ -554,13 +605,15 @@ def training(args: argparse.Namespace) -> list[str]:
         "",
         f"Measured with `python benchmarks/bench_speed.py --markdown docs/benchmarks.md` on "
         f"{machine()}, {time.strftime('%Y-%m-%d')} (load average {before:.1f} before, "
-        f"{after:.1f} after), every row in the same run. Physics "
-        f"limit as above: **{limit:,.0f} env steps/s** (median of the checks between the "
-        "throughput runs). Training throughput: the median of "
-        f"{args.rounds} runs of each config (in brackets the slowest and the fastest), "
-        f"each timed over {args.iterations} iterations in its steady state (from the end of "
-        "its first iteration, whole periods of its evaluations, without its final "
-        "evaluation).",
+        f"{after:.1f} after), every row in the same run. Training throughput: the "
+        f"median of {args.rounds} runs of each config (in brackets the lowest and the "
+        f"highest), each timed over {args.iterations} iterations in its steady state (from "
+        "the end of its first iteration, whole periods of its evaluations, without its "
+        "final evaluation), against the physics limit as above measured during the same "
+        "run: once after each of its timed iterations (10 control periods, after 5 ms "
+        "idle, on time left out of the run's), so that both sides of the ratio see the "
+        "machine as fast; over every run "
+        f"**{limit:,.0f} env steps/s**.",
         "",
         "| target | measured | goal | met |",
         "| --- | ---: | ---: | :---: |",
@@ -649,13 +702,14 @@ OVERLAP_RUNS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     (
         "MLSH, joint by joint",
         "mlsh_scara_joint.yaml",
-        {"total_steps": 48_000, "eval_screen_mm": 0.0},
+        {"total_steps": 48_000, "eval_screen_mm": 0.0, "eval_every": 2},
     ),
     ("flat PPO", "mlsh_scara.yaml", {"algorithm": "ppo", "total_steps": 96_000, "eval_every": 5}),
 )
 """(label, config, changes): the runs of :func:`overlap_curves`. Every periodic
 evaluation is full (``eval_screen_mm: 0``): screened ones leave rows empty, at other
-iterations in each run, and the curves are read at the same env steps."""
+iterations in each run, and the curves are read at the same env steps; the joint-by-joint
+config's every 2 iterations (its setting until 2026-12-24), for points as close."""
 
 
 def overlap_curves(seeds: list[int], work: Path) -> list[str]:

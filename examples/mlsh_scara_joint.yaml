@@ -19,12 +19,15 @@ max_minutes: 10
 seed: 0
 # Tuned for the time to precision (docs/learning.md, "The joint-by-joint config"): the
 # sub-policies learn from the 3rd iteration and at 2e-3 (the paper's settings: W = 20,
-# 3e-4), and evaluations run every 2 iterations (an evaluation costs about a third of an
-# iteration). Every task within 1 mm after 25,600-44,800 env steps over seeds 0-2, within
-# 0.1 mm after 28,800-48,000 (`python benchmarks/bench_speed.py`, 2026-12-23; before the
-# tuning: 112,000-144,000 and 160,000-176,000).
+# 3e-4), and evaluations run every 4 iterations. Every task within 1 mm after 25,600-
+# 38,400 env steps over seeds 0-2, within 0.1 mm after 32,000-38,400, 7.0 s from the
+# command's start at worst (`python benchmarks/bench_speed.py`, 2026-12-24; before the
+# tuning: 112,000-144,000 and 160,000-176,000). Every 2 iterations, as before that day,
+# saw the same seeds within 0.1 mm at the same env steps and trained about 12 % fewer
+# env steps/s (a full evaluation, 4 episodes of each task, is as much physics as two
+# iterations; docs/learning.md).
 sub_lr: 0.002
-eval_every: 2
+eval_every: 4
 # The periodic evaluations screened at 1 mm: one episode of the task farthest at the
 # last evaluation first (it must end within 4 mm), then all its episodes (within 1 mm on
 # average), and the full evaluation only then. An evaluation within 1 mm passes both, so
