@@ -28,6 +28,13 @@ seed: 0
 # iterations; docs/learning.md).
 sub_lr: 0.002
 eval_every: 4
+# Training's rollouts act with the compiled policy (numba kernels without the GIL, so the
+# environments step in 2 slices), and the updates run on 2 torch threads: about 25 % more
+# env steps/s on 2 cores; both round differently from the NumPy policy on 1 thread, and
+# over seeds 0-2 the runs were within 1 mm and 0.1 mm at the same env steps as those
+# (docs/learning.md, "How close training is to the physics").
+compiled_policy: true
+threads: 2
 # The periodic evaluations screened at 1 mm: one episode of the task farthest at the
 # last evaluation first (it must end within 4 mm), then all its episodes (within 1 mm on
 # average), and the full evaluation only then. An evaluation within 1 mm passes both, so

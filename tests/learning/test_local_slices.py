@@ -114,19 +114,23 @@ def test_a_failing_slice_raises_after_every_slice_ended(monkeypatch: pytest.Monk
         collector.close()
 
 
-def test_training_steps_in_two_slices_unless_joint_by_joint(
+def test_training_steps_in_two_slices_unless_joint_by_joint_in_numpy(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """``collect_slices: 0`` gives 2 slices on 2 CPUs or more to every config but those
-    with joint-by-joint sub-policies (MLSH or flat PPO), 1 otherwise; a number given is
-    taken."""
+    whose joint-by-joint sub-policies (MLSH or flat PPO) act in NumPy, 1 otherwise; a
+    number given is taken."""
     ppo = _config("mlsh_scara.yaml", {"algorithm": "ppo"}, num_envs=4)
     mlsh = _config("mlsh_scara.yaml", {}, num_envs=4)
-    joint = _config("mlsh_scara_joint.yaml", {}, num_envs=4)
-    joint_ppo = _config("mlsh_scara_joint.yaml", {"algorithm": "ppo"}, num_envs=4)
+    numpy = {"compiled_policy": False}
+    joint = _config("mlsh_scara_joint.yaml", numpy, num_envs=4)
+    joint_ppo = _config("mlsh_scara_joint.yaml", {**numpy, "algorithm": "ppo"}, num_envs=4)
+    compiled = _config("mlsh_scara_joint.yaml", {}, num_envs=4)  # the example's setting
+    assert compiled.compiled_policy
     monkeypatch.setattr(collectors, "physics_threads", lambda: 2)
-    assert [local_slices(c) for c in (ppo, mlsh, joint, joint_ppo)] == [2, 2, 1, 1]
+    configs = (ppo, mlsh, joint, joint_ppo, compiled)
+    assert [local_slices(c) for c in configs] == [2, 2, 1, 1, 2]
     monkeypatch.setattr(collectors, "physics_threads", lambda: 1)
-    assert [local_slices(c) for c in (ppo, mlsh)] == [1, 1]
+    assert [local_slices(c) for c in (ppo, mlsh, compiled)] == [1, 1, 1]
     given = _config("mlsh_scara.yaml", {"collect_slices": 3}, num_envs=4)
     assert local_slices(given) == 3

@@ -218,6 +218,21 @@ class TestTwoWorkers:
                 tmp_path / "local", column
             )
 
+    def test_a_run_acting_compiled_ends_as_the_local_one(
+        self, collector: RayCollector, tmp_path: Path
+    ) -> None:
+        """With compiled_policy (the workers and the local collector act with the
+        compiled kernels), a run on 2 Ray workers ends with the local run's learnt state
+        and metrics, to the bit."""
+        cfg = dataclasses.replace(config(), compiled_policy=True)
+        Trainer(cfg, tmp_path / "local", progress=False).train()
+        Trainer(cfg, tmp_path / "ray", progress=False, collector=collector).train()
+        assert_same_training(tmp_path / "ray", tmp_path / "local")
+        for column in ("train_distance_mm", "policy_loss", "eval_worst_mm"):
+            assert metrics_column(tmp_path / "ray", column) == metrics_column(
+                tmp_path / "local", column
+            )
+
     def test_dead_workers_are_replaced_and_the_run_is_unchanged(
         self,
         collector: RayCollector,

@@ -280,6 +280,55 @@ def test_resume_continues_as_if_uninterrupted(tmp_path: Path, at: int) -> None:
     assert [r.split(",")[col] for r in rows_w] == [r.split(",")[col] for r in rows_p]
 
 
+def test_a_run_acting_compiled_collects_so_and_resumes_as_if_uninterrupted(
+    tmp_path: Path,
+) -> None:
+    """With ``compiled_policy`` the rollouts act with the compiled sub-policies, critic and
+    masters (a batch is the compiled actors' to the bit); a run killed after iteration 2
+    (an evaluation, the next batch collected beside it) and resumed ends exactly as an
+    uninterrupted one, and resuming it with the NumPy policy is refused."""
+    from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster
+
+    cfg = tiny_config(compiled_policy=True)
+    probe = Trainer(cfg, tmp_path / "probe", progress=False)
+    probe._new_period()
+    actor, masters = probe._actors()
+    assert actor.compiled and all(m is not None and m.compiled for m in masters)
+    pol = probe.policy
+    by_hand = probe.collector.collect(
+        probe._env_tasks(),
+        NumpyActor(pol.subs, pol.critic, compiled=True),
+        [NumpyMaster(w.master, compiled=True) for w in probe.workers],  # type: ignore[arg-type]
+        pol.normalizer,
+        probe.iteration,
+    )
+    got = probe._collect()
+    assert got.keys() == by_hand.keys()
+    for key in got:
+        assert np.array_equal(got[key], by_hand[key]), key
+    probe.collector.close()
+
+    whole = Trainer(cfg, tmp_path / "whole", progress=False)
+    whole.train()
+
+    def kill(row: dict) -> None:
+        if row["iteration"] == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        Trainer(cfg, tmp_path / "part", progress=False, on_iteration=kill).train()
+    with pytest.raises(LearningError, match="compiled_policy: True -> False"):
+        Trainer(tiny_config(), tmp_path / "part", resume=True, progress=False)
+    Trainer(cfg, tmp_path / "part", resume=True, progress=False).train()
+    ww, wp = weights(tmp_path / "whole"), weights(tmp_path / "part")
+    for key in ww:
+        torch.testing.assert_close(ww[key], wp[key], rtol=0, atol=0)
+    rows_w = (tmp_path / "whole" / "metrics.csv").read_text().splitlines()
+    rows_p = (tmp_path / "part" / "metrics.csv").read_text().splitlines()
+    col = rows_w[0].split(",").index("train_distance_mm")
+    assert [r.split(",")[col] for r in rows_w] == [r.split(",")[col] for r in rows_p]
+
+
 def test_corrupt_and_mismatched_checkpoints_are_clear_errors(tmp_path: Path) -> None:
     """A truncated checkpoint, another task set, and changed settings are refused."""
     run = tmp_path / "run"

@@ -30,7 +30,6 @@ RESUMABLE_CHANGES = (
     "eval_every",
     "eval_episodes",
     "checkpoint_every",
-    "threads",
     "collect_slices",
     "stop_at_mm",
     "overlap_eval",
@@ -181,13 +180,20 @@ class TrainConfig:
     """Keep the sub-policies and the normalization fixed (only masters and the critic
     learn): MLSH's fast adaptation to new tasks."""
     threads: int = 1
-    """torch threads (small networks: 1 is fastest and deterministic)."""
+    """torch threads of the updates (each run is deterministic at its count; counts
+    above 1 round the products' sums otherwise, so a resumed run keeps it). The small
+    networks rarely gain from a second; the joint-by-joint sub-policies' update does."""
     collect_slices: int = 0
     """Slices of the environments the local backend steps side by side, each on a thread
     of its own with one MuJoCo thread (the numbers do not depend on it). 0: 2 when the
-    process may use 2 CPUs or more, unless the sub-policies act joint by joint (their
-    NumPy forward holds the GIL too long for two slices to overlap), else 1 (one slice
-    on every CPU's MuJoCo thread)."""
+    process may use 2 CPUs or more, unless the sub-policies act joint by joint in NumPy
+    (their NumPy forward holds the GIL too long for two slices to overlap; with
+    ``compiled_policy`` they run in 2), else 1 (one slice on every CPU's MuJoCo thread)."""
+    compiled_policy: bool = False
+    """Act in training's rollouts with the compiled policy and masters (numba kernels,
+    which release the GIL) instead of NumPy: the same numbers to rounding (sums in
+    another order), which moves a run's trajectory, so a resumed run keeps it. The
+    evaluations act in NumPy either way."""
     overlap_eval: bool = True
     """Collect the next iteration's episodes while an evaluation runs (on a thread; both
     act with the same policy, so the numbers are those without it)."""

@@ -399,15 +399,16 @@ class Trainer:
     def _actors(self) -> tuple[NumpyActor, list[NumpyMaster | None]]:
         """NumPy copies of the sub-policies with the critic, and of each env's master, as
         they are now."""
-        pol, per = self.policy, self.cfg.envs_per_task
+        pol, per, compiled = self.policy, self.cfg.envs_per_task, self.cfg.compiled_policy
         masters = [
-            NumpyMaster(w.master) if w.master is not None else None
+            NumpyMaster(w.master, compiled=compiled) if w.master is not None else None
             for w in self.workers
             for _ in range(per)
         ]
-        # the NumPy policy (the compiled one's numbers are NumPy's to rounding only, which
-        # moves a run's trajectory); the environments step compiled, to the bit
-        return NumpyActor(pol.subs, pol.critic), masters
+        # the NumPy policy unless compiled_policy (the compiled one's numbers are NumPy's
+        # to rounding only, which moves a run's trajectory); the environments step
+        # compiled either way, to the bit
+        return NumpyActor(pol.subs, pol.critic, compiled=compiled), masters
 
     def _collect(self) -> dict[str, np.ndarray]:
         """This iteration's episodes, by the policy as it is now (nothing else changes)."""

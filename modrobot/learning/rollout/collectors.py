@@ -135,13 +135,14 @@ def physics_threads() -> int:
 
 def local_slices(cfg: TrainConfig) -> int:
     """The environment slices a local collector of ``cfg`` steps: ``collect_slices``, or
-    when it is 0, 2 on 2 CPUs or more unless the sub-policies act joint by joint, else 1:
-    two slices overlap only where the Python per step, which holds the GIL, is light,
-    and the joint-by-joint NumPy forward is not (docs/learning.md, "Environment
-    slices")."""
+    when it is 0, 2 on 2 CPUs or more unless the sub-policies act joint by joint in
+    NumPy, else 1: two slices overlap only where the Python per step, which holds the
+    GIL, is light, and the joint-by-joint NumPy forward is not (docs/learning.md,
+    "Environment slices"); its compiled kernels (``compiled_policy``) release the GIL."""
     if cfg.collect_slices:
         return cfg.collect_slices
-    return 2 if cfg.sharing != "joint" and physics_threads() >= 2 else 1
+    light = cfg.sharing != "joint" or cfg.compiled_policy
+    return 2 if light and physics_threads() >= 2 else 1
 
 
 class LocalCollector:
