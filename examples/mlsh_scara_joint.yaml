@@ -20,7 +20,7 @@ seed: 0
 # Tuned for the time to precision (docs/learning.md, "The joint-by-joint config"): the
 # sub-policies learn from the 3rd iteration and at 2e-3 (the paper's settings: W = 20,
 # 3e-4), and evaluations run every 4 iterations. Every task within 1 mm after 25,600-
-# 38,400 env steps over seeds 0-2, within 0.1 mm after 32,000-38,400, 7.0 s from the
+# 38,400 env steps over seeds 0-2, within 0.1 mm after 32,000-38,400, 6.8 s from the
 # command's start at worst (`python benchmarks/bench_speed.py`, 2026-12-24; before the
 # tuning: 112,000-144,000 and 160,000-176,000). Every 2 iterations, as before that day,
 # saw the same seeds within 0.1 mm at the same env steps and trained about 12 % fewer
@@ -30,8 +30,8 @@ sub_lr: 0.002
 eval_every: 4
 # Training's rollouts act with the compiled policy (numba kernels without the GIL, so the
 # environments step in 2 slices), and the updates run on 2 torch threads: about 25 % more
-# env steps/s on 2 cores; both round differently from the NumPy policy on 1 thread, and
-# over seeds 0-2 the runs were within 1 mm and 0.1 mm at the same env steps as those
+# env steps/s on 2 cores. Both round differently from the NumPy policy on 1 thread; over
+# seeds 0-2 the runs were within 1 mm and 0.1 mm at the same env steps as with it
 # (docs/learning.md, "How close training is to the physics").
 compiled_policy: true
 threads: 2
