@@ -201,10 +201,12 @@ def collection(rounds: int) -> list[str]:
         f"{after:.1f} after), {rounds} rounds, interleaved. One "
         "iteration's `collect` (8 environments x 200 steps, policy and masters in NumPy; "
         "`compiled`: the environments' step and the policy as numba kernels (training "
-        "steps the environments so, its policy in NumPy); `training`: as training collects "
-        "(`LocalCollector`: the environments compiled, the policy in NumPy), in one slice "
-        "on every thread or in two slices on threads of their own, one MuJoCo thread each, "
-        "as flat PPO trains; `compiled, 2 slices`: everything compiled, in two slices), "
+        "steps the environments so, its policy in NumPy unless `compiled_policy`); "
+        "`training`: as training collects (`LocalCollector`: the environments compiled, "
+        "the policy in NumPy), in one slice on every thread or in two slices on threads "
+        "of their own, one MuJoCo thread each, as flat PPO trains; `compiled, 2 slices`: "
+        "everything compiled, in two slices, as the joint-by-joint config trains "
+        "(`compiled_policy: true`)), "
         "bit-identical arrays in every variant of each kind (the compiled "
         "policy's actions are NumPy's to rounding). Physics limit: `mujoco.rollout` of 16 "
         f"environments of the 4 DoF SCARA, 20 substeps, {threads} thread(s): "
@@ -702,14 +704,21 @@ OVERLAP_RUNS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     (
         "MLSH, joint by joint",
         "mlsh_scara_joint.yaml",
-        {"total_steps": 48_000, "eval_screen_mm": 0.0, "eval_every": 2},
+        {
+            "total_steps": 48_000,
+            "eval_screen_mm": 0.0,
+            "eval_every": 2,
+            "compiled_policy": False,
+            "threads": 1,
+        },
     ),
     ("flat PPO", "mlsh_scara.yaml", {"algorithm": "ppo", "total_steps": 96_000, "eval_every": 5}),
 )
 """(label, config, changes): the runs of :func:`overlap_curves`. Every periodic
 evaluation is full (``eval_screen_mm: 0``): screened ones leave rows empty, at other
-iterations in each run, and the curves are read at the same env steps; the joint-by-joint
-config's every 2 iterations (its setting until 2026-12-24), for points as close."""
+iterations in each run, and the curves are read at the same env steps. The joint-by-joint
+config runs as it did until 2026-12-24 (evaluated every 2 iterations, for points as
+close; acting in NumPy, on 1 torch thread), as the section was measured."""
 
 
 def overlap_curves(seeds: list[int], work: Path) -> list[str]:
