@@ -203,28 +203,15 @@ class TestTwoWorkers:
         for column in ("train_distance_mm", "policy_loss", "value_loss", "eval_worst_mm"):
             assert metrics_column(tmp_path, column) == metrics_column(local_run, column), column
 
-    def test_a_run_collecting_beside_the_update_ends_as_the_local_one(
-        self, collector: RayCollector, tmp_path: Path
+    @pytest.mark.parametrize("setting", ["overlap_collect", "compiled_policy"])
+    def test_a_run_collecting_beside_the_update_or_acting_compiled_ends_as_the_local_one(
+        self, collector: RayCollector, tmp_path: Path, setting: str
     ) -> None:
         """With overlap_collect (each batch collected on a thread during the previous
-        update, by the policy one update old), a run on 2 Ray workers ends with the local
-        run's learnt state and metrics, to the bit."""
-        cfg = dataclasses.replace(config(), overlap_collect=True)
-        Trainer(cfg, tmp_path / "local", progress=False).train()
-        Trainer(cfg, tmp_path / "ray", progress=False, collector=collector).train()
-        assert_same_training(tmp_path / "ray", tmp_path / "local")
-        for column in ("train_distance_mm", "policy_loss", "eval_worst_mm"):
-            assert metrics_column(tmp_path / "ray", column) == metrics_column(
-                tmp_path / "local", column
-            )
-
-    def test_a_run_acting_compiled_ends_as_the_local_one(
-        self, collector: RayCollector, tmp_path: Path
-    ) -> None:
-        """With compiled_policy (the workers and the local collector act with the
-        compiled kernels), a run on 2 Ray workers ends with the local run's learnt state
-        and metrics, to the bit."""
-        cfg = dataclasses.replace(config(), compiled_policy=True)
+        update, by the policy one update old) or compiled_policy (the workers and the
+        local collector act with the compiled kernels), a run on 2 Ray workers ends with
+        the local run's learnt state and metrics, to the bit."""
+        cfg = dataclasses.replace(config(), **{setting: True})
         Trainer(cfg, tmp_path / "local", progress=False).train()
         Trainer(cfg, tmp_path / "ray", progress=False, collector=collector).train()
         assert_same_training(tmp_path / "ray", tmp_path / "local")
