@@ -188,7 +188,7 @@ class RolloutWorker:
             factory = make_taskset_factory(cfg)
             self.envs = _RecordingVector(factory, len(env_ids), compiled=True)
             self.horizon = int(self.envs.sets[0].tasks[0].config.max_steps)
-            warm_kernels()
+            warm_kernels(policy=cfg.compiled_policy)
         except ModrobotError as e:
             self.error = str(e)
 
