@@ -371,19 +371,18 @@ def throughput(iterations: int, rounds: int, work: Path) -> tuple[list[dict[str,
     ratios: dict[str, list[float]] = {label: [] for label, *_ in SPEED_RUNS}
     speeds: dict[str, list[float]] = {label: [] for label, *_ in SPEED_RUNS}
     parts: dict[str, dict[str, float]] = {}
-    steps = seconds = 0.0
     with Physics(physics_threads()) as physics:
         for _ in range(rounds):
             for label, name, changes, _target in SPEED_RUNS:
                 cfg = _config(name, **changes, warmup=0, total_steps=(iterations + 2) * 1600)
-                physics.steps, physics.seconds = 0, 0.0
+                before = physics.steps, physics.seconds
                 rate, parts[label], per_iteration = _steady(
                     cfg, work / "throughput", iterations, physics
                 )
+                during = (physics.steps - before[0]) / (physics.seconds - before[1])
                 speeds[label].append(rate)
-                ratios[label].append(rate / physics.limit)
-                steps, seconds = steps + physics.steps, seconds + physics.seconds
-    limit = steps / seconds
+                ratios[label].append(rate / during)
+        limit = physics.limit
     rows = []
     for label, _name, _changes, target in SPEED_RUNS:
         rows.append(
@@ -398,9 +397,8 @@ def throughput(iterations: int, rounds: int, work: Path) -> tuple[list[dict[str,
 def _bound(parts: dict[str, float], steps: int, limit: float) -> float:
     """The ratio to the physics limit an iteration of ``steps`` env steps whose updates
     take ``parts`` [ms] reaches at best: its collection at the limit, then its updates
-    (the next collection acts with the updated policy, so they cannot overlap without
-    changing what is learnt, and one torch thread is the fastest), everything else
-    free."""
+    as they ran (the next collection acts with the updated policy, so they cannot overlap
+    without changing what is learnt), everything else free."""
     physics = 1000 * steps / limit
     return physics / (physics + parts["master update"] + parts["sub-policy update"])
 
