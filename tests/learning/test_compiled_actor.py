@@ -152,6 +152,44 @@ def test_masters_choose_as_numpy(run: Any) -> None:
         assert k[0] == batch_k[i] and np.array_equal(lp[0], batch_logp[i])
 
 
+KERNELS = ("mlp", "mlp_gaussian", "joint_mean", "joint_gaussian", "choose", "normalize")
+
+
+def test_the_kernels_read_c_ordered_arrays(run: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every array the compiled actor, master and normalizer pass their kernels is
+    C-ordered, as :func:`_forward_kernel.warm` compiles them: a strided one (torch's
+    transposed weights) compiles a kernel of its own during the run, whose loops over a
+    layer's outputs do not vectorize."""
+    from modrobot.learning.mlsh import _forward_kernel
+
+    _kind, cfg, policy, ts = run
+    seen: list[tuple[str, int, tuple[int, ...]]] = []
+
+    def spy(name: str) -> Any:
+        inner = getattr(_forward_kernel, name)
+
+        def call(*args: Any) -> Any:
+            for i, a in enumerate(args):
+                if isinstance(a, np.ndarray) and not a.flags.c_contiguous:
+                    seen.append((name, i, a.strides))
+            return inner(*args)
+
+        return call
+
+    for name in KERNELS:
+        monkeypatch.setattr(_forward_kernel, name, spy(name))
+    fast = NumpyActor(policy.subs, policy.critic, compiled=True)
+    master = NumpyMaster(policy.new_master(), compiled=True)
+    norm = ObsNormalizer(int(ts.layout.size)).frozen(compiled=True)
+    x, which, mask, noise = inputs(cfg, ts, 8)
+    fast.act_with_noise(norm(x, np.ones_like(x)), which, mask, noise)
+    fast.mean(x, which, mask)
+    fast.value(x)
+    master.choose(x, np.random.default_rng(0))
+    master.value(x)
+    assert seen == []
+
+
 class _Draws:
     """A generator whose ``random(n)`` returns given draws."""
 

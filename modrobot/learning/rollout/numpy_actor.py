@@ -199,6 +199,18 @@ class NumpyActor:
         if compiled:
             _kernels().warm()  # numba's import and the kernels' load, once, here
             self._critic = _stacked(self.critic)
+            if self.joint is not None:
+                # C order for the kernels: torch's weights are transposed views, whose rows
+                # are strided; the kernels' loops over a layer's outputs then read
+                # consecutive floats and vectorize (about 2.4x faster, the same numbers)
+                p = self.joint
+                self._joint_c = tuple(
+                    np.ascontiguousarray(a)
+                    for a in (
+                        p.joint_index, p.global_index, p.sign, p.scaled, p.error_inputs,
+                        p.w1[0], p.b1[0], p.w2[0], p.b2[0], p.w3, p.b3,
+                    )
+                )  # fmt: skip
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
@@ -249,14 +261,6 @@ class NumpyActor:
         """The hidden layers of each row: its sub-policy's, or the shared trunk's."""
         return np.zeros(len(which), dtype=np.int64) if self.w1.shape[0] == 1 else which
 
-    def _joint_args(self) -> tuple[np.ndarray, ...]:
-        p = self.joint
-        assert p is not None
-        return (
-            p.joint_index, p.global_index, p.sign, p.scaled, p.error_inputs,
-            p.w1[0], p.b1[0], p.w2[0], p.b2[0], p.w3, p.b3,
-        )  # fmt: skip
-
     def _compiled_mean(
         self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None
     ) -> np.ndarray:
@@ -269,7 +273,7 @@ class NumpyActor:
                 else np.ascontiguousarray(mask, dtype=np.float32)
             )
             x32 = np.ascontiguousarray(x, dtype=np.float32)
-            mu: np.ndarray = k.joint_mean(x32, *self._joint_args(), which, real)
+            mu: np.ndarray = k.joint_mean(x32, *self._joint_c, which, real)
             return mu.astype(np.float64)
         weights = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
         out: np.ndarray = k.mlp(_rows(x), *weights, self._trunks(which), which)
@@ -284,9 +288,8 @@ class NumpyActor:
         if self.joint is not None:
             x32 = np.ascontiguousarray(x, dtype=np.float32)
             m32 = np.ascontiguousarray(mask, dtype=np.float32)
-            args = self._joint_args()
             got: tuple[np.ndarray, np.ndarray] = k.joint_gaussian(
-                x32, *args, which, self.log_std, noise, m32
+                x32, *self._joint_c, which, self.log_std, noise, m32
             )
             return got
         weights = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
