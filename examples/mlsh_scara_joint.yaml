@@ -35,6 +35,10 @@ eval_every: 4
 # (docs/learning.md, "How close training is to the physics").
 compiled_policy: true
 threads: 2
+# Evaluations after the update, not beside the next collection: the collection, in 2
+# slices, keeps both cores busy, and an evaluation beside it slowed it by more than the
+# evaluation takes alone (about 3 % more env steps/s without; the same numbers).
+overlap_eval: false
 # The periodic evaluations screened at 1 mm: one episode of the task farthest at the
 # last evaluation first (it must end within 4 mm), then all its episodes (within 1 mm on
 # average), and the full evaluation only then. An evaluation within 1 mm passes both, so

@@ -26,11 +26,18 @@ KINDS = {
     "residual": {},
     "none": {"sharing": "none"},
     "joint": {"sharing": "joint", "env": {"max_steps": 10, "joint_features": True}},
+    # 40 samples in minibatches of 20: each laid out contiguous for the epoch
+    "joint, even": {
+        "sharing": "joint",
+        "env": {"max_steps": 10, "joint_features": True},
+        "minibatch_size": 20,
+    },
 }
 
 
 def _batch(tmp_path: Path, **changes: Any) -> tuple[Trainer, tuple[torch.Tensor, ...]]:
-    cfg = tiny_config(num_envs=4, envs_per_task=1, minibatch_size=16, epochs=3, **changes)
+    settings = {"num_envs": 4, "envs_per_task": 1, "minibatch_size": 16, "epochs": 3}
+    cfg = tiny_config(**{**settings, **changes})
     trainer = Trainer(cfg, tmp_path / "run", progress=False)
     trainer._new_period()
     b = trainer._rollout().steps

@@ -26,7 +26,9 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
 import torch
 
 from .forward import ERROR_SATURATION
@@ -97,6 +99,19 @@ def _tanh_back(dh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
 
 def _t(x: torch.Tensor) -> torch.Tensor:
     return x.transpose(-1, -2)
+
+
+def _array(x: torch.Tensor) -> np.ndarray:
+    """A tensor's values as a C-ordered array (its own memory when it is contiguous)."""
+    return np.ascontiguousarray(x.numpy())
+
+
+def _update_kernel() -> Any:
+    """The compiled update kernels' module (importing numba: only the joint-by-joint
+    sub-policies' update loads it)."""
+    from . import _update_kernel as module
+
+    return module
 
 
 # ---------------------------------------------------------------------- value MLPs
@@ -345,14 +360,13 @@ def joint_grads(
     g = tanh2_(torch.add(own.view(2, n, 1, hid), pre, alpha=2.0, out=pre))
     g_rows = g.view(rows, hid)
     out = torch.addmm(heads_b, g_rows, _t(heads_w)).view(2, n, a, -1)  # every head
-    o = out.gather(3, which.view(1, n, 1, 1).expand(2, n, a, 1))[..., 0]  # (2, n, a)
-    mu = 0.5 * (o[0] - o[1])
-    s, dmu, dlog_std = _gaussian(
-        mu, p["log_std"], which, action, mask, old_logp, advantages, clip, ent_coef
-    )
-    half = 0.5 * dmu
-    do = torch.stack((half, -half))  # (2, n, a)
-    dout = (do.unsqueeze(-1) * onehot.view(1, n, 1, -1)).view(rows, -1)  # (rows, k)
+    # each sample's head, the branches' difference, the Gaussian and the surrogate, and
+    # their gradients in out: one compiled call (as torch operations: 20 tiny kernels)
+    loss, fraction, dlog_std, do, dout = _update_kernel().joint_head(
+        *(_array(t) for t in (out, which, action, mask, old_logp, advantages, p["log_std"])),
+        clip, ent_coef, MAX_LOG_RATIO,
+    )  # fmt: skip
+    do, dout = torch.from_numpy(do), torch.from_numpy(dout)  # (2, n, a), (rows, k)
     dheads_w = torch.mm(_t(dout), g_rows)  # (k, h)
     dheads_b = dout.sum(0)
     picked = heads_w[which].view(1, n, 1, hid)  # each sample's head
@@ -373,9 +387,10 @@ def joint_grads(
         "b3": dheads_b.unsqueeze(-1),
         "w3_base": dheads_w.sum(0, keepdim=True).unsqueeze(-1),
         "b3_base": dheads_b.sum().view(1, 1),
-        "log_std": dlog_std,
+        "log_std": torch.from_numpy(dlog_std),
     }
-    return PolicyLoss(s.loss, s.fraction, grads)
+    fraction_t = torch.tensor(fraction, dtype=torch.float32)  # as torch's mean of a mask
+    return PolicyLoss(torch.tensor(loss, dtype=z.dtype), fraction_t, grads)
 
 
 # ---------------------------------------------------------------------- masters

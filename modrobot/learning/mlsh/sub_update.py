@@ -102,7 +102,7 @@ def update_subpolicies(
             e_which, e_hot, e_mask = which[order], onehot[order], mask[order]
             e_norm = _normalized(e_adv, s.minibatch_size)
             if feats is not None:
-                e_feats = feats[:, order]
+                e_feats = _by_minibatch(feats[:, order], s.minibatch_size)
         for start in range(0, n, s.minibatch_size):
             mb = slice(start, start + s.minibatch_size)
             if pol is None or e_feats is not None:
@@ -113,8 +113,9 @@ def update_subpolicies(
                 continue
             adv = e_norm[start // s.minibatch_size] if e_norm is not None else normalize(e_adv[mb])
             if e_feats is not None:
+                z = e_feats[start // s.minibatch_size] if e_feats.dim() == 5 else e_feats[:, mb]
                 out = joint_grads(
-                    pol_p, e_feats[:, mb], e_which[mb], e_hot[mb], e_act[mb], e_mask[mb],
+                    pol_p, z, e_which[mb], e_hot[mb], e_act[mb], e_mask[mb],
                     e_old[mb], adv, s.clip, s.ent_coef,
                 )  # fmt: skip
             else:
@@ -145,6 +146,16 @@ def _normalized(adv: torch.Tensor, size: int) -> torch.Tensor | None:
         return None
     rows = adv.view(n // size, size)
     return (rows - rows.mean(1, keepdim=True)) / (rows.std(1, keepdim=True) + 1e-8)
+
+
+def _by_minibatch(feats: torch.Tensor, size: int) -> torch.Tensor:
+    """An epoch's joint features (2, n, a, F), each minibatch's contiguous: (n / size,
+    2, size, a, F) when ``size`` divides the samples, else as they are (the products
+    then read each minibatch from a copy of it, twice)."""
+    n = feats.shape[1]
+    if n % size:
+        return feats
+    return feats.view(2, n // size, size, *feats.shape[2:]).transpose(0, 1).contiguous()
 
 
 def _rows(grads: list[torch.Tensor]) -> torch.Tensor:

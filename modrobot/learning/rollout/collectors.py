@@ -95,17 +95,17 @@ def concatenate(parts: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]
 
 
 COMPILE_NOTE = (
-    "compiling the rollouts' kernels (the first training after install, 8-20 s; "
+    "compiling the training's kernels (the first training after install, 8-20 s; "
     "kept in numba's cache)..."
 )
 """What a training with a progress bar says when loading its kernels takes over 2 s."""
 
 
-def warm_kernels(policy: bool = False) -> float:
-    """Load the compiled kernels training runs (the environments' step, and with
-    ``policy`` the policy's, for ``compiled_policy``) before the first iteration,
-    compiling them when numba's cache holds none (the first run after install); returns
-    the seconds it took."""
+def warm_kernels(policy: bool = False, update: bool = False) -> float:
+    """Load the compiled kernels training runs (the environments' step; with ``policy``
+    the policy's, for ``compiled_policy``; with ``update`` the joint-by-joint
+    sub-policies' update's) before the first iteration, compiling them when numba's
+    cache holds none (the first run after install); returns the seconds it took."""
     import time
 
     from ..envs import _step_kernel
@@ -116,6 +116,10 @@ def warm_kernels(policy: bool = False) -> float:
         from ..mlsh import _forward_kernel
 
         _forward_kernel.warm()
+    if update:
+        from ..mlsh import _update_kernel
+
+        _update_kernel.warm()
     return time.perf_counter() - start
 
 
