@@ -117,3 +117,32 @@ def test_a_run_from_before_the_setting_resumes_and_may_screen(tmp_path: Path) ->
     assert resumed.resumes[-1]["changed"] == {"total_steps": [40, 80]}
     on = Trainer(tiny_config(total_steps=80, eval_screen_mm=1.0), run, resume=True)
     assert on.resumes[-1]["changed"]["eval_screen_mm"] == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("slices", [2, 3])
+def test_an_evaluation_in_slices_has_the_episodes_of_one_batch(tmp_path: Path, slices: int) -> None:
+    """Episodes stepped in parts on threads of their own (``slices``: the parts cut
+    through a task's episodes too) are those of one batch, to the bit, in the same
+    order; recorded joint positions too."""
+    trainer = Trainer(tiny_config(eval_episodes=3), tmp_path / "run", progress=False)
+    acting = NumpyPolicy.from_hierarchy(trainer.policy, trainer._current_masters())
+    name = trainer.task_names[-1]
+    for tasks, record in ((None, 0), ([name], 1)):
+        whole = Evaluator(trainer._proto, 3, tasks=tasks, record=record)
+        parts = Evaluator(trainer._proto, 3, tasks=tasks, record=record, slices=slices)
+        assert len(parts._parts) == slices
+        want, got = whole.run(acting, seed=7), parts.run(acting, seed=7)
+        whole.close()
+        parts.close()
+        assert list(got.episodes) == list(want.episodes)
+        for task, episodes in want.episodes.items():
+            assert len(got.episodes[task]) == len(episodes) == 3
+            for a, b in zip(got.episodes[task], episodes, strict=True):
+                assert np.array_equal(a.ee, b.ee) and np.array_equal(a.subpolicies, b.subpolicies)
+                assert a.final_distance == b.final_distance
+                assert (a.q is None) == (b.q is None)
+                if b.q is not None:
+                    assert np.array_equal(a.q, b.q)
+        assert sum(e.q is not None for eps in got.episodes.values() for e in eps) == (
+            record * len(got.episodes)
+        )

@@ -47,6 +47,7 @@ from ..rollout.collectors import (
     Collector,
     LocalCollector,
     local_slices,
+    physics_threads,
     warm_kernels,
 )
 from ..rollout.numpy_actor import NumpyActor, NumpyMaster
@@ -678,8 +679,12 @@ class Trainer:
         episodes of it, from the same starts. An evaluation within the distance has
         every task within it, so none is left out."""
         cfg, seed = self.cfg, 10_000 + self.cfg.seed
+        # in 2 slices on 2 cores when nothing runs beside them (the same numbers, sooner)
+        slices = 2 if physics_threads() >= 2 and not cfg.overlap_eval else 1
         if self._evaluator is None:  # built once: the task file is read at start only
-            self._evaluator = Evaluator(self._proto, cfg.eval_episodes, compiled=True)
+            self._evaluator = Evaluator(
+                self._proto, cfg.eval_episodes, compiled=True, slices=slices
+            )
         if screen and cfg.eval_screen_mm > 0:
             last = self.last_eval.per_task_mm() if self.last_eval is not None else {}
             name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
@@ -693,7 +698,7 @@ class Trainer:
             for episodes in stages:
                 if (name, episodes) not in self._screens:
                     self._screens[(name, episodes)] = Evaluator(
-                        self._proto, episodes, tasks=[name], compiled=True
+                        self._proto, episodes, tasks=[name], compiled=True, slices=slices
                     )
                 mean = self._screens[(name, episodes)].run(acting, seed=seed).per_task_mm()
                 if mean[name] > within * cfg.eval_episodes / episodes:
