@@ -32,14 +32,18 @@ def _config(name: str, changes: dict[str, object], num_envs: int) -> TrainConfig
 
 
 @pytest.mark.parametrize("case", list(CASES))
-@pytest.mark.parametrize(("slices", "compiled"), [(2, False), (3, False), (2, True)])
+@pytest.mark.parametrize(
+    ("slices", "compiled", "acting"),
+    [(2, False, "numpy"), (3, False, "numpy"), (2, True, "numpy"), (3, True, "compiled")],
+)
 def test_slices_collect_one_slices_arrays_to_the_bit(
-    case: str, slices: int, compiled: bool
+    case: str, slices: int, compiled: bool, acting: str
 ) -> None:
     """Every array of a collection in ``slices`` slices (5 environments: uneven slices,
     episodes that end and restart within the horizon; stepped in NumPy or, as training
     steps them, compiled) equals one slice's in NumPy, two iterations, with a normalizer
-    that is not the identity and masters that differ."""
+    that is not the identity and masters that differ; with the compiled policy acting
+    (``compiled_policy``: the critic's values are the slices' own), one slice's of it."""
     name, changes = CASES[case]
     cfg = _config(name, changes, num_envs=5)
     one = LocalCollector(cfg, 40)
@@ -52,11 +56,12 @@ def test_slices_collect_one_slices_arrays_to_the_bit(
         )
         obs = np.random.default_rng(0).normal(size=(50, one.envs.obs_dim))
         policy.normalizer.update(obs, np.ones_like(obs))
-        actor = NumpyActor(policy.subs, policy.critic)
+        fast = acting == "compiled"
+        actor = NumpyActor(policy.subs, policy.critic, compiled=fast)
         masters: list[NumpyMaster | None] = (
             [None] * 5
             if cfg.algorithm == "ppo"
-            else [NumpyMaster(policy.new_master()) for _ in range(5)]
+            else [NumpyMaster(policy.new_master(), compiled=fast) for _ in range(5)]
         )
         tasks = [0, 3, 1, 2, 3]
         for iteration in (0, 7):
@@ -97,11 +102,11 @@ def test_a_failing_slice_raises_after_every_slice_ended(monkeypatch: pytest.Monk
     actor = NumpyActor(policy.subs, policy.critic)
     real, ended = collectors.collect_slice, threading.Event()
 
-    def flaky(vector: object, env_ids: range, *args: object) -> object:
+    def flaky(vector: object, env_ids: range, *args: object, **kw: object) -> object:
         if env_ids.start == 0:
             raise RuntimeError("slice 0 failed")
         time.sleep(0.3)  # still stepping when slice 0 fails
-        out = real(vector, env_ids, *args)  # type: ignore[arg-type]
+        out = real(vector, env_ids, *args, **kw)  # type: ignore[arg-type]
         ended.set()
         return out
 

@@ -65,8 +65,10 @@ def collect_slice(
     iteration: int,
     cfg: TrainConfig,
     horizon: int,
+    values: bool = True,
 ) -> dict[str, np.ndarray]:
-    """Collect for the environments ``env_ids`` of the run (held in ``envs``)."""
+    """Collect for the environments ``env_ids`` of the run (held in ``envs``;
+    ``values``: as :func:`~.numpy_actor.collect`)."""
     return collect(
         envs,
         tasks,
@@ -80,6 +82,7 @@ def collect_slice(
         macro=cfg.macro_duration,
         k=cfg.k,
         random_subpolicy=cfg.random_subpolicy,
+        values=values,
     )
 
 
@@ -226,6 +229,10 @@ class LocalCollector:
                 self.horizon,
             )
 
+        # the compiled critic's rows do not depend on their batch: its values in each
+        # slice are the joined batch's; NumPy's are evaluated on the joined batch only
+        kept = actor.compiled
+
         def one(i: int) -> dict[str, np.ndarray]:
             s = self.slices[i]
             return collect_slice(
@@ -238,6 +245,7 @@ class LocalCollector:
                 iteration,
                 self.cfg,
                 self.horizon,
+                values=kept,
             )
 
         futures = [self._pool.submit(one, i) for i in range(1, len(self.slices))]
@@ -245,7 +253,7 @@ class LocalCollector:
             parts = [one(0)]
         finally:  # the other slices end before this returns or raises
             wait(futures)
-        return join_slices(parts + [f.result() for f in futures], actor)
+        return join_slices(parts + [f.result() for f in futures], actor, values=not kept)
 
     def close(self) -> None:
         """Stop the slices' threads and the MuJoCo threads."""
@@ -257,13 +265,19 @@ class LocalCollector:
 
 
 def join_slices(
-    parts: Sequence[dict[str, np.ndarray]], actor: NumpyActor, last_x: np.ndarray | None = None
+    parts: Sequence[dict[str, np.ndarray]],
+    actor: NumpyActor,
+    last_x: np.ndarray | None = None,
+    values: bool = True,
 ) -> dict[str, np.ndarray]:
     """The :func:`~.numpy_actor.collect` arrays of environment slices, joined in order,
     with the batch-wide outputs (the critic's values, the bootstrap values at ``last_x``,
     by default the parts' own) evaluated on the joined batch, as
-    :func:`~.numpy_actor.collect` evaluates them on one slice."""
+    :func:`~.numpy_actor.collect` evaluates them on one slice; ``values`` false: the
+    parts' own (the compiled critic's, whose rows do not depend on their batch)."""
     out = concatenate(parts)
+    if not values:
+        return out
     x = out["x"]
     value = np.zeros(x.shape[:2])
     for t in range(x.shape[0]):

@@ -380,6 +380,7 @@ def collect(
     macro: int,
     k: int,
     random_subpolicy: float,
+    values: bool = True,
 ) -> dict[str, np.ndarray]:
     """One episode in each of ``envs``: the raw material of an iteration.
 
@@ -399,6 +400,9 @@ def collect(
         macro: Steps between master decisions.
         k: Number of sub-policies.
         random_subpolicy: Probability of replacing a master's choice by a random one.
+        values: Evaluate the critic (``value``, ``last_value``; else zeros: for a
+            caller that evaluates it on a larger batch, as :func:`~.collectors.
+            join_slices` does).
 
     Returns:
         Arrays indexed ``[step, env]`` (``[macro step, env]`` for the ``m_*`` ones):
@@ -461,7 +465,8 @@ def collect(
         out["x"][t] = x
         out["act"][t] = action
         out["logp"][t] = logp
-        out["value"][t] = actor.value(x)
+        if values:
+            out["value"][t] = actor.value(x)
         out["which"][t] = current
         obs, reward, term, trunc, dist, final = envs.step(action)
         out["reward"][t] = reward
@@ -472,7 +477,7 @@ def collect(
         x = normalize(obs, omask)
     xf = normalize(final, omask)
     out["last_x"] = xf  # what the bootstrap values read (recomputed: overlap_collect)
-    out["last_value"] = actor.value(xf)
+    out["last_value"] = actor.value(xf) if values else np.zeros(n)
     out["last_mvalue"] = np.array(
         [nm.value(xf[i : i + 1])[0] if nm is not None else 0.0 for i, nm in enumerate(masters)]
     )

@@ -233,6 +233,7 @@ class RolloutWorker:
                 iteration,
                 self.cfg,
                 self.horizon,
+                values=False,  # the driver evaluates the critic on the joined batch
             )
         except ModrobotError as e:  # as a LearningError: its one-argument form pickles
             raise LearningError(str(e)) from None
