@@ -139,3 +139,31 @@ def test_training_steps_in_two_slices_unless_joint_by_joint_in_numpy(
     assert [local_slices(c) for c in (ppo, mlsh, compiled)] == [1, 1, 1]
     given = _config("mlsh_scara.yaml", {"collect_slices": 3}, num_envs=4)
     assert local_slices(given) == 3
+
+
+@pytest.mark.parametrize("macro", [5, 7])
+def test_each_environments_noise_is_its_generators_draws_in_step_order(macro: int) -> None:
+    """Flat PPO's actions (no master draws between them) are the mean plus the standard
+    deviation times the environment's own generator's standard normals, step after step
+    (drawn a macro period at a time; 7 does not divide the 40 steps)."""
+    from modrobot.learning.rollout.numpy_actor import env_generators
+
+    cfg = _config("mlsh_scara.yaml", {"algorithm": "ppo", "macro_duration": macro}, num_envs=3)
+    collector = LocalCollector(cfg, 40)
+    try:
+        policy = Hierarchy.for_config(
+            cfg, collector.envs.obs_dim, collector.envs.act_dim, collector.envs.sets[0].layout
+        )
+        actor = NumpyActor(policy.subs, policy.critic)
+        out = collector.collect([0, 1, 2], actor, [None] * 3, policy.normalizer, 4)
+        gens = env_generators(cfg.seed, 4, range(3))
+        want = np.stack([np.stack([g.standard_normal(actor.w3.shape[2]) for g in gens])
+                         for _ in range(40)])  # fmt: skip
+        zero = np.zeros((40, 3), dtype=np.int64)
+        mu = np.stack([actor.mean(out["x"][t], zero[t]) for t in range(40)])
+        std = np.exp(actor.log_std[0])
+        real = out["amask"][None] > 0
+        got = (out["act"] - mu) / std
+        assert np.abs(np.where(real, got - want, 0.0)).max() < 1e-4
+    finally:
+        collector.close()

@@ -459,7 +459,10 @@ def collect(
                 out["m_logp"][m, i] = logp_all[0, choice]
                 out["m_val"][m, i] = nm.value(x[i : i + 1])[0]
             current = out["m_k"][m].copy()
-        noise = np.stack([g.standard_normal(envs.act_dim) for g in gens])
+            # the period's noise at once, each generator's draws in their order
+            span = min(macro, horizon - t)
+            block = np.stack([g.standard_normal((span, envs.act_dim)) for g in gens], 1)
+        noise = block[t % macro]
         action, logp = actor.act_with_noise(x, current, amask, noise)
         out["raw"][t] = obs
         out["x"][t] = x
