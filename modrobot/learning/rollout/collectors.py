@@ -165,8 +165,9 @@ class LocalCollector:
     each stepped by its own :class:`~.numpy_actor.TaskVector` on its own thread (one
     MuJoCo thread each): the physics and the compiled kernels release the GIL, so the
     slices run side by side on as many cores. The slices are joined as the Ray backend
-    joins its workers' (the critic's values evaluated on the joined batch), so the arrays
-    are the same to the bit whatever the number of slices.
+    joins its workers' (NumPy's critic evaluated on the joined batch; the compiled
+    critic's rows do not depend on their batch, so its values are the slices' own), so
+    the arrays are the same to the bit whatever the number of slices.
 
     Args:
         cfg: The run's settings.
