@@ -97,7 +97,7 @@ def _policy_check(
         z = joint_features(
             d["x"], subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
         )
-        out = joint_grads(p, z, which, onehot, action, mask, old, d["adv"], 0.2, ent)
+        out = joint_grads(p, z, which, action, mask, old, d["adv"], 0.2, ent)
     else:  # with the critic beside the trunks
         critic = Critic(obs, int(subs.w1.shape[2])).to(dtype)
         _perturbed(critic, 3)

@@ -5,12 +5,13 @@ to the gradient of the loss in them, in one call.
 sample's head, the odd pair of branches, the Gaussian log-probabilities and entropy,
 PPO's clipped surrogate and their gradients are a few operations on each of the
 minibatch's (sample, joint slot) pairs, which as torch operations on tensors of a few
-thousand numbers cost more in calls than in arithmetic (about 100 µs a minibatch against
-10 here). The arithmetic runs in float64 and its results are stored in the inputs' type;
-torch's rules are kept where they pick a side (the minimum's and the clamps' gradients).
+thousand numbers cost more in calls than in arithmetic (about 150 µs a minibatch against
+25 here, the arrays' conversion included). The arithmetic runs in float64 and its
+results are stored in the inputs' type; torch's rules are kept where they pick a side
+(the minimum's and the clamps' gradients).
 
-This module imports numba; training compiles it once (about 2 s) and numba's on-disk
-cache serves later processes.
+This module imports numba; the first training after install compiles it (about 1.3 s)
+and numba's on-disk cache serves later processes.
 """
 
 from __future__ import annotations
@@ -56,7 +57,6 @@ def joint_head(
     dlog_std = np.zeros((k, 1), dtype=dtype)
     do = np.empty((2, n, a_dim), dtype=dtype)
     dout = np.zeros((2 * n * a_dim, k), dtype=dtype)
-    mu = np.empty(a_dim)
     z = np.empty(a_dim)
     surrogate = 0.0
     entropy = 0.0
@@ -71,8 +71,8 @@ def joint_head(
             m = np.float64(mask[s, a])
             # the branches' difference in the inputs' type, as the networks compute it
             # (halving it is exact in either type)
-            mu[a] = 0.5 * np.float64(out[0, s, a, w] - out[1, s, a, w])
-            z[a] = (np.float64(action[s, a]) - mu[a]) * inv
+            mu = 0.5 * np.float64(out[0, s, a, w] - out[1, s, a, w])
+            z[a] = (np.float64(action[s, a]) - mu) * inv
             logp -= (ls + 0.5 * LOG_2PI + 0.5 * z[a] * z[a]) * m
             real += m
         entropy += (ls + 0.5 * (1.0 + LOG_2PI)) * real

@@ -323,7 +323,6 @@ def joint_grads(
     p: dict[str, torch.Tensor],
     z: torch.Tensor,
     which: torch.Tensor,
-    onehot: torch.Tensor,
     action: torch.Tensor,
     mask: torch.Tensor,
     old_logp: torch.Tensor,
@@ -340,7 +339,7 @@ def joint_grads(
     Args:
         p: Its parameters by name.
         z: :func:`joint_features` of the minibatch, (2, n, a, F + G).
-        which, onehot: Sub-policy of each sample, (n,) and (n, k) float.
+        which: Sub-policy of each sample, (n,).
         action, mask: Actions and real-joint masks, (n, a).
         old_logp, advantages: Log-probabilities when acting, normalized advantages, (n,).
     """

@@ -115,7 +115,7 @@ def update_subpolicies(
             if e_feats is not None:
                 z = e_feats[start // s.minibatch_size] if e_feats.dim() == 5 else e_feats[:, mb]
                 out = joint_grads(
-                    pol_p, z, e_which[mb], e_hot[mb], e_act[mb], e_mask[mb],
+                    pol_p, z, e_which[mb], e_act[mb], e_mask[mb],
                     e_old[mb], adv, s.clip, s.ent_coef,
                 )  # fmt: skip
             else:
