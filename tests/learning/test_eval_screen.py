@@ -14,8 +14,9 @@ import torch
 from modrobot.errors import LearningError
 from modrobot.learning.mlsh.checkpoint import load_checkpoint
 from modrobot.learning.mlsh.numpy_policy import NumpyPolicy
-from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.mlsh.trainer import SLICED, Trainer
 from modrobot.learning.results.evaluate import Evaluator
+from modrobot.learning.rollout.collectors import physics_threads
 from tests.learning.test_trainer import tiny_config
 
 
@@ -32,10 +33,15 @@ def _learnt(run: Path) -> dict[str, Any]:
     return {**state["policy"]["subs"], **critic}
 
 
-def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(tmp_path: Path) -> None:
+@pytest.mark.parametrize("overlap", [True, False])
+def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(
+    tmp_path: Path, overlap: bool
+) -> None:
     """The screen of a task is the full evaluation's episodes of it, to the bit: its
-    first one, then all; a screen that passes (the task within the distance on
-    average) gives the full evaluation, one that fails nothing."""
+    first one, then the others; a screen that passes (the task within the distance on
+    average) gives the full evaluation (the screen's episodes of that task, the other
+    tasks' evaluated after it), one that fails nothing. Only an evaluation of at least
+    SLICED episodes runs in slices (``overlap`` off, 2 cores)."""
     trainer = Trainer(tiny_config(eval_episodes=3), tmp_path / "run", progress=False)
     acting = NumpyPolicy.from_hierarchy(trainer.policy, trainer._current_masters())
     full = Evaluator(trainer._proto, 3).run(acting, seed=10_000)
@@ -47,12 +53,26 @@ def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(tmp_path: Path)
     first = full.per_task_mm()[trainer.task_names[0]]  # no evaluation yet: the first task
     assert first < full.worst_mm  # another task is farther: the screen reads the first
     for screen, passes in ((first * 1.001, True), (first * 0.999, False)):
-        on = Trainer(tiny_config(eval_episodes=3, eval_screen_mm=screen), tmp_path / "on")
+        cfg = tiny_config(eval_episodes=3, eval_screen_mm=screen, overlap_eval=overlap)
+        on = Trainer(cfg, tmp_path / "on")
         got = on._run_evaluation(acting, screen=True)
         assert (got is not None) == passes
-        if got is not None:
-            assert got.per_task_mm() == full.per_task_mm()
-        assert list(on._screens) == [(trainer.task_names[0], 1), (trainer.task_names[0], 3)]
+        if got is not None:  # the screened task's episodes and the others', in order
+            assert list(got.episodes) == list(full.episodes)
+            for name, eps in full.episodes.items():
+                for a, b in zip(got.episodes[name], eps, strict=True):
+                    assert a.final_distance == b.final_distance
+                    assert np.array_equal(a.ee, b.ee) and np.array_equal(
+                        a.subpolicies, b.subpolicies
+                    )
+            assert list(on._others) == [trainer.task_names[0]]
+        name = trainer.task_names[0]
+        assert list(on._screens) == [(name, 0, 1), (name, 1, 3)]
+        # 2 slices for 12 episodes and more (the full evaluation's here), when nothing
+        # runs beside them, and 2 cores; the screens' few episodes in one
+        sliced = 2 if physics_threads() >= 2 and not overlap else 0
+        assert len(on._evaluator._parts) == sliced and len(trainer.task_names) * 3 >= SLICED
+        assert all(not e._parts for e in [*on._screens.values(), *on._others.values()])
 
 
 def test_a_screened_run_learns_the_same_and_keeps_every_evaluation_within(

@@ -41,6 +41,54 @@ def test_screened_on_a_flat_policy_acts_on_nothing() -> None:
     assert all(acting.driver(name) is None for name in tasks.task_names)
 
 
+ACTING = SimpleNamespace(macro=5)
+"""A stand-in for the acting policy (the fake evaluations read its macro steps only)."""
+
+
+def _fake_evaluations(trainer: Trainer) -> object:
+    """Give ``trainer`` a fake full evaluation (returned) and fake evaluations of every
+    task but one, each of whose results holds its tasks' names only."""
+    names = trainer.task_names
+    full = object()
+    trainer._evaluator = SimpleNamespace(  # type: ignore[assignment]
+        names=names, run=lambda acting, seed: full
+    )
+    for name in names:
+        rest = SimpleNamespace(episodes={t: [f"{t} of the others"] for t in names if t != name})
+        trainer._others[name] = SimpleNamespace(run=lambda acting, seed, r=rest: r)  # type: ignore[assignment]
+    return full
+
+
+def _screened(trainer: Trainer, name: str, stages: dict[tuple[int, int], list[float]]) -> list:
+    """Give ``trainer`` screens of task ``name``: by (first, end) episode, the final
+    distances [mm] of those episodes. Returns the list the screens' runs are recorded
+    in (by their first episode) and, after it, the episodes they gave."""
+    ran: list = []
+    for (a, b), mm in stages.items():
+        episodes = [SimpleNamespace(final_distance=d / 1000, stage=a) for d in mm]
+        assert len(episodes) == b - a
+
+        def run(acting: object, seed: int, a: int = a, eps: list = episodes) -> object:
+            ran.append(a)
+            return SimpleNamespace(episodes={name: eps})
+
+        trainer._screens[(name, a, b)] = SimpleNamespace(run=run)  # type: ignore[assignment]
+    return ran
+
+
+def _taken_from_the_screen(got: object, trainer: Trainer, name: str, distances: list) -> bool:
+    """Whether ``got`` is an evaluation of every task: ``name``'s episodes the screens'
+    (at ``distances`` [mm], in order), the others' those of the evaluation of the other
+    tasks (:func:`_fake_evaluations`)."""
+    episodes = getattr(got, "episodes", None)
+    if not isinstance(episodes, dict) or list(episodes) != trainer.task_names:
+        return False
+    own = [1000 * e.final_distance for e in episodes[name]]
+    return own == pytest.approx(distances, rel=1e-12) and all(
+        episodes[t] == [f"{t} of the others"] for t in trainer.task_names if t != name
+    )
+
+
 def test_a_screen_keeps_an_evaluation_within_the_distance_as_its_row_rounds(
     tmp_path: Path,
 ) -> None:
@@ -50,66 +98,54 @@ def test_a_screen_keeps_an_evaluation_within_the_distance_as_its_row_rounds(
     cfg = tiny_config(eval_episodes=4, eval_screen_mm=1.0, stop_at_mm=1.0)
     trainer = Trainer(cfg, tmp_path / "run", progress=False)
     name = trainer.task_names[0]
-    full = object()
-    trainer._evaluator = SimpleNamespace(run=lambda acting, seed: full)  # type: ignore[assignment]
-    for first, kept in ((1.00004, True), (1.0001, False)):
-        row = SimpleNamespace(worst_mm=first, mean_mm=0.0)
+    _fake_evaluations(trainer)
+    for mm, kept in ((1.00004, True), (1.0001, False)):
+        row = SimpleNamespace(worst_mm=mm, mean_mm=0.0)
         reads: dict[str, object] = {}
         _eval_fields(reads, row)  # type: ignore[arg-type]
         assert (float(reads["eval_worst_mm"]) <= cfg.stop_at_mm) == kept  # type: ignore[arg-type]
-        screen = SimpleNamespace(per_task_mm=lambda first=first: {name: first})
-        for episodes in (1, 4):  # its first episode, then all
-            fake = SimpleNamespace(run=lambda acting, seed, s=screen: s)
-            trainer._screens[(name, episodes)] = fake  # type: ignore[assignment]
-        got = trainer._run_evaluation(None, screen=True)  # type: ignore[arg-type]
-        assert (got is full) == kept
-
-
-def _screened(trainer: Trainer, name: str, means: dict[int, float]) -> list[int]:
-    """Give ``trainer`` screens of task ``name`` whose runs read ``means`` (by episodes)
-    and a full evaluation; returns the list the screens' runs are recorded in."""
-    ran: list[int] = []
-    for episodes, mm in means.items():
-
-        def run(acting: object, seed: int, episodes: int = episodes, mm: float = mm) -> object:
-            ran.append(episodes)
-            return SimpleNamespace(per_task_mm=lambda: {name: mm})
-
-        trainer._screens[(name, episodes)] = SimpleNamespace(run=run)  # type: ignore[assignment]
-    return ran
+        ran = _screened(trainer, name, {(0, 1): [mm], (1, 4): [mm] * 3})
+        got = trainer._run_evaluation(ACTING, screen=True)  # type: ignore[arg-type]
+        assert ran == [0, 1]  # the first episode, then the others
+        assert _taken_from_the_screen(got, trainer, name, [mm] * 4) == kept
+        assert (got is None) == (not kept)
 
 
 def test_a_task_whose_first_episode_passes_but_not_its_mean_is_screened_out(
     tmp_path: Path,
 ) -> None:
     """At 1 mm over 4 episodes, a first episode at 2 mm (within 4 x 1 mm) lets the
-    screen run all the task's episodes; a mean of 1.5 mm leaves the evaluation out, 0.9
-    mm keeps it (the full evaluation then runs)."""
+    screen run the task's others; a mean of 1.5 mm leaves the evaluation out, 0.9 mm
+    keeps it: the evaluation of the other tasks then runs, and the screened task's
+    episodes are the screen's."""
     trainer = Trainer(tiny_config(eval_episodes=4, eval_screen_mm=1.0), tmp_path / "run")
     name = trainer.task_names[0]
-    full = object()
-    trainer._evaluator = SimpleNamespace(run=lambda acting, seed: full)  # type: ignore[assignment]
+    _fake_evaluations(trainer)
     for mean, kept in ((1.5, False), (0.9, True)):
-        ran = _screened(trainer, name, {1: 2.0, 4: mean})
-        got = trainer._run_evaluation(None, screen=True)  # type: ignore[arg-type]
-        assert ran == [1, 4] and (got is full) == kept
-    ran = _screened(trainer, name, {1: 4.1, 4: 0.0})  # beyond 4 mm: out at once
-    assert trainer._run_evaluation(None, screen=True) is None  # type: ignore[arg-type]
-    assert ran == [1]
+        rest = [(4 * mean - 2.0) / 3] * 3
+        ran = _screened(trainer, name, {(0, 1): [2.0], (1, 4): rest})
+        got = trainer._run_evaluation(ACTING, screen=True)  # type: ignore[arg-type]
+        assert ran == [0, 1] and _taken_from_the_screen(got, trainer, name, [2.0, *rest]) == kept
+    ran = _screened(trainer, name, {(0, 1): [4.1], (1, 4): [0.0] * 3})  # beyond 4 mm: out
+    assert trainer._run_evaluation(ACTING, screen=True) is None  # type: ignore[arg-type]
+    assert ran == [0]
 
 
-def test_after_an_evaluation_within_the_distance_the_first_episode_screens_alone(
+def test_after_an_evaluation_within_the_distance_nothing_screens(
     tmp_path: Path,
 ) -> None:
-    """Once the last evaluation was within the distance, the screen reads the farthest
-    task's first episode only, and the full evaluation follows."""
+    """Once the last evaluation was within the distance, the full evaluation runs with
+    no screen; after one beyond it, the farthest task is screened (its first episode,
+    then the others) and the evaluation of the other tasks completes it."""
     trainer = Trainer(tiny_config(eval_episodes=4, eval_screen_mm=1.0), tmp_path / "run")
     names = trainer.task_names
-    full = object()
-    trainer._evaluator = SimpleNamespace(run=lambda acting, seed: full)  # type: ignore[assignment]
-    for last, screened in ((0.8, [1]), (1.2, [1, 4])):
+    full = _fake_evaluations(trainer)
+    for last, screened in ((0.8, []), (1.2, [0, 1])):
         per_task = dict.fromkeys(names, 0.1) | {names[-1]: last}  # the last task the farthest
         trainer.last_eval = SimpleNamespace(per_task_mm=lambda p=per_task: p)  # type: ignore[assignment]
-        ran = _screened(trainer, names[-1], {1: 2.0, 4: 0.9})
-        assert trainer._run_evaluation(None, screen=True) is full  # type: ignore[arg-type]
+        ran = _screened(trainer, names[-1], {(0, 1): [2.0], (1, 4): [0.5] * 3})
+        got = trainer._run_evaluation(ACTING, screen=True)  # type: ignore[arg-type]
         assert ran == screened
+        assert (got is full) == (not screened)
+        taken = _taken_from_the_screen(got, trainer, names[-1], [2.0, 0.5, 0.5, 0.5])
+        assert taken == bool(screened)

@@ -41,7 +41,7 @@ from ..._files import write_atomic
 from ..._progress import note_if_slow
 from ...errors import LearningError
 from ..envs.taskset import TaskSet, snapshot_taskset
-from ..results.evaluate import EvalResult, Evaluator
+from ..results.evaluate import Episode, EvalResult, Evaluator
 from ..rollout.collectors import (
     COMPILE_NOTE,
     Collector,
@@ -182,7 +182,8 @@ class Trainer:
         self.best = math.inf
         self.last_eval: EvalResult | None = None
         self._evaluator: Evaluator | None = None
-        self._screens: dict[tuple[str, int], Evaluator] = {}  # by task and episodes
+        self._screens: dict[tuple[str, int, int], Evaluator] = {}  # by task, episodes
+        self._others: dict[str, Evaluator] = {}  # every task but one (screened), by it
         self._eval_key = ""  # fingerprint of the policy last evaluated
         # (iteration, episodes) collected ahead: during the last evaluation (overlap_eval,
         # by the policy as it is), or during the last update (overlap_collect, by the
@@ -292,10 +293,10 @@ class Trainer:
         with prof.part("checkpoint"):
             self._save("checkpoint.pt")
         with prof.part("evaluation"):  # their MuJoCo batches (a next train() builds them anew)
-            for evaluator in (self._evaluator, *self._screens.values()):
+            for evaluator in (self._evaluator, *self._screens.values(), *self._others.values()):
                 if evaluator is not None:
                     evaluator.close()
-        self._evaluator, self._screens = None, {}
+        self._evaluator, self._screens, self._others = None, {}, {}
         summary = {
             "iterations": self.iteration,
             "env_steps": self.steps,
@@ -674,36 +675,60 @@ class Trainer:
         with ``screen`` and ``eval_screen_mm`` ``None`` if one task (the farthest at the
         last evaluation, else the first task) is seen farther than ``eval_screen_mm`` on
         average (and the rows' rounding): first by its first episode, which must end
-        within ``eval_episodes`` times the distance, then, unless the last evaluation
-        was within the distance, by all its episodes. They are the full evaluation's
-        episodes of it, from the same starts. An evaluation within the distance has
-        every task within it, so none is left out."""
+        within ``eval_episodes`` times the distance, then with its other episodes (a
+        task within the distance on average has no set of its episodes summing beyond
+        ``eval_episodes`` times it).
+
+        They are the full evaluation's episodes of that task, from the same starts, and
+        the full evaluation takes them as they are (the other tasks' run after them). An
+        evaluation within the distance has every task within it, so none is left out;
+        after one within the distance there is no screen (the next is most often within
+        too)."""
         cfg, seed = self.cfg, 10_000 + self.cfg.seed
-        # in 2 slices on 2 cores when nothing runs beside them (the same numbers, sooner)
+        # in 2 slices on 2 cores when nothing runs beside them (the same numbers, sooner
+        # from SLICED episodes on; fewer are stepped sooner in one)
         slices = 2 if physics_threads() >= 2 and not cfg.overlap_eval else 1
+
+        def evaluator(tasks: list[str] | None, pairs: list[tuple[int, int]] | None) -> Evaluator:
+            n = len(pairs) if pairs else len(tasks or self.task_names) * cfg.eval_episodes
+            return Evaluator(
+                self._proto, cfg.eval_episodes, tasks=tasks, compiled=True, _pairs=pairs,
+                slices=slices if n >= SLICED else 1,
+            )  # fmt: skip
+
         if self._evaluator is None:  # built once: the task file is read at start only
-            self._evaluator = Evaluator(
-                self._proto, cfg.eval_episodes, compiled=True, slices=slices
-            )
-        if screen and cfg.eval_screen_mm > 0:
-            last = self.last_eval.per_task_mm() if self.last_eval is not None else {}
-            name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
-            # a row reads 4 decimals (_eval_fields) and the stop reads the row: a task
-            # the row puts within the distance is within this (float rounding aside)
-            within = (cfg.eval_screen_mm + 0.5e-4) * (1 + 1e-9)
-            many = len(self.task_names) > 1
-            stages = [1] if cfg.eval_episodes > 1 or many else []  # else: the evaluation
-            if cfg.eval_episodes > 1 and many and not (last and max(last.values()) <= within):
-                stages.append(cfg.eval_episodes)  # the whole task, unless it was within
-            for episodes in stages:
-                if (name, episodes) not in self._screens:
-                    self._screens[(name, episodes)] = Evaluator(
-                        self._proto, episodes, tasks=[name], compiled=True, slices=slices
-                    )
-                mean = self._screens[(name, episodes)].run(acting, seed=seed).per_task_mm()
-                if mean[name] > within * cfg.eval_episodes / episodes:
-                    return None
-        return self._evaluator.run(acting, seed=seed)
+            self._evaluator = evaluator(None, None)
+        last = self.last_eval.per_task_mm() if self.last_eval is not None else {}
+        # a row reads 4 decimals (_eval_fields) and the stop reads the row: a task the row
+        # puts within the distance is within this (float rounding aside)
+        within = (cfg.eval_screen_mm + 0.5e-4) * (1 + 1e-9)
+        many = len(self.task_names) > 1
+        episodes = cfg.eval_episodes
+        if (
+            not (screen and cfg.eval_screen_mm > 0)
+            or (last and max(last.values()) <= within)
+            or (not many and episodes == 1)  # the screen would be the evaluation
+        ):
+            return self._evaluator.run(acting, seed=seed)
+        name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
+        seen: list[Episode] = []
+        for stage in ((0, 1), (1, episodes)):
+            if stage[0] == stage[1]:
+                continue
+            if (name, *stage) not in self._screens:
+                self._screens[(name, *stage)] = evaluator([name], [(0, e) for e in range(*stage)])
+            seen += self._screens[(name, *stage)].run(acting, seed=seed).episodes[name]
+            if not many and stage[1] == episodes:  # the whole evaluation: no screen
+                break
+            if sum(e.final_distance for e in seen) * 1000 > within * episodes:
+                return None
+        if not many:
+            return EvalResult({name: seen}, macro=acting.macro)
+        if name not in self._others:  # every task but the screened one
+            self._others[name] = evaluator([t for t in self._evaluator.names if t != name], None)
+        rest = self._others[name].run(acting, seed=seed).episodes
+        by_task = {t: seen if t == name else rest[t] for t in self._evaluator.names}
+        return EvalResult(by_task, macro=acting.macro)
 
     def _evaluate_beside_rollout(self, acting: NumpyPolicy, screen: bool) -> EvalResult | None:
         """The evaluation on a worker thread while this thread collects the next
@@ -907,6 +932,15 @@ class Trainer:
         if pending is not None:  # episodes collected ahead (overlap_collect)
             arrays = {k: v.numpy() for k, v in pending["arrays"].items()}
             self._prefetched = (int(pending["iteration"]), arrays)
+
+
+SLICED = 12
+"""Episodes from which an evaluation in 2 slices (``overlap_eval: false``, 2 cores) ends
+sooner than in one: the joint-by-joint config's 12 and 16 took 178 and 198 ms in 2, 194
+and 245 in one; its 1, 3, 4 and 8 took 31, 65, 70 and 151 ms in one, 36, 105, 102 and
+165 in 2 (``Evaluator.run``, medians of 5, alternating): each episode's policy and
+bookkeeping hold the GIL, and with few episodes a slice they outweigh the physics the
+other slice runs meanwhile."""
 
 
 def _eval_fields(row: dict[str, Any], result: EvalResult) -> None:
