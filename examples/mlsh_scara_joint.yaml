@@ -41,11 +41,11 @@ threads: 2
 # evaluation takes alone (about 3 % more env steps/s without; the same numbers).
 overlap_eval: false
 # The periodic evaluations screened at 1 mm: one episode of the task farthest at the
-# last evaluation first (it must end within 4 mm), then all its episodes (within 1 mm on
-# average), and the full evaluation only then. An evaluation within 1 mm passes both, so
-# the run is seen within 1 mm and 0.1 mm at the same iterations with the same numbers,
-# and until then an evaluation costs one task's episodes at most (docs/learning.md,
-# "Screened evaluations").
+# last evaluation first (it must end within 4 mm), then its other episodes (all within 1
+# mm on average), and the other tasks' only then. An evaluation within 1 mm passes both,
+# so the run is seen within 1 mm and 0.1 mm at the same iterations with the same
+# numbers; until then an evaluation costs one task's episodes at most, and after one
+# within 1 mm the next runs unscreened (docs/learning.md, "Screened evaluations").
 eval_screen_mm: 1.0
 # No standard deviation floor on the observation statistics (the default 0.5 is for runs
 # with spatial arms, whose axes vary where planar ones are constant): to 1 mm it took

@@ -163,12 +163,13 @@ class TrainConfig:
     eval_screen_mm: float = 0.0
     """Screen the periodic evaluations [mm]: each first runs the episodes of one task
     (the task farthest at the last evaluation; the full evaluation's episodes of it,
-    from the same starts) and the full evaluation only if that task ended within this
-    distance on average, which an evaluation within it implies. So the first evaluation
-    within this distance, or a smaller one (``stop_at_mm``: a larger one is refused),
-    comes at the same iteration with the same numbers, and a screened-out one costs one
-    task's episodes; their rows stay empty and ``best.pt`` is the best full evaluation.
-    0: every periodic evaluation is full."""
+    from the same starts, which it then takes as they are) and the other tasks' only if
+    that task ended within this distance on average, which an evaluation within it
+    implies. So the first evaluation within this distance, or a smaller one
+    (``stop_at_mm``: a larger one is refused), comes at the same iteration with the same
+    numbers, and a screened-out one costs one task's episodes at most; their rows stay
+    empty and ``best.pt`` is the best full evaluation. After an evaluation within the
+    distance the next is not screened. 0: every periodic evaluation is full."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
     seed: int = 0
