@@ -128,6 +128,32 @@ def test_the_means_are_the_torch_networks(run: Any) -> None:
     np.testing.assert_allclose(got, want.numpy(), rtol=1e-4, atol=1e-5)
 
 
+def test_a_compiled_numpy_policy_acts_as_the_compiled_rollouts(run: Any) -> None:
+    """The evaluation's policy with ``compiled`` (a run trained with compiled_policy):
+    the means of the compiled rollouts' actor to the bit, NumPy's float64 ones to
+    rounding, each row's the same alone or in a batch; its fingerprint differs (an
+    evaluation by the one is not reused for the other)."""
+    from modrobot.learning.mlsh.numpy_policy import NumpyPolicy
+
+    _kind, cfg, policy, ts = run
+    fast = NumpyActor(policy.subs, policy.critic, compiled=True)
+    plain = NumpyPolicy.from_hierarchy(policy)
+    compiled = dataclasses.replace(plain, compiled=True)
+    x, which, mask, _noise = inputs(cfg, ts, 500, seed=3)
+    got = compiled.mean(x, which, mask)
+    want = fast.mean(x, which, mask)
+    real = mask > 0
+    assert np.array_equal(got[real], want[real]) and got.dtype == np.float64
+    reference = plain.mean(x, which, mask)
+    scale = np.abs(reference[real]).max()
+    assert np.abs(got - reference)[real].max() <= 1e-5 * scale
+    for i in (0, 7):
+        row = slice(i, i + 1)
+        assert np.array_equal(compiled.mean(x[row], which[row], mask[row])[0], got[i])
+    assert compiled.fingerprint() != plain.fingerprint()
+    assert not plain.compiled and plain._kernel_args is None  # NumPy's never compiled
+
+
 def test_masters_choose_as_numpy(run: Any) -> None:
     """A compiled master makes NumPy's choices from the same draws (20,000 rows), its
     log-probabilities and values to 1e-12."""

@@ -166,3 +166,34 @@ def test_an_evaluation_in_slices_has_the_episodes_of_one_batch(tmp_path: Path, s
         assert sum(e.q is not None for eps in got.episodes.values() for e in eps) == (
             record * len(got.episodes)
         )
+
+
+def test_a_run_acting_compiled_is_evaluated_as_it_acts(tmp_path: Path) -> None:
+    """A run trained with compiled_policy evaluates with the compiled means (its
+    evaluation is that of the compiled NumPy policy, to the bit), and loading it for
+    ``modrobot evaluate`` gives the compiled policy; a run acting in NumPy loads NumPy's."""
+    from dataclasses import replace
+
+    from modrobot.learning.mlsh.train_config import TrainConfig
+    from modrobot.learning.results.report import load_run_numpy
+    from tests.conftest import EXAMPLES
+
+    joint = TrainConfig.from_yaml(EXAMPLES / "mlsh_scara_joint.yaml").to_dict()
+    keep = ("tasks", "env", "sharing", "subpolicies", "compiled_policy", "obs_std_floor")
+    cfg = tiny_config(**{k: joint[k] for k in keep}, total_steps=40, eval_episodes=2)
+    assert cfg.compiled_policy and cfg.sharing == "joint"
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    trainer.train()
+    acting = NumpyPolicy.from_hierarchy(trainer.policy, trainer._current_masters())
+    evaluator = Evaluator(trainer._proto, 2)
+    want = evaluator.run(replace(acting, compiled=True), seed=10_000 + cfg.seed)
+    assert trainer.last_eval is not None
+    assert trainer.last_eval.per_task_mm() == want.per_task_mm()
+    numpy = evaluator.run(acting, seed=10_000 + cfg.seed)  # NumPy's: other last digits
+    assert numpy.per_task_mm() != want.per_task_mm()
+    assert numpy.per_task_mm() == pytest.approx(want.per_task_mm(), rel=1e-5)
+    for name, eps in want.episodes.items():
+        for a, b in zip(trainer.last_eval.episodes[name], eps, strict=True):
+            assert np.array_equal(a.ee, b.ee)
+    assert load_run_numpy(tmp_path / "run", "checkpoint")[1].compiled
+    assert not load_run_numpy(EXAMPLES / "pretrained")[1].compiled

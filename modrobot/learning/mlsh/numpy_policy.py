@@ -125,6 +125,13 @@ class NumpyPolicy:
             :data:`~modrobot.learning.results.report.SCREEN_MM`).
         progress_inputs: Where the rule ``screened`` reads ``ee_error`` and
             ``ee_velocity`` in the padded observation.
+        compiled: The sub-policies' means as the compiled rollouts compute them
+            (:class:`~modrobot.learning.rollout.numpy_actor.NumpyActor`'s ``compiled``:
+            numba kernels, float32 joint by joint, without the GIL; loaded on first use)
+            instead of NumPy's float64: their numbers to rounding, those of the run's
+            rollouts when it trained with ``compiled_policy`` (training's evaluations
+            and ``modrobot evaluate`` then act so, :func:`~modrobot.learning.results.
+            report.load_run_numpy`).
     """
 
     obs_dim: int
@@ -145,6 +152,10 @@ class NumpyPolicy:
     ik_inputs: tuple[slice, slice] | None = None
     screened: tuple[int, ...] | None = None
     progress_inputs: tuple[slice, slice] | None = None
+    compiled: bool = False
+    _kernel_args: tuple[np.ndarray, ...] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
 
     @classmethod
     def from_state(
@@ -216,7 +227,7 @@ class NumpyPolicy:
             arrays += [a for layer in self.shared for a in layer]
         for a in arrays:
             h.update(np.ascontiguousarray(a).tobytes())
-        h.update(repr((self.k, self.macro, self.joint is not None)).encode())
+        h.update(repr((self.k, self.macro, self.joint is not None, self.compiled)).encode())
         if self.unseen == "ik":
             h.update(f"unseen {self.unseen} {self.ik_inputs}".encode())
         elif self.unseen == "screened":
@@ -289,6 +300,8 @@ class NumpyPolicy:
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at normalized ``x[i]``, (n, act_dim)."""
+        if self.compiled:
+            return self._compiled_mean(x, which, mask)
         if self.joint is not None:
             out: np.ndarray = joint_mean(NUMPY, self.joint, x, which, mask)
             return out
@@ -299,6 +312,38 @@ class NumpyPolicy:
             h = np.tanh(np.einsum("bi,bih->bh", x, self.w1[which]) + self.b1[which])
             h = np.tanh(np.einsum("bi,bih->bh", h, self.w2[which]) + self.b2[which])
         out = np.einsum("bi,bih->bh", h, self.w3[which]) + self.b3[which]
+        return out
+
+    def _compiled_mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """:meth:`mean` by the compiled rollouts' kernels (as ``NumpyActor.mean`` with
+        ``compiled``): float32 weights in C order joint by joint (the float64 copies hold
+        float32 values), float64 ones for an MLP."""
+        from . import _forward_kernel as k
+
+        which = np.ascontiguousarray(which, dtype=np.int64)
+        if self._kernel_args is None:
+            k.warm()  # numba's import and the kernels' load, once
+            if self.joint is not None:
+                p = self.joint
+                ints = (p.joint_index, p.global_index)
+                floats = (p.sign, p.scaled)
+                layers = (p.w1[0], p.b1[0], p.w2[0], p.b2[0], p.w3, p.b3)
+                self._kernel_args = (
+                    *(np.ascontiguousarray(a, dtype=np.int64) for a in ints),
+                    *(np.ascontiguousarray(a, dtype=np.float32) for a in floats),
+                    np.ascontiguousarray(p.error_inputs, dtype=np.int64),
+                    *(np.ascontiguousarray(a, dtype=np.float32) for a in layers),
+                )
+            else:
+                layers = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
+                self._kernel_args = tuple(np.ascontiguousarray(a) for a in layers)
+        if self.joint is not None:
+            x32 = np.ascontiguousarray(x, dtype=np.float32)
+            real = np.ascontiguousarray(mask, dtype=np.float32)
+            mu: np.ndarray = k.joint_mean(x32, *self._kernel_args, which, real)
+            return mu.astype(np.float64)
+        trunk = np.zeros(len(x), dtype=np.int64) if self.w1.shape[0] == 1 else which
+        out: np.ndarray = k.mlp(np.ascontiguousarray(x), *self._kernel_args, trunk, which)
         return out
 
     def act(

@@ -193,8 +193,10 @@ class TrainConfig:
     compiled_policy: bool = False
     """Act in training's rollouts with the compiled policy and masters (numba kernels,
     which release the GIL) instead of NumPy: the same numbers to rounding (sums in
-    another order), which moves a run's trajectory, so a resumed run keeps it. The
-    evaluations act in NumPy either way."""
+    another order), which moves a run's trajectory, so a resumed run keeps it. Its
+    evaluations (training's and ``modrobot evaluate``'s) act with the compiled means too
+    (:class:`~modrobot.learning.mlsh.numpy_policy.NumpyPolicy`'s ``compiled``), so they
+    evaluate the policy the rollouts ran, and agree with each other to the bit."""
     overlap_eval: bool = True
     """Collect the next iteration's episodes while an evaluation runs (on a thread; both
     act with the same policy, so the numbers are those without it)."""

@@ -747,6 +747,8 @@ class Trainer:
 
     def _evaluate_now(self, prefetch: bool, screen: bool) -> EvalResult | None:
         acting = NumpyPolicy.from_hierarchy(self.policy, self._current_masters())
+        if self.cfg.compiled_policy:  # as the rollouts act (and modrobot evaluate of the run)
+            acting = replace(acting, compiled=True)
         key = acting.fingerprint()
         result: EvalResult | None
         if self.last_eval is not None and key == self._eval_key and self.last_eval.episodes:

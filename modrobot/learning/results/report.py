@@ -52,9 +52,14 @@ def load_run(
 def load_run_numpy(
     run_dir: str | Path, checkpoint: str = "best"
 ) -> tuple[TrainConfig, NumpyPolicy, dict[str, Any]]:
-    """As :func:`load_run`, without torch: the policy in NumPy, tensors as arrays."""
+    """As :func:`load_run`, without torch: the policy in NumPy, tensors as arrays (its
+    means compiled, as the run's rollouts and evaluations computed them, when it trained
+    with ``compiled_policy``)."""
     cfg, state = _run_state(run_dir, checkpoint, arrays=True)
-    return cfg, NumpyPolicy.from_state(state["policy"]), state
+    policy = NumpyPolicy.from_state(state["policy"])
+    if cfg.compiled_policy:
+        policy = dataclasses.replace(policy, compiled=True)
+    return cfg, policy, state
 
 
 def _run_state(
