@@ -159,8 +159,9 @@ class Evaluator:
     pads), stepped in MuJoCo batches (:class:`~modrobot.learning.envs.taskset_batch.
     TaskSetBatch`, on ``threads`` threads) and driven by the policy in NumPy
     (:class:`~modrobot.learning.mlsh.numpy_policy.NumpyPolicy`, or its compiled means):
-    one forward pass per control step for all tasks and episodes. Build it once and :meth:`run` it as often as
-    needed (the trainer's periodic evaluations reuse its environments).
+    one forward pass per control step for all tasks and episodes. Build it once and
+    :meth:`run` it as often as needed (the trainer's periodic evaluations reuse its
+    environments).
 
     Episode ``e`` of task ``i`` starts as ``taskset.reset(seed=seed + 1000 * i + e,
     options={"task": i})`` starts it.
