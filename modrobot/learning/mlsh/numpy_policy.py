@@ -318,8 +318,9 @@ class NumpyPolicy:
         """:meth:`mean` by the compiled rollouts' kernels (as ``NumpyActor.mean`` with
         ``compiled``): float32 weights in C order joint by joint (the float64 copies hold
         float32 values), float64 ones for an MLP."""
-        from . import _forward_kernel as k
+        from . import _forward_kernel
 
+        k: Any = _forward_kernel
         which = np.ascontiguousarray(which, dtype=np.int64)
         if self._kernel_args is None:
             k.warm()  # numba's import and the kernels' load, once

@@ -712,9 +712,8 @@ class Trainer:
             return self._evaluator.run(acting, seed=seed)
         name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
         seen: list[Episode] = []
-        for stage in ((0, 1), (1, episodes)):
-            if stage[0] == stage[1]:
-                continue
+        stages: list[tuple[int, int]] = [(0, 1), (1, episodes)] if episodes > 1 else [(0, 1)]
+        for stage in stages:
             if (name, *stage) not in self._screens:
                 self._screens[(name, *stage)] = evaluator([name], [(0, e) for e in range(*stage)])
             seen += self._screens[(name, *stage)].run(acting, seed=seed).episodes[name]
