@@ -941,7 +941,9 @@ sooner than in one: the joint-by-joint config's 12 and 16 took 178 and 198 ms in
 and 245 in one; its 1, 3, 4 and 8 took 31, 65, 70 and 151 ms in one, 36, 105, 102 and
 165 in 2 (``Evaluator.run``, medians of 5, alternating): each episode's policy and
 bookkeeping hold the GIL, and with few episodes a slice they outweigh the physics the
-other slice runs meanwhile."""
+other slice runs meanwhile. Acting with the compiled means (``compiled_policy``), which
+hold it less: 3 episodes 59 ms in one against 73 in 2, 4 even, 8 119 against 112, 12 207
+against 179, on a slower machine the same day."""
 
 
 def _eval_fields(row: dict[str, Any], result: EvalResult) -> None:
