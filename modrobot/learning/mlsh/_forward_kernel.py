@@ -13,7 +13,8 @@ batch it is computed in; the rounding differs from NumPy's products (BLAS, ``ein
 by a few units in the last place, and the normalization is NumPy's to the bit. Calls
 release the GIL (``nogil``): two threads run two batches at once.
 
-This module imports numba: only the compiled paths load it (evaluation never does). The
+This module imports numba: only the compiled paths load it (the rollouts with
+``compiled``, and the evaluations of runs trained with ``compiled_policy``). The
 first compile takes about 13 s; numba's on-disk cache serves later processes (about 1 s:
 :func:`warm` loads every kernel before a timed run).
 """
@@ -21,6 +22,7 @@ first compile takes about 13 s; numba's on-disk cache serves later processes (ab
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -452,6 +454,40 @@ def normalize(
                 v = c
             out[r, i] = np.float32(v * np.float64(mask[r, i]))
     return out
+
+
+def joint_arguments(p: Any) -> tuple[np.ndarray, ...]:
+    """The joint-by-joint weights (a :class:`~modrobot.learning.mlsh.forward.
+    JointWeights`) as :func:`joint_mean` and :func:`joint_gaussian` read them, after the
+    observations: int64 indices and float32 numbers in C order (the kernels' loops over a
+    layer's outputs then read consecutive floats and vectorize: torch's weights are
+    transposed views, whose rows are strided)."""
+    ints = (p.joint_index, p.global_index)
+    floats = (p.sign, p.scaled)
+    layers = (p.w1[0], p.b1[0], p.w2[0], p.b2[0], p.w3, p.b3)
+    return (
+        *(np.ascontiguousarray(a, dtype=np.int64) for a in ints),
+        *(np.ascontiguousarray(a, dtype=np.float32) for a in floats),
+        np.ascontiguousarray(p.error_inputs, dtype=np.int64),
+        *(np.ascontiguousarray(a, dtype=np.float32) for a in layers),
+    )
+
+
+def joint_means(
+    args: tuple[np.ndarray, ...], x: np.ndarray, which: np.ndarray, mask: np.ndarray | None
+) -> np.ndarray:
+    """:func:`joint_mean` of :func:`joint_arguments` ``args`` at the observations ``x``
+    (float32 in the kernel), as float64; ``mask``: the real joints (``None``: all)."""
+    slots = args[0].shape[0]
+    real = (
+        np.ones((len(x), slots), dtype=np.float32)
+        if mask is None
+        else np.ascontiguousarray(mask, dtype=np.float32)
+    )
+    x32 = np.ascontiguousarray(x, dtype=np.float32)
+    kernel: Any = joint_mean  # its 11 weights' arrays are ``args``
+    mu: np.ndarray = kernel(x32, *args, np.ascontiguousarray(which, dtype=np.int64), real)
+    return mu.astype(np.float64)
 
 
 _WARM: list[float] = []

@@ -315,34 +315,24 @@ class NumpyPolicy:
         return out
 
     def _compiled_mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """:meth:`mean` by the compiled rollouts' kernels (as ``NumpyActor.mean`` with
-        ``compiled``): float32 weights in C order joint by joint (the float64 copies hold
-        float32 values), float64 ones for an MLP."""
+        """:meth:`mean` by the compiled rollouts' kernels, on the arguments
+        ``NumpyActor(..., compiled=True)`` passes them (the float64 copies here hold
+        float32 values)."""
         from . import _forward_kernel
 
         k: Any = _forward_kernel
-        which = np.ascontiguousarray(which, dtype=np.int64)
         if self._kernel_args is None:
             k.warm()  # numba's import and the kernels' load, once
-            if self.joint is not None:
-                p = self.joint
-                ints = (p.joint_index, p.global_index)
-                floats = (p.sign, p.scaled)
-                layers = (p.w1[0], p.b1[0], p.w2[0], p.b2[0], p.w3, p.b3)
-                self._kernel_args = (
-                    *(np.ascontiguousarray(a, dtype=np.int64) for a in ints),
-                    *(np.ascontiguousarray(a, dtype=np.float32) for a in floats),
-                    np.ascontiguousarray(p.error_inputs, dtype=np.int64),
-                    *(np.ascontiguousarray(a, dtype=np.float32) for a in layers),
-                )
-            else:
-                layers = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
-                self._kernel_args = tuple(np.ascontiguousarray(a) for a in layers)
+            layers = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
+            self._kernel_args = (
+                k.joint_arguments(self.joint)
+                if self.joint is not None
+                else tuple(np.ascontiguousarray(a) for a in layers)
+            )
         if self.joint is not None:
-            x32 = np.ascontiguousarray(x, dtype=np.float32)
-            real = np.ascontiguousarray(mask, dtype=np.float32)
-            mu: np.ndarray = k.joint_mean(x32, *self._kernel_args, which, real)
-            return mu.astype(np.float64)
+            mu: np.ndarray = k.joint_means(self._kernel_args, x, which, mask)
+            return mu
+        which = np.ascontiguousarray(which, dtype=np.int64)
         trunk = np.zeros(len(x), dtype=np.int64) if self.w1.shape[0] == 1 else which
         out: np.ndarray = k.mlp(np.ascontiguousarray(x), *self._kernel_args, trunk, which)
         return out

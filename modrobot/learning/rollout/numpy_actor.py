@@ -199,18 +199,8 @@ class NumpyActor:
         if compiled:
             _kernels().warm()  # numba's import and the kernels' load, once, here
             self._critic = _stacked(self.critic)
-            if self.joint is not None:
-                # C order for the kernels: torch's weights are transposed views, whose rows
-                # are strided; the kernels' loops over a layer's outputs then read
-                # consecutive floats and vectorize (about 2.4x faster, the same numbers)
-                p = self.joint
-                self._joint_c = tuple(
-                    np.ascontiguousarray(a)
-                    for a in (
-                        p.joint_index, p.global_index, p.sign, p.scaled, p.error_inputs,
-                        p.w1[0], p.b1[0], p.w2[0], p.b2[0], p.w3, p.b3,
-                    )
-                )  # fmt: skip
+            if self.joint is not None:  # C order: the kernels' loops vectorize (2.4x)
+                self._joint_c = _kernels().joint_arguments(self.joint)
 
     def mean(self, x: np.ndarray, which: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Mean action of sub-policy ``which[i]`` at ``x[i]`` (``mask``: the real joints,
@@ -267,14 +257,8 @@ class NumpyActor:
         k = _kernels()
         which = np.ascontiguousarray(which, dtype=np.int64)
         if self.joint is not None:
-            real = (
-                np.ones((len(x), self.joint.joint_index.shape[0]), dtype=np.float32)
-                if mask is None
-                else np.ascontiguousarray(mask, dtype=np.float32)
-            )
-            x32 = np.ascontiguousarray(x, dtype=np.float32)
-            mu: np.ndarray = k.joint_mean(x32, *self._joint_c, which, real)
-            return mu.astype(np.float64)
+            mu: np.ndarray = k.joint_means(self._joint_c, x, which, mask)
+            return mu
         weights = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
         out: np.ndarray = k.mlp(_rows(x), *weights, self._trunks(which), which)
         return out
