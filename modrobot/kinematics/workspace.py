@@ -311,9 +311,9 @@ def estimate_reach(kin: Kinematics, samples: int = 1024, seed: int = 0) -> float
     for i in np.argsort(scores)[-4:]:
         q = qs[int(i)].copy()
         step = 0.2
-        current = dist(kin.position(q))
+        p = kin.position(q)  # the position at q, kept with it (not computed again)
+        current = dist(p)
         for _ in range(60):
-            p = kin.position(q)
             d = p - origin
             radial = d - d.dot(axis) * axis
             norm = np.linalg.norm(radial)
@@ -321,9 +321,10 @@ def estimate_reach(kin: Kinematics, samples: int = 1024, seed: int = 0) -> float
                 break
             grad = kin.jacobian(q)[:3].T @ (radial / norm)
             trial = np.clip(q + step * grad, low, high)
-            value = dist(kin.position(trial))
+            at_trial = kin.position(trial)
+            value = dist(at_trial)
             if value > current:
-                q, current = trial, value
+                q, p, current = trial, at_trial, value
                 step *= 1.5
             else:
                 step *= 0.5

@@ -6,13 +6,14 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from modrobot import Assembly, ConfigurationError, SpecError
 from modrobot.cli import main
-from modrobot.kinematics.workspace import check_targets, sample_workspace
+from modrobot.kinematics.workspace import check_targets, estimate_reach, sample_workspace
 from tests.conftest import EXAMPLES
 
 TWO_LINK = [
@@ -208,3 +209,53 @@ def test_the_number_of_samples_is_bounded(scara4: Assembly) -> None:
     from modrobot.cli import kinematics as cli_kinematics
 
     assert cli_kinematics.MAX_SAMPLES == MAX_SAMPLES  # the CLI checks it without NumPy
+
+
+def _reach_recomputing_positions(kin: Any, samples: int, seed: int = 0) -> float:
+    """estimate_reach as first written: the position at q computed again at the start of
+    every refinement step (the same function, so the same numbers)."""
+    origin, axis = kin.first_axis()
+    rng = np.random.default_rng(seed)
+
+    def dist(p: np.ndarray) -> float:
+        d = p - origin
+        return float(np.linalg.norm(d - d.dot(axis) * axis))
+
+    low = np.where(np.isfinite(kin.lower), kin.lower, -np.pi)
+    high = np.where(np.isfinite(kin.upper), kin.upper, np.pi)
+    qs = [*rng.uniform(low, high, size=(samples, kin.dof)), kin.neutral()]
+    points = np.array([kin.position(q) for q in qs]) - origin
+    radial = points - np.outer(points @ axis, axis)
+    scores = np.sqrt(np.einsum("ij,ij->i", radial, radial))
+    best = float(scores.max())
+    for i in np.argsort(scores)[-4:]:
+        q = qs[int(i)].copy()
+        step = 0.2
+        current = dist(kin.position(q))
+        for _ in range(60):
+            d = kin.position(q) - origin
+            radial = d - d.dot(axis) * axis
+            norm = np.linalg.norm(radial)
+            if norm < 1e-12:
+                break
+            grad = kin.jacobian(q)[:3].T @ (radial / norm)
+            trial = np.clip(q + step * grad, low, high)
+            value = dist(kin.position(trial))
+            if value > current:
+                q, current = trial, value
+                step *= 1.5
+            else:
+                step *= 0.5
+                if step < 1e-6:
+                    break
+        best = max(best, current)
+    return best
+
+
+@pytest.mark.parametrize("spec", ["scara_3dof", "scara_4dof", "arm_6dof"])
+def test_the_reach_refinement_keeps_the_position_it_computed(spec: str) -> None:
+    """estimate_reach keeps the end effector's position with the configuration it refines
+    instead of computing it again each step: the same estimate, to the bit."""
+    kin = Assembly.from_yaml(EXAMPLES / f"{spec}.yaml").kinematics()
+    for samples in (128, 256):
+        assert estimate_reach(kin, samples=samples) == _reach_recomputing_positions(kin, samples)
