@@ -356,3 +356,34 @@ def test_a_twin_steps_as_a_task_built_anew_and_leaves_its_original_alone(
     assert np.array_equal(original.data.qpos, before)
     with pytest.raises(LearningError, match="perturbed"):
         ReachTask(scara4, perturbation=Perturbation(obs_noise=0.01)).twin()
+
+
+def test_the_reach_of_the_bounds_is_worked_out_once_per_robot(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Tasks of one robot built from different Assembly objects (a task set's entries)
+    share its reach estimate, by content key: worked out once, and the bounds it gives
+    are those worked out anew (the memo off)."""
+    from modrobot.kinematics import workspace
+    from modrobot.learning.envs import reach as reach_mod
+
+    real = workspace.estimate_reach
+    calls: list[object] = []
+
+    def counted(kin: object, *args: object, **kwargs: object) -> float:
+        calls.append(kin)
+        return real(kin, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(workspace, "estimate_reach", counted)
+    reach_mod._REACH.clear()
+    spec = EXAMPLES / "scara_4dof.yaml"
+    first, second = ReachTask(spec), ReachTask(spec)
+    assert first.assembly is not second.assembly
+    assert first.kinematics is not second.kinematics
+    assert calls == [first.kinematics]
+    monkeypatch.setenv("MODROBOT_NO_CACHE", "1")
+    anew = ReachTask(spec)
+    assert calls == [first.kinematics, anew.kinematics]
+    for task in (second, anew):
+        for mine, theirs in zip(task.bounds, first.bounds, strict=True):
+            assert np.array_equal(mine, theirs)

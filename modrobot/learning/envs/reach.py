@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import copy
 import math
-import weakref
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -58,8 +57,10 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from ..._memo import Memo
 from ...assembly.assembly import Assembly
 from ...assembly.outputs.mjcf import SimOptions
+from ...assembly.xacro.expansion import cache_enabled
 from ...errors import LearningError
 from ...spec import Spec
 from .config import ReachConfig
@@ -72,8 +73,9 @@ from .targets import make_target
 OBS_FIELDS = ("q", "qdot", "ctrl", "ee_error", "ee_velocity")
 
 
-_REACH: weakref.WeakKeyDictionary[Any, float] = weakref.WeakKeyDictionary()
-"""The reach estimate of each robot's kinematics (deterministic; tasks share it)."""
+_REACH: Memo[float] = Memo(64)
+"""The reach estimate of each robot, by its assembly's content key (deterministic: every
+task of the robot shares it, whichever assembly object it was built from)."""
 
 
 def as_assembly(robot: Any) -> Assembly:
@@ -248,9 +250,11 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         lay = self.layout
         span = self.upper - self.lower
         vel = np.array([j.limits.velocity for j in self.assembly.joints])
-        reach = _REACH.get(self.kinematics)
-        if reach is None:  # the same for every task of the robot (a copy's too)
-            reach = _REACH[self.kinematics] = estimate_reach(self.kinematics, samples=128)
+        reach = _REACH.get(
+            self.assembly.key,  # equal keys, equal kinematics: the same estimate
+            lambda: estimate_reach(self.kinematics, samples=128),
+            store=cache_enabled(),
+        )
         axis = float(np.linalg.norm(self.kinematics.first_axis()[0]))
         extent = 4.0 * (reach + axis + 1.0)
         speed = 4.0 * float(np.sum(vel * np.where(linear, 1.0, max(reach, 0.1))))
