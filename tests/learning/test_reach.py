@@ -358,6 +358,33 @@ def test_a_twin_steps_as_a_task_built_anew_and_leaves_its_original_alone(
         ReachTask(scara4, perturbation=Perturbation(obs_noise=0.01)).twin()
 
 
+def test_a_task_that_never_renders_simulates_its_scene_without_the_sky(
+    scara4: Assembly,
+) -> None:
+    """Without a render mode the scene is compiled without the skybox's texture (only
+    seen in images; most of the compile): the same simulation to the bit as the scene
+    ``rgb_array`` tasks render, sky included."""
+    import mujoco
+
+    sky = mujoco.mjtTexture.mjTEXTURE_SKYBOX
+    plain = ReachTask(scara4, target=O_4DOF)
+    shown = ReachTask(scara4, target=O_4DOF, render_mode="rgb_array")
+    assert sky not in plain.model.tex_type.tolist()
+    assert sky in shown.model.tex_type.tolist()
+    assert plain.model.ntex == shown.model.ntex - 1
+    actions = np.random.default_rng(1).uniform(-1, 1, (30, 4))
+    runs = []
+    for env in (plain, shown):
+        obs, info = env.reset(seed=5)
+        steps = [obs, info["ee_position"]]
+        for a in actions:
+            obs, reward, _, _, info = env.step(a)
+            steps += [obs, np.array(reward), info["ee_position"], env.data.qvel.copy()]
+        runs.append(steps)
+    for a, b in zip(*runs, strict=True):
+        assert np.array_equal(a, b)
+
+
 def test_the_reach_of_the_bounds_is_worked_out_once_per_robot(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

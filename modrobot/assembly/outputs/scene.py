@@ -23,18 +23,20 @@ def _fmt(values: Sequence[float] | np.ndarray) -> str:
     return " ".join(format_float(float(v)) for v in values)
 
 
-def assembly_scene(asm: Assembly, home_ee: Sequence[float] | np.ndarray, reach: float) -> str:
+def assembly_scene(
+    asm: Assembly, home_ee: Sequence[float] | np.ndarray, reach: float, *, sky: bool = True
+) -> str:
     """The scene document of ``asm``: the camera looks halfway between the first joint's
     axis and the end effector at home (``home_ee``), at half its height, and frames
     ``reach``; the target starts at the end effector. ``modrobot build`` and the learning
-    tasks both make their scene here."""
+    tasks both make their scene here (``sky``: as :func:`scene_xml`)."""
     axis_point = asm.kinematics().first_axis()[0]
     center = (
         (axis_point[0] + home_ee[0]) / 2,
         (axis_point[1] + home_ee[1]) / 2,
         home_ee[2] / 2,
     )
-    return scene_xml(asm.name, center, reach, home_ee)
+    return scene_xml(asm.name, center, reach, home_ee, sky=sky)
 
 
 def scene_xml(
@@ -43,6 +45,8 @@ def scene_xml(
     extent: float,
     target: Sequence[float] | np.ndarray,
     robot_file: str = ROBOT_FILE,
+    *,
+    sky: bool = True,
 ) -> str:
     """The scene document, including ``robot_file``.
 
@@ -52,6 +56,10 @@ def scene_xml(
         extent: Size of the robot's working volume [m], to frame the camera.
         target: Initial position of the target marker [m].
         robot_file: The robot MJCF to include.
+        sky: With the skybox's gradient texture. MuJoCo generates it when it compiles
+            the scene (most of the compile: about 20 ms); it is only ever seen, so a
+            scene that is simulated and never rendered leaves it out (the same
+            simulation: the floor, its texture and everything else are there).
     """
     extent = max(float(extent), 0.05)
     root = ET.Element("mujoco", {"model": f"{name}_scene"})
@@ -70,18 +78,19 @@ def scene_xml(
         {"azimuth": "135", "elevation": "-25", "offwidth": "1280", "offheight": "960"},
     )
     asset = ET.SubElement(root, "asset")
-    ET.SubElement(
-        asset,
-        "texture",
-        {
-            "type": "skybox",
-            "builtin": "gradient",
-            "rgb1": "0.3 0.5 0.7",
-            "rgb2": "0 0 0",
-            "width": "512",
-            "height": "3072",
-        },
-    )
+    if sky:
+        ET.SubElement(
+            asset,
+            "texture",
+            {
+                "type": "skybox",
+                "builtin": "gradient",
+                "rgb1": "0.3 0.5 0.7",
+                "rgb2": "0 0 0",
+                "width": "512",
+                "height": "3072",
+            },
+        )
     ET.SubElement(
         asset,
         "texture",

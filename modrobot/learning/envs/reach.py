@@ -123,7 +123,8 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         perturbation: Optional :class:`~modrobot.learning.Perturbation`, drawn anew each
             episode (the reality-gap stand-in).
         sim: MuJoCo model options (default: those of ``config``, its gravity compensation).
-        render_mode: ``"rgb_array"`` or ``None``.
+        render_mode: ``"rgb_array"`` or ``None`` (never rendered: the scene compiled
+            without its sky, which only shows in images).
         name: Name of the task (for tables and logs).
         model: A compiled scene of ``spec`` to simulate as it is, shared with its owner
             (``sim`` is then unused); only for an unperturbed task (nothing writes it).
@@ -163,7 +164,9 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self.model = (
             model
             if model is not None
-            else scene_model(asm, sim if sim is not None else cfg.sim_options())
+            else scene_model(  # a task that never renders: no sky to generate
+                asm, sim if sim is not None else cfg.sim_options(), sky=render_mode is not None
+            )
         )
         self.data = mujoco.MjData(self.model)
         self.render_mode = render_mode
