@@ -121,15 +121,18 @@ def test_numpy_policy_acts_as_the_torch_hierarchy() -> None:
     assert state["policy"]["k"] == policy.k
 
 
-def test_batched_evaluation_is_the_per_environment_one() -> None:
+def test_batched_evaluation_is_the_per_environment_one(monkeypatch: pytest.MonkeyPatch) -> None:
     """All tasks and episodes stepped in MuJoCo batches give the episodes of every
     environment stepped alone, to the bit."""
+    from modrobot.learning.envs import reach_batch
+
     cfg, hierarchy, _ = load_run(PRETRAINED)
     ts = taskset_of(cfg)
     batched = Evaluator(ts, 2)
-    alone = Evaluator(ts, 2)
-    assert batched.batch is not None
-    alone.batch = None
+    with monkeypatch.context() as m:  # as without mujoco.batch: every environment alone
+        m.setattr(reach_batch, "available", lambda: False)
+        alone = Evaluator(ts, 2)
+    assert batched.batch is not None and alone.batch is None
     a = batched.run(hierarchy, seed=3)
     b = alone.run(hierarchy, seed=3)
     for name in ts.task_names:
@@ -137,6 +140,37 @@ def test_batched_evaluation_is_the_per_environment_one() -> None:
             assert np.array_equal(x.ee, y.ee) and np.array_equal(x.subpolicies, y.subpolicies)
             assert x.final_distance == y.final_distance
     batched.close()
+
+
+def test_batched_episodes_of_a_task_share_its_data_and_keep_their_numbers() -> None:
+    """The episodes of a task stepped in the batches simulate in one MjData (each reset
+    taken into the batch before the next), those recorded alone in their own: the
+    numbers of an evaluation whose every episode has its own data, to the bit, and again
+    when the environments are run a second time."""
+    from modrobot.learning.results.evaluate import one_task_set
+
+    cfg, hierarchy, _ = load_run(PRETRAINED)
+    ts = taskset_of(cfg)
+    shared = Evaluator(ts, 4, record=1)
+    data = [env.task.data for env in shared.envs]
+    for j, (k, e) in enumerate(shared.pairs):
+        first = shared.pairs.index((k, 1))  # the task's first batched episode
+        assert (data[j] is data[first]) == (e >= 1), (k, e)
+    own = Evaluator(ts, 4, record=1)
+    own.envs = [one_task_set(ts, own.index[k]) for k, _ in own.pairs]  # each its own data
+    own.batch = type(own.batch)([own.envs[j] for j in own._batched], own.threads)
+    assert len({id(env.task.data) for env in own.envs}) == len(own.envs)
+    for seed in (3, 8):
+        a, b = shared.run(hierarchy, seed=seed), own.run(hierarchy, seed=seed)
+        for name in ts.task_names:
+            for x, y in zip(a.episodes[name], b.episodes[name], strict=True):
+                assert np.array_equal(x.ee, y.ee) and np.array_equal(x.subpolicies, y.subpolicies)
+                assert x.final_distance == y.final_distance
+                assert (x.q is None) == (y.q is None)
+                if x.q is not None:
+                    assert np.array_equal(x.q, y.q)
+    shared.close()
+    own.close()
 
 
 def test_evaluate_cli_does_not_import_torch(tmp_path: Path) -> None:

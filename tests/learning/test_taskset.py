@@ -188,3 +188,50 @@ def test_task_set_values_of_the_wrong_kind_name_the_line(
     path.write_text(text.replace(old, new, 1).replace("../", f"{EXAMPLES}/"))
     with pytest.raises(LearningError, match=re.escape(str(path)) + message):
         TaskSet.from_yaml(path)
+
+
+def test_a_twin_set_starts_and_steps_as_a_set_of_twins_built_anew(paper: TaskSet) -> None:
+    """TaskSet.twin: twins of the tasks, the layout, masks and spaces of the set (its
+    spaces copies with their own random generator), its own schedule state: the episodes
+    of a set built anew from twins of the tasks, to the bit; the original untouched."""
+    paper.reset(seed=11, options={"task": 2})
+    before = [t.data.qpos.copy() for t in paper.tasks]
+    twin = paper.twin()
+    fresh = TaskSet(
+        [t.twin() for t in paper.tasks],
+        descriptor=paper.descriptor,
+        schedule=paper.schedule,
+        name=paper.name,
+        max_dof=paper.max_dof,
+    )
+    assert twin.active == 0 and twin.next_task is None
+    for mine, theirs in zip(twin.tasks, paper.tasks, strict=True):
+        assert mine.model is theirs.model and mine.data is not theirs.data
+    for space in ("observation_space", "action_space"):
+        mine, theirs = getattr(twin, space), getattr(fresh, space)
+        assert mine is not getattr(paper, space) and mine == theirs
+        assert mine._np_random is None
+    for i in range(len(paper.tasks)):
+        assert np.array_equal(twin.obs_mask(i), fresh.obs_mask(i))
+        assert np.array_equal(twin.action_mask(i), fresh.action_mask(i))
+    rng = np.random.default_rng(4)
+    actions = rng.uniform(-1, 1, (12, paper.max_dof)).astype(np.float32)
+    for seed in (0, 1):  # the random schedule: drawn from each set's own generator
+        runs = []
+        for env in (twin, fresh):
+            obs, info = env.reset(seed=seed)
+            steps = [obs, info["obs_mask"], np.array(info["task_index"])]
+            for a in actions:
+                obs, reward, _, _, info = env.step(a)
+                steps += [obs, np.array(reward), info["ee_position"]]
+            runs.append(steps)
+        for a, b in zip(*runs, strict=True):
+            assert np.array_equal(a, b)
+    assert paper.active == 2
+    assert all(np.array_equal(t.data.qpos, q) for t, q in zip(paper.tasks, before, strict=True))
+
+
+def test_a_set_of_perturbed_tasks_has_no_twin() -> None:
+    perturbed = TaskSet.from_yaml(PAPER, perturbation=True)
+    with pytest.raises(LearningError, match="perturbed"):
+        perturbed.twin()

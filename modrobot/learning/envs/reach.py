@@ -216,12 +216,19 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         self._resets = 0  # episodes started: a batch stepping the task reloads on change
         self._renderer: Any = None
 
-    def twin(self) -> ReachTask:
+    def twin(self, *, share_data: bool = False) -> ReachTask:
         """A task equal to this one in everything but its state: the same robot, target,
         configuration, spaces and compiled model (shared: only for an unperturbed task,
         which never writes it), its own simulation data, random generator and episode
         state, as a new :class:`ReachTask` of the same arguments would be (without
         building it again: an evaluation holds 80 of them).
+
+        ``share_data``: the twin simulates in this task's :class:`mujoco.MjData` instead
+        of its own (MuJoCo makes one in about half a millisecond). Only where the tasks
+        sharing it are stepped elsewhere and each one's reset is taken there before
+        another one resets: :class:`~modrobot.learning.results.evaluate.Evaluator`'s
+        batches, which take every episode's start as it is reset
+        (:meth:`~modrobot.learning.envs.taskset_batch.TaskSetBatch.take`).
 
         Raises:
             LearningError: A perturbed task (it writes its model on every reset).
@@ -229,7 +236,7 @@ class ReachTask(gym.Env[np.ndarray, np.ndarray]):
         if self.perturbation is not None:
             raise LearningError(f"{self.name}: a perturbed task writes its model: no twin")
         twin = copy.copy(self)
-        twin.data = mujoco.MjData(self.model)
+        twin.data = self.data if share_data else mujoco.MjData(self.model)
         twin.reference = dict(self.reference)
         twin._np_random = None
         twin._np_random_seed = None

@@ -16,12 +16,13 @@ otherwise) when enabled. :attr:`TaskSet.layout` names every slice.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -121,6 +122,27 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         self._next: int | None = None
         self._cycle = -1
         self.render_mode = tasks[0].render_mode
+
+    def twin(self, *, share_data: bool = False) -> TaskSet:
+        """A set equal to this one in everything but its state: twins of its tasks
+        (:meth:`ReachTask.twin`, with ``share_data``), the same layout, padding, masks
+        and spaces (the spaces copied, each with its own random generator), its own
+        random generator and schedule state, as a new :class:`TaskSet` of the twins would
+        be (without working them out again: an evaluation holds one set per episode).
+
+        Raises:
+            LearningError: A perturbed task (it writes its model: no twin).
+        """
+        twin = copy.copy(self)
+        twin.tasks = [t.twin(share_data=share_data) for t in self.tasks]
+        twin.observation_space = _space_copy(self.observation_space)
+        twin.action_space = _space_copy(self.action_space)
+        twin._np_random = None
+        twin._np_random_seed = None
+        twin.active = 0
+        twin._next = None
+        twin._cycle = -1
+        return twin
 
     def _layout(self) -> ObservationLayout:
         n = self.max_dof
@@ -349,6 +371,17 @@ class TaskSet(gym.Env[np.ndarray, np.ndarray]):
         except LearningError as e:  # the set's own checks (schedule, max_dof against DoF)
             key = str(e).split(":", 1)[0]
             raise LearningError(f"{where_in(source, data, key)}: {e}") from None
+
+
+_Space = TypeVar("_Space", bound=gym.spaces.Space[Any])
+
+
+def _space_copy(space: _Space) -> _Space:
+    """A copy of ``space`` (its bounds shared: nothing writes them) with a random generator
+    of its own, not yet seeded, as a new space's."""
+    out = copy.copy(space)
+    out._np_random = None  # type: ignore[assignment]  # drawn on first use, as a new one's
+    return out
 
 
 def _setting(

@@ -75,6 +75,7 @@ class TaskSetBatch:
         self._tasks: tuple[int, ...] = ()
         self._loaded: list[tuple[int, int] | None] = [None] * len(self.sets)
         self._cache: dict[tuple[int, ...], list[_Group]] = {}
+        self._where: dict[int, tuple[_Group, int]] = {}  # set -> its group, row there
 
     def _active(self) -> tuple[int, ...]:
         return tuple([id(s.tasks[s.active]) for s in self.sets])
@@ -92,6 +93,7 @@ class TaskSetBatch:
                 self._cache.pop(next(iter(self._cache)))
         self._groups, self._tasks = groups, active
         self._loaded = [None] * len(self.sets)
+        self._where = {i: (g, j) for g in groups for j, i in enumerate(g.members)}
 
     def _take_resets(self) -> None:
         active = self._active()
@@ -103,6 +105,17 @@ class TaskSetBatch:
                 if loaded[i] != (task._resets, task._steps):  # _token(task), inlined
                     g.batch.load(j)
                     loaded[i] = _token(task)
+
+    def take(self, i: int) -> None:
+        """Take set ``i``'s state into the batch now (after its reset, say), rather than
+        at the next :meth:`step`: its task's simulation data may then be written before
+        that (tasks sharing it, :meth:`ReachTask.twin`'s ``share_data``)."""
+        active = self._active()
+        if active != self._tasks:
+            self._regroup(active)
+        group, j = self._where[i]
+        group.batch.load(j)
+        self._loaded[i] = _token(group.batch.tasks[j])
 
     def step(
         self, actions: np.ndarray
@@ -158,4 +171,4 @@ class TaskSetBatch:
         for groups in [self._groups, *self._cache.values()]:
             for g in groups:
                 g.batch.close()
-        self._groups, self._cache, self._tasks = [], {}, ()
+        self._groups, self._cache, self._tasks, self._where = [], {}, (), {}

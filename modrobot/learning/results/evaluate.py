@@ -156,8 +156,10 @@ class Evaluator:
     """Deterministic episodes of every task, all stepped together.
 
     One environment per task and episode (a one-task set each, padded as ``taskset``
-    pads), stepped in MuJoCo batches (:class:`~modrobot.learning.envs.taskset_batch.
-    TaskSetBatch`, on ``threads`` threads) and driven by the policy in NumPy
+    pads; after a task's first, twins of it: :meth:`TaskSet.twin`), stepped in MuJoCo
+    batches (:class:`~modrobot.learning.envs.taskset_batch.TaskSetBatch`, on ``threads``
+    threads, which take each episode's start as it is reset: the episodes of a task
+    stepped there share one simulation data) and driven by the policy in NumPy
     (:class:`~modrobot.learning.mlsh.numpy_policy.NumpyPolicy`, or its compiled means):
     one forward pass per control step for all tasks and episodes. Build it once and
     :meth:`run` it as often as needed (the trainer's periodic evaluations reuse its
@@ -228,10 +230,15 @@ class Evaluator:
             self.envs: list[TaskSet] = []
             self._batched, self._alone = [], []
             return
-        self.envs = [one_task_set(taskset, self.index[k]) for k, _ in self.pairs]
         batchable = available()
         self._batched = [j for j, (_, e) in enumerate(self.pairs) if batchable and e >= record]
         self._alone = [j for j, (_, e) in enumerate(self.pairs) if not batchable or e < record]
+        batched = set(self._batched)
+        self.envs = _episode_sets(
+            taskset,
+            [self.index[k] for k, _ in self.pairs],
+            [j in batched for j in range(len(self.pairs))],
+        )
         if self._batched:
             from ..envs.taskset_batch import TaskSetBatch
 
@@ -260,10 +267,13 @@ class Evaluator:
         if self._parts:
             return self._run_parts(acting, seed)
         obs, omask, amask, drivers = [], [], [], []
+        rows = {j: b for b, j in enumerate(self._batched)} if self.batch is not None else {}
         for j, env in enumerate(self.envs):
             k, e = self.pairs[j]
             name = self.names[k]
             o, info = env.reset(seed=seed + 1000 * self.index[k] + e, options={"task": 0})
+            if j in rows:  # taken in before the next episode of its task resets its data
+                self.batch.take(rows[j])
             obs.append(o)
             omask.append(info["obs_mask"])
             amask.append(info["action_mask"])
@@ -402,6 +412,32 @@ def _cpus() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+def _episode_sets(taskset: TaskSet, indices: list[int], batched: list[bool]) -> list[TaskSet]:
+    """:func:`one_task_set` of each task index of ``indices`` (one per episode): the first
+    set of an unperturbed task made so, the others its twins (:meth:`TaskSet.twin`, the
+    same set without working out its padding and spaces again). The episodes of a task
+    stepped in the batches (``batched``) share one simulation data (their resets are
+    taken into the batch one by one, :meth:`Evaluator.run`); those stepped alone have
+    their own."""
+    first: dict[int, TaskSet] = {}
+    shared: dict[int, TaskSet] = {}  # the first batched set of each task: its data shared
+    out = []
+    for i, in_batch in zip(indices, batched, strict=True):
+        if taskset.tasks[i].perturbation is not None:  # its own model: no twins
+            out.append(one_task_set(taskset, i))
+            continue
+        if i not in first:
+            made = first[i] = one_task_set(taskset, i)
+        elif in_batch and i in shared:
+            made = shared[i].twin(share_data=True)
+        else:
+            made = first[i].twin()
+        if in_batch:
+            shared.setdefault(i, made)
+        out.append(made)
+    return out
 
 
 def one_task_set(taskset: TaskSet, index: int) -> TaskSet:
