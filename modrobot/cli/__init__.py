@@ -113,12 +113,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 def run() -> NoReturn:
     """The ``modrobot`` command (and ``python -m modrobot``): :func:`main`, then the exit.
 
-    The objects alive then are frozen first (``gc.freeze``), so the interpreter's last
-    garbage collection skips them: over every module torch and numba load, it took about
-    half a second after the work was done. Everything modrobot writes is closed and
-    renamed into place before :func:`main` returns, and the streams are flushed at exit
-    anyway.
+    The objects alive when it starts (the modules imported so far, which live as long as
+    the process) are frozen first (``gc.freeze``), so that the garbage collections of the
+    command do not go over them again: ``modrobot evaluate`` made a full one while it
+    imported gymnasium, some 30 ms. The objects alive at the end are frozen too, so the
+    interpreter's last garbage collection skips them: over every module torch and numba
+    load, it took about half a second after the work was done. Everything modrobot
+    writes is closed and renamed into place before :func:`main` returns, and the streams
+    are flushed at exit anyway.
     """
+    gc.freeze()  # the modules imported so far: never garbage
     try:
         code = main()
     finally:  # argparse's --help and --version exit from inside main
