@@ -184,6 +184,28 @@ def test_reach_batch_steps_every_robot_as_reach_task(path: Path) -> None:
     batch.close()
 
 
+@pytest.mark.parametrize("path", ROBOT_EXAMPLES[:2], ids=lambda p: p.stem)
+def test_a_step_without_outcomes_observes_as_one_with_them(path: Path) -> None:
+    """ReachBatch.step(outcomes=False), an evaluation's: the observations, the state and
+    the episode ends at the horizon of a full step, to the bit (the observation noise
+    drawn alike), without rewards and distances (NaN) or successes."""
+    seeds = [0, 1, 2]
+    full, bare = (ReachBatch(twins(path, seeds)[1], threads=2) for _ in range(2))
+    for batch in (full, bare):
+        for i in range(len(seeds)):
+            batch.load(i)
+    rng = np.random.default_rng(3)
+    for _ in range(MAX_STEPS + 2):
+        actions = rng.uniform(-1.3, 1.3, (len(seeds), full.dof))
+        obs, _, _, trunc, _ = full.step(actions)
+        o, reward, term, tr, dist = bare.step(actions, outcomes=False)
+        assert np.array_equal(obs, o) and np.array_equal(trunc, tr)
+        assert np.array_equal(full._rows, bare._rows)
+        assert np.isnan(reward).all() and np.isnan(dist).all() and not term.any()
+    full.close()
+    bare.close()
+
+
 def test_one_batch_holds_one_robot() -> None:
     """Tasks of different robots (other model sizes) cannot share a batch."""
     three = ReachTask(EXAMPLES / "scara_3dof.yaml")

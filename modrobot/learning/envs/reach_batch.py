@@ -233,12 +233,16 @@ class ReachBatch:
 
     # ------------------------------------------------------------------ step
     def step(
-        self, actions: np.ndarray
+        self, actions: np.ndarray, *, outcomes: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One control period of every task: :meth:`ReachTask.step` of each.
 
         Args:
             actions: (n, dof), in [-1, 1] (clipped).
+            outcomes: Work out the rewards, distances and successes. ``False`` where
+                only the observations are read (an evaluation's episodes, which end at
+                the horizon): rewards and distances are then NaN and no episode is
+                terminated (the compiled path works them out anyway, at no cost).
 
         Returns:
             ``(obs, reward, terminated, truncated, distance)``, obs (n, obs_dim) float32.
@@ -278,6 +282,10 @@ class ReachBatch:
         self.steps += 1
         ee = self._site_xpos[:, self._site]
         error = ee - self.target
+        truncated = self.steps >= cfg.max_steps
+        if not outcomes:  # the loop over the tasks below, left out: nothing reads it
+            nan = np.full(self.n, np.nan)
+            return self._observation(ee, error), nan, np.zeros(self.n, bool), truncated, nan
         distance = np.empty(self.n)
         reward = np.empty(self.n)
         for i in range(self.n):  # a BLAS dot of 3 and a libm log, as ReachTask.step
@@ -285,7 +293,6 @@ class ReachBatch:
             distance[i] = d = math.sqrt(e.dot(e))
             reward[i] = reward_of(d, a[i], e, cfg)
         terminated = (distance < cfg.success_threshold) & cfg.terminate_on_success
-        truncated = self.steps >= cfg.max_steps
         return self._observation(ee, error), reward, terminated, truncated, distance
 
     def _kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -118,9 +118,10 @@ class TaskSetBatch:
         self._loaded[i] = _token(group.batch.tasks[j])
 
     def step(
-        self, actions: np.ndarray
+        self, actions: np.ndarray, *, outcomes: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """One control step of every set (the first ``dof`` entries of each action).
+        """One control step of every set (the first ``dof`` entries of each action);
+        ``outcomes``: as :meth:`ReachBatch.step`'s.
 
         Returns:
             ``(obs, reward, terminated, truncated, distance)``, obs padded, float32.
@@ -143,7 +144,7 @@ class TaskSetBatch:
             return obs, reward, term, trunc, dist
         for g in self._groups:
             a = actions[g.sets, : g.dof].astype(np.float64)
-            o, r, te, tr, d = g.batch.step(a)
+            o, r, te, tr, d = g.batch.step(a, outcomes=outcomes)
             obs[g.sets[:, None], g.target] = o[:, g.source]
             reward[g.sets], term[g.sets], trunc[g.sets], dist[g.sets] = r, te, tr, d
             if self._descriptor is not None:

@@ -307,7 +307,7 @@ class Evaluator:
             actions, current = acting.act(o_arr, om, am, drivers, current, t, steps)
             which[:, t] = current
             if self.batch is not None:
-                o_arr[batched] = self.batch.step(actions[batched])[0]
+                o_arr[batched] = self.batch.step(actions[batched], outcomes=False)[0]
                 ee[batched, t] = self.batch.ee_positions()
             for j in alone:
                 o_arr[j], _, _, _, info = self.envs[j].step(actions[j])
