@@ -370,26 +370,27 @@ def throughput(iterations: int, rounds: int, work: Path) -> tuple[list[dict[str,
     are measured in the same seconds."""
     ratios: dict[str, list[float]] = {label: [] for label, *_ in SPEED_RUNS}
     speeds: dict[str, list[float]] = {label: [] for label, *_ in SPEED_RUNS}
-    parts: dict[str, dict[str, float]] = {}
+    runs: dict[str, list[dict[str, float]]] = {label: [] for label, *_ in SPEED_RUNS}
     with Physics(physics_threads()) as physics:
         for _ in range(rounds):
             for label, name, changes, _target in SPEED_RUNS:
                 cfg = _config(name, **changes, warmup=0, total_steps=(iterations + 2) * 1600)
                 before = physics.steps, physics.seconds
-                rate, parts[label], per_iteration = _steady(
-                    cfg, work / "throughput", iterations, physics
-                )
+                rate, parts, per_iteration = _steady(cfg, work / "throughput", iterations, physics)
                 during = (physics.steps - before[0]) / (physics.seconds - before[1])
                 speeds[label].append(rate)
                 ratios[label].append(rate / during)
+                runs[label].append(parts)
         limit = physics.limit
     rows = []
     for label, _name, _changes, target in SPEED_RUNS:
+        # each part's median over the runs (the runs' times move with the machine)
+        median = {k: statistics.median(p[k] for p in runs[label]) for k in runs[label][0]}
         rows.append(
             {"label": label, "speed": statistics.median(speeds[label]),
              "ratio": statistics.median(ratios[label]), "target": target,
              "low": min(ratios[label]), "high": max(ratios[label]),
-             "parts": parts[label], "bound": _bound(parts[label], per_iteration, limit)}
+             "parts": median, "bound": _bound(median, per_iteration, limit)}
         )  # fmt: skip
     return rows, limit
 
@@ -650,7 +651,8 @@ def training(args: argparse.Namespace) -> list[str]:
     lines += [
         "",
         "Where an iteration's time goes in the throughput runs (ms per iteration, the "
-        "parts of `modrobot train --profile`, in the timed iterations), and the best "
+        "parts of `modrobot train --profile`, in the timed iterations, each part's "
+        "median over the runs of the config), and the best "
         "ratio to the physics limit these updates allow (bound: the collection at the "
         "limit, then the updates, nothing else; the next collection acts with the "
         "updated policy, so the two cannot overlap without changing what is learnt):",
