@@ -20,7 +20,7 @@ seed: 0
 # Tuned for the time to precision (docs/learning.md, "The joint-by-joint config"): the
 # sub-policies learn from the 3rd iteration and at 2e-3 (the paper's settings: W = 20,
 # 3e-4), and evaluations run every 4 iterations. Every task within 1 mm after 25,600-
-# 51,200 env steps over seeds 0-2, within 0.1 mm after 32,000-70,400, 12.4-16.4 s from
+# 51,200 env steps over seeds 0-2, within 0.1 mm after 32,000-70,400, 11.4-18.2 s from
 # the command's start at worst as the machine's speed moves (`python
 # benchmarks/bench_speed.py`, 2026-12-24; before the
 # tuning: 112,000-144,000 and 160,000-176,000; seed 1 took 32,000 until the update's
