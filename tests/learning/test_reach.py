@@ -330,6 +330,21 @@ def test_episodes_start_within_half_a_radian_of_home_by_default(scara4) -> None:
     assert np.max(np.abs(np.array(spread) - home)) > 0.5
 
 
+def _same_episodes(one: ReachTask, other: ReachTask, seed: int, actions: np.ndarray) -> None:
+    """The two tasks' episodes from ``reset(seed=seed)`` under ``actions`` are the same to
+    the bit: observations, rewards, end effector positions and joint velocities."""
+    runs = []
+    for env in (one, other):
+        obs, info = env.reset(seed=seed)
+        steps = [obs, info["ee_position"]]
+        for a in actions:
+            obs, reward, _, _, info = env.step(a)
+            steps += [obs, np.array(reward), info["ee_position"], env.data.qvel.copy()]
+        runs.append(steps)
+    for a, b in zip(*runs, strict=True):
+        assert np.array_equal(a, b)
+
+
 def test_a_twin_steps_as_a_task_built_anew_and_leaves_its_original_alone(
     scara4: Assembly,
 ) -> None:
@@ -343,16 +358,7 @@ def test_a_twin_steps_as_a_task_built_anew_and_leaves_its_original_alone(
     twin, fresh = original.twin(), ReachTask(scara4, target="random", config=cfg)
     assert twin.model is original.model and twin.data is not original.data
     actions = np.random.default_rng(0).uniform(-1, 1, (20, 4))
-    runs = []
-    for env in (twin, fresh):
-        obs, info = env.reset(seed=7)
-        steps = [obs, info["ee_position"]]
-        for a in actions:
-            obs, reward, _, _, info = env.step(a)
-            steps += [obs, np.array(reward), info["ee_position"]]
-        runs.append(steps)
-    for a, b in zip(*runs, strict=True):
-        assert np.array_equal(a, b)
+    _same_episodes(twin, fresh, 7, actions)
     assert np.array_equal(original.data.qpos, before)
     with pytest.raises(LearningError, match="perturbed"):
         ReachTask(scara4, perturbation=Perturbation(obs_noise=0.01)).twin()
@@ -373,16 +379,7 @@ def test_a_task_that_never_renders_simulates_its_scene_without_the_sky(
     assert sky in shown.model.tex_type.tolist()
     assert plain.model.ntex == shown.model.ntex - 1
     actions = np.random.default_rng(1).uniform(-1, 1, (30, 4))
-    runs = []
-    for env in (plain, shown):
-        obs, info = env.reset(seed=5)
-        steps = [obs, info["ee_position"]]
-        for a in actions:
-            obs, reward, _, _, info = env.step(a)
-            steps += [obs, np.array(reward), info["ee_position"], env.data.qvel.copy()]
-        runs.append(steps)
-    for a, b in zip(*runs, strict=True):
-        assert np.array_equal(a, b)
+    _same_episodes(plain, shown, 5, actions)
 
 
 def test_the_reach_of_the_bounds_is_worked_out_once_per_robot(

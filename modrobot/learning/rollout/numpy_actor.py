@@ -59,9 +59,11 @@ class TaskVector:
         compiled: bool = False,
     ) -> None:
         first = factory()
-        self.sets = [first] + [_twin_set(first) or factory() for _ in range(n - 1)]
+        # twins of the first set (the compiled models, spaces and bounds shared, nothing
+        # built again), unless a task is perturbed (it writes its own model)
+        perturbed = any(t.perturbation is not None for t in first.tasks)
+        self.sets = [first] + [factory() if perturbed else first.twin() for _ in range(n - 1)]
         self.n = n
-        first = self.sets[0]
         self.obs_dim = int(first.layout.size)
         self.act_dim = int(first.max_dof)
         self.tasks = [0] * n
@@ -121,23 +123,6 @@ class TaskVector:
         """Release the MuJoCo batches' threads."""
         if self.batch is not None:
             self.batch.close()
-
-
-def _twin_set(ts: TaskSet) -> TaskSet | None:
-    """A task set of twins of ``ts``'s tasks (:meth:`ReachTask.twin`: the compiled models,
-    spaces and bounds shared, nothing built again), as the factory would build it; ``None``
-    when a task is perturbed (it writes its own model)."""
-    if any(t.perturbation is not None for t in ts.tasks):
-        return None
-    twin = TaskSet(
-        [t.twin() for t in ts.tasks],
-        descriptor=ts.descriptor,
-        schedule=ts.schedule,
-        name=ts.name,
-        max_dof=ts.max_dof,
-    )
-    twin.weights = ts.weights
-    return twin
 
 
 def _np(t: torch.Tensor) -> np.ndarray:
