@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -66,26 +67,20 @@ class FlatParams:
     @torch.no_grad()
     def clip_and_step(self, grad: torch.Tensor, max_norm: float) -> None:
         """Each owner's gradient scaled to norm ``max_norm`` at most (as
-        ``clip_grad_norm_``), then one Adam step with the kernels of
-        :meth:`~modrobot.learning.mlsh.adam.Adam.step` on each owner's own moments."""
-        total = torch.linalg.vector_norm(grad, dim=1, keepdim=True)
-        grad.mul_(torch.clamp(max_norm / (total + 1e-6), max=1.0))
+        ``clip_grad_norm_``), then one Adam step with the formulas of
+        :meth:`~modrobot.learning.mlsh.adam.Adam.step` on each owner's own moments: one
+        compiled pass (:mod:`~modrobot.learning.mlsh._adam_kernel`)."""
+        from . import _adam_kernel
+
         group = self.optimizers[0].param_groups[0]
         lr, (beta1, beta2), eps = float(group["lr"]), group["betas"], float(group["eps"])
         self.steps = [t + 1.0 for t in self.steps]
-        self.exp_avg.lerp_(grad, 1 - beta1)
-        self.exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-        if len(set(self.steps)) == 1:  # the usual case: every owner at one step
-            t = self.steps[0]
-            denom = self.exp_avg_sq.sqrt().div_((1 - beta2**t) ** 0.5).add_(eps)
-            self.flat.addcdiv_(self.exp_avg, denom, value=-(lr / (1 - beta1**t)))
-            return
-        for t in sorted(set(self.steps)):  # owners at different steps: each its own
-            rows = torch.tensor([i for i, s in enumerate(self.steps) if s == t])
-            denom = self.exp_avg_sq[rows].sqrt().div_((1 - beta2**t) ** 0.5).add_(eps)
-            part = self.flat[rows]
-            part.addcdiv_(self.exp_avg[rows], denom, value=-(lr / (1 - beta1**t)))
-            self.flat[rows] = part
+        _adam_kernel.clip_and_adam(
+            self.flat.numpy(), self.exp_avg.numpy(), self.exp_avg_sq.numpy(),
+            np.ascontiguousarray(grad.numpy()), float(max_norm), lr, float(beta1),
+            float(beta2), eps, np.array([1 - beta1**t for t in self.steps]),
+            np.array([(1 - beta2**t) ** 0.5 for t in self.steps]),
+        )  # fmt: skip
 
     @torch.no_grad()
     def scatter(self) -> None:

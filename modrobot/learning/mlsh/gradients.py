@@ -334,7 +334,10 @@ def joint_grads(
 
     Every slot runs (padded ones too: they add nothing to the context, and their actions
     count for nothing, so they get no gradient); the second layer's product with the
-    context is taken once per sample, not once per slot.
+    context is taken once per sample, not once per slot. The matrix products are
+    torch's; the passes between them are the compiled kernels of
+    :mod:`~modrobot.learning.mlsh._update_kernel` (``tanh`` in float32 by a rational
+    function within 3e-7 of it; ``torch.tanh`` in float64).
 
     Args:
         p: Its parameters by name.
@@ -343,6 +346,7 @@ def joint_grads(
         action, mask: Actions and real-joint masks, (n, a).
         old_logp, advantages: Log-probabilities when acting, normalized advantages, (n,).
     """
+    kern = _update_kernel()
     w1, b1, w2, b2 = p["w1"][0], p["b1"][0], p["w2"][0], p["b2"][0]
     hid = w1.shape[1]
     w2_own, w2_ctx = w2[:hid], w2[hid:]
@@ -350,38 +354,35 @@ def joint_grads(
     heads_b = (p["b3"] + p["b3_base"])[:, 0]  # (k,)
     _, n, a, f = z.shape
     rows = 2 * n * a
-    m = mask.unsqueeze(-1)  # (n, a, 1)
-    count = torch.clamp(mask.sum(1, keepdim=True), min=1.0)  # (n, 1)
-    h = _tanh_layer(z.reshape(rows, f), w1, b1).view(2, n, a, hid)
-    context = (h * m).sum(2) / count  # (2, n, h)
-    pre = torch.mm(h.view(rows, hid), w2_own).view(2, n, a, hid)
-    own = torch.addmm(b2, context.view(2 * n, hid), w2_ctx, beta=2.0, alpha=2.0)
-    g = tanh2_(torch.add(own.view(2, n, 1, hid), pre, alpha=2.0, out=pre))
-    g_rows = g.view(rows, hid)
-    out = torch.addmm(heads_b, g_rows, _t(heads_w)).view(2, n, a, -1)  # every head
-    # each sample's head, the branches' difference, the Gaussian and the surrogate, and
-    # their gradients in out: one compiled call (as torch operations: 20 tiny kernels)
-    loss, fraction, dlog_std, do, dout = _update_kernel().joint_head(
-        *(_array(t) for t in (out, which, action, mask, old_logp, advantages, p["log_std"])),
-        clip, ent_coef, MAX_LOG_RATIO,
+    z_rows = z.reshape(rows, f)
+    m, inv_count = _array(mask), _array(1.0 / torch.clamp(mask.sum(1), min=1.0))
+    h = _tanh_(torch.addmm(b1, z_rows, w1)).view(2, n, a, hid)
+    context = torch.empty(2, n, hid, dtype=z.dtype)
+    kern.masked_mean(h.numpy(), m, inv_count, context.numpy())
+    g = torch.mm(h.view(rows, hid), w2_own).view(2, n, a, hid)
+    own = torch.addmm(b2, context.view(2 * n, hid), w2_ctx)
+    _tanh_(g.add_(own.view(2, n, 1, hid)))
+    # each row's head, the branches' difference, the Gaussian and the surrogate, and
+    # their gradients back to the second layer: one compiled pass over the rows
+    dz2, dz2_ctx = torch.empty_like(g), torch.empty_like(context)
+    loss, fraction, dlog_std, dheads_w, dheads_b = kern.joint_head(
+        g.numpy(), _array(heads_w), _array(heads_b),
+        *(_array(t) for t in (which, action, mask, old_logp, advantages, p["log_std"])),
+        clip, ent_coef, MAX_LOG_RATIO, dz2.numpy(), dz2_ctx.numpy(),
     )  # fmt: skip
-    do, dout = torch.from_numpy(do), torch.from_numpy(dout)  # (2, n, a), (rows, k)
-    dheads_w = torch.mm(_t(dout), g_rows)  # (k, h)
-    dheads_b = dout.sum(0)
-    picked = heads_w[which].view(1, n, 1, hid)  # each sample's head
-    dz2 = _tanh_back((do.unsqueeze(-1) * picked).view(rows, hid), g_rows)  # (rows, h)
-    dz2_ctx = dz2.view(2, n, a, hid).sum(2).view(2 * n, hid)
-    dh = torch.mm(dz2, _t(w2_own)).view(2, n, a, hid)
-    dh.addcmul_((torch.mm(dz2_ctx, _t(w2_ctx)).view(2, n, hid) / count).unsqueeze(2), m)
-    dz1 = _tanh_back(dh, h).view(rows, hid)
-    dw2 = torch.cat(
-        (torch.mm(_t(h.view(rows, hid)), dz2), torch.mm(_t(context.view(2 * n, hid)), dz2_ctx))
-    )
+    dz2_rows, dz2_ctx_rows = dz2.view(rows, hid), dz2_ctx.view(2 * n, hid)
+    dh = torch.mm(dz2_rows, _t(w2_own)).view(2, n, a, hid)
+    ctx_back = torch.mm(dz2_ctx_rows, _t(w2_ctx)).view(2, n, hid)
+    dw2 = torch.empty_like(w2)
+    torch.mm(_t(h.view(rows, hid)), dz2_rows, out=dw2[:hid])
+    torch.mm(_t(context.view(2 * n, hid)), dz2_ctx_rows, out=dw2[hid:])
+    db1 = kern.first_back(dh.numpy(), h.numpy(), ctx_back.numpy(), m, inv_count)
+    dheads_w, dheads_b = torch.from_numpy(dheads_w), torch.from_numpy(dheads_b)
     grads = {
-        "w1": torch.mm(_t(z.reshape(rows, f)), dz1).unsqueeze(0),
-        "b1": dz1.sum(0, keepdim=True),
+        "w1": torch.mm(_t(z_rows), dh.view(rows, hid)).unsqueeze(0),
+        "b1": torch.from_numpy(db1).unsqueeze(0),
         "w2": dw2.unsqueeze(0),
-        "b2": dz2_ctx.sum(0, keepdim=True),
+        "b2": dz2_ctx_rows.sum(0, keepdim=True),
         "w3": dheads_w.unsqueeze(-1),
         "b3": dheads_b.unsqueeze(-1),
         "w3_base": dheads_w.sum(0, keepdim=True).unsqueeze(-1),
@@ -390,6 +391,15 @@ def joint_grads(
     }
     fraction_t = torch.tensor(fraction, dtype=torch.float32)  # as torch's mean of a mask
     return PolicyLoss(torch.tensor(loss, dtype=z.dtype), fraction_t, grads)
+
+
+def _tanh_(x: torch.Tensor) -> torch.Tensor:
+    """``tanh`` in place on a contiguous tensor: the compiled float32 kernel, or torch's
+    in float64 (the gradient tests' exact type)."""
+    if x.dtype == torch.float32:
+        _update_kernel().tanh32_(x.numpy().reshape(-1))
+        return x
+    return x.tanh_()
 
 
 # ---------------------------------------------------------------------- masters
