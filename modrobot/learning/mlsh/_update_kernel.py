@@ -5,7 +5,7 @@ minibatch's rows between its matrix products, fused.
 products (the layers' and their gradients') left to torch:
 
 - :func:`tanh32_`: ``tanh`` in place over a float32 array (a rational function, one
-  pass, vectorized);
+  pass, vectorized; every update's hidden layers use it);
 - :func:`masked_mean`: the first layer's context, each sample's mean over its real joint
   slots;
 - :func:`joint_head`: from the second layer's activations on, each row's own head
@@ -238,9 +238,12 @@ def first_back(
     return db1.astype(dh.dtype)
 
 
-def warm() -> None:
-    """Compile, or load from numba's cache, the kernels for float32 and float64."""
+def warm(joint: bool = True) -> None:
+    """Compile, or load from numba's cache, :func:`tanh32_` (every update's layers),
+    and with ``joint`` the joint-by-joint update's kernels for float32 and float64."""
     tanh32_(np.zeros(1, dtype=np.float32))
+    if not joint:
+        return
     for dtype in (np.float32, np.float64):
         h = np.zeros((2, 1, 1, 1), dtype=dtype)
         mask = np.ones((1, 1), dtype=dtype)

@@ -22,7 +22,6 @@ autograd on the same parameters and minibatch.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -67,27 +66,23 @@ def surrogate(
     return Surrogate(loss, fraction, dlogp)
 
 
-def tanh2_(z2: torch.Tensor) -> torch.Tensor:
-    """``tanh(z)`` from ``z2 = 2 z``, in place, as ``2 sigmoid(2 z) - 1``: twice as fast
-    as ``torch.tanh`` on CPU, within a few float32 units in the last place of 1 of it (the
-    products before it compute ``2 z`` at no cost, with ``alpha`` and ``beta``)."""
-    return torch.add(_minus_one(z2), z2.sigmoid_(), alpha=2.0, out=z2)
-
-
-@functools.cache
-def _minus_one_of(dtype: torch.dtype) -> torch.Tensor:
-    return torch.tensor(-1.0, dtype=dtype)
-
-
-def _minus_one(like: torch.Tensor) -> torch.Tensor:
-    return _minus_one_of(like.dtype)
-
-
 def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """``tanh(x @ w + b)``; ``x`` (n, in) and ``w`` (in, out), or both batched."""
     if x.dim() == 2 and w.dim() == 2:
-        return tanh2_(torch.addmm(b, x, w, beta=2.0, alpha=2.0))
-    return tanh2_(torch.baddbmm(b.unsqueeze(-2), x, w, beta=2.0, alpha=2.0))
+        return _tanh_(torch.addmm(b, x, w))
+    return _tanh_(torch.baddbmm(b.unsqueeze(-2), x, w))
+
+
+def _tanh_(x: torch.Tensor) -> torch.Tensor:
+    """``tanh`` in place on a contiguous tensor: in float32 the compiled kernel of
+    :mod:`~modrobot.learning.mlsh._update_kernel` (a rational function within 3e-7 of
+    ``tanh``, one pass: about twice as fast as ``2 sigmoid(2 z) - 1`` in torch and 5-8
+    times as fast as ``torch.tanh`` on this project's CPU), in float64 torch's (the
+    gradient tests' exact type)."""
+    if x.dtype == torch.float32:
+        _update_kernel().tanh32_(x.numpy().reshape(-1))
+        return x
+    return x.tanh_()
 
 
 def _tanh_back(dh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
@@ -391,15 +386,6 @@ def joint_grads(
     }
     fraction_t = torch.tensor(fraction, dtype=torch.float32)  # as torch's mean of a mask
     return PolicyLoss(torch.tensor(loss, dtype=z.dtype), fraction_t, grads)
-
-
-def _tanh_(x: torch.Tensor) -> torch.Tensor:
-    """``tanh`` in place on a contiguous tensor: the compiled float32 kernel, or torch's
-    in float64 (the gradient tests' exact type)."""
-    if x.dtype == torch.float32:
-        _update_kernel().tanh32_(x.numpy().reshape(-1))
-        return x
-    return x.tanh_()
 
 
 # ---------------------------------------------------------------------- masters

@@ -105,15 +105,15 @@ COMPILE_NOTE = (
 
 
 def warm_kernels(policy: bool = False, update: bool = False) -> float:
-    """Load the compiled kernels training runs (the environments' step and the updates'
-    Adam step; with ``policy`` the policy's, for ``compiled_policy``; with ``update`` the
-    joint-by-joint sub-policies' update's) before the first iteration, compiling them
-    when numba's cache holds none (the first run after install); returns the seconds it
-    took."""
+    """Load the compiled kernels training runs (the environments' step, the updates'
+    Adam step and ``tanh``; with ``policy`` the policy's, for ``compiled_policy``; with
+    ``update`` the joint-by-joint sub-policies' update's) before the first iteration,
+    compiling them when numba's cache holds none (the first run after install); returns
+    the seconds it took."""
     import time
 
     from ..envs import _step_kernel
-    from ..mlsh import _adam_kernel
+    from ..mlsh import _adam_kernel, _update_kernel
 
     start = time.perf_counter()
     _step_kernel.warm()
@@ -122,10 +122,7 @@ def warm_kernels(policy: bool = False, update: bool = False) -> float:
         from ..mlsh import _forward_kernel
 
         _forward_kernel.warm()
-    if update:
-        from ..mlsh import _update_kernel
-
-        _update_kernel.warm()
+    _update_kernel.warm(joint=update)
     return time.perf_counter() - start
 
 
