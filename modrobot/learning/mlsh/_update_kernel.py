@@ -238,10 +238,86 @@ def first_back(
     return db1.astype(dh.dtype)
 
 
+@kernel(nogil=True, error_model="numpy")
+def gaussian_surrogate(
+    mu: np.ndarray,
+    log_std: np.ndarray,
+    which: np.ndarray,
+    action: np.ndarray,
+    mask: np.ndarray,
+    old_logp: np.ndarray,
+    advantages: np.ndarray,
+    clip: float,
+    ent_coef: float,
+    max_log_ratio: float,
+) -> tuple[float, float, np.ndarray, np.ndarray]:  # pragma: no cover
+    """The Gaussian sub-policies' clipped surrogate at their means, and its gradients.
+
+    Args:
+        mu: Each sample's mean action, (n, a).
+        log_std: The sub-policies' log standard deviations, (k, a), or (k, 1) for one
+            across the action's dimensions; ``k == 1``: one policy for every sample.
+        which: The sub-policy of each sample, (n,); ``action``, ``mask`` (n, a).
+        old_logp, advantages: (n,) (the advantages normalized).
+
+    Returns:
+        ``(loss, fraction, dmu, dlog_std)``: the surrogate minus ``ent_coef`` times the
+        mean entropy, the clipped fraction, d loss / d ``mu`` (n, a) and d loss / d
+        ``log_std``.
+    """
+    n, a_dim = mu.shape
+    k, per = log_std.shape
+    dtype = mu.dtype
+    dmu = np.empty((n, a_dim), dtype=dtype)
+    dls_sum = np.zeros((k, per))
+    z = np.empty(a_dim)
+    inv = np.empty(a_dim)
+    surrogate = 0.0
+    entropy = 0.0
+    clipped = 0
+    for s in range(n):
+        w = which[s] if k > 1 else 0
+        logp = 0.0
+        for a in range(a_dim):
+            ls = np.float64(log_std[w, a if per > 1 else 0])
+            m = np.float64(mask[s, a])
+            inv[a] = math.exp(-ls)
+            z[a] = (np.float64(action[s, a]) - np.float64(mu[s, a])) * inv[a]
+            logp -= (ls + 0.5 * LOG_2PI + 0.5 * z[a] * z[a]) * m
+            entropy += (ls + 0.5 * (1.0 + LOG_2PI)) * m
+        log_ratio = logp - np.float64(old_logp[s])
+        bounded = min(max(log_ratio, -max_log_ratio), max_log_ratio)
+        ratio = math.exp(bounded)
+        ratio_clipped = min(max(ratio, 1.0 - clip), 1.0 + clip)
+        adv = np.float64(advantages[s])
+        unclipped, kept = ratio * adv, ratio_clipped * adv
+        surrogate += min(unclipped, kept)
+        if ratio_clipped != ratio:
+            clipped += 1
+        # the minimum's gradient goes to its smaller side (on a tie, the whole: the
+        # clamp passes its half too); the clamps pass it within their bounds
+        live = unclipped <= kept and bounded == log_ratio
+        dlogp = -unclipped / n if live else 0.0
+        for a in range(a_dim):
+            m = np.float64(mask[s, a])
+            dl = dlogp * m
+            dmu[s, a] = dl * z[a] * inv[a]
+            dls_sum[w, a if per > 1 else 0] += (z[a] * z[a] - 1.0) * dl - ent_coef / n * m
+    loss = -surrogate / n - ent_coef * entropy / n
+    return loss, clipped / n, dmu, dls_sum.astype(dtype)
+
+
 def warm(joint: bool = True) -> None:
-    """Compile, or load from numba's cache, :func:`tanh32_` (every update's layers),
-    and with ``joint`` the joint-by-joint update's kernels for float32 and float64."""
+    """Compile, or load from numba's cache, :func:`tanh32_` and
+    :func:`gaussian_surrogate` (every update's), and with ``joint`` the joint-by-joint
+    update's kernels, for float32 and float64."""
     tanh32_(np.zeros(1, dtype=np.float32))
+    for dtype in (np.float32, np.float64):
+        one = np.zeros((1, 1), dtype=dtype)
+        gaussian_surrogate(
+            one, one, np.zeros(1, dtype=np.int64), one, np.ones((1, 1), dtype=dtype),
+            np.zeros(1, dtype=dtype), np.zeros(1, dtype=dtype), 0.2, 0.0, 20.0,
+        )  # fmt: skip
     if not joint:
         return
     for dtype in (np.float32, np.float64):

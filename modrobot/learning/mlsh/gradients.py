@@ -22,7 +22,6 @@ autograd on the same parameters and minibatch.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -32,8 +31,6 @@ import torch
 
 from .forward import ERROR_SATURATION
 from .ppo import MAX_LOG_RATIO
-
-LOG_2PI = math.log(2 * math.pi)
 
 
 @dataclass(frozen=True)
@@ -170,32 +167,22 @@ def _gaussian(
     advantages: torch.Tensor,
     clip: float,
     ent_coef: float,
-) -> tuple[Surrogate, torch.Tensor, torch.Tensor]:
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """The surrogate of ``N(mu, exp(log_std[which]))`` over the unmasked dimensions
-    (log-probability as :meth:`networks._Gaussian.log_prob`), d loss / d mu and
-    d loss / d log_std (k, a), the entropy bonus included."""
-    n = mu.shape[0]
-    single = log_std.shape[0] == 1
-    ls = log_std if single else log_std[which]  # (n or 1, a or 1)
-    inv = torch.exp(-ls)
-    z = (action - mu) * inv
-    per_dim = torch.addcmul(ls + 0.5 * LOG_2PI, z, z, value=0.5)  # minus the log-density
-    logp = (per_dim * mask).sum(-1).neg_()
-    entropy = ((ls + 0.5 * (1.0 + LOG_2PI)) * mask).sum(-1)
-    s = surrogate(logp, old_logp, advantages, clip)
-    loss = s.loss - ent_coef * entropy.mean()
-    dl = s.dlogp.unsqueeze(1) * mask  # (n, a)
-    dmu = dl * z * inv
-    dls = (z * z).sub_(1.0).mul_(dl)
-    if ent_coef:
-        dls.sub_(mask, alpha=ent_coef / n)
-    if dls.shape[1] != log_std.shape[1]:  # one std for every joint slot
-        dls = dls.sum(1, keepdim=True)
-    if single:
-        dlog_std = dls.sum(0, keepdim=True)
-    else:
-        dlog_std = torch.zeros_like(log_std).index_add_(0, which, dls)
-    return Surrogate(loss, s.fraction, s.dlogp), dmu, dlog_std
+    (log-probability as :meth:`networks._Gaussian.log_prob`), its clipped fraction,
+    d loss / d mu and d loss / d log_std (k, a), the entropy bonus included: one
+    compiled call (:func:`~modrobot.learning.mlsh._update_kernel.gaussian_surrogate`;
+    as torch operations about 30 calls on tensors of a few thousand numbers)."""
+    loss, fraction, dmu, dlog_std = _update_kernel().gaussian_surrogate(
+        *(_array(t) for t in (mu, log_std, which, action, mask, old_logp, advantages)),
+        clip, ent_coef, MAX_LOG_RATIO,
+    )  # fmt: skip
+    return (
+        torch.tensor(loss, dtype=mu.dtype),
+        torch.tensor(fraction, dtype=torch.float32),  # as torch's mean of a mask
+        torch.from_numpy(dmu),
+        torch.from_numpy(dlog_std),
+    )
 
 
 def subpolicy_grads(
@@ -254,7 +241,7 @@ def subpolicy_grads(
         flat_w = heads_w.permute(1, 0, 2).reshape(h, k * a)
         out = torch.addmm(heads_b.reshape(k * a), h2[0], flat_w).view(n, k, a)
         mu = out[:, 0] if k == 1 else out.gather(1, which.view(n, 1, 1).expand(n, 1, a))[:, 0]
-    s, dmu, dlog_std = _gaussian(
+    loss, fraction, dmu, dlog_std = _gaussian(
         mu, p["log_std"], which, action, mask, old_logp, advantages, clip, ent_coef
     )
     grads: dict[str, torch.Tensor] = {"log_std": dlog_std}
@@ -290,7 +277,7 @@ def subpolicy_grads(
         torch.mm(_t(dv), hc),
         dv.sum(0),
     ]
-    return vloss, critic_grads, PolicyLoss(s.loss, s.fraction, grads)
+    return vloss, critic_grads, PolicyLoss(loss, fraction, grads)
 
 
 # ---------------------------------------------------------------------- joint by joint
