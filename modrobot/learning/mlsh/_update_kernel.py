@@ -22,8 +22,9 @@ arithmetic of the surrogate runs in float64 and its results are stored in the in
 type; torch's rules are kept where they pick a side (the minimum's and the clamps'
 gradients). Sums over rows (the heads' and the bias' gradients) are taken in float64.
 
-This module imports numba; the first training after install compiles it (a few
-seconds) and numba's on-disk cache serves later processes.
+This module imports numba; the first training after install compiles it (about 8 s,
+2 s without the joint-by-joint kernels) and numba's on-disk cache serves later
+processes.
 """
 
 from __future__ import annotations

@@ -98,7 +98,7 @@ def concatenate(parts: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]
 
 
 COMPILE_NOTE = (
-    "compiling the training's kernels (the first training after install, 8-20 s; "
+    "compiling the training's kernels (the first training after install, 10-30 s; "
     "kept in numba's cache)..."
 )
 """What a training with a progress bar says when loading its kernels takes over 2 s."""
