@@ -95,6 +95,25 @@ def masked_mean(
                 o[j] *= ic
 
 
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _clipped(
+    logp: float, old_logp: float, adv: float, clip: float, max_log_ratio: float, n: int
+) -> tuple[float, int, float]:  # pragma: no cover
+    """One sample's term of PPO's clipped surrogate (``min(r A, clip(r) A)``, the log
+    ratio bounded by ``max_log_ratio`` first), whether its ratio was clipped, and d
+    (the minibatch's loss, ``-mean`` of the terms over ``n``) / d ``logp``. torch's
+    rules where they pick a side: the minimum's gradient goes to its smaller side (on a
+    tie, the whole: the clamp passes its half too); the clamps pass it within their
+    bounds."""
+    log_ratio = logp - old_logp
+    bounded = min(max(log_ratio, -max_log_ratio), max_log_ratio)
+    ratio = math.exp(bounded)
+    ratio_clipped = min(max(ratio, 1.0 - clip), 1.0 + clip)
+    unclipped, kept = ratio * adv, ratio_clipped * adv
+    live = unclipped <= kept and bounded == log_ratio
+    return min(unclipped, kept), 1 if ratio_clipped != ratio else 0, -unclipped / n if live else 0.0
+
+
 @kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
 def joint_head(
     g: np.ndarray,
@@ -164,19 +183,11 @@ def joint_head(
             logp -= (ls + 0.5 * LOG_2PI + 0.5 * z[a] * z[a]) * m
             real += m
         entropy += (ls + 0.5 * (1.0 + LOG_2PI)) * real
-        log_ratio = logp - np.float64(old_logp[s])
-        bounded = min(max(log_ratio, -max_log_ratio), max_log_ratio)
-        ratio = math.exp(bounded)
-        ratio_clipped = min(max(ratio, 1.0 - clip), 1.0 + clip)
-        adv = np.float64(advantages[s])
-        unclipped, kept = ratio * adv, ratio_clipped * adv
-        surrogate += min(unclipped, kept)
-        if ratio_clipped != ratio:
-            clipped += 1
-        # the minimum's gradient goes to its smaller side (on a tie, the whole: the
-        # clamp passes its half too); the clamps pass it within their bounds
-        live = unclipped <= kept and bounded == log_ratio
-        dlogp = -unclipped / n if live else 0.0
+        term, was_clipped, dlogp = _clipped(
+            logp, np.float64(old_logp[s]), np.float64(advantages[s]), clip, max_log_ratio, n
+        )
+        surrogate += term
+        clipped += was_clipped
         dls = 0.0
         for b in range(2):
             c = dz2_ctx[b, s]
@@ -286,19 +297,11 @@ def gaussian_surrogate(
             z[a] = (np.float64(action[s, a]) - np.float64(mu[s, a])) * inv[a]
             logp -= (ls + 0.5 * LOG_2PI + 0.5 * z[a] * z[a]) * m
             entropy += (ls + 0.5 * (1.0 + LOG_2PI)) * m
-        log_ratio = logp - np.float64(old_logp[s])
-        bounded = min(max(log_ratio, -max_log_ratio), max_log_ratio)
-        ratio = math.exp(bounded)
-        ratio_clipped = min(max(ratio, 1.0 - clip), 1.0 + clip)
-        adv = np.float64(advantages[s])
-        unclipped, kept = ratio * adv, ratio_clipped * adv
-        surrogate += min(unclipped, kept)
-        if ratio_clipped != ratio:
-            clipped += 1
-        # the minimum's gradient goes to its smaller side (on a tie, the whole: the
-        # clamp passes its half too); the clamps pass it within their bounds
-        live = unclipped <= kept and bounded == log_ratio
-        dlogp = -unclipped / n if live else 0.0
+        term, was_clipped, dlogp = _clipped(
+            logp, np.float64(old_logp[s]), np.float64(advantages[s]), clip, max_log_ratio, n
+        )
+        surrogate += term
+        clipped += was_clipped
         for a in range(a_dim):
             m = np.float64(mask[s, a])
             dl = dlogp * m
