@@ -122,3 +122,36 @@ def test_flat_params_keep_each_owners_moments_and_step() -> None:
             torch.testing.assert_close(p, q, rtol=0, atol=1e-7)
     assert float(opts[0].state[next(trained.parameters())]["step"]) == 4.0
     assert float(opts[1].state[next(fresh.parameters())]["step"]) == 1.0
+
+
+def test_flat_params_clip_each_owner_as_clip_grad_norm() -> None:
+    """Each owner's gradient is clipped by its own norm as ``clip_grad_norm_`` does,
+    then stepped as torch's Adam steps: one owner over the bound, one under it, and a
+    third whose gradient holds a NaN, which makes all of that owner's parameters NaN
+    (``clip_grad_norm_``'s scale is NaN) and leaves the others' alone."""
+    from modrobot.learning.mlsh.flat import FlatParams
+
+    nets = [_net() for _ in range(3)]
+    refs = [copy.deepcopy(n) for n in nets]
+    opts = [Adam(n.parameters(), lr=1e-2) for n in nets]
+    gen = torch.Generator().manual_seed(7)
+    scales = (10.0, 1e-3, 1.0)
+    grads = [
+        [s * torch.randn(p.shape, generator=gen) for p in n.parameters()]
+        for s, n in zip(scales, nets, strict=True)
+    ]
+    grads[2][1][0] = float("nan")
+    for ref, gs in zip(refs, grads, strict=True):
+        opt = torch.optim.Adam(ref.parameters(), lr=1e-2)
+        for p, g in zip(ref.parameters(), gs, strict=True):
+            p.grad = g.clone()
+        torch.nn.utils.clip_grad_norm_(ref.parameters(), 0.5)
+        opt.step()
+    flat = FlatParams([list(n.parameters()) for n in nets], opts)
+    flat.clip_and_step(torch.stack([torch.cat([g.reshape(-1) for g in gs]) for gs in grads]), 0.5)
+    flat.scatter()
+    for net, ref in zip(nets[:2], refs[:2], strict=True):
+        for p, q in zip(net.parameters(), ref.parameters(), strict=True):
+            torch.testing.assert_close(p, q, rtol=0, atol=1e-6)
+    assert all(bool(torch.isnan(p).all()) for p in nets[2].parameters())
+    assert all(bool(torch.isnan(p).all()) for p in refs[2].parameters())

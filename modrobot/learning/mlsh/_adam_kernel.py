@@ -53,7 +53,8 @@ def clip_and_adam(
         e = g.dtype.type(eps)
         p, m, v = flat[r], exp_avg[r], exp_avg_sq[r]
         for i in range(size):
-            gi = g[i] * scale if scale < one else g[i]
+            # a NaN norm makes every step NaN, as clip_grad_norm_'s scale does
+            gi = g[i] if scale >= one else g[i] * scale
             mi = m[i] + w1 * (gi - m[i])
             vi = v[i] * b2 + w2 * gi * gi
             m[i] = mi

@@ -1,11 +1,14 @@
-"""Compiled kernels of the joint-by-joint sub-policies' update: the passes over a
-minibatch's rows between its matrix products, fused.
+"""Compiled kernels of the updates: the passes over a minibatch's rows between its
+matrix products, fused.
 
-:func:`~modrobot.learning.mlsh.gradients.joint_grads` runs them per minibatch, with the
-products (the layers' and their gradients') left to torch:
+Every update's hidden layers take :func:`tanh32_`, ``tanh`` in place over a float32
+array (a rational function, one pass, vectorized), and the Gaussian sub-policies'
+(:func:`~modrobot.learning.mlsh.gradients.subpolicy_grads`) take their log-probabilities,
+entropy, clipped surrogate and its gradients from :func:`gaussian_surrogate`.
+:func:`~modrobot.learning.mlsh.gradients.joint_grads` runs the joint-by-joint
+sub-policies' per minibatch, with the products (the layers' and their gradients') left
+to torch:
 
-- :func:`tanh32_`: ``tanh`` in place over a float32 array (a rational function, one
-  pass, vectorized; every update's hidden layers use it);
 - :func:`masked_mean`: the first layer's context, each sample's mean over its real joint
   slots;
 - :func:`joint_head`: from the second layer's activations on, each row's own head
@@ -42,8 +45,8 @@ vectorize), ``a * b + c`` may be one fused multiply-add; no other liberty (infin
 and NaNs keep their meaning)."""
 
 TANH_CLAMP = np.float32(7.90531110763549805)
-"""Beyond this ``tanh`` is 1 in float32 to the last bit of :func:`_tanh32`'s rational
-function."""
+""":func:`_tanh32` holds its input to within this: its rational function is 0.99999976
+there, within 3e-7 of ``tanh`` beyond it."""
 
 
 @kernel(nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always")

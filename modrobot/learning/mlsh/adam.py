@@ -7,9 +7,9 @@ so the weights are those of ``torch.optim.Adam`` to the bit, and its ``state_dic
 torch's layout: checkpoints written with either load into either.
 
 Training's updates hold the parameters and this optimizer's moments as flat vectors for
-the length of an update and step them there with the same kernels
-(:class:`~modrobot.learning.mlsh.flat.FlatParams`); this class keeps the state between
-updates and in checkpoints.
+the length of an update and step them there with the same formulas in one compiled pass
+(:class:`~modrobot.learning.mlsh.flat.FlatParams`; the same numbers to float rounding);
+this class keeps the state between updates and in checkpoints.
 """
 
 from __future__ import annotations

@@ -71,12 +71,12 @@ def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tens
 
 
 def _tanh_(x: torch.Tensor) -> torch.Tensor:
-    """``tanh`` in place on a contiguous tensor: in float32 the compiled kernel of
+    """``tanh`` in place: on a contiguous float32 tensor the compiled kernel of
     :mod:`~modrobot.learning.mlsh._update_kernel` (a rational function within 3e-7 of
     ``tanh``, one pass: about twice as fast as ``2 sigmoid(2 z) - 1`` in torch and 5-8
     times as fast as ``torch.tanh`` on this project's CPU), in float64 torch's (the
     gradient tests' exact type)."""
-    if x.dtype == torch.float32:
+    if x.dtype == torch.float32 and x.is_contiguous() and not x.requires_grad:
         _update_kernel().tanh32_(x.numpy().reshape(-1))
         return x
     return x.tanh_()
@@ -99,8 +99,8 @@ def _array(x: torch.Tensor) -> np.ndarray:
 
 
 def _update_kernel() -> Any:
-    """The compiled update kernels' module (importing numba: only the joint-by-joint
-    sub-policies' update loads it)."""
+    """The compiled update kernels' module (importing numba: the first update loads
+    it)."""
     from . import _update_kernel as module
 
     return module
