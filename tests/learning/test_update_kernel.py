@@ -4,9 +4,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
-pytest.importorskip("numba")
 
 
 def test_tanh32_is_tanh_to_3e_7() -> None:

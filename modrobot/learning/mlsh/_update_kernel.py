@@ -53,7 +53,11 @@ there, within 3e-7 of ``tanh`` beyond it."""
 def _tanh32(x: np.float32) -> np.float32:  # pragma: no cover
     """``tanh`` of a float32 as a 13/6 rational function on ``[-7.905, 7.905]`` (the
     coefficients of Eigen's float32 ``tanh``), within 3e-7 of ``tanh`` everywhere: no
-    call, so a loop of them vectorizes (205 k values in about 30 µs on one core)."""
+    call, so a loop of them vectorizes (205 k values in about 30-45 µs on one core). The
+    rollouts' :func:`~modrobot.learning.mlsh._forward_kernel._tanh32` rounds exactly
+    (float64 inside, for their parity with NumPy) and took 281 µs on the same values
+    against 43: the update needs no such rounding (its gradients are autograd's to
+    float32 rounding, not NumPy's bits)."""
     x = min(max(x, -TANH_CLAMP), TANH_CLAMP)
     x2 = x * x
     p = x2 * np.float32(-2.76076847742355e-16) + np.float32(2.00018790482477e-13)

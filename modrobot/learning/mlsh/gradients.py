@@ -73,8 +73,8 @@ def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tens
 def _tanh_(x: torch.Tensor) -> torch.Tensor:
     """``tanh`` in place: on a contiguous float32 tensor the compiled kernel of
     :mod:`~modrobot.learning.mlsh._update_kernel` (a rational function within 3e-7 of
-    ``tanh``, one pass: about twice as fast as ``2 sigmoid(2 z) - 1`` in torch and 5-8
-    times as fast as ``torch.tanh`` on this project's CPU), in float64 torch's (the
+    ``tanh``, one pass: about 1.8 times as fast as ``2 sigmoid(2 z) - 1`` in torch and
+    8-11 times as fast as ``torch.tanh`` on this project's CPU), in float64 torch's (the
     gradient tests' exact type)."""
     if x.dtype == torch.float32 and x.is_contiguous() and not x.requires_grad:
         _update_kernel().tanh32_(x.numpy().reshape(-1))

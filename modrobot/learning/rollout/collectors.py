@@ -104,25 +104,27 @@ COMPILE_NOTE = (
 """What a training with a progress bar says when loading its kernels takes over 2 s."""
 
 
-def warm_kernels(policy: bool = False, update: bool = False) -> float:
-    """Load the compiled kernels training runs (the environments' step, the updates'
-    Adam step and ``tanh``; with ``policy`` the policy's, for ``compiled_policy``; with
-    ``update`` the joint-by-joint sub-policies' update's) before the first iteration,
-    compiling them when numba's cache holds none (the first run after install); returns
-    the seconds it took."""
+def warm_kernels(policy: bool = False, update: bool = False, joint: bool = False) -> float:
+    """Load the compiled kernels training runs (the environments' step; with ``policy``
+    the policy's, for ``compiled_policy``; with ``update`` the updates', which a
+    collecting worker does not run, and with ``joint`` too the joint-by-joint
+    sub-policies' update's) before the first iteration, compiling them when numba's
+    cache holds none (the first run after install); returns the seconds it took."""
     import time
 
     from ..envs import _step_kernel
-    from ..mlsh import _adam_kernel, _update_kernel
 
     start = time.perf_counter()
     _step_kernel.warm()
-    _adam_kernel.warm()
     if policy:
         from ..mlsh import _forward_kernel
 
         _forward_kernel.warm()
-    _update_kernel.warm(joint=update)
+    if update:
+        from ..mlsh import _adam_kernel, _update_kernel
+
+        _adam_kernel.warm()
+        _update_kernel.warm(joint=joint)
     return time.perf_counter() - start
 
 
