@@ -12,7 +12,7 @@ import pytest
 from modrobot.cli import main
 from modrobot.learning.envs.layout import ObservationLayout, observation_parts
 from modrobot.learning.mlsh.checkpoint import load_checkpoint
-from modrobot.learning.mlsh.normalizer import ObsNormalizer, floor_groups
+from modrobot.learning.mlsh.normalizer import ObsNormalizer, RunningMeanStd, floor_groups
 from modrobot.learning.mlsh.numpy_policy import NumpyPolicy
 from modrobot.learning.mlsh.policy import Hierarchy
 from modrobot.learning.mlsh.train_config import TrainConfig
@@ -178,3 +178,30 @@ def test_a_floor_outside_0_to_1_is_refused() -> None:
     for bad in (-0.1, 2.0):
         with pytest.raises(LearningError, match=r"obs_std_floor: expected a number in \[0, 1\]"):
             TrainConfig(obs_std_floor=bad)
+
+
+def _array_update(rms: RunningMeanStd, batch: np.ndarray) -> None:
+    """RunningMeanStd.update as NumPy arrays compute it (the general path)."""
+    b_mean, b_var, n = batch.mean(0), batch.var(0), batch.shape[0]
+    delta = b_mean - rms.mean
+    total = rms.count + n
+    rms.mean = rms.mean + delta * n / total
+    m2 = rms.var * rms.count + b_var * n + delta**2 * rms.count * n / total
+    rms.var = m2 / total
+    rms.count = total
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 8, 9, 33, 200])
+def test_scalar_running_stats_are_the_array_arithmetic(n: int) -> None:
+    """The reward scale's statistics (scalar, updated every step in floats): the numbers
+    of mean(0), var(0) and the array arithmetic to the bit, over magnitudes 1e-6 to 1e3."""
+    rng = np.random.default_rng(n)
+    ours, ref = RunningMeanStd(), RunningMeanStd()
+    for _ in range(500):
+        batch = rng.normal(size=n) * 10 ** rng.uniform(-6, 3)
+        ours.update(batch)
+        _array_update(ref, batch)
+        assert np.asarray(ours.mean).tobytes() == np.asarray(ref.mean).tobytes()
+        assert np.asarray(ours.var).tobytes() == np.asarray(ref.var).tobytes()
+        assert ours.count == ref.count
+    assert np.ndim(ours.mean) == 0 and np.ndim(ours.var) == 0  # as checkpoints hold them

@@ -33,36 +33,6 @@ from .forward import ERROR_SATURATION
 from .ppo import MAX_LOG_RATIO
 
 
-@dataclass(frozen=True)
-class Surrogate:
-    """PPO's clipped surrogate at a minibatch: loss, clipped fraction, d loss / d logp."""
-
-    loss: torch.Tensor
-    fraction: torch.Tensor
-    dlogp: torch.Tensor
-
-
-def surrogate(
-    logp: torch.Tensor, old_logp: torch.Tensor, advantages: torch.Tensor, clip: float
-) -> Surrogate:
-    """:func:`~modrobot.learning.mlsh.ppo.clipped_surrogate` over the last axis (the
-    samples; leading axes: owners) and its gradient in ``logp``."""
-    n = logp.shape[-1]
-    log_ratio = logp - old_logp
-    bounded = torch.clamp(log_ratio, -MAX_LOG_RATIO, MAX_LOG_RATIO)
-    ratio = torch.exp(bounded)
-    ratio_clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip)
-    unclipped = ratio * advantages
-    clipped = ratio_clipped * advantages
-    loss = torch.minimum(unclipped, clipped).mean(-1).neg_()
-    fraction = (ratio_clipped != ratio).float().mean(-1)
-    # minimum's gradient goes to the smaller side (half each on a tie, where clamp passes
-    # its half too: the whole); clamp passes it within its bounds, both included
-    live = (unclipped <= clipped).logical_and_(bounded == log_ratio)
-    dlogp = unclipped.mul_(live).mul_(-1.0 / n)
-    return Surrogate(loss, fraction, dlogp)
-
-
 def _tanh_layer(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """``tanh(x @ w + b)``; ``x`` (n, in) and ``w`` (in, out), or both batched."""
     if x.dim() == 2 and w.dim() == 2:
@@ -80,13 +50,6 @@ def _tanh_(x: torch.Tensor) -> torch.Tensor:
         _update_kernel().tanh32_(x.numpy().reshape(-1))
         return x
     return x.tanh_()
-
-
-def _tanh_back(dh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
-    """d pre-activation from d activation of ``h = tanh(.)``: ``dh (1 - h^2)``, torch's
-    own fused kernel (that of ``tanh``'s backward pass)."""
-    out: torch.Tensor = torch.ops.aten.tanh_backward(dh, h)
-    return out
 
 
 def _t(x: torch.Tensor) -> torch.Tensor:
@@ -112,38 +75,35 @@ def value_grads(
 ) -> tuple[torch.Tensor, list[torch.Tensor]]:
     """Value loss ``0.5 * mean((v(x) - target) ** 2)`` of :func:`networks.mlp`'s
     ``(w1, b1, w2, b2, w3, b3)`` (``nn.Linear`` layout, optional leading owner axis as on
-    ``x`` (owners, n, in) and ``target`` (owners, n)) and its gradients."""
+    ``x`` (owners, n, in) and ``target`` (owners, n)) and its gradients: the products
+    torch's, the output layer and the ``tanh`` back passes compiled
+    (:func:`~modrobot.learning.mlsh._update_kernel.value_head`)."""
     w1, b1, w2, b2, w3, b3 = p
+    one = x.dim() == 2
+    if one:
+        p = [q.unsqueeze(0) for q in p]
+        w1, b1, w2, b2, w3, b3 = p
+        x, target = x.unsqueeze(0), target.unsqueeze(0)
     h1 = _tanh_layer(x, _t(w1), b1)
     h2 = _tanh_layer(h1, _t(w2), b2)
-    v = (torch.matmul(h2, _t(w3)) + b3.unsqueeze(-2))[..., 0]
-    err = v - target
-    loss = 0.5 * (err * err).mean(-1)
-    dv = (err / err.shape[-1]).unsqueeze(-1)  # (.., n, 1)
-    return loss, _mlp_back(x, h1, h2, p, dv)
-
-
-def _mlp_back(
-    x: torch.Tensor,
-    h1: torch.Tensor,
-    h2: torch.Tensor,
-    p: Sequence[torch.Tensor],
-    dout: torch.Tensor,
-) -> list[torch.Tensor]:
-    """Gradients of an ``nn.Linear``-layout MLP from d output (.., n, out)."""
-    _, _, w2, _, w3, _ = p
-    # one output (a value): d h2 is an outer product, a broadcast, not a matrix product
-    dh2 = dout * w3 if w3.shape[-2] == 1 else torch.matmul(dout, w3)
-    dz2 = _tanh_back(dh2, h2)
-    dz1 = _tanh_back(torch.matmul(dz2, w2), h1)
-    return [
-        torch.matmul(_t(dz1), x),
-        dz1.sum(-2),
-        torch.matmul(_t(dz2), h1),
-        dz2.sum(-2),
-        torch.matmul(_t(dout), h2),
-        dout.sum(-2),
+    kern = _update_kernel()
+    dz2 = torch.empty_like(h2)
+    loss, dw3, db3, db2 = kern.value_head(
+        h2.numpy(), _array(w3), _array(b3), _array(target), dz2.numpy()
+    )
+    dz1 = torch.bmm(dz2, w2)
+    db1 = kern.tanh_back(dz1.numpy(), h1.numpy())
+    grads = [
+        torch.bmm(_t(dz1), x),
+        torch.from_numpy(db1),
+        torch.bmm(_t(dz2), h1),
+        torch.from_numpy(db2),
+        torch.from_numpy(dw3),
+        torch.from_numpy(db3),
     ]
+    if one:
+        return torch.from_numpy(loss)[0], [q[0] for q in grads]
+    return torch.from_numpy(loss), grads
 
 
 # ---------------------------------------------------------------------- Gaussian policies
@@ -261,12 +221,13 @@ def subpolicy_grads(
             grads["w3_base"] = dw.sum(0, keepdim=True)
             grads["b3_base"] = db.sum(0, keepdim=True)
         torch.mm(dout, _t(flat_w), out=dh2[0])
-    dz2 = _tanh_back(dh2, h2)
-    dz1 = _tanh_back(torch.bmm(dz2, _t(w2)), h1)
+    kern = _update_kernel()
+    db2 = torch.from_numpy(kern.tanh_back(dh2.numpy(), h2.numpy()))  # dh2 becomes dz2
+    dz2 = dh2
+    dz1 = torch.bmm(dz2, _t(w2))
+    db1 = torch.from_numpy(kern.tanh_back(dz1.numpy(), h1.numpy()))
     dw1 = torch.matmul(_t(x), dz1)  # (T + 1, obs, h)
-    db1 = dz1.sum(1)
     dw2 = torch.bmm(_t(h1), dz2)
-    db2 = dz2.sum(1)
     grads["w1"], grads["b1"] = dw1[:trunks], db1[:trunks]
     grads["w2"], grads["b2"] = dw2[:trunks], db2[:trunks]
     critic_grads = [
@@ -301,6 +262,13 @@ def joint_features(
     return torch.stack((z, z * sign))
 
 
+def joint_rows(z: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """:func:`joint_features` of a minibatch, (2, n, a, F), as :func:`joint_grads` takes
+    them: each branch's rows of the real slots (``mask`` not 0), packed, (2 R, F)."""
+    rows = _update_kernel().pack_rows(_array(z), _array(mask))
+    return torch.from_numpy(rows)
+
+
 def joint_grads(
     p: dict[str, torch.Tensor],
     z: torch.Tensor,
@@ -314,54 +282,58 @@ def joint_grads(
 ) -> PolicyLoss:
     """:class:`~modrobot.learning.mlsh.networks.JointSubPolicies`' PPO loss and gradients.
 
-    Every slot runs (padded ones too: they add nothing to the context, and their actions
-    count for nothing, so they get no gradient); the second layer's product with the
-    context is taken once per sample, not once per slot. The matrix products are
-    torch's; the passes between them are the compiled kernels of
-    :mod:`~modrobot.learning.mlsh._update_kernel` (``tanh`` in float32 by a rational
-    function within 3e-7 of it; ``torch.tanh`` in float64).
+    Only the real slots run (the padded ones add nothing to the context, and their
+    actions count for nothing): each layer is one product over their rows, packed; the
+    second layer's product with the context is taken once per sample, not once per
+    slot. The matrix products are torch's; the passes between them are the compiled
+    kernels of :mod:`~modrobot.learning.mlsh._update_kernel` (``tanh`` in float32 by a
+    rational function within 3e-7 of it; ``torch.tanh`` in float64).
 
     Args:
         p: Its parameters by name.
-        z: :func:`joint_features` of the minibatch, (2, n, a, F + G).
+        z: The minibatch's joint features, packed by :func:`joint_rows` (2 R, F), or as
+            :func:`joint_features` gives them, (2, n, a, F).
         which: Sub-policy of each sample, (n,).
         action, mask: Actions and real-joint masks, (n, a).
         old_logp, advantages: Log-probabilities when acting, normalized advantages, (n,).
     """
     kern = _update_kernel()
+    if z.dim() == 4:
+        z = joint_rows(z, mask)
     w1, b1, w2, b2 = p["w1"][0], p["b1"][0], p["w2"][0], p["b2"][0]
     hid = w1.shape[1]
     w2_own, w2_ctx = w2[:hid], w2[hid:]
-    heads_w = (p["w3"] + p["w3_base"])[..., 0]  # (k, h)
-    heads_b = (p["b3"] + p["b3_base"])[:, 0]  # (k,)
-    _, n, a, f = z.shape
-    rows = 2 * n * a
-    z_rows = z.reshape(rows, f)
-    m, inv_count = _array(mask), _array(1.0 / torch.clamp(mask.sum(1), min=1.0))
-    h = _tanh_(torch.addmm(b1, z_rows, w1)).view(2, n, a, hid)
+    n = mask.shape[0]
+    m = _array(mask)
+    fast = z.dtype == torch.float32
+    h = _tanh_(torch.addmm(b1, z, w1))  # (2 R, h)
     context = torch.empty(2, n, hid, dtype=z.dtype)
-    kern.masked_mean(h.numpy(), m, inv_count, context.numpy())
-    g = torch.mm(h.view(rows, hid), w2_own).view(2, n, a, hid)
+    inv_count = np.empty(n, dtype=m.dtype)
+    kern.masked_mean(h.numpy(), m, context.numpy(), inv_count)
+    g = torch.mm(h, w2_own)
     own = torch.addmm(b2, context.view(2 * n, hid), w2_ctx)
-    _tanh_(g.add_(own.view(2, n, 1, hid)))
+    kern.add_context(g.numpy(), own.view(2, n, hid).numpy(), m, fast)
+    if not fast:
+        g.tanh_()
     # each row's head, the branches' difference, the Gaussian and the surrogate, and
     # their gradients back to the second layer: one compiled pass over the rows
     dz2, dz2_ctx = torch.empty_like(g), torch.empty_like(context)
     loss, fraction, dlog_std, dheads_w, dheads_b = kern.joint_head(
-        g.numpy(), _array(heads_w), _array(heads_b),
-        *(_array(t) for t in (which, action, mask, old_logp, advantages, p["log_std"])),
+        g.numpy(), *(_array(p[name]) for name in ("w3", "b3", "w3_base", "b3_base")),
+        *(_array(t) for t in (which, action)), m,
+        *(_array(t) for t in (old_logp, advantages, p["log_std"])),
         clip, ent_coef, MAX_LOG_RATIO, dz2.numpy(), dz2_ctx.numpy(),
     )  # fmt: skip
-    dz2_rows, dz2_ctx_rows = dz2.view(rows, hid), dz2_ctx.view(2 * n, hid)
-    dh = torch.mm(dz2_rows, _t(w2_own)).view(2, n, a, hid)
+    dz2_ctx_rows = dz2_ctx.view(2 * n, hid)
+    dh = torch.mm(dz2, _t(w2_own))
     ctx_back = torch.mm(dz2_ctx_rows, _t(w2_ctx)).view(2, n, hid)
     dw2 = torch.empty_like(w2)
-    torch.mm(_t(h.view(rows, hid)), dz2_rows, out=dw2[:hid])
+    torch.mm(_t(h), dz2, out=dw2[:hid])
     torch.mm(_t(context.view(2 * n, hid)), dz2_ctx_rows, out=dw2[hid:])
     db1 = kern.first_back(dh.numpy(), h.numpy(), ctx_back.numpy(), m, inv_count)
     dheads_w, dheads_b = torch.from_numpy(dheads_w), torch.from_numpy(dheads_b)
     grads = {
-        "w1": torch.mm(_t(z_rows), dh.view(rows, hid)).unsqueeze(0),
+        "w1": torch.mm(_t(z), dh).unsqueeze(0),
         "b1": torch.from_numpy(db1).unsqueeze(0),
         "w2": dw2.unsqueeze(0),
         "b2": dz2_ctx_rows.sum(0, keepdim=True),
@@ -397,19 +369,26 @@ def master_grads(
         old_logp, advantages, returns: (W, n).
     """
     pi = p[:6]
+    kern = _update_kernel()
     h1 = _tanh_layer(x, _t(pi[0]), pi[1])
     h2 = _tanh_layer(h1, _t(pi[2]), pi[3])
     logits = torch.baddbmm(pi[5].unsqueeze(1), h2, _t(pi[4]))  # (W, n, k)
-    log_pmf = logits - logits.logsumexp(-1, keepdim=True)
-    probs = torch.exp(log_pmf)
-    logp = log_pmf.gather(-1, choices.unsqueeze(-1))[..., 0]
-    entropy = -(probs * log_pmf).sum(-1)  # (W, n)
-    s = surrogate(logp, old_logp, advantages, clip)
+    ploss, dlogits_np, db3 = kern.categorical_head(
+        logits.numpy(), *(_array(t) for t in (choices, old_logp, advantages)),
+        clip, ent_coef, MAX_LOG_RATIO,
+    )  # fmt: skip
+    dlogits = torch.from_numpy(dlogits_np)
     vloss, vgrads = value_grads(p[6:], x, returns)
-    n = x.shape[1]
-    picked = torch.zeros_like(logits).scatter_(-1, choices.unsqueeze(-1), 1.0)
-    # d logp / d logits = onehot - p; d entropy / d logits = -p (log p + H)
-    dlogits = s.dlogp.unsqueeze(-1) * (picked - probs)
-    dlogits = dlogits + (ent_coef / n) * probs * (log_pmf + entropy.unsqueeze(-1))
-    loss = s.loss + vloss - ent_coef * entropy.mean(-1)
-    return loss, _mlp_back(x, h1, h2, pi, dlogits) + vgrads
+    dz2 = torch.bmm(dlogits, pi[4])
+    db2 = kern.tanh_back(dz2.numpy(), h2.numpy())
+    dz1 = torch.bmm(dz2, pi[2])
+    db1 = kern.tanh_back(dz1.numpy(), h1.numpy())
+    grads = [
+        torch.bmm(_t(dz1), x),
+        torch.from_numpy(db1),
+        torch.bmm(_t(dz2), h1),
+        torch.from_numpy(db2),
+        torch.bmm(_t(dlogits), h2),
+        torch.from_numpy(db3),
+    ]
+    return torch.from_numpy(ploss) + vloss, grads + vgrads

@@ -57,12 +57,30 @@ class RunningMeanStd:
     def update(self, batch: np.ndarray) -> None:
         """Fold a batch (first axis = samples) into the statistics."""
         batch = np.asarray(batch, dtype=np.float64)
-        b_mean, b_var, n = batch.mean(0), batch.var(0), batch.shape[0]
+        n = batch.shape[0]
+        if batch.ndim == 1 and n > 0 and np.ndim(self.mean) == 0:
+            self._update_scalar(batch, n)  # a reward scale's, every step
+            return
+        b_mean, b_var = batch.mean(0), batch.var(0)
         delta = b_mean - self.mean
         total = self.count + n
         self.mean = self.mean + delta * n / total
         m2 = self.var * self.count + b_var * n + delta**2 * self.count * n / total
         self.var = m2 / total
+        self.count = total
+
+    def _update_scalar(self, batch: np.ndarray, n: int) -> None:
+        """:meth:`update` of scalar statistics, in floats: the numbers of ``mean(0)`` and
+        ``var(0)`` (their ufuncs, without their wrappers) and of the array arithmetic, to
+        the bit, at a third of the cost."""
+        b_mean = float(np.add.reduce(batch)) / n
+        d = batch - b_mean
+        b_var = float(np.add.reduce(d * d)) / n
+        mean, var, count = float(self.mean), float(self.var), self.count
+        delta = b_mean - mean
+        total = count + n
+        self.mean = np.asarray(mean + delta * n / total)
+        self.var = np.asarray((var * count + b_var * n + delta * delta * count * n / total) / total)
         self.count = total
 
     def state(self) -> dict[str, object]:

@@ -15,12 +15,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch.nn import functional as F
 
 from .adam import Adam
 from .flat import FlatParams
-from .gradients import joint_features, joint_grads, subpolicy_grads, value_grads
+from .gradients import (
+    _update_kernel,
+    joint_features,
+    joint_grads,
+    subpolicy_grads,
+    value_grads,
+)
 from .networks import Critic, JointSubPolicies, SubPolicies
 from .ppo import normalize
 
@@ -87,22 +94,23 @@ def update_subpolicies(
         used = torch.nonzero(mask.any(0)).squeeze(1)
         if used.numel() < mask.shape[1]:
             feats, actions, mask = feats[:, :, used], actions[:, used], mask[:, used]
+        feats, mask = feats.contiguous(), mask.contiguous()
     n = obs.shape[0]
     crit_p = [v[0] for v in crit.views]
     pol_p = dict(zip(names, (v[0] for v in pol.views), strict=True)) if pol is not None else {}
     pg_losses: list[torch.Tensor] = []
     v_losses: list[torch.Tensor] = []
     clips: list[torch.Tensor] = []
+    e_feats = None  # the packed rows of the epoch's minibatches: one buffer for all epochs
     for _ in range(s.epochs):
         order = torch.randperm(n, generator=generator)
         e_x, e_ret = obs[order], returns[order]
-        e_feats = None
         if pol is not None:
             e_act, e_old, e_adv = actions[order], old_logp[order], advantages[order]
             e_which, e_hot, e_mask = which[order], onehot[order], mask[order]
             e_norm = _normalized(e_adv, s.minibatch_size)
             if feats is not None:
-                e_feats = _by_minibatch(feats[:, order], s.minibatch_size)
+                e_feats, offsets = _packed(feats, order, mask, s.minibatch_size, e_feats)
         for start in range(0, n, s.minibatch_size):
             mb = slice(start, start + s.minibatch_size)
             if pol is None or e_feats is not None:
@@ -113,7 +121,8 @@ def update_subpolicies(
                 continue
             adv = e_norm[start // s.minibatch_size] if e_norm is not None else normalize(e_adv[mb])
             if e_feats is not None:
-                z = e_feats[start // s.minibatch_size] if e_feats.dim() == 5 else e_feats[:, mb]
+                i = start // s.minibatch_size
+                z = e_feats[offsets[i] : offsets[i + 1]]
                 out = joint_grads(
                     pol_p, z, e_which[mb], e_act[mb], e_mask[mb],
                     e_old[mb], adv, s.clip, s.ent_coef,
@@ -148,14 +157,22 @@ def _normalized(adv: torch.Tensor, size: int) -> torch.Tensor | None:
     return (rows - rows.mean(1, keepdim=True)) / (rows.std(1, keepdim=True) + 1e-8)
 
 
-def _by_minibatch(feats: torch.Tensor, size: int) -> torch.Tensor:
-    """An epoch's joint features (2, n, a, F), each minibatch's contiguous: (n / size,
-    2, size, a, F) when ``size`` divides the samples, else as they are (the products
-    then read each minibatch from a copy of it, twice)."""
-    n = feats.shape[1]
-    if n % size:
-        return feats
-    return feats.view(2, n // size, size, *feats.shape[2:]).transpose(0, 1).contiguous()
+def _packed(
+    feats: torch.Tensor,
+    order: torch.Tensor,
+    mask: torch.Tensor,
+    size: int,
+    out: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, list[int]]:
+    """An epoch's joint features (2, n, a, F) as :func:`joint_grads` takes them, each
+    minibatch's real slots packed (:func:`~modrobot.learning.mlsh.gradients.joint_rows`),
+    one minibatch after the other (one pass, no copy per minibatch), in ``out`` (the
+    last epoch's) or a new tensor; and where each minibatch's rows start and end."""
+    m = mask.numpy()
+    if out is None:
+        out = torch.empty(2 * int(np.count_nonzero(m)), feats.shape[-1], dtype=feats.dtype)
+    offsets = _update_kernel().pack_epoch(feats.numpy(), order.numpy(), m, size, out.numpy())
+    return out, offsets.tolist()
 
 
 def _rows(grads: list[torch.Tensor]) -> torch.Tensor:
