@@ -87,6 +87,17 @@ def tanh32_(v: np.ndarray) -> None:  # pragma: no cover
         v[i] = _tanh32(v[i])
 
 
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _slots(mask: np.ndarray, s: int) -> int:  # pragma: no cover
+    """Sample ``s``'s real joint slots (``mask[s]`` not 0): its rows in a packed
+    layout."""
+    c = 0
+    for a in range(mask.shape[1]):
+        if mask[s, a] != 0:
+            c += 1
+    return c
+
+
 @kernel(nogil=True, error_model="numpy")
 def pack_epoch(
     feats: np.ndarray, order: np.ndarray, mask: np.ndarray, size: int, out: np.ndarray
@@ -124,9 +135,7 @@ def pack_rows(z: np.ndarray, mask: np.ndarray) -> np.ndarray:  # pragma: no cove
     n, a_dim = mask.shape
     real = 0
     for s in range(n):
-        for a in range(a_dim):
-            if mask[s, a] != 0:
-                real += 1
+        real += _slots(mask, s)
     f = z.shape[3]
     out = np.empty((2 * real, f), dtype=z.dtype)
     r = 0
@@ -148,16 +157,13 @@ def masked_mean(
     rows of branch ``b`` in ``h`` (2 R, hid, packed as :func:`pack_rows`), and
     ``inv_count[s]`` (n,) the inverse of its real slots' count (at least 1), in
     ``h``'s type."""
-    n, a_dim = mask.shape
+    n = mask.shape[0]
     hid = h.shape[1]
     half = h.shape[0] // 2
     one = h.dtype.type(1.0)
     r = 0
     for s in range(n):
-        c = 0
-        for a in range(a_dim):
-            if mask[s, a] != 0:
-                c += 1
+        c = _slots(mask, s)
         ic = one / h.dtype.type(max(c, 1))
         inv_count[s] = ic
         for b in range(2):
@@ -180,15 +186,12 @@ def add_context(
     """The second layer's context share added to each packed row, in place: ``g`` (2 R,
     hid) += ``own[b, s]`` ((2, n, hid), its sample's), then with ``tanh`` (float32
     only) :func:`_tanh32` of it in the same pass."""
-    n, a_dim = mask.shape
+    n = mask.shape[0]
     hid = g.shape[1]
     half = g.shape[0] // 2
     r = 0
     for s in range(n):
-        c = 0
-        for a in range(a_dim):
-            if mask[s, a] != 0:
-                c += 1
+        c = _slots(mask, s)
         for b in range(2):
             sh = own[b, s]
             for q in range(r, r + c):
@@ -357,16 +360,13 @@ def first_back(
     layer's own product, becomes d loss / d its pre-activations, with the context's
     share (``ctx_back`` (2, n, hid) times ``inv_count[s]``) added first. Returns d loss
     / d its bias (hid,), summed in float64."""
-    n, a_dim = mask.shape
+    n = mask.shape[0]
     hid = dh.shape[1]
     half = dh.shape[0] // 2
     db1 = np.zeros(hid)
     r = 0
     for s in range(n):
-        c = 0
-        for a in range(a_dim):
-            if mask[s, a] != 0:
-                c += 1
+        c = _slots(mask, s)
         ic = inv_count[s]
         for b in range(2):
             cb = ctx_back[b, s]

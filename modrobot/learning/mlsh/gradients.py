@@ -91,19 +91,34 @@ def value_grads(
     loss, dw3, db3, db2 = kern.value_head(
         h2.numpy(), _array(w3), _array(b3), _array(target), dz2.numpy()
     )
+    grads = _hidden_back(x, h1, w2, dz2, db2, torch.from_numpy(dw3), torch.from_numpy(db3))
+    if one:
+        return torch.from_numpy(loss)[0], [q[0] for q in grads]
+    return torch.from_numpy(loss), grads
+
+
+def _hidden_back(
+    x: torch.Tensor,
+    h1: torch.Tensor,
+    w2: torch.Tensor,
+    dz2: torch.Tensor,
+    db2: np.ndarray,
+    dw3: torch.Tensor,
+    db3: torch.Tensor,
+) -> list[torch.Tensor]:
+    """The gradients of stacked 2-hidden-layer ``tanh`` MLPs (``nn.Linear`` layout,
+    owners first) from d loss / d their second layers' pre-activations ``dz2`` (owners,
+    n, h) and their biases' ``db2``, and their output layers' ``dw3``, ``db3``."""
     dz1 = torch.bmm(dz2, w2)
-    db1 = kern.tanh_back(dz1.numpy(), h1.numpy())
-    grads = [
+    db1 = _update_kernel().tanh_back(dz1.numpy(), h1.numpy())
+    return [
         torch.bmm(_t(dz1), x),
         torch.from_numpy(db1),
         torch.bmm(_t(dz2), h1),
         torch.from_numpy(db2),
-        torch.from_numpy(dw3),
-        torch.from_numpy(db3),
+        dw3,
+        db3,
     ]
-    if one:
-        return torch.from_numpy(loss)[0], [q[0] for q in grads]
-    return torch.from_numpy(loss), grads
 
 
 # ---------------------------------------------------------------------- Gaussian policies
@@ -381,14 +396,5 @@ def master_grads(
     vloss, vgrads = value_grads(p[6:], x, returns)
     dz2 = torch.bmm(dlogits, pi[4])
     db2 = kern.tanh_back(dz2.numpy(), h2.numpy())
-    dz1 = torch.bmm(dz2, pi[2])
-    db1 = kern.tanh_back(dz1.numpy(), h1.numpy())
-    grads = [
-        torch.bmm(_t(dz1), x),
-        torch.from_numpy(db1),
-        torch.bmm(_t(dz2), h1),
-        torch.from_numpy(db2),
-        torch.bmm(_t(dlogits), h2),
-        torch.from_numpy(db3),
-    ]
+    grads = _hidden_back(x, h1, pi[2], dz2, db2, torch.bmm(_t(dlogits), h2), torch.from_numpy(db3))
     return torch.from_numpy(ploss) + vloss, grads + vgrads
