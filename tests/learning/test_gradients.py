@@ -13,6 +13,7 @@ from torch import nn
 from modrobot.learning.mlsh.gradients import (
     joint_features,
     joint_grads,
+    joint_rows,
     master_grads,
     subpolicy_grads,
     value_grads,
@@ -227,3 +228,36 @@ def test_master_gradients_are_autograds(dtype: torch.dtype) -> None:
                 ref = _params(m)[j].grad
                 assert ref is not None
                 _close(g[i], ref, dtype)
+
+
+@pytest.mark.parametrize("kind", [torch.bool, torch.int64])
+def test_joint_gradients_take_any_mask_type(kind: torch.dtype) -> None:
+    """A bool or integer mask of the real joints gives the float mask's loss and
+    gradients (the context's counts are taken in the layers' type)."""
+    subs, obs = _joint(torch.float32)
+    mask = _mask(subs.joint_index.shape[0])
+    d = _data(obs, mask.shape[1], subs.k, mask, 7)
+    p = {name: q.detach() for name, q in subs.named_parameters()}
+    z = joint_features(
+        d["x"], subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
+    )
+    old = d["noise"] - 2.0
+    want = joint_grads(p, z, d["which"], d["action"], mask, old, d["adv"], 0.2, 0.01)
+    got = joint_grads(p, z, d["which"], d["action"], mask.to(kind), old, d["adv"], 0.2, 0.01)
+    assert float(got.loss) == float(want.loss)
+    for name in p:
+        torch.testing.assert_close(got.grads[name], want.grads[name], rtol=0, atol=0)
+
+
+def test_packed_joint_features_must_match_the_mask() -> None:
+    """Packed rows of another mask are refused (the kernels check no bounds)."""
+    subs, obs = _joint(torch.float32)
+    mask = _mask(subs.joint_index.shape[0])
+    d = _data(obs, mask.shape[1], subs.k, mask, 7)
+    p = {name: q.detach() for name, q in subs.named_parameters()}
+    z = joint_features(
+        d["x"], subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
+    )
+    rows = joint_rows(z, torch.ones_like(mask))  # every slot: more rows than real ones
+    with pytest.raises(ValueError, match="rows for a mask of"):
+        joint_grads(p, rows, d["which"], d["action"], mask, d["noise"], d["adv"], 0.2, 0.0)

@@ -194,14 +194,33 @@ def _array_update(rms: RunningMeanStd, batch: np.ndarray) -> None:
 @pytest.mark.parametrize("n", [1, 2, 7, 8, 9, 33, 200])
 def test_scalar_running_stats_are_the_array_arithmetic(n: int) -> None:
     """The reward scale's statistics (scalar, updated every step in floats): the numbers
-    of mean(0), var(0) and the array arithmetic to the bit, over magnitudes 1e-6 to 1e3."""
+    of mean(0), var(0) and the array arithmetic to the bit, over magnitudes 1e-6 to 1e3
+    and batches whose means move (the update's delta**2 decides last bits)."""
     rng = np.random.default_rng(n)
     ours, ref = RunningMeanStd(), RunningMeanStd()
-    for _ in range(500):
-        batch = rng.normal(size=n) * 10 ** rng.uniform(-6, 3)
+    for _ in range(2000):
+        scale = 10 ** rng.uniform(-6, 3)
+        batch = (rng.normal(size=n) + rng.normal(0.0, 3.0)) * scale
         ours.update(batch)
         _array_update(ref, batch)
         assert np.asarray(ours.mean).tobytes() == np.asarray(ref.mean).tobytes()
         assert np.asarray(ours.var).tobytes() == np.asarray(ref.var).tobytes()
         assert ours.count == ref.count
     assert np.ndim(ours.mean) == 0 and np.ndim(ours.var) == 0  # as checkpoints hold them
+
+
+def test_scalar_running_stats_square_as_numpy() -> None:
+    """A case where ``delta * delta`` and NumPy's ``delta**2`` (libm's ``pow``) round
+    apart: the array arithmetic's variance, to the bit."""
+    first, second = np.array([0.6, 5.7]), np.array([-0.6, -8.4])
+    ours, ref = RunningMeanStd(), RunningMeanStd()
+    ours.update(first)
+    _array_update(ref, first)
+    mean, var, count = float(ref.mean), float(ref.var), ref.count
+    ours.update(second)
+    _array_update(ref, second)
+    assert np.asarray(ours.var).tobytes() == np.asarray(ref.var).tobytes()
+    # the case decides: with the product instead of the power the last bit differs
+    delta, total = float(second.mean()) - mean, count + 2
+    rest = var * count + float(second.var()) * 2
+    assert (rest + delta * delta * count * 2 / total) / total != float(ref.var)

@@ -26,7 +26,7 @@ KINDS = {
     "residual": {},
     "none": {"sharing": "none"},
     "joint": {"sharing": "joint", "env": {"max_steps": 10, "joint_features": True}},
-    # 40 samples in minibatches of 20: each laid out contiguous for the epoch
+    # 40 samples in minibatches of 20 (the other joint kind: 40 in 16, 16 and 8)
     "joint, even": {
         "sharing": "joint",
         "env": {"max_steps": 10, "joint_features": True},

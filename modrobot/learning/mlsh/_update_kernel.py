@@ -577,9 +577,10 @@ def gaussian_surrogate(
 
 
 def warm(joint: bool = True) -> None:
-    """Compile, or load from numba's cache, :func:`tanh32_` and
-    :func:`gaussian_surrogate` (every update's), and with ``joint`` the joint-by-joint
-    update's kernels, for float32 and float64."""
+    """Compile, or load from numba's cache, every update's kernels (:func:`tanh32_`,
+    :func:`tanh_back`, :func:`value_head`, :func:`categorical_head`,
+    :func:`gaussian_surrogate`), and with ``joint`` the joint-by-joint update's, for
+    float32 and float64."""
     tanh32_(np.zeros(1, dtype=np.float32))
     for dtype in (np.float32, np.float64):
         one = np.zeros((1, 1), dtype=dtype)
@@ -588,7 +589,6 @@ def warm(joint: bool = True) -> None:
             np.zeros(1, dtype=dtype), np.zeros(1, dtype=dtype), 0.2, 0.0, 20.0,
         )  # fmt: skip
         h = np.zeros((1, 1, 1), dtype=dtype)
-        one = np.zeros((1, 1), dtype=dtype)
         value_head(h, h, one, one, h)
         tanh_back(h, h)
         categorical_head(h, np.zeros((1, 1), dtype=np.int64), one, one, 0.2, 0.0, 20.0)

@@ -315,6 +315,11 @@ def joint_grads(
     kern = _update_kernel()
     if z.dim() == 4:
         z = joint_rows(z, mask)
+    elif z.shape[0] != 2 * int(torch.count_nonzero(mask)):  # the kernels check no bounds
+        raise ValueError(
+            f"packed joint features: {z.shape[0]} rows for a mask of "
+            f"{int(torch.count_nonzero(mask))} real slots (2 branches each)"
+        )
     w1, b1, w2, b2 = p["w1"][0], p["b1"][0], p["w2"][0], p["b2"][0]
     hid = w1.shape[1]
     w2_own, w2_ctx = w2[:hid], w2[hid:]
@@ -323,7 +328,7 @@ def joint_grads(
     fast = z.dtype == torch.float32
     h = _tanh_(torch.addmm(b1, z, w1))  # (2 R, h)
     context = torch.empty(2, n, hid, dtype=z.dtype)
-    inv_count = np.empty(n, dtype=m.dtype)
+    inv_count = np.empty(n, dtype=h.numpy().dtype)  # the layers' type, whatever the mask's
     kern.masked_mean(h.numpy(), m, context.numpy(), inv_count)
     g = torch.mm(h, w2_own)
     own = torch.addmm(b2, context.view(2 * n, hid), w2_ctx)

@@ -71,8 +71,9 @@ class RunningMeanStd:
 
     def _update_scalar(self, batch: np.ndarray, n: int) -> None:
         """:meth:`update` of scalar statistics, in floats: the numbers of ``mean(0)`` and
-        ``var(0)`` (their ufuncs, without their wrappers) and of the array arithmetic, to
-        the bit, at a third of the cost."""
+        ``var(0)`` (their ufuncs, without their wrappers) and of the array arithmetic
+        (``delta**2`` is libm's ``pow`` either way, not ``delta * delta``), to the bit, at
+        a third of the cost."""
         b_mean = float(np.add.reduce(batch)) / n
         d = batch - b_mean
         b_var = float(np.add.reduce(d * d)) / n
@@ -80,7 +81,7 @@ class RunningMeanStd:
         delta = b_mean - mean
         total = count + n
         self.mean = np.asarray(mean + delta * n / total)
-        self.var = np.asarray((var * count + b_var * n + delta * delta * count * n / total) / total)
+        self.var = np.asarray((var * count + b_var * n + delta**2 * count * n / total) / total)
         self.count = total
 
     def state(self) -> dict[str, object]:

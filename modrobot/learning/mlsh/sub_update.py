@@ -172,6 +172,8 @@ def _packed(
     if out is None:
         out = torch.empty(2 * int(np.count_nonzero(m)), feats.shape[-1], dtype=feats.dtype)
     offsets = _update_kernel().pack_epoch(feats.numpy(), order.numpy(), m, size, out.numpy())
+    if offsets[-1] != out.shape[0]:  # the kernel checks no bounds: a buffer of another mask
+        raise ValueError(f"packed {offsets[-1]} rows into a buffer of {out.shape[0]}")
     return out, offsets.tolist()
 
 
