@@ -15,6 +15,7 @@ from modrobot.learning.mlsh.gradients import (
     joint_grads,
     joint_rows,
     master_grads,
+    pack_minibatches,
     subpolicy_grads,
     value_grads,
 )
@@ -230,18 +231,25 @@ def test_master_gradients_are_autograds(dtype: torch.dtype) -> None:
                 _close(g[i], ref, dtype)
 
 
-@pytest.mark.parametrize("kind", [torch.bool, torch.int64])
-def test_joint_gradients_take_any_mask_type(kind: torch.dtype) -> None:
-    """A bool or integer mask of the real joints gives the float mask's loss and
-    gradients (the context's counts are taken in the layers' type)."""
+def _joint_minibatch() -> tuple[dict[str, torch.Tensor], torch.Tensor, dict[str, torch.Tensor]]:
+    """A float32 joint-by-joint network's parameters, a minibatch's joint features (2, n,
+    a, F) and its data (``_mask``'s real slots as ``mask``)."""
     subs, obs = _joint(torch.float32)
     mask = _mask(subs.joint_index.shape[0])
-    d = _data(obs, mask.shape[1], subs.k, mask, 7)
+    d = {**_data(obs, mask.shape[1], subs.k, mask, 7), "mask": mask}
     p = {name: q.detach() for name, q in subs.named_parameters()}
     z = joint_features(
         d["x"], subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
     )
-    old = d["noise"] - 2.0
+    return p, z, d
+
+
+@pytest.mark.parametrize("kind", [torch.bool, torch.int64])
+def test_joint_gradients_take_any_mask_type(kind: torch.dtype) -> None:
+    """A bool or integer mask of the real joints gives the float mask's loss and
+    gradients (the context's counts are taken in the layers' type)."""
+    p, z, d = _joint_minibatch()
+    mask, old = d["mask"], d["noise"] - 2.0
     want = joint_grads(p, z, d["which"], d["action"], mask, old, d["adv"], 0.2, 0.01)
     got = joint_grads(p, z, d["which"], d["action"], mask.to(kind), old, d["adv"], 0.2, 0.01)
     assert float(got.loss) == float(want.loss)
@@ -251,13 +259,19 @@ def test_joint_gradients_take_any_mask_type(kind: torch.dtype) -> None:
 
 def test_packed_joint_features_must_match_the_mask() -> None:
     """Packed rows of another mask are refused (the kernels check no bounds)."""
-    subs, obs = _joint(torch.float32)
-    mask = _mask(subs.joint_index.shape[0])
-    d = _data(obs, mask.shape[1], subs.k, mask, 7)
-    p = {name: q.detach() for name, q in subs.named_parameters()}
-    z = joint_features(
-        d["x"], subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
-    )
+    p, z, d = _joint_minibatch()
+    mask = d["mask"]
     rows = joint_rows(z, torch.ones_like(mask))  # every slot: more rows than real ones
     with pytest.raises(ValueError, match="rows for a mask of"):
         joint_grads(p, rows, d["which"], d["action"], mask, d["noise"], d["adv"], 0.2, 0.0)
+
+
+def test_packing_refuses_a_buffer_of_another_mask() -> None:
+    """An epoch's packed rows go into the last epoch's buffer only if it holds them."""
+    _, z, d = _joint_minibatch()
+    mask = d["mask"]
+    n = mask.shape[0]
+    out, offsets = pack_minibatches(z, torch.randperm(n), mask, 16)
+    assert offsets[-1] == out.shape[0] == 2 * int(torch.count_nonzero(mask))
+    with pytest.raises(ValueError, match="packed rows for a buffer of"):
+        pack_minibatches(z, torch.randperm(n), torch.ones_like(mask), 16, out)

@@ -11,7 +11,7 @@ heads theirs from :func:`categorical_head`, and the Gaussian sub-policies'
 entropy, clipped surrogate and its gradients from :func:`gaussian_surrogate`.
 :func:`~modrobot.learning.mlsh.gradients.joint_grads` runs the joint-by-joint
 sub-policies' per minibatch on the rows of the real joint slots only, packed
-(:func:`pack_epoch` once per epoch, :func:`pack_rows` for one minibatch), with the
+(:func:`pack_epoch`, every minibatch of an epoch in one pass), with the
 products (the layers' and their gradients') left to torch:
 
 - :func:`masked_mean`: the first layer's context, each sample's mean over its rows;
@@ -127,34 +127,12 @@ def pack_epoch(
     return offsets
 
 
-@kernel(nogil=True, error_model="numpy")
-def pack_rows(z: np.ndarray, mask: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """One minibatch's joint features ``z`` (2, n, a, F) packed as :func:`pack_epoch`
-    packs each: (2 R, F), the real slots (``mask`` (n, a) not 0) of each branch in
-    order."""
-    n, a_dim = mask.shape
-    real = 0
-    for s in range(n):
-        real += _slots(mask, s)
-    f = z.shape[3]
-    out = np.empty((2 * real, f), dtype=z.dtype)
-    r = 0
-    for b in range(2):
-        for s in range(n):
-            for a in range(a_dim):
-                if mask[s, a] != 0:
-                    for j in range(f):
-                        out[r, j] = z[b, s, a, j]
-                    r += 1
-    return out
-
-
 @kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
 def masked_mean(
     h: np.ndarray, mask: np.ndarray, out: np.ndarray, inv_count: np.ndarray
 ) -> None:  # pragma: no cover
     """The first layer's context: ``out[b, s]`` (2, n, hid) the mean of sample ``s``'s
-    rows of branch ``b`` in ``h`` (2 R, hid, packed as :func:`pack_rows`), and
+    rows of branch ``b`` in ``h`` (2 R, hid, packed as :func:`pack_epoch`), and
     ``inv_count[s]`` (n,) the inverse of its real slots' count (at least 1), in
     ``h``'s type."""
     n = mask.shape[0]
@@ -248,7 +226,7 @@ def joint_head(
 
     Args:
         g: The second layer's activations, (2 R, hid): the real slots' rows packed
-            (:func:`pack_rows`).
+            (:func:`pack_epoch`).
         w3, b3, w3_base, b3_base: The heads, each sub-policy's output layer (k, hid, 1)
             and (k, 1) plus the base's (1, hid, 1) and (1, 1).
         which: The sub-policy of each sample, (n,); ``action``, ``mask`` (n, a).
@@ -356,7 +334,7 @@ def first_back(
     inv_count: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover
     """The gradient through the first layer's ``tanh``, in place: ``dh`` (2 R, hid,
-    packed as :func:`pack_rows`), d loss / d its activations ``h`` from the second
+    packed as :func:`pack_epoch`), d loss / d its activations ``h`` from the second
     layer's own product, becomes d loss / d its pre-activations, with the context's
     share (``ctx_back`` (2, n, hid) times ``inv_count[s]``) added first. Returns d loss
     / d its bias (hid,), summed in float64."""
@@ -601,7 +579,6 @@ def warm(joint: bool = True) -> None:
         rows = np.zeros((2, 1), dtype=dtype)
         ctx = np.zeros((2, 1, 1), dtype=dtype)
         pack_epoch(z, np.zeros(1, dtype=np.int64), mask, 1, rows)
-        pack_rows(z, mask)
         masked_mean(rows, mask, ctx, inv)
         add_context(rows, ctx, mask, dtype == np.float32)
         joint_head(

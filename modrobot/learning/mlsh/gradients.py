@@ -78,12 +78,11 @@ def value_grads(
     ``x`` (owners, n, in) and ``target`` (owners, n)) and its gradients: the products
     torch's, the output layer and the ``tanh`` back passes compiled
     (:func:`~modrobot.learning.mlsh._update_kernel.value_head`)."""
-    w1, b1, w2, b2, w3, b3 = p
     one = x.dim() == 2
-    if one:
+    if one:  # one network: an owner axis of 1
         p = [q.unsqueeze(0) for q in p]
-        w1, b1, w2, b2, w3, b3 = p
         x, target = x.unsqueeze(0), target.unsqueeze(0)
+    w1, b1, w2, b2, w3, b3 = p
     h1 = _tanh_layer(x, _t(w1), b1)
     h2 = _tanh_layer(h1, _t(w2), b2)
     kern = _update_kernel()
@@ -280,8 +279,30 @@ def joint_features(
 def joint_rows(z: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """:func:`joint_features` of a minibatch, (2, n, a, F), as :func:`joint_grads` takes
     them: each branch's rows of the real slots (``mask`` not 0), packed, (2 R, F)."""
-    rows = _update_kernel().pack_rows(_array(z), _array(mask))
-    return torch.from_numpy(rows)
+    n = mask.shape[0]
+    return pack_minibatches(z, torch.arange(n), mask, max(n, 1))[0]
+
+
+def pack_minibatches(
+    feats: torch.Tensor,
+    order: torch.Tensor,
+    mask: torch.Tensor,
+    size: int,
+    out: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, list[int]]:
+    """:func:`joint_features` (2, n, a, F) of the minibatches of ``size`` samples taken in
+    ``order``, each packed as :func:`joint_grads` takes them, one after the other in one
+    compiled pass (:func:`~modrobot.learning.mlsh._update_kernel.pack_epoch`), into
+    ``out`` (an earlier call's, for the same mask) or a new tensor; and where each
+    minibatch's rows start and end."""
+    m = _array(mask)
+    rows = 2 * int(np.count_nonzero(m))
+    if out is None:
+        out = torch.empty(rows, feats.shape[-1], dtype=feats.dtype)
+    elif out.shape[0] != rows:  # the kernel checks no bounds
+        raise ValueError(f"{rows} packed rows for a buffer of {out.shape[0]}")
+    offsets = _update_kernel().pack_epoch(_array(feats), _array(order), m, size, out.numpy())
+    return out, offsets.tolist()
 
 
 def joint_grads(

@@ -15,16 +15,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import torch
 from torch.nn import functional as F
 
 from .adam import Adam
 from .flat import FlatParams
 from .gradients import (
-    _update_kernel,
     joint_features,
     joint_grads,
+    pack_minibatches,
     subpolicy_grads,
     value_grads,
 )
@@ -110,7 +109,7 @@ def update_subpolicies(
             e_which, e_hot, e_mask = which[order], onehot[order], mask[order]
             e_norm = _normalized(e_adv, s.minibatch_size)
             if feats is not None:
-                e_feats, offsets = _packed(feats, order, mask, s.minibatch_size, e_feats)
+                e_feats, offsets = pack_minibatches(feats, order, mask, s.minibatch_size, e_feats)
         for start in range(0, n, s.minibatch_size):
             mb = slice(start, start + s.minibatch_size)
             if pol is None or e_feats is not None:
@@ -155,26 +154,6 @@ def _normalized(adv: torch.Tensor, size: int) -> torch.Tensor | None:
         return None
     rows = adv.view(n // size, size)
     return (rows - rows.mean(1, keepdim=True)) / (rows.std(1, keepdim=True) + 1e-8)
-
-
-def _packed(
-    feats: torch.Tensor,
-    order: torch.Tensor,
-    mask: torch.Tensor,
-    size: int,
-    out: torch.Tensor | None = None,
-) -> tuple[torch.Tensor, list[int]]:
-    """An epoch's joint features (2, n, a, F) as :func:`joint_grads` takes them, each
-    minibatch's real slots packed (:func:`~modrobot.learning.mlsh.gradients.joint_rows`),
-    one minibatch after the other (one pass, no copy per minibatch), in ``out`` (the
-    last epoch's) or a new tensor; and where each minibatch's rows start and end."""
-    m = mask.numpy()
-    if out is None:
-        out = torch.empty(2 * int(np.count_nonzero(m)), feats.shape[-1], dtype=feats.dtype)
-    offsets = _update_kernel().pack_epoch(feats.numpy(), order.numpy(), m, size, out.numpy())
-    if offsets[-1] != out.shape[0]:  # the kernel checks no bounds: a buffer of another mask
-        raise ValueError(f"packed {offsets[-1]} rows into a buffer of {out.shape[0]}")
-    return out, offsets.tolist()
 
 
 def _rows(grads: list[torch.Tensor]) -> torch.Tensor:
