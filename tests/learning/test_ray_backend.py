@@ -450,23 +450,26 @@ def test_the_local_backend_does_not_import_ray(tmp_path: Path) -> None:
     assert out.strip().splitlines()[-1] == "no ray"
 
 
-def test_the_join_of_one_environment_averages_its_distances_as_collect() -> None:
-    """The joined final distance of a run of one environment is collect's (the last
-    steps' distances added in order, :func:`~.numpy_actor.mean_rows`), not NumPy's
-    pairwise mean of one column, which rounds otherwise."""
-    from modrobot.learning.rollout.numpy_actor import mean_rows
-
+def test_the_join_keeps_each_environments_distance_and_values_the_joined_batch() -> None:
+    """The join of the workers' slices: each environment's final distance as its worker's
+    collect averaged it, and the critic's values at every step and at the end evaluated
+    on the joined batch (as one slice's collect evaluates them), not on each part."""
     policy = Hierarchy.create(3, 2, 2, 5, 8, 8, -0.5, "residual")
     actor = NumpyActor(policy.subs, policy.critic)
-    rng = np.random.default_rng(2)  # distances whose pairwise mean rounds otherwise
-    recent = rng.uniform(0.0, 0.1, (10, 1))
-    part = {
-        "x": rng.normal(size=(4, 1, 3)).astype(np.float32),
-        "omask": np.ones((1, 3), dtype=np.float32),
-        "xf": rng.normal(size=(1, 3)).astype(np.float32),
-        "recent": recent,
-    }
-    out = RayCollector._join(RayCollector.__new__(RayCollector), [part], actor)
-    want = mean_rows(list(recent), 1)
+    rng = np.random.default_rng(2)
+    parts = [
+        {
+            "x": rng.normal(size=(4, n, 3)).astype(np.float32),
+            "omask": np.ones((n, 3), dtype=np.float32),
+            "last_x": rng.normal(size=(n, 3)).astype(np.float32),
+            "final_distance": rng.uniform(0.0, 0.1, n),
+        }
+        for n in (1, 2)
+    ]
+    out = RayCollector._join(RayCollector.__new__(RayCollector), [dict(p) for p in parts], actor)
+    want = np.concatenate([p["final_distance"] for p in parts])
     assert np.array_equal(out["final_distance"], want)
-    assert not np.array_equal(np.mean(recent, axis=0), want)  # the case in point
+    last_x = np.concatenate([p["last_x"] for p in parts])
+    assert np.array_equal(out["last_value"], actor.value(last_x))
+    x = np.concatenate([p["x"] for p in parts], axis=1)
+    assert np.array_equal(out["value"], np.stack([actor.value(x[t].copy()) for t in range(4)]))

@@ -395,6 +395,42 @@ def joint_gaussian(
     return action, logp
 
 
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _choose_row(
+    x: np.ndarray,
+    w1: np.ndarray,
+    b1: np.ndarray,
+    w2: np.ndarray,
+    b2: np.ndarray,
+    w3: np.ndarray,
+    b3: np.ndarray,
+    u: float,
+    h1: np.ndarray,
+    h2: np.ndarray,
+    logits: np.ndarray,
+    logp: np.ndarray,
+) -> int:  # pragma: no cover
+    """One row of :func:`choose`: the choice for the draw ``u``, the log-softmax into
+    ``logp`` (``h1``, ``h2``, ``logits``: work space)."""
+    k_dim = w3.shape[1]
+    _mlp_row(x, w1, b1, w2, b2, w3, b3, h1, h2, logits)
+    top = logits[0]
+    for j in range(1, k_dim):
+        top = max(top, logits[j])
+    total = 0.0
+    for j in range(k_dim):
+        logits[j] = logits[j] - top
+        total += np.exp(logits[j])
+    log_total = np.log(total)
+    below, cumulative = 0, 0.0
+    for j in range(k_dim):
+        logp[j] = logits[j] - log_total
+        cumulative += np.exp(logp[j])
+        if cumulative < u:
+            below += 1
+    return min(below, k_dim - 1)
+
+
 @kernel(nogil=True, error_model="numpy")
 def choose(
     x: np.ndarray,
@@ -417,22 +453,7 @@ def choose(
     h2 = np.empty(w2.shape[1])
     logits = np.empty(k_dim)
     for r in range(n):
-        _mlp_row(x[r], w1, b1, w2, b2, w3, b3, h1, h2, logits)
-        top = logits[0]
-        for j in range(1, k_dim):
-            top = max(top, logits[j])
-        total = 0.0
-        for j in range(k_dim):
-            logits[j] = logits[j] - top
-            total += np.exp(logits[j])
-        log_total = np.log(total)
-        below, cumulative = 0, 0.0
-        for j in range(k_dim):
-            logp[r, j] = logits[j] - log_total
-            cumulative += np.exp(logp[r, j])
-            if cumulative < u[r]:
-                below += 1
-        pick[r] = min(below, k_dim - 1)
+        pick[r] = _choose_row(x[r], w1, b1, w2, b2, w3, b3, u[r], h1, h2, logits, logp[r])
     return pick, logp
 
 
@@ -445,15 +466,28 @@ def normalize(
     n, size = obs.shape
     out = np.empty((n, size), dtype=np.float32)
     for r in range(n):
-        for i in range(size):
-            v = (np.float64(obs[r, i]) - mean[i]) / std[i]
-            c = clip[i]
-            if v < -c:
-                v = -c
-            elif v > c:
-                v = c
-            out[r, i] = np.float32(v * np.float64(mask[r, i]))
+        _normalize_row(obs[r], mask[r], mean, std, clip, out[r])
     return out
+
+
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _normalize_row(
+    obs: np.ndarray,
+    mask: np.ndarray,
+    mean: np.ndarray,
+    std: np.ndarray,
+    clip: np.ndarray,
+    out: np.ndarray,
+) -> None:  # pragma: no cover
+    """One row of :func:`normalize` into ``out``."""
+    for i in range(obs.shape[0]):
+        v = (np.float64(obs[i]) - mean[i]) / std[i]
+        c = clip[i]
+        if v < -c:
+            v = -c
+        elif v > c:
+            v = c
+        out[i] = np.float32(v * np.float64(mask[i]))
 
 
 def joint_arguments(p: Any) -> tuple[np.ndarray, ...]:

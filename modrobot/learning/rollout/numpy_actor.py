@@ -27,6 +27,7 @@ from ..mlsh.networks import (
     SubPolicies,
 )
 from ..mlsh.numpy_policy import JointWeights, mlp_forward
+from . import episodes
 
 
 class TaskVector:
@@ -350,6 +351,7 @@ def collect(
     k: int,
     random_subpolicy: float,
     values: bool = True,
+    whole_episodes: bool = True,
 ) -> dict[str, np.ndarray]:
     """One episode in each of ``envs``: the raw material of an iteration.
 
@@ -372,6 +374,9 @@ def collect(
         values: Evaluate the critic (``value``, ``last_value``; else zeros: for a
             caller that evaluates it on a larger batch, as :func:`~.collectors.
             join_slices` does).
+        whole_episodes: Run the episodes in compiled code from the first control period
+            to the last where :func:`~.episodes.supported` (the same arrays, to the bit);
+            ``False``: period by period, from here.
 
     Returns:
         Arrays indexed ``[step, env]`` (``[macro step, env]`` for the ``m_*`` ones):
@@ -407,6 +412,13 @@ def collect(
         "omask": omask,
         "amask": amask,
     }
+    if whole_episodes and episodes.supported(envs, actor, masters, horizon):
+        episodes.run_episodes(
+            envs, obs, omask, amask, out, gens, actor, masters, normalizer,
+            horizon=horizon, macro=macro, k=k, random_subpolicy=random_subpolicy,
+            values=values,
+        )  # fmt: skip
+        return out
     current = np.zeros(n, dtype=np.int64)
     recent = []
     normalize = normalizer.frozen(compiled=actor.compiled)  # constant during the rollout

@@ -11,12 +11,12 @@ the PPO updates stay on the learner, as with :class:`~.collectors.LocalCollector
 Same seed, same numbers: :func:`~modrobot.learning.rollout.numpy_actor.collect` draws its randomness
 from per-environment generators and reseeds each environment from (seed, iteration, env
 id) at the start of every iteration, so the trajectories do not depend on the split.
-Three outputs of ``collect`` are computed over the whole batch at once, and NumPy's BLAS
+Two outputs of ``collect`` are computed over the whole batch at once, and NumPy's BLAS
 kernels round a row differently depending on the number of rows (the critic's
-``(n, h) @ (h, 1)`` product, the mean over the last 10 distances of a single
-environment): the workers therefore send the inputs of those three (normalized
-observations, final observations, last distances) and the learner evaluates them over
-the joined batch exactly as ``LocalCollector`` does. A Ray run thus ends with the same
+``(n, h) @ (h, 1)`` product of the values and of the bootstrap values): the workers
+send the normalized observations those read, and the learner evaluates the critic over
+the joined batch exactly as ``LocalCollector`` does (the other outputs, the final
+distances included, are each environment's own). A Ray run thus ends with the same
 weights as a local one, to the bit, when every worker runs the same CPU kernels as the
 learner (one machine, or identical nodes with identical software); on mixed hardware
 the runs agree statistically, not bitwise.
@@ -38,8 +38,7 @@ import logging
 import os
 import re
 import socket
-from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -47,7 +46,7 @@ import numpy as np
 from ...errors import LearningError, ModrobotError
 from ..mlsh.train_config import TrainConfig
 from .collectors import collect_slice, join_slices, make_taskset_factory, warm_kernels
-from .numpy_actor import NumpyActor, NumpyMaster, TaskVector, mean_rows
+from .numpy_actor import NumpyActor, NumpyMaster, TaskVector
 
 MAX_RETRIES = 3
 """Failures of one slice in one iteration before the run gives up."""
@@ -55,8 +54,6 @@ START_TIMEOUT = 300.0
 """Seconds a new worker may take to be scheduled and build its task sets [s]."""
 CONNECT_TIMEOUT = 5.0
 """Seconds to wait for a TCP connection to a cluster's address [s]."""
-RECENT = 10
-"""Steps at the end of an episode averaged into ``final_distance`` (as in ``collect``)."""
 
 LOG = logging.getLogger(__name__)
 
@@ -146,25 +143,6 @@ def _last_line(error: BaseException) -> str:
     return lines[-1][:200] if lines else type(error).__name__
 
 
-class _RecordingVector(TaskVector):
-    """A :class:`TaskVector` that keeps the last step's final observations and the
-    distances of the last :data:`RECENT` steps (what ``collect`` reduces over the batch)."""
-
-    def __init__(self, factory: Callable[[], Any], n: int, *, compiled: bool = False) -> None:
-        super().__init__(factory, n, compiled=compiled)
-        self.final = np.zeros((n, self.obs_dim), dtype=np.float32)
-        self.recent: deque[np.ndarray] = deque(maxlen=RECENT)
-
-    def step(
-        self, actions: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`TaskVector.step`, recording ``distance`` and ``final_obs``."""
-        out = super().step(actions)
-        self.recent.append(out[4])
-        self.final = out[5]
-        return out
-
-
 class RolloutWorker:
     """The body of one Ray actor: the environments ``env_ids`` of the run, stepped by the
     compiled kernels (as the local collector steps them: the same numbers to the bit),
@@ -186,7 +164,7 @@ class RolloutWorker:
         self.horizon = 0
         try:
             factory = make_taskset_factory(cfg)
-            self.envs = _RecordingVector(factory, len(env_ids), compiled=True)
+            self.envs = TaskVector(factory, len(env_ids), compiled=True)
             self.horizon = int(self.envs.sets[0].tasks[0].config.max_steps)
             warm_kernels(policy=cfg.compiled_policy)
         except ModrobotError as e:
@@ -215,13 +193,11 @@ class RolloutWorker:
             iteration: The iteration (for seeding).
 
         Returns:
-            The :func:`~.numpy_actor.collect` arrays, without the batch-wide
-            ``value``, ``last_value`` and ``final_distance``, with ``xf`` (normalized final
-            observations) and ``recent`` (distances of the last steps) instead.
+            The :func:`~.numpy_actor.collect` arrays, without the batch-wide ``value`` and
+            ``last_value`` (the learner evaluates them at ``x`` and ``last_x``).
         """
         actor, masters, normalizer = payload
         ids = self.env_ids
-        self.envs.recent.clear()
         try:
             part = collect_slice(
                 self.envs,
@@ -237,10 +213,8 @@ class RolloutWorker:
             )
         except ModrobotError as e:  # as a LearningError: its one-argument form pickles
             raise LearningError(str(e)) from None
-        for key in ("value", "last_value", "final_distance"):
+        for key in ("value", "last_value"):
             del part[key]
-        part["xf"] = normalizer(self.envs.final, part["omask"])
-        part["recent"] = np.array(self.envs.recent).reshape(-1, len(ids))
         return part
 
 
@@ -392,11 +366,7 @@ class RayCollector:
 
     def _join(self, parts: list[dict[str, np.ndarray]], actor: NumpyActor) -> dict[str, np.ndarray]:
         """Concatenate the slices and evaluate the batch-wide outputs as ``collect`` does."""
-        xf = np.concatenate([p.pop("xf") for p in parts])
-        recent = np.concatenate([p.pop("recent") for p in parts], axis=1)
-        out = join_slices(parts, actor, xf)
-        out["final_distance"] = mean_rows(list(recent), len(xf))  # as collect, any width
-        return out
+        return join_slices(parts, actor)
 
     def close(self) -> None:
         """Stop the workers (and Ray, if this collector started it)."""

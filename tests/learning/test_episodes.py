@@ -1,0 +1,234 @@
+"""Whole episodes in one compiled call per robot (rollout/episodes.py): the arrays of the
+period-by-period loop and of each environment stepping itself, to the bit."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from modrobot.learning.envs.reach_batch import available
+from modrobot.learning.mlsh.policy import Hierarchy
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.rollout import _native, episodes
+from modrobot.learning.rollout._episode_kernel import inverse3
+from modrobot.learning.rollout.collectors import make_taskset_factory
+from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster, TaskVector, collect
+from tests.conftest import EXAMPLES
+
+pytestmark = pytest.mark.skipif(not available(), reason="needs mujoco.batch (MuJoCo 4.1)")
+
+MAX_STEPS = 12
+"""Episode length and horizon here (a last master period of 2 steps, macro 5)."""
+NUM_ENVS = 5
+TRAIN_CONFIGS = sorted(EXAMPLES.glob("mlsh_*.yaml"))
+
+
+def run_config(base: Path, **changes: Any) -> TrainConfig:
+    """``base`` with 5 environments of one task each and short episodes."""
+    cfg = TrainConfig.from_yaml(base)
+    data = {**cfg.to_dict(), "num_envs": NUM_ENVS, "envs_per_task": 1, **changes}
+    data["env"] = {**dict(data.get("env") or {}), "max_steps": MAX_STEPS}
+    return TrainConfig.from_dict(data)
+
+
+class Spy:
+    """Counts the calls of :func:`episodes.run_episodes`."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        self.calls = 0
+        inner = episodes.run_episodes
+
+        def counted(*args: Any, **kw: Any) -> None:
+            self.calls += 1
+            inner(*args, **kw)
+
+        monkeypatch.setattr(episodes, "run_episodes", counted)
+
+
+def rollouts(
+    cfg: TrainConfig, whole: bool = True, masters: str = "each", **vector: Any
+) -> list[dict[str, np.ndarray]]:
+    """Three iterations of ``collect`` with the compiled policy (the tasks shifted
+    between them, so that the batches regroup), on a TaskVector built with ``vector``;
+    ``masters``: one each, none (flat PPO), or every other environment's."""
+    envs = TaskVector(make_taskset_factory(cfg), cfg.num_envs, **vector)
+    torch.manual_seed(0)
+    first = envs.sets[0]
+    policy = Hierarchy.for_config(cfg, envs.obs_dim, envs.act_dim, first.layout)
+    # statistics that are not the identity, as after some iterations
+    rng = np.random.default_rng(1)
+    policy.normalizer.mean = rng.normal(0.0, 0.1, envs.obs_dim)
+    policy.normalizer.var = rng.uniform(0.5, 2.0, envs.obs_dim)
+    actor = NumpyActor(policy.subs, policy.critic, compiled=True)
+    made = [NumpyMaster(policy.new_master(), compiled=True) for _ in range(cfg.num_envs)]
+    chosen: list[NumpyMaster | None] = {  # type: ignore[assignment]
+        "each": list(made),
+        "none": [None] * cfg.num_envs,
+        "some": [m if i % 2 else None for i, m in enumerate(made)],
+    }[masters]
+    out = []
+    for iteration in range(3):
+        tasks = [(i + 3 * iteration) % len(first.tasks) for i in range(cfg.num_envs)]
+        out.append(
+            collect(
+                envs, tasks, range(cfg.num_envs), actor, chosen, policy.normalizer,
+                seed=cfg.seed, iteration=iteration, horizon=MAX_STEPS,
+                macro=cfg.macro_duration, k=cfg.k, random_subpolicy=0.3,
+                whole_episodes=whole,
+            )
+        )  # fmt: skip
+    envs.close()
+    return out
+
+
+def assert_bitwise(got: list[dict[str, np.ndarray]], want: list[dict[str, np.ndarray]]) -> None:
+    for g, w in zip(got, want, strict=True):
+        assert g.keys() == w.keys()
+        for key in w:
+            assert g[key].dtype == w[key].dtype and g[key].shape == w[key].shape, key
+            assert np.array_equal(g[key], w[key]), key
+
+
+@pytest.mark.parametrize("path", TRAIN_CONFIGS, ids=lambda p: p.stem)
+def test_whole_episodes_are_the_loops_and_each_environments(
+    path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every example training config (with the joint features and the damped least-
+    squares step where it asks for them): observations, actions, log-probabilities,
+    values, rewards, episode ends, master decisions (with random sub-policies), the
+    bootstrap arrays and the final distances of whole episodes equal those of the loop
+    over the batches and of each environment stepping itself, to the bit; the sets end
+    as the loop leaves them (the next iterations equal too)."""
+    cfg = run_config(path)
+    per_env = rollouts(cfg, batched=False)
+    loop = rollouts(cfg, whole=False, threads=2, compiled=True)
+    spy = Spy(monkeypatch)
+    whole = rollouts(cfg, threads=2, compiled=True)
+    assert spy.calls == 3
+    assert_bitwise(whole, loop)
+    assert_bitwise(whole, per_env)
+    assert np.all(whole[0]["done"][-1]) and not np.any(whole[0]["done"][:-1])
+    assert len(np.unique(whole[0]["m_k"])) > 1  # masters chose, some at random
+
+
+@pytest.mark.parametrize("masters", ["none", "some"])
+def test_whole_episodes_without_masters(masters: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Flat PPO (no master: sub-policy 0 acts) and environments of which only some have a
+    master: the loop's arrays."""
+    cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml")
+    loop = rollouts(cfg, whole=False, masters=masters, threads=2, compiled=True)
+    spy = Spy(monkeypatch)
+    whole = rollouts(cfg, masters=masters, threads=2, compiled=True)
+    assert spy.calls == 3
+    assert_bitwise(whole, loop)
+    if masters == "none":
+        assert not np.any(whole[0]["which"]) and not np.any(whole[0]["last_mvalue"])
+
+
+def test_joint_frames_whole_episodes() -> None:
+    """The joint features in joint frames: the loop's arrays."""
+    cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml")
+    cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": {**cfg.env, "joint_frames": True}})
+    assert_bitwise(rollouts(cfg, threads=2, compiled=True), rollouts(cfg, batched=False))
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"tasks": str(EXAMPLES / "tasks" / "scara_paper_robust.yaml")},  # observation noise
+        {"env": {"terminate_on_success": True}},  # episodes that end before the horizon
+        {"env": {"observe_targets": True}},
+    ],
+    ids=["noise", "termination", "observe_targets"],
+)
+def test_what_needs_python_steps_period_by_period(
+    change: dict[str, Any], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Noise drawn by the tasks' own generators, episodes that may end early and the
+    observation at the servo targets are not run whole: the loop runs them (and gives
+    each environment's arrays)."""
+    cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml")
+    env = {**cfg.env, **change.get("env", {})}
+    top = {k: v for k, v in change.items() if k != "env"}
+    cfg = TrainConfig.from_dict({**cfg.to_dict(), **top, "env": env})
+    spy = Spy(monkeypatch)
+    got = rollouts(cfg, threads=2, compiled=True)
+    assert spy.calls == 0
+    assert_bitwise(got, rollouts(cfg, batched=False))
+
+
+def test_the_kernels_inverse_is_numpys() -> None:
+    """LAPACK's ``dgesv`` as the kernel calls it gives ``np.linalg.inv``'s numbers on
+    damped Gram matrices, ill-conditioned ones included, and reports a singular one."""
+    found = _native.functions()
+    assert found is not None  # this machine's MuJoCo and NumPy wheels
+    rng = np.random.default_rng(7)
+    columns = rng.normal(size=(500, 3, 3)) * 10.0 ** rng.uniform(-4, 1, (500, 1, 1))
+    columns[::3, 2] = 0.0
+    damping = np.eye(3) * 10.0 ** rng.uniform(-8, -2, (500, 1, 1))
+    gram = columns @ columns.transpose(0, 2, 1) + damping
+    got = np.empty_like(gram)
+    work: tuple[np.ndarray, ...] = (np.empty(9), np.empty(9), np.empty(3, found.lapack_int))
+    sizes: np.ndarray = np.zeros(5, dtype=found.lapack_int)
+    for i in range(len(gram)):
+        assert inverse3(found.addresses[-1], gram[i], got[i], work[0], work[1], work[2], sizes) == 0
+    assert np.array_equal(got, np.linalg.inv(gram))
+    assert (
+        inverse3(found.addresses[-1], np.zeros((3, 3)), got[0], work[0], work[1], work[2], sizes)
+        > 0
+    )
+
+
+def test_training_is_the_same_with_whole_episodes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``modrobot train examples/mlsh_scara_joint.yaml`` (its compiled policy, in 2
+    slices), 4 iterations with an evaluation every 2: the same metrics rows, weights and
+    optimizer moments with the whole episodes as period by period."""
+    base = TrainConfig.from_yaml(EXAMPLES / "mlsh_scara_joint.yaml")
+    cfg = TrainConfig.from_dict(
+        {**base.to_dict(), "total_steps": 4 * 1600, "eval_every": 2, "max_minutes": 0.0}
+    )
+    runs = []
+    for whole in (False, True):
+        if not whole:
+            monkeypatch.setattr(episodes, "supported", lambda *args: False)
+        else:
+            monkeypatch.undo()
+        spy = Spy(monkeypatch)
+        Trainer(cfg, tmp_path / str(whole), progress=False).train()
+        assert (spy.calls > 0) == whole
+        with (tmp_path / str(whole) / "metrics.csv").open() as f:
+            rows = [
+                {k: v for k, v in r.items() if k not in ("wall_s", "steps_per_s")}
+                for r in csv.DictReader(f)
+            ]
+        state = torch.load(tmp_path / str(whole) / "checkpoint.pt", weights_only=False)
+        runs.append((rows, state))
+    (rows_a, state_a), (rows_b, state_b) = runs
+    assert rows_a == rows_b and len(rows_a) == 4
+    assert_tree_equal(state_a["policy"], state_b["policy"])
+    assert_tree_equal(state_a["sub_opt"], state_b["sub_opt"])
+
+
+def assert_tree_equal(a: Any, b: Any) -> None:
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            assert_tree_equal(a[k], b[k])
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            assert_tree_equal(x, y)
+    elif isinstance(a, torch.Tensor):
+        assert torch.equal(a, b)
+    elif isinstance(a, np.ndarray):
+        assert np.array_equal(a, b)
+    else:
+        assert a == b
