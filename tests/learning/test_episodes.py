@@ -232,3 +232,27 @@ def assert_tree_equal(a: Any, b: Any) -> None:
         assert np.array_equal(a, b)
     else:
         assert a == b
+
+
+def test_warming_loads_the_kernel_a_training_calls(tmp_path: Path) -> None:
+    """``warm_kernels(policy=True)`` (before a compiled run's first iteration, and in every
+    Ray worker) loads the one specialization of the whole-episode kernel a run calls: a
+    training's collection after it compiles no other."""
+    import subprocess
+    import sys
+
+    code = f"""
+from pathlib import Path
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.rollout import _episode_kernel
+from modrobot.learning.rollout.collectors import warm_kernels
+warm_kernels(policy=True)
+assert len(_episode_kernel.episodes.signatures) == 1
+base = TrainConfig.from_yaml({str(EXAMPLES / "mlsh_scara_joint.yaml")!r})
+cfg = TrainConfig.from_dict({{**base.to_dict(), "total_steps": 1600, "eval_every": 1}})
+Trainer(cfg, Path({str(tmp_path / "run")!r}), progress=False).train()
+print(len(_episode_kernel.episodes.signatures))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["1"]

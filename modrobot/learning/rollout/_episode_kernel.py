@@ -333,3 +333,57 @@ def episodes(  # pragma: no cover
             _mlp_row(x[r], vw1[r], vb1[r], vw2[r], vb2[r], vw3[r], vb3[r], v1, v2, one)
             last_mvalue[r] = one[0]
     return 0
+
+
+_WARM: list[float] = []
+"""The seconds the first :func:`warm` of this process took (empty before it)."""
+
+
+def warm(lapack_int: type = np.int64) -> float:
+    """Load :func:`episodes` (compile it when numba's cache holds none: about 20 s) with
+    a call of no environment and no period, of the types of a real one (``lapack_int``:
+    LAPACK's integers), which touches no C function; once per process, returning the
+    seconds it took (0 after the first call)."""
+    if _WARM:
+        return 0.0
+    import time
+
+    start = time.perf_counter()
+    f32, f64, i64, u64 = np.float32, np.float64, np.int64, np.uint64
+
+    def z(ndim: int, dtype: Any = f64) -> np.ndarray:
+        return np.zeros((1,) * ndim, dtype=dtype)
+
+    def mlp() -> tuple[np.ndarray, ...]:
+        return z(2), z(1), z(2), z(1), z(2), z(1)
+
+    def stacked() -> tuple[np.ndarray, ...]:
+        return z(3), z(2), z(3), z(2), z(3), z(2)
+
+    no_rows = np.zeros(0, dtype=i64)
+    sim = (
+        np.zeros(7, dtype=u64), np.zeros(0, dtype=u64), u64(0), 0, 0,
+        (z(2), z(2), z(2), z(2)), (z(3), z(3), z(3), z(3)),
+    )  # fmt: skip
+    batch = (
+        z(1, i64), z(1), z(2, i64), z(3), z(2), z(3), z(2), z(2), z(2), z(1, i64), z(2), z(1),
+        z(2), z(2), z(3), z(4), z(3), z(3), no_rows, z(1, i64), z(1, i64), z(2, f32), -1, z(3),
+        z(1), z(1), z(1, lapack_int), z(1, lapack_int),
+    )  # fmt: skip
+    joint = (
+        z(2, i64), z(1, i64), z(1, f32), z(1, f32), z(1, i64), z(2, f32), z(1, f32), z(2, f32),
+        z(1, f32), z(3, f32), z(2, f32),
+    )  # fmt: skip
+    policy = (False, joint, stacked(), True, z(2), mlp())
+    masters = (z(1, np.bool_), stacked(), stacked())
+    draws = (z(2), z(2, i64), z(3))
+    norm = (z(1), z(1), z(1))
+    masks = (z(2, f32), z(2, f32))
+    carry = (z(2, f32), z(2, f32), z(1, i64), z(2, f32))
+    out = (
+        z(3), z(3, f32), z(3, f32), z(2), z(2), z(2), z(2, np.bool_), z(2, np.bool_),
+        z(2, i64), z(3, f32), z(2, i64), z(2), z(2), z(2, f32), z(1), z(1), z(1),
+    )  # fmt: skip
+    episodes(sim, batch, policy, masters, draws, norm, masks, carry, out, 0, 1, True)
+    _WARM.append(time.perf_counter() - start)
+    return _WARM[0]

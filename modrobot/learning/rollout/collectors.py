@@ -106,7 +106,8 @@ COMPILE_NOTE = (
 
 def warm_kernels(policy: bool = False, update: bool = False, joint: bool = False) -> float:
     """Load the compiled kernels training runs (the environments' step; with ``policy``
-    the policy's, for ``compiled_policy``; with ``update`` the updates', which a
+    the policy's and the whole episodes', for ``compiled_policy``; with ``update`` the
+    updates', which a
     collecting worker does not run, and with ``joint`` too the joint-by-joint
     sub-policies' update's) before the first iteration, compiling them when numba's
     cache holds none (the first run after install); returns the seconds it took."""
@@ -118,8 +119,14 @@ def warm_kernels(policy: bool = False, update: bool = False, joint: bool = False
     _step_kernel.warm()
     if policy:
         from ..mlsh import _forward_kernel
+        from . import _native
 
         _forward_kernel.warm()
+        found = _native.functions()
+        if found is not None:
+            from . import _episode_kernel
+
+            _episode_kernel.warm(found.lapack_int)
     if update:
         from ..mlsh import _adam_kernel, _update_kernel
 
