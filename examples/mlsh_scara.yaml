@@ -13,3 +13,8 @@ envs_per_task: 2      # 4 workers, each with its own task and master
 total_steps: 1600000
 max_minutes: 10
 seed: 0
+# The rollouts act with the compiled policy, each robot's episodes run whole in one
+# compiled call (docs/learning.md, "Whole episodes"): about 1.3-1.4 times the env
+# steps/s of the NumPy policy. For these networks its numbers are NumPy's: runs of
+# 96,000 steps (MLSH) and 160,000 (flat PPO) gave the same metrics and final distances.
+compiled_policy: true

@@ -318,7 +318,7 @@ def test_a_run_acting_compiled_collects_so_and_resumes_as_if_uninterrupted(
     with pytest.raises(KeyboardInterrupt):
         Trainer(cfg, tmp_path / "part", progress=False, on_iteration=kill).train()
     with pytest.raises(LearningError, match="compiled_policy: True -> False"):
-        Trainer(tiny_config(), tmp_path / "part", resume=True, progress=False)
+        Trainer(tiny_config(compiled_policy=False), tmp_path / "part", resume=True, progress=False)
     Trainer(cfg, tmp_path / "part", resume=True, progress=False).train()
     ww, wp = weights(tmp_path / "whole"), weights(tmp_path / "part")
     for key in ww:
