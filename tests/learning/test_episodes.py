@@ -236,8 +236,8 @@ def assert_tree_equal(a: Any, b: Any) -> None:
 
 def test_warming_loads_the_kernel_a_training_calls(tmp_path: Path) -> None:
     """``warm_kernels(policy=True)`` (before a compiled run's first iteration, and in every
-    Ray worker) loads the one specialization of the whole-episode kernel a run calls: a
-    training's collection after it compiles no other."""
+    Ray worker) loads the one specialization of each whole-episode kernel a run calls: a
+    training's collection and evaluation after it compile no other."""
     import subprocess
     import sys
 
@@ -248,11 +248,126 @@ from modrobot.learning.mlsh.trainer import Trainer
 from modrobot.learning.rollout import _episode_kernel
 from modrobot.learning.rollout.collectors import warm_kernels
 warm_kernels(policy=True)
-assert len(_episode_kernel.episodes.signatures) == 1
+kernels = (_episode_kernel.episodes, _episode_kernel.deterministic)
+assert [len(k.signatures) for k in kernels] == [1, 1]
 base = TrainConfig.from_yaml({str(EXAMPLES / "mlsh_scara_joint.yaml")!r})
 cfg = TrainConfig.from_dict({{**base.to_dict(), "total_steps": 1600, "eval_every": 1}})
 Trainer(cfg, Path({str(tmp_path / "run")!r}), progress=False).train()
-print(len(_episode_kernel.episodes.signatures))
+print(*[len(k.signatures) for k in kernels])
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["1"]
+    assert out.stdout.split() == ["1", "1"]
+
+
+def evaluations(
+    policy: Any,
+    ts: Any,
+    episodes_per_task: int,
+    whole: bool,
+    monkeypatch: pytest.MonkeyPatch,
+    **kw: Any,
+) -> tuple[Any, int]:
+    """An evaluation of ``policy`` (compiled means) on ``ts`` at two seeds, with the
+    whole periods or period by period, and how often the whole periods ran."""
+    from modrobot.learning.results.evaluate import Evaluator
+
+    calls = [0]
+    inner = episodes.run_evaluation
+
+    def counted(*args: Any, **kwargs: Any) -> None:
+        calls[0] += 1
+        inner(*args, **kwargs)
+
+    with monkeypatch.context() as m:
+        m.setattr(episodes, "run_evaluation", counted)
+        if not whole:
+            m.setattr(episodes, "evaluation_supported", lambda *args: False)
+        ev = Evaluator(ts, episodes_per_task, compiled=True, **kw)
+        results = [ev.run(policy, seed=seed) for seed in (3, 8)]
+        ev.close()
+    return results, calls[0]
+
+
+def assert_same_episodes(got: Any, want: Any) -> None:
+    for a, b in zip(got, want, strict=True):
+        assert a.episodes.keys() == b.episodes.keys()
+        for name in a.episodes:
+            for x, y in zip(a.episodes[name], b.episodes[name], strict=True):
+                assert np.array_equal(x.ee, y.ee) and np.array_equal(x.subpolicies, y.subpolicies)
+                assert x.final_distance == y.final_distance
+
+
+@pytest.mark.parametrize("config", ["pretrained", "mlsh_scara_joint.yaml", "ppo"])
+@pytest.mark.parametrize("slices", [1, 2])
+def test_evaluations_run_whole_periods_as_the_loop(
+    config: str, slices: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Training's evaluations (the compiled means, the masters choosing in NumPy at each
+    macro step, the periods between in one compiled call per batch): every episode's end
+    effector positions, sub-policies and final distance are the loop's and each
+    environment's own stepping's, to the bit, for the pretrained run (standard MLSH), a
+    joint-by-joint policy and flat PPO, in one slice and in two."""
+    from dataclasses import replace
+
+    from modrobot.learning.envs import reach_batch
+    from modrobot.learning.mlsh.numpy_policy import NumpyPolicy
+    from modrobot.learning.results.report import load_run_numpy, taskset_of
+
+    if config == "pretrained":
+        cfg, policy, _ = load_run_numpy(EXAMPLES / "pretrained")
+    else:
+        name = "mlsh_scara.yaml" if config == "ppo" else config
+        cfg = TrainConfig.from_yaml(EXAMPLES / name)
+        if config == "ppo":
+            cfg = TrainConfig.from_dict({**cfg.to_dict(), "algorithm": "ppo"})
+        ts = taskset_of(cfg)
+        torch.manual_seed(1)
+        hierarchy = Hierarchy.for_config(cfg, ts.layout.size, ts.max_dof, ts.layout)
+        masters = (
+            {t: hierarchy.new_master() for t in ts.task_names} if cfg.algorithm == "mlsh" else {}
+        )
+        policy = NumpyPolicy.from_hierarchy(hierarchy, masters)
+    policy = replace(policy, compiled=True)
+    ts = taskset_of(cfg)
+    whole, calls = evaluations(policy, ts, 3, True, monkeypatch, slices=slices)
+    assert calls == 2 * slices
+    loop, none = evaluations(policy, ts, 3, False, monkeypatch, slices=slices)
+    assert none == 0
+    assert_same_episodes(whole, loop)
+    with monkeypatch.context() as m:  # every environment stepping itself
+        m.setattr(reach_batch, "available", lambda: False)
+        alone, _ = evaluations(policy, ts, 3, True, monkeypatch)
+    assert_same_episodes(whole, alone)
+    if cfg.algorithm == "mlsh":
+        assert (
+            len(
+                {
+                    int(k)
+                    for r in whole
+                    for e in r.episodes.values()
+                    for x in e
+                    for k in x.subpolicies
+                }
+            )
+            > 1
+        )
+
+
+def test_an_unseen_rule_evaluates_period_by_period(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Tasks no master acts on: under the rule ``ik`` (which reads the observation and
+    the joints' step sizes at each macro step, in NumPy) the loop evaluates them; under
+    ``first`` (sub-policy 0 throughout) the whole periods do."""
+    from dataclasses import replace
+
+    from modrobot.learning.mlsh.numpy_policy import NumpyPolicy
+    from modrobot.learning.results.report import taskset_of
+
+    cfg = TrainConfig.from_yaml(EXAMPLES / "mlsh_scara_joint.yaml")
+    ts = taskset_of(cfg)
+    torch.manual_seed(1)
+    hierarchy = Hierarchy.for_config(cfg, ts.layout.size, ts.max_dof, ts.layout)
+    policy = replace(NumpyPolicy.from_hierarchy(hierarchy, {}), compiled=True)
+    _, calls = evaluations(policy.with_unseen("ik", ts.layout), ts, 1, True, monkeypatch)
+    assert calls == 0
+    _, calls = evaluations(policy.with_unseen("first", ts.layout), ts, 1, True, monkeypatch)
+    assert calls == 2

@@ -321,20 +321,13 @@ class NumpyPolicy:
         from . import _forward_kernel
 
         k: Any = _forward_kernel
-        if self._kernel_args is None:
-            k.warm()  # numba's import and the kernels' load, once
-            layers = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
-            self._kernel_args = (
-                k.joint_arguments(self.joint)
-                if self.joint is not None
-                else tuple(np.ascontiguousarray(a) for a in layers)
-            )
+        args = self.kernel_arguments()
         if self.joint is not None:
-            mu: np.ndarray = k.joint_means(self._kernel_args, x, which, mask)
+            mu: np.ndarray = k.joint_means(args, x, which, mask)
             return mu
         which = np.ascontiguousarray(which, dtype=np.int64)
         trunk = np.zeros(len(x), dtype=np.int64) if self.w1.shape[0] == 1 else which
-        out: np.ndarray = k.mlp(np.ascontiguousarray(x), *self._kernel_args, trunk, which)
+        out: np.ndarray = k.mlp(np.ascontiguousarray(x), *args, trunk, which)
         return out
 
     def act(
@@ -368,22 +361,53 @@ class NumpyPolicy:
         x = self.normalizer(obs, obs_mask)
         mask = action_mask.astype(np.float32)
         if step % self.macro == 0:
-            previous, current = current, np.zeros(len(x), dtype=np.int64)
-            names = np.array([m if m is not None else "" for m in masters], dtype=object)
-            for name in dict.fromkeys(m for m in masters if m is not None):
-                rows = np.flatnonzero(names == name)
-                if name == UNSEEN and self.unseen == "screened":
-                    current[rows] = self.screened_choice(obs[rows], previous[rows], step)
-                    continue
-                if name == UNSEEN:
-                    current[rows] = self.unseen_choice(obs, x, mask, step_size, rows)
-                    continue
-                shared = self.shared if name == SHARED else None
-                layers = shared if shared is not None else self.masters[name]
-                logits = mlp_forward(layers, x[rows])
-                current[rows] = logits.argmax(-1)
+            current = self.choose(obs, x, mask, masters, current, step, step_size)
         action = self.mean(x, current, mask) * mask  # x float32, as the rollouts pass it
         return action.astype(np.float32), current
+
+    def choose(
+        self,
+        obs: np.ndarray,
+        x: np.ndarray,
+        mask: np.ndarray,
+        masters: Sequence[str | None],
+        previous: np.ndarray,
+        step: int,
+        step_size: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The sub-policies :meth:`act` runs from the macro step ``step`` on (raw
+        observations ``obs``, normalized ``x``, float32 action masks ``mask``; the ones run
+        until then ``previous``): each master's most likely choice, the unseen rule's."""
+        current = np.zeros(len(x), dtype=np.int64)
+        names = np.array([m if m is not None else "" for m in masters], dtype=object)
+        for name in dict.fromkeys(m for m in masters if m is not None):
+            rows = np.flatnonzero(names == name)
+            if name == UNSEEN and self.unseen == "screened":
+                current[rows] = self.screened_choice(obs[rows], previous[rows], step)
+                continue
+            if name == UNSEEN:
+                current[rows] = self.unseen_choice(obs, x, mask, step_size, rows)
+                continue
+            shared = self.shared if name == SHARED else None
+            layers = shared if shared is not None else self.masters[name]
+            logits = mlp_forward(layers, x[rows])
+            current[rows] = logits.argmax(-1)
+        return current
+
+    def kernel_arguments(self) -> tuple[np.ndarray, ...]:
+        """The compiled means' weights (:meth:`_compiled_mean`'s), made on first use."""
+        if self._kernel_args is None:
+            from . import _forward_kernel
+
+            k: Any = _forward_kernel
+            k.warm()  # numba's import and the kernels' load, once
+            layers = (self.w1, self.b1, self.w2, self.b2, self.w3, self.b3)
+            self._kernel_args = (
+                k.joint_arguments(self.joint)
+                if self.joint is not None
+                else tuple(np.ascontiguousarray(a) for a in layers)
+            )
+        return self._kernel_args
 
     def unseen_choice(
         self,

@@ -303,17 +303,27 @@ class Evaluator:
         joints = {j: np.zeros((horizon, self.envs[j].task.dof)) for j in recorded}
         batched = np.array(self._batched, dtype=np.int64)
         alone = self._alone if self.batch is not None else list(range(n))
-        for t in range(horizon):
-            actions, current = acting.act(o_arr, om, am, drivers, current, t, steps)
-            which[:, t] = current
-            if self.batch is not None:
-                o_arr[batched] = self.batch.step(actions[batched], outcomes=False)[0]
-                ee[batched, t] = self.batch.ee_positions()
-            for j in alone:
-                o_arr[j], _, _, _, info = self.envs[j].step(actions[j])
-                ee[j, t] = info["ee_position"]
-                if j in recorded:
-                    joints[j][t] = recorded[j]()
+        from ..rollout import episodes as whole
+
+        if (
+            self.batch is not None
+            and not alone
+            and steps is None
+            and whole.evaluation_supported(self.batch, acting, drivers)
+        ):  # every period between two macro steps in one compiled call: the same numbers
+            whole.run_evaluation(self.batch, o_arr, om, am, acting, drivers, horizon, ee, which)
+        else:  # period by period
+            for t in range(horizon):
+                actions, current = acting.act(o_arr, om, am, drivers, current, t, steps)
+                which[:, t] = current
+                if self.batch is not None:
+                    o_arr[batched] = self.batch.step(actions[batched], outcomes=False)[0]
+                    ee[batched, t] = self.batch.ee_positions()
+                for j in alone:
+                    o_arr[j], _, _, _, info = self.envs[j].step(actions[j])
+                    ee[j, t] = info["ee_position"]
+                    if j in recorded:
+                        joints[j][t] = recorded[j]()
         if self.batch is not None:
             self.batch.sync()
         out: dict[str, list[Episode]] = {}

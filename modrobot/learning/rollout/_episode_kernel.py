@@ -335,15 +335,120 @@ def episodes(  # pragma: no cover
     return 0
 
 
+@kernel(nogil=True, error_model="numpy")
+def deterministic(  # pragma: no cover
+    sim: tuple[Any, ...],
+    batch: tuple[Any, ...],
+    policy: tuple[Any, ...],
+    norm: tuple[np.ndarray, np.ndarray, np.ndarray],
+    masks: tuple[np.ndarray, np.ndarray],
+    carry: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ee: np.ndarray,
+    which: np.ndarray,
+    first: int,
+    last: int,
+) -> int:
+    """Control periods ``first`` to ``last - 1`` of an evaluation's episodes of one
+    batch (:meth:`~modrobot.learning.results.evaluate.Evaluator.run` with the compiled
+    means): each row's observation normalized, the mean action of its sub-policy
+    ``which[r, t]`` (zero where masked, float32), the environments' step, and the end
+    effector's position into ``ee[r, t]``.
+
+    Args:
+        sim, batch: As :func:`episodes`'.
+        policy: ``(joint, joint weights, mlp weights, shared trunk)``.
+        norm: The normalizer's ``(mean, std, clip)``.
+        masks: The observation and action masks of the rows, float32.
+        carry: ``(obs, x, action)``: the padded observations (float32), their normalized
+            rows and the actions, kept between calls.
+
+    Returns:
+        0, or LAPACK's ``info`` where a damped Gram matrix could not be inverted.
+    """
+    fns, models, data, spec, substeps, fields, copies = sim
+    (
+        ints, floats, idx, lim, ctrl, latency, clipped, state, target, steps, noise, std_row,
+        obs_rows, error, columns, frame, gram, bounds, rows, source, out_target, descriptor,
+        start, inverse, work_a, work_b, ipiv, sizes,
+    ) = batch  # fmt: skip
+    joint, jw, mw, shared = policy
+    mean, std, clip = norm
+    omask, amask = masks
+    obs, x, action = carry
+    joint_index, global_index, sign, scaled, error_inputs, jw1, jb1, jw2, jb2, jw3, jb3 = jw
+    w1, b1, w2, b2, w3, b3 = mw
+    n = rows.shape[0]
+    n_all, a_dim = action.shape
+    n_in = joint_index.shape[1] + global_index.shape[0]
+    hid = jw1.shape[1]
+    jx = np.empty((a_dim, n_in), dtype=np.float32)
+    jz = np.empty((a_dim, n_in), dtype=np.float32)
+    jh = np.empty((a_dim, hid), dtype=np.float32)
+    context = np.empty(hid, dtype=np.float32)
+    shift = np.empty(hid, dtype=np.float32)
+    jg = np.empty((a_dim, hid), dtype=np.float32)
+    branch = np.empty((2, a_dim), dtype=np.float32)
+    mean32 = np.empty(a_dim, dtype=np.float32)
+    mu = np.empty(w3.shape[2])
+    h1 = np.empty(w1.shape[2])
+    h2 = np.empty(w2.shape[2])
+    r_reward = np.empty(n_all)
+    r_term = np.zeros(n_all, dtype=np.bool_)
+    r_trunc = np.zeros(n_all, dtype=np.bool_)
+    r_dist = np.empty(n_all)
+    site = ints[step.SITE]
+    for t in range(first, last):
+        for i in range(n):
+            r = rows[i]
+            _normalize_row(obs[r], omask[r], mean, std, clip, x[r])
+            s = which[r, t]
+            if joint:
+                _joint_row(
+                    x[r], joint_index, global_index, sign, scaled, error_inputs, jw1, jb1,
+                    jw2, jb2, jw3[s, :, 0], jb3[s, 0], amask[r], jx, jz, jh, context,
+                    shift, jg, branch, mean32,
+                )  # fmt: skip
+                for j in range(a_dim):
+                    action[r, j] = np.float32(np.float64(mean32[j]) * np.float64(amask[r, j]))
+            else:
+                tr = 0 if shared else s
+                _mlp_row(x[r], w1[tr], b1[tr], w2[tr], b2[tr], w3[s], b3[s], h1, h2, mu)
+                for j in range(a_dim):
+                    action[r, j] = np.float32(mu[j] * np.float64(amask[r, j]))
+        step.control(action, rows, ints, idx, lim, ctrl, latency, clipped, state)
+        _physics(fns, models, data, spec, substeps, state, fields, copies)
+        site_xpos, cvel, com, cdof = copies
+        step.observe(
+            site_xpos, cvel, com, site_xpos, com, cdof, state, target, ctrl, clipped, steps,
+            ints, floats, idx, noise, std_row, obs_rows, error, columns, frame, gram, bounds,
+            rows, obs, source, out_target, descriptor, start, r_reward, r_term, r_trunc,
+            r_dist,
+        )  # fmt: skip
+        if ints[step.PRODUCTS]:
+            for i in range(n):
+                info = inverse3(fns[DGESV], gram[i], inverse[i], work_a, work_b, ipiv, sizes)
+                if info != 0:
+                    return info
+            step.finish(
+                obs_rows, columns, inverse, ints, bounds, rows, obs, source, out_target,
+                descriptor, start,
+            )  # fmt: skip
+        for i in range(n):
+            r = rows[i]
+            for k in range(3):
+                ee[r, t, k] = site_xpos[i, site, k]
+    return 0
+
+
 _WARM: list[float] = []
 """The seconds the first :func:`warm` of this process took (empty before it)."""
 
 
 def warm(lapack_int: type = np.int64) -> float:
-    """Load :func:`episodes` (compile it when numba's cache holds none: about 20 s) with
-    a call of no environment and no period, of the types of a real one (``lapack_int``:
-    LAPACK's integers), which touches no C function; once per process, returning the
-    seconds it took (0 after the first call)."""
+    """Load :func:`episodes` and :func:`deterministic` (compile them when numba's cache
+    holds none: about 30 s) with calls of no environment and no period, of the types of
+    real ones (``lapack_int``: LAPACK's integers), which touch no C function; once per
+    process, returning the seconds it took (0 after the first call)."""
     if _WARM:
         return 0.0
     import time
@@ -385,5 +490,9 @@ def warm(lapack_int: type = np.int64) -> float:
         z(2, i64), z(3, f32), z(2, i64), z(2), z(2), z(2, f32), z(1), z(1), z(1),
     )  # fmt: skip
     episodes(sim, batch, policy, masters, draws, norm, masks, carry, out, 0, 1, True)
+    deterministic(
+        sim, batch, policy[:4], norm, masks, (carry[0], carry[1], carry[3]), z(3), z(2, i64),
+        0, 0,
+    )  # fmt: skip
     _WARM.append(time.perf_counter() - start)
     return _WARM[0]

@@ -40,18 +40,11 @@ def supported(envs: Any, actor: Any, masters: Sequence[Any], horizon: int) -> bo
     from ..envs import _step_kernel as k
 
     batch._take_resets()  # the groups of the sets' tasks (the next step's own first call)
+    if not _steps_in_kernel(batch):
+        return False
     for group in batch._groups:
         b = group.batch
-        ints = b._ints
-        if (
-            b._noise
-            or b._kin is not None
-            or b._penalty_dot
-            or (b._features and not ints[k.PRODUCTS])
-            or ints[k.TERMINATE]
-            or ints[k.MAX_STEPS] != horizon
-            or np.any(b.steps != 0)
-        ):
+        if b._ints[k.TERMINATE] or b._ints[k.MAX_STEPS] != horizon or np.any(b.steps != 0):
             return False
     return True
 
@@ -121,23 +114,28 @@ def _policy(actor: Any) -> tuple[Any, ...]:
     """The kernel's view of the actor: joint-by-joint or not, both weight sets (the one
     not used as placeholders), the shared trunk, ``log_std`` and the critic's layers."""
     joint = actor.joint is not None
-    if joint:
-        jw = tuple(actor._joint_c)
-    else:
-        jw = (
-            np.zeros((1, 1), dtype=np.int64), np.zeros(0, dtype=np.int64),
-            np.ones(1, dtype=np.float32), np.zeros(1, dtype=np.float32),
-            np.zeros(0, dtype=np.int64), np.zeros((1, 1), dtype=np.float32),
-            np.zeros(1, dtype=np.float32), np.zeros((2, 1), dtype=np.float32),
-            np.zeros(1, dtype=np.float32), np.zeros((1, 1, 1), dtype=np.float32),
-            np.zeros((1, 1), dtype=np.float32),
-        )  # fmt: skip
+    jw = tuple(actor._joint_c) if joint else _policy_placeholders()[0]
     layers = (actor.w1, actor.b1, actor.w2, actor.b2, actor.w3, actor.b3)
     mw = tuple(np.ascontiguousarray(w, dtype=np.float64) for w in layers)
     critic = tuple(np.ascontiguousarray(a[0]) for a in actor._critic)
     shared = bool(actor.w1.shape[0] == 1)
     log_std = np.ascontiguousarray(actor.log_std, dtype=np.float64)
     return joint, jw, mw, shared, log_std, critic
+
+
+def _policy_placeholders() -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """Arrays of the types of the joint-by-joint and of the MLP weights, for the set a
+    policy does not use (one specialization of each kernel serves both)."""
+    joint = (
+        np.zeros((1, 1), dtype=np.int64), np.zeros(0, dtype=np.int64),
+        np.ones(1, dtype=np.float32), np.zeros(1, dtype=np.float32),
+        np.zeros(0, dtype=np.int64), np.zeros((1, 1), dtype=np.float32),
+        np.zeros(1, dtype=np.float32), np.zeros((2, 1), dtype=np.float32),
+        np.zeros(1, dtype=np.float32), np.zeros((1, 1, 1), dtype=np.float32),
+        np.zeros((1, 1), dtype=np.float32),
+    )  # fmt: skip
+    mlp = tuple(np.zeros((1, 1, 1)) if i % 2 == 0 else np.zeros((1, 1)) for i in range(6))
+    return joint, mlp
 
 
 def _sim(batch: Any, fns: Any) -> tuple[Any, ...]:
@@ -154,6 +152,40 @@ def _sim(batch: Any, fns: Any) -> tuple[Any, ...]:
         fns.addresses, models, np.uint64(data._address), _SPEC, int(batch._substeps),
         fields, copies,
     )  # fmt: skip
+
+
+def _batch(tsb: Any, group: Any, fns: Any) -> tuple[Any, ...]:
+    """A group's batch as the kernels read it: its compiled parameters and state, as
+    ``ReachBatch.step_into`` passes them, its rows in the sets' arrays and the inverse's
+    work space."""
+    b = group.batch
+    start = -1 if tsb._descriptor is None else int(tsb._descriptor.start or 0)
+    itype = fns.lapack_int
+    return (
+        b._ints, b._floats, b._idx, b._lim, b.ctrl, b._latency, b._clipped, b._rows,
+        b.target, b.steps, b._no_noise, b._std_row, b._obs, b._error, b._columns_rows,
+        b._frame, b._gram, b._bounds, group.sets, group.source, group.target,
+        group.descriptor, start, np.zeros((b.n, 3, 3)), np.zeros(9), np.zeros(9),
+        np.zeros(3, dtype=itype), np.zeros(5, dtype=itype),
+    )  # fmt: skip
+
+
+def _steps_in_kernel(tsb: Any) -> bool:
+    """Whether every batch of ``tsb`` (its groups as they are) steps with nothing from
+    Python: no observation noise, no observation at the servo targets, no action penalty
+    summed by NumPy's ``dot``, the damped least-squares step compiled (or none)."""
+    from ..envs import _step_kernel as k
+
+    for group in tsb._groups:
+        b = group.batch
+        if (
+            b._noise
+            or b._kin is not None
+            or b._penalty_dot
+            or (b._features and not b._ints[k.PRODUCTS])
+        ):
+            return False
+    return True
 
 
 def run_episodes(
@@ -204,23 +236,82 @@ def run_episodes(
     )  # fmt: skip
     arrays = tuple(out[name] for name in names)
     tsb = envs.batch
-    start = -1 if tsb._descriptor is None else int(tsb._descriptor.start or 0)
-    itype = fns.lapack_int
     for group in tsb._groups:
-        b = group.batch
-        batch: tuple[Any, ...] = (
-            b._ints, b._floats, b._idx, b._lim, b.ctrl, b._latency, b._clipped, b._rows,
-            b.target, b.steps, b._no_noise, b._std_row, b._obs, b._error, b._columns_rows,
-            b._frame, b._gram, b._bounds, group.sets, group.source, group.target,
-            group.descriptor, start, np.zeros((b.n, 3, 3)), np.zeros(9), np.zeros(9),
-            np.zeros(3, dtype=itype), np.zeros(5, dtype=itype),
-        )  # fmt: skip
         info = episodes(
-            _sim(b, fns), batch, policy, stacked, draws, (mean, std, clip), (omask, amask),
-            carry, arrays, horizon, macro, values,
+            _sim(group.batch, fns), _batch(tsb, group, fns), policy, stacked, draws,
+            (mean, std, clip), (omask, amask), carry, arrays, horizon, macro, values,
         )  # fmt: skip
         if info:
             raise np.linalg.LinAlgError("Singular matrix")  # as np.linalg.inv's
     # as the loop's last step: the sets whose episode ended start the next one
     for i in np.flatnonzero(out["done"][horizon - 1]).tolist():
         envs.sets[i].reset(options={"task": envs.tasks[i]})
+
+
+def evaluation_supported(tsb: Any, acting: Any, drivers: Sequence[str | None]) -> bool:
+    """Whether :func:`run_evaluation` can run an evaluation's episodes (all in the batch
+    ``tsb``): the compiled means and batches, no unseen rule (which reads each macro
+    step's observations in NumPy: see :meth:`NumpyPolicy.choose`), the C functions
+    found and batches that step with nothing from Python."""
+    from ..mlsh.numpy_policy import UNSEEN
+    from . import _native
+
+    if tsb is None or not tsb.compiled or not acting.compiled or UNSEEN in drivers:
+        return False
+    if _native.functions() is None:
+        return False
+    tsb._take_resets()
+    return _steps_in_kernel(tsb)
+
+
+def run_evaluation(
+    tsb: Any,
+    obs: np.ndarray,
+    omask: np.ndarray,
+    amask: np.ndarray,
+    acting: Any,
+    drivers: Sequence[str | None],
+    horizon: int,
+    ee: np.ndarray,
+    which: np.ndarray,
+) -> None:
+    """An evaluation's deterministic episodes from the reset observations ``obs`` (every
+    environment in ``tsb``, in its order), as ``Evaluator.run``'s loop runs them, to the
+    bit: at each macro step the masters choose in NumPy (:meth:`NumpyPolicy.choose`),
+    and the periods up to the next run in one compiled call per batch
+    (:func:`~._episode_kernel.deterministic`). Fills the end effector's positions ``ee``
+    (n, horizon, 3) and the sub-policies run ``which`` (n, horizon)."""
+    from . import _native
+    from ._episode_kernel import deterministic
+
+    fns = _native.functions()
+    assert fns is not None  # evaluation_supported() found them
+    norm = acting.normalizer
+    mean, std = norm.mean.copy(), norm.std().copy()
+    clip = np.broadcast_to(np.asarray(norm.clip, dtype=np.float64), mean.shape).copy()
+    args = acting.kernel_arguments()
+    joint = acting.joint is not None
+    placeholder = _policy_placeholders()
+    jw = tuple(args) if joint else placeholder[0]
+    mw = placeholder[1] if joint else tuple(np.ascontiguousarray(a, np.float64) for a in args)
+    policy = (joint, jw, mw, bool(acting.w1.shape[0] == 1))
+    n = len(obs)
+    carry = (
+        np.ascontiguousarray(obs, dtype=np.float32),
+        np.zeros((n, obs.shape[1]), dtype=np.float32),
+        np.zeros((n, amask.shape[1]), dtype=np.float32),
+    )
+    masks = (np.ascontiguousarray(omask, np.float32), np.ascontiguousarray(amask, np.float32))
+    sims = [(_sim(g.batch, fns), _batch(tsb, g, fns)) for g in tsb._groups]
+    current = np.zeros(n, dtype=np.int64)
+    for first in range(0, horizon, acting.macro):
+        last = min(first + acting.macro, horizon)
+        x = norm(carry[0], omask)
+        current = acting.choose(carry[0], x, masks[1], drivers, current, first)
+        which[:, first:last] = current[:, None]
+        for sim, batch in sims:
+            info = deterministic(
+                sim, batch, policy, (mean, std, clip), masks, carry, ee, which, first, last
+            )
+            if info:
+                raise np.linalg.LinAlgError("Singular matrix")  # as np.linalg.inv's
