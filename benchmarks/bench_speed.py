@@ -518,6 +518,7 @@ def against_sb3(
     steps per update, minibatches of 400, 10 epochs, lr 3e-4 annealed to 3e-5, 64x64 tanh
     networks, observations and rewards normalized): for that config, the same as ours."""
     from stable_baselines3 import PPO as SB3PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from modrobot.learning.mlsh.trainer import make_taskset
@@ -551,6 +552,8 @@ def against_sb3(
         max_grad_norm=flat.max_grad_norm, seed=seed, device="cpu",
         policy_kwargs={"net_arch": [64, 64], "activation_fn": torch.nn.Tanh},
     )  # fmt: skip
+    # a logger of no output: by default each learn() makes a folder in the temp dir
+    model.set_logger(Logger(folder=None, output_formats=[]))
     start = time.perf_counter()
     model.learn(total_timesteps=steps)
     sb3_speed = steps / (time.perf_counter() - start)

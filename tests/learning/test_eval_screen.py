@@ -4,6 +4,7 @@ within the distance, the others left out."""
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,7 @@ import torch
 from modrobot.errors import LearningError
 from modrobot.learning.mlsh.checkpoint import load_checkpoint
 from modrobot.learning.mlsh.numpy_policy import NumpyPolicy
-from modrobot.learning.mlsh.trainer import SLICED, Trainer
+from modrobot.learning.mlsh.trainer import SLICED, SLICED_WHOLE, Trainer
 from modrobot.learning.results.evaluate import Evaluator
 from modrobot.learning.rollout.collectors import physics_threads
 from tests.learning.test_trainer import tiny_config
@@ -33,17 +34,22 @@ def _learnt(run: Path) -> dict[str, Any]:
     return {**state["policy"]["subs"], **critic}
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
 @pytest.mark.parametrize("overlap", [True, False])
 def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(
-    tmp_path: Path, overlap: bool
+    tmp_path: Path, overlap: bool, compiled: bool
 ) -> None:
     """The screen of a task is the full evaluation's episodes of it, to the bit: its
     first one, then the others; a screen that passes (the task within the distance on
     average) gives the full evaluation (the screen's episodes of that task, the other
     tasks' evaluated after it), one that fails nothing. Only an evaluation of at least
-    SLICED episodes runs in slices (``overlap`` off, 2 cores)."""
-    trainer = Trainer(tiny_config(eval_episodes=3), tmp_path / "run", progress=False)
+    SLICED episodes runs in slices (``overlap`` off, 2 cores), SLICED_WHOLE acting with
+    the compiled means (``compiled_policy``)."""
+    trainer = Trainer(
+        tiny_config(eval_episodes=3, compiled_policy=compiled), tmp_path / "run", progress=False
+    )
     acting = NumpyPolicy.from_hierarchy(trainer.policy, trainer._current_masters())
+    acting = replace(acting, compiled=compiled)  # as the trainer acts (_evaluate_now)
     full = Evaluator(trainer._proto, 3).run(acting, seed=10_000)
     for name, eps in full.episodes.items():
         one = Evaluator(trainer._proto, 3, tasks=[name]).run(acting, seed=10_000)
@@ -53,7 +59,9 @@ def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(
     first = full.per_task_mm()[trainer.task_names[0]]  # no evaluation yet: the first task
     assert first < full.worst_mm  # another task is farther: the screen reads the first
     for screen, passes in ((first * 1.001, True), (first * 0.999, False)):
-        cfg = tiny_config(eval_episodes=3, eval_screen_mm=screen, overlap_eval=overlap)
+        cfg = tiny_config(
+            eval_episodes=3, eval_screen_mm=screen, overlap_eval=overlap, compiled_policy=compiled
+        )
         on = Trainer(cfg, tmp_path / "on")
         got = on._run_evaluation(acting, screen=True)
         assert (got is not None) == passes
@@ -68,11 +76,15 @@ def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(
             assert list(on._others) == [trainer.task_names[0]]
         name = trainer.task_names[0]
         assert list(on._screens) == [(name, 0, 1), (name, 1, 3)]
-        # 2 slices for 12 episodes and more (the full evaluation's here), when nothing
-        # runs beside them, and 2 cores; the screens' few episodes in one
+        # 2 slices for 12 episodes and more (the full evaluation's here; 2 and more with
+        # the compiled means), when nothing runs beside them, and 2 cores
         sliced = 2 if physics_threads() >= 2 and not overlap else 0
         assert len(on._evaluator._parts) == sliced and len(trainer.task_names) * 3 >= SLICED
-        assert all(not e._parts for e in [*on._screens.values(), *on._others.values()])
+        least = SLICED_WHOLE if compiled else SLICED
+        parts = [e for e in [*on._screens.values(), *on._others.values()] if e._parts]
+        want = [e for e in [*on._screens.values(), *on._others.values()] if len(e.pairs) >= least]
+        assert parts == (want if sliced else [])
+        assert any(len(e.pairs) == 1 for e in on._screens.values())  # never sliced
 
 
 def test_a_screened_run_learns_the_same_and_keeps_every_evaluation_within(
@@ -172,7 +184,6 @@ def test_a_run_acting_compiled_is_evaluated_as_it_acts(tmp_path: Path) -> None:
     """A run trained with compiled_policy evaluates with the compiled means (its
     evaluation is that of the compiled NumPy policy, to the bit), and loading it for
     ``modrobot evaluate`` gives the compiled policy; a run acting in NumPy loads NumPy's."""
-    from dataclasses import replace
 
     from modrobot.learning.mlsh.train_config import TrainConfig
     from modrobot.learning.results.report import load_run_numpy

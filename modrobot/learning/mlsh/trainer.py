@@ -693,7 +693,7 @@ class Trainer:
             n = len(pairs) if pairs else len(tasks or self.task_names) * cfg.eval_episodes
             return Evaluator(
                 self._proto, cfg.eval_episodes, tasks=tasks, compiled=True, _pairs=pairs,
-                slices=slices if n >= SLICED else 1,
+                slices=slices if n >= (SLICED_WHOLE if cfg.compiled_policy else SLICED) else 1,
             )  # fmt: skip
 
         if self._evaluator is None:  # built once: the task file is read at start only
@@ -943,7 +943,16 @@ and 245 in one; its 1, 3, 4 and 8 took 31, 65, 70 and 151 ms in one, 36, 105, 10
 bookkeeping hold the GIL, and with few episodes a slice they outweigh the physics the
 other slice runs meanwhile. Acting with the compiled means (``compiled_policy``), which
 hold it less: 3 episodes 59 ms in one against 73 in 2, 4 even, 8 119 against 112, 12 207
-against 179, on a slower machine the same day."""
+against 179, on a slower machine the same day.
+
+With the compiled means, the periods between two macro steps run as one compiled call
+(:func:`~modrobot.learning.rollout.episodes.run_evaluation`), which holds the GIL for
+nothing but the masters' choices: from :data:`SLICED_WHOLE` episodes on, 2 slices end
+sooner."""
+SLICED_WHOLE = 2
+"""As :data:`SLICED`, acting with the compiled means: the joint-by-joint config's 3
+episodes took 40-65 ms in 2 slices against 59-75 in one (medians of 10, alternating,
+2026-12-25)."""
 
 
 def _eval_fields(row: dict[str, Any], result: EvalResult) -> None:
