@@ -200,13 +200,14 @@ def collection(rounds: int) -> list[str]:
         f"{machine()}, {time.strftime('%Y-%m-%d')} (load average {before:.1f} before, "
         f"{after:.1f} after), {rounds} rounds, interleaved. One "
         "iteration's `collect` (8 environments x 200 steps, policy and masters in NumPy; "
-        "`compiled`: the environments' step and the policy as numba kernels (training "
-        "steps the environments so, its policy in NumPy unless `compiled_policy`); "
-        "`training`: as training collects (`LocalCollector`: the environments compiled, "
-        "the policy in NumPy), in one slice on every thread or in two slices on threads "
-        "of their own, one MuJoCo thread each, as flat PPO trains; `compiled, 2 slices`: "
-        "everything compiled, in two slices, as the joint-by-joint config trains "
-        "(`compiled_policy: true`)), "
+        "`compiled`: the environments' step and the policy as numba kernels, each robot's "
+        "episodes whole in one call (`rollout/episodes.py`: MuJoCo's C step called from "
+        "the kernel, on the calling thread whatever the batch's threads); `training`: the "
+        "collector of a config without `compiled_policy` (`LocalCollector`: the "
+        "environments compiled, the policy in NumPy, period by period), in one slice on "
+        "every thread or in two slices on threads of their own, one MuJoCo thread each; "
+        "`compiled, 2 slices`: everything compiled, whole episodes, in two slices, as the "
+        "examples' configs train (`compiled_policy: true`)), "
         "bit-identical arrays in every variant of each kind (the compiled "
         "policy's actions are NumPy's to rounding). Physics limit: `mujoco.rollout` of 16 "
         f"environments of the 4 DoF SCARA, 20 substeps, {threads} thread(s): "
@@ -271,15 +272,17 @@ def breakdown() -> list[str]:
     """CPU time per env step of each part of ``collect``, one MuJoCo thread (CPU time of
     the one thread, so that other work on the machine counts less than in wall time),
     per env and batched; beside the physics limit's own, ``mujoco.rollout`` on 1 thread."""
-    cfg_rows = []
+    cfg_rows: list[tuple[str, float, dict[str, float] | None]] = []
     for name, changes in [(c, {}) for c in CONFIGS] + [PPO]:
         base = TrainConfig.from_yaml(ROOT / "examples" / name)
         cfg = TrainConfig.from_dict({**base.to_dict(), **changes})
         for variant, kw in (
             ("per env", {"batched": False}),
             ("batched", {"threads": 1}),
-            ("compiled", {"threads": 1, "compiled": True}),
+            ("compiled, period by period", {"threads": 1, "compiled": True}),
+            ("compiled, whole episodes", {"threads": 1, "compiled": True}),
         ):
+            whole = variant.endswith("whole episodes")
             envs = TaskVector(make_taskset_factory(cfg), cfg.num_envs, **kw)
             first = envs.sets[0]
             torch.manual_seed(0)
@@ -300,6 +303,7 @@ def breakdown() -> list[str]:
                         envs, tasks, range(cfg.num_envs), actor, [master] * cfg.num_envs,
                         policy.normalizer, seed=0, iteration=r, horizon=horizon,
                         macro=cfg.macro_duration, k=cfg.k, random_subpolicy=cfg.random_subpolicy,
+                        whole_episodes=whole,
                     )  # fmt: skip
                 total = time.thread_time() - start
                 if best is None or total < best[0]:
@@ -310,20 +314,22 @@ def breakdown() -> list[str]:
             steps = cfg.num_envs * horizon
             spent["rest"] = total - sum(spent.values())
             label = f"`{name}`" + (" ppo" if changes else "") + f", {variant}"
-            cfg_rows.append((label, total / steps, {k: v / steps for k, v in spent.items()}))
+            parts_of = None if whole else {k: v / steps for k, v in spent.items()}
+            cfg_rows.append((label, total / steps, parts_of))
     raw = physics_cpu()
     parts = ["physics", "environments", "resets", "sub-policies", "critic", "masters", "rest"]
     lines = [
         "CPU time per env step [µs] of `collect`, 1 MuJoCo thread; `mujoco.rollout` on 1 "
         f"thread: **{raw * 1e6:.1f} µs**. Environments: stepping them but the physics "
         "(the task's wrapper, or the batch's NumPy); rest: the normalizer, the noise and "
-        "`collect`'s own bookkeeping.",
+        "`collect`'s own bookkeeping. Whole episodes are one compiled call per robot, "
+        "not split into parts.",
         "",
         "| run | total | " + " | ".join(parts) + " |",
         "| --- |" + " ---: |" * (len(parts) + 1),
     ]
     for label, total, spent in cfg_rows:
-        cells = [f"{spent[p] * 1e6:.1f}" for p in parts]
+        cells = [f"{spent[p] * 1e6:.1f}" if spent else "" for p in parts]
         lines.append(f"| {label} | {total * 1e6:.1f} | " + " | ".join(cells) + " |")
     return lines
 

@@ -138,6 +138,28 @@ def test_joint_frames_whole_episodes() -> None:
     assert_bitwise(rollouts(cfg, threads=2, compiled=True), rollouts(cfg, batched=False))
 
 
+def test_perturbed_robots_without_noise_run_whole_episodes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The perturbation model without observation noise (each environment's own gains,
+    damping and masses, redrawn at every reset, and a step of latency): whole episodes
+    on each environment's own model give each environment's own stepping, to the bit."""
+    import yaml
+
+    source = EXAMPLES / "tasks" / "scara_paper_robust.yaml"
+    data = yaml.safe_load(source.read_text())
+    data["perturbation"] = {"obs_noise": 0.0}
+    for task in data["tasks"]:
+        task["robot"] = str((source.parent / task["robot"]).resolve())
+    tasks = tmp_path / "robust_quiet.yaml"
+    tasks.write_text(yaml.safe_dump(data))
+    cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml", tasks=str(tasks))
+    spy = Spy(monkeypatch)
+    whole = rollouts(cfg, threads=2, compiled=True)
+    assert spy.calls == 3
+    assert_bitwise(whole, rollouts(cfg, batched=False))
+
+
 @pytest.mark.parametrize(
     "change",
     [
