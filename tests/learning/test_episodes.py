@@ -20,21 +20,13 @@ from modrobot.learning.rollout._episode_kernel import inverse3
 from modrobot.learning.rollout.collectors import make_taskset_factory
 from modrobot.learning.rollout.numpy_actor import NumpyActor, NumpyMaster, TaskVector, collect
 from tests.conftest import EXAMPLES
+from tests.learning.test_reach_batch import MAX_STEPS, assert_bitwise, run_config
 
 pytestmark = pytest.mark.skipif(not available(), reason="needs mujoco.batch (MuJoCo 4.1)")
 
-MAX_STEPS = 12
-"""Episode length and horizon here (a last master period of 2 steps, macro 5)."""
-NUM_ENVS = 5
 TRAIN_CONFIGS = sorted(EXAMPLES.glob("mlsh_*.yaml"))
-
-
-def run_config(base: Path, **changes: Any) -> TrainConfig:
-    """``base`` with 5 environments of one task each and short episodes."""
-    cfg = TrainConfig.from_yaml(base)
-    data = {**cfg.to_dict(), "num_envs": NUM_ENVS, "envs_per_task": 1, **changes}
-    data["env"] = {**dict(data.get("env") or {}), "max_steps": MAX_STEPS}
-    return TrainConfig.from_dict(data)
+# MAX_STEPS (12) is the episode length and the horizon here: a last master period of 2
+# steps (macro 5)
 
 
 class Spy:
@@ -85,14 +77,6 @@ def rollouts(
         )  # fmt: skip
     envs.close()
     return out
-
-
-def assert_bitwise(got: list[dict[str, np.ndarray]], want: list[dict[str, np.ndarray]]) -> None:
-    for g, w in zip(got, want, strict=True):
-        assert g.keys() == w.keys()
-        for key in w:
-            assert g[key].dtype == w[key].dtype and g[key].shape == w[key].shape, key
-            assert np.array_equal(g[key], w[key]), key
 
 
 @pytest.mark.parametrize("path", TRAIN_CONFIGS, ids=lambda p: p.stem)

@@ -158,6 +158,92 @@ def _physics(  # pragma: no cover
         copies[3][i] = fields[3]
 
 
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _mean_work(  # pragma: no cover
+    jw: tuple[Any, ...], mw: tuple[Any, ...], a_dim: int
+) -> tuple[Any, ...]:
+    """Work space of :func:`_mean_row` (the joint rows', then the mean and the MLP's)."""
+    joint_index, global_index, jw1 = jw[0], jw[1], jw[5]
+    n_in = joint_index.shape[1] + global_index.shape[0]
+    hid = jw1.shape[1]
+    return (
+        np.empty((a_dim, n_in), dtype=np.float32),
+        np.empty((a_dim, n_in), dtype=np.float32),
+        np.empty((a_dim, hid), dtype=np.float32),
+        np.empty(hid, dtype=np.float32),
+        np.empty(hid, dtype=np.float32),
+        np.empty((a_dim, hid), dtype=np.float32),
+        np.empty((2, a_dim), dtype=np.float32),
+        np.empty(a_dim, dtype=np.float32),
+        np.empty(a_dim),
+        np.empty(mw[0].shape[2]),
+        np.empty(mw[2].shape[2]),
+    )
+
+
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _mean_row(  # pragma: no cover
+    policy: tuple[Any, ...], x: np.ndarray, mask: np.ndarray, s: int, work: tuple[Any, ...]
+) -> np.ndarray:
+    """The mean action of sub-policy ``s`` at the normalized row ``x`` (float64, into
+    ``work``'s): the joint-by-joint network's in float32, or the MLP's (hidden layers of
+    the shared trunk or of ``s``), as ``NumpyActor``'s and ``NumpyPolicy``'s kernels."""
+    joint, jw, mw, shared = policy[0], policy[1], policy[2], policy[3]
+    joint_index, global_index, sign, scaled, error_inputs, jw1, jb1, jw2, jb2, jw3, jb3 = jw
+    w1, b1, w2, b2, w3, b3 = mw
+    jx, jz, jh, context, shift, jg, branch, mean32, mu, h1, h2 = work
+    if joint:
+        _joint_row(
+            x, joint_index, global_index, sign, scaled, error_inputs, jw1, jb1, jw2, jb2,
+            jw3[s, :, 0], jb3[s, 0], mask, jx, jz, jh, context, shift, jg, branch, mean32,
+        )  # fmt: skip
+        for j in range(mu.shape[0]):
+            mu[j] = np.float64(mean32[j])
+    else:
+        tr = 0 if shared else s
+        _mlp_row(x, w1[tr], b1[tr], w2[tr], b2[tr], w3[s], b3[s], h1, h2, mu)
+    return mu
+
+
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _period(  # pragma: no cover
+    sim: tuple[Any, ...],
+    batch: tuple[Any, ...],
+    action: np.ndarray,
+    obs: np.ndarray,
+    results: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+) -> int:
+    """``ReachBatch.step_into`` of one batch: the actions' controls, the physics
+    (:func:`_physics`), the observations into ``obs`` (padded rows) and the rewards,
+    episode ends and distances into ``results``; returns 0, or LAPACK's ``info`` where
+    a damped Gram matrix could not be inverted."""
+    fns, models, data, spec, substeps, fields, copies = sim
+    (
+        ints, floats, idx, lim, ctrl, latency, clipped, state, target, steps, noise, std_row,
+        obs_rows, error, columns, frame, gram, bounds, rows, source, out_target, descriptor,
+        start, inverse, work_a, work_b, ipiv, sizes,
+    ) = batch  # fmt: skip
+    reward, terminated, truncated, distance = results
+    step.control(action, rows, ints, idx, lim, ctrl, latency, clipped, state)
+    _physics(fns, models, data, spec, substeps, state, fields, copies)
+    site_xpos, cvel, com, cdof = copies
+    step.observe(
+        site_xpos, cvel, com, site_xpos, com, cdof, state, target, ctrl, clipped, steps, ints,
+        floats, idx, noise, std_row, obs_rows, error, columns, frame, gram, bounds, rows, obs,
+        source, out_target, descriptor, start, reward, terminated, truncated, distance,
+    )  # fmt: skip
+    if ints[step.PRODUCTS]:
+        for i in range(rows.shape[0]):
+            info = inverse3(fns[DGESV], gram[i], inverse[i], work_a, work_b, ipiv, sizes)
+            if info != 0:
+                return info
+        step.finish(
+            obs_rows, columns, inverse, ints, bounds, rows, obs, source, out_target,
+            descriptor, start,
+        )  # fmt: skip
+    return 0
+
+
 @kernel(nogil=True, error_model="numpy")
 def episodes(  # pragma: no cover
     sim: tuple[Any, ...],
@@ -201,12 +287,7 @@ def episodes(  # pragma: no cover
     Returns:
         0, or LAPACK's ``info`` where a damped Gram matrix could not be inverted.
     """
-    fns, models, data, spec, substeps, fields, copies = sim
-    (
-        ints, floats, idx, lim, ctrl, latency, clipped, state, target, steps, noise, std_row,
-        obs_rows, error, columns, frame, gram, bounds, rows, source, out_target, descriptor,
-        start, inverse, work_a, work_b, ipiv, sizes,
-    ) = batch  # fmt: skip
+    rows = batch[18]
     joint, jw, mw, shared, log_std, critic = policy
     has_master, pi, vw = masters
     u, override, normals = draws
@@ -217,27 +298,14 @@ def episodes(  # pragma: no cover
         raw, xo, act, logp, value, reward, term, done, which, m_x, m_k, m_logp, m_val,
         last_x, last_value, last_mvalue, final_distance,
     ) = out  # fmt: skip
-    joint_index, global_index, sign, scaled, error_inputs, jw1, jb1, jw2, jb2, jw3, jb3 = jw
-    w1, b1, w2, b2, w3, b3 = mw
     cw1, cb1, cw2, cb2, cw3, cb3 = critic
     pw1, pb1, pw2, pb2, pw3, pb3 = pi
     vw1, vb1, vw2, vb2, vw3, vb3 = vw
+    means = (joint, jw, mw, shared)
     n = rows.shape[0]
     n_all, a_dim = action.shape
-    # work space: the joint rows', the standard rows', the critic's and the masters'
-    n_in = joint_index.shape[1] + global_index.shape[0]
-    hid = jw1.shape[1]
-    jx = np.empty((a_dim, n_in), dtype=np.float32)
-    jz = np.empty((a_dim, n_in), dtype=np.float32)
-    jh = np.empty((a_dim, hid), dtype=np.float32)
-    context = np.empty(hid, dtype=np.float32)
-    shift = np.empty(hid, dtype=np.float32)
-    jg = np.empty((a_dim, hid), dtype=np.float32)
-    branch = np.empty((2, a_dim), dtype=np.float32)
-    mean32 = np.empty(a_dim, dtype=np.float32)
-    mu = np.empty(a_dim)
-    h1 = np.empty(w1.shape[2])
-    h2 = np.empty(w2.shape[2])
+    # work space: the means', the critic's and the masters'
+    work = _mean_work(jw, mw, a_dim)
     c1 = np.empty(cw1.shape[1])
     c2 = np.empty(cw2.shape[1])
     one = np.empty(1)
@@ -248,10 +316,11 @@ def episodes(  # pragma: no cover
     logp_all = np.empty(k_dim)
     v1 = np.empty(vw1.shape[2])
     v2 = np.empty(vw2.shape[2])
-    r_reward = np.empty(n_all)
-    r_term = np.zeros(n_all, dtype=np.bool_)
-    r_trunc = np.zeros(n_all, dtype=np.bool_)
-    r_dist = np.empty(n_all)
+    results = (
+        np.empty(n_all), np.zeros(n_all, dtype=np.bool_), np.zeros(n_all, dtype=np.bool_),
+        np.empty(n_all),
+    )  # fmt: skip
+    r_reward, r_term, r_trunc, r_dist = results
     tail = max(horizon - 10, 0)
     for t in range(horizon):
         if t % macro == 0:
@@ -273,17 +342,7 @@ def episodes(  # pragma: no cover
         for i in range(n):
             r = rows[i]
             s = current[r]
-            if joint:
-                _joint_row(
-                    x[r], joint_index, global_index, sign, scaled, error_inputs, jw1, jb1,
-                    jw2, jb2, jw3[s, :, 0], jb3[s, 0], amask[r], jx, jz, jh, context,
-                    shift, jg, branch, mean32,
-                )  # fmt: skip
-                for j in range(a_dim):
-                    mu[j] = np.float64(mean32[j])
-            else:
-                tr = 0 if shared else s
-                _mlp_row(x[r], w1[tr], b1[tr], w2[tr], b2[tr], w3[s], b3[s], h1, h2, mu)
+            mu = _mean_row(means, x[r], amask[r], s, work)
             logp[t, r] = _gaussian_row(mu, log_std[s], normals[r, t], amask[r], action[r])
             for k in range(obs.shape[1]):
                 raw[t, r, k] = np.float64(obs[r, k])
@@ -293,25 +352,9 @@ def episodes(  # pragma: no cover
                 _mlp_row(x[r], cw1, cb1, cw2, cb2, cw3, cb3, c1, c2, one)
                 value[t, r] = one[0]
             which[t, r] = s
-        # ReachBatch.step_into
-        step.control(action, rows, ints, idx, lim, ctrl, latency, clipped, state)
-        _physics(fns, models, data, spec, substeps, state, fields, copies)
-        site_xpos, cvel, com, cdof = copies
-        step.observe(
-            site_xpos, cvel, com, site_xpos, com, cdof, state, target, ctrl, clipped, steps,
-            ints, floats, idx, noise, std_row, obs_rows, error, columns, frame, gram, bounds,
-            rows, obs, source, out_target, descriptor, start, r_reward, r_term, r_trunc,
-            r_dist,
-        )  # fmt: skip
-        if ints[step.PRODUCTS]:
-            for i in range(n):
-                info = inverse3(fns[DGESV], gram[i], inverse[i], work_a, work_b, ipiv, sizes)
-                if info != 0:
-                    return info
-            step.finish(
-                obs_rows, columns, inverse, ints, bounds, rows, obs, source, out_target,
-                descriptor, start,
-            )  # fmt: skip
+        info = _period(sim, batch, action, obs, results)
+        if info != 0:
+            return info
         for i in range(n):
             r = rows[i]
             reward[t, r] = r_reward[r]
@@ -365,74 +408,28 @@ def deterministic(  # pragma: no cover
     Returns:
         0, or LAPACK's ``info`` where a damped Gram matrix could not be inverted.
     """
-    fns, models, data, spec, substeps, fields, copies = sim
-    (
-        ints, floats, idx, lim, ctrl, latency, clipped, state, target, steps, noise, std_row,
-        obs_rows, error, columns, frame, gram, bounds, rows, source, out_target, descriptor,
-        start, inverse, work_a, work_b, ipiv, sizes,
-    ) = batch  # fmt: skip
-    joint, jw, mw, shared = policy
+    rows, site = batch[18], batch[0][step.SITE]
     mean, std, clip = norm
     omask, amask = masks
     obs, x, action = carry
-    joint_index, global_index, sign, scaled, error_inputs, jw1, jb1, jw2, jb2, jw3, jb3 = jw
-    w1, b1, w2, b2, w3, b3 = mw
     n = rows.shape[0]
     n_all, a_dim = action.shape
-    n_in = joint_index.shape[1] + global_index.shape[0]
-    hid = jw1.shape[1]
-    jx = np.empty((a_dim, n_in), dtype=np.float32)
-    jz = np.empty((a_dim, n_in), dtype=np.float32)
-    jh = np.empty((a_dim, hid), dtype=np.float32)
-    context = np.empty(hid, dtype=np.float32)
-    shift = np.empty(hid, dtype=np.float32)
-    jg = np.empty((a_dim, hid), dtype=np.float32)
-    branch = np.empty((2, a_dim), dtype=np.float32)
-    mean32 = np.empty(a_dim, dtype=np.float32)
-    mu = np.empty(w3.shape[2])
-    h1 = np.empty(w1.shape[2])
-    h2 = np.empty(w2.shape[2])
-    r_reward = np.empty(n_all)
-    r_term = np.zeros(n_all, dtype=np.bool_)
-    r_trunc = np.zeros(n_all, dtype=np.bool_)
-    r_dist = np.empty(n_all)
-    site = ints[step.SITE]
+    work = _mean_work(policy[1], policy[2], a_dim)
+    results = (
+        np.empty(n_all), np.zeros(n_all, dtype=np.bool_), np.zeros(n_all, dtype=np.bool_),
+        np.empty(n_all),
+    )  # fmt: skip
+    site_xpos = sim[6][0]
     for t in range(first, last):
         for i in range(n):
             r = rows[i]
             _normalize_row(obs[r], omask[r], mean, std, clip, x[r])
-            s = which[r, t]
-            if joint:
-                _joint_row(
-                    x[r], joint_index, global_index, sign, scaled, error_inputs, jw1, jb1,
-                    jw2, jb2, jw3[s, :, 0], jb3[s, 0], amask[r], jx, jz, jh, context,
-                    shift, jg, branch, mean32,
-                )  # fmt: skip
-                for j in range(a_dim):
-                    action[r, j] = np.float32(np.float64(mean32[j]) * np.float64(amask[r, j]))
-            else:
-                tr = 0 if shared else s
-                _mlp_row(x[r], w1[tr], b1[tr], w2[tr], b2[tr], w3[s], b3[s], h1, h2, mu)
-                for j in range(a_dim):
-                    action[r, j] = np.float32(mu[j] * np.float64(amask[r, j]))
-        step.control(action, rows, ints, idx, lim, ctrl, latency, clipped, state)
-        _physics(fns, models, data, spec, substeps, state, fields, copies)
-        site_xpos, cvel, com, cdof = copies
-        step.observe(
-            site_xpos, cvel, com, site_xpos, com, cdof, state, target, ctrl, clipped, steps,
-            ints, floats, idx, noise, std_row, obs_rows, error, columns, frame, gram, bounds,
-            rows, obs, source, out_target, descriptor, start, r_reward, r_term, r_trunc,
-            r_dist,
-        )  # fmt: skip
-        if ints[step.PRODUCTS]:
-            for i in range(n):
-                info = inverse3(fns[DGESV], gram[i], inverse[i], work_a, work_b, ipiv, sizes)
-                if info != 0:
-                    return info
-            step.finish(
-                obs_rows, columns, inverse, ints, bounds, rows, obs, source, out_target,
-                descriptor, start,
-            )  # fmt: skip
+            mu = _mean_row(policy, x[r], amask[r], which[r, t], work)
+            for j in range(a_dim):
+                action[r, j] = np.float32(mu[j] * np.float64(amask[r, j]))
+        info = _period(sim, batch, action, obs, results)
+        if info != 0:
+            return info
         for i in range(n):
             r = rows[i]
             for k in range(3):
