@@ -15,6 +15,7 @@ max_minutes: 10
 seed: 0
 # The rollouts act with the compiled policy, each robot's episodes run whole in one
 # compiled call (docs/learning.md, "Whole episodes"): about 1.3-1.4 times the env
-# steps/s of the NumPy policy. For these networks its numbers are NumPy's: runs of
-# 96,000 steps (MLSH) and 160,000 (flat PPO) gave the same metrics and final distances.
+# steps/s of the NumPy policy. For these networks its numbers came out as NumPy's: a
+# 96,000-step run ended with the same checkpoint to the bit, flat PPO after 160,000
+# steps at the same final distances.
 compiled_policy: true

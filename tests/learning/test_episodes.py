@@ -24,7 +24,7 @@ from tests.learning.test_reach_batch import MAX_STEPS, assert_bitwise, run_confi
 
 pytestmark = pytest.mark.skipif(not available(), reason="needs mujoco.batch (MuJoCo 4.1)")
 
-TRAIN_CONFIGS = sorted(EXAMPLES.glob("mlsh_*.yaml"))
+TRAIN_CONFIGS = [*sorted(EXAMPLES.glob("mlsh_*.yaml")), EXAMPLES / "ppo_hebi.yaml"]
 # MAX_STEPS (12) is the episode length and the horizon here: a last master period of 2
 # steps (macro 5)
 
@@ -83,8 +83,8 @@ def rollouts(
 def test_whole_episodes_are_the_loops_and_each_environments(
     path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Every example training config (with the joint features and the damped least-
-    squares step where it asks for them): observations, actions, log-probabilities,
+    """Every example training config, MLSH and flat PPO (with the joint features and the
+    damped least-squares step where it asks for them): observations, actions, log-probabilities,
     values, rewards, episode ends, master decisions (with random sub-policies), the
     bootstrap arrays and the final distances of whole episodes equal those of the loop
     over the batches and of each environment stepping itself, to the bit; the sets end
@@ -93,12 +93,13 @@ def test_whole_episodes_are_the_loops_and_each_environments(
     per_env = rollouts(cfg, batched=False)
     loop = rollouts(cfg, whole=False, threads=2, compiled=True)
     spy = Spy(monkeypatch)
-    whole = rollouts(cfg, threads=2, compiled=True)
+    whole = rollouts(cfg, threads=1, compiled=True)
     assert spy.calls == 3
     assert_bitwise(whole, loop)
     assert_bitwise(whole, per_env)
     assert np.all(whole[0]["done"][-1]) and not np.any(whole[0]["done"][:-1])
-    assert len(np.unique(whole[0]["m_k"])) > 1  # masters chose, some at random
+    if cfg.k > 1:  # masters chose, some at random
+        assert len(np.unique(whole[0]["m_k"])) > 1
 
 
 @pytest.mark.parametrize("masters", ["none", "some"])
@@ -106,9 +107,9 @@ def test_whole_episodes_without_masters(masters: str, monkeypatch: pytest.Monkey
     """Flat PPO (no master: sub-policy 0 acts) and environments of which only some have a
     master: the loop's arrays."""
     cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml")
-    loop = rollouts(cfg, whole=False, masters=masters, threads=2, compiled=True)
+    loop = rollouts(cfg, whole=False, masters=masters, threads=1, compiled=True)
     spy = Spy(monkeypatch)
-    whole = rollouts(cfg, masters=masters, threads=2, compiled=True)
+    whole = rollouts(cfg, masters=masters, threads=1, compiled=True)
     assert spy.calls == 3
     assert_bitwise(whole, loop)
     if masters == "none":
@@ -119,7 +120,7 @@ def test_joint_frames_whole_episodes() -> None:
     """The joint features in joint frames: the loop's arrays."""
     cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml")
     cfg = TrainConfig.from_dict({**cfg.to_dict(), "env": {**cfg.env, "joint_frames": True}})
-    assert_bitwise(rollouts(cfg, threads=2, compiled=True), rollouts(cfg, batched=False))
+    assert_bitwise(rollouts(cfg, threads=1, compiled=True), rollouts(cfg, batched=False))
 
 
 def test_perturbed_robots_without_noise_run_whole_episodes(
@@ -139,7 +140,7 @@ def test_perturbed_robots_without_noise_run_whole_episodes(
     tasks.write_text(yaml.safe_dump(data))
     cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml", tasks=str(tasks))
     spy = Spy(monkeypatch)
-    whole = rollouts(cfg, threads=2, compiled=True)
+    whole = rollouts(cfg, threads=1, compiled=True)
     assert spy.calls == 3
     assert_bitwise(whole, rollouts(cfg, batched=False))
 
@@ -150,21 +151,22 @@ def test_perturbed_robots_without_noise_run_whole_episodes(
         {"tasks": str(EXAMPLES / "tasks" / "scara_paper_robust.yaml")},  # observation noise
         {"env": {"terminate_on_success": True}},  # episodes that end before the horizon
         {"env": {"observe_targets": True}},
+        {"threads": 2},  # a batch of 2 MuJoCo threads: the kernel would step it on one
     ],
-    ids=["noise", "termination", "observe_targets"],
+    ids=["noise", "termination", "observe_targets", "threads"],
 )
 def test_what_needs_python_steps_period_by_period(
     change: dict[str, Any], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Noise drawn by the tasks' own generators, episodes that may end early and the
-    observation at the servo targets are not run whole: the loop runs them (and gives
-    each environment's arrays)."""
+    """Noise drawn by the tasks' own generators, episodes that may end early, the
+    observation at the servo targets and batches of several MuJoCo threads are not run
+    whole: the loop runs them (and gives each environment's arrays)."""
     cfg = run_config(EXAMPLES / "mlsh_scara_joint.yaml")
     env = {**cfg.env, **change.get("env", {})}
-    top = {k: v for k, v in change.items() if k != "env"}
+    top = {k: v for k, v in change.items() if k not in ("env", "threads")}
     cfg = TrainConfig.from_dict({**cfg.to_dict(), **top, "env": env})
     spy = Spy(monkeypatch)
-    got = rollouts(cfg, threads=2, compiled=True)
+    got = rollouts(cfg, threads=change.get("threads", 1), compiled=True)
     assert spy.calls == 0
     assert_bitwise(got, rollouts(cfg, batched=False))
 
@@ -205,6 +207,7 @@ def test_training_is_the_same_with_whole_episodes(
     for whole in (False, True):
         if not whole:
             monkeypatch.setattr(episodes, "supported", lambda *args: False)
+            monkeypatch.setattr(episodes, "evaluation_supported", lambda *args: False)
         else:
             monkeypatch.undo()
         spy = Spy(monkeypatch)
@@ -288,7 +291,9 @@ def evaluations(
         m.setattr(episodes, "run_evaluation", counted)
         if not whole:
             m.setattr(episodes, "evaluation_supported", lambda *args: False)
-        ev = Evaluator(ts, episodes_per_task, compiled=True, **kw)
+        # one MuJoCo thread a slice (a batch of more steps period by period)
+        threads = 2 if kw.get("slices", 1) == 2 else 1
+        ev = Evaluator(ts, episodes_per_task, compiled=True, threads=threads, **kw)
         results = [ev.run(policy, seed=seed) for seed in (3, 8)]
         ev.close()
     return results, calls[0]

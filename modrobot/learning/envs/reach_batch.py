@@ -130,8 +130,13 @@ class ReachBatch:
         self.dof = first.dof
         self.config = cfg = first.config
         m = first.model
-        self._sim = batch.Batch(m, nsim=n, nthread=max(1, min(threads, n)))
+        self.threads = max(1, min(threads, n))
+        """MuJoCo threads stepping the batch, the caller's included."""
+        self._sim = batch.Batch(m, nsim=n, nthread=self.threads)
         self._models = [t.model for t in self.tasks]
+        # the end effectors after whole episodes (rollout/episodes.py), which step the
+        # state rows without the batch: its derived fields are then those of before
+        self.ee_after: np.ndarray | None = None
         self._sim.set_models(self._models)
         self._qadr, self._vadr, self._act = first._qadr, first._vadr, first._act
         self._site = first._site
@@ -264,6 +269,7 @@ class ReachBatch:
                 -1,
             )
             return out, reward, terminated, truncated, distance
+        self.ee_after = None
         cfg, lim = self.config, self._limits
         a = np.minimum(np.maximum(np.asarray(actions, dtype=np.float64), -1.0), 1.0)
         if self._delta:
@@ -329,6 +335,7 @@ class ReachBatch:
             descriptor: (n, d) float32, written at ``out[rows[i], start:start + d]``, unless
                 ``start`` is -1.
         """
+        self.ee_after = None
         k = self._kernels
         actions = np.asarray(actions)  # float32 or float64, C order: the kernels' types
         dtype = np.float32 if actions.dtype == np.float32 else np.float64
@@ -448,6 +455,8 @@ class ReachBatch:
 
     def ee_positions(self) -> np.ndarray:
         """The end effectors' positions after the last step, (n, 3) [m] (evaluation)."""
+        if self.ee_after is not None:
+            return self.ee_after.copy()
         return np.array(self._site_xpos[:, self._site])
 
     def _velocity(self, offset: np.ndarray) -> np.ndarray:

@@ -8,12 +8,12 @@ reach_batch.ReachBatch` runs in one numba call, without the GIL and with no Pyth
 between the periods, by the same row functions in the same order: the masters'
 (:func:`~modrobot.learning.mlsh._forward_kernel._choose_row`), the sub-policies' and the
 critic's rows, :mod:`~modrobot.learning.envs._step_kernel`'s ``control``, ``observe``
-and ``finish``, and between them the C functions ``mujoco.batch`` runs on a simulation
+and ``finish``, and between them MuJoCo's C functions
 (:mod:`~modrobot.learning.rollout._native`: the state row loaded into a MuJoCo data,
-``mj_step`` for each substep, the position and velocity stages at the new state, the row
-saved). The random draws are made beforehand, in the order the generators give them in
-``collect``. So the arrays are ``collect``'s, to the bit (``tests/learning/
-test_episodes.py``).
+``mj_step`` for each substep, the positions and velocities the observation reads
+computed at the new state, the row saved: ``mujoco.batch``'s numbers). The random
+draws are made beforehand, in the order the generators give them in ``collect``. So
+the arrays are ``collect``'s, to the bit (``tests/learning/test_episodes.py``).
 """
 
 from __future__ import annotations
@@ -136,10 +136,11 @@ def _physics(  # pragma: no cover
     copies: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
 ) -> None:
     """One control period of every row of ``state`` (``mujoco.batch``'s step with
-    ``stage=mjSTAGE_VEL``, one simulation after the other on the data ``data``): the row
-    loaded, ``substeps`` steps, the position and velocity stages at the new state, the
-    row saved; the data's ``site_xpos``, ``cvel``, ``subtree_com`` and ``cdof``
-    (``fields``: views of it) copied into the rows' (``copies``)."""
+    ``stage=mjSTAGE_VEL`` for the fields read here, one simulation after the other on the
+    data ``data``): the row loaded, ``substeps`` steps, ``mj_kinematics``, ``mj_comPos``
+    and ``mj_comVel`` at the new state, the row saved; the data's ``site_xpos``,
+    ``cvel``, ``subtree_com`` and ``cdof`` (``fields``: views of it) copied into the
+    rows' (``copies``)."""
     row_bytes = np.uint64(state.strides[0])
     base = np.uint64(state.ctypes.data)
     for i in range(state.shape[0]):

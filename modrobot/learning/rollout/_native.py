@@ -2,9 +2,10 @@
 
 :mod:`~modrobot.learning.rollout._episode_kernel` runs a rollout's control periods in
 one compiled call (no Python between them, the GIL released). Its physics is MuJoCo's
-own C library, the one the ``mujoco`` package loaded (``mj_setState``, ``mj_step``,
-``mj_kinematics``, ``mj_comPos``, ``mj_comVel``, ``mj_getState``: what ``mujoco.batch``
-runs for a simulation, so the numbers are its numbers), and the inverse of the damped
+own C library, the one the ``mujoco`` package loaded (``mj_setState``, ``mj_step``, of
+``mujoco.batch``'s position and velocity stages ``mj_kinematics``, ``mj_comPos`` and
+``mj_comVel``, whose fields the observation reads, and ``mj_getState``: the batch's
+numbers), and the inverse of the damped
 Gram matrix is LAPACK's ``dgesv`` from the library NumPy links (what ``np.linalg.inv``
 calls, with its layout). The kernels take the functions' addresses as integers (numba
 then caches them like any other kernel: no address is compiled in).
@@ -27,8 +28,9 @@ import numpy as np
 MUJOCO_NAMES = ("mj_setState", "mj_getState", "mj_step", "mj_kinematics", "mj_comPos", "mj_comVel")
 """MuJoCo's functions, in the order of :attr:`Functions.addresses`."""
 
-_LAPACK = (("scipy_dgesv_64_", np.int64), ("dgesv_64_", np.int64), ("dgesv_", np.int32))
-"""Candidate ``dgesv`` symbols of NumPy's LAPACK and their integer types (ILP64 or not)."""
+_LAPACK = (("scipy_dgesv_64_", np.int64), ("dgesv_64_", np.int64))
+"""Candidate ``dgesv`` symbols of NumPy's LAPACK, with 64-bit integers (ILP64, as NumPy's
+wheels build it; a plain ``dgesv_`` may take either width, so it is not used)."""
 
 
 @dataclass(frozen=True)

@@ -172,14 +172,17 @@ def _batch(tsb: Any, group: Any, fns: Any) -> tuple[Any, ...]:
 
 def _steps_in_kernel(tsb: Any) -> bool:
     """Whether every batch of ``tsb`` (its groups as they are) steps with nothing from
-    Python: no observation noise, no observation at the servo targets, no action penalty
-    summed by NumPy's ``dot``, the damped least-squares step compiled (or none)."""
+    Python and on one MuJoCo thread (the kernel steps a batch's simulations on the
+    calling thread; slices give the parallelism): no observation noise, no observation
+    at the servo targets, no action penalty summed by NumPy's ``dot``, the damped
+    least-squares step compiled (or none)."""
     from ..envs import _step_kernel as k
 
     for group in tsb._groups:
         b = group.batch
         if (
-            b._noise
+            b.threads != 1
+            or b._noise
             or b._kin is not None
             or b._penalty_dot
             or (b._features and not b._ints[k.PRODUCTS])
@@ -243,6 +246,7 @@ def run_episodes(
         )  # fmt: skip
         if info:
             raise np.linalg.LinAlgError("Singular matrix")  # as np.linalg.inv's
+    _ends(tsb)
     # as the loop's last step: the sets whose episode ended start the next one
     for i in np.flatnonzero(out["done"][horizon - 1]).tolist():
         envs.sets[i].reset(options={"task": envs.tasks[i]})
@@ -315,3 +319,12 @@ def run_evaluation(
             )
             if info:
                 raise np.linalg.LinAlgError("Singular matrix")  # as np.linalg.inv's
+    _ends(tsb)
+
+
+def _ends(tsb: Any) -> None:
+    """Each batch's end effectors after the kernels' last period
+    (:meth:`ReachBatch.ee_positions` reads them until its next step)."""
+    for group in tsb._groups:
+        b = group.batch
+        b.ee_after = np.array(b._episode_sim[2][0][:, b._site])
