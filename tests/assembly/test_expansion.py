@@ -579,3 +579,65 @@ def test_the_sandbox_holds_with_and_without_the_shortcuts(
     exp = Expander(use_cache=False)
     with pytest.raises(XacroError, match="refused"):
         exp.fragment(catalog.get("labelled"), {"label": "a", "length": "0.1"})
+
+
+def _links(node: Any) -> list[tuple[str, Any, Any, Any]]:
+    """Every node below ``node`` with its parent and siblings (by identity), in order."""
+    out = []
+    for i, c in enumerate(node.childNodes):
+        prev = node.childNodes[i - 1] if i else None
+        nxt = node.childNodes[i + 1] if i + 1 < len(node.childNodes) else None
+        assert c.parentNode is node and c.previousSibling is prev and c.nextSibling is nxt
+        out.append((c.toxml(), c.parentNode.nodeName, prev is None, nxt is None))
+        out += _links(c)
+    return out
+
+
+@pytest.mark.parametrize("where", ["first", "middle", "last", "alone"])
+@pytest.mark.parametrize("body", ["children", "empty", "itself", "two bodies"])
+def test_a_macro_result_takes_the_calls_place_as_in_xacro(where: str, body: str) -> None:
+    """The shortcut that splices a macro call's result into its parent leaves the tree
+    xacro's own ``replace_node`` leaves: the same children, every parent and sibling link
+    set, the moved nodes gone from the bodies and the call detached."""
+    import xml.dom.minidom
+
+    from xacro.xmlutils import replace_node as plain
+
+    from modrobot.assembly.xacro.shortcuts import _replace_node
+
+    def tree() -> tuple[Any, Any, Any]:
+        around = {
+            "first": "<call/>tail<b/>",
+            "middle": "<a/> text <call/><b/>",
+            "last": "<a/><call/>",
+            "alone": "<call/>",
+        }[where]
+        doc = xml.dom.minidom.parseString(
+            f"<robot><parent>{around}</parent>"
+            "<body> lead <x><y/></x><!-- note --><z/> end </body><more><w/>text</more></robot>"
+        )
+        parent, bodies = doc.getElementsByTagName("parent")[0], []
+        call = parent.getElementsByTagName("call")[0]
+        if body == "itself":
+            call.appendChild(doc.createElement("inside"))
+            call.appendChild(doc.createTextNode(" t "))
+            by: Any = call
+        elif body == "empty":
+            by = doc.createElement("body")
+        else:
+            bodies = [doc.getElementsByTagName("body")[0]]
+            if body == "two bodies":
+                bodies.append(doc.getElementsByTagName("more")[0])
+            by = bodies if len(bodies) > 1 else bodies[0]
+        return doc, call, by
+
+    results = []
+    for replace in (plain, _replace_node):
+        doc, call, by = tree()
+        replace(call, by=by, content_only=True)
+        assert call.parentNode is None and call.previousSibling is call.nextSibling is None
+        for b in by if isinstance(by, list) else [by]:
+            if b is not call:
+                assert b.childNodes == [] and b.firstChild is None
+        results.append((doc.documentElement.toxml(), _links(doc.documentElement)))
+    assert results[0] == results[1]

@@ -137,7 +137,6 @@ CASES = [
     ("join", "", expr("${len(','.join(map(str, range(10**7))))}"), "too much work"),
     ("factorial", "", expr("${math.factorial(10**7)}"), "factorial"),
     ("round", "", expr("${round(10, -10**9)}"), "round"),
-    ("macro bomb", BOMB, "<xacro:m0/>", "elements"),
     ("prod", "", expr("${prod([prod([2**32000]*60)]*60).bit_length()}"), "prod makes an integer"),
     ("prod of text", "", expr("${math.prod([3, 'ab'])}"), "prod takes numbers"),
     ("lcm", "", expr("${math.lcm(*[2**30000+k for k in (1, 3, 7)])}"), "lcm makes an integer"),
@@ -248,6 +247,31 @@ def test_an_expansion_that_takes_too_long_is_refused(
     monkeypatch.setattr("modrobot.assembly.xacro.sandbox.MAX_SECONDS", -1.0)
     catalog = _catalog(tmp_path, "", expr("${len('x' * 3)}"))
     with pytest.raises(XacroError, match="takes too long"):
+        _arm(catalog).to_urdf()
+
+
+def test_a_macro_bomb_is_refused_at_the_element_limit(
+    secret: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """2**30 links asked for: refused when the evaluated elements pass the limit (lowered
+    here, so that the refusal comes long before the deadline on any machine)."""
+    monkeypatch.setattr("modrobot.assembly.xacro.sandbox.MAX_ELEMENTS", 20_000)
+    monkeypatch.setattr("modrobot.assembly.xacro.expansion.MAX_ELEMENTS", 20_000)
+    catalog = _catalog(tmp_path, BOMB, "<xacro:m0/>")
+    with pytest.raises(XacroError, match="the expansion makes more than 20,000 elements"):
+        _arm(catalog).to_urdf()
+
+
+def test_a_macro_bomb_is_refused_at_the_deadline(
+    secret: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The deadline holds while xacro puts a macro bomb's long run of siblings in place
+    (minidom's search for each insertion point is quadratic in it, with no expression
+    charged and no element evaluated in between): at the real limits the bomb took 30 s
+    and more, well past its 5 s, before its elements were counted out."""
+    monkeypatch.setattr("modrobot.assembly.xacro.sandbox.MAX_SECONDS", 0.3)
+    catalog = _catalog(tmp_path, BOMB, "<xacro:m0/>")
+    with pytest.raises(XacroError, match=r"takes too long \(more than 0.3 s\)"):
         _arm(catalog).to_urdf()
 
 

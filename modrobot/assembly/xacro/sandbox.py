@@ -53,7 +53,8 @@ BUDGET = 1_000_000
 MAX_ELEMENTS = 200_000
 """Elements one expansion may evaluate or copy."""
 MAX_SECONDS = 5.0
-"""Longest time one expansion may take [s] (checked as work is charged)."""
+"""Longest time one expansion may take [s] (checked as work is charged, at every element
+evaluated and at every node xacro moves into place)."""
 
 _REFUSED_ATTRS = frozenset(
     [
@@ -156,12 +157,34 @@ def spend(amount: int, what: str = "") -> None:
             f"the expansion does too much work (more than {BUDGET:,} steps and items)"
             + (f": {what}" if what else "")
         )
-    _check_time()
+    check_time()
 
 
-def _check_time() -> None:
+def check_time() -> None:
+    """Refuse the expansion once it has taken longer than :data:`MAX_SECONDS`."""
     if STATE.active and time.monotonic() > STATE.deadline:
         raise refuse(f"the expansion takes too long (more than {MAX_SECONDS:g} s)")
+
+
+def replace_node(node: Any, by: Any, content_only: bool = False) -> None:
+    """xacro's ``replace_node``: the same DOM calls in the same order, the deadline
+    checked at each node moved. minidom finds each insertion point by a linear search
+    of the parent's children, so a macro bomb's flat run of siblings costs quadratic
+    time inside one call, with no element evaluated in between."""
+    parent = node.parentNode
+    if by is not None:
+        for doc in by if isinstance(by, list) else [by]:
+            if content_only:
+                c = doc.firstChild
+                while c:
+                    following = c.nextSibling
+                    check_time()
+                    parent.insertBefore(c, node)
+                    c = following
+            else:
+                check_time()
+                parent.insertBefore(doc, node)
+    parent.removeChild(node)
 
 
 # ----------------------------------------------------------------------------- files
@@ -597,7 +620,7 @@ def _mr_call(func: Any, *args: Any, **kwargs: Any) -> Any:
     elif type(value) is int and value.bit_length() > MAX_INT_BITS:
         raise refuse(f"an integer of more than {MAX_INT_BITS} bits")
     else:
-        _check_time()
+        check_time()
     return value
 
 

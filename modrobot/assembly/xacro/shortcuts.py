@@ -8,7 +8,10 @@ it holds xacro (:func:`exclusive_xacro`):
   re-read them at every call;
 - the rest of a body is copied by a lean deep copy (:class:`Template`): minidom's generic
   ``cloneNode`` costs as much as the rest of an expansion;
-- ``eval_text`` does not lex text without ``$``.
+- ``eval_text`` does not lex text without ``$``;
+- a macro call's result takes the call's place in its parent by one splice of the
+  parent's children (:func:`_replace_node`): minidom finds each insertion point by a
+  linear search, quadratic in a long run of siblings.
 
 ``MODROBOT_XACRO_SHORTCUTS=0`` switches them off (:func:`enabled`): xacro then parses,
 copies and evaluates by its own code paths, still in the sandbox (files read through it,
@@ -20,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import io
+import itertools
 import os
 import threading
 import xml.dom.minidom
@@ -178,6 +182,7 @@ def exclusive_xacro(
         xacro.eval_extension = _sandboxed_extension
         xacro.get_include_files = sandbox.get_include_files
         xacro.eval_all = _eval_all
+        xacro.replace_node = _replace_node if shortcuts else sandbox.replace_node
         xacro._global_symbols = sandbox.GLOBAL_SYMBOLS
         try:
             yield
@@ -186,6 +191,7 @@ def exclusive_xacro(
             xacro.eval_text, xacro.parse = _plain_eval_text, _plain_parse
             xacro.safe_eval, xacro.eval_extension = _plain_safe_eval, _plain_extension
             xacro.get_include_files, xacro.eval_all = _plain_include_files, _plain_eval_all
+            xacro.replace_node = _plain_replace_node
             xacro._global_symbols = _plain_global_symbols
 
 
@@ -193,18 +199,68 @@ _plain_safe_eval = xacro.safe_eval
 _plain_extension = xacro.eval_extension
 _plain_include_files = xacro.get_include_files
 _plain_eval_all = xacro.eval_all
+_plain_replace_node = xacro.replace_node
 _plain_global_symbols = xacro._global_symbols
 _sandboxed_extension = sandbox.make_eval_extension(_plain_extension)
 
 
 def _eval_all(node: Any, macros: Any, symbols: Any) -> Any:
     """``xacro.eval_all``, each element evaluated counted (xacro calls it once per
-    element, macro bodies and inserted blocks included)."""
+    element, macro bodies and inserted blocks included) and the deadline checked."""
     state = sandbox.STATE
     state.elements -= 1
     if state.elements < 0:
         raise sandbox.refuse(f"the expansion makes more than {sandbox.MAX_ELEMENTS:,} elements")
+    sandbox.check_time()
     return _plain_eval_all(node, macros, symbols)
+
+
+_NODES_WITH_CHILDREN = (xml.dom.Node.ELEMENT_NODE, xml.dom.Node.ENTITY_REFERENCE_NODE)
+"""minidom's ``_nodeTypes_with_children``: moving one clears the document's id cache."""
+
+
+def _replace_node(node: Any, by: Any, content_only: bool = False) -> None:
+    """xacro's ``replace_node`` (``node`` replaced by ``by``'s children, or removed),
+    the same tree with the same links, by one splice of the parent's children instead
+    of one linear search for each child moved. Other cases (whole nodes moved, a
+    parent that is not an element, children that minidom would refuse or unpack) go
+    xacro's way, the deadline checked (:func:`.sandbox.replace_node`)."""
+    parent = node.parentNode
+    if by is None or not content_only:
+        sandbox.replace_node(node, by, content_only)
+        return
+    docs = by if isinstance(by, list) else [by]
+    kids = [c for doc in docs for c in doc.childNodes]
+    allowed = getattr(parent, "_child_node_types", ())
+    if (
+        parent.nodeType != xml.dom.Node.ELEMENT_NODE
+        or any(doc is parent for doc in docs)
+        or any(c.nodeType not in allowed for c in kids)
+    ):
+        sandbox.replace_node(node, by, content_only)
+        return
+    sandbox.check_time()
+    siblings = parent.childNodes
+    at = siblings.index(node)
+    before, after = node.previousSibling, node.nextSibling
+    clear = node.nodeType in _NODES_WITH_CHILDREN
+    for doc in docs:
+        if any(c.nodeType in _NODES_WITH_CHILDREN for c in doc.childNodes):
+            xml.dom.minidom._clear_id_cache(doc)  # type: ignore[attr-defined]
+            clear = True
+        doc.childNodes[:] = []
+    siblings[at : at + 1] = kids
+    chain = [before, *kids, after]
+    for left, right in itertools.pairwise(chain):
+        if left is not None:
+            left.nextSibling = right
+        if right is not None:
+            right.previousSibling = left
+    for c in kids:
+        c.parentNode = parent
+    node.parentNode = node.previousSibling = node.nextSibling = None
+    if clear:
+        xml.dom.minidom._clear_id_cache(parent)  # type: ignore[attr-defined]
 
 
 def prepare_macros(macros: Iterable[Any], constants: list[Any], shortcuts: bool = True) -> None:
