@@ -444,7 +444,7 @@ _WARM: list[float] = []
 
 def warm(lapack_int: type = np.int64) -> float:
     """Load :func:`episodes` and :func:`deterministic` (compile them when numba's cache
-    holds none: about 30 s) with calls of no environment and no period, of the types of
+    holds none: 30-40 s) with calls of no environment and no period, of the types of
     real ones (``lapack_int``: LAPACK's integers), which touch no C function; once per
     process, returning the seconds it took (0 after the first call)."""
     if _WARM:
