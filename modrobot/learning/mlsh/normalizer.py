@@ -220,12 +220,10 @@ class ObsNormalizer:
                 (:func:`~modrobot.learning.mlsh._forward_kernel.normalize`: numba, loaded
                 here; without the GIL), the same numbers to the bit.
         """
-        mean, std, clip = self.mean, self.std(), self.clip
         if compiled:
             from ._forward_kernel import normalize as kernel
 
-            bound = np.broadcast_to(np.asarray(clip, dtype=np.float64), mean.shape).copy()
-            mean, std = mean.copy(), std.copy()
+            mean, std, bound = self.kernel_statistics()
 
             def compiled_normalize(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
                 out: np.ndarray = kernel(
@@ -235,10 +233,19 @@ class ObsNormalizer:
 
             return compiled_normalize
 
+        mean, std, clip = self.mean, self.std(), self.clip
+
         def normalize(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
             return _normalize(obs, mask, mean, std, clip)
 
         return normalize
+
+    def kernel_statistics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(mean, std, clip)`` as the compiled kernels read them (copies, the clip
+        bound per feature): :meth:`__call__`'s numbers."""
+        mean = self.mean.copy()
+        clip = np.broadcast_to(np.asarray(self.clip, dtype=np.float64), mean.shape).copy()
+        return mean, self.std().copy(), clip
 
     def state(self) -> dict[str, object]:
         """The statistics as plain lists, for checkpoints."""

@@ -207,6 +207,15 @@ def _mean_row(  # pragma: no cover
 
 
 @kernel(nogil=True, error_model="numpy", inline="always")
+def _results(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+    """:func:`_period`'s outputs for ``n`` rows: rewards, terminations, truncations and
+    distances."""
+    return (
+        np.empty(n), np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_), np.empty(n),
+    )  # fmt: skip
+
+
+@kernel(nogil=True, error_model="numpy", inline="always")
 def _period(  # pragma: no cover
     sim: tuple[Any, ...],
     batch: tuple[Any, ...],
@@ -317,10 +326,7 @@ def episodes(  # pragma: no cover
     logp_all = np.empty(k_dim)
     v1 = np.empty(vw1.shape[2])
     v2 = np.empty(vw2.shape[2])
-    results = (
-        np.empty(n_all), np.zeros(n_all, dtype=np.bool_), np.zeros(n_all, dtype=np.bool_),
-        np.empty(n_all),
-    )  # fmt: skip
+    results = _results(n_all)
     r_reward, r_term, r_trunc, r_dist = results
     tail = max(horizon - 10, 0)
     for t in range(horizon):
@@ -416,10 +422,7 @@ def deterministic(  # pragma: no cover
     n = rows.shape[0]
     n_all, a_dim = action.shape
     work = _mean_work(policy[1], policy[2], a_dim)
-    results = (
-        np.empty(n_all), np.zeros(n_all, dtype=np.bool_), np.zeros(n_all, dtype=np.bool_),
-        np.empty(n_all),
-    )  # fmt: skip
+    results = _results(n_all)
     site_xpos = sim[6][0]
     for t in range(first, last):
         for i in range(n):

@@ -277,12 +277,11 @@ class LocalCollector:
 def join_slices(
     parts: Sequence[dict[str, np.ndarray]],
     actor: NumpyActor,
-    last_x: np.ndarray | None = None,
     values: bool = True,
 ) -> dict[str, np.ndarray]:
     """The :func:`~.numpy_actor.collect` arrays of environment slices, joined in order,
-    with the batch-wide outputs (the critic's values, the bootstrap values at ``last_x``,
-    by default the parts' own) evaluated on the joined batch, as
+    with the batch-wide outputs (the critic's values, and the bootstrap values at the
+    parts' ``last_x``) evaluated on the joined batch, as
     :func:`~.numpy_actor.collect` evaluates them on one slice; ``values`` false: the
     parts' own (the compiled critic's, whose rows do not depend on their batch)."""
     out = concatenate(parts)
@@ -293,5 +292,5 @@ def join_slices(
     for t in range(x.shape[0]):
         value[t] = actor.value(x[t].copy())
     out["value"] = value
-    out["last_value"] = actor.value(out["last_x"] if last_x is None else last_x)
+    out["last_value"] = actor.value(out["last_x"])
     return out

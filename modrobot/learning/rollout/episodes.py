@@ -219,8 +219,7 @@ def run_episodes(
     fns = _native.functions()
     assert fns is not None  # supported() found them
     n = envs.n
-    mean, std = normalizer.mean.copy(), normalizer.std().copy()
-    clip = np.broadcast_to(np.asarray(normalizer.clip, dtype=np.float64), mean.shape).copy()
+    mean, std, clip = normalizer.kernel_statistics()
     x = fk.normalize(np.ascontiguousarray(obs), omask, mean, std, clip)
     carry = (
         np.ascontiguousarray(obs, dtype=np.float32), x,
@@ -291,8 +290,7 @@ def run_evaluation(
     fns = _native.functions()
     assert fns is not None  # evaluation_supported() found them
     norm = acting.normalizer
-    mean, std = norm.mean.copy(), norm.std().copy()
-    clip = np.broadcast_to(np.asarray(norm.clip, dtype=np.float64), mean.shape).copy()
+    mean, std, clip = norm.kernel_statistics()
     args = acting.kernel_arguments()
     joint = acting.joint is not None
     placeholder = _policy_placeholders()
