@@ -240,6 +240,48 @@ def joint_head(
         ``ent_coef`` times the mean entropy, the clipped fraction, d loss / d log_std
         (k, 1), d loss / d the heads (k, hid) and (k,).
     """
+    n = mask.shape[0]
+    k, hid = w3.shape[0], g.shape[1]
+    dtype = g.dtype
+    dlog_std = np.zeros((k, 1), dtype=dtype)
+    dhw = np.zeros((k, hid))
+    dhb = np.zeros(k)
+    surrogate, entropy, clipped = joint_rows_head(
+        g, w3, b3, w3_base, b3_base, which, action, mask, old_logp, advantages, log_std,
+        clip, ent_coef, max_log_ratio, n, dz2, dz2_ctx, dlog_std, dhw, dhb,
+    )  # fmt: skip
+    loss = -surrogate / n - ent_coef * entropy / n
+    return loss, clipped / n, dlog_std, dhw.astype(dtype), dhb.astype(dtype)
+
+
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def joint_rows_head(
+    g: np.ndarray,
+    w3: np.ndarray,
+    b3: np.ndarray,
+    w3_base: np.ndarray,
+    b3_base: np.ndarray,
+    which: np.ndarray,
+    action: np.ndarray,
+    mask: np.ndarray,
+    old_logp: np.ndarray,
+    advantages: np.ndarray,
+    log_std: np.ndarray,
+    clip: float,
+    ent_coef: float,
+    max_log_ratio: float,
+    total: int,
+    dz2: np.ndarray,
+    dz2_ctx: np.ndarray,
+    dlog_std: np.ndarray,
+    dhw: np.ndarray,
+    dhb: np.ndarray,
+) -> tuple[float, float, int]:  # pragma: no cover
+    """:func:`joint_head`'s pass over the rows of ``mask.shape[0]`` samples that are
+    part of a minibatch of ``total``: their gradients, as their share of the
+    minibatch's mean, written into ``dz2`` and ``dz2_ctx`` and added to ``dlog_std``
+    (k, 1), ``dhw`` (k, hid) and ``dhb`` (k,) (float64); returns the sums of their
+    surrogate terms and entropies, and how many were clipped."""
     n, a_dim = mask.shape
     hid = g.shape[1]
     half = g.shape[0] // 2
@@ -251,9 +293,6 @@ def joint_head(
         for j in range(hid):
             heads_w[w, j] = w3[w, j, 0] + w3_base[0, j, 0]
         heads_b[w] = b3[w, 0] + b3_base[0, 0]
-    dlog_std = np.zeros((k, 1), dtype=dtype)
-    dhw = np.zeros((k, hid))
-    dhb = np.zeros(k)
     z = np.empty(a_dim)
     slot = np.empty(a_dim, dtype=np.int64)
     mu2 = np.empty((2, a_dim), dtype=dtype)
@@ -291,7 +330,7 @@ def joint_head(
             real += m
         entropy += (ls + 0.5 * (1.0 + LOG_2PI)) * real
         term, was_clipped, dlogp = _clipped(
-            logp, np.float64(old_logp[s]), np.float64(advantages[s]), clip, max_log_ratio, n
+            logp, np.float64(old_logp[s]), np.float64(advantages[s]), clip, max_log_ratio, total
         )
         surrogate += term
         clipped += was_clipped
@@ -305,7 +344,7 @@ def joint_head(
             m = np.float64(mask[s, slot[q]])
             dl = dlogp * m
             dmu = dl * z[q] * inv
-            dls += (z[q] * z[q] - 1.0) * dl - ent_coef / n * m
+            dls += (z[q] * z[q] - 1.0) * dl - ent_coef / total * m
             for b in range(2):
                 # d loss / d this row's head output: half of d mu, of either sign
                 do = dtype.type(0.5 * dmu) if b == 0 else dtype.type(-0.5 * dmu)
@@ -321,8 +360,7 @@ def joint_head(
                 dhb[w] += do
         dlog_std[w, 0] += dls
         r += c
-    loss = -surrogate / n - ent_coef * entropy / n
-    return loss, clipped / n, dlog_std, dhw.astype(dtype), dhb.astype(dtype)
+    return surrogate, entropy, clipped
 
 
 @kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
@@ -360,6 +398,47 @@ def first_back(
     return db1.astype(dh.dtype)
 
 
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def value_rows(
+    h2: np.ndarray,
+    w: np.ndarray,
+    b: float,
+    target: np.ndarray,
+    total: int,
+    dz2: np.ndarray,
+    acc_w: np.ndarray,
+    acc_b: np.ndarray,
+) -> tuple[float, float]:  # pragma: no cover
+    """A value MLP's output layer (``w`` (hid,), ``b``) on the last hidden layer's
+    activations ``h2`` (n, hid) of ``n`` samples that are part of a minibatch of
+    ``total``: writes d (the minibatch's loss ``0.5 * mean((v - target) ** 2)``) / d
+    the layer's pre-activations into ``dz2`` (n, hid), adds its sums over the rows (the
+    bias' gradient) to ``acc_b`` and d loss / d ``w`` to ``acc_w`` (float64); returns
+    the sum of the squared errors and d loss / d ``b``."""
+    n, hid = h2.shape
+    dtype = h2.dtype
+    total_sq = 0.0
+    bias = 0.0
+    for i in range(n):
+        row = h2[i]
+        v = np.float64(b)
+        for j in range(hid):
+            v += np.float64(row[j]) * np.float64(w[j])
+        err = v - np.float64(target[i])
+        total_sq += err * err
+        dv = err / total
+        bias += dv
+        dvt = dtype.type(dv)
+        out = dz2[i]
+        for j in range(hid):
+            hj = row[j]
+            acc_w[j] += dv * np.float64(hj)
+            d = dvt * w[j] * (1 - hj * hj)
+            out[j] = d
+            acc_b[j] += d
+    return total_sq, bias
+
+
 @kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
 def value_head(
     h2: np.ndarray, w3: np.ndarray, b3: np.ndarray, target: np.ndarray, dz2: np.ndarray
@@ -379,28 +458,9 @@ def value_head(
     acc_w = np.empty(hid)
     acc_b = np.empty(hid)
     for o in range(owners):
-        w = w3[o, 0]
         acc_w[:] = 0.0
         acc_b[:] = 0.0
-        total = 0.0
-        bias = 0.0
-        for i in range(n):
-            row = h2[o, i]
-            v = np.float64(b3[o, 0])
-            for j in range(hid):
-                v += np.float64(row[j]) * np.float64(w[j])
-            err = v - np.float64(target[o, i])
-            total += err * err
-            dv = err / n
-            bias += dv
-            dvt = dtype.type(dv)
-            out = dz2[o, i]
-            for j in range(hid):
-                hj = row[j]
-                acc_w[j] += dv * np.float64(hj)
-                d = dvt * w[j] * (1 - hj * hj)
-                out[j] = d
-                acc_b[j] += d
+        total, bias = value_rows(h2[o], w3[o, 0], b3[o, 0], target[o], n, dz2[o], acc_w, acc_b)
         loss[o] = 0.5 * total / n
         db3[o, 0] = bias
         for j in range(hid):

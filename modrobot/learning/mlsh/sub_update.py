@@ -13,8 +13,11 @@ fraction of their cost. Everything a minibatch reads is laid out once per epoch.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
 import torch
 from torch.nn import functional as F
 
@@ -28,7 +31,7 @@ from .gradients import (
     value_grads,
 )
 from .networks import Critic, JointSubPolicies, SubPolicies
-from .ppo import normalize
+from .ppo import MAX_LOG_RATIO, normalize
 
 
 @dataclass(frozen=True)
@@ -95,6 +98,16 @@ def update_subpolicies(
             feats, actions, mask = feats[:, :, used], actions[:, used], mask[:, used]
         feats, mask = feats.contiguous(), mask.contiguous()
     n = obs.shape[0]
+    if feats is not None and pol is not None:
+        compiled = _compiled_parts(subs, critic, feats, obs)
+        if compiled is not None:
+            means = _joint_epochs(
+                compiled, pol, crit, names, feats, obs, actions, old_logp, which, mask,
+                advantages, returns, s, generator,
+            )  # fmt: skip
+            crit.scatter()
+            pol.scatter()
+            return means
     crit_p = [v[0] for v in crit.views]
     pol_p = dict(zip(names, (v[0] for v in pol.views), strict=True)) if pol is not None else {}
     pg_losses: list[torch.Tensor] = []
@@ -163,3 +176,124 @@ def _rows(grads: list[torch.Tensor]) -> torch.Tensor:
 
 def _mean(values: list[torch.Tensor]) -> float:
     return float(torch.stack(values).double().mean()) if values else 0.0
+
+
+_POOL: list[ThreadPoolExecutor] = []
+
+
+def _worker() -> ThreadPoolExecutor:
+    """The thread that takes the second part of each minibatch (one per process)."""
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(1, thread_name_prefix="modrobot-update"))
+    return _POOL[0]
+
+
+def _compiled_parts(
+    subs: SubPolicies | JointSubPolicies, critic: Critic, feats: torch.Tensor, obs: torch.Tensor
+) -> Any:
+    """NumPy's ``sgemm`` (:func:`~modrobot.learning.rollout._native.blas`) where the
+    minibatches can run as compiled parts (:mod:`~modrobot.learning.mlsh._joint_kernel`):
+    float32 joint-by-joint sub-policies and a critic of two hidden layers as wide; else
+    ``None`` (the update runs on torch)."""
+    from ..rollout import _native
+
+    widths = {subs.w1.shape[-1], *(p.shape[0] for p in list(critic.parameters())[:4:2])}
+    if (
+        feats.dtype != torch.float32
+        or obs.dtype != torch.float32
+        or any(p.dtype != torch.float32 for p in (*subs.parameters(), *critic.parameters()))
+        or len(widths) != 1
+        or len(list(critic.parameters())) != 6
+    ):
+        return None
+    return _native.blas()
+
+
+def _joint_epochs(
+    blas: Any,
+    pol: FlatParams,
+    crit: FlatParams,
+    names: list[str],
+    feats: torch.Tensor,
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    old_logp: torch.Tensor,
+    which: torch.Tensor,
+    mask: torch.Tensor,
+    advantages: torch.Tensor,
+    returns: torch.Tensor,
+    s: UpdateSettings,
+    generator: torch.Generator,
+) -> dict[str, float]:
+    """:func:`update_subpolicies`' epochs for the joint-by-joint sub-policies, each
+    minibatch in compiled parts (:func:`~modrobot.learning.mlsh._joint_kernel.part`): its
+    first half on this thread and its second on a worker thread with 2 torch threads or
+    more, else the whole on this one; their gradients summed, then clipped and stepped as
+    on torch. BLAS runs on one thread meanwhile (each part on its own core)."""
+    from . import _joint_kernel as jk
+
+    n = obs.shape[0]
+    hid = pol.views[names.index("w1")].shape[-1]
+    k = pol.views[names.index("log_std")].shape[1]
+    at = np.cumsum([0, *pol.sizes])
+    p_at = np.array([at[names.index(name)] for name in jk.POLICY] + [at[-1]], dtype=np.int64)
+    feats_np, obs_np, returns_np, which_np, actions_np, mask_np, old_np = (
+        np.ascontiguousarray(t.numpy())
+        for t in (feats, obs, returns, which, actions, mask, old_logp)
+    )
+    size = s.minibatch_size
+    two = torch.get_num_threads() >= 2 and size >= 2
+    half = (size + 1) // 2 if two else size
+    rows = 2 * half * mask_np.shape[1]
+    parts = [jk.work_space(rows, half, feats.shape[-1], obs.shape[1], hid) for _ in range(2)]
+    grads = [(np.empty(pol.flat.shape[1], np.float32), np.empty(crit.flat.shape[1], np.float32))
+             for _ in range(2)]  # fmt: skip
+    policy, critic = pol.flat.numpy()[0], crit.flat.numpy()[0]
+    fn = np.uint64(blas.sgemm)
+    pg_losses: list[float] = []
+    v_losses: list[float] = []
+    clips: list[float] = []
+
+    def run(i: int, order: np.ndarray, adv: np.ndarray, lo: int, hi: int, total: int) -> Any:
+        return jk.part(
+            fn, lo, hi, total, order, feats_np, obs_np, returns_np, which_np, actions_np,
+            mask_np, old_np, adv, policy, p_at, k, critic, hid, s.clip, s.ent_coef, MAX_LOG_RATIO,
+            grads[i][0], grads[i][1], parts[i],
+        )  # fmt: skip
+
+    threads = blas.get_threads()
+    blas.set_threads(1)
+    try:
+        for _ in range(s.epochs):
+            order_t = torch.randperm(n, generator=generator)
+            order = order_t.numpy()
+            e_adv = advantages[order_t]
+            e_norm = _normalized(e_adv, size)
+            if e_norm is None:
+                e_norm = torch.cat([normalize(e_adv[i : i + size]) for i in range(0, n, size)])
+            adv = np.ascontiguousarray(e_norm.reshape(-1).numpy())
+            for start in range(0, n, size):
+                end = min(n, start + size)
+                total = end - start
+                mid = start + (total + 1) // 2 if two and total >= 2 else end
+                future = (
+                    _worker().submit(run, 1, order, adv, mid, end, total) if mid < end else None
+                )
+                loss, vloss, clipped = run(0, order, adv, start, mid, total)
+                if future is not None:
+                    loss2, vloss2, clipped2 = future.result()
+                    loss, vloss, clipped = loss + loss2, vloss + vloss2, clipped + clipped2
+                    np.add(grads[0][0], grads[1][0], out=grads[0][0])
+                    np.add(grads[0][1], grads[1][1], out=grads[0][1])
+                crit.clip_and_step(torch.from_numpy(grads[0][1]).view(1, -1), s.max_grad_norm)
+                pol.clip_and_step(torch.from_numpy(grads[0][0]).view(1, -1), s.max_grad_norm)
+                pg_losses.append(loss)
+                v_losses.append(vloss)
+                clips.append(clipped / total)
+    finally:
+        blas.set_threads(threads)
+    return {
+        "policy_loss": float(np.mean(pg_losses)) if pg_losses else 0.0,
+        "value_loss": float(np.mean(v_losses)) if v_losses else 0.0,
+        "clip_fraction": float(np.mean(clips)) if clips else 0.0,
+    }

@@ -21,6 +21,7 @@ from __future__ import annotations
 import ctypes
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -29,6 +30,13 @@ MUJOCO_NAMES = ("mj_setState", "mj_getState", "mj_step", "mj_kinematics", "mj_co
 """MuJoCo's functions, in the order of :attr:`Functions.addresses`."""
 
 _LAPACK = (("scipy_dgesv_64_", np.int64), ("dgesv_64_", np.int64))
+_SGEMM = ("scipy_sgemm_64_", "sgemm_64_")
+"""Candidate ``sgemm`` symbols of NumPy's BLAS (64-bit integers, as :data:`_LAPACK`)."""
+_THREADS = (
+    ("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
+    ("openblas_get_num_threads64_", "openblas_set_num_threads64_"),
+)
+"""Candidate names of OpenBLAS's thread count getter and setter."""
 """Candidate ``dgesv`` symbols of NumPy's LAPACK, with 64-bit integers (ILP64, as NumPy's
 wheels build it; a plain ``dgesv_`` may take either width, so it is not used)."""
 
@@ -64,15 +72,22 @@ def _mujoco_library() -> ctypes.CDLL | None:
         return None
 
 
+def _numpy_openblas() -> list[ctypes.CDLL]:
+    """The OpenBLAS libraries NumPy's wheel bundles (``numpy.libs``)."""
+    folder = Path(np.__file__).parent.parent / "numpy.libs"
+    libs = []
+    for path in sorted(folder.glob("lib*openblas*.so*")):
+        try:
+            libs.append(ctypes.CDLL(str(path)))
+        except OSError:
+            continue
+    return libs
+
+
 def _numpy_lapack() -> tuple[int, type] | None:
     """``dgesv`` of the LAPACK NumPy's wheel bundles (``numpy.libs``), with its integer
     type."""
-    folder = Path(np.__file__).parent.parent / "numpy.libs"
-    for path in sorted(folder.glob("lib*openblas*.so*")):
-        try:
-            lib = ctypes.CDLL(str(path))
-        except OSError:
-            continue
+    for lib in _numpy_openblas():
         for name, itype in _LAPACK:
             address = _address(lib, name)
             if address:
@@ -114,3 +129,70 @@ def inverse_matches(found: Functions) -> bool:
         if inverse3(found.addresses[-1], gram[i], got[i], work[0], work[1], work[2], sizes):
             return False
     return bool(np.array_equal(got, np.linalg.inv(gram)))
+
+
+@dataclass(frozen=True)
+class Blas:
+    """NumPy's ``sgemm`` (its address) and its library's thread count, to set and
+    restore."""
+
+    sgemm: int
+    get_threads: Any
+    set_threads: Any
+
+
+_BLAS: list[Blas | None] = []
+
+
+def blas() -> Blas | None:
+    """NumPy's OpenBLAS ``sgemm``, or ``None`` where it (or its thread count's functions)
+    cannot be found, or where :func:`~modrobot.learning.mlsh._joint_kernel.gemm` through
+    it does not give ``np.matmul``'s numbers to the bit; found once per process."""
+    if not _BLAS:
+        found: Blas | None = None
+        for lib in _numpy_openblas():
+            address = next(filter(None, (_address(lib, name) for name in _SGEMM)), None)
+            threads = next(
+                (
+                    (getattr(lib, get), getattr(lib, put))
+                    for get, put in _THREADS
+                    if hasattr(lib, get) and hasattr(lib, put)
+                ),
+                None,
+            )
+            if address and threads:
+                get, put = threads
+                get.restype, get.argtypes = ctypes.c_int, []
+                put.restype, put.argtypes = None, [ctypes.c_int]
+                found = Blas(address, get, put)
+                break
+        if found is not None and not products_match(found):
+            found = None
+        _BLAS.append(found)
+    return _BLAS[0]
+
+
+def products_match(found: Blas) -> bool:
+    """Whether :func:`~modrobot.learning.mlsh._joint_kernel.gemm` at ``found``'s
+    ``sgemm`` gives ``np.matmul``'s products to the bit, for each pair of transposes and
+    with offsets into its arrays (NumPy's ``matmul`` calls the same ``sgemm``)."""
+    from ..mlsh._joint_kernel import gemm, gemm_work
+
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(2, 37, 13)).astype(np.float32)
+    b = rng.normal(size=(2, 13, 21)).astype(np.float32)
+    work = gemm_work()
+    for ta in (False, True):
+        for tb in (False, True):
+            left = np.ascontiguousarray(a[1].T) if ta else a[1]
+            right = np.ascontiguousarray(b[1].T) if tb else b[1]
+            flat_a = np.concatenate((a[0].reshape(-1), left.reshape(-1)))
+            flat_b = np.concatenate((b[0].reshape(-1), right.reshape(-1)))
+            out = np.full(7 + 37 * 21, np.nan, dtype=np.float32)
+            gemm(
+                np.uint64(found.sgemm), *work, ta, tb, 37, 21, 13, flat_a, a[0].size,
+                left.shape[1], flat_b, b[0].size, right.shape[1], 0.0, out, 7,
+            )  # fmt: skip
+            if not np.array_equal(out[7:].reshape(37, 21), np.matmul(a[1], b[1])):
+                return False
+    return True

@@ -132,6 +132,10 @@ def warm_kernels(policy: bool = False, update: bool = False, joint: bool = False
 
         _adam_kernel.warm()
         _update_kernel.warm(joint=joint)
+        if joint:
+            from ..mlsh import _joint_kernel
+
+            _joint_kernel.warm()
     return time.perf_counter() - start
 
 

@@ -1,0 +1,464 @@
+"""The joint-by-joint update's minibatches in compiled calls: :func:`part`.
+
+:func:`~modrobot.learning.mlsh.gradients.joint_grads` and
+:func:`~modrobot.learning.mlsh.gradients.value_grads` take a minibatch in about 30
+calls of torch and of :mod:`~modrobot.learning.mlsh._update_kernel`, and the calls cost
+about as much as the arithmetic of these small networks. Here one call takes a part of a
+minibatch (a range of its samples) through the sub-policies and the critic: it gathers
+the part's rows (the joint features of its real slots packed, the critic's observations),
+runs both networks forward and back, and writes both gradients, flat, in the layout of
+:class:`~modrobot.learning.mlsh.flat.FlatParams`. The passes between the products are
+the ones ``joint_grads`` and ``value_grads`` run (``masked_mean``, ``add_context``,
+``first_back``, the rows of ``joint_head`` and ``value_head``); the products are BLAS's
+``sgemm``, the one NumPy links, called at its address (as
+:mod:`~modrobot.learning.rollout._episode_kernel` calls LAPACK), on one thread.
+
+The losses are means over the whole minibatch, so a part's gradients are its samples'
+share of them: the parts' gradients add up to the minibatch's. Two parts run side by side
+on two threads (the GIL released), each on one core, and their sums are the gradients
+that are clipped and stepped (``modrobot.learning.mlsh.sub_update``). The numbers are
+those of ``joint_grads`` and ``value_grads`` up to float rounding (another BLAS, sums in
+two parts); ``tests/learning/test_joint_kernel.py`` checks them against both.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba.extending import intrinsic
+
+from ..._compiled import kernel
+from ..rollout._episode_kernel import _call_typing
+from ._update_kernel import (
+    FASTMATH,
+    _tanh32,
+    add_context,
+    first_back,
+    joint_rows_head,
+    masked_mean,
+    value_rows,
+)
+
+N_CHAR, T_CHAR = 78, 84
+"""``'N'`` and ``'T'``: BLAS's flags for a matrix as it is stored, or transposed."""
+
+POLICY = ("w1", "b1", "w2", "b2", "w3", "b3", "w3_base", "b3_base", "log_std")
+"""The sub-policies' parameters in the order of :func:`part`'s ``p_at`` offsets."""
+
+
+def _call13_typing(  # pragma: no cover
+    typingctx: Any, fn: Any, a: Any, b: Any, c: Any, d: Any, e: Any, f: Any, g: Any,
+    h: Any, i: Any, j: Any, k: Any, l_: Any, m: Any,
+) -> Any:  # fmt: skip
+    return _call_typing(typingctx, fn, a, b, c, d, e, f, g, h, i, j, k, l_, m)
+
+
+_call13: Any = intrinsic(_call13_typing)
+
+
+@kernel(nogil=True, inline="always")
+def _address(a: np.ndarray, start: int) -> np.uint64:  # pragma: no cover
+    """The address of element ``start`` of a contiguous array's flat memory."""
+    return np.uint64(a.ctypes.data) + np.uint64(start * a.itemsize)
+
+
+@kernel(nogil=True)
+def gemm(  # pragma: no cover
+    fn: np.uint64,
+    ints: np.ndarray,
+    floats: np.ndarray,
+    flags: np.ndarray,
+    ta: bool,
+    tb: bool,
+    m: int,
+    n: int,
+    k: int,
+    a: np.ndarray,
+    a_at: int,
+    lda: int,
+    b: np.ndarray,
+    b_at: int,
+    ldb: int,
+    beta: float,
+    c: np.ndarray,
+    c_at: int,
+) -> None:
+    """``C = op(A) @ op(B) + beta C`` of row-major float32 matrices, by BLAS's ``sgemm``
+    at the address ``fn`` (Fortran's interface, 64-bit integers): ``op(A)`` (m, k) is
+    ``A`` or its transpose (``ta``), stored from element ``a_at`` of ``a`` with rows
+    ``lda`` apart, the same for ``B`` (k, n); ``C`` (m, n) from element ``c_at`` of ``c``,
+    rows ``n`` apart. ``ints`` (6,), ``floats`` (2,) and ``flags`` (2,) are the call's
+    work space (the arguments are passed by address). Row-major ``C`` is column-major
+    ``C^T = op(B)^T op(A)^T``: so ``B`` is BLAS's first matrix."""
+    if m == 0 or n == 0:
+        return
+    if k == 0:  # BLAS leaves C scaled by beta; the product of nothing is zero
+        for i in range(m):
+            for j in range(n):
+                c[c_at + i * n + j] = beta * c[c_at + i * n + j] if beta != 0.0 else 0.0
+        return
+    ints[0], ints[1], ints[2] = n, m, k
+    ints[3], ints[4], ints[5] = ldb, lda, n
+    floats[0], floats[1] = 1.0, beta
+    flags[0] = T_CHAR if tb else N_CHAR
+    flags[1] = T_CHAR if ta else N_CHAR
+    pi, size = np.uint64(ints.ctypes.data), np.uint64(ints.itemsize)
+    pf = np.uint64(floats.ctypes.data)
+    pc = np.uint64(flags.ctypes.data)
+    _call13(
+        fn, pc, pc + np.uint64(1), pi, pi + size, pi + np.uint64(2) * size, pf,
+        _address(b, b_at), pi + np.uint64(3) * size, _address(a, a_at),
+        pi + np.uint64(4) * size, pf + np.uint64(floats.itemsize), _address(c, c_at),
+        pi + np.uint64(5) * size,
+    )  # fmt: skip
+
+
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
+def part(  # pragma: no cover
+    fn: np.uint64,
+    lo: int,
+    hi: int,
+    total: int,
+    order: np.ndarray,
+    feats: np.ndarray,
+    obs: np.ndarray,
+    returns: np.ndarray,
+    which: np.ndarray,
+    action: np.ndarray,
+    mask: np.ndarray,
+    old_logp: np.ndarray,
+    advantages: np.ndarray,
+    policy: np.ndarray,
+    p_at: np.ndarray,
+    k: int,
+    critic: np.ndarray,
+    hid: int,
+    clip: float,
+    ent_coef: float,
+    max_log_ratio: float,
+    p_grad: np.ndarray,
+    c_grad: np.ndarray,
+    work: tuple[np.ndarray, ...],
+) -> tuple[float, float, int]:
+    """The sub-policies' and the critic's gradients on the samples ``order[lo:hi]`` of a
+    minibatch of ``total`` samples: their share of the minibatch's losses and gradients.
+
+    Args:
+        fn: ``sgemm``'s address (:func:`gemm`).
+        order: The epoch's sample order (N,); the minibatch's samples are some range of
+            it, and this part's ``order[lo:hi]``.
+        feats: :func:`~modrobot.learning.mlsh.gradients.joint_features` of every
+            sample (2, N, a, F), in the samples' own order, of the slots some arm has.
+        obs, returns: The critic's normalized observations (N, obs) and targets (N,).
+        which, action, mask, old_logp: Sub-policy, action (N, a), real-joint mask and
+            log-probability when acting, of every sample.
+        advantages: The minibatch's normalized advantages by the epoch's position (N,):
+            sample ``order[i]``'s at ``i``.
+        policy: The sub-policies' parameters, flat; ``p_at`` (10,) where each of
+            :data:`POLICY` starts, then the end; ``k`` sub-policies.
+        critic: The critic's ``(w1, b1, w2, b2, w3, b3)`` (``nn.Linear`` layout), flat,
+            its hidden layers ``hid`` wide.
+        p_grad, c_grad: Written: the part's gradients in the layouts of ``policy`` and
+            ``critic``.
+        work: Work space: ``(ints, floats, flags)`` for :func:`gemm`, then float32
+            arrays at least as large as the part's rows need (:func:`work_space`).
+
+    Returns:
+        The part's terms of the sub-policies' loss and the critic's, and how many of
+        its samples' ratios were clipped.
+    """
+    ints, floats, flags, z, h, g, dz2, dh, ctx, own, dctx, cback, x, h1, h2, d2, d1 = work
+    n = hi - lo
+    a_dim = mask.shape[1]
+    f = feats.shape[3]
+    obs_dim = obs.shape[1]
+    # ------------------------------------------------------------ the part's rows
+    m_c = np.empty((n, a_dim), dtype=mask.dtype)
+    act_c = np.empty((n, a_dim), dtype=action.dtype)
+    which_c = np.empty(n, dtype=which.dtype)
+    old_c = np.empty(n, dtype=old_logp.dtype)
+    adv_c = np.empty(n, dtype=advantages.dtype)
+    target = np.empty(n, dtype=returns.dtype)
+    real = 0
+    for p in range(n):
+        s = order[lo + p]
+        for a in range(a_dim):
+            m_c[p, a] = mask[s, a]
+            act_c[p, a] = action[s, a]
+            if mask[s, a] != 0:
+                real += 1
+        which_c[p] = which[s]
+        old_c[p] = old_logp[s]
+        adv_c[p] = advantages[lo + p]
+        target[p] = returns[s]
+        for j in range(obs_dim):
+            x[p * obs_dim + j] = obs[s, j]
+    rows = 2 * real
+    r = 0
+    for b in range(2):
+        for p in range(n):
+            s = order[lo + p]
+            for a in range(a_dim):
+                if mask[s, a] != 0:
+                    for j in range(f):
+                        z[r * f + j] = feats[b, s, a, j]
+                    r += 1
+    hm = h[: rows * hid].reshape((rows, hid))
+    gm = g[: rows * hid].reshape((rows, hid))
+    dz2m = dz2[: rows * hid].reshape((rows, hid))
+    dhm = dh[: rows * hid].reshape((rows, hid))
+    ctxm = ctx[: 2 * n * hid].reshape((2, n, hid))
+    ownm = own[: 2 * n * hid].reshape((2, n, hid))
+    dctxm = dctx[: 2 * n * hid].reshape((2, n, hid))
+    cbm = cback[: 2 * n * hid].reshape((2, n, hid))
+    w1_at, b1_at, w2_at, b2_at, w3_at, b3_at, w3b_at, b3b_at, ls_at = p_at[:9]
+    b1 = policy[b1_at : b1_at + hid]
+    b2 = policy[b2_at : b2_at + hid]
+    w3 = policy[w3_at : w3_at + k * hid].reshape((k, hid, 1))
+    b3 = policy[b3_at : b3_at + k].reshape((k, 1))
+    w3b = policy[w3b_at : w3b_at + hid].reshape((1, hid, 1))
+    b3b = policy[b3b_at : b3b_at + 1].reshape((1, 1))
+    log_std = policy[ls_at : ls_at + k].reshape((k, 1))
+    # ------------------------------------------------------------ sub-policies forward
+    gemm(
+        fn, ints, floats, flags, False, False, rows, hid, f, z, 0, f, policy, w1_at, hid, 0.0, h, 0
+    )
+    for i in range(rows):
+        for j in range(hid):
+            hm[i, j] = _tanh32(hm[i, j] + b1[j])
+    inv_count = np.empty(n, dtype=h.dtype)
+    masked_mean(hm, m_c, ctxm, inv_count)
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        False,
+        False,
+        rows,
+        hid,
+        hid,
+        h,
+        0,
+        hid,
+        policy,
+        w2_at,
+        hid,
+        0.0,
+        g,
+        0,
+    )
+    gemm(
+        fn, ints, floats, flags, False, False, 2 * n, hid, hid, ctx, 0, hid, policy,
+        w2_at + hid * hid, hid, 0.0, own, 0,
+    )  # fmt: skip
+    for b in range(2):
+        for p in range(n):
+            for j in range(hid):
+                ownm[b, p, j] += b2[j]
+    add_context(gm, ownm, m_c, True)
+    # ------------------------------------------------------------ heads, surrogate, back
+    dlog_std = np.zeros((k, 1))
+    dhw = np.zeros((k, hid))
+    dhb = np.zeros(k)
+    surrogate, entropy, clipped = joint_rows_head(
+        gm, w3, b3, w3b, b3b, which_c, act_c, m_c, old_c, adv_c, log_std, clip, ent_coef,
+        max_log_ratio, total, dz2m, dctxm, dlog_std, dhw, dhb,
+    )  # fmt: skip
+    policy_loss = -surrogate / total - ent_coef * entropy / total
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        False,
+        True,
+        rows,
+        hid,
+        hid,
+        dz2,
+        0,
+        hid,
+        policy,
+        w2_at,
+        hid,
+        0.0,
+        dh,
+        0,
+    )
+    gemm(
+        fn, ints, floats, flags, False, True, 2 * n, hid, hid, dctx, 0, hid, policy,
+        w2_at + hid * hid, hid, 0.0, cback, 0,
+    )  # fmt: skip
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        True,
+        False,
+        hid,
+        hid,
+        rows,
+        h,
+        0,
+        hid,
+        dz2,
+        0,
+        hid,
+        0.0,
+        p_grad,
+        w2_at,
+    )
+    gemm(
+        fn, ints, floats, flags, True, False, hid, hid, 2 * n, ctx, 0, hid, dctx, 0, hid,
+        0.0, p_grad, w2_at + hid * hid,
+    )  # fmt: skip
+    db1 = first_back(dhm, hm, cbm, m_c, inv_count)
+    gemm(
+        fn, ints, floats, flags, True, False, f, hid, rows, z, 0, f, dh, 0, hid, 0.0, p_grad, w1_at
+    )
+    for j in range(hid):
+        p_grad[b1_at + j] = db1[j]
+        acc = 0.0
+        for b in range(2):
+            for p in range(n):
+                acc += np.float64(dctxm[b, p, j])
+        p_grad[b2_at + j] = acc
+    for w in range(k):
+        p_grad[b3_at + w] = dhb[w]
+        p_grad[ls_at + w] = dlog_std[w, 0]
+        for j in range(hid):
+            p_grad[w3_at + w * hid + j] = dhw[w, j]
+    base = 0.0
+    for w in range(k):
+        base += dhb[w]
+    p_grad[b3b_at] = base
+    for j in range(hid):
+        acc = 0.0
+        for w in range(k):
+            acc += dhw[w, j]
+        p_grad[w3b_at + j] = acc
+    # ------------------------------------------------------------ critic
+    cw1, cb1 = 0, hid * obs_dim
+    cw2, cb2 = cb1 + hid, cb1 + hid + hid * hid
+    cw3, cb3 = cb2 + hid, cb2 + 2 * hid
+    h1m = h1[: n * hid].reshape((n, hid))
+    h2m = h2[: n * hid].reshape((n, hid))
+    d2m = d2[: n * hid].reshape((n, hid))
+    d1m = d1[: n * hid].reshape((n, hid))
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        False,
+        True,
+        n,
+        hid,
+        obs_dim,
+        x,
+        0,
+        obs_dim,
+        critic,
+        cw1,
+        obs_dim,
+        0.0,
+        h1,
+        0,
+    )
+    for i in range(n):
+        for j in range(hid):
+            h1m[i, j] = _tanh32(h1m[i, j] + critic[cb1 + j])
+    gemm(
+        fn, ints, floats, flags, False, True, n, hid, hid, h1, 0, hid, critic, cw2, hid, 0.0, h2, 0
+    )
+    for i in range(n):
+        for j in range(hid):
+            h2m[i, j] = _tanh32(h2m[i, j] + critic[cb2 + j])
+    acc_w = np.zeros(hid)
+    acc_b = np.zeros(hid)
+    value_sum, bias = value_rows(
+        h2m, critic[cw3 : cw3 + hid], critic[cb3], target, total, d2m, acc_w, acc_b
+    )
+    gemm(
+        fn, ints, floats, flags, False, False, n, hid, hid, d2, 0, hid, critic, cw2, hid, 0.0, d1, 0
+    )
+    db = np.zeros(hid)
+    for i in range(n):
+        for j in range(hid):
+            hj = h1m[i, j]
+            v = d1m[i, j] * (1 - hj * hj)
+            d1m[i, j] = v
+            db[j] += v
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        True,
+        False,
+        hid,
+        obs_dim,
+        n,
+        d1,
+        0,
+        hid,
+        x,
+        0,
+        obs_dim,
+        0.0,
+        c_grad,
+        cw1,
+    )
+    gemm(
+        fn, ints, floats, flags, True, False, hid, hid, n, d2, 0, hid, h1, 0, hid, 0.0, c_grad, cw2
+    )
+    for j in range(hid):
+        c_grad[cb1 + j] = db[j]
+        c_grad[cb2 + j] = acc_b[j]
+        c_grad[cw3 + j] = acc_w[j]
+    c_grad[cb3] = bias
+    return policy_loss, 0.5 * value_sum / total, clipped
+
+
+def work_space(
+    rows: int, samples: int, features: int, obs: int, hid: int
+) -> tuple[np.ndarray, ...]:
+    """:func:`part`'s work space for at most ``rows`` packed rows (both branches) and
+    ``samples`` samples."""
+    return (
+        *gemm_work(),
+        np.empty(rows * features, dtype=np.float32),
+        *(np.empty(rows * hid, dtype=np.float32) for _ in range(4)),  # h, g, dz2, dh
+        *(np.empty(2 * samples * hid, dtype=np.float32) for _ in range(4)),  # ctx ...
+        np.empty(samples * obs, dtype=np.float32),
+        *(np.empty(samples * hid, dtype=np.float32) for _ in range(4)),  # critic
+    )
+
+
+def gemm_work() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`gemm`'s work space: ``(ints, floats, flags)``."""
+    return np.zeros(6, dtype=np.int64), np.zeros(2, dtype=np.float32), np.zeros(2, dtype=np.uint8)
+
+
+def warm() -> None:
+    """Compile, or load from numba's cache, :func:`part` for the types an update passes
+    (on an empty part: no product is taken) and :func:`gemm` (NumPy's ``sgemm`` is found
+    and checked: :func:`~modrobot.learning.rollout._native.blas`)."""
+    from ..rollout import _native
+
+    hid, k = 2, 1
+    f32, i64 = np.float32, np.int64
+    sizes = [hid, hid, 2 * hid * hid, hid, k * hid, k, hid, 1, k]  # w1 (1 feature) ...
+    p_at = np.cumsum([0, *sizes]).astype(i64)
+    critic = np.zeros(hid + hid + hid * hid + hid + hid + 1, dtype=f32)
+    part(
+        np.uint64(0), 0, 0, 1, np.zeros(1, i64), np.zeros((2, 1, 1, 1), f32),
+        np.zeros((1, 1), f32), np.zeros(1, f32), np.zeros(1, i64), np.zeros((1, 1), f32),
+        np.ones((1, 1), f32), np.zeros(1, f32), np.zeros(1, f32), np.zeros(p_at[-1], f32),
+        p_at, k, critic, hid, 0.2, 0.0, 20.0, np.zeros(p_at[-1], f32), np.zeros_like(critic),
+        work_space(2, 1, 1, 1, hid),
+    )  # fmt: skip
+    _native.blas()
