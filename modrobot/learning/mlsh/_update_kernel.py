@@ -585,6 +585,36 @@ def gaussian_surrogate(
     dtype = mu.dtype
     dmu = np.empty((n, a_dim), dtype=dtype)
     dls_sum = np.zeros((k, per))
+    surrogate, entropy, clipped = gaussian_rows(
+        mu, log_std, which, action, mask, old_logp, advantages, clip, ent_coef,
+        max_log_ratio, n, dmu, dls_sum,
+    )  # fmt: skip
+    loss = -surrogate / n - ent_coef * entropy / n
+    return loss, clipped / n, dmu, dls_sum.astype(dtype)
+
+
+@kernel(nogil=True, error_model="numpy", inline="always")
+def gaussian_rows(
+    mu: np.ndarray,
+    log_std: np.ndarray,
+    which: np.ndarray,
+    action: np.ndarray,
+    mask: np.ndarray,
+    old_logp: np.ndarray,
+    advantages: np.ndarray,
+    clip: float,
+    ent_coef: float,
+    max_log_ratio: float,
+    total: int,
+    dmu: np.ndarray,
+    dls_sum: np.ndarray,
+) -> tuple[float, float, int]:  # pragma: no cover
+    """:func:`gaussian_surrogate`'s pass over ``mu.shape[0]`` samples that are part of a
+    minibatch of ``total``: d (the minibatch's loss) / d ``mu`` written into ``dmu``, d
+    loss / d ``log_std`` added to ``dls_sum`` (float64); returns the sums of their
+    surrogate terms and entropies, and how many were clipped."""
+    n, a_dim = mu.shape
+    k, per = log_std.shape
     z = np.empty(a_dim)
     inv = np.empty(a_dim)
     surrogate = 0.0
@@ -601,7 +631,7 @@ def gaussian_surrogate(
             logp -= (ls + 0.5 * LOG_2PI + 0.5 * z[a] * z[a]) * m
             entropy += (ls + 0.5 * (1.0 + LOG_2PI)) * m
         term, was_clipped, dlogp = _clipped(
-            logp, np.float64(old_logp[s]), np.float64(advantages[s]), clip, max_log_ratio, n
+            logp, np.float64(old_logp[s]), np.float64(advantages[s]), clip, max_log_ratio, total
         )
         surrogate += term
         clipped += was_clipped
@@ -609,9 +639,8 @@ def gaussian_surrogate(
             m = np.float64(mask[s, a])
             dl = dlogp * m
             dmu[s, a] = dl * z[a] * inv[a]
-            dls_sum[w, a if per > 1 else 0] += (z[a] * z[a] - 1.0) * dl - ent_coef / n * m
-    loss = -surrogate / n - ent_coef * entropy / n
-    return loss, clipped / n, dmu, dls_sum.astype(dtype)
+            dls_sum[w, a if per > 1 else 0] += (z[a] * z[a] - 1.0) * dl - ent_coef / total * m
+    return surrogate, entropy, clipped
 
 
 def warm(joint: bool = True) -> None:

@@ -98,10 +98,10 @@ def update_subpolicies(
             feats, actions, mask = feats[:, :, used], actions[:, used], mask[:, used]
         feats, mask = feats.contiguous(), mask.contiguous()
     n = obs.shape[0]
-    if feats is not None and pol is not None:
-        compiled = _compiled_parts(subs, critic, feats, obs)
+    if pol is not None:
+        compiled = _compiled_parts(subs, critic, obs)
         if compiled is not None:
-            means = _joint_epochs(
+            means = _part_epochs(
                 compiled, pol, crit, names, feats, obs, actions, old_logp, which, mask,
                 advantages, returns, s, generator,
             )  # fmt: skip
@@ -188,33 +188,33 @@ def _worker() -> ThreadPoolExecutor:
     return _POOL[0]
 
 
-def _compiled_parts(
-    subs: SubPolicies | JointSubPolicies, critic: Critic, feats: torch.Tensor, obs: torch.Tensor
-) -> Any:
+def _compiled_parts(subs: SubPolicies | JointSubPolicies, critic: Critic, obs: torch.Tensor) -> Any:
     """NumPy's ``sgemm`` (:func:`~modrobot.learning.rollout._native.blas`) where the
-    minibatches can run as compiled parts (:mod:`~modrobot.learning.mlsh._joint_kernel`):
-    float32 joint-by-joint sub-policies and a critic of two hidden layers as wide; else
-    ``None`` (the update runs on torch)."""
+    minibatches can run as compiled parts (:mod:`~modrobot.learning.mlsh._part_kernel`):
+    float32 sub-policies, joint by joint or of one shared trunk (``sharing: trunk``,
+    ``residual``, flat PPO), and a critic of two hidden layers as wide; else ``None``
+    (the update runs on torch: ``sharing: none``, float64)."""
     from ..rollout import _native
 
-    widths = {subs.w1.shape[-1], *(p.shape[0] for p in list(critic.parameters())[:4:2])}
+    c_params = list(critic.parameters())
     if (
-        feats.dtype != torch.float32
+        not (isinstance(subs, JointSubPolicies) or subs.shared_trunk)
         or obs.dtype != torch.float32
-        or any(p.dtype != torch.float32 for p in (*subs.parameters(), *critic.parameters()))
-        or len(widths) != 1
-        or len(list(critic.parameters())) != 6
+        or any(p.dtype != torch.float32 for p in (*subs.parameters(), *c_params))
+        or len(c_params) != 6
+        or {int(subs.w1.shape[-1]), int(c_params[0].shape[0]), int(c_params[2].shape[0])}
+        != {int(subs.w1.shape[-1])}
     ):
         return None
     return _native.blas()
 
 
-def _joint_epochs(
+def _part_epochs(
     blas: Any,
     pol: FlatParams,
     crit: FlatParams,
     names: list[str],
-    feats: torch.Tensor,
+    feats: torch.Tensor | None,
     obs: torch.Tensor,
     actions: torch.Tensor,
     old_logp: torch.Tensor,
@@ -225,27 +225,36 @@ def _joint_epochs(
     s: UpdateSettings,
     generator: torch.Generator,
 ) -> dict[str, float]:
-    """:func:`update_subpolicies`' epochs for the joint-by-joint sub-policies, each
-    minibatch in compiled parts (:func:`~modrobot.learning.mlsh._joint_kernel.part`): its
-    first half on this thread and its second on a worker thread with 2 torch threads or
-    more, else the whole on this one; their gradients summed, then clipped and stepped as
-    on torch. BLAS runs on one thread meanwhile (each part on its own core)."""
-    from . import _joint_kernel as jk
+    """:func:`update_subpolicies`' epochs with each minibatch in compiled parts
+    (:func:`~modrobot.learning.mlsh._part_kernel.part` with the joint features ``feats``,
+    else :func:`~modrobot.learning.mlsh._part_kernel.part_mlp`): its first half on this
+    thread and its second on a worker thread with 2 torch threads or more, else the
+    whole on this one; their gradients summed, then clipped and stepped as on torch.
+    BLAS runs on one thread meanwhile (each part on its own core)."""
+    from . import _part_kernel as jk
 
     n = obs.shape[0]
     hid = pol.views[names.index("w1")].shape[-1]
     k = pol.views[names.index("log_std")].shape[1]
     at = np.cumsum([0, *pol.sizes])
-    p_at = np.array([at[names.index(name)] for name in jk.POLICY] + [at[-1]], dtype=np.int64)
-    feats_np, obs_np, returns_np, which_np, actions_np, mask_np, old_np = (
-        np.ascontiguousarray(t.numpy())
-        for t in (feats, obs, returns, which, actions, mask, old_logp)
+    p_at = np.array(
+        [at[names.index(name)] if name in names else -1 for name in jk.POLICY] + [at[-1]],
+        dtype=np.int64,
     )
+    obs_np, returns_np, which_np, actions_np, mask_np, old_np = (
+        np.ascontiguousarray(t.numpy()) for t in (obs, returns, which, actions, mask, old_logp)
+    )
+    feats_np = None if feats is None else np.ascontiguousarray(feats.numpy())
     size = s.minibatch_size
     two = torch.get_num_threads() >= 2 and size >= 2
     half = (size + 1) // 2 if two else size
-    rows = 2 * half * mask_np.shape[1]
-    parts = [jk.work_space(rows, half, feats.shape[-1], obs.shape[1], hid) for _ in range(2)]
+    a_dim = mask_np.shape[1]
+    parts = [
+        jk.mlp_work_space(half, obs.shape[1], hid, a_dim)
+        if feats_np is None
+        else jk.work_space(2 * half * a_dim, half, feats_np.shape[-1], obs.shape[1], hid)
+        for _ in range(2)
+    ]
     grads = [(np.empty(pol.flat.shape[1], np.float32), np.empty(crit.flat.shape[1], np.float32))
              for _ in range(2)]  # fmt: skip
     policy, critic = pol.flat.numpy()[0], crit.flat.numpy()[0]
@@ -255,11 +264,13 @@ def _joint_epochs(
     clips: list[float] = []
 
     def run(i: int, order: np.ndarray, adv: np.ndarray, lo: int, hi: int, total: int) -> Any:
-        return jk.part(
-            fn, lo, hi, total, order, feats_np, obs_np, returns_np, which_np, actions_np,
-            mask_np, old_np, adv, policy, p_at, k, critic, hid, s.clip, s.ent_coef, MAX_LOG_RATIO,
-            grads[i][0], grads[i][1], parts[i],
+        rest = (
+            returns_np, which_np, actions_np, mask_np, old_np, adv, policy, p_at, k, critic,
+            hid, s.clip, s.ent_coef, MAX_LOG_RATIO, grads[i][0], grads[i][1], parts[i],
         )  # fmt: skip
+        if feats_np is None:
+            return jk.part_mlp(fn, lo, hi, total, order, obs_np, *rest)
+        return jk.part(fn, lo, hi, total, order, feats_np, obs_np, *rest)
 
     threads = blas.get_threads()
     blas.set_threads(1)

@@ -146,7 +146,7 @@ _BLAS: list[Blas | None] = []
 
 def blas() -> Blas | None:
     """NumPy's OpenBLAS ``sgemm``, or ``None`` where it (or its thread count's functions)
-    cannot be found, or where :func:`~modrobot.learning.mlsh._joint_kernel.gemm` through
+    cannot be found, or where :func:`~modrobot.learning.mlsh._part_kernel.gemm` through
     it does not give ``np.matmul``'s numbers to the bit; found once per process."""
     if not _BLAS:
         found: Blas | None = None
@@ -173,10 +173,10 @@ def blas() -> Blas | None:
 
 
 def products_match(found: Blas) -> bool:
-    """Whether :func:`~modrobot.learning.mlsh._joint_kernel.gemm` at ``found``'s
+    """Whether :func:`~modrobot.learning.mlsh._part_kernel.gemm` at ``found``'s
     ``sgemm`` gives ``np.matmul``'s products to the bit, for each pair of transposes and
     with offsets into its arrays (NumPy's ``matmul`` calls the same ``sgemm``)."""
-    from ..mlsh._joint_kernel import gemm, gemm_work
+    from ..mlsh._part_kernel import gemm, gemm_work
 
     rng = np.random.default_rng(0)
     a = rng.normal(size=(2, 37, 13)).astype(np.float32)

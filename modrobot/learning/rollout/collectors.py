@@ -128,14 +128,11 @@ def warm_kernels(policy: bool = False, update: bool = False, joint: bool = False
 
             _episode_kernel.warm(found.lapack_int)
     if update:
-        from ..mlsh import _adam_kernel, _update_kernel
+        from ..mlsh import _adam_kernel, _part_kernel, _update_kernel
 
         _adam_kernel.warm()
         _update_kernel.warm(joint=joint)
-        if joint:
-            from ..mlsh import _joint_kernel
-
-            _joint_kernel.warm()
+        _part_kernel.warm(joint=joint)
     return time.perf_counter() - start
 
 

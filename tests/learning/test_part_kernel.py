@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import torch
 
-from modrobot.learning.mlsh import _joint_kernel as jk
+from modrobot.learning.mlsh import _part_kernel as jk
 from modrobot.learning.mlsh import sub_update
 from modrobot.learning.mlsh.gradients import joint_features
-from modrobot.learning.mlsh.networks import Critic
+from modrobot.learning.mlsh.networks import Critic, SubPolicies
 from modrobot.learning.mlsh.ppo import MAX_LOG_RATIO, clipped_surrogate
 from modrobot.learning.mlsh.sub_update import UpdateSettings, update_subpolicies
 from modrobot.learning.rollout import _native
@@ -128,14 +128,86 @@ def test_a_minibatchs_parts_add_up_to_autograds_gradients(
         start += p.numel()
 
 
+@pytest.mark.parametrize("cuts", [(0, N), (0, 41, N)])
+@pytest.mark.parametrize(("sharing", "k"), [("residual", 4), ("trunk", 3), ("residual", 1)])
+def test_a_shared_trunks_parts_add_up_to_autograds_gradients(
+    sharing: str, k: int, cuts: tuple[int, ...]
+) -> None:
+    """:func:`part_mlp` for sub-policies of one trunk (k = 1: flat PPO), masked action
+    dimensions, entropy on, in 1 or 2 parts: autograd's losses and gradients, to
+    float32 rounding."""
+    torch.manual_seed(0)
+    subs = SubPolicies(11, 4, k, 16, sharing=sharing)
+    _perturbed(subs, 1)
+    mask = _mask(4)
+    d = _data(11, 4, k, mask, 5)
+    which, action = d["which"], d["action"]
+    with torch.no_grad():
+        logp0, _ = subs.log_prob(d["x"], which, action, mask)
+    old = logp0 + 0.4 * d["noise"]
+    logp, entropy = subs.log_prob(d["x"], which, action, mask)
+    pg, frac = clipped_surrogate(logp, old, d["adv"], 0.2)
+    ref = pg - 0.01 * entropy.mean()
+    ref.backward()
+    critic = Critic(11, 16)
+    _perturbed(critic, 3)
+    target = d["noise"].flip(0)
+    ref_v = 0.5 * ((critic(d["x"]) - target) ** 2).mean()
+    ref_v.backward()
+    names = [name for name, _ in subs.named_parameters()]
+    params = dict(subs.named_parameters())
+    sizes = [params[name].numel() for name in names]
+    at = np.cumsum([0, *sizes])
+    p_at = np.array(
+        [at[names.index(name)] if name in names else -1 for name in jk.POLICY] + [at[-1]],
+        dtype=np.int64,
+    )
+    policy = torch.cat([params[name].detach().reshape(-1) for name in names]).numpy()
+    c_flat = torch.cat([p.detach().reshape(-1) for p in critic.parameters()]).numpy()
+    order = torch.randperm(N, generator=torch.Generator().manual_seed(4)).numpy()
+    work = jk.mlp_work_space(N, 11, 16, 4)
+    p_sum, c_sum = np.zeros_like(policy), np.zeros_like(c_flat)
+    loss = vloss = 0.0
+    clipped = 0
+    for lo, hi in itertools.pairwise(cuts):
+        p_grad, c_grad = np.full_like(policy, np.nan), np.full_like(c_flat, np.nan)
+        part = jk.part_mlp(
+            np.uint64(_blas().sgemm), lo, hi, N, order, d["x"].numpy(), target.numpy(),
+            which.numpy(), action.numpy(), mask.numpy(), old.detach().numpy(),
+            d["adv"].numpy()[order], policy, p_at, k, c_flat, 16, 0.2, 0.01, MAX_LOG_RATIO,
+            p_grad, c_grad, work,
+        )  # fmt: skip
+        assert not np.isnan(p_grad).any() and not np.isnan(c_grad).any()  # all written
+        p_sum += p_grad
+        c_sum += c_grad
+        loss, vloss, clipped = loss + part[0], vloss + part[1], clipped + part[2]
+    _close(torch.tensor(loss), ref.detach(), torch.float32)
+    _close(torch.tensor(vloss), ref_v.detach(), torch.float32)
+    assert clipped == round(float(frac) * N)
+    grads = torch.cat([p.grad.reshape(-1) for p in subs.parameters() if p.grad is not None])
+    total = float(torch.linalg.vector_norm(grads))
+    for name, start, size in zip(names, at[:-1], sizes, strict=True):
+        grad = params[name].grad
+        assert grad is not None
+        ours = torch.from_numpy(p_sum[start : start + size]).view_as(grad)
+        _close(ours, grad, torch.float32, 1e-3 * total)
+    start = 0
+    for p in critic.parameters():
+        assert p.grad is not None
+        ours = torch.from_numpy(c_sum[start : start + p.numel()]).view_as(p.grad)
+        _close(ours, p.grad, torch.float32)
+        start += p.numel()
+
+
 @pytest.mark.parametrize("threads", [1, 2])
-@pytest.mark.parametrize("kind", ["joint", "joint, even"])
+@pytest.mark.parametrize("kind", ["joint", "joint, even", "ppo", "residual", "none"])
 def test_the_compiled_update_is_the_autograd_update(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str, threads: int
 ) -> None:
     """On 1 torch thread (each minibatch whole) and on 2 (its halves side by side): the
     weights and losses of autograd's update to float32 rounding, and NumPy's BLAS back
-    on its own thread count after it."""
+    on its own thread count after it. Sub-policies without a shared trunk (``sharing:
+    none``) update on torch."""
     trainer, data = _batch(tmp_path, **KINDS[kind])
     cfg = trainer.cfg
     settings = UpdateSettings(
@@ -145,8 +217,8 @@ def test_the_compiled_update_is_the_autograd_update(
     nets = (pol.subs, pol.critic, trainer.sub_opt, trainer.critic_opt)
     twins = copy.deepcopy(nets)
     ran: list[int] = []
-    inner = sub_update._joint_epochs
-    monkeypatch.setattr(sub_update, "_joint_epochs", lambda *a: ran.append(1) or inner(*a))
+    inner = sub_update._part_epochs
+    monkeypatch.setattr(sub_update, "_part_epochs", lambda *a: ran.append(1) or inner(*a))
     before_torch, before_blas = torch.get_num_threads(), _blas().get_threads()
     torch.set_num_threads(threads)
     try:
@@ -155,7 +227,7 @@ def test_the_compiled_update_is_the_autograd_update(
     finally:
         torch.set_num_threads(before_torch)
     ref = autograd_update(*twins, *data, settings, torch.Generator().manual_seed(1), True)
-    assert ran == [1]
+    assert ran == ([] if kind == "none" else [1])
     for key, value in ref.items():
         assert ours[key] == pytest.approx(value, rel=1e-4, abs=1e-7), key
     for net, twin in ((nets[0], twins[0]), (nets[1], twins[1])):

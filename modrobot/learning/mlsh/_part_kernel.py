@@ -18,7 +18,7 @@ share of them: the parts' gradients add up to the minibatch's. Two parts run sid
 on two threads (the GIL released), each on one core, and their sums are the gradients
 that are clipped and stepped (``modrobot.learning.mlsh.sub_update``). The numbers are
 those of ``joint_grads`` and ``value_grads`` up to float rounding (another BLAS, sums in
-two parts); ``tests/learning/test_joint_kernel.py`` checks them against both.
+two parts); ``tests/learning/test_part_kernel.py`` checks them against both.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from ._update_kernel import (
     _tanh32,
     add_context,
     first_back,
+    gaussian_rows,
     joint_rows_head,
     masked_mean,
     value_rows,
@@ -112,6 +113,111 @@ def gemm(  # pragma: no cover
         pi + np.uint64(4) * size, pf + np.uint64(floats.itemsize), _address(c, c_at),
         pi + np.uint64(5) * size,
     )  # fmt: skip
+
+
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _critic(  # pragma: no cover
+    fn: np.uint64,
+    ints: np.ndarray,
+    floats: np.ndarray,
+    flags: np.ndarray,
+    n: int,
+    total: int,
+    x: np.ndarray,
+    target: np.ndarray,
+    critic: np.ndarray,
+    hid: int,
+    obs_dim: int,
+    c_grad: np.ndarray,
+    h1: np.ndarray,
+    h2: np.ndarray,
+    d2: np.ndarray,
+    d1: np.ndarray,
+) -> float:
+    """The critic's share of a minibatch's value loss on a part's ``n`` samples, their
+    observations ``x`` (n obs, flat) and targets: its gradients written into ``c_grad``
+    (the layout of ``critic``, ``nn.Linear``'s ``(w1, b1, w2, b2, w3, b3)``); returns
+    the sum of their squared errors. ``h1`` ... ``d1``: work space (n hid each)."""
+    cw1, cb1 = 0, hid * obs_dim
+    cw2, cb2 = cb1 + hid, cb1 + hid + hid * hid
+    cw3, cb3 = cb2 + hid, cb2 + 2 * hid
+    h1m = h1[: n * hid].reshape((n, hid))
+    h2m = h2[: n * hid].reshape((n, hid))
+    d2m = d2[: n * hid].reshape((n, hid))
+    d1m = d1[: n * hid].reshape((n, hid))
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        False,
+        True,
+        n,
+        hid,
+        obs_dim,
+        x,
+        0,
+        obs_dim,
+        critic,
+        cw1,
+        obs_dim,
+        0.0,
+        h1,
+        0,
+    )
+    for i in range(n):
+        for j in range(hid):
+            h1m[i, j] = _tanh32(h1m[i, j] + critic[cb1 + j])
+    gemm(
+        fn, ints, floats, flags, False, True, n, hid, hid, h1, 0, hid, critic, cw2, hid, 0.0, h2, 0
+    )
+    for i in range(n):
+        for j in range(hid):
+            h2m[i, j] = _tanh32(h2m[i, j] + critic[cb2 + j])
+    acc_w = np.zeros(hid)
+    acc_b = np.zeros(hid)
+    value_sum, bias = value_rows(
+        h2m, critic[cw3 : cw3 + hid], critic[cb3], target, total, d2m, acc_w, acc_b
+    )
+    gemm(
+        fn, ints, floats, flags, False, False, n, hid, hid, d2, 0, hid, critic, cw2, hid, 0.0, d1, 0
+    )
+    db = np.zeros(hid)
+    for i in range(n):
+        for j in range(hid):
+            hj = h1m[i, j]
+            v = d1m[i, j] * (1 - hj * hj)
+            d1m[i, j] = v
+            db[j] += v
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        True,
+        False,
+        hid,
+        obs_dim,
+        n,
+        d1,
+        0,
+        hid,
+        x,
+        0,
+        obs_dim,
+        0.0,
+        c_grad,
+        cw1,
+    )
+    gemm(
+        fn, ints, floats, flags, True, False, hid, hid, n, d2, 0, hid, h1, 0, hid, 0.0, c_grad, cw2
+    )
+    for j in range(hid):
+        c_grad[cb1 + j] = db[j]
+        c_grad[cb2 + j] = acc_b[j]
+        c_grad[cw3 + j] = acc_w[j]
+    c_grad[cb3] = bias
+    return value_sum
 
 
 @kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
@@ -340,58 +446,162 @@ def part(  # pragma: no cover
         for w in range(k):
             acc += dhw[w, j]
         p_grad[w3b_at + j] = acc
-    # ------------------------------------------------------------ critic
-    cw1, cb1 = 0, hid * obs_dim
-    cw2, cb2 = cb1 + hid, cb1 + hid + hid * hid
-    cw3, cb3 = cb2 + hid, cb2 + 2 * hid
+    value_sum = _critic(
+        fn, ints, floats, flags, n, total, x, target, critic, hid, obs_dim, c_grad, h1, h2, d2, d1
+    )
+    return policy_loss, 0.5 * value_sum / total, clipped
+
+
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
+def part_mlp(  # pragma: no cover
+    fn: np.uint64,
+    lo: int,
+    hi: int,
+    total: int,
+    order: np.ndarray,
+    obs: np.ndarray,
+    returns: np.ndarray,
+    which: np.ndarray,
+    action: np.ndarray,
+    mask: np.ndarray,
+    old_logp: np.ndarray,
+    advantages: np.ndarray,
+    policy: np.ndarray,
+    p_at: np.ndarray,
+    k: int,
+    critic: np.ndarray,
+    hid: int,
+    clip: float,
+    ent_coef: float,
+    max_log_ratio: float,
+    p_grad: np.ndarray,
+    c_grad: np.ndarray,
+    work: tuple[np.ndarray, ...],
+) -> tuple[float, float, int]:
+    """:func:`part` for :class:`~modrobot.learning.mlsh.networks.SubPolicies` with a
+    shared trunk (``sharing: trunk`` or ``residual``; flat PPO is one sub-policy): the
+    same arguments without the joint features; ``p_at`` gives -1 for the residual base's
+    ``w3_base`` and ``b3_base`` where there is none, and ``log_std`` is (k, a) or (k, 1)
+    (its size says which). ``work``: :func:`mlp_work_space`'s."""
+    ints, floats, flags, x, h1, h2, d2, d1, c1, c2, e2, e1, mu, dmu = work
+    n = hi - lo
+    a_dim = mask.shape[1]
+    obs_dim = obs.shape[1]
+    m_c = np.empty((n, a_dim), dtype=mask.dtype)
+    act_c = np.empty((n, a_dim), dtype=action.dtype)
+    which_c = np.empty(n, dtype=which.dtype)
+    old_c = np.empty(n, dtype=old_logp.dtype)
+    adv_c = np.empty(n, dtype=advantages.dtype)
+    target = np.empty(n, dtype=returns.dtype)
+    for p in range(n):
+        s = order[lo + p]
+        for a in range(a_dim):
+            m_c[p, a] = mask[s, a]
+            act_c[p, a] = action[s, a]
+        which_c[p] = which[s]
+        old_c[p] = old_logp[s]
+        adv_c[p] = advantages[lo + p]
+        target[p] = returns[s]
+        for j in range(obs_dim):
+            x[p * obs_dim + j] = obs[s, j]
+    w1_at, b1_at, w2_at, b2_at, w3_at, b3_at, w3b_at, b3b_at, ls_at, end = p_at
+    per = (end - ls_at) // k
+    log_std = policy[ls_at:end].reshape((k, per))
     h1m = h1[: n * hid].reshape((n, hid))
     h2m = h2[: n * hid].reshape((n, hid))
     d2m = d2[: n * hid].reshape((n, hid))
     d1m = d1[: n * hid].reshape((n, hid))
+    mum = mu[: n * a_dim].reshape((n, a_dim))
+    dmum = dmu[: n * a_dim].reshape((n, a_dim))
+    # ------------------------------------------------------------ trunk and heads
     gemm(
         fn,
         ints,
         floats,
         flags,
         False,
-        True,
+        False,
         n,
         hid,
         obs_dim,
         x,
         0,
         obs_dim,
-        critic,
-        cw1,
-        obs_dim,
+        policy,
+        w1_at,
+        hid,
         0.0,
         h1,
         0,
     )
     for i in range(n):
         for j in range(hid):
-            h1m[i, j] = _tanh32(h1m[i, j] + critic[cb1 + j])
+            h1m[i, j] = _tanh32(h1m[i, j] + policy[b1_at + j])
     gemm(
-        fn, ints, floats, flags, False, True, n, hid, hid, h1, 0, hid, critic, cw2, hid, 0.0, h2, 0
+        fn,
+        ints,
+        floats,
+        flags,
+        False,
+        False,
+        n,
+        hid,
+        hid,
+        h1,
+        0,
+        hid,
+        policy,
+        w2_at,
+        hid,
+        0.0,
+        h2,
+        0,
     )
     for i in range(n):
         for j in range(hid):
-            h2m[i, j] = _tanh32(h2m[i, j] + critic[cb2 + j])
-    acc_w = np.zeros(hid)
-    acc_b = np.zeros(hid)
-    value_sum, bias = value_rows(
-        h2m, critic[cw3 : cw3 + hid], critic[cb3], target, total, d2m, acc_w, acc_b
-    )
-    gemm(
-        fn, ints, floats, flags, False, False, n, hid, hid, d2, 0, hid, critic, cw2, hid, 0.0, d1, 0
-    )
-    db = np.zeros(hid)
-    for i in range(n):
+            h2m[i, j] = _tanh32(h2m[i, j] + policy[b2_at + j])
+    heads_w = np.empty((k, hid, a_dim), dtype=policy.dtype)  # as torch adds them
+    heads_b = np.empty((k, a_dim), dtype=policy.dtype)
+    for w in range(k):
+        for a in range(a_dim):
+            heads_b[w, a] = policy[b3_at + w * a_dim + a]
+            if b3b_at >= 0:
+                heads_b[w, a] += policy[b3b_at + a]
         for j in range(hid):
-            hj = h1m[i, j]
-            v = d1m[i, j] * (1 - hj * hj)
-            d1m[i, j] = v
-            db[j] += v
+            for a in range(a_dim):
+                heads_w[w, j, a] = policy[w3_at + (w * hid + j) * a_dim + a]
+                if w3b_at >= 0:
+                    heads_w[w, j, a] += policy[w3b_at + j * a_dim + a]
+    for i in range(n):
+        w = which_c[i] if k > 1 else 0
+        for a in range(a_dim):
+            t = heads_b[w, a]
+            for j in range(hid):
+                t += h2m[i, j] * heads_w[w, j, a]
+            mum[i, a] = t
+    dls = np.zeros((k, per))
+    surrogate, entropy, clipped = gaussian_rows(
+        mum, log_std, which_c, act_c, m_c, old_c, adv_c, clip, ent_coef, max_log_ratio,
+        total, dmum, dls,
+    )  # fmt: skip
+    policy_loss = -surrogate / total - ent_coef * entropy / total
+    # ------------------------------------------------------------ back
+    dhw = np.zeros((k, hid, a_dim))
+    dhb = np.zeros((k, a_dim))
+    db2 = np.zeros(hid)
+    for i in range(n):
+        w = which_c[i] if k > 1 else 0
+        for a in range(a_dim):
+            dhb[w, a] += dmum[i, a]
+        for j in range(hid):
+            hj = h2m[i, j]
+            t = policy.dtype.type(0.0)
+            for a in range(a_dim):
+                dhw[w, j, a] += np.float64(hj) * np.float64(dmum[i, a])
+                t += dmum[i, a] * heads_w[w, j, a]
+            v = t * (1 - hj * hj)
+            d2m[i, j] = v
+            db2[j] += v
     gemm(
         fn,
         ints,
@@ -400,26 +610,91 @@ def part(  # pragma: no cover
         True,
         False,
         hid,
-        obs_dim,
+        hid,
         n,
-        d1,
+        h1,
         0,
         hid,
+        d2,
+        0,
+        hid,
+        0.0,
+        p_grad,
+        w2_at,
+    )
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        False,
+        True,
+        n,
+        hid,
+        hid,
+        d2,
+        0,
+        hid,
+        policy,
+        w2_at,
+        hid,
+        0.0,
+        d1,
+        0,
+    )
+    db1 = np.zeros(hid)
+    for i in range(n):
+        for j in range(hid):
+            hj = h1m[i, j]
+            v = d1m[i, j] * (1 - hj * hj)
+            d1m[i, j] = v
+            db1[j] += v
+    gemm(
+        fn,
+        ints,
+        floats,
+        flags,
+        True,
+        False,
+        obs_dim,
+        hid,
+        n,
         x,
         0,
         obs_dim,
+        d1,
+        0,
+        hid,
         0.0,
-        c_grad,
-        cw1,
-    )
-    gemm(
-        fn, ints, floats, flags, True, False, hid, hid, n, d2, 0, hid, h1, 0, hid, 0.0, c_grad, cw2
+        p_grad,
+        w1_at,
     )
     for j in range(hid):
-        c_grad[cb1 + j] = db[j]
-        c_grad[cb2 + j] = acc_b[j]
-        c_grad[cw3 + j] = acc_w[j]
-    c_grad[cb3] = bias
+        p_grad[b1_at + j] = db1[j]
+        p_grad[b2_at + j] = db2[j]
+    for w in range(k):
+        for a in range(a_dim):
+            p_grad[b3_at + w * a_dim + a] = dhb[w, a]
+        for j in range(hid):
+            for a in range(a_dim):
+                p_grad[w3_at + (w * hid + j) * a_dim + a] = dhw[w, j, a]
+        for q in range(per):
+            p_grad[ls_at + w * per + q] = dls[w, q]
+    if b3b_at >= 0:
+        for a in range(a_dim):
+            acc = 0.0
+            for w in range(k):
+                acc += dhb[w, a]
+            p_grad[b3b_at + a] = acc
+        for j in range(hid):
+            for a in range(a_dim):
+                acc = 0.0
+                for w in range(k):
+                    acc += dhw[w, j, a]
+                p_grad[w3b_at + j * a_dim + a] = acc
+    value_sum = _critic(
+        fn, ints, floats, flags, n, total, x, target, critic, hid, obs_dim, c_grad, c1, c2, e2, e1
+    )
     return policy_loss, 0.5 * value_sum / total, clipped
 
 
@@ -438,27 +713,49 @@ def work_space(
     )
 
 
+def mlp_work_space(samples: int, obs: int, hid: int, act: int) -> tuple[np.ndarray, ...]:
+    """:func:`part_mlp`'s work space for at most ``samples`` samples."""
+    return (
+        *gemm_work(),
+        np.empty(samples * obs, dtype=np.float32),
+        *(np.empty(samples * hid, dtype=np.float32) for _ in range(8)),  # trunk, critic
+        np.empty(samples * act, dtype=np.float32),
+        np.empty(samples * act, dtype=np.float32),
+    )
+
+
 def gemm_work() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`gemm`'s work space: ``(ints, floats, flags)``."""
     return np.zeros(6, dtype=np.int64), np.zeros(2, dtype=np.float32), np.zeros(2, dtype=np.uint8)
 
 
-def warm() -> None:
-    """Compile, or load from numba's cache, :func:`part` for the types an update passes
-    (on an empty part: no product is taken) and :func:`gemm` (NumPy's ``sgemm`` is found
-    and checked: :func:`~modrobot.learning.rollout._native.blas`)."""
+def warm(joint: bool = True) -> None:
+    """Compile, or load from numba's cache, :func:`part_mlp` and with ``joint``
+    :func:`part` for the types an update passes (on an empty part: no product is taken),
+    and :func:`gemm` (NumPy's ``sgemm`` is found and checked:
+    :func:`~modrobot.learning.rollout._native.blas`)."""
     from ..rollout import _native
 
     hid, k = 2, 1
     f32, i64 = np.float32, np.int64
-    sizes = [hid, hid, 2 * hid * hid, hid, k * hid, k, hid, 1, k]  # w1 (1 feature) ...
-    p_at = np.cumsum([0, *sizes]).astype(i64)
     critic = np.zeros(hid + hid + hid * hid + hid + hid + 1, dtype=f32)
-    part(
-        np.uint64(0), 0, 0, 1, np.zeros(1, i64), np.zeros((2, 1, 1, 1), f32),
-        np.zeros((1, 1), f32), np.zeros(1, f32), np.zeros(1, i64), np.zeros((1, 1), f32),
-        np.ones((1, 1), f32), np.zeros(1, f32), np.zeros(1, f32), np.zeros(p_at[-1], f32),
-        p_at, k, critic, hid, 0.2, 0.0, 20.0, np.zeros(p_at[-1], f32), np.zeros_like(critic),
-        work_space(2, 1, 1, 1, hid),
+    rows = (np.zeros(1, f32), np.zeros(1, i64), np.zeros((1, 1), f32), np.ones((1, 1), f32))
+    # w1 (1 input), b1, w2, b2, w3 (1 action), b3, w3_base, b3_base, log_std
+    sizes = [hid, hid, hid * hid, hid, k * hid, k, hid, 1, k]
+    p_at = np.cumsum([0, *sizes]).astype(i64)
+    part_mlp(
+        np.uint64(0), 0, 0, 1, np.zeros(1, i64), np.zeros((1, 1), f32), *rows,
+        np.zeros(1, f32), np.zeros(1, f32), np.zeros(p_at[-1], f32), p_at, k, critic, hid,
+        0.2, 0.0, 20.0, np.zeros(p_at[-1], f32), np.zeros_like(critic),
+        mlp_work_space(1, 1, hid, 1),
     )  # fmt: skip
+    if joint:
+        sizes[2] = 2 * hid * hid  # the second layer takes the context too
+        p_at = np.cumsum([0, *sizes]).astype(i64)
+        part(
+            np.uint64(0), 0, 0, 1, np.zeros(1, i64), np.zeros((2, 1, 1, 1), f32),
+            np.zeros((1, 1), f32), *rows, np.zeros(1, f32), np.zeros(1, f32),
+            np.zeros(p_at[-1], f32), p_at, k, critic, hid, 0.2, 0.0, 20.0,
+            np.zeros(p_at[-1], f32), np.zeros_like(critic), work_space(2, 1, 1, 1, hid),
+        )  # fmt: skip
     _native.blas()
