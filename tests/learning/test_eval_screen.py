@@ -75,10 +75,12 @@ def test_a_screen_runs_the_full_evaluations_episodes_of_one_task(
                     )
             assert list(on._others) == [trainer.task_names[0]]
         name = trainer.task_names[0]
-        assert list(on._screens) == [(name, 0, 1), (name, 1, 3)]
         # 2 slices for 12 episodes and more (the full evaluation's here; 2 and more with
-        # the compiled means), when nothing runs beside them, and 2 cores
+        # the compiled means), when nothing runs beside them, and 2 cores; the screen's
+        # first stage two episodes when they run side by side
         sliced = 2 if physics_threads() >= 2 and not overlap else 0
+        first = 2 if sliced and compiled else 1
+        assert list(on._screens) == [(name, 0, first), (name, first, 3)]
         assert len(on._evaluator._parts) == sliced and len(trainer.task_names) * 3 >= SLICED
         least = SLICED_WHOLE if compiled else SLICED
         parts = [e for e in [*on._screens.values(), *on._others.values()] if e._parts]

@@ -149,3 +149,27 @@ def test_after_an_evaluation_within_the_distance_nothing_screens(
         assert (got is full) == (not screened)
         taken = _taken_from_the_screen(got, trainer, names[-1], [2.0, 0.5, 0.5, 0.5])
         assert taken == bool(screened)
+
+
+def test_a_screen_in_two_slices_starts_with_two_episodes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Acting compiled on 2 cores, two episodes run side by side in the time of one: the
+    screen starts with the task's first two, which must sum to within 4 x 1 mm (a pair
+    at 2.0 and 2.1 mm leaves the evaluation out at once), then takes the other two."""
+    from modrobot.learning.mlsh import trainer as trainer_module
+
+    monkeypatch.setattr(trainer_module, "physics_threads", lambda: 2)
+    cfg = tiny_config(eval_episodes=4, eval_screen_mm=1.0, compiled_policy=True, overlap_eval=False)
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    name = trainer.task_names[0]
+    _fake_evaluations(trainer)
+    ran = _screened(trainer, name, {(0, 2): [2.0, 2.1], (2, 4): [0.0, 0.0]})
+    assert trainer._run_evaluation(ACTING, screen=True) is None  # type: ignore[arg-type]
+    assert ran == [0]
+    ran = _screened(trainer, name, {(0, 2): [1.5, 1.4], (2, 4): [0.5, 0.4]})
+    got = trainer._run_evaluation(ACTING, screen=True)  # type: ignore[arg-type]
+    assert ran == [0, 2] and _taken_from_the_screen(got, trainer, name, [1.5, 1.4, 0.5, 0.4])
+    ran = _screened(trainer, name, {(0, 2): [1.5, 1.4], (2, 4): [0.6, 0.6]})  # mean 1.025
+    assert trainer._run_evaluation(ACTING, screen=True) is None  # type: ignore[arg-type]
+    assert ran == [0, 2]

@@ -560,7 +560,9 @@ def part_mlp(  # pragma: no cover
     for i in range(n):
         for j in range(hid):
             h2m[i, j] = _tanh32(h2m[i, j] + policy[b2_at + j])
-    heads_w = np.empty((k, hid, a_dim), dtype=policy.dtype)  # as torch adds them
+    # each head's weights by action dimension (k, a, hid): the rows' products run along
+    # the hidden layer
+    heads_t = np.empty((k, a_dim, hid), dtype=policy.dtype)  # as torch adds them
     heads_b = np.empty((k, a_dim), dtype=policy.dtype)
     for w in range(k):
         for a in range(a_dim):
@@ -569,15 +571,17 @@ def part_mlp(  # pragma: no cover
                 heads_b[w, a] += policy[b3b_at + a]
         for j in range(hid):
             for a in range(a_dim):
-                heads_w[w, j, a] = policy[w3_at + (w * hid + j) * a_dim + a]
+                heads_t[w, a, j] = policy[w3_at + (w * hid + j) * a_dim + a]
                 if w3b_at >= 0:
-                    heads_w[w, j, a] += policy[w3b_at + j * a_dim + a]
+                    heads_t[w, a, j] += policy[w3b_at + j * a_dim + a]
     for i in range(n):
         w = which_c[i] if k > 1 else 0
+        row = h2m[i]
         for a in range(a_dim):
+            hw = heads_t[w, a]
             t = heads_b[w, a]
             for j in range(hid):
-                t += h2m[i, j] * heads_w[w, j, a]
+                t += row[j] * hw[j]
             mum[i, a] = t
     dls = np.zeros((k, per))
     surrogate, entropy, clipped = gaussian_rows(
@@ -586,21 +590,28 @@ def part_mlp(  # pragma: no cover
     )  # fmt: skip
     policy_loss = -surrogate / total - ent_coef * entropy / total
     # ------------------------------------------------------------ back
-    dhw = np.zeros((k, hid, a_dim))
+    dhw = np.zeros((k, a_dim, hid))  # (k, a, hid) as heads_t
     dhb = np.zeros((k, a_dim))
     db2 = np.zeros(hid)
+    back = np.empty(hid, dtype=policy.dtype)
     for i in range(n):
         w = which_c[i] if k > 1 else 0
+        row = h2m[i]
+        back[:] = 0.0
         for a in range(a_dim):
-            dhb[w, a] += dmum[i, a]
+            d = dmum[i, a]
+            dhb[w, a] += d
+            hw = heads_t[w, a]
+            acc = dhw[w, a]
+            d64 = np.float64(d)
+            for j in range(hid):
+                acc[j] += np.float64(row[j]) * d64
+                back[j] += d * hw[j]
+        out = d2m[i]
         for j in range(hid):
-            hj = h2m[i, j]
-            t = policy.dtype.type(0.0)
-            for a in range(a_dim):
-                dhw[w, j, a] += np.float64(hj) * np.float64(dmum[i, a])
-                t += dmum[i, a] * heads_w[w, j, a]
-            v = t * (1 - hj * hj)
-            d2m[i, j] = v
+            hj = row[j]
+            v = back[j] * (1 - hj * hj)
+            out[j] = v
             db2[j] += v
     gemm(
         fn,
@@ -677,7 +688,7 @@ def part_mlp(  # pragma: no cover
             p_grad[b3_at + w * a_dim + a] = dhb[w, a]
         for j in range(hid):
             for a in range(a_dim):
-                p_grad[w3_at + (w * hid + j) * a_dim + a] = dhw[w, j, a]
+                p_grad[w3_at + (w * hid + j) * a_dim + a] = dhw[w, a, j]
         for q in range(per):
             p_grad[ls_at + w * per + q] = dls[w, q]
     if b3b_at >= 0:
@@ -690,7 +701,7 @@ def part_mlp(  # pragma: no cover
             for a in range(a_dim):
                 acc = 0.0
                 for w in range(k):
-                    acc += dhw[w, j, a]
+                    acc += dhw[w, a, j]
                 p_grad[w3b_at + j * a_dim + a] = acc
     value_sum = _critic(
         fn, ints, floats, flags, n, total, x, target, critic, hid, obs_dim, c_grad, c1, c2, e2, e1

@@ -674,10 +674,11 @@ class Trainer:
         """The episodes of every task (:class:`Evaluator`, seed ``10_000 + seed``), or
         with ``screen`` and ``eval_screen_mm`` ``None`` if one task (the farthest at the
         last evaluation, else the first task) is seen farther than ``eval_screen_mm`` on
-        average (and the rows' rounding): first by its first episode, which must end
-        within ``eval_episodes`` times the distance, then with its other episodes (a
-        task within the distance on average has no set of its episodes summing beyond
-        ``eval_episodes`` times it).
+        average (and the rows' rounding): first by its first episode (its first two
+        where two run side by side in the time of one: in 2 slices, acting compiled),
+        which must end within ``eval_episodes`` times the distance, then with its other
+        episodes (a task within the distance on average has no set of its episodes
+        summing beyond ``eval_episodes`` times it).
 
         They are the full evaluation's episodes of that task, from the same starts, and
         the full evaluation takes them as they are (the other tasks' run after them). An
@@ -712,7 +713,10 @@ class Trainer:
             return self._evaluator.run(acting, seed=seed)
         name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
         seen: list[Episode] = []
-        stages: list[tuple[int, int]] = [(0, 1), (1, episodes)] if episodes > 1 else [(0, 1)]
+        # the first stage: as many episodes as run side by side in the time of one
+        first = 2 if slices == 2 and (SLICED_WHOLE if cfg.compiled_policy else SLICED) <= 2 else 1
+        first = min(first, episodes)
+        stages = [(0, first), (first, episodes)] if episodes > first else [(0, first)]
         for stage in stages:
             if (name, *stage) not in self._screens:
                 self._screens[(name, *stage)] = evaluator([name], [(0, e) for e in range(*stage)])
