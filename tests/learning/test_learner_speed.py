@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pytest
 import torch
 from torch import nn
 
@@ -83,10 +84,19 @@ def _loop_update(masters, opts, x, c, old, adv, ret) -> None:  # the update befo
             opt.step()
 
 
-def test_batched_master_update_is_the_loop_over_masters() -> None:
-    """Stacked weights, one pass: each master ends as its own PPO update with autograd
+@pytest.mark.parametrize("parts", [1, 2])
+def test_batched_master_update_is_the_loop_over_masters(
+    parts: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Stacked weights, one pass (compiled: every master in one part, or 3 masters in
+    parts of 2 and 1 side by side): each master ends as its own PPO update with autograd
     would leave it (weights and Adam moments to float rounding), twice in a row (moments
     carried)."""
+    from modrobot.learning.mlsh import masters as masters_module
+
+    ran: list[int] = []
+    inner = masters_module._compiled_epochs
+    monkeypatch.setattr(masters_module, "_compiled_epochs", lambda *a: ran.append(1) or inner(*a))
     torch.manual_seed(0)
     w, n, obs, k = 3, 40, 11, 4
     masters = [Master(obs, k, 8) for _ in range(w)]
@@ -113,7 +123,9 @@ def test_batched_master_update_is_the_loop_over_masters() -> None:
             clip=0.2,
             ent_coef=0.01,
             max_grad_norm=0.5,
+            parts=parts,
         )
+    assert ran == [1, 1]
     for m, t, o, to in zip(masters, twins, opts, twin_opts, strict=True):
         for p, q in zip(m.parameters(), t.parameters(), strict=True):
             torch.testing.assert_close(q, p, rtol=1e-5, atol=1e-6)

@@ -34,6 +34,7 @@ from ._update_kernel import (
     FASTMATH,
     _tanh32,
     add_context,
+    categorical_head,
     first_back,
     gaussian_rows,
     joint_rows_head,
@@ -709,6 +710,148 @@ def part_mlp(  # pragma: no cover
     return policy_loss, 0.5 * value_sum / total, clipped
 
 
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH)
+def master_part(  # pragma: no cover
+    fn: np.uint64,
+    first: int,
+    last: int,
+    obs: np.ndarray,
+    choices: np.ndarray,
+    old_logp: np.ndarray,
+    advantages: np.ndarray,
+    returns: np.ndarray,
+    params: np.ndarray,
+    v_at: int,
+    hid: int,
+    k: int,
+    clip: float,
+    ent_coef: float,
+    max_log_ratio: float,
+    grad: np.ndarray,
+    losses: np.ndarray,
+    work: tuple[np.ndarray, ...],
+) -> None:
+    """One PPO epoch's losses and gradients of the masters ``first`` to ``last - 1``
+    (:func:`~modrobot.learning.mlsh.gradients.master_grads`' for those rows): each its
+    categorical policy's clipped surrogate minus ``ent_coef`` times its entropy, plus
+    its value loss, on all of its samples.
+
+    Args:
+        obs: Every master's decisions' observations, (W, n, obs); ``choices`` (W, n),
+            ``old_logp``, ``advantages``, ``returns`` (W, n).
+        params: Each master's parameters as a row (W, P): ``pi``'s then, from ``v_at``,
+            ``v``'s ``(w1, b1, w2, b2, w3, b3)`` (``nn.Linear`` layout), ``hid`` wide,
+            ``k`` choices.
+        grad, losses: Written, those masters' rows: the gradients (W, P) and losses (W,).
+        work: :func:`master_work_space`'s.
+    """
+    ints, floats, flags, h1, h2, d2, d1, c1, c2, e2, e1 = work
+    n, obs_dim = obs.shape[1], obs.shape[2]
+    w1, b1 = 0, hid * obs_dim
+    w2, b2 = b1 + hid, b1 + hid + hid * hid
+    w3, b3 = b2 + hid, b2 + hid + k * hid
+    h1m = h1[: n * hid].reshape((n, hid))
+    h2m = h2[: n * hid].reshape((n, hid))
+    d2m = d2[: n * hid].reshape((n, hid))
+    d1m = d1[: n * hid].reshape((n, hid))
+    logits = np.empty((1, n, k), dtype=obs.dtype)
+    for o in range(first, last):
+        p, g = params[o], grad[o]
+        x = obs[o].reshape(-1)
+        gemm(
+            fn,
+            ints,
+            floats,
+            flags,
+            False,
+            True,
+            n,
+            hid,
+            obs_dim,
+            x,
+            0,
+            obs_dim,
+            p,
+            w1,
+            obs_dim,
+            0.0,
+            h1,
+            0,
+        )
+        for i in range(n):
+            for j in range(hid):
+                h1m[i, j] = _tanh32(h1m[i, j] + p[b1 + j])
+        gemm(fn, ints, floats, flags, False, True, n, hid, hid, h1, 0, hid, p, w2, hid, 0.0, h2, 0)
+        for i in range(n):
+            for j in range(hid):
+                h2m[i, j] = _tanh32(h2m[i, j] + p[b2 + j])
+        for i in range(n):
+            for c in range(k):
+                t = p[b3 + c]
+                for j in range(hid):
+                    t += h2m[i, j] * p[w3 + c * hid + j]
+                logits[0, i, c] = t
+        loss, dlogits, db3 = categorical_head(
+            logits, choices[o : o + 1], old_logp[o : o + 1], advantages[o : o + 1], clip,
+            ent_coef, max_log_ratio,
+        )  # fmt: skip
+        dl = dlogits.reshape(-1)
+        gemm(fn, ints, floats, flags, True, False, k, hid, n, dl, 0, k, h2, 0, hid, 0.0, g, w3)
+        gemm(fn, ints, floats, flags, False, False, n, hid, k, dl, 0, k, p, w3, hid, 0.0, d2, 0)
+        for c in range(k):
+            g[b3 + c] = db3[0, c]
+        acc = np.zeros(hid)
+        for i in range(n):
+            for j in range(hid):
+                hj = h2m[i, j]
+                v = d2m[i, j] * (1 - hj * hj)
+                d2m[i, j] = v
+                acc[j] += v
+        for j in range(hid):
+            g[b2 + j] = acc[j]
+        gemm(fn, ints, floats, flags, True, False, hid, hid, n, d2, 0, hid, h1, 0, hid, 0.0, g, w2)
+        gemm(fn, ints, floats, flags, False, False, n, hid, hid, d2, 0, hid, p, w2, hid, 0.0, d1, 0)
+        acc[:] = 0.0
+        for i in range(n):
+            for j in range(hid):
+                hj = h1m[i, j]
+                v = d1m[i, j] * (1 - hj * hj)
+                d1m[i, j] = v
+                acc[j] += v
+        for j in range(hid):
+            g[b1 + j] = acc[j]
+        gemm(
+            fn,
+            ints,
+            floats,
+            flags,
+            True,
+            False,
+            hid,
+            obs_dim,
+            n,
+            d1,
+            0,
+            hid,
+            x,
+            0,
+            obs_dim,
+            0.0,
+            g,
+            w1,
+        )
+        value_sum = _critic(
+            fn, ints, floats, flags, n, n, x, returns[o], p[v_at:], hid, obs_dim, g[v_at:],
+            c1, c2, e2, e1,
+        )  # fmt: skip
+        losses[o] = loss[0] + 0.5 * value_sum / n
+
+
+def master_work_space(samples: int, hid: int) -> tuple[np.ndarray, ...]:
+    """:func:`master_part`'s work space for masters of ``samples`` decisions each."""
+    return (*gemm_work(), *(np.empty(samples * hid, dtype=np.float32) for _ in range(8)))
+
+
 def work_space(
     rows: int, samples: int, features: int, obs: int, hid: int
 ) -> tuple[np.ndarray, ...]:
@@ -741,9 +884,9 @@ def gemm_work() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def warm(joint: bool = True) -> None:
-    """Compile, or load from numba's cache, :func:`part_mlp` and with ``joint``
-    :func:`part` for the types an update passes (on an empty part: no product is taken),
-    and :func:`gemm` (NumPy's ``sgemm`` is found and checked:
+    """Compile, or load from numba's cache, :func:`part_mlp`, :func:`master_part` and
+    with ``joint`` :func:`part` for the types an update passes (on an empty part: no
+    product is taken), and :func:`gemm` (NumPy's ``sgemm`` is found and checked:
     :func:`~modrobot.learning.rollout._native.blas`)."""
     from ..rollout import _native
 
@@ -759,6 +902,12 @@ def warm(joint: bool = True) -> None:
         np.zeros(1, f32), np.zeros(1, f32), np.zeros(p_at[-1], f32), p_at, k, critic, hid,
         0.2, 0.0, 20.0, np.zeros(p_at[-1], f32), np.zeros_like(critic),
         mlp_work_space(1, 1, hid, 1),
+    )  # fmt: skip
+    grid = np.zeros((1, 1), f32)
+    master_part(
+        np.uint64(0), 0, 0, np.zeros((1, 1, 1), f32), np.zeros((1, 1), i64), grid, grid, grid,
+        np.zeros((1, 2), f32), 1, hid, k, 0.2, 0.0, 20.0, np.zeros((1, 2), f32),
+        np.zeros(1, f32), master_work_space(1, hid),
     )  # fmt: skip
     if joint:
         sizes[2] = 2 * hid * hid  # the second layer takes the context too

@@ -13,7 +13,9 @@ and its own Adam would leave it, up to float rounding.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -21,6 +23,7 @@ from .adam import Adam
 from .flat import FlatParams
 from .gradients import master_grads
 from .networks import Master
+from .ppo import MAX_LOG_RATIO
 
 _LAYERS = (0, 2, 4)  # the Linear layers of networks.mlp
 
@@ -48,6 +51,7 @@ def update_masters(
     clip: float,
     ent_coef: float,
     max_grad_norm: float,
+    parts: int = 1,
 ) -> float:
     """``epochs`` of PPO for every master on its own samples.
 
@@ -59,12 +63,21 @@ def update_masters(
         old_logp: Their log-probabilities when chosen, (W, n).
         advantages: Normalized advantages, (W, n).
         returns: Value targets, (W, n).
+        parts: With float32 masters and NumPy's ``sgemm`` found, each epoch runs
+            compiled (:func:`~modrobot.learning.mlsh._part_kernel.master_part`), the
+            masters in this many parts side by side (1 or 2); else on torch.
 
     Returns:
         The last epoch's loss, averaged over the masters.
     """
     flat = FlatParams([_params(m) for m in masters], optimizers)
     loss = torch.zeros(len(masters))
+    compiled = _compiled(masters, obs, parts)
+    if compiled is not None:
+        return _compiled_epochs(
+            compiled, flat, obs, choices, old_logp, advantages, returns, epochs, clip,
+            ent_coef, max_grad_norm, parts,
+        )  # fmt: skip
     with torch.no_grad():
         for _ in range(epochs):
             loss, grads = master_grads(
@@ -73,3 +86,72 @@ def update_masters(
             flat.clip_and_step(flat.flatten(grads), max_grad_norm)
     flat.scatter()
     return float(loss.mean())
+
+
+def _compiled(masters: Sequence[Master], obs: torch.Tensor, parts: int) -> Any:
+    """NumPy's ``sgemm`` where the masters' epochs can run compiled, else ``None``."""
+    from ..rollout import _native
+
+    params = [p for m in masters for p in _params(m)]
+    if obs.dtype != torch.float32 or any(p.dtype != torch.float32 for p in params):
+        return None
+    return _native.blas()
+
+
+def _compiled_epochs(
+    blas: Any,
+    flat: FlatParams,
+    obs: torch.Tensor,
+    choices: torch.Tensor,
+    old_logp: torch.Tensor,
+    advantages: torch.Tensor,
+    returns: torch.Tensor,
+    epochs: int,
+    clip: float,
+    ent_coef: float,
+    max_grad_norm: float,
+    parts: int,
+) -> float:
+    """:func:`update_masters`' epochs, each in compiled parts (the first half of the
+    masters on this thread, the others on the update's worker thread with ``parts`` 2),
+    BLAS on one thread meanwhile."""
+    from . import _part_kernel as pk
+    from .sub_update import worker
+
+    owners, n = choices.shape
+    pi = _params_sizes(flat, 6)
+    hid, k = flat.shapes[0][0], flat.shapes[4][0]
+    x, chosen, old, adv, ret = (
+        np.ascontiguousarray(t.numpy()) for t in (obs, choices, old_logp, advantages, returns)
+    )
+    params = flat.flat.numpy()
+    grad = np.empty_like(params)
+    losses = np.empty(owners, dtype=np.float32)
+    split = (owners + 1) // 2 if parts >= 2 else owners
+    works = [pk.master_work_space(n, hid) for _ in range(2)]
+    fn = np.uint64(blas.sgemm)
+
+    def run(first: int, last: int, work: tuple[np.ndarray, ...]) -> None:
+        pk.master_part(
+            fn, first, last, x, chosen, old, adv, ret, params, pi, hid, k, clip, ent_coef,
+            MAX_LOG_RATIO, grad, losses, work,
+        )  # fmt: skip
+
+    threads = blas.get_threads()
+    blas.set_threads(1)
+    try:
+        for _ in range(epochs):
+            future = worker().submit(run, split, owners, works[1]) if split < owners else None
+            run(0, split, works[0])
+            if future is not None:
+                future.result()
+            flat.clip_and_step(torch.from_numpy(grad), max_grad_norm)
+    finally:
+        blas.set_threads(threads)
+    flat.scatter()
+    return float(losses.mean())
+
+
+def _params_sizes(flat: FlatParams, count: int) -> int:
+    """Where parameter ``count`` starts in a row of ``flat``."""
+    return int(sum(flat.sizes[:count]))

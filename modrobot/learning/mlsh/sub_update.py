@@ -181,8 +181,9 @@ def _mean(values: list[torch.Tensor]) -> float:
 _POOL: list[ThreadPoolExecutor] = []
 
 
-def _worker() -> ThreadPoolExecutor:
-    """The thread that takes the second part of each minibatch (one per process)."""
+def worker() -> ThreadPoolExecutor:
+    """The thread that takes an update's second part (one per process): each minibatch's
+    second half, the second half of the masters."""
     if not _POOL:
         _POOL.append(ThreadPoolExecutor(1, thread_name_prefix="modrobot-update"))
     return _POOL[0]
@@ -288,7 +289,7 @@ def _part_epochs(
                 total = end - start
                 mid = start + (total + 1) // 2 if two and total >= 2 else end
                 future = (
-                    _worker().submit(run, 1, order, adv, mid, end, total) if mid < end else None
+                    worker().submit(run, 1, order, adv, mid, end, total) if mid < end else None
                 )
                 loss, vloss, clipped = run(0, order, adv, start, mid, total)
                 if future is not None:

@@ -592,6 +592,7 @@ class Trainer:
             clip=cfg.clip,
             ent_coef=cfg.master_ent_coef,
             max_grad_norm=cfg.max_grad_norm,
+            parts=cfg.threads,
         )
 
     def _update_shared_master(self, b: MasterBatch, adv: np.ndarray, ret: np.ndarray) -> float:
@@ -617,6 +618,7 @@ class Trainer:
             clip=cfg.clip,
             ent_coef=cfg.master_ent_coef,
             max_grad_norm=cfg.max_grad_norm,
+            parts=cfg.threads,
         )
 
     def _update_subpolicies(self, batch: Batch, train_policy: bool) -> dict[str, Any]:
