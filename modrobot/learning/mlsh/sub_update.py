@@ -288,9 +288,7 @@ def _part_epochs(
                 end = min(n, start + size)
                 total = end - start
                 mid = start + (total + 1) // 2 if two and total >= 2 else end
-                future = (
-                    worker().submit(run, 1, order, adv, mid, end, total) if mid < end else None
-                )
+                future = worker().submit(run, 1, order, adv, mid, end, total) if mid < end else None
                 loss, vloss, clipped = run(0, order, adv, start, mid, total)
                 if future is not None:
                     loss2, vloss2, clipped2 = future.result()
