@@ -31,10 +31,10 @@ seed: 0
 sub_lr: 0.002
 eval_every: 4
 # Training's rollouts act with the compiled policy (numba kernels without the GIL, so the
-# environments step in 2 slices), and the updates run on 2 torch threads: about 25 % more
-# env steps/s on 2 cores. Both round differently from the NumPy policy on 1 thread; over
-# seeds 0-2 the runs were within 1 mm and 0.1 mm at the same env steps as with it
-# (docs/learning.md, "How close training is to the physics").
+# environments step in 2 slices), and the updates run on 2 threads (each minibatch's two
+# halves and the masters' two halves side by side, in compiled parts). Both round
+# differently from the NumPy policy on 1 thread (docs/learning.md, "How close training
+# is to the physics").
 compiled_policy: true
 threads: 2
 # Evaluations after the update, not beside the next collection: the collection, in 2

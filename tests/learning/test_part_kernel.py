@@ -204,14 +204,14 @@ def test_a_shared_trunks_parts_add_up_to_autograds_gradients(
 def test_the_compiled_update_is_the_autograd_update(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str, threads: int
 ) -> None:
-    """On 1 torch thread (each minibatch whole) and on 2 (its halves side by side): the
-    weights and losses of autograd's update to float32 rounding, and NumPy's BLAS back
-    on its own thread count after it. Sub-policies without a shared trunk (``sharing:
-    none``) update on torch."""
+    """In 1 part (each minibatch whole) and in 2 (its halves side by side, the second on
+    the worker thread): the weights and losses of autograd's update to float32 rounding,
+    and NumPy's BLAS back on its own thread count after it. Sub-policies without a
+    shared trunk (``sharing: none``) update on torch."""
     trainer, data = _batch(tmp_path, **KINDS[kind])
     cfg = trainer.cfg
     settings = UpdateSettings(
-        cfg.epochs, cfg.minibatch_size, cfg.clip, cfg.ent_coef, cfg.max_grad_norm
+        cfg.epochs, cfg.minibatch_size, cfg.clip, cfg.ent_coef, cfg.max_grad_norm, threads
     )
     pol = trainer.policy
     nets = (pol.subs, pol.critic, trainer.sub_opt, trainer.critic_opt)
@@ -219,15 +219,16 @@ def test_the_compiled_update_is_the_autograd_update(
     ran: list[int] = []
     inner = sub_update._part_epochs
     monkeypatch.setattr(sub_update, "_part_epochs", lambda *a: ran.append(1) or inner(*a))
-    before_torch, before_blas = torch.get_num_threads(), _blas().get_threads()
-    torch.set_num_threads(threads)
-    try:
-        ours = update_subpolicies(*nets, *data, settings, torch.Generator().manual_seed(1), True)
-        assert _blas().get_threads() == before_blas
-    finally:
-        torch.set_num_threads(before_torch)
-    ref = autograd_update(*twins, *data, settings, torch.Generator().manual_seed(1), True)
+    pool = sub_update.worker()
+    beside: list[int] = []
+    monkeypatch.setattr(pool, "submit", lambda *a: beside.append(1) or type(pool).submit(pool, *a))
+    before = _blas().get_threads()
+    ours = update_subpolicies(*nets, *data, settings, torch.Generator().manual_seed(1), True)
+    assert _blas().get_threads() == before
     assert ran == ([] if kind == "none" else [1])
+    minibatches = cfg.epochs * -(-data[0].shape[0] // cfg.minibatch_size)
+    assert len(beside) == (minibatches if threads == 2 and ran else 0)
+    ref = autograd_update(*twins, *data, settings, torch.Generator().manual_seed(1), True)
     for key, value in ref.items():
         assert ours[key] == pytest.approx(value, rel=1e-4, abs=1e-7), key
     for net, twin in ((nets[0], twins[0]), (nets[1], twins[1])):

@@ -43,6 +43,8 @@ class UpdateSettings:
     clip: float
     ent_coef: float
     max_grad_norm: float
+    parts: int = 1
+    """Each minibatch in this many compiled parts side by side (1 or 2; ``threads``)."""
 
 
 @torch.no_grad()
@@ -229,8 +231,8 @@ def _part_epochs(
     """:func:`update_subpolicies`' epochs with each minibatch in compiled parts
     (:func:`~modrobot.learning.mlsh._part_kernel.part` with the joint features ``feats``,
     else :func:`~modrobot.learning.mlsh._part_kernel.part_mlp`): its first half on this
-    thread and its second on a worker thread with 2 torch threads or more, else the
-    whole on this one; their gradients summed, then clipped and stepped as on torch.
+    thread and its second on a worker thread with ``parts`` 2, else the whole on this
+    one; their gradients summed, then clipped and stepped as on torch.
     BLAS runs on one thread meanwhile (each part on its own core)."""
     from . import _part_kernel as jk
 
@@ -247,7 +249,7 @@ def _part_epochs(
     )
     feats_np = None if feats is None else np.ascontiguousarray(feats.numpy())
     size = s.minibatch_size
-    two = torch.get_num_threads() >= 2 and size >= 2
+    two = s.parts >= 2 and size >= 2
     half = (size + 1) // 2 if two else size
     a_dim = mask_np.shape[1]
     parts = [

@@ -181,9 +181,10 @@ class TrainConfig:
     """Keep the sub-policies and the normalization fixed (only masters and the critic
     learn): MLSH's fast adaptation to new tasks."""
     threads: int = 1
-    """torch threads of the updates (each run is deterministic at its count; counts
-    above 1 round the products' sums otherwise, so a resumed run keeps it). The small
-    networks rarely gain from a second; the joint-by-joint sub-policies' update does."""
+    """Threads of the updates: with 2 or more, each minibatch's two halves (and the
+    masters' two halves) run side by side in compiled parts, and torch's own products
+    (``sharing: none``, float64) on that many threads. Each run is deterministic at its
+    count; counts above 1 round the sums otherwise, so a resumed run keeps it."""
     collect_slices: int = 0
     """Slices of the environments the local backend steps side by side, each on a thread
     of its own with one MuJoCo thread (the numbers do not depend on it). 0: 2 when the

@@ -640,7 +640,12 @@ class Trainer:
             torch.as_tensor(adv.reshape(n), dtype=torch.float32),
             torch.as_tensor(ret.reshape(n), dtype=torch.float32),
             UpdateSettings(
-                cfg.epochs, cfg.minibatch_size, cfg.clip, cfg.ent_coef, cfg.max_grad_norm
+                cfg.epochs,
+                cfg.minibatch_size,
+                cfg.clip,
+                cfg.ent_coef,
+                cfg.max_grad_norm,
+                cfg.threads,
             ),
             torch.Generator().manual_seed(cfg.seed * 100_003 + self.iteration),
             train_policy,
