@@ -199,16 +199,23 @@ def test_a_shared_trunks_parts_add_up_to_autograds_gradients(
         start += p.numel()
 
 
+KINDS_TOO = {**KINDS, "trunk": {"sharing": "trunk"}}
+"""The update's kinds: those of ``test_sub_update``, and sub-policies of one trunk without
+the residual base."""
+
+
+@pytest.mark.parametrize("ent", [0.0, 0.01])
 @pytest.mark.parametrize("threads", [1, 2])
-@pytest.mark.parametrize("kind", ["joint", "joint, even", "ppo", "residual", "none"])
+@pytest.mark.parametrize("kind", ["joint", "joint, even", "ppo", "residual", "trunk", "none"])
 def test_the_compiled_update_is_the_autograd_update(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str, threads: int
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str, threads: int, ent: float
 ) -> None:
     """In 1 part (each minibatch whole) and in 2 (its halves side by side, the second on
     the worker thread): the weights and losses of autograd's update to float32 rounding,
     and NumPy's BLAS back on its own thread count after it. Sub-policies without a
-    shared trunk (``sharing: none``) update on torch."""
-    trainer, data = _batch(tmp_path, **KINDS[kind])
+    shared trunk (``sharing: none``) update on torch. With an entropy bonus, the policy
+    loss is not compared (autograd's leaves the bonus out, ours keeps it in)."""
+    trainer, data = _batch(tmp_path, **KINDS_TOO[kind], ent_coef=ent)
     cfg = trainer.cfg
     settings = UpdateSettings(
         cfg.epochs, cfg.minibatch_size, cfg.clip, cfg.ent_coef, cfg.max_grad_norm, threads
@@ -230,7 +237,34 @@ def test_the_compiled_update_is_the_autograd_update(
     assert len(beside) == (minibatches if threads == 2 and ran else 0)
     ref = autograd_update(*twins, *data, settings, torch.Generator().manual_seed(1), True)
     for key, value in ref.items():
-        assert ours[key] == pytest.approx(value, rel=1e-4, abs=1e-7), key
+        if key != "policy_loss" or ent == 0.0:
+            assert ours[key] == pytest.approx(value, rel=1e-4, abs=1e-7), key
     for net, twin in ((nets[0], twins[0]), (nets[1], twins[1])):
         for (name, p), q in zip(net.named_parameters(), twin.parameters(), strict=True):
             torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_what_the_parts_do_not_take_updates_on_torch() -> None:
+    """float64 networks, a critic of another width than the sub-policies', float64
+    masters: no compiled parts (the torch path)."""
+    from modrobot.learning.mlsh import masters as masters_module
+    from modrobot.learning.mlsh.networks import Master
+
+    subs, obs_dim = _joint(torch.float32)
+    obs = torch.zeros(4, obs_dim)
+    assert sub_update._compiled_parts(subs, Critic(obs_dim, int(subs.w1.shape[-1])), obs)
+    assert sub_update._compiled_parts(subs, Critic(obs_dim, 32), obs) is None
+    trunk = SubPolicies(11, 4, 3, 16, sharing="residual")
+    assert sub_update._compiled_parts(trunk, Critic(11, 16), torch.zeros(4, 11))
+    assert (
+        sub_update._compiled_parts(
+            trunk.double(), Critic(11, 16).double(), torch.zeros(4, 11, dtype=torch.float64)
+        )
+        is None
+    )
+    none = SubPolicies(11, 4, 3, 16, sharing="none")
+    assert sub_update._compiled_parts(none, Critic(11, 16), torch.zeros(4, 11)) is None
+    masters = [Master(11, 3, 8) for _ in range(2)]
+    assert masters_module._compiled(masters, torch.zeros(2, 5, 11))
+    doubles = [m.double() for m in masters]
+    assert masters_module._compiled(doubles, torch.zeros(2, 5, 11, dtype=torch.float64)) is None

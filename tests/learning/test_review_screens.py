@@ -173,3 +173,26 @@ def test_a_screen_in_two_slices_starts_with_two_episodes(
     ran = _screened(trainer, name, {(0, 2): [1.5, 1.4], (2, 4): [0.6, 0.6]})  # mean 1.025
     assert trainer._run_evaluation(ACTING, screen=True) is None  # type: ignore[arg-type]
     assert ran == [0, 2]
+
+
+def test_a_screen_of_one_task_starts_with_its_first_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run of one task, on 2 cores acting compiled: its screen starts with its first
+    episode still (its last stage is the whole evaluation, which is kept whatever it
+    holds), so the rows are those of a screen by one episode."""
+    from modrobot.learning.mlsh import trainer as trainer_module
+
+    monkeypatch.setattr(trainer_module, "physics_threads", lambda: 2)
+    cfg = tiny_config(eval_episodes=4, eval_screen_mm=1.0, compiled_policy=True, overlap_eval=False)
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    trainer.task_names = trainer.task_names[:1]
+    name = trainer.task_names[0]
+    _fake_evaluations(trainer)
+    ran = _screened(trainer, name, {(0, 1): [4.1], (1, 4): [0.0] * 3})
+    assert trainer._run_evaluation(ACTING, screen=True) is None  # type: ignore[arg-type]
+    assert ran == [0]
+    ran = _screened(trainer, name, {(0, 1): [2.0], (1, 4): [3.0] * 3})
+    got = trainer._run_evaluation(ACTING, screen=True)  # type: ignore[arg-type]
+    assert ran == [0, 1]
+    assert [1000 * e.final_distance for e in got.episodes[name]] == pytest.approx([2.0, *[3.0] * 3])

@@ -1,4 +1,5 @@
-"""The joint-by-joint update's minibatches in compiled calls: :func:`part`.
+"""Every update's minibatches in compiled calls: :func:`part`, :func:`part_mlp` and
+:func:`master_part`.
 
 :func:`~modrobot.learning.mlsh.gradients.joint_grads` and
 :func:`~modrobot.learning.mlsh.gradients.value_grads` take a minibatch in about 30
@@ -7,18 +8,26 @@ about as much as the arithmetic of these small networks. Here one call takes a p
 minibatch (a range of its samples) through the sub-policies and the critic: it gathers
 the part's rows (the joint features of its real slots packed, the critic's observations),
 runs both networks forward and back, and writes both gradients, flat, in the layout of
-:class:`~modrobot.learning.mlsh.flat.FlatParams`. The passes between the products are
-the ones ``joint_grads`` and ``value_grads`` run (``masked_mean``, ``add_context``,
-``first_back``, the rows of ``joint_head`` and ``value_head``); the products are BLAS's
-``sgemm``, the one NumPy links, called at its address (as
-:mod:`~modrobot.learning.rollout._episode_kernel` calls LAPACK), on one thread.
+:class:`~modrobot.learning.mlsh.flat.FlatParams`: :func:`part` for the joint-by-joint
+sub-policies, :func:`part_mlp` for sub-policies of one shared trunk (flat PPO too), and
+:func:`master_part` for an epoch of the masters (each on all of its decisions). The
+passes between the products are the ones the torch path's kernels run (``masked_mean``,
+``add_context``, ``first_back``, the rows of ``joint_head``, ``value_head``,
+``gaussian_surrogate`` and ``categorical_head``; inlined, they take the callers' float
+rules); the products are BLAS's ``sgemm``, the one NumPy links, called at its address
+(as :mod:`~modrobot.learning.rollout._episode_kernel` calls LAPACK), on one thread.
 
 The losses are means over the whole minibatch, so a part's gradients are its samples'
 share of them: the parts' gradients add up to the minibatch's. Two parts run side by side
 on two threads (the GIL released), each on one core, and their sums are the gradients
-that are clipped and stepped (``modrobot.learning.mlsh.sub_update``). The numbers are
-those of ``joint_grads`` and ``value_grads`` up to float rounding (another BLAS, sums in
-two parts); ``tests/learning/test_part_kernel.py`` checks them against both.
+that are clipped and stepped (``modrobot.learning.mlsh.sub_update``,
+``modrobot.learning.mlsh.masters``). The numbers are autograd's up to float rounding
+(another BLAS, sums in parts): ``tests/learning/test_part_kernel.py`` checks each kind of
+part against autograd, and the updates that run them against autograd's updates.
+
+numba's cache tracks each kernel's own file only: after an edit of
+:mod:`~modrobot.learning.mlsh._update_kernel`'s passes, clear this module's cache too
+(``__pycache__/_part_kernel.*``).
 """
 
 from __future__ import annotations
@@ -263,7 +272,7 @@ def part(  # pragma: no cover
         advantages: The minibatch's normalized advantages by the epoch's position (N,):
             sample ``order[i]``'s at ``i``.
         policy: The sub-policies' parameters, flat; ``p_at`` (10,) where each of
-            :data:`POLICY` starts, then the end; ``k`` sub-policies.
+            :data:`POLICY` starts, then where ``log_std`` ends; ``k`` sub-policies.
         critic: The critic's ``(w1, b1, w2, b2, w3, b3)`` (``nn.Linear`` layout), flat,
             its hidden layers ``hid`` wide.
         p_grad, c_grad: Written: the part's gradients in the layouts of ``policy`` and
@@ -506,7 +515,7 @@ def part_mlp(  # pragma: no cover
         for j in range(obs_dim):
             x[p * obs_dim + j] = obs[s, j]
     w1_at, b1_at, w2_at, b2_at, w3_at, b3_at, w3b_at, b3b_at, ls_at, end = p_at
-    per = (end - ls_at) // k
+    per = (end - ls_at) // k  # log_std (k, a) or (k, 1): it ends at p_at[9]
     log_std = policy[ls_at:end].reshape((k, per))
     h1m = h1[: n * hid].reshape((n, hid))
     h2m = h2[: n * hid].reshape((n, hid))

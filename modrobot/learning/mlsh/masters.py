@@ -7,12 +7,15 @@ every epoch as one forward and backward pass over the stack
 (:func:`~modrobot.learning.mlsh.gradients.master_grads`), one clipping (each master by
 its own gradient norm) and one Adam step (each on its own moments); then it writes the
 results back. Each master ends as its own PPO update with autograd, ``clip_grad_norm_``
-and its own Adam would leave it, up to float rounding.
+and its own Adam would leave it, up to float rounding. Float32 masters run each epoch
+compiled instead (:func:`~modrobot.learning.mlsh._part_kernel.master_part`, the masters
+in two halves side by side with ``parts`` 2), with the same clipping and Adam step.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import wait
 from typing import Any
 
 import numpy as np
@@ -72,7 +75,7 @@ def update_masters(
     """
     flat = FlatParams([_params(m) for m in masters], optimizers)
     loss = torch.zeros(len(masters))
-    compiled = _compiled(masters, obs, parts)
+    compiled = _compiled(masters, obs)
     if compiled is not None:
         return _compiled_epochs(
             compiled, flat, obs, choices, old_logp, advantages, returns, epochs, clip,
@@ -88,7 +91,7 @@ def update_masters(
     return float(loss.mean())
 
 
-def _compiled(masters: Sequence[Master], obs: torch.Tensor, parts: int) -> Any:
+def _compiled(masters: Sequence[Master], obs: torch.Tensor) -> Any:
     """NumPy's ``sgemm`` where the masters' epochs can run compiled, else ``None``."""
     from ..rollout import _native
 
@@ -126,19 +129,20 @@ def _compiled_epochs(
     )
     params = flat.flat.numpy()
     grad = np.empty_like(params)
-    losses = np.empty(owners, dtype=np.float32)
+    losses = np.zeros(owners, dtype=np.float32)
     split = (owners + 1) // 2 if parts >= 2 else owners
     works = [pk.master_work_space(n, hid) for _ in range(2)]
     fn = np.uint64(blas.sgemm)
 
     def run(first: int, last: int, work: tuple[np.ndarray, ...]) -> None:
         pk.master_part(
-            fn, first, last, x, chosen, old, adv, ret, params, pi, hid, k, clip, ent_coef,
-            MAX_LOG_RATIO, grad, losses, work,
+            fn, first, last, x, chosen, old, adv, ret, params, pi, hid, k, float(clip),
+            float(ent_coef), MAX_LOG_RATIO, grad, losses, work,
         )  # fmt: skip
 
     threads = blas.get_threads()
     blas.set_threads(1)
+    future = None
     try:
         for _ in range(epochs):
             future = worker().submit(run, split, owners, works[1]) if split < owners else None
@@ -147,6 +151,8 @@ def _compiled_epochs(
                 future.result()
             flat.clip_and_step(torch.from_numpy(grad), max_grad_norm)
     finally:
+        if future is not None:  # the worker's part done before BLAS's threads come back
+            wait([future])
         blas.set_threads(threads)
     flat.scatter()
     return float(losses.mean())

@@ -13,7 +13,7 @@ fraction of their cost. Everything a minibatch reads is laid out once per epoch.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
@@ -232,18 +232,18 @@ def _part_epochs(
     (:func:`~modrobot.learning.mlsh._part_kernel.part` with the joint features ``feats``,
     else :func:`~modrobot.learning.mlsh._part_kernel.part_mlp`): its first half on this
     thread and its second on a worker thread with ``parts`` 2, else the whole on this
-    one; their gradients summed, then clipped and stepped as on torch.
-    BLAS runs on one thread meanwhile (each part on its own core)."""
+    one; their gradients summed, then clipped and stepped as on torch. NumPy's BLAS runs
+    on one thread meanwhile (each part on its own core; the count is the process's, so
+    NumPy's products elsewhere, as in a collection beside the update, run on one thread
+    too until it is restored)."""
     from . import _part_kernel as jk
 
     n = obs.shape[0]
     hid = pol.views[names.index("w1")].shape[-1]
     k = pol.views[names.index("log_std")].shape[1]
     at = np.cumsum([0, *pol.sizes])
-    p_at = np.array(
-        [at[names.index(name)] if name in names else -1 for name in jk.POLICY] + [at[-1]],
-        dtype=np.int64,
-    )
+    starts = [at[names.index(name)] if name in names else -1 for name in jk.POLICY]
+    p_at = np.array([*starts, at[names.index("log_std") + 1]], dtype=np.int64)
     obs_np, returns_np, which_np, actions_np, mask_np, old_np = (
         np.ascontiguousarray(t.numpy()) for t in (obs, returns, which, actions, mask, old_logp)
     )
@@ -269,7 +269,8 @@ def _part_epochs(
     def run(i: int, order: np.ndarray, adv: np.ndarray, lo: int, hi: int, total: int) -> Any:
         rest = (
             returns_np, which_np, actions_np, mask_np, old_np, adv, policy, p_at, k, critic,
-            hid, s.clip, s.ent_coef, MAX_LOG_RATIO, grads[i][0], grads[i][1], parts[i],
+            hid, float(s.clip), float(s.ent_coef), MAX_LOG_RATIO, grads[i][0], grads[i][1],
+            parts[i],
         )  # fmt: skip
         if feats_np is None:
             return jk.part_mlp(fn, lo, hi, total, order, obs_np, *rest)
@@ -277,6 +278,7 @@ def _part_epochs(
 
     threads = blas.get_threads()
     blas.set_threads(1)
+    future = None
     try:
         for _ in range(s.epochs):
             order_t = torch.randperm(n, generator=generator)
@@ -303,6 +305,8 @@ def _part_epochs(
                 v_losses.append(vloss)
                 clips.append(clipped / total)
     finally:
+        if future is not None:  # the worker's part done before BLAS's threads come back
+            wait([future])
         blas.set_threads(threads)
     return {
         "policy_loss": float(np.mean(pg_losses)) if pg_losses else 0.0,

@@ -682,7 +682,8 @@ class Trainer:
         with ``screen`` and ``eval_screen_mm`` ``None`` if one task (the farthest at the
         last evaluation, else the first task) is seen farther than ``eval_screen_mm`` on
         average (and the rows' rounding): first by its first episode (its first two
-        where two run side by side in the time of one: in 2 slices, acting compiled),
+        where two run side by side in the time of one, in 2 slices acting compiled, and
+        the run has other tasks),
         which must end within ``eval_episodes`` times the distance, then with its other
         episodes (a task within the distance on average has no set of its episodes
         summing beyond ``eval_episodes`` times it).
@@ -720,9 +721,10 @@ class Trainer:
             return self._evaluator.run(acting, seed=seed)
         name = max(last, key=lambda t: last[t]) if last else self.task_names[0]
         seen: list[Episode] = []
-        # the first stage: as many episodes as run side by side in the time of one
-        first = 2 if slices == 2 and (SLICED_WHOLE if cfg.compiled_policy else SLICED) <= 2 else 1
-        first = min(first, episodes)
+        # the first stage: as many episodes as run side by side in the time of one (one
+        # task alone: its first, as its last stage is the evaluation whatever it holds)
+        side_by_side = slices == 2 and (SLICED_WHOLE if cfg.compiled_policy else SLICED) <= 2
+        first = min(2 if side_by_side and many else 1, episodes)
         stages = [(0, first), (first, episodes)] if episodes > first else [(0, first)]
         for stage in stages:
             if (name, *stage) not in self._screens:

@@ -14,6 +14,11 @@ then caches them like any other kernel: no address is compiled in).
 found (another MuJoCo or NumPy build, another platform): the rollouts then step as
 before. :func:`inverse_matches` checks the LAPACK found against ``np.linalg.inv`` to the
 bit before any rollout relies on it.
+
+The updates' compiled parts (:mod:`~modrobot.learning.mlsh._part_kernel`) take their
+matrix products from the same library's ``sgemm``: :func:`blas` finds it, and OpenBLAS's
+thread count to set and restore around an update, and :func:`products_match` checks it
+against ``np.matmul`` to the bit.
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ MUJOCO_NAMES = ("mj_setState", "mj_getState", "mj_step", "mj_kinematics", "mj_co
 """MuJoCo's functions, in the order of :attr:`Functions.addresses`."""
 
 _LAPACK = (("scipy_dgesv_64_", np.int64), ("dgesv_64_", np.int64))
+"""Candidate ``dgesv`` symbols of NumPy's LAPACK, with 64-bit integers (ILP64, as NumPy's
+wheels build it; a plain ``dgesv_`` may take either width, so it is not used)."""
 _SGEMM = ("scipy_sgemm_64_", "sgemm_64_")
 """Candidate ``sgemm`` symbols of NumPy's BLAS (64-bit integers, as :data:`_LAPACK`)."""
 _THREADS = (
@@ -37,8 +44,6 @@ _THREADS = (
     ("openblas_get_num_threads64_", "openblas_set_num_threads64_"),
 )
 """Candidate names of OpenBLAS's thread count getter and setter."""
-"""Candidate ``dgesv`` symbols of NumPy's LAPACK, with 64-bit integers (ILP64, as NumPy's
-wheels build it; a plain ``dgesv_`` may take either width, so it is not used)."""
 
 
 @dataclass(frozen=True)
