@@ -19,12 +19,12 @@ max_minutes: 10
 seed: 0
 # Tuned for the time to precision (docs/learning.md, "The joint-by-joint config"): the
 # sub-policies learn from the 3rd iteration and at 2e-3 (the paper's settings: W = 20,
-# 3e-4), and evaluations run every 4 iterations. Every task within 1 mm after 25,600-
-# 44,800 env steps over seeds 0-2, within 0.1 mm after 32,000-57,600, 6.2-14.2 s from
-# the command's start at worst as the machine's speed moves (`python
-# benchmarks/bench_speed.py`, 2026-12-25, whole episodes; before the
-# tuning: 112,000-144,000 and 160,000-176,000; each change of the update's rounding,
-# or of the CPU's, moves the seeds by an evaluation or two, docs/learning.md). Every 2 iterations, as before,
+# 3e-4), and evaluations run every 4 iterations. Every task within 1 mm and within 0.1
+# mm after 25,600-38,400 env steps over seeds 0-2, 6.9-8.3 s from the command's start at
+# worst as the machine's speed moves (`python benchmarks/bench_speed.py`, 2026-12-25,
+# the updates in compiled parts; before the tuning: 112,000-144,000 and
+# 160,000-176,000; each change of the update's rounding, or of the CPU's, moves the
+# seeds by an evaluation or two, docs/learning.md). Every 2 iterations, as before,
 # saw the same seeds within 0.1 mm at the same env steps and trained about 12 % fewer
 # env steps/s (a full evaluation, 4 episodes of each task, is as much physics as two
 # iterations; docs/learning.md).
