@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 import itertools
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -48,6 +49,79 @@ def test_numpys_sgemm_gives_matmuls_products() -> None:
     assert not empty.any()
 
 
+class _Reference:
+    """A minibatch for sub-policies ``subs``: its data, autograd's losses and gradients
+    (the sub-policies' with an entropy bonus of ``ent``, a critic's of the same width),
+    and the flat layouts the parts take."""
+
+    def __init__(self, subs: torch.nn.Module, obs_dim: int, mask: torch.Tensor, ent: float):
+        d = _data(obs_dim, mask.shape[1], subs.k, mask, 5)
+        self.d, self.mask, self.subs = d, mask, subs
+        with torch.no_grad():
+            logp0, _ = subs.log_prob(d["x"], d["which"], d["action"], mask)
+        self.old = (logp0 + 0.4 * d["noise"]).detach()
+        logp, entropy = subs.log_prob(d["x"], d["which"], d["action"], mask)
+        pg, self.frac = clipped_surrogate(logp, self.old, d["adv"], 0.2)
+        self.loss = pg - ent * entropy.mean()
+        self.loss.backward()
+        self.hid = int(subs.w1.shape[-1])
+        self.critic = Critic(obs_dim, self.hid)
+        _perturbed(self.critic, 3)
+        self.target = d["noise"].flip(0)
+        self.v_loss = 0.5 * ((self.critic(d["x"]) - self.target) ** 2).mean()
+        self.v_loss.backward()
+        self.names = [name for name, _ in subs.named_parameters()]
+        self.params = dict(subs.named_parameters())
+        self.sizes = [self.params[name].numel() for name in self.names]
+        self.at = np.cumsum([0, *self.sizes])
+        starts = [self.at[self.names.index(n)] if n in self.names else -1 for n in jk.POLICY]
+        end = self.at[self.names.index("log_std") + 1]
+        self.p_at = np.array([*starts, end], dtype=np.int64)
+        self.policy = torch.cat([self.params[n].detach().reshape(-1) for n in self.names]).numpy()
+        self.c_flat = torch.cat([q.detach().reshape(-1) for q in self.critic.parameters()]).numpy()
+        self.order = torch.randperm(N, generator=torch.Generator().manual_seed(4)).numpy()
+
+    def rows(self) -> tuple[np.ndarray, ...]:
+        """The data as the parts take it, from the critic's targets to the advantages (by
+        the epoch's position)."""
+        d = self.d
+        return (
+            self.target.numpy(), d["which"].numpy(), d["action"].numpy(), self.mask.numpy(),
+            self.old.numpy(), d["adv"].numpy()[self.order],
+        )  # fmt: skip
+
+    def check(self, cuts: tuple[int, ...], run: Any) -> None:
+        """``run(lo, hi, p_grad, c_grad)`` for each part between ``cuts``: the parts'
+        sums are autograd's losses and gradients, every element written, and the clipped
+        samples counted as torch's surrogate does."""
+        p_sum, c_sum = np.zeros_like(self.policy), np.zeros_like(self.c_flat)
+        loss = vloss = 0.0
+        clipped = 0
+        for lo, hi in itertools.pairwise(cuts):
+            p_grad, c_grad = np.full_like(self.policy, np.nan), np.full_like(self.c_flat, np.nan)
+            part = run(lo, hi, p_grad, c_grad)
+            assert not np.isnan(p_grad).any() and not np.isnan(c_grad).any()
+            p_sum += p_grad
+            c_sum += c_grad
+            loss, vloss, clipped = loss + part[0], vloss + part[1], clipped + part[2]
+        _close(torch.tensor(loss), self.loss.detach(), torch.float32)
+        _close(torch.tensor(vloss), self.v_loss.detach(), torch.float32)
+        assert clipped == round(float(self.frac) * N)
+        grads = [q.grad.reshape(-1) for q in self.subs.parameters() if q.grad is not None]
+        total = float(torch.linalg.vector_norm(torch.cat(grads)))
+        for name, start, size in zip(self.names, self.at[:-1], self.sizes, strict=True):
+            grad = self.params[name].grad
+            assert grad is not None
+            ours = torch.from_numpy(p_sum[start : start + size]).view_as(grad)
+            _close(ours, grad, torch.float32, 1e-3 * total)
+        start = 0
+        for q in self.critic.parameters():
+            assert q.grad is not None
+            ours = torch.from_numpy(c_sum[start : start + q.numel()]).view_as(q.grad)
+            _close(ours, q.grad, torch.float32)
+            start += q.numel()
+
+
 @pytest.mark.parametrize("ent", [0.0, 0.01])
 @pytest.mark.parametrize("cuts", [(0, N), (0, 37, N), (0, 1, 50, N)])
 def test_a_minibatchs_parts_add_up_to_autograds_gradients(
@@ -58,74 +132,21 @@ def test_a_minibatchs_parts_add_up_to_autograds_gradients(
     autograd's, to float32 rounding, and the clipped samples counted as torch's
     surrogate does."""
     subs, obs_dim = _joint(torch.float32)
-    mask = _mask(subs.joint_index.shape[0])
-    d = _data(obs_dim, mask.shape[1], subs.k, mask, 5)
-    which, action = d["which"], d["action"]
-    with torch.no_grad():
-        logp0, _ = subs.log_prob(d["x"], which, action, mask)
-    old = logp0 + 0.4 * d["noise"]
-    logp, entropy = subs.log_prob(d["x"], which, action, mask)
-    pg, frac = clipped_surrogate(logp, old, d["adv"], 0.2)
-    ref = pg - ent * entropy.mean()
-    ref.backward()
-    critic = Critic(obs_dim, int(subs.w1.shape[-1]))
-    _perturbed(critic, 3)
-    target = d["noise"].flip(0)
-    ref_v = 0.5 * ((critic(d["x"]) - target) ** 2).mean()
-    ref_v.backward()
-
-    names = [name for name, _ in subs.named_parameters()]
-    params = dict(subs.named_parameters())
-    sizes = [params[name].numel() for name in names]
-    at = np.cumsum([0, *sizes])
-    p_at = np.array([at[names.index(name)] for name in jk.POLICY] + [at[-1]], dtype=np.int64)
-    policy = torch.cat([params[name].detach().reshape(-1) for name in names]).numpy()
-    c_flat = torch.cat([p.detach().reshape(-1) for p in critic.parameters()]).numpy()
+    ref = _Reference(subs, obs_dim, _mask(subs.joint_index.shape[0]), ent)
+    x = ref.d["x"]
     feats = joint_features(
-        d["x"], subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
+        x, subs.joint_index, subs.global_index, subs.sign, subs.scaled, subs.error_inputs
     ).contiguous()
-    order = torch.randperm(N, generator=torch.Generator().manual_seed(4)).numpy()
-    hid = int(subs.w1.shape[-1])
-    work = jk.work_space(2 * N * mask.shape[1], N, feats.shape[-1], obs_dim, hid)
-    p_sum, c_sum = np.zeros_like(policy), np.zeros_like(c_flat)
-    loss = vloss = 0.0
-    clipped = 0
-    for lo, hi in itertools.pairwise(cuts):
-        p_grad, c_grad = np.full_like(policy, np.nan), np.full_like(c_flat, np.nan)
-        part = jk.part(
-            np.uint64(_blas().sgemm), lo, hi, N, order, feats.numpy(), d["x"].numpy(),
-            target.numpy(), which.numpy(), action.numpy(), mask.numpy(), old.detach().numpy(),
-            d["adv"].numpy()[order], policy, p_at, subs.k, c_flat, hid, 0.2, ent,
+    work = jk.work_space(2 * N * ref.mask.shape[1], N, feats.shape[-1], obs_dim, ref.hid)
+
+    def run(lo: int, hi: int, p_grad: np.ndarray, c_grad: np.ndarray) -> Any:
+        return jk.part(
+            np.uint64(_blas().sgemm), lo, hi, N, ref.order, feats.numpy(), x.numpy(),
+            *ref.rows(), ref.policy, ref.p_at, subs.k, ref.c_flat, ref.hid, 0.2, ent,
             MAX_LOG_RATIO, p_grad, c_grad, work,
         )  # fmt: skip
-        assert not np.isnan(p_grad).any() and not np.isnan(c_grad).any()  # all written
-        p_sum += p_grad
-        c_sum += c_grad
-        loss, vloss, clipped = loss + part[0], vloss + part[1], clipped + part[2]
-    _close(torch.tensor(loss), ref.detach(), torch.float32)
-    _close(torch.tensor(vloss), ref_v.detach(), torch.float32)
-    assert clipped == round(float(frac) * N)
-    total = float(
-        torch.linalg.vector_norm(torch.cat([p.grad.reshape(-1) for p in subs.parameters()]))
-    )
-    for name, start, size in zip(names, at[:-1], sizes, strict=True):
-        grad = params[name].grad
-        assert grad is not None
-        _close(
-            torch.from_numpy(p_sum[start : start + size]).view_as(grad),
-            grad,
-            torch.float32,
-            1e-3 * total,
-        )
-    start = 0
-    for p in critic.parameters():
-        assert p.grad is not None
-        _close(
-            torch.from_numpy(c_sum[start : start + p.numel()]).view_as(p.grad),
-            p.grad,
-            torch.float32,
-        )
-        start += p.numel()
+
+    ref.check(cuts, run)
 
 
 @pytest.mark.parametrize("cuts", [(0, N), (0, 41, N)])
@@ -139,64 +160,17 @@ def test_a_shared_trunks_parts_add_up_to_autograds_gradients(
     torch.manual_seed(0)
     subs = SubPolicies(11, 4, k, 16, sharing=sharing)
     _perturbed(subs, 1)
-    mask = _mask(4)
-    d = _data(11, 4, k, mask, 5)
-    which, action = d["which"], d["action"]
-    with torch.no_grad():
-        logp0, _ = subs.log_prob(d["x"], which, action, mask)
-    old = logp0 + 0.4 * d["noise"]
-    logp, entropy = subs.log_prob(d["x"], which, action, mask)
-    pg, frac = clipped_surrogate(logp, old, d["adv"], 0.2)
-    ref = pg - 0.01 * entropy.mean()
-    ref.backward()
-    critic = Critic(11, 16)
-    _perturbed(critic, 3)
-    target = d["noise"].flip(0)
-    ref_v = 0.5 * ((critic(d["x"]) - target) ** 2).mean()
-    ref_v.backward()
-    names = [name for name, _ in subs.named_parameters()]
-    params = dict(subs.named_parameters())
-    sizes = [params[name].numel() for name in names]
-    at = np.cumsum([0, *sizes])
-    p_at = np.array(
-        [at[names.index(name)] if name in names else -1 for name in jk.POLICY] + [at[-1]],
-        dtype=np.int64,
-    )
-    policy = torch.cat([params[name].detach().reshape(-1) for name in names]).numpy()
-    c_flat = torch.cat([p.detach().reshape(-1) for p in critic.parameters()]).numpy()
-    order = torch.randperm(N, generator=torch.Generator().manual_seed(4)).numpy()
+    ref = _Reference(subs, 11, _mask(4), 0.01)
     work = jk.mlp_work_space(N, 11, 16, 4)
-    p_sum, c_sum = np.zeros_like(policy), np.zeros_like(c_flat)
-    loss = vloss = 0.0
-    clipped = 0
-    for lo, hi in itertools.pairwise(cuts):
-        p_grad, c_grad = np.full_like(policy, np.nan), np.full_like(c_flat, np.nan)
-        part = jk.part_mlp(
-            np.uint64(_blas().sgemm), lo, hi, N, order, d["x"].numpy(), target.numpy(),
-            which.numpy(), action.numpy(), mask.numpy(), old.detach().numpy(),
-            d["adv"].numpy()[order], policy, p_at, k, c_flat, 16, 0.2, 0.01, MAX_LOG_RATIO,
-            p_grad, c_grad, work,
+
+    def run(lo: int, hi: int, p_grad: np.ndarray, c_grad: np.ndarray) -> Any:
+        return jk.part_mlp(
+            np.uint64(_blas().sgemm), lo, hi, N, ref.order, ref.d["x"].numpy(), *ref.rows(),
+            ref.policy, ref.p_at, k, ref.c_flat, 16, 0.2, 0.01, MAX_LOG_RATIO, p_grad,
+            c_grad, work,
         )  # fmt: skip
-        assert not np.isnan(p_grad).any() and not np.isnan(c_grad).any()  # all written
-        p_sum += p_grad
-        c_sum += c_grad
-        loss, vloss, clipped = loss + part[0], vloss + part[1], clipped + part[2]
-    _close(torch.tensor(loss), ref.detach(), torch.float32)
-    _close(torch.tensor(vloss), ref_v.detach(), torch.float32)
-    assert clipped == round(float(frac) * N)
-    grads = torch.cat([p.grad.reshape(-1) for p in subs.parameters() if p.grad is not None])
-    total = float(torch.linalg.vector_norm(grads))
-    for name, start, size in zip(names, at[:-1], sizes, strict=True):
-        grad = params[name].grad
-        assert grad is not None
-        ours = torch.from_numpy(p_sum[start : start + size]).view_as(grad)
-        _close(ours, grad, torch.float32, 1e-3 * total)
-    start = 0
-    for p in critic.parameters():
-        assert p.grad is not None
-        ours = torch.from_numpy(c_sum[start : start + p.numel()]).view_as(p.grad)
-        _close(ours, p.grad, torch.float32)
-        start += p.numel()
+
+    ref.check(cuts, run)
 
 
 KINDS_TOO = {**KINDS, "trunk": {"sharing": "trunk"}}

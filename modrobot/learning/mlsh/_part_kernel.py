@@ -126,6 +126,70 @@ def gemm(  # pragma: no cover
 
 
 @kernel(nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _bias_tanh(m: np.ndarray, v: np.ndarray, at: int) -> None:  # pragma: no cover
+    """A layer's activations in place: ``m`` (n, hid) of pre-activations less the bias,
+    the bias at ``v[at:at + hid]``."""
+    for i in range(m.shape[0]):
+        for j in range(m.shape[1]):
+            m[i, j] = _tanh32(m[i, j] + v[at + j])
+
+
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _tanh_back(d: np.ndarray, h: np.ndarray, acc: np.ndarray) -> None:  # pragma: no cover
+    """The gradient through a layer's ``tanh`` in place: ``d`` (n, hid), d loss / d its
+    activations ``h``, becomes d loss / d its pre-activations, their sums over the rows
+    added to ``acc`` (the bias' gradient, float64)."""
+    for i in range(d.shape[0]):
+        for j in range(d.shape[1]):
+            hj = h[i, j]
+            v = d[i, j] * (1 - hj * hj)
+            d[i, j] = v
+            acc[j] += v
+
+
+@kernel(nogil=True, error_model="numpy", inline="always")
+def _gather(  # pragma: no cover
+    lo: int,
+    n: int,
+    order: np.ndarray,
+    obs: np.ndarray,
+    returns: np.ndarray,
+    which: np.ndarray,
+    action: np.ndarray,
+    mask: np.ndarray,
+    old_logp: np.ndarray,
+    advantages: np.ndarray,
+    x: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """A part's samples ``order[lo:lo + n]``: their observations written into ``x`` (n
+    obs, flat), and returned their mask, action, sub-policy, old log-probability,
+    advantage (by the epoch's position) and the critic's target, and how many of their
+    slots are real."""
+    a_dim, obs_dim = mask.shape[1], obs.shape[1]
+    m_c = np.empty((n, a_dim), dtype=mask.dtype)
+    act_c = np.empty((n, a_dim), dtype=action.dtype)
+    which_c = np.empty(n, dtype=which.dtype)
+    old_c = np.empty(n, dtype=old_logp.dtype)
+    adv_c = np.empty(n, dtype=advantages.dtype)
+    target = np.empty(n, dtype=returns.dtype)
+    real = 0
+    for p in range(n):
+        s = order[lo + p]
+        for a in range(a_dim):
+            m_c[p, a] = mask[s, a]
+            act_c[p, a] = action[s, a]
+            if mask[s, a] != 0:
+                real += 1
+        which_c[p] = which[s]
+        old_c[p] = old_logp[s]
+        adv_c[p] = advantages[lo + p]
+        target[p] = returns[s]
+        for j in range(obs_dim):
+            x[p * obs_dim + j] = obs[s, j]
+    return m_c, act_c, which_c, old_c, adv_c, target, real
+
+
+@kernel(nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _critic(  # pragma: no cover
     fn: np.uint64,
     ints: np.ndarray,
@@ -175,15 +239,11 @@ def _critic(  # pragma: no cover
         h1,
         0,
     )
-    for i in range(n):
-        for j in range(hid):
-            h1m[i, j] = _tanh32(h1m[i, j] + critic[cb1 + j])
+    _bias_tanh(h1m, critic, cb1)
     gemm(
         fn, ints, floats, flags, False, True, n, hid, hid, h1, 0, hid, critic, cw2, hid, 0.0, h2, 0
     )
-    for i in range(n):
-        for j in range(hid):
-            h2m[i, j] = _tanh32(h2m[i, j] + critic[cb2 + j])
+    _bias_tanh(h2m, critic, cb2)
     acc_w = np.zeros(hid)
     acc_b = np.zeros(hid)
     value_sum, bias = value_rows(
@@ -193,12 +253,7 @@ def _critic(  # pragma: no cover
         fn, ints, floats, flags, False, False, n, hid, hid, d2, 0, hid, critic, cw2, hid, 0.0, d1, 0
     )
     db = np.zeros(hid)
-    for i in range(n):
-        for j in range(hid):
-            hj = h1m[i, j]
-            v = d1m[i, j] * (1 - hj * hj)
-            d1m[i, j] = v
-            db[j] += v
+    _tanh_back(d1m, h1m, db)
     gemm(
         fn,
         ints,
@@ -290,26 +345,9 @@ def part(  # pragma: no cover
     f = feats.shape[3]
     obs_dim = obs.shape[1]
     # ------------------------------------------------------------ the part's rows
-    m_c = np.empty((n, a_dim), dtype=mask.dtype)
-    act_c = np.empty((n, a_dim), dtype=action.dtype)
-    which_c = np.empty(n, dtype=which.dtype)
-    old_c = np.empty(n, dtype=old_logp.dtype)
-    adv_c = np.empty(n, dtype=advantages.dtype)
-    target = np.empty(n, dtype=returns.dtype)
-    real = 0
-    for p in range(n):
-        s = order[lo + p]
-        for a in range(a_dim):
-            m_c[p, a] = mask[s, a]
-            act_c[p, a] = action[s, a]
-            if mask[s, a] != 0:
-                real += 1
-        which_c[p] = which[s]
-        old_c[p] = old_logp[s]
-        adv_c[p] = advantages[lo + p]
-        target[p] = returns[s]
-        for j in range(obs_dim):
-            x[p * obs_dim + j] = obs[s, j]
+    m_c, act_c, which_c, old_c, adv_c, target, real = _gather(
+        lo, n, order, obs, returns, which, action, mask, old_logp, advantages, x
+    )
     rows = 2 * real
     r = 0
     for b in range(2):
@@ -329,7 +367,6 @@ def part(  # pragma: no cover
     dctxm = dctx[: 2 * n * hid].reshape((2, n, hid))
     cbm = cback[: 2 * n * hid].reshape((2, n, hid))
     w1_at, b1_at, w2_at, b2_at, w3_at, b3_at, w3b_at, b3b_at, ls_at = p_at[:9]
-    b1 = policy[b1_at : b1_at + hid]
     b2 = policy[b2_at : b2_at + hid]
     w3 = policy[w3_at : w3_at + k * hid].reshape((k, hid, 1))
     b3 = policy[b3_at : b3_at + k].reshape((k, 1))
@@ -340,9 +377,7 @@ def part(  # pragma: no cover
     gemm(
         fn, ints, floats, flags, False, False, rows, hid, f, z, 0, f, policy, w1_at, hid, 0.0, h, 0
     )
-    for i in range(rows):
-        for j in range(hid):
-            hm[i, j] = _tanh32(hm[i, j] + b1[j])
+    _bias_tanh(hm, policy, b1_at)
     inv_count = np.empty(n, dtype=h.dtype)
     masked_mean(hm, m_c, ctxm, inv_count)
     gemm(
@@ -497,23 +532,9 @@ def part_mlp(  # pragma: no cover
     n = hi - lo
     a_dim = mask.shape[1]
     obs_dim = obs.shape[1]
-    m_c = np.empty((n, a_dim), dtype=mask.dtype)
-    act_c = np.empty((n, a_dim), dtype=action.dtype)
-    which_c = np.empty(n, dtype=which.dtype)
-    old_c = np.empty(n, dtype=old_logp.dtype)
-    adv_c = np.empty(n, dtype=advantages.dtype)
-    target = np.empty(n, dtype=returns.dtype)
-    for p in range(n):
-        s = order[lo + p]
-        for a in range(a_dim):
-            m_c[p, a] = mask[s, a]
-            act_c[p, a] = action[s, a]
-        which_c[p] = which[s]
-        old_c[p] = old_logp[s]
-        adv_c[p] = advantages[lo + p]
-        target[p] = returns[s]
-        for j in range(obs_dim):
-            x[p * obs_dim + j] = obs[s, j]
+    m_c, act_c, which_c, old_c, adv_c, target, _ = _gather(
+        lo, n, order, obs, returns, which, action, mask, old_logp, advantages, x
+    )
     w1_at, b1_at, w2_at, b2_at, w3_at, b3_at, w3b_at, b3b_at, ls_at, end = p_at
     per = (end - ls_at) // k  # log_std (k, a) or (k, 1): it ends at p_at[9]
     log_std = policy[ls_at:end].reshape((k, per))
@@ -544,9 +565,7 @@ def part_mlp(  # pragma: no cover
         h1,
         0,
     )
-    for i in range(n):
-        for j in range(hid):
-            h1m[i, j] = _tanh32(h1m[i, j] + policy[b1_at + j])
+    _bias_tanh(h1m, policy, b1_at)
     gemm(
         fn,
         ints,
@@ -567,9 +586,7 @@ def part_mlp(  # pragma: no cover
         h2,
         0,
     )
-    for i in range(n):
-        for j in range(hid):
-            h2m[i, j] = _tanh32(h2m[i, j] + policy[b2_at + j])
+    _bias_tanh(h2m, policy, b2_at)
     # each head's weights by action dimension (k, a, hid): the rows' products run along
     # the hidden layer
     heads_t = np.empty((k, a_dim, hid), dtype=policy.dtype)  # as torch adds them
@@ -664,12 +681,7 @@ def part_mlp(  # pragma: no cover
         0,
     )
     db1 = np.zeros(hid)
-    for i in range(n):
-        for j in range(hid):
-            hj = h1m[i, j]
-            v = d1m[i, j] * (1 - hj * hj)
-            d1m[i, j] = v
-            db1[j] += v
+    _tanh_back(d1m, h1m, db1)
     gemm(
         fn,
         ints,
@@ -787,13 +799,9 @@ def master_part(  # pragma: no cover
             h1,
             0,
         )
-        for i in range(n):
-            for j in range(hid):
-                h1m[i, j] = _tanh32(h1m[i, j] + p[b1 + j])
+        _bias_tanh(h1m, p, b1)
         gemm(fn, ints, floats, flags, False, True, n, hid, hid, h1, 0, hid, p, w2, hid, 0.0, h2, 0)
-        for i in range(n):
-            for j in range(hid):
-                h2m[i, j] = _tanh32(h2m[i, j] + p[b2 + j])
+        _bias_tanh(h2m, p, b2)
         for i in range(n):
             for c in range(k):
                 t = p[b3 + c]
@@ -810,23 +818,13 @@ def master_part(  # pragma: no cover
         for c in range(k):
             g[b3 + c] = db3[0, c]
         acc = np.zeros(hid)
-        for i in range(n):
-            for j in range(hid):
-                hj = h2m[i, j]
-                v = d2m[i, j] * (1 - hj * hj)
-                d2m[i, j] = v
-                acc[j] += v
+        _tanh_back(d2m, h2m, acc)
         for j in range(hid):
             g[b2 + j] = acc[j]
         gemm(fn, ints, floats, flags, True, False, hid, hid, n, d2, 0, hid, h1, 0, hid, 0.0, g, w2)
         gemm(fn, ints, floats, flags, False, False, n, hid, hid, d2, 0, hid, p, w2, hid, 0.0, d1, 0)
         acc[:] = 0.0
-        for i in range(n):
-            for j in range(hid):
-                hj = h1m[i, j]
-                v = d1m[i, j] * (1 - hj * hj)
-                d1m[i, j] = v
-                acc[j] += v
+        _tanh_back(d1m, h1m, acc)
         for j in range(hid):
             g[b1 + j] = acc[j]
         gemm(
