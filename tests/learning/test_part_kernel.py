@@ -242,3 +242,31 @@ def test_what_the_parts_do_not_take_updates_on_torch() -> None:
     assert masters_module._compiled(masters, torch.zeros(2, 5, 11))
     doubles = [m.double() for m in masters]
     assert masters_module._compiled(doubles, torch.zeros(2, 5, 11, dtype=torch.float64)) is None
+
+
+def test_warming_loads_the_parts_a_training_calls(tmp_path: Path) -> None:
+    """``warm_kernels(update=True, joint=True)`` (before a run's first iteration) loads
+    the one specialization of each part a run calls: trainings of the joint config and
+    of the standard one (both on 2 threads) compile no other."""
+    import subprocess
+    import sys
+
+    from tests.conftest import EXAMPLES
+
+    code = f"""
+from pathlib import Path
+from modrobot.learning.mlsh import _part_kernel as pk
+from modrobot.learning.mlsh.train_config import TrainConfig
+from modrobot.learning.mlsh.trainer import Trainer
+from modrobot.learning.rollout.collectors import warm_kernels
+warm_kernels(update=True, joint=True)
+kernels = (pk.part, pk.part_mlp, pk.master_part)
+assert [len(k.signatures) for k in kernels] == [1, 1, 1]
+for name in ("mlsh_scara_joint.yaml", "mlsh_scara.yaml"):
+    base = TrainConfig.from_yaml(Path({str(EXAMPLES)!r}) / name)
+    cfg = TrainConfig.from_dict({{**base.to_dict(), "total_steps": 3200, "warmup": 0}})
+    Trainer(cfg, Path({str(tmp_path)!r}) / name, progress=False).train()
+print(*[len(k.signatures) for k in kernels])
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["1", "1", "1"]

@@ -164,7 +164,12 @@ class Trainer:
         # the compiled rollouts' and evaluations' kernels, before any is timed (and after
         # the inputs are read: an error in them comes first)
         with note_if_slow(COMPILE_NOTE, enabled=progress):
-            warm_kernels(policy=cfg.compiled_policy, update=True, joint=cfg.sharing == "joint")
+            warm_kernels(
+                policy=cfg.compiled_policy,
+                update=True,
+                joint=cfg.sharing == "joint",
+                torch_path=cfg.sharing == "none",
+            )
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.policy = Hierarchy.for_config(cfg, self.obs_dim, self.act_dim, proto.layout)

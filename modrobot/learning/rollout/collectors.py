@@ -98,19 +98,22 @@ def concatenate(parts: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]
 
 
 COMPILE_NOTE = (
-    "compiling the training's kernels (the first training after install, 10-30 s; "
+    "compiling the training's kernels (the first training after install, about 70 s; "
     "kept in numba's cache)..."
 )
 """What a training with a progress bar says when loading its kernels takes over 2 s."""
 
 
-def warm_kernels(policy: bool = False, update: bool = False, joint: bool = False) -> float:
+def warm_kernels(
+    policy: bool = False, update: bool = False, joint: bool = False, torch_path: bool = False
+) -> float:
     """Load the compiled kernels training runs (the environments' step; with ``policy``
     the policy's and the whole episodes', for ``compiled_policy``; with ``update`` the
-    updates', which a
-    collecting worker does not run, and with ``joint`` too the joint-by-joint
-    sub-policies' update's) before the first iteration, compiling them when numba's
-    cache holds none (the first run after install); returns the seconds it took."""
+    updates' compiled parts, which a collecting worker does not run, and with ``joint``
+    too the joint-by-joint sub-policies'; the kernels of the torch path's update where
+    the parts cannot run, or with ``torch_path``: ``sharing: none``) before the first
+    iteration, compiling them when numba's cache holds none (the first run after
+    install); returns the seconds it took."""
     import time
 
     from ..envs import _step_kernel
@@ -129,10 +132,14 @@ def warm_kernels(policy: bool = False, update: bool = False, joint: bool = False
             _episode_kernel.warm(found.lapack_int)
     if update:
         from ..mlsh import _adam_kernel, _part_kernel, _update_kernel
+        from . import _native
 
         _adam_kernel.warm()
-        _update_kernel.warm(joint=joint)
-        _part_kernel.warm(joint=joint)
+        parts = _native.blas() is not None
+        if torch_path or not parts:
+            _update_kernel.warm(joint=joint)
+        if parts:
+            _part_kernel.warm(joint=joint)
     return time.perf_counter() - start
 
 
