@@ -20,7 +20,8 @@ seed: 0
 # steps at the same final distances.
 compiled_policy: true
 # The updates on 2 threads: each minibatch's two halves, and the masters in two halves,
-# side by side on the 2 cores (compiled parts, NumPy's sgemm on one thread each). In
-# `bench_speed.py`'s throughput runs (2 rounds each): flat PPO 0.69 of the physics limit
-# against 0.68 on 1, MLSH 0.65 against 0.61. Runs round a little otherwise on 1 and 2.
+# side by side on the 2 cores (compiled parts, NumPy's sgemm on one thread each). With
+# `bench_speed.py`'s `throughput()` on this config at `threads` 1 and 2 (2 rounds each,
+# 2026-12-25): flat PPO 0.69 of the physics limit against 0.68 on 1, MLSH 0.65 against
+# 0.61. Runs round a little otherwise on 1 and 2.
 threads: 2

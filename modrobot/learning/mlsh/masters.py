@@ -15,7 +15,7 @@ in two halves side by side with ``parts`` 2), with the same clipping and Adam st
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import wait
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -119,10 +119,10 @@ def _compiled_epochs(
     masters on this thread, the others on the update's worker thread with ``parts`` 2),
     BLAS on one thread meanwhile."""
     from . import _part_kernel as pk
-    from .sub_update import worker
+    from .sub_update import side_by_side
 
     owners, n = choices.shape
-    pi = _params_sizes(flat, 6)
+    pi = int(sum(flat.sizes[:6]))  # where v's parameters start
     hid, k = flat.shapes[0][0], flat.shapes[4][0]
     x, chosen, old, adv, ret = (
         np.ascontiguousarray(t.numpy()) for t in (obs, choices, old_logp, advantages, returns)
@@ -140,24 +140,12 @@ def _compiled_epochs(
             float(ent_coef), MAX_LOG_RATIO, grad, losses, work,
         )  # fmt: skip
 
-    threads = blas.get_threads()
-    blas.set_threads(1)
-    future = None
-    try:
+    with blas.one_thread():
         for _ in range(epochs):
-            future = worker().submit(run, split, owners, works[1]) if split < owners else None
-            run(0, split, works[0])
-            if future is not None:
-                future.result()
+            side_by_side(
+                partial(run, 0, split, works[0]),
+                partial(run, split, owners, works[1]) if split < owners else None,
+            )
             flat.clip_and_step(torch.from_numpy(grad), max_grad_norm)
-    finally:
-        if future is not None:  # the worker's part done before BLAS's threads come back
-            wait([future])
-        blas.set_threads(threads)
     flat.scatter()
     return float(losses.mean())
-
-
-def _params_sizes(flat: FlatParams, count: int) -> int:
-    """Where parameter ``count`` starts in a row of ``flat``."""
-    return int(sum(flat.sizes[:count]))

@@ -13,9 +13,11 @@ fraction of their cost. Everything a minibatch reads is laid out once per epoch.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
-from typing import Any
+from functools import partial
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -32,6 +34,8 @@ from .gradients import (
 )
 from .networks import Critic, JointSubPolicies, SubPolicies
 from .ppo import MAX_LOG_RATIO, normalize
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -88,7 +92,6 @@ def update_subpolicies(
     names = [name for name, _ in subs.named_parameters()]
     crit = FlatParams([list(critic.parameters())], [critic_opt])
     pol = FlatParams([list(subs.parameters())], [sub_opt]) if train_policy else None
-    onehot = F.one_hot(which, subs.k).to(obs.dtype)
     feats = None
     if isinstance(subs, JointSubPolicies) and train_policy:
         feats = joint_features(
@@ -110,6 +113,7 @@ def update_subpolicies(
             crit.scatter()
             pol.scatter()
             return means
+    onehot = F.one_hot(which, subs.k).to(obs.dtype)
     crit_p = [v[0] for v in crit.views]
     pol_p = dict(zip(names, (v[0] for v in pol.views), strict=True)) if pol is not None else {}
     pg_losses: list[torch.Tensor] = []
@@ -189,6 +193,19 @@ def worker() -> ThreadPoolExecutor:
     if not _POOL:
         _POOL.append(ThreadPoolExecutor(1, thread_name_prefix="modrobot-update"))
     return _POOL[0]
+
+
+def side_by_side(first: Callable[[], T], second: Callable[[], T] | None) -> tuple[T, T | None]:
+    """``first()`` on this thread and ``second()`` beside it on :func:`worker`'s thread
+    (the compiled parts release the GIL); both results. ``second`` is done before this
+    returns, also when ``first`` raises."""
+    future = worker().submit(second) if second is not None else None
+    try:
+        done = first()
+    finally:
+        if future is not None:
+            wait([future])
+    return done, future.result() if future is not None else None
 
 
 def _compiled_parts(subs: SubPolicies | JointSubPolicies, critic: Critic, obs: torch.Tensor) -> Any:
@@ -276,10 +293,7 @@ def _part_epochs(
             return jk.part_mlp(fn, lo, hi, total, order, obs_np, *rest)
         return jk.part(fn, lo, hi, total, order, feats_np, obs_np, *rest)
 
-    threads = blas.get_threads()
-    blas.set_threads(1)
-    future = None
-    try:
+    with blas.one_thread():
         for _ in range(s.epochs):
             order_t = torch.randperm(n, generator=generator)
             order = order_t.numpy()
@@ -292,11 +306,12 @@ def _part_epochs(
                 end = min(n, start + size)
                 total = end - start
                 mid = start + (total + 1) // 2 if two and total >= 2 else end
-                future = worker().submit(run, 1, order, adv, mid, end, total) if mid < end else None
-                loss, vloss, clipped = run(0, order, adv, start, mid, total)
-                if future is not None:
-                    loss2, vloss2, clipped2 = future.result()
-                    loss, vloss, clipped = loss + loss2, vloss + vloss2, clipped + clipped2
+                (loss, vloss, clipped), other = side_by_side(
+                    partial(run, 0, order, adv, start, mid, total),
+                    partial(run, 1, order, adv, mid, end, total) if mid < end else None,
+                )
+                if other is not None:
+                    loss, vloss, clipped = loss + other[0], vloss + other[1], clipped + other[2]
                     np.add(grads[0][0], grads[1][0], out=grads[0][0])
                     np.add(grads[0][1], grads[1][1], out=grads[0][1])
                 crit.clip_and_step(torch.from_numpy(grads[0][1]).view(1, -1), s.max_grad_norm)
@@ -304,10 +319,6 @@ def _part_epochs(
                 pg_losses.append(loss)
                 v_losses.append(vloss)
                 clips.append(clipped / total)
-    finally:
-        if future is not None:  # the worker's part done before BLAS's threads come back
-            wait([future])
-        blas.set_threads(threads)
     return {
         "policy_loss": float(np.mean(pg_losses)) if pg_losses else 0.0,
         "value_loss": float(np.mean(v_losses)) if v_losses else 0.0,

@@ -24,6 +24,8 @@ against ``np.matmul`` to the bit.
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -144,6 +146,17 @@ class Blas:
     sgemm: int
     get_threads: Any
     set_threads: Any
+
+    @contextmanager
+    def one_thread(self) -> Iterator[None]:
+        """OpenBLAS on one thread for the block (the process's count: NumPy's products
+        on other threads meanwhile too), its count restored after."""
+        before = self.get_threads()
+        self.set_threads(1)
+        try:
+            yield
+        finally:
+            self.set_threads(before)
 
 
 _BLAS: list[Blas | None] = []
